@@ -1,0 +1,1 @@
+"""``tethernet run``: simulate one scenario from the command line."""

@@ -1,0 +1,233 @@
+"""The run loop shared by both engines: chunks of output samples, progress, early stop, blow-up checks,
+and the assembly of the result (LVLH conversion, metrics).
+
+An engine supplies a :class:`Stepper`; everything an engine does not need to know lives here, once.
+"""
+
+from __future__ import annotations
+
+import math
+import time as wallclock
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+from sim.environment import RunEnvironment, run_environment
+from sim.errors import SimulationError
+from sim.metrics import bullet_area, bullet_area_rate, capture_time, deployment_metrics, first_expansion_end
+from sim.net import travelling_direction
+from sim.orbit.frames import eci_relative_to_lvlh
+from sim.result import Metrics, RunStats, SimulationResult
+from sim.scenario import Scenario
+
+ProgressCallback = Callable[[float], None]
+"""Called with the fraction of ``numerics.t_end`` simulated so far (0 to 1)."""
+
+CHUNK_SIMULATED_TIME = 0.05
+"""Simulated time between progress reports and early-stop checks [s]."""
+
+SNAPSHOT_OVERSAMPLING = 4
+"""Frames kept per requested snapshot while running, to choose evenly spaced ones at the end."""
+
+ENERGY_RUNAWAY = 0.5
+"""Energy-balance drift, relative to the initial kinetic energy, taken as a numerical blow-up [-]."""
+
+
+@dataclass
+class Samples:
+    """Output samples of a stretch of the run, relative ECI (the stepper's frame)."""
+
+    bullet_position: np.ndarray  # (S, 4, 3) [m]
+    bullet_velocity: np.ndarray  # (S, 4, 3) [m/s]
+    com: np.ndarray  # (S, 3) [m]
+    com_velocity: np.ndarray  # (S, 3) [m/s]
+    kinetic: np.ndarray  # (S,) [J]
+    elastic: np.ndarray  # (S,) [J]
+    dissipated: np.ndarray  # (S,) [J], since the shot
+    external_work: np.ndarray  # (S,) [J], since the shot
+    tension: np.ndarray  # (S,) largest over the interval before the sample [N]
+    strain: np.ndarray  # (S,) largest over the interval before the sample [-]
+    points: np.ndarray  # (S, P, 3) snapshot points [m]
+
+
+class Stepper(Protocol):
+    """What an engine provides to :func:`run`."""
+
+    engine: str
+    time_step: float
+    """Integration step used [s]; divides the output interval."""
+    polylines: np.ndarray
+    """(C, K) indices into the snapshot points, one polyline per cable."""
+
+    def initial(self) -> Samples:
+        """The state at the shot as one sample."""
+
+    def advance(self, chaser_r: np.ndarray, chaser_v: np.ndarray, interval: float) -> tuple[Samples, int]:
+        """Integrate ``len(chaser_r) - 1`` samples of ``interval`` [s]; the chaser's exact state is given at
+        the chunk's sample times, first one the current time. Returns the samples and how many completed
+        with a finite state."""
+
+
+StepperFactory = Callable[[Scenario, RunEnvironment], Stepper]
+
+
+def run(scenario: Scenario, make_stepper: StepperFactory, progress: ProgressCallback | None = None) -> SimulationResult:
+    numerics = scenario.numerics
+    environment = run_environment(scenario)
+    stepper = make_stepper(scenario, environment)
+    interval = numerics.output_interval
+    total_samples = max(1, math.ceil(numerics.t_end / interval - 1e-9))
+    per_chunk = max(1, round(CHUNK_SIMULATED_TIME / interval))
+    snapshot_stride = max(1, total_samples // max(1, SNAPSHOT_OVERSAMPLING * numerics.snapshot_count))
+    threshold = scenario.metrics.effective_area_fraction * scenario.net.designed_area
+
+    chunks = [stepper.initial()]
+    energy0 = float(chunks[0].kinetic[0] + chunks[0].elastic[0])
+    scale = max(float(chunks[0].kinetic[0]), 1e-12)
+    areas = [bullet_area(chunks[0].bullet_position)]
+    done = 0
+    started = wallclock.perf_counter()
+    while done < total_samples:
+        count = min(per_chunk, total_samples - done)
+        times = (done + np.arange(count + 1)) * interval
+        chaser_r, chaser_v = environment.ephemeris(times)
+        samples, completed = stepper.advance(chaser_r, chaser_v, interval)
+        if completed < count:
+            raise SimulationError(
+                "numerical blow-up: the state stopped being finite; reduce numerics.time_step",
+                time=(done + completed + 1) * interval,
+            )
+        balance = samples.kinetic + samples.elastic + samples.dissipated - samples.external_work - energy0
+        if np.max(np.abs(balance)) > ENERGY_RUNAWAY * scale:
+            k = int(np.argmax(np.abs(balance) > ENERGY_RUNAWAY * scale))
+            raise SimulationError(
+                f"numerical blow-up: the energy balance drifted by {balance[k]:.3g} J "
+                f"({abs(balance[k]) / scale:.0%} of the initial kinetic energy); reduce numerics.time_step",
+                time=(done + k + 1) * interval,
+            )
+        # Keep every snapshot_stride-th frame only.
+        keep = ((done + 1 + np.arange(count)) % snapshot_stride) == 0
+        samples.points = samples.points[keep]
+        chunks.append(samples)
+        areas.append(bullet_area(samples.bullet_position))
+        done += count
+        if progress is not None:
+            progress(min(1.0, done * interval / numerics.t_end))
+        if numerics.stop_after_first_expansion:
+            area = np.concatenate(areas)
+            if first_expansion_end(area, threshold, numerics.stop_fraction) is not None:
+                break
+    wall_time = wallclock.perf_counter() - started
+    return _assemble(scenario, environment, stepper, chunks, interval, snapshot_stride, wall_time, done)
+
+
+def _concat(chunks: list[Samples], name: str) -> np.ndarray:
+    return np.concatenate([getattr(c, name) for c in chunks])
+
+
+def _assemble(scenario, environment, stepper, chunks, interval, snapshot_stride, wall_time, done):
+    time = np.arange(done + 1) * interval
+    bullets_rel = _concat(chunks, "bullet_position")
+    bullet_vel_rel = _concat(chunks, "bullet_velocity")
+    com_rel = _concat(chunks, "com")
+    com_vel_rel = _concat(chunks, "com_velocity")
+    # Area and its rate are invariant under the rotation to LVLH: compute them in the integration frame.
+    area = bullet_area(bullets_rel)
+    area_rate = bullet_area_rate(bullets_rel, bullet_vel_rel)
+
+    _, _, rotation, omega = environment.frames(time)
+    bullets, _ = eci_relative_to_lvlh(rotation, omega, bullets_rel)
+    com, com_velocity = eci_relative_to_lvlh(rotation, omega, com_rel, com_vel_rel)
+
+    frame_index = np.concatenate([[0], np.flatnonzero((np.arange(1, done + 1) % snapshot_stride) == 0) + 1])
+    points_rel = _concat(chunks, "points")
+    count = scenario.numerics.snapshot_count
+    if count and points_rel.shape[0]:
+        pick = np.unique(np.round(np.linspace(0, points_rel.shape[0] - 1, min(count, points_rel.shape[0]))).astype(int))
+        snapshot_time = time[frame_index[pick]]
+        snapshots, _ = eci_relative_to_lvlh(rotation[frame_index[pick]], omega[frame_index[pick]], points_rel[pick])
+    else:
+        snapshot_time = np.zeros(0)
+        snapshots = np.zeros((0, points_rel.shape[1] if points_rel.ndim == 3 else 0, 3))
+
+    kinetic = _concat(chunks, "kinetic")
+    elastic = _concat(chunks, "elastic")
+    dissipated = _concat(chunks, "dissipated")
+    work = _concat(chunks, "external_work")
+    tension = _concat(chunks, "tension")
+    strain = _concat(chunks, "strain")
+    balance = kinetic + elastic + dissipated - work
+    energy_error = float(np.max(np.abs(balance - balance[0])) / max(kinetic[0], 1e-12))
+
+    found = deployment_metrics(
+        time,
+        area,
+        area_rate,
+        com,
+        com_velocity,
+        scenario.net.designed_area,
+        scenario.metrics.effective_area_fraction,
+        scenario.numerics.stop_fraction,
+        scenario.metrics.peak_window,
+    )
+    com_velocity_at_peak = np.array(
+        [np.interp(found.deployment_time, time, com_velocity[:, k]) for k in range(3)]
+    )
+    capture, in_window = None, None
+    if scenario.approach.target_distance is not None:
+        capture = capture_time(
+            time, com, com_velocity, travelling_direction(scenario), scenario.approach.target_distance
+        )
+        in_window = bool(
+            capture is not None
+            and found.effective_start is not None
+            and found.effective_start <= capture <= (found.effective_end or time[-1])
+        )
+    peak_strain = float(strain.max())
+    total_mass = scenario.net.net_mass + 4 * scenario.bullets.mass
+    metrics = Metrics(
+        max_area=found.max_area,
+        deployment_time=found.deployment_time,
+        travelling_distance=found.travelling_distance,
+        effective_period=found.effective_period,
+        effective_start=found.effective_start,
+        effective_end=found.effective_end,
+        effective_threshold=found.effective_threshold,
+        designed_area=scenario.net.designed_area,
+        peak_found=found.peak_found,
+        peak_tension=float(tension.max()),
+        peak_strain=peak_strain,
+        cable_broken=peak_strain > scenario.net.material.elongation_at_break,
+        energy_balance_error=energy_error,
+        com_velocity=tuple(float(x) for x in com_velocity_at_peak),
+        com_speed=float(np.linalg.norm(com_velocity_at_peak)),
+        net_mass=scenario.net.net_mass,
+        total_mass=total_mass,
+        capture_time=capture,
+        capture_in_window=in_window,
+        simulated_time=float(time[-1]),
+    )
+    return SimulationResult(
+        scenario=scenario,
+        metrics=metrics,
+        time=time,
+        area=area,
+        area_rate=area_rate,
+        com=com,
+        com_velocity=com_velocity,
+        bullets=bullets,
+        tension=tension,
+        strain=strain,
+        energy={"kinetic": kinetic, "elastic": elastic, "dissipated": dissipated, "external_work": work},
+        snapshot_time=snapshot_time,
+        snapshots=snapshots,
+        polylines=stepper.polylines,
+        stats=RunStats(
+            engine=stepper.engine,
+            wall_time=wall_time,
+            steps=int(round(time[-1] / stepper.time_step)),
+            time_step=stepper.time_step,
+        ),
+    )

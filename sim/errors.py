@@ -1,0 +1,22 @@
+"""Errors the library raises for callers to report."""
+
+
+class ScenarioError(ValueError):
+    """A scenario that validates field by field but cannot be run as given.
+
+    ``field`` is the dotted path of the input to change (``numerics.time_step``), ``message`` says why
+    and what range is allowed.
+    """
+
+    def __init__(self, field: str, message: str):
+        super().__init__(f"{field}: {message}")
+        self.field = field
+        self.message = message
+
+
+class SimulationError(RuntimeError):
+    """A run that failed numerically (NaN, runaway energy): never a silent bad result."""
+
+    def __init__(self, message: str, time: float | None = None):
+        super().__init__(message if time is None else f"{message} (at t = {time:.6g} s)")
+        self.time = time

@@ -1,0 +1,25 @@
+"""Work limits on a single run, so that no request can occupy a worker for ever.
+
+The service may set tighter limits of its own; these bound what the library accepts at all.
+"""
+
+MAX_KNOTS_PER_SIDE = 41
+"""Largest net: 41 x 41 knots (3,280 cables) [-]."""
+
+MAX_SEGMENTS_PER_CABLE = 8
+"""Finest mass-spring refinement [-]."""
+
+MAX_NET_SIDE = 200.0
+"""Largest designed side length (N - 1) l0 [m]."""
+
+MAX_T_END = 60.0
+"""Longest simulated time [s]."""
+
+MAX_STEPS = 5_000_000
+"""Most integration steps t_end / time_step [-]."""
+
+MAX_NODE_STEPS = 2.0e9
+"""Most node-steps (integrated nodes x steps): about a minute of one core [-]."""
+
+MAX_SNAPSHOTS = 500
+"""Most stored snapshots of all node positions [-]."""

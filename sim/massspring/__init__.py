@@ -1,0 +1,1 @@
+"""Mass-spring (lumped-mass) engine, SPEC section 4."""

@@ -1,0 +1,96 @@
+"""The mass-spring engine as a :class:`sim.driver.Stepper`."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from sim.driver import Samples
+from sim.environment import RunEnvironment
+from sim.errors import ScenarioError
+from sim.massspring import kernel
+from sim.massspring.model import build_mass_spring, max_stable_step
+from sim.scenario import Scenario
+
+
+def steps_per_sample(scenario: Scenario) -> int:
+    """Integration steps per output interval: the requested step, shortened to divide the interval."""
+    numerics = scenario.numerics
+    return max(1, math.ceil(numerics.output_interval / numerics.time_step - 1e-9))
+
+
+class MassSpringStepper:
+    engine = "mass_spring"
+
+    def __init__(self, scenario: Scenario, environment: RunEnvironment):
+        model = build_mass_spring(scenario)
+        self.steps_per_sample = steps_per_sample(scenario)
+        self.time_step = scenario.numerics.output_interval / self.steps_per_sample
+        limit = max_stable_step(model, scenario.numerics.integrator)
+        if self.time_step > limit:
+            raise ScenarioError(
+                "numerics.time_step",
+                f"{scenario.numerics.time_step:g} s is above the {scenario.numerics.integrator} stability limit of this net (stiff cables, "
+                f"light knots); allowed: (0, {limit:.3g}] s",
+            )
+        self.model = model
+        self.env = environment.env
+        self.polylines = model.polylines
+        self.position, self.velocity = environment.to_relative_eci(model.position, model.velocity)
+        self.position = np.ascontiguousarray(self.position)
+        self.velocity = np.ascontiguousarray(self.velocity)
+        self.acceleration = np.zeros_like(self.position)
+        self.carry = np.zeros(kernel.CARRY_SIZE)
+        self.method = {"rk4": kernel.METHOD_RK4, "verlet": kernel.METHOD_VERLET}[scenario.numerics.integrator]
+        self.arrays = (
+            model.mass, model.springs, model.rest_length, model.stiffness, model.damping, model.ballistic,
+            model.reflective, self.env,
+        )
+
+    def _buffers(self, count: int) -> Samples:
+        n = self.position.shape[0]
+        return Samples(
+            bullet_position=np.empty((count, 4, 3)),
+            bullet_velocity=np.empty((count, 4, 3)),
+            com=np.empty((count, 3)),
+            com_velocity=np.empty((count, 3)),
+            kinetic=np.empty(count),
+            elastic=np.empty(count),
+            dissipated=np.empty(count),
+            external_work=np.empty(count),
+            tension=np.empty(count),
+            strain=np.empty(count),
+            points=np.empty((count, n, 3)),
+        )
+
+    def initial(self) -> Samples:
+        m = self.model
+        out = self._buffers(1)
+        kinetic, elastic = kernel.measure(
+            self.position, self.velocity, m.mass, m.springs, m.rest_length, m.stiffness, m.bullets,
+            out.bullet_position[0], out.bullet_velocity[0], out.com[0], out.com_velocity[0],
+        )
+        out.kinetic[0], out.elastic[0] = kinetic, elastic
+        out.dissipated[0] = out.external_work[0] = 0.0
+        out.tension[0] = out.strain[0] = 0.0
+        out.points[0] = self.position
+        return out
+
+    def advance(self, chaser_r: np.ndarray, chaser_v: np.ndarray, interval: float) -> tuple[Samples, int]:
+        m = self.model
+        count = chaser_r.shape[0] - 1
+        out = self._buffers(count)
+        scalars = np.empty((count, kernel.SAMPLE_SIZE))
+        completed = kernel.advance(
+            self.method, self.position, self.velocity, self.acceleration, self.carry, chaser_r, chaser_v,
+            interval, self.steps_per_sample, self.arrays, m.bullets, out.bullet_position, out.bullet_velocity,
+            out.com, out.com_velocity, scalars, out.points,
+        )
+        out.kinetic = scalars[:, kernel.SAMPLE_KINETIC]
+        out.elastic = scalars[:, kernel.SAMPLE_ELASTIC]
+        out.dissipated = scalars[:, kernel.SAMPLE_DISSIPATED]
+        out.external_work = scalars[:, kernel.SAMPLE_WORK]
+        out.tension = scalars[:, kernel.SAMPLE_TENSION]
+        out.strain = scalars[:, kernel.SAMPLE_STRAIN]
+        return out, completed

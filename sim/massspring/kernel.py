@@ -1,0 +1,281 @@
+"""Compiled kernels of the mass-spring engine: forces, the RK4 step loop and the per-sample measurements.
+
+State: node positions and velocities *relative to the chaser* in ECI axes (``rho``, ``rho'``, (n, 3)). The
+net is forced by the difference of gravity ``g(R_P + rho) - g(R_P)`` (Encke-style: no 7,000 km offset in
+the integrated numbers), the cable forces, and the perturbations on each node. Two scalars ride along in the
+state: the energy dissipated by the cables and the work of the external forces, so that the energy
+balance ``E_kin + E_el + dissipated - work`` can be checked at every sample.
+
+The chaser's position and velocity at each stage are interpolated (cubic Hermite) between the exact
+ephemeris points given at the output samples; over 1 ms its error is ~1e-20 m, and it enters the
+relative dynamics only through the gravity gradient.
+"""
+
+import numpy as np
+from numba import njit
+
+from sim.orbit.node_forces import environment
+
+# Layout of one sample row of scalar measurements.
+SAMPLE_KINETIC, SAMPLE_ELASTIC, SAMPLE_DISSIPATED, SAMPLE_WORK, SAMPLE_TENSION, SAMPLE_STRAIN = range(6)
+SAMPLE_SIZE = 6
+
+
+@njit(cache=True)
+def cable_forces(pos, vel, springs, rest, stiffness, damping, force):
+    """Tension-only Kelvin-Voigt springs: ``T = k (r - l) + c r'`` when ``r > l``, clipped at 0.
+
+    Overwrites ``force`` (n, 3) [N]; returns (power dissipated by the springs [W], largest tension [N],
+    largest strain [-]). Forces are applied pairwise, so they sum to zero to round-off.
+    """
+    force[:, :] = 0.0
+    dissipated = 0.0
+    largest_tension = 0.0
+    largest_strain = 0.0
+    for s in range(springs.shape[0]):
+        a = springs[s, 0]
+        b = springs[s, 1]
+        dx = pos[b, 0] - pos[a, 0]
+        dy = pos[b, 1] - pos[a, 1]
+        dz = pos[b, 2] - pos[a, 2]
+        length = np.sqrt(dx * dx + dy * dy + dz * dz)
+        inv = 1.0 / max(length, 1e-300)
+        ux = dx * inv
+        uy = dy * inv
+        uz = dz * inv
+        rate = (vel[b, 0] - vel[a, 0]) * ux + (vel[b, 1] - vel[a, 1]) * uy + (vel[b, 2] - vel[a, 2]) * uz
+        # Written without branches: in a half-open net slack and taut cables alternate unpredictably.
+        stretch = max(length - rest[s], 0.0)
+        elastic = stiffness[s] * stretch
+        tension = max(elastic + damping[s] * rate, 0.0) if stretch > 0.0 else 0.0
+        # Power into the springs beyond the elastic store: c r'^2 while damped, -k stretch r' when slack.
+        dissipated += (tension - elastic) * rate
+        largest_tension = max(largest_tension, tension)
+        largest_strain = max(largest_strain, stretch / rest[s])
+        force[a, 0] += tension * ux
+        force[a, 1] += tension * uy
+        force[a, 2] += tension * uz
+        force[b, 0] -= tension * ux
+        force[b, 1] -= tension * uy
+        force[b, 2] -= tension * uz
+    return dissipated, largest_tension, largest_strain
+
+
+@njit(cache=True)
+def derivative(
+    pos, vel, chaser_r, chaser_v, mass, springs, rest, stiffness, damping, ballistic, reflective, env, acc
+):
+    """Accelerations (into ``acc``) and the rates of the two energy accumulators.
+
+    Returns (dissipated power [W], external power [W], largest tension [N], largest strain [-]).
+    """
+    dissipated, tension, strain = cable_forces(pos, vel, springs, rest, stiffness, damping, acc)
+    for i in range(pos.shape[0]):
+        inv_m = 1.0 / mass[i]
+        acc[i, 0] *= inv_m
+        acc[i, 1] *= inv_m
+        acc[i, 2] *= inv_m
+    external = environment(pos, vel, chaser_r, chaser_v, mass, ballistic, reflective, env, acc)
+    return dissipated, external, tension, strain
+
+
+@njit(cache=True)
+def _hermite(p0, v0, p1, v1, h, tau, out_p, out_v):
+    """Cubic Hermite interpolation on an interval of length ``h`` at fraction ``tau``."""
+    t2 = tau * tau
+    t3 = t2 * tau
+    h00 = 2 * t3 - 3 * t2 + 1
+    h10 = t3 - 2 * t2 + tau
+    h01 = -2 * t3 + 3 * t2
+    h11 = t3 - t2
+    d00 = (6 * t2 - 6 * tau) / h
+    d10 = 3 * t2 - 4 * tau + 1
+    d01 = (-6 * t2 + 6 * tau) / h
+    d11 = 3 * t2 - 2 * tau
+    for k in range(3):
+        out_p[k] = h00 * p0[k] + h10 * h * v0[k] + h01 * p1[k] + h11 * h * v1[k]
+        out_v[k] = d00 * p0[k] + d10 * v0[k] + d01 * p1[k] + d11 * v1[k]
+
+
+@njit(cache=True)
+def measure(pos, vel, mass, springs, rest, stiffness, bullets, bullet_pos, bullet_vel, com, com_vel):
+    """Fill one sample: bullet states (4, 3), centre of mass and its velocity (3,); return (E_kin, E_el) [J]."""
+    kinetic = 0.0
+    total_mass = 0.0
+    for k in range(3):
+        com[k] = 0.0
+        com_vel[k] = 0.0
+    for i in range(pos.shape[0]):
+        m = mass[i]
+        total_mass += m
+        kinetic += 0.5 * m * (vel[i, 0] ** 2 + vel[i, 1] ** 2 + vel[i, 2] ** 2)
+        for k in range(3):
+            com[k] += m * pos[i, k]
+            com_vel[k] += m * vel[i, k]
+    for k in range(3):
+        com[k] /= total_mass
+        com_vel[k] /= total_mass
+    elastic = 0.0
+    for s in range(springs.shape[0]):
+        a = springs[s, 0]
+        b = springs[s, 1]
+        length = np.sqrt(
+            (pos[b, 0] - pos[a, 0]) ** 2 + (pos[b, 1] - pos[a, 1]) ** 2 + (pos[b, 2] - pos[a, 2]) ** 2
+        )
+        if length > rest[s]:
+            elastic += 0.5 * stiffness[s] * (length - rest[s]) ** 2
+    for c in range(bullets.shape[0]):
+        for k in range(3):
+            bullet_pos[c, k] = pos[bullets[c], k]
+            bullet_vel[c, k] = vel[bullets[c], k]
+    return kinetic, elastic
+
+
+METHOD_RK4 = 0
+METHOD_VERLET = 1
+
+# Layout of the carried integrator state ``carry``.
+CARRY_DISSIPATED, CARRY_WORK = 0, 1  # accumulated energies since the shot [J]
+CARRY_POWER_D, CARRY_POWER_W, CARRY_READY = 2, 3, 4  # Verlet: last powers [W], whether ``acc`` is current
+CARRY_SIZE = 5
+
+
+@njit(cache=True)
+def _rk4_step(pos, vel, carry, dt, r0, v0, r1, v1, h, tau, dtau, model, work):
+    """One classical Runge-Kutta step; returns (largest tension, largest strain) at its start."""
+    mass, springs, rest, stiffness, damping, ballistic, reflective, env = model
+    k1a, k2a, k3a, k4a, k2v, k3v, stage_pos, stage_vel, cr, cv = work
+    n = pos.shape[0]
+    half = 0.5 * dt
+    _hermite(r0, v0, r1, v1, h, tau, cr, cv)
+    d1, w1, tension, strain = derivative(
+        pos, vel, cr, cv, mass, springs, rest, stiffness, damping, ballistic, reflective, env, k1a
+    )
+    for i in range(n):
+        for k in range(3):
+            stage_pos[i, k] = pos[i, k] + half * vel[i, k]
+            stage_vel[i, k] = vel[i, k] + half * k1a[i, k]
+    _hermite(r0, v0, r1, v1, h, tau + 0.5 * dtau, cr, cv)
+    d2, w2, _, _ = derivative(
+        stage_pos, stage_vel, cr, cv, mass, springs, rest, stiffness, damping, ballistic, reflective, env, k2a
+    )
+    for i in range(n):
+        for k in range(3):
+            k2v[i, k] = stage_vel[i, k]
+            stage_pos[i, k] = pos[i, k] + half * k2v[i, k]
+            stage_vel[i, k] = vel[i, k] + half * k2a[i, k]
+    d3, w3, _, _ = derivative(
+        stage_pos, stage_vel, cr, cv, mass, springs, rest, stiffness, damping, ballistic, reflective, env, k3a
+    )
+    for i in range(n):
+        for k in range(3):
+            k3v[i, k] = stage_vel[i, k]
+            stage_pos[i, k] = pos[i, k] + dt * k3v[i, k]
+            stage_vel[i, k] = vel[i, k] + dt * k3a[i, k]
+    _hermite(r0, v0, r1, v1, h, tau + dtau, cr, cv)
+    d4, w4, _, _ = derivative(
+        stage_pos, stage_vel, cr, cv, mass, springs, rest, stiffness, damping, ballistic, reflective, env, k4a
+    )
+    sixth = dt / 6.0
+    for i in range(n):
+        for k in range(3):
+            pos[i, k] += sixth * (vel[i, k] + 2.0 * k2v[i, k] + 2.0 * k3v[i, k] + stage_vel[i, k])
+            vel[i, k] += sixth * (k1a[i, k] + 2.0 * k2a[i, k] + 2.0 * k3a[i, k] + k4a[i, k])
+    carry[CARRY_DISSIPATED] += sixth * (d1 + 2.0 * d2 + 2.0 * d3 + d4)
+    carry[CARRY_WORK] += sixth * (w1 + 2.0 * w2 + 2.0 * w3 + w4)
+    return tension, strain
+
+
+@njit(cache=True)
+def _verlet_step(pos, vel, acc, carry, dt, r0, v0, r1, v1, h, tau, dtau, model, work):
+    """One velocity-Verlet step with the velocity-dependent (damping) forces evaluated at the predicted
+    velocity ``v + dt a`` (Groot & Warren 1997, lambda = 1/2). Symplectic, and energy-conserving to O(dt^2),
+    without damping; one force evaluation per step. ``acc`` carries the accelerations between steps.
+    Returns (largest tension, largest strain) at the step's end."""
+    mass, springs, rest, stiffness, damping, ballistic, reflective, env = model
+    k1a, _, _, _, _, _, _, stage_vel, cr, cv = work
+    n = pos.shape[0]
+    half = 0.5 * dt
+    tension = strain = 0.0
+    if carry[CARRY_READY] == 0.0:
+        _hermite(r0, v0, r1, v1, h, tau, cr, cv)
+        d0, w0, tension, strain = derivative(
+            pos, vel, cr, cv, mass, springs, rest, stiffness, damping, ballistic, reflective, env, acc
+        )
+        carry[CARRY_POWER_D] = d0
+        carry[CARRY_POWER_W] = w0
+        carry[CARRY_READY] = 1.0
+    for i in range(n):
+        for k in range(3):
+            vel[i, k] += half * acc[i, k]
+            pos[i, k] += dt * vel[i, k]
+            stage_vel[i, k] = vel[i, k] + half * acc[i, k]
+    _hermite(r0, v0, r1, v1, h, tau + dtau, cr, cv)
+    d1, w1, tension, strain = derivative(
+        pos, stage_vel, cr, cv, mass, springs, rest, stiffness, damping, ballistic, reflective, env, k1a
+    )
+    for i in range(n):
+        for k in range(3):
+            acc[i, k] = k1a[i, k]
+            vel[i, k] += half * acc[i, k]
+    carry[CARRY_DISSIPATED] += half * (carry[CARRY_POWER_D] + d1)
+    carry[CARRY_WORK] += half * (carry[CARRY_POWER_W] + w1)
+    carry[CARRY_POWER_D] = d1
+    carry[CARRY_POWER_W] = w1
+    return tension, strain
+
+
+@njit(cache=True)
+def advance(
+    method, pos, vel, acc, carry, ephemeris_r, ephemeris_v, sample_interval, steps_per_sample, model, bullets,
+    out_bullet_pos, out_bullet_vel, out_com, out_com_vel, out_scalars, out_positions,
+):
+    """Advance ``len(ephemeris_r) - 1`` output samples in place with ``method`` (``METHOD_*``).
+
+    ``pos``, ``vel``, ``acc`` (n, 3) and ``carry`` (``CARRY_*``) are the state; ``model`` the tuple
+    (mass, springs, rest, stiffness, damping, ballistic, reflective, env); ``ephemeris_r``, ``ephemeris_v``
+    (S+1, 3) the chaser's exact state at the chunk's sample times. Sample s (1-based within the chunk) is
+    written to row s-1 of the ``out_*`` arrays; scalar rows hold E_kin, E_el, dissipated, work, and the
+    largest tension and strain over the interval. Returns the number of samples completed: fewer than asked
+    only if the state stopped being finite.
+    """
+    n = pos.shape[0]
+    dt = sample_interval / steps_per_sample
+    dtau = 1.0 / steps_per_sample
+    work = (
+        np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)),
+        np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty(3), np.empty(3),
+    )
+    mass, springs, rest, stiffness = model[0], model[1], model[2], model[3]
+    samples = ephemeris_r.shape[0] - 1
+    for s in range(samples):
+        r0 = ephemeris_r[s]
+        v0 = ephemeris_v[s]
+        r1 = ephemeris_r[s + 1]
+        v1 = ephemeris_v[s + 1]
+        largest_tension = 0.0
+        largest_strain = 0.0
+        for step in range(steps_per_sample):
+            tau = step * dtau
+            if method == METHOD_RK4:
+                tension, strain = _rk4_step(pos, vel, carry, dt, r0, v0, r1, v1, sample_interval, tau, dtau, model, work)
+            else:
+                tension, strain = _verlet_step(
+                    pos, vel, acc, carry, dt, r0, v0, r1, v1, sample_interval, tau, dtau, model, work
+                )
+            largest_tension = max(largest_tension, tension)
+            largest_strain = max(largest_strain, strain)
+        kinetic, elastic = measure(
+            pos, vel, mass, springs, rest, stiffness, bullets, out_bullet_pos[s], out_bullet_vel[s], out_com[s],
+            out_com_vel[s],
+        )
+        out_scalars[s, SAMPLE_KINETIC] = kinetic
+        out_scalars[s, SAMPLE_ELASTIC] = elastic
+        out_scalars[s, SAMPLE_DISSIPATED] = carry[CARRY_DISSIPATED]
+        out_scalars[s, SAMPLE_WORK] = carry[CARRY_WORK]
+        out_scalars[s, SAMPLE_TENSION] = largest_tension
+        out_scalars[s, SAMPLE_STRAIN] = largest_strain
+        out_positions[s, :, :] = pos
+        if not np.isfinite(kinetic + elastic):
+            return s
+    return samples

@@ -1,0 +1,134 @@
+"""Arrays of the lumped-mass net: point masses, tension-only springs and their initial state."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from sim.net import bullet_velocities, folded_knot_positions, net_topology
+from sim.scenario import Scenario
+
+
+@dataclass(frozen=True)
+class MassSpringModel:
+    """The net as point masses joined by Kelvin-Voigt springs.
+
+    Nodes are the N*N knots first, then the interior points of each cable (``segments_per_cable - 1`` per
+    cable, cable by cable). Springs are the cable segments.
+
+    Attributes (SI units)
+    ---------------------
+    mass : (n,) node masses [kg]
+    springs : (s, 2) node indices of each spring
+    rest_length : (s,) unstretched length [m]
+    stiffness : (s,) axial stiffness E A / l [N/m]
+    damping : (s,) Kelvin-Voigt coefficient [N s/m]
+    ballistic : (n,) Cd A / m of each node [m^2/kg]
+    reflective : (n,) Cr A / m of each node [m^2/kg]
+    bullets : (4,) node indices of the corner bullets, cyclic order
+    polylines : (C, segments + 1) node indices along each cable, knot to knot
+    position, velocity : (n, 3) initial LVLH state [m], [m/s]
+    """
+
+    mass: np.ndarray
+    springs: np.ndarray
+    rest_length: np.ndarray
+    stiffness: np.ndarray
+    damping: np.ndarray
+    ballistic: np.ndarray
+    reflective: np.ndarray
+    bullets: np.ndarray
+    polylines: np.ndarray
+    position: np.ndarray
+    velocity: np.ndarray
+    axial_rigidity: float
+    """E A [N], to turn tensions into strains."""
+
+
+def build_mass_spring(scenario: Scenario) -> MassSpringModel:
+    """Lumped masses per SPEC section 4: corner = m_b, edge knot = 3/2 rho A l0, interior knot = 2 rho A l0.
+
+    With ``segments_per_cable = n > 1`` each cable is cut into n springs of length l0 / n, with n - 1
+    interior points of mass rho A l0 / n; each knot keeps half of each attached segment. The springs keep
+    the material's Kelvin-Voigt law: stiffness and damping both scale as 1 / length (``n k``, ``n c``), so the
+    cable as a whole has the same k and c as the unrefined one.
+    """
+    net = scenario.net
+    topology = net_topology(net.knots_per_side)
+    segments = net.segments_per_cable
+    knot_count = topology.knot_count
+    cable_count = topology.cables.shape[0]
+    interior_per_cable = segments - 1
+    node_count = knot_count + cable_count * interior_per_cable
+
+    segment_length = net.mesh_length / segments
+    segment_mass = net.cable_mass / segments
+
+    knot_positions = folded_knot_positions(scenario)
+    position = np.zeros((node_count, 3))
+    position[:knot_count] = knot_positions
+
+    polylines = np.empty((cable_count, segments + 1), dtype=np.int64)
+    polylines[:, 0] = topology.cables[:, 0]
+    polylines[:, -1] = topology.cables[:, 1]
+    if interior_per_cable:
+        interior = knot_count + np.arange(cable_count * interior_per_cable).reshape(cable_count, interior_per_cable)
+        polylines[:, 1:-1] = interior
+        fractions = np.arange(1, segments) / segments
+        start = knot_positions[topology.cables[:, 0]]
+        end = knot_positions[topology.cables[:, 1]]
+        position[interior] = start[:, None, :] + fractions[None, :, None] * (end - start)[:, None, :]
+
+    springs = np.stack([polylines[:, :-1].ravel(), polylines[:, 1:].ravel()], axis=1)
+    spring_count = springs.shape[0]
+
+    # Each node carries half of every segment attached to it; corners carry the bullet alone (SPEC 4).
+    mass = np.zeros(node_count)
+    np.add.at(mass, springs.ravel(), 0.5 * segment_mass)
+    mass[topology.corners] = scenario.bullets.mass
+
+    cable_length_share = np.zeros(node_count)
+    np.add.at(cable_length_share, springs.ravel(), 0.5 * segment_length)
+    area = net.cable_diameter * cable_length_share
+    drag_area = net.drag_coefficient * area
+    srp_area = net.reflectivity * area
+    drag_area[topology.corners] += scenario.bullets.drag_coefficient * scenario.bullets.drag_area
+    srp_area[topology.corners] += scenario.bullets.reflectivity * scenario.bullets.drag_area
+
+    velocity = np.zeros((node_count, 3))
+    velocity[topology.corners] = bullet_velocities(scenario, topology, knot_positions)
+
+    return MassSpringModel(
+        mass=mass,
+        springs=springs,
+        rest_length=np.full(spring_count, segment_length),
+        stiffness=np.full(spring_count, net.cable_stiffness * segments),
+        damping=np.full(spring_count, net.cable_damping * segments),
+        ballistic=drag_area / mass,
+        reflective=srp_area / mass,
+        bullets=topology.corners.copy(),
+        polylines=polylines,
+        position=position,
+        velocity=velocity,
+        axial_rigidity=net.material.youngs_modulus * net.cable_area,
+    )
+
+
+STABILITY_INTERVAL = {"rk4": 2.0 * np.sqrt(2.0), "verlet": 2.0}
+"""Largest |omega dt| on the imaginary axis for which each integrator is stable [-]."""
+
+
+def max_stable_step(model: MassSpringModel, integrator: str = "rk4") -> float:
+    """Largest step [s] that keeps the taut net stable with ``integrator``, from a Gershgorin bound.
+
+    omega_max^2 <= max_i sum_j k_ij (1/m_i + 1/m_j); the step must keep |omega_max dt| inside the
+    integrator's stability interval (damping shrinks it a little, hence the 0.9).
+    """
+    i, j = model.springs[:, 0], model.springs[:, 1]
+    coupling = model.stiffness * (1.0 / model.mass[i] + 1.0 / model.mass[j])
+    row = np.zeros(model.mass.size)
+    np.add.at(row, i, coupling)
+    np.add.at(row, j, coupling)
+    omega_max = np.sqrt(row.max())
+    return 0.9 * STABILITY_INTERVAL[integrator] / omega_max

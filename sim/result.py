@@ -1,0 +1,139 @@
+"""What a run returns: the metrics (a pydantic model, the public contract of every caller) and the time
+series and snapshots (numpy arrays, LVLH frame, SI units)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from pydantic import BaseModel, Field
+
+from sim.scenario import Scenario
+
+
+class Metrics(BaseModel):
+    """Scalar outputs of one deployment (SPEC section 7)."""
+
+    max_area: float = Field(..., description="Largest area spanned by the bullets in the first expansion [m^2]")
+    deployment_time: float = Field(..., description="Time from the shot to the area's peak [s]")
+    travelling_distance: float = Field(..., description="Distance moved by the centre of mass until the peak [m]")
+    effective_period: float = Field(
+        ..., description="Length of the first interval with the area above the effective threshold [s]"
+    )
+    effective_start: float | None = Field(None, description="Start of the effective period [s]")
+    effective_end: float | None = Field(None, description="End of the effective period [s]")
+    effective_threshold: float = Field(..., description="Effective area threshold [m^2]")
+    designed_area: float = Field(..., description="Area of the fully open net [m^2]")
+    peak_found: bool = Field(..., description="False if the run ended before the area peaked")
+    peak_tension: float = Field(..., description="Largest cable tension reached [N]")
+    peak_strain: float = Field(..., description="Largest cable strain reached [-]")
+    cable_broken: bool = Field(..., description="Whether a cable passed the material's elongation at break")
+    energy_balance_error: float = Field(
+        ..., description="Largest drift of E_kin + E_el + dissipated - external work, over the initial E_kin [-]"
+    )
+    com_velocity: tuple[float, float, float] = Field(
+        ..., description="Centre-of-mass velocity at the deployment time, LVLH [m/s]"
+    )
+    com_speed: float = Field(..., description="Magnitude of the centre-of-mass velocity at the deployment time [m/s]")
+    net_mass: float = Field(..., description="Mass of the cables (bullets excluded) [kg]")
+    total_mass: float = Field(..., description="Mass of net and bullets [kg]")
+    capture_time: float | None = Field(
+        None, description="When the centre of mass reaches the target distance (if one is given) [s]"
+    )
+    capture_in_window: bool | None = Field(
+        None, description="Whether the capture time falls inside the effective period (if a target is given)"
+    )
+    simulated_time: float = Field(..., description="Simulated time at which the run stopped [s]")
+
+
+@dataclass
+class RunStats:
+    engine: str
+    wall_time: float
+    """Wall-clock time of the integration [s]."""
+    steps: int
+    time_step: float
+    """Integration step actually used [s]."""
+
+
+@dataclass
+class SimulationResult:
+    """Result of :func:`sim.simulate`.
+
+    Time series are sampled every ``numerics.output_interval`` from the shot (t = 0). Positions are LVLH,
+    relative to the chaser's centre of mass.
+
+    Attributes
+    ----------
+    time : (T,) [s]
+    area, area_rate : (T,) [m^2], [m^2/s]
+    com, com_velocity : (T, 3) [m], [m/s]
+    bullets : (T, 4, 3) [m]
+    tension, strain : (T,) largest cable tension [N] and strain [-] over each output interval
+    energy : dict of (T,) arrays [J]: kinetic, elastic, dissipated, external_work
+    snapshot_time : (S,) [s]
+    snapshots : (S, P, 3) [m] points of the net (knots, and interior points of the cables)
+    polylines : (C, K) indices into the snapshot points, one polyline per cable, knot to knot
+    """
+
+    scenario: Scenario
+    metrics: Metrics
+    time: np.ndarray
+    area: np.ndarray
+    area_rate: np.ndarray
+    com: np.ndarray
+    com_velocity: np.ndarray
+    bullets: np.ndarray
+    tension: np.ndarray
+    strain: np.ndarray
+    energy: dict[str, np.ndarray]
+    snapshot_time: np.ndarray
+    snapshots: np.ndarray
+    polylines: np.ndarray
+    stats: RunStats
+    extras: dict[str, Any] = field(default_factory=dict)
+
+    def timeseries(self) -> dict[str, np.ndarray]:
+        """Flat columns, one array per name, for tables and CSV."""
+        columns = {
+            "time": self.time,
+            "area": self.area,
+            "area_rate": self.area_rate,
+            "com_x": self.com[:, 0],
+            "com_y": self.com[:, 1],
+            "com_z": self.com[:, 2],
+            "com_vx": self.com_velocity[:, 0],
+            "com_vy": self.com_velocity[:, 1],
+            "com_vz": self.com_velocity[:, 2],
+        }
+        for b in range(self.bullets.shape[1]):
+            for k, axis in enumerate("xyz"):
+                columns[f"bullet{b}_{axis}"] = self.bullets[:, b, k]
+        columns["tension"] = self.tension
+        columns["strain"] = self.strain
+        for name, values in self.energy.items():
+            columns[f"energy_{name}"] = values
+        return columns
+
+    def to_dict(self, include_series: bool = True, include_snapshots: bool = True) -> dict[str, Any]:
+        """JSON-ready dictionary (lists of floats); the shape of ``tethernet run --json``."""
+        out: dict[str, Any] = {
+            "engine": self.stats.engine,
+            "metrics": self.metrics.model_dump(mode="json"),
+            "stats": {
+                "wall_time": self.stats.wall_time,
+                "steps": self.stats.steps,
+                "time_step": self.stats.time_step,
+            },
+            "scenario": self.scenario.model_dump(mode="json"),
+        }
+        if include_series:
+            out["timeseries"] = {name: values.tolist() for name, values in self.timeseries().items()}
+        if include_snapshots:
+            out["snapshots"] = {
+                "time": self.snapshot_time.tolist(),
+                "points": np.round(self.snapshots, 6).tolist(),
+                "polylines": self.polylines.tolist(),
+            }
+        return out

@@ -1,0 +1,374 @@
+"""The scenario: every input of a net-deployment run, with units, defaults and bounds.
+
+Defaults reproduce the paper's baseline (Shan, Guo & Gill 2017, Table 2): a Kevlar net of 11 x 11 knots,
+1 m meshes, 1 mm cables, four 1 kg bullets shot at 10 m/s and 55 deg, and the orbit of ``SPEC.md``
+section 2 (circular, 770 km, 98.4 deg). The dotted paths of the fields (``net.material``,
+``bullets.speed``, ...) are the public contract shared by the CLI, the HTTP API and campaigns.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from datetime import UTC, datetime
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+
+from sim import limits
+from sim.materials import Material, lookup_material
+
+Vector3 = tuple[float, float, float]
+
+
+class _Section(BaseModel):
+    model_config = ConfigDict(extra="forbid", validate_assignment=True)
+
+
+class NetConfig(_Section):
+    """The square net of ``knots_per_side x knots_per_side`` knots joined by cables (SPEC section 3)."""
+
+    knots_per_side: int = Field(
+        11, ge=2, le=limits.MAX_KNOTS_PER_SIDE, description="Knots along each side N [-]; N x N knots"
+    )
+    mesh_length: float = Field(1.0, gt=0.0, le=10.0, description="Unstretched cable length l0 between knots [m]")
+    cable_diameter: float = Field(1e-3, gt=0.0, le=0.05, description="Cable diameter d [m]")
+    material: Material = Field(
+        default_factory=lambda: lookup_material("kevlar"),
+        description="A material name of SPEC Table 1 (spectra, kevlar, zylon, carbon_fibre) or a custom "
+        "material object {name, youngs_modulus [Pa], density [kg/m^3], tensile_strength [Pa], "
+        "elongation_at_break [-]}",
+    )
+    damping_ratio: float = Field(
+        0.1, ge=0.0, le=2.0, description="Damping ratio zeta [-]; c = 2 zeta sqrt(k m_c) per cable"
+    )
+    damping_coefficient: float | None = Field(
+        None, ge=0.0, le=1e4, description="Kelvin-Voigt coefficient c of one cable [N s/m]; overrides damping_ratio"
+    )
+    initial_compression: float = Field(
+        0.1, gt=0.0, le=1.0, description="Folded knot spacing as a fraction s of the mesh length [-]"
+    )
+    segments_per_cable: int = Field(
+        1, ge=1, le=limits.MAX_SEGMENTS_PER_CABLE,
+        description="Mass-spring engine: point-mass segments per cable (1 = the paper's lumped-mass model) [-]",
+    )
+    drag_coefficient: float = Field(2.2, ge=0.0, le=5.0, description="Cable drag coefficient Cd [-]")
+    reflectivity: float = Field(1.3, ge=0.0, le=2.0, description="Cable radiation-pressure coefficient Cr [-]")
+
+    @field_validator("material", mode="before")
+    @classmethod
+    def _material_by_name(cls, value: Any) -> Any:
+        if isinstance(value, str):
+            return lookup_material(value)
+        return value
+
+    @model_validator(mode="after")
+    def _net_fits_limits(self) -> NetConfig:
+        side = (self.knots_per_side - 1) * self.mesh_length
+        if side > limits.MAX_NET_SIDE:
+            raise ValueError(
+                f"the net's side (knots_per_side - 1) * mesh_length = {side:g} m is above the limit of "
+                f"{limits.MAX_NET_SIDE:g} m"
+            )
+        return self
+
+    @property
+    def cable_area(self) -> float:
+        """Cable cross-section A = pi d^2 / 4 [m^2]."""
+        return math.pi * self.cable_diameter**2 / 4.0
+
+    @property
+    def cable_count(self) -> int:
+        """Number of cables 2 N (N - 1) [-]."""
+        return 2 * self.knots_per_side * (self.knots_per_side - 1)
+
+    @property
+    def cable_stiffness(self) -> float:
+        """Axial stiffness of one cable k = E A / l0 [N/m]."""
+        return self.material.youngs_modulus * self.cable_area / self.mesh_length
+
+    @property
+    def cable_mass(self) -> float:
+        """Mass of one cable m_c = rho A l0 [kg]."""
+        return self.material.density * self.cable_area * self.mesh_length
+
+    @property
+    def cable_damping(self) -> float:
+        """Kelvin-Voigt coefficient of one whole cable c [N s/m]."""
+        if self.damping_coefficient is not None:
+            return self.damping_coefficient
+        return 2.0 * self.damping_ratio * math.sqrt(self.cable_stiffness * self.cable_mass)
+
+    @property
+    def designed_area(self) -> float:
+        """Area of the fully opened net ((N - 1) l0)^2 [m^2]."""
+        return ((self.knots_per_side - 1) * self.mesh_length) ** 2
+
+    @property
+    def net_mass(self) -> float:
+        """Mass of all cables, bullets excluded [kg]."""
+        return self.cable_count * self.cable_mass
+
+
+class BulletConfig(_Section):
+    """The four corner bullets (flying weights)."""
+
+    mass: float = Field(1.0, gt=0.0, le=100.0, description="Mass of each bullet m_b [kg]")
+    speed: float = Field(10.0, gt=0.0, le=200.0, description="Shooting speed v relative to the chaser [m/s]")
+    shooting_angle: float = Field(
+        55.0, gt=0.0, lt=90.0, description="Angle theta between a bullet's velocity and the travelling direction [deg]"
+    )
+    drag_area: float = Field(1.0e-3, ge=0.0, le=1.0, description="Bullet cross-section for drag and SRP [m^2]")
+    drag_coefficient: float = Field(2.2, ge=0.0, le=5.0, description="Bullet drag coefficient Cd [-]")
+    reflectivity: float = Field(1.3, ge=0.0, le=2.0, description="Bullet radiation-pressure coefficient Cr [-]")
+
+
+class StateVector(_Section):
+    position: Vector3 = Field(..., description="ECI position of the chaser [m]")
+    velocity: Vector3 = Field(..., description="ECI velocity of the chaser [m/s]")
+
+    @model_validator(mode="after")
+    def _above_ground(self) -> StateVector:
+        from sim.constants import R_EARTH
+
+        if math.dist(self.position, (0.0, 0.0, 0.0)) < R_EARTH:
+            raise ValueError("position is inside the Earth (|r| < 6378137 m)")
+        return self
+
+
+class OrbitConfig(_Section):
+    """The chaser's orbit: classical elements (``altitude`` or ``semi_major_axis``) or a state vector.
+
+    The default (SPEC section 2) is circular, 770 km altitude, 98.4 deg inclination, RAAN and argument of
+    latitude 0, epoch 2026-01-01T00:00:00Z.
+    """
+
+    altitude: float | None = Field(
+        770e3, ge=100e3, le=50000e3, description="Altitude of a circular orbit above R_E (sets a = R_E + h) [m]"
+    )
+    semi_major_axis: float | None = Field(
+        None, ge=6478e3, le=1e8, description="Semi-major axis a [m]; overrides altitude"
+    )
+    eccentricity: float = Field(0.0, ge=0.0, lt=0.9, description="Eccentricity e [-]")
+    inclination: float = Field(98.4, ge=0.0, le=180.0, description="Inclination i [deg]")
+    raan: float = Field(0.0, ge=0.0, lt=360.0, description="Right ascension of the ascending node [deg]")
+    argument_of_perigee: float = Field(0.0, ge=0.0, lt=360.0, description="Argument of perigee [deg]")
+    true_anomaly: float = Field(0.0, ge=0.0, lt=360.0, description="True anomaly at the epoch [deg]")
+    state_vector: StateVector | None = Field(None, description="ECI state of the chaser; overrides the elements")
+    epoch: datetime = Field(
+        datetime(2026, 1, 1, tzinfo=UTC), description="UTC epoch of the shot (ISO 8601), for the Sun direction"
+    )
+
+    @model_validator(mode="after")
+    def _perigee_above_ground(self) -> OrbitConfig:
+        if self.state_vector is None:
+            from sim.constants import R_EARTH
+
+            perigee_radius = self.semi_major() * (1.0 - self.eccentricity)
+            if perigee_radius < R_EARTH + 100e3:
+                raise ValueError(
+                    f"perigee altitude {(perigee_radius - R_EARTH) / 1e3:.1f} km is below the limit of 100 km"
+                )
+        return self
+
+    def semi_major(self) -> float:
+        """Semi-major axis [m] from ``semi_major_axis`` or ``altitude``."""
+        from sim.constants import R_EARTH
+
+        if self.semi_major_axis is not None:
+            return self.semi_major_axis
+        return R_EARTH + (self.altitude if self.altitude is not None else 770e3)
+
+
+class ApproachConfig(_Section):
+    """Where the net is shot from and where the target is, along the V-bar."""
+
+    target_distance: float | None = Field(
+        None, gt=0.0, le=1000.0, description="Distance D from the net gun to the target along the V-bar [m]"
+    )
+    direction: Literal["+v_bar", "-v_bar"] = Field(
+        "+v_bar", description="Side of the chaser where the target sits: ahead (+v_bar) or behind (-v_bar)"
+    )
+    net_gun_offset: Vector3 = Field(
+        (0.0, 0.0, 0.0), description="LVLH position of the net-gun exit relative to the chaser's centre of mass [m]"
+    )
+
+    @field_validator("net_gun_offset")
+    @classmethod
+    def _offset_small(cls, value: Vector3) -> Vector3:
+        if max(abs(c) for c in value) > 100.0:
+            raise ValueError("each component must lie within [-100, 100] m")
+        return value
+
+
+class PerturbationConfig(_Section):
+    """Forces beyond the cables; each can be switched off."""
+
+    gravity: bool = Field(True, description="Central gravity; false puts the net in free space (no orbit)")
+    j2: bool = Field(True, description="Earth-oblateness term J2 on chaser and net")
+    drag: bool = Field(True, description="Aerodynamic drag in an atmosphere co-rotating with the Earth")
+    srp: bool = Field(True, description="Solar radiation pressure (cannonball model)")
+    eclipse: bool = Field(True, description="Switch SRP off inside the Earth's cylindrical shadow")
+    constant_acceleration: Vector3 = Field(
+        (0.0, 0.0, 0.0), description="Extra acceleration on every node, ECI axes [m/s^2] (for tests)"
+    )
+
+    @field_validator("constant_acceleration")
+    @classmethod
+    def _acceleration_bounded(cls, value: Vector3) -> Vector3:
+        if max(abs(c) for c in value) > 1e3:
+            raise ValueError("each component must lie within [-1000, 1000] m/s^2")
+        return value
+
+
+class NumericsConfig(_Section):
+    """Time integration and output sampling."""
+
+    integrator: Literal["rk4", "verlet"] = Field(
+        "rk4",
+        description="rk4: classical Runge-Kutta of order 4, four force evaluations per step; verlet: velocity "
+        "Verlet, one evaluation per step, symplectic without damping, needs about 8x smaller steps for the "
+        "same accuracy of the metrics",
+    )
+    time_step: float = Field(
+        1e-4, gt=0.0, le=1e-2, description="Integration step dt [s]; shortened if needed to divide output_interval"
+    )
+    t_end: float = Field(
+        3.0, gt=0.0, le=limits.MAX_T_END, description="Upper bound of simulated time after the shot [s]"
+    )
+    output_interval: float = Field(1e-3, gt=0.0, le=0.1, description="Spacing of the stored time series [s]")
+    snapshot_count: int = Field(
+        40, ge=0, le=limits.MAX_SNAPSHOTS, description="Instants at which all node positions are stored [-]"
+    )
+    stop_after_first_expansion: bool = Field(
+        True,
+        description="Stop before t_end once the first expansion is over (the area has peaked and fallen back "
+        "below the effective threshold, or below stop_fraction of its peak)",
+    )
+    stop_fraction: float = Field(
+        0.5, gt=0.0, lt=1.0, description="Area, as a fraction of its peak, below which the expansion is over [-]"
+    )
+
+    @model_validator(mode="after")
+    def _sampling_consistent(self) -> NumericsConfig:
+        if self.output_interval < self.time_step:
+            raise ValueError("output_interval must be at least time_step")
+        steps = self.t_end / self.time_step
+        if steps > limits.MAX_STEPS:
+            raise ValueError(
+                f"t_end / time_step = {steps:.3g} steps is above the limit of {limits.MAX_STEPS:.3g}"
+            )
+        return self
+
+
+class MetricsConfig(_Section):
+    """How the four deployment metrics are extracted (SPEC section 7)."""
+
+    effective_area_fraction: float = Field(
+        0.8, gt=0.0, lt=1.0, description="Fraction of the designed area that counts as 'effective' [-]"
+    )
+    peak_window: float = Field(
+        2e-3,
+        gt=0.0,
+        le=0.05,
+        description="Area band below the peak, as a fraction of the peak, fitted to locate the deployment "
+        "time; wiggles smaller than this do not move it [-]",
+    )
+
+
+class AncfConfig(_Section):
+    """Options of the ANCF cable engine (SPEC section 5)."""
+
+    elements_per_cable: int = Field(2, ge=1, le=8, description="ANCF cable elements per cable [-]")
+    bending: bool = Field(False, description="Include bending energy with E I, I = pi d^4 / 64")
+    tension_only: bool = Field(True, description="No compressive axial stress")
+
+
+class Scenario(_Section):
+    """One net deployment. Every number carries its unit in its description."""
+
+    engine: Literal["mass_spring", "ancf"] = Field("mass_spring", description="Simulation engine")
+    net: NetConfig = Field(default_factory=NetConfig)
+    bullets: BulletConfig = Field(default_factory=BulletConfig)
+    orbit: OrbitConfig = Field(default_factory=OrbitConfig)
+    approach: ApproachConfig = Field(default_factory=ApproachConfig)
+    perturbations: PerturbationConfig = Field(default_factory=PerturbationConfig)
+    numerics: NumericsConfig = Field(default_factory=NumericsConfig)
+    metrics: MetricsConfig = Field(default_factory=MetricsConfig)
+    ancf: AncfConfig = Field(default_factory=AncfConfig)
+
+    @model_validator(mode="after")
+    def _work_within_limits(self) -> Scenario:
+        work = self.node_steps()
+        if work > limits.MAX_NODE_STEPS:
+            raise ValueError(
+                f"the run needs {work:.3g} node-steps (nodes x t_end / time_step), above the limit of "
+                f"{limits.MAX_NODE_STEPS:.3g}: reduce net.knots_per_side, net.segments_per_cable or numerics.t_end"
+            )
+        return self
+
+    def node_count(self) -> int:
+        """Number of point masses (mass-spring) or ANCF nodes the engine integrates [-]."""
+        n = self.net.knots_per_side
+        if self.engine == "ancf":
+            return n * n + self.net.cable_count * (self.ancf.elements_per_cable - 1)
+        return n * n + self.net.cable_count * (self.net.segments_per_cable - 1)
+
+    def node_steps(self) -> float:
+        """Work estimate: nodes x integration steps up to ``t_end`` [-]."""
+        return self.node_count() * self.numerics.t_end / self.numerics.time_step
+
+    def with_overrides(self, overrides: dict[str, Any]) -> Scenario:
+        """A copy with values set by dotted path, e.g. ``{"bullets.speed": 12, "net.material": "zylon"}``.
+
+        The result is validated again; an unknown path raises ``ValueError`` naming it.
+        """
+        data = self.model_dump(mode="json")
+        for path, value in overrides.items():
+            set_path(data, path, value)
+        return Scenario.model_validate(data)
+
+    @classmethod
+    def from_file(cls, path: str) -> Scenario:
+        with open(path, encoding="utf-8") as handle:
+            return cls.model_validate(json.load(handle))
+
+
+def set_path(data: dict[str, Any], path: str, value: Any) -> None:
+    """Set ``data[a][b][c] = value`` for ``path = "a.b.c"``, checking each part exists in the scenario."""
+    parts = path.split(".")
+    node: Any = data
+    model: type[BaseModel] = Scenario
+    for depth, part in enumerate(parts):
+        fields = model.model_fields
+        if part not in fields:
+            where = ".".join(parts[:depth]) or "the scenario"
+            raise ValueError(f"unknown parameter {path!r}: {where} has no field {part!r}")
+        if depth == len(parts) - 1:
+            node[part] = value
+            return
+        annotation = fields[part].annotation
+        sub_model = _model_of(annotation)
+        if sub_model is None:
+            raise ValueError(f"unknown parameter {path!r}: {'.'.join(parts[: depth + 1])} is not a section")
+        if not isinstance(node.get(part), dict):
+            node[part] = {}
+        node = node[part]
+        model = sub_model
+
+
+def get_path(data: dict[str, Any], path: str) -> Any:
+    """``data[a][b][c]`` for ``path = "a.b.c"``; ``KeyError`` if absent."""
+    node: Any = data
+    for part in path.split("."):
+        node = node[part]
+    return node
+
+
+def _model_of(annotation: Any) -> type[BaseModel] | None:
+    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+        return annotation
+    for arg in getattr(annotation, "__args__", ()):
+        if isinstance(arg, type) and issubclass(arg, BaseModel):
+            return arg
+    return None
