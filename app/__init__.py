@@ -1,0 +1,1 @@
+"""tethernet's service: FastAPI application, database layer, dashboard."""

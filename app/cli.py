@@ -1,0 +1,29 @@
+"""The ``tethernet`` command. Each subcommand lives beside the code it drives and registers itself here.
+
+``run`` is pure simulation (``sim.cli``); the service commands import the service lazily so that
+``tethernet run`` starts fast.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from sim import cli as sim_cli
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="tethernet", description="Tethered-net deployment simulation")
+    subparsers = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    sim_cli.register(subparsers)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    return int(args.handler(args) or 0)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

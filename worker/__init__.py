@@ -1,0 +1,1 @@
+"""Celery workers that run ``sim`` and store results in SQL."""
