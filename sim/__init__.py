@@ -11,7 +11,7 @@ from sim.errors import ScenarioError, SimulationError
 from sim.materials import MATERIALS, Material
 from sim.result import Metrics, SimulationResult
 from sim.scenario import Scenario
-from sim.simulate import simulate
+from sim.simulate import preflight, simulate
 
 __all__ = [
     "MATERIALS",
@@ -21,5 +21,6 @@ __all__ = [
     "ScenarioError",
     "SimulationError",
     "SimulationResult",
+    "preflight",
     "simulate",
 ]

@@ -7,16 +7,33 @@ from sim.result import SimulationResult
 from sim.scenario import Scenario
 
 
-def _stepper_factory(engine: str) -> StepperFactory:
+def _engine_module(engine: str):
     if engine == "mass_spring":
-        from sim.massspring.engine import MassSpringStepper
+        from sim.massspring import engine as module
+    elif engine == "ancf":
+        from sim.ancf import engine as module
+    else:
+        raise ValueError(f"unknown engine {engine!r}")
+    return module
 
-        return MassSpringStepper
-    if engine == "ancf":
-        from sim.ancf.engine import AncfStepper
 
-        return AncfStepper
-    raise ValueError(f"unknown engine {engine!r}")
+def _stepper_factory(engine: str) -> StepperFactory:
+    module = _engine_module(engine)
+    return module.MassSpringStepper if engine == "mass_spring" else module.AncfStepper
+
+
+def preflight(scenario: Scenario | dict) -> Scenario:
+    """Validate a scenario and run the engine's cheap start-up checks (stability of the step) without
+    integrating; returns the validated scenario.
+
+    Raises ``pydantic.ValidationError`` or :class:`sim.ScenarioError`, each naming the field.
+    """
+    if not isinstance(scenario, Scenario):
+        scenario = Scenario.model_validate(scenario)
+    check = getattr(_engine_module(scenario.engine), "preflight", None)
+    if check is not None:
+        check(scenario)
+    return scenario
 
 
 def simulate(scenario: Scenario | dict, progress: ProgressCallback | None = None) -> SimulationResult:

@@ -10,7 +10,7 @@ from sim.driver import Samples
 from sim.environment import RunEnvironment
 from sim.errors import ScenarioError
 from sim.massspring import kernel
-from sim.massspring.model import build_mass_spring, max_stable_step
+from sim.massspring.model import MassSpringModel, build_mass_spring, max_stable_step
 from sim.scenario import Scenario
 
 
@@ -20,20 +20,31 @@ def steps_per_sample(scenario: Scenario) -> int:
     return max(1, math.ceil(numerics.output_interval / numerics.time_step - 1e-9))
 
 
+def check_step(scenario: Scenario, model: MassSpringModel) -> float:
+    """The step [s] the run will use; ``ScenarioError`` naming ``numerics.time_step`` if it is unstable."""
+    time_step = scenario.numerics.output_interval / steps_per_sample(scenario)
+    limit = max_stable_step(model, scenario.numerics.integrator)
+    if time_step > limit:
+        raise ScenarioError(
+            "numerics.time_step",
+            f"{scenario.numerics.time_step:g} s is above the {scenario.numerics.integrator} stability limit of "
+            f"this net (stiff cables, light knots); allowed: (0, {limit:.3g}] s",
+        )
+    return time_step
+
+
+def preflight(scenario: Scenario) -> None:
+    """Cheap checks that a run would start (no integration)."""
+    check_step(scenario, build_mass_spring(scenario))
+
+
 class MassSpringStepper:
     engine = "mass_spring"
 
     def __init__(self, scenario: Scenario, environment: RunEnvironment):
         model = build_mass_spring(scenario)
         self.steps_per_sample = steps_per_sample(scenario)
-        self.time_step = scenario.numerics.output_interval / self.steps_per_sample
-        limit = max_stable_step(model, scenario.numerics.integrator)
-        if self.time_step > limit:
-            raise ScenarioError(
-                "numerics.time_step",
-                f"{scenario.numerics.time_step:g} s is above the {scenario.numerics.integrator} stability limit of this net (stiff cables, "
-                f"light knots); allowed: (0, {limit:.3g}] s",
-            )
+        self.time_step = check_step(scenario, model)
         self.model = model
         self.env = environment.env
         self.polylines = model.polylines
