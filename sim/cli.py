@@ -1,1 +1,175 @@
-"""``tethernet run``: simulate one scenario from the command line."""
+"""``tethernet run``: simulate one scenario from the command line.
+
+    tethernet run examples/paper-baseline.json --set net.material=zylon --set bullets.speed=12
+    tethernet run examples/paper-baseline.json --json > result.json
+    tethernet run examples/paper-baseline.json --plot area.png
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from typing import Any
+
+from pydantic import ValidationError
+
+from sim.errors import ScenarioError, SimulationError
+from sim.result import SimulationResult
+from sim.scenario import Scenario
+
+PROGRESS_DELAY = 1.0
+"""Wall time [s] after which a progress bar appears."""
+
+EXIT_BAD_INPUT = 2
+EXIT_FAILED_RUN = 3
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    parser = subparsers.add_parser(
+        "run",
+        help="simulate one net deployment",
+        description="Simulate one net deployment and print its four metrics.",
+    )
+    parser.add_argument("scenario", nargs="?", help="scenario JSON file (default: the paper's baseline)")
+    parser.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="PATH=VALUE",
+        help="override an input by dotted path, e.g. --set bullets.speed=12 (VALUE is JSON, or a plain string)",
+    )
+    parser.add_argument("--json", action="store_true", help="print the whole result as JSON on stdout")
+    parser.add_argument("--plot", metavar="PNG", help="write a plot of area against time with the metrics marked")
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    parser.set_defaults(handler=run_command)
+
+
+def parse_overrides(items: list[str]) -> dict[str, Any]:
+    """``["a.b=1", "c=zylon"]`` -> ``{"a.b": 1, "c": "zylon"}``; values are JSON when they parse as JSON."""
+    overrides: dict[str, Any] = {}
+    for item in items:
+        path, sep, raw = item.partition("=")
+        if not sep or not path:
+            raise ValueError(f"--set {item!r}: expected PATH=VALUE, e.g. bullets.speed=12")
+        try:
+            value = json.loads(raw)
+        except json.JSONDecodeError:
+            value = raw
+        overrides[path.strip()] = value
+    return overrides
+
+
+def format_validation_error(error: ValidationError) -> str:
+    lines = []
+    for item in error.errors():
+        field = ".".join(str(part) for part in item["loc"]) or "scenario"
+        lines.append(f"{field}: {item['msg']}")
+    return "\n".join(lines)
+
+
+def load_scenario(path: str | None, override_items: list[str]) -> Scenario:
+    data: dict[str, Any] = {}
+    if path:
+        with open(path, encoding="utf-8") as handle:
+            data = json.load(handle)
+    scenario = Scenario.model_validate(data)
+    overrides = parse_overrides(override_items)
+    return scenario.with_overrides(overrides) if overrides else scenario
+
+
+class _DelayedProgress:
+    """A progress bar on stderr that shows itself only once a run has taken longer than PROGRESS_DELAY."""
+
+    def __init__(self, enabled: bool):
+        self.enabled = enabled and sys.stderr.isatty()
+        self.started = time.perf_counter()
+        self.bar = None
+        self.task = None
+
+    def __call__(self, fraction: float) -> None:
+        if not self.enabled:
+            return
+        if self.bar is None:
+            if time.perf_counter() - self.started < PROGRESS_DELAY:
+                return
+            from rich.progress import BarColumn, Progress, TimeElapsedColumn
+
+            self.bar = Progress(
+                "simulating", BarColumn(), "{task.percentage:>3.0f}% of t_end", TimeElapsedColumn(),
+                transient=True,
+            )
+            self.bar.start()
+            self.task = self.bar.add_task("run", total=1.0)
+        self.bar.update(self.task, completed=fraction)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.stop()
+
+
+def metrics_table(result: SimulationResult) -> str:
+    m = result.metrics
+    rows = [
+        ("maximum area", f"{m.max_area:.3f}", "m^2"),
+        ("deployment time", f"{m.deployment_time:.4f}", "s"),
+        ("travelling distance", f"{m.travelling_distance:.3f}", "m"),
+        ("effective period", f"{m.effective_period:.4f}", "s"),
+        ("peak tension", f"{m.peak_tension:.1f}", "N"),
+        ("peak strain", f"{m.peak_strain * 100:.3f}", "%"),
+        ("cable broken", "yes" if m.cable_broken else "no", ""),
+        ("energy balance error", f"{m.energy_balance_error:.2e}", "-"),
+    ]
+    if m.capture_time is not None or result.scenario.approach.target_distance is not None:
+        window = "inside" if m.capture_in_window else "outside"
+        when = "not reached" if m.capture_time is None else f"{m.capture_time:.4f} s ({window} the effective period)"
+        rows.append(("reaches the target", when, ""))
+    if not m.peak_found:
+        rows.append(("warning", "the run ended before the area peaked: raise numerics.t_end", ""))
+    width = max(len(r[0]) for r in rows)
+    lines = [f"{label:<{width}}  {value:>12} {unit}".rstrip() for label, value, unit in rows]
+    lines.append(
+        f"({result.stats.engine}, {result.stats.steps} steps of {result.stats.time_step:g} s, "
+        f"{result.stats.wall_time:.2f} s wall)"
+    )
+    return "\n".join(lines)
+
+
+def run_command(args: argparse.Namespace) -> int:
+    from sim.simulate import simulate
+
+    try:
+        scenario = load_scenario(args.scenario, args.overrides)
+    except ValidationError as error:
+        print(f"error: invalid scenario\n{format_validation_error(error)}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except (ValueError, OSError) as error:
+        print(f"error: {error}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+
+    progress = _DelayedProgress(enabled=not args.quiet)
+    try:
+        result = simulate(scenario, progress=progress)
+    except ScenarioError as error:
+        print(f"error: {error}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except SimulationError as error:
+        print(f"error: the run failed: {error}", file=sys.stderr)
+        return EXIT_FAILED_RUN
+    finally:
+        progress.close()
+
+    if args.plot:
+        from sim.plot import plot_area
+
+        plot_area(result, args.plot)
+    if args.json:
+        json.dump(result.to_dict(), sys.stdout)
+        sys.stdout.write("\n")
+    else:
+        print(metrics_table(result))
+        if args.plot:
+            print(f"plot written to {args.plot}")
+    return 0
