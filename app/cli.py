@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from app.db import cli as db_cli
 from sim import cli as sim_cli
 
 
@@ -16,6 +17,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="tethernet", description="Tethered-net deployment simulation")
     subparsers = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     sim_cli.register(subparsers)
+    db_cli.register(subparsers)
     return parser
 
 

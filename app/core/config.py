@@ -1,0 +1,115 @@
+"""Service settings, read from environment variables prefixed ``TETHERNET_`` (pydantic-settings).
+
+Embedded mode (the default) needs none of them: the database is a SQLite file and the Celery broker is
+kombu's SQLAlchemy transport on a second SQLite file, both in ``TETHERNET_DATA_DIR``. Distributed mode sets
+``TETHERNET_DATABASE_URL=postgresql+psycopg://...`` and ``TETHERNET_BROKER_URL=redis://...``; nothing
+else changes.
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+from pathlib import Path
+
+from pydantic import Field, model_validator
+from pydantic_settings import BaseSettings, SettingsConfigDict
+
+from sim import limits as sim_limits
+
+
+class Settings(BaseSettings):
+    """Every knob of the service. Field names are the environment variables without the prefix."""
+
+    model_config = SettingsConfigDict(env_prefix="TETHERNET_", extra="ignore")
+
+    data_dir: Path = Field(Path("data"), description="Directory of the embedded SQLite files")
+    database_url: str | None = Field(
+        None,
+        description="SQLAlchemy URL of the results database; default sqlite:///DATA_DIR/tethernet.sqlite",
+    )
+    broker_url: str | None = Field(
+        None, description="Celery broker URL; default sqla+sqlite:///DATA_DIR/broker.sqlite"
+    )
+    queue: str = Field(
+        "tethernet", min_length=1, max_length=200, description="Celery queue of simulation jobs"
+    )
+    worker_concurrency: int = Field(1, ge=1, le=64, description="Worker processes per `tethernet worker`")
+
+    # Jobs: time limits, leases, retries.
+    task_soft_time_limit: float = Field(
+        600.0, gt=0, description="Wall time after which a run is stopped and marked failed [s]"
+    )
+    task_time_limit: float = Field(
+        660.0, gt=0, description="Wall time after which the worker process running a job is killed [s]"
+    )
+    lease_seconds: float = Field(
+        30.0, gt=0, description="A running job whose heartbeat is older than this is taken as lost [s]"
+    )
+    sweep_interval: float = Field(
+        10.0, gt=0, description="How often each worker looks for lost running jobs to run again [s]"
+    )
+    max_attempts: int = Field(3, ge=1, le=100, description="Runs of one job before it is marked failed [-]")
+    broker_polling_interval: float = Field(
+        1.0, gt=0, le=60, description="Polling interval of the SQLAlchemy broker transport [s]"
+    )
+    broker_visibility_timeout: float = Field(
+        3600.0, gt=0, description="Redis: an unacknowledged job is redelivered after this [s]"
+    )
+
+    # Work limits per request (tighter than the library's own, sim/limits.py).
+    max_knots_per_side: int = Field(
+        31, ge=2, le=sim_limits.MAX_KNOTS_PER_SIDE, description="Largest net N (N x N knots) [-]"
+    )
+    max_segments_per_cable: int = Field(
+        4, ge=1, le=sim_limits.MAX_SEGMENTS_PER_CABLE, description="Finest mass-spring refinement [-]"
+    )
+    max_t_end: float = Field(30.0, gt=0, le=sim_limits.MAX_T_END, description="Longest simulated time [s]")
+    max_node_steps: float = Field(
+        5.0e8,
+        gt=0,
+        le=sim_limits.MAX_NODE_STEPS,
+        description="Most node-steps (nodes x t_end / time_step) [-]",
+    )
+    max_snapshots: int = Field(
+        200, ge=0, le=sim_limits.MAX_SNAPSHOTS, description="Most stored snapshots [-]"
+    )
+    max_request_bytes: int = Field(1_000_000, ge=1024, description="Largest request body [bytes]")
+    max_page_size: int = Field(500, ge=1, le=10_000, description="Largest `limit` of a list request [-]")
+
+    @model_validator(mode="after")
+    def _hard_limit_after_soft(self) -> Settings:
+        if self.task_time_limit <= self.task_soft_time_limit:
+            raise ValueError("task_time_limit must be larger than task_soft_time_limit")
+        return self
+
+    @property
+    def resolved_database_url(self) -> str:
+        if self.database_url:
+            return self.database_url
+        return f"sqlite:///{(self.data_dir / 'tethernet.sqlite').resolve()}"
+
+    @property
+    def resolved_broker_url(self) -> str:
+        if self.broker_url:
+            return self.broker_url
+        return f"sqla+sqlite:///{(self.data_dir / 'broker.sqlite').resolve()}"
+
+    @property
+    def embedded(self) -> bool:
+        """True when the database is a SQLite file (the default)."""
+        return self.resolved_database_url.startswith("sqlite")
+
+    def ensure_data_dir(self) -> None:
+        """Create the data directory when an embedded file lives there."""
+        if self.resolved_database_url.startswith("sqlite") or self.resolved_broker_url.startswith(
+            "sqla+sqlite"
+        ):
+            self.data_dir.mkdir(parents=True, exist_ok=True)
+
+
+@lru_cache
+def get_settings() -> Settings:
+    """The process's settings, read once from the environment."""
+    settings = Settings()
+    settings.ensure_data_dir()
+    return settings

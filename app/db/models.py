@@ -1,0 +1,157 @@
+"""The schema, a supported interface: dashboards may read these tables directly.
+
+``simulations``: one row per submitted scenario. The scenario is stored whole (``scenario``, JSON) and the
+inputs people filter on are copied to indexed columns; once the run succeeds, the metrics are stored whole
+(``metrics``, JSON, the names of ``tethernet run --json``) and as indexed scalar columns. Units are SI.
+
+``simulation_outputs``: one row per succeeded simulation with its time series and snapshots, each a
+compressed numpy archive (see :mod:`app.db.arrays`), served by the API as JSON or CSV.
+"""
+
+from __future__ import annotations
+
+import enum
+import uuid
+from datetime import UTC, datetime
+from typing import Any
+
+from sqlalchemy import (
+    JSON,
+    Boolean,
+    DateTime,
+    Float,
+    ForeignKey,
+    Integer,
+    LargeBinary,
+    String,
+    Text,
+    TypeDecorator,
+)
+from sqlalchemy.orm import Mapped, mapped_column, relationship
+
+from app.db.base import Base
+
+
+class Status(enum.StrEnum):
+    queued = "queued"
+    running = "running"
+    succeeded = "succeeded"
+    failed = "failed"
+    cancelled = "cancelled"
+
+
+FINISHED = (Status.succeeded, Status.failed, Status.cancelled)
+
+
+def utcnow() -> datetime:
+    return datetime.now(UTC)
+
+
+def new_id() -> str:
+    return str(uuid.uuid4())
+
+
+class UTCDateTime(TypeDecorator):
+    """Timezone-aware UTC timestamps on every backend (SQLite stores them naive; read back as UTC)."""
+
+    impl = DateTime(timezone=True)
+    cache_ok = True
+
+    def process_bind_param(self, value, dialect):
+        if value is not None and dialect.name == "sqlite":
+            value = value.astimezone(UTC).replace(tzinfo=None)
+        return value
+
+    def process_result_value(self, value, dialect):
+        if value is not None and value.tzinfo is None:
+            value = value.replace(tzinfo=UTC)
+        return value
+
+
+class Simulation(Base):
+    __tablename__ = "simulations"
+
+    id: Mapped[str] = mapped_column(String(36), primary_key=True, default=new_id)
+    status: Mapped[str] = mapped_column(String(16), index=True, default=Status.queued.value)
+    progress: Mapped[float] = mapped_column(
+        Float, default=0.0, doc="Fraction of numerics.t_end simulated [-]"
+    )
+    created_at: Mapped[datetime] = mapped_column(UTCDateTime(), index=True, default=utcnow)
+    started_at: Mapped[datetime | None] = mapped_column(UTCDateTime())
+    finished_at: Mapped[datetime | None] = mapped_column(UTCDateTime())
+    heartbeat_at: Mapped[datetime | None] = mapped_column(UTCDateTime())
+    lease_expires_at: Mapped[datetime | None] = mapped_column(
+        UTCDateTime(), index=True, doc="A running row past this instant has lost its worker"
+    )
+    attempts: Mapped[int] = mapped_column(Integer, default=0, doc="Times a worker started this job [-]")
+    worker: Mapped[str | None] = mapped_column(String(255), doc="node@host:pid of the worker running it")
+    error: Mapped[str | None] = mapped_column(Text, doc="Why the run failed or was cancelled")
+    error_field: Mapped[str | None] = mapped_column(String(255), doc="Input to change, dotted path")
+
+    scenario: Mapped[dict[str, Any]] = mapped_column(JSON)
+    engine: Mapped[str] = mapped_column(String(32), index=True)
+    material: Mapped[str] = mapped_column(String(64), index=True)
+    knots_per_side: Mapped[int] = mapped_column(Integer, index=True)
+    mesh_length: Mapped[float] = mapped_column(Float, doc="[m]")
+    net_side: Mapped[float] = mapped_column(Float, index=True, doc="(N - 1) l0 [m]")
+    cable_diameter: Mapped[float] = mapped_column(Float, doc="[m]")
+    bullet_mass: Mapped[float] = mapped_column(Float, index=True, doc="[kg]")
+    speed: Mapped[float] = mapped_column(Float, index=True, doc="Shooting speed [m/s]")
+    shooting_angle: Mapped[float] = mapped_column(Float, index=True, doc="[deg]")
+    t_end: Mapped[float] = mapped_column(Float, doc="[s]")
+    node_steps: Mapped[float] = mapped_column(Float, doc="Work estimate [-]")
+
+    metrics: Mapped[dict[str, Any] | None] = mapped_column(JSON, doc="Metrics, names as in the CLI JSON")
+    max_area: Mapped[float | None] = mapped_column(Float, index=True, doc="[m^2]")
+    deployment_time: Mapped[float | None] = mapped_column(Float, index=True, doc="[s]")
+    travelling_distance: Mapped[float | None] = mapped_column(Float, index=True, doc="[m]")
+    effective_period: Mapped[float | None] = mapped_column(Float, index=True, doc="[s]")
+    peak_tension: Mapped[float | None] = mapped_column(Float, index=True, doc="[N]")
+    peak_strain: Mapped[float | None] = mapped_column(Float, index=True, doc="[-]")
+    cable_broken: Mapped[bool | None] = mapped_column(Boolean, index=True)
+    energy_balance_error: Mapped[float | None] = mapped_column(Float, index=True, doc="[-]")
+    com_speed: Mapped[float | None] = mapped_column(Float, index=True, doc="[m/s]")
+    capture_time: Mapped[float | None] = mapped_column(Float, index=True, doc="[s]")
+    capture_in_window: Mapped[bool | None] = mapped_column(Boolean, index=True)
+    net_mass: Mapped[float | None] = mapped_column(Float, doc="[kg]")
+    simulated_time: Mapped[float | None] = mapped_column(Float, doc="[s]")
+    wall_time: Mapped[float | None] = mapped_column(Float, doc="Integration wall time [s]")
+    steps: Mapped[int | None] = mapped_column(Integer, doc="Integration steps [-]")
+    time_step: Mapped[float | None] = mapped_column(Float, doc="Integration step used [s]")
+
+    outputs: Mapped[SimulationOutput | None] = relationship(
+        back_populates="simulation", cascade="all, delete-orphan", passive_deletes=True, lazy="raise"
+    )
+
+
+METRIC_COLUMNS = (
+    "max_area",
+    "deployment_time",
+    "travelling_distance",
+    "effective_period",
+    "peak_tension",
+    "peak_strain",
+    "cable_broken",
+    "energy_balance_error",
+    "com_speed",
+    "capture_time",
+    "capture_in_window",
+    "net_mass",
+    "simulated_time",
+)
+"""Scalar metrics copied from ``sim.Metrics`` to columns of the same name."""
+
+
+class SimulationOutput(Base):
+    __tablename__ = "simulation_outputs"
+
+    simulation_id: Mapped[str] = mapped_column(
+        String(36), ForeignKey("simulations.id", ondelete="CASCADE"), primary_key=True
+    )
+    encoding: Mapped[str] = mapped_column(String(32), default="npz-deflate", doc="See app.db.arrays")
+    sample_count: Mapped[int] = mapped_column(Integer, doc="Time-series rows [-]")
+    snapshot_count: Mapped[int] = mapped_column(Integer, doc="Snapshots [-]")
+    timeseries: Mapped[bytes] = mapped_column(LargeBinary, doc="Compressed archive of the flat columns")
+    snapshots: Mapped[bytes] = mapped_column(LargeBinary, doc="Compressed archive: time, points, polylines")
+
+    simulation: Mapped[Simulation] = relationship(back_populates="outputs")
