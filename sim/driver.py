@@ -107,7 +107,8 @@ def run(scenario: Scenario, make_stepper: StepperFactory, progress: ProgressCall
                 f"({abs(balance[k]) / scale:.0%} of the initial kinetic energy); reduce numerics.time_step",
                 time=(done + k + 1) * interval,
             )
-        # Keep every snapshot_stride-th frame only.
+        # Keep every snapshot_stride-th frame, and the latest one (the run may stop after any chunk).
+        final_points = samples.points[-1].copy()
         keep = ((done + 1 + np.arange(count)) % snapshot_stride) == 0
         samples.points = samples.points[keep]
         chunks.append(samples)
@@ -120,6 +121,8 @@ def run(scenario: Scenario, make_stepper: StepperFactory, progress: ProgressCall
             if first_expansion_end(area, threshold, numerics.stop_fraction) is not None:
                 break
     wall_time = wallclock.perf_counter() - started
+    if done % snapshot_stride:
+        chunks[-1].points = np.concatenate([chunks[-1].points, final_points[None]])
     return _assemble(scenario, environment, stepper, chunks, interval, snapshot_stride, wall_time, done)
 
 
@@ -142,6 +145,8 @@ def _assemble(scenario, environment, stepper, chunks, interval, snapshot_stride,
     com, com_velocity = eci_relative_to_lvlh(rotation, omega, com_rel, com_vel_rel)
 
     frame_index = np.concatenate([[0], np.flatnonzero((np.arange(1, done + 1) % snapshot_stride) == 0) + 1])
+    if frame_index[-1] != done:
+        frame_index = np.append(frame_index, done)
     points_rel = _concat(chunks, "points")
     count = scenario.numerics.snapshot_count
     if count and points_rel.shape[0]:

@@ -41,8 +41,9 @@ def preflight(scenario: Scenario) -> None:
 class MassSpringStepper:
     engine = "mass_spring"
 
-    def __init__(self, scenario: Scenario, environment: RunEnvironment):
-        model = build_mass_spring(scenario)
+    def __init__(self, scenario: Scenario, environment: RunEnvironment, model: MassSpringModel | None = None):
+        """``model`` replaces the net built from the scenario (tests drive arbitrary point sets this way)."""
+        model = build_mass_spring(scenario) if model is None else model
         self.steps_per_sample = steps_per_sample(scenario)
         self.time_step = check_step(scenario, model)
         self.model = model

@@ -258,7 +258,9 @@ def advance(
         for step in range(steps_per_sample):
             tau = step * dtau
             if method == METHOD_RK4:
-                tension, strain = _rk4_step(pos, vel, carry, dt, r0, v0, r1, v1, sample_interval, tau, dtau, model, work)
+                tension, strain = _rk4_step(
+                    pos, vel, carry, dt, r0, v0, r1, v1, sample_interval, tau, dtau, model, work
+                )
             else:
                 tension, strain = _verlet_step(
                     pos, vel, acc, carry, dt, r0, v0, r1, v1, sample_interval, tau, dtau, model, work

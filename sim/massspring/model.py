@@ -125,6 +125,8 @@ def max_stable_step(model: MassSpringModel, integrator: str = "rk4") -> float:
     omega_max^2 <= max_i sum_j k_ij (1/m_i + 1/m_j); the step must keep |omega_max dt| inside the
     integrator's stability interval (damping shrinks it a little, hence the 0.9).
     """
+    if model.springs.shape[0] == 0:
+        return np.inf
     i, j = model.springs[:, 0], model.springs[:, 1]
     coupling = model.stiffness * (1.0 / model.mass[i] + 1.0 / model.mass[j])
     row = np.zeros(model.mass.size)

@@ -1,0 +1,50 @@
+"""Batch campaigns: designs (grid, one-at-a-time, Monte Carlo, Latin hypercube), their expansion into
+members, sensitivity tables, and a local runner on all cores.
+
+    >>> from sim.campaign import load_spec, run_local, sensitivity_table
+    >>> spec = load_spec("examples/paper-study.json")
+    >>> run = run_local(spec)
+    >>> rows = sensitivity_table(spec, run.rows)
+
+Nothing here imports web, SQL or queue code.
+"""
+
+from sim.campaign.designs import (
+    CampaignError,
+    CampaignLimits,
+    CampaignSpec,
+    GridDesign,
+    LatinHypercubeDesign,
+    Member,
+    MonteCarloDesign,
+    OneAtATimeDesign,
+    load_spec,
+)
+from sim.campaign.local import CampaignRun, run_local
+from sim.campaign.results import OUTPUT_COLUMNS, member_row, run_member, write_csv
+from sim.campaign.sensitivity import (
+    one_at_a_time_sensitivity,
+    sampled_sensitivity,
+    sensitivity_table,
+)
+
+__all__ = [
+    "OUTPUT_COLUMNS",
+    "CampaignError",
+    "CampaignLimits",
+    "CampaignRun",
+    "CampaignSpec",
+    "GridDesign",
+    "LatinHypercubeDesign",
+    "Member",
+    "MonteCarloDesign",
+    "OneAtATimeDesign",
+    "load_spec",
+    "member_row",
+    "one_at_a_time_sensitivity",
+    "run_local",
+    "run_member",
+    "sampled_sensitivity",
+    "sensitivity_table",
+    "write_csv",
+]

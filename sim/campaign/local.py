@@ -1,0 +1,164 @@
+"""Run a campaign on this machine, on all cores.
+
+Members are sent to a :class:`concurrent.futures.ProcessPoolExecutor` in chunks (several members per
+task, so that process round trips and pickling are paid once per chunk, not per member). Each worker
+rebuilds its members' scenarios from the base and the overrides; a member that fails (invalid at run time,
+numerical blow-up) is recorded with its reason and the others go on. Rows come back in member order.
+"""
+
+from __future__ import annotations
+
+import math
+import multiprocessing
+import os
+import time
+from collections.abc import Callable
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
+from dataclasses import dataclass, field
+from typing import Any
+
+from sim.campaign.designs import CampaignLimits, CampaignSpec, Member
+from sim.campaign.results import member_row, run_member, table_columns
+from sim.scenario import Scenario
+
+ProgressCallback = Callable[[int, int, int], None]
+"""``progress(done, total, failed)``: members finished so far (succeeded or failed), of ``total``."""
+
+
+@dataclass
+class CampaignRun:
+    """Outcome of :func:`run_local`: one row per member (see :mod:`sim.campaign.results`)."""
+
+    spec: CampaignSpec
+    members: list[Member]
+    rows: list[dict[str, Any]]
+    wall_time: float
+    """Wall-clock time of the whole campaign, expansion excluded [s]."""
+    workers: int
+    chunk_size: int
+    columns: list[str] = field(default_factory=list)
+
+    @property
+    def succeeded(self) -> int:
+        return sum(row["status"] == "succeeded" for row in self.rows)
+
+    @property
+    def failed(self) -> int:
+        return sum(row["status"] == "failed" for row in self.rows)
+
+    @property
+    def members_per_second(self) -> float:
+        return len(self.rows) / self.wall_time if self.wall_time > 0 else float("nan")
+
+
+def run_chunk(base: dict[str, Any], chunk: list[tuple[int, dict[str, Any]]]) -> list[tuple[int, dict[str, Any]]]:
+    """Run members ``(index, overrides)`` one after the other on ``base`` (a scenario dict).
+
+    Returns ``(index, outcome)`` pairs (see :func:`sim.campaign.results.run_member`); never raises for a
+    failing member.
+    """
+    base_scenario = Scenario.model_validate(base)
+    out = []
+    for index, overrides in chunk:
+        try:
+            scenario = base_scenario.with_overrides(overrides)
+        except Exception as error:  # noqa: BLE001 - recorded per member
+            out.append((index, {"status": "failed", "outputs": {}, "wall_time": 0.0,
+                                "error": f"{type(error).__name__}: {error}"}))
+            continue
+        out.append((index, run_member(scenario)))
+    return out
+
+
+def default_workers() -> int:
+    """The cores this process may use [-]."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not on Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def default_chunk_size(members: int, workers: int) -> int:
+    """About four chunks per worker (load balance), at most 25 members per chunk (progress granularity)."""
+    return max(1, min(25, math.ceil(members / (4 * workers))))
+
+
+def run_local(
+    spec: CampaignSpec,
+    workers: int | None = None,
+    chunk_size: int | None = None,
+    progress: ProgressCallback | None = None,
+    limits: CampaignLimits | None = None,
+    members: list[Member] | None = None,
+) -> CampaignRun:
+    """Expand ``spec`` (checking its size) and run every member.
+
+    Parameters
+    ----------
+    spec : the campaign
+    workers : processes; default all cores. ``1`` runs in this process, without a pool.
+    chunk_size : members per task; default :func:`default_chunk_size`
+    progress : called as ``progress(done, total, failed)`` after each chunk
+    limits : size limits (default :class:`CampaignLimits`)
+    members : already expanded members of ``spec`` (skips the expansion)
+
+    Raises
+    ------
+    sim.campaign.CampaignError
+        The design does not expand (too many members, too much work, an invalid member).
+    """
+    if members is None:
+        members = spec.expand(limits)
+    workers = workers or default_workers()
+    total = len(members)
+    chunk_size = chunk_size or default_chunk_size(total, workers)
+    base = spec.base.model_dump(mode="json")
+    chunks = [
+        [(m.index, m.overrides) for m in members[start : start + chunk_size]]
+        for start in range(0, total, chunk_size)
+    ]
+    outcomes: dict[int, dict[str, Any]] = {}
+    failed = 0
+
+    def record(results: list[tuple[int, dict[str, Any]]]) -> None:
+        nonlocal failed
+        for index, outcome in results:
+            outcomes[index] = outcome
+            failed += outcome["status"] == "failed"
+        if progress is not None:
+            progress(len(outcomes), total, failed)
+
+    started = time.perf_counter()
+    if progress is not None:
+        progress(0, total, 0)
+    if workers == 1:
+        for chunk in chunks:
+            record(run_chunk(base, chunk))
+    else:
+        context = multiprocessing.get_context("spawn")
+        with ProcessPoolExecutor(max_workers=min(workers, len(chunks)) or 1, mp_context=context) as pool:
+            pending = {pool.submit(run_chunk, base, chunk): chunk for chunk in chunks}
+            try:
+                while pending:
+                    done, _ = wait(pending, return_when=FIRST_COMPLETED)
+                    for future in done:
+                        chunk = pending.pop(future)
+                        try:
+                            record(future.result())
+                        except BrokenProcessPool as error:
+                            record([(i, _lost(f"a worker process died: {error}")) for i, _ in chunk])
+                        except Exception as error:  # noqa: BLE001 - e.g. an unpicklable result
+                            record([(i, _lost(f"{type(error).__name__}: {error}")) for i, _ in chunk])
+            except BaseException:
+                for future in pending:
+                    future.cancel()
+                raise
+    wall_time = time.perf_counter() - started
+    paths = spec.varied_paths()
+    rows = [member_row(m, outcomes.get(m.index), paths) for m in members]
+    return CampaignRun(spec, members, rows, wall_time, workers, chunk_size, table_columns(paths))
+
+
+def _lost(reason: str) -> dict[str, Any]:
+    return {"status": "failed", "outputs": {}, "error": reason, "wall_time": None}

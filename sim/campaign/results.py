@@ -1,0 +1,106 @@
+"""Running one campaign member and laying out the results table (one row per member).
+
+A row holds ``member`` (index), ``status`` (``succeeded`` or ``failed``), ``sweep`` (the swept path of a
+one-at-a-time member), the member's value of every varied input (column named by the dotted path; a
+material by its name), every scalar output of :class:`sim.Metrics` (column named by the metric; the
+centre-of-mass velocity split into ``com_velocity_x/y/z``), ``error`` (why a failed member failed) and
+``wall_time`` [s]. The same layout is used by the local runner, the worker and the service's exports.
+"""
+
+from __future__ import annotations
+
+import csv
+import time
+from collections.abc import Iterable, Sequence
+from typing import Any
+
+from sim.campaign.designs import Member
+from sim.result import Metrics
+from sim.scenario import Scenario
+
+
+def _output_columns() -> list[str]:
+    columns = []
+    for name, info in Metrics.model_fields.items():
+        if getattr(info.annotation, "__origin__", None) is tuple:
+            columns.extend(f"{name}_{axis}" for axis in "xyz")
+        else:
+            columns.append(name)
+    return columns
+
+
+OUTPUT_COLUMNS: list[str] = _output_columns()
+"""Scalar outputs in the results table, in :class:`sim.Metrics` order."""
+
+
+def scalar_outputs(metrics: Metrics | dict[str, Any]) -> dict[str, Any]:
+    """The metrics as flat scalar columns (tuples split per axis)."""
+    data = metrics.model_dump(mode="json") if isinstance(metrics, Metrics) else dict(metrics)
+    out: dict[str, Any] = {}
+    for name, value in data.items():
+        if isinstance(value, list | tuple):
+            for axis, component in zip("xyz", value, strict=False):
+                out[f"{name}_{axis}"] = component
+        else:
+            out[name] = value
+    return out
+
+
+def run_member(scenario: Scenario) -> dict[str, Any]:
+    """Simulate one member; never raises for a failing run.
+
+    Returns ``{"status", "outputs", "error", "wall_time"}``: ``outputs`` the scalar outputs (empty when
+    failed), ``error`` ``"<ExceptionType>: <message>"`` when failed, ``wall_time`` in seconds.
+    """
+    from sim.simulate import simulate
+
+    started = time.perf_counter()
+    try:
+        result = simulate(scenario)
+    except Exception as error:  # noqa: BLE001 - a failed member is recorded, never fatal to the campaign
+        return {
+            "status": "failed",
+            "outputs": {},
+            "error": f"{type(error).__name__}: {error}",
+            "wall_time": time.perf_counter() - started,
+        }
+    return {
+        "status": "succeeded",
+        "outputs": scalar_outputs(result.metrics),
+        "error": None,
+        "wall_time": time.perf_counter() - started,
+    }
+
+
+def member_row(member: Member, outcome: dict[str, Any] | None, varied_paths: Sequence[str]) -> dict[str, Any]:
+    """One results-table row; ``outcome`` None for a member that has not run (status ``queued``)."""
+    outcome = outcome or {"status": "queued", "outputs": {}, "error": None, "wall_time": None}
+    row: dict[str, Any] = {"member": member.index, "status": outcome["status"], "sweep": member.sweep}
+    for path in varied_paths:
+        row[path] = member.inputs.get(path)
+    outputs = outcome.get("outputs") or {}
+    for column in OUTPUT_COLUMNS:
+        row[column] = outputs.get(column)
+    row["error"] = outcome.get("error")
+    row["wall_time"] = outcome.get("wall_time")
+    return row
+
+
+def table_columns(varied_paths: Sequence[str]) -> list[str]:
+    """Column order of the results table."""
+    return ["member", "status", "sweep", *varied_paths, *OUTPUT_COLUMNS, "error", "wall_time"]
+
+
+def write_csv(path: str, rows: Iterable[dict[str, Any]], columns: Sequence[str] | None = None) -> int:
+    """Write rows as CSV (header from ``columns`` or the first row's keys; None as empty); returns the count."""
+    rows = list(rows)
+    if columns is None:
+        columns = list(rows[0]) if rows else []
+        for row in rows[1:]:
+            columns.extend(key for key in row if key not in columns)
+    with open(path, "w", newline="", encoding="utf-8") as handle:
+        writer = csv.DictWriter(handle, fieldnames=list(columns), extrasaction="ignore")
+        writer.writeheader()
+        for row in rows:
+            writer.writerow({key: ("" if value is None else value) for key, value in row.items()})
+    return len(rows)

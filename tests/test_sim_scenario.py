@@ -1,0 +1,128 @@
+"""The scenario contract: defaults, bounds, and errors that name the field (Python API and CLI)."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+from pydantic import ValidationError
+
+from sim import Scenario, ScenarioError, preflight, simulate
+
+
+def error_fields(excinfo) -> list[str]:
+    return [".".join(str(p) for p in e["loc"]) for e in excinfo.value.errors()]
+
+
+def test_defaults_are_the_papers_baseline():
+    s = Scenario()
+    assert s.net.material.name == "kevlar"
+    assert (s.net.knots_per_side, s.net.mesh_length, s.net.cable_diameter) == (11, 1.0, 1e-3)
+    assert (s.bullets.mass, s.bullets.speed, s.bullets.shooting_angle) == (1.0, 10.0, 55.0)
+    assert s.net.designed_area == 100.0
+    assert s.net.cable_count == 220
+    # SPEC 3: 220 cables of rho A l0 = 1440 * pi/4 * 1e-6 * 1 kg = 1.131e-3 kg -> 0.249 kg
+    assert s.net.net_mass == pytest.approx(0.2488, abs=1e-4)
+
+
+@pytest.mark.parametrize(
+    ("overrides", "field"),
+    [
+        ({"bullets": {"mass": -1.0}}, "bullets.mass"),
+        ({"bullets": {"shooting_angle": 90.0}}, "bullets.shooting_angle"),
+        ({"bullets": {"shooting_angle": 0.0}}, "bullets.shooting_angle"),
+        ({"net": {"material": "unobtainium"}}, "net.material"),
+        ({"net": {"knots_per_side": 500}}, "net.knots_per_side"),
+        ({"net": {"knots_per_side": 41, "mesh_length": 9.0}}, "net"),
+        ({"numerics": {"time_step": -1e-4}}, "numerics.time_step"),
+        (
+            {"net": {"material": {"name": "x", "youngs_modulus": 1e9, "density": 1000.0}}},
+            "net.material.tensile_strength",
+        ),
+    ],
+)
+def test_bad_input_names_the_field(overrides, field):
+    with pytest.raises(ValidationError) as excinfo:
+        Scenario.model_validate(overrides)
+    assert field in error_fields(excinfo)
+
+
+def test_unknown_material_lists_the_allowed_names():
+    with pytest.raises(ValidationError) as excinfo:
+        Scenario.model_validate({"net": {"material": "steel"}})
+    assert "kevlar" in str(excinfo.value) and "zylon" in str(excinfo.value)
+
+
+def test_work_limit_names_the_inputs_to_reduce():
+    with pytest.raises(ValidationError) as excinfo:
+        Scenario.model_validate({"net": {"knots_per_side": 41, "segments_per_cable": 8}, "numerics": {"t_end": 60}})
+    assert "node-steps" in str(excinfo.value) and "net.knots_per_side" in str(excinfo.value)
+
+
+def test_material_by_name_or_custom_object():
+    assert Scenario.model_validate({"net": {"material": "Zylon"}}).net.material.youngs_modulus == 180e9
+    custom = {"name": "dyneema", "youngs_modulus": 1.1e11, "density": 975.0, "tensile_strength": 3.5e9,
+              "elongation_at_break": 0.035}
+    assert Scenario.model_validate({"net": {"material": custom}}).net.material.name == "dyneema"
+
+
+def test_overrides_by_dotted_path():
+    s = Scenario().with_overrides({"net.material": "zylon", "bullets.speed": 12})
+    assert s.net.material.name == "zylon" and s.bullets.speed == 12.0
+    with pytest.raises(ValueError, match="bullets.sped"):
+        Scenario().with_overrides({"bullets.sped": 12})
+
+
+def test_unstable_step_is_refused_before_running():
+    with pytest.raises(ScenarioError) as excinfo:
+        preflight({"numerics": {"time_step": 5e-4}})
+    assert excinfo.value.field == "numerics.time_step"
+    with pytest.raises(ScenarioError):
+        simulate({"numerics": {"time_step": 5e-4}})
+
+
+def test_result_has_series_and_snapshots():
+    result = simulate({"numerics": {"snapshot_count": 12}, "perturbations": {"gravity": False}})
+    assert result.snapshots.shape == (12, 121, 3)
+    assert result.polylines.shape == (220, 2)
+    assert result.snapshot_time[0] == 0.0 and result.snapshot_time[-1] == result.time[-1]
+    assert result.bullets.shape == (result.time.size, 4, 3)
+    columns = result.timeseries()
+    assert {"time", "area", "com_y", "tension", "energy_kinetic"} <= set(columns)
+    # The folded net starts as a 1 m x 1 m square (compression 0.1 of a 10 m net).
+    assert result.area[0] == pytest.approx(1.0, rel=1e-12)
+
+
+def test_progress_is_reported_and_monotonic():
+    seen = []
+    simulate({"perturbations": {"gravity": False}}, progress=seen.append)
+    assert len(seen) > 5
+    assert seen == sorted(seen) and 0.0 < seen[0] and seen[-1] <= 1.0
+
+
+def tethernet(*args):
+    return subprocess.run(
+        [sys.executable, "-m", "app.cli", *args], capture_output=True, text=True, timeout=300
+    )
+
+
+def test_cli_run_json_matches_the_python_api(tmp_path):
+    scenario = {"net": {"material": "zylon"}, "perturbations": {"gravity": False}}
+    path = tmp_path / "scenario.json"
+    path.write_text(json.dumps(scenario))
+    done = tethernet("run", str(path), "--set", "bullets.speed=12", "--json", "--plot", str(tmp_path / "a.png"))
+    assert done.returncode == 0, done.stderr
+    out = json.loads(done.stdout)
+    expected = simulate(Scenario.model_validate(scenario).with_overrides({"bullets.speed": 12})).metrics
+    for name in ("max_area", "deployment_time", "travelling_distance", "effective_period"):
+        assert out["metrics"][name] == pytest.approx(getattr(expected, name), rel=1e-12)
+    assert (tmp_path / "a.png").stat().st_size > 10_000
+
+
+def test_cli_table_and_bad_input():
+    done = tethernet("run", "examples/paper-baseline.json", "--quiet")
+    assert done.returncode == 0, done.stderr
+    assert "maximum area" in done.stdout and "effective period" in done.stdout
+    bad = tethernet("run", "--set", "bullets.shooting_angle=120", "--set", "net.material=steel")
+    assert bad.returncode == 2
+    assert "bullets.shooting_angle" in bad.stderr and "net.material" in bad.stderr
