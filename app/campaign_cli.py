@@ -1,0 +1,264 @@
+"""``tethernet campaign``: run a batch study locally on all cores, or through a tethernet server.
+
+    tethernet campaign examples/paper-study.json                  # local, all cores
+    tethernet campaign examples/paper-study.json --workers 2 --out results/
+    tethernet campaign examples/paper-study.json --server http://localhost:8000
+
+Writes ``results.csv`` (one row per member: varied inputs, every scalar output, status and error) and
+``sensitivity.csv`` (SPEC section 8 dependency per material for one-at-a-time designs; standardised
+regression coefficients and Spearman rank correlations for sampled designs) into ``--out`` and prints a
+summary. The server mode is a plain HTTP client (stdlib ``urllib``), so this module, not ``sim``, owns it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import re
+import sys
+import time
+import urllib.error
+import urllib.request
+from pathlib import Path
+from typing import Any
+
+EXIT_BAD_INPUT = 2
+EXIT_FAILED = 3
+
+FINAL_STATUSES = {"succeeded", "failed", "cancelled", "completed"}
+POLL_INTERVAL = 1.0
+"""Seconds between status requests in server mode."""
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    parser = subparsers.add_parser(
+        "campaign",
+        help="run a batch campaign (grid, one-at-a-time, Monte Carlo, Latin hypercube)",
+        description="Run a campaign {name, base, design} locally on all cores or through a server, and write "
+        "its results table and sensitivity table as CSV.",
+    )
+    parser.add_argument("spec", help="campaign JSON file: {\"name\", \"base\": SCENARIO, \"design\": DESIGN}")
+    parser.add_argument("--server", metavar="URL", help="submit to this tethernet server instead of running here")
+    parser.add_argument(
+        "--out", metavar="DIR", help="directory for results.csv and sensitivity.csv (default: campaign-NAME)"
+    )
+    parser.add_argument("--workers", type=int, metavar="N", help="local processes (default: all cores)")
+    parser.add_argument("--chunk-size", type=int, metavar="M", help="members per local task (default: automatic)")
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    parser.set_defaults(handler=campaign_command)
+
+
+def _slug(name: str) -> str:
+    return re.sub(r"[^A-Za-z0-9_.-]+", "-", name).strip("-") or "campaign"
+
+
+def campaign_command(args: argparse.Namespace) -> int:
+    from pydantic import ValidationError
+
+    from sim.campaign.designs import CampaignError, load_spec
+
+    err = sys.stderr
+    try:
+        with open(args.spec, encoding="utf-8") as handle:
+            raw = json.load(handle)
+        spec = load_spec(raw)
+    except OSError as error:
+        print(f"error: cannot read {args.spec}: {error}", file=err)
+        return EXIT_BAD_INPUT
+    except json.JSONDecodeError as error:
+        print(f"error: {args.spec} is not JSON: {error}", file=err)
+        return EXIT_BAD_INPUT
+    except ValidationError as error:
+        for item in error.errors():
+            field = ".".join(str(p) for p in item["loc"]) or "campaign"
+            print(f"error: {field}: {item['msg']}", file=err)
+        return EXIT_BAD_INPUT
+    if args.workers is not None and args.workers < 1:
+        print("error: --workers: must be at least 1", file=err)
+        return EXIT_BAD_INPUT
+    out = Path(args.out or f"campaign-{_slug(spec.name)}")
+    try:
+        if args.server:
+            summary = _run_remote(args.server, raw, out, quiet=args.quiet)
+        else:
+            summary = _run_here(spec, out, args.workers, args.chunk_size, quiet=args.quiet)
+    except CampaignError as error:
+        print(f"error: {error}", file=err)
+        return EXIT_BAD_INPUT
+    except RemoteError as error:
+        print(f"error: {error}", file=err)
+        return EXIT_BAD_INPUT if error.status and 400 <= error.status < 500 else EXIT_FAILED
+    _print_summary(summary)
+    return 0 if summary["succeeded"] > 0 or summary["members"] == 0 else EXIT_FAILED
+
+
+# ---------------------------------------------------------------------------------------------- local mode
+
+
+def _progress_bar(quiet: bool):
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
+
+    return Progress(
+        TextColumn("[bold]{task.description}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TextColumn("{task.fields[failed]} failed"),
+        TimeRemainingColumn(),
+        disable=quiet,
+        transient=False,
+    )
+
+
+def _run_here(spec, out: Path, workers: int | None, chunk_size: int | None, quiet: bool) -> dict[str, Any]:
+    from sim.campaign.local import default_workers, run_local
+    from sim.campaign.results import write_csv
+    from sim.campaign.sensitivity import sensitivity_table
+
+    members = spec.expand()  # size and every member checked before anything runs
+    workers = workers or default_workers()
+    with _progress_bar(quiet) as bar:
+        task = bar.add_task(spec.name, total=len(members), failed=0)
+
+        def progress(done: int, total: int, failed: int) -> None:
+            bar.update(task, completed=done, failed=failed)
+
+        run = run_local(spec, workers=workers, chunk_size=chunk_size, progress=progress, members=members)
+    out.mkdir(parents=True, exist_ok=True)
+    write_csv(str(out / "results.csv"), run.rows, run.columns)
+    table = sensitivity_table(spec, run.rows)
+    write_csv(str(out / "sensitivity.csv"), table)
+    return {
+        "name": spec.name,
+        "kind": spec.design.kind,
+        "where": f"local, {workers} worker process(es), {run.chunk_size} member(s) per chunk",
+        "members": len(run.rows),
+        "succeeded": run.succeeded,
+        "failed": run.failed,
+        "wall_time": run.wall_time,
+        "out": out,
+        "sensitivity": table,
+        "errors": [(r["member"], r["error"]) for r in run.rows if r["status"] == "failed"],
+    }
+
+
+# --------------------------------------------------------------------------------------------- server mode
+
+
+class RemoteError(RuntimeError):
+    def __init__(self, message: str, status: int | None = None):
+        super().__init__(message)
+        self.status = status
+
+
+def _request(method: str, url: str, body: Any = None, accept: str = "application/json") -> tuple[int, bytes, dict]:
+    data = None if body is None else json.dumps(body).encode()
+    headers = {"Accept": accept}
+    if data is not None:
+        headers["Content-Type"] = "application/json"
+    request = urllib.request.Request(url, data=data, method=method, headers=headers)
+    try:
+        with urllib.request.urlopen(request, timeout=60) as response:
+            return response.status, response.read(), dict(response.headers)
+    except urllib.error.HTTPError as error:
+        payload = error.read()
+        detail = payload.decode(errors="replace")
+        try:
+            problem = json.loads(payload)
+            detail = problem.get("detail") or problem.get("title") or detail
+            if problem.get("errors"):
+                detail += "; " + "; ".join(
+                    f"{e.get('field', '?')}: {e.get('message', e.get('msg', ''))}" for e in problem["errors"]
+                )
+        except (ValueError, AttributeError):
+            pass
+        raise RemoteError(f"{method} {url}: HTTP {error.code}: {detail}", status=error.code) from None
+    except urllib.error.URLError as error:
+        raise RemoteError(f"{method} {url}: cannot reach the server: {error.reason}") from None
+
+
+def _run_remote(server: str, raw: dict[str, Any], out: Path, quiet: bool) -> dict[str, Any]:
+    base = server.rstrip("/")
+    status, payload, _ = _request("POST", f"{base}/v1/campaigns", raw)
+    submitted = json.loads(payload)
+    campaign_id = submitted["id"]
+    started = time.perf_counter()
+    with _progress_bar(quiet) as bar:
+        task = bar.add_task(f"{raw.get('name', 'campaign')} ({campaign_id})", total=submitted.get("members"), failed=0)
+        while True:
+            _, payload, _ = _request("GET", f"{base}/v1/campaigns/{campaign_id}")
+            state = json.loads(payload)
+            counts = state.get("counts", {})
+            done = counts.get("succeeded", 0) + counts.get("failed", 0) + counts.get("cancelled", 0)
+            bar.update(task, total=state.get("members"), completed=done, failed=counts.get("failed", 0))
+            if state.get("status") in FINAL_STATUSES:
+                break
+            time.sleep(POLL_INTERVAL)
+    out.mkdir(parents=True, exist_ok=True)
+    _, csv_bytes, _ = _request("GET", f"{base}/v1/campaigns/{campaign_id}/results?format=csv", accept="text/csv")
+    (out / "results.csv").write_bytes(csv_bytes)
+    _, sens_bytes, _ = _request("GET", f"{base}/v1/campaigns/{campaign_id}/sensitivity?format=csv",
+                                accept="text/csv")
+    (out / "sensitivity.csv").write_bytes(sens_bytes)
+    _, sens_json, _ = _request("GET", f"{base}/v1/campaigns/{campaign_id}/sensitivity")
+    _, results_json, _ = _request("GET", f"{base}/v1/campaigns/{campaign_id}/results?format=json")
+    rows = json.loads(results_json)
+    rows = rows.get("items", rows) if isinstance(rows, dict) else rows
+    return {
+        "name": raw.get("name"),
+        "kind": raw.get("design", {}).get("kind"),
+        "where": f"server {base}, campaign {campaign_id}, status {state.get('status')}",
+        "members": state.get("members", len(rows)),
+        "succeeded": counts.get("succeeded", 0),
+        "failed": counts.get("failed", 0),
+        "wall_time": time.perf_counter() - started,
+        "out": out,
+        "sensitivity": json.loads(sens_json).get("items", []),
+        "errors": [(r.get("member"), r.get("error")) for r in rows if r.get("status") == "failed"],
+    }
+
+
+# ----------------------------------------------------------------------------------------------- summary
+
+SUMMARY_OUTPUTS = ("max_area", "deployment_time", "travelling_distance", "effective_period")
+
+
+def _print_summary(summary: dict[str, Any]) -> None:
+    from rich.console import Console
+    from rich.table import Table
+
+    console = Console()
+    rate = summary["members"] / summary["wall_time"] if summary["wall_time"] > 0 else float("nan")
+    console.print(
+        f"[bold]{summary['name']}[/bold] ({summary['kind']}): {summary['members']} members, "
+        f"{summary['succeeded']} succeeded, {summary['failed']} failed in {summary['wall_time']:.1f} s "
+        f"({rate:.2f} members/s; {summary['where']})"
+    )
+    for member, error in summary["errors"][:5]:
+        console.print(f"  member {member} failed: {error}")
+    if len(summary["errors"]) > 5:
+        console.print(f"  ... and {len(summary['errors']) - 5} more failures (see results.csv)")
+    rows = [r for r in summary["sensitivity"] if r.get("output") in SUMMARY_OUTPUTS]
+    if rows:
+        oat = "dependency" in rows[0]
+        title = "dependency D = (dO/O1)/(dI/I1) between the sweep's ends, %" if oat else (
+            "standardised regression coefficient (Spearman rank correlation)"
+        )
+        table = Table(title=title)
+        table.add_column("material")
+        table.add_column("input")
+        for output in SUMMARY_OUTPUTS:
+            table.add_column(output, justify="right")
+        cells: dict[tuple, dict[str, str]] = {}
+        for r in rows:
+            key = (str(r.get("material")), r["input"])
+            if oat:
+                text = "-" if r["dependency"] is None else f"{100 * r['dependency']:+.2f}"
+            else:
+                src = "-" if r.get("src") is None else f"{r['src']:+.3f}"
+                rho = "-" if r.get("spearman") is None else f"{r['spearman']:+.3f}"
+                text = f"{src} ({rho})"
+            cells.setdefault(key, {})[r["output"]] = text
+        for (material, path), values in cells.items():
+            table.add_row(material, path, *(values.get(o, "") for o in SUMMARY_OUTPUTS))
+        console.print(table)
+    console.print(f"wrote {summary['out'] / 'results.csv'} and {summary['out'] / 'sensitivity.csv'}")

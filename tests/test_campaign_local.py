@@ -1,0 +1,89 @@
+"""The local runner runs every member on a process pool and records a failing member without stopping others."""
+
+from __future__ import annotations
+
+import csv
+import json
+
+import pytest
+
+from app.cli import main
+from sim import simulate
+from sim.campaign import CampaignSpec, run_local
+from sim.campaign.results import OUTPUT_COLUMNS
+
+# A 3 x 3 net for 0.1 s: a few milliseconds per run once compiled.
+TINY_BASE = {
+    "net": {"knots_per_side": 3},
+    "numerics": {"t_end": 0.1, "output_interval": 0.01, "snapshot_count": 0},
+}
+
+
+def tiny_spec() -> CampaignSpec:
+    # Member 1 passes validation but its step is above the stability limit of a 3 x 3 Kevlar net
+    # (about 1.2e-4 s), so the engine refuses it at run time.
+    return CampaignSpec.model_validate({
+        "name": "tiny",
+        "base": TINY_BASE,
+        "design": {"kind": "grid", "parameters": {"numerics.time_step": [1e-4, 5e-3, 5e-5]}},
+    })
+
+
+def test_pool_records_a_failing_member_and_runs_the_others():
+    spec = tiny_spec()
+    calls = []
+    run = run_local(spec, workers=2, chunk_size=1, progress=lambda *args: calls.append(args))
+    assert [row["member"] for row in run.rows] == [0, 1, 2]
+    assert [row["status"] for row in run.rows] == ["succeeded", "failed", "succeeded"]
+    assert run.succeeded == 2 and run.failed == 1
+    failed = run.rows[1]
+    assert failed["error"].startswith("ScenarioError: numerics.time_step")
+    assert "stability limit" in failed["error"]
+    assert all(failed[c] is None for c in OUTPUT_COLUMNS)
+    for row in (run.rows[0], run.rows[2]):
+        assert row["error"] is None
+        assert row["max_area"] > 0 and row["com_speed"] > 0
+    assert run.rows[2]["numerics.time_step"] == 5e-5
+    # The pool's results are the library's.
+    direct = simulate(spec.base.with_overrides({"numerics.time_step": 1e-4})).metrics
+    assert run.rows[0]["max_area"] == direct.max_area
+    assert run.rows[0]["deployment_time"] == direct.deployment_time
+    # Progress: a start call, then one per chunk, ending at (3, 3, 1).
+    assert calls[0] == (0, 3, 0) and calls[-1] == (3, 3, 1) and len(calls) == 4
+
+
+def test_cli_writes_one_results_row_per_member_and_the_sensitivity_table(tmp_path, capsys):
+    path = tmp_path / "study.json"
+    path.write_text(json.dumps({
+        "name": "tiny study",
+        "base": TINY_BASE,
+        "design": {"kind": "one_at_a_time", "sweeps": {"bullets.speed": [10, 20]},
+                   "for_each": {"net.material": ["kevlar", "zylon"]}},
+    }))
+    out = tmp_path / "out"
+    assert main(["campaign", str(path), "--out", str(out), "--workers", "1", "--quiet"]) == 0
+    with open(out / "results.csv", newline="") as handle:
+        rows = list(csv.DictReader(handle))
+    assert len(rows) == 4
+    assert [r["net.material"] for r in rows] == ["kevlar", "kevlar", "zylon", "zylon"]
+    assert all(r["status"] == "succeeded" for r in rows)
+    with open(out / "sensitivity.csv", newline="") as handle:
+        table = list(csv.DictReader(handle))
+    assert {(r["material"], r["input"]) for r in table} == {("kevlar", "bullets.speed"), ("zylon", "bullets.speed")}
+    com = {r["material"]: float(r["dependency"]) for r in table if r["output"] == "com_speed"}
+    # The centre of mass moves with the bullets' momentum: twice the speed, twice the net's speed.
+    assert com["kevlar"] == pytest.approx(1.0, abs=0.01)
+    printed = capsys.readouterr().out
+    assert "4 members, 4 succeeded, 0 failed" in printed
+
+
+def test_cli_names_the_field_of_an_invalid_campaign(tmp_path, capsys):
+    path = tmp_path / "bad.json"
+    path.write_text(json.dumps({
+        "name": "bad", "base": TINY_BASE,
+        "design": {"kind": "one_at_a_time", "sweeps": {"bullets.speed": [10, 500]}},
+    }))
+    assert main(["campaign", str(path), "--out", str(tmp_path / "o"), "--workers", "1", "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "design.sweeps.bullets.speed[1]" in err and "member 1" in err
+    assert not (tmp_path / "o").exists()
