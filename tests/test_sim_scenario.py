@@ -126,3 +126,13 @@ def test_cli_table_and_bad_input():
     bad = tethernet("run", "--set", "bullets.shooting_angle=120", "--set", "net.material=steel")
     assert bad.returncode == 2
     assert "bullets.shooting_angle" in bad.stderr and "net.material" in bad.stderr
+
+
+def test_the_scenario_reference_is_current():
+    """docs/scenario.md documents every knob; it is generated from the model and must match it."""
+    from pathlib import Path
+
+    from sim.docs import markdown
+
+    path = Path(__file__).resolve().parents[1] / "docs" / "scenario.md"
+    assert path.read_text() == markdown(), "run: python -m sim.docs > docs/scenario.md"

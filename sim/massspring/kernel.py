@@ -21,7 +21,7 @@ SAMPLE_KINETIC, SAMPLE_ELASTIC, SAMPLE_DISSIPATED, SAMPLE_WORK, SAMPLE_TENSION, 
 SAMPLE_SIZE = 6
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def cable_forces(pos, vel, springs, rest, stiffness, damping, force):
     """Tension-only Kelvin-Voigt springs: ``T = k (r - l) + c r'`` when ``r > l``, clipped at 0.
 
@@ -61,7 +61,7 @@ def cable_forces(pos, vel, springs, rest, stiffness, damping, force):
     return dissipated, largest_tension, largest_strain
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def derivative(
     pos, vel, chaser_r, chaser_v, mass, springs, rest, stiffness, damping, ballistic, reflective, env, acc
 ):
@@ -79,7 +79,7 @@ def derivative(
     return dissipated, external, tension, strain
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _hermite(p0, v0, p1, v1, h, tau, out_p, out_v):
     """Cubic Hermite interpolation on an interval of length ``h`` at fraction ``tau``."""
     t2 = tau * tau
@@ -97,7 +97,7 @@ def _hermite(p0, v0, p1, v1, h, tau, out_p, out_v):
         out_v[k] = d00 * p0[k] + d10 * v0[k] + d01 * p1[k] + d11 * v1[k]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def measure(pos, vel, mass, springs, rest, stiffness, bullets, bullet_pos, bullet_vel, com, com_vel):
     """Fill one sample: bullet states (4, 3), centre of mass and its velocity (3,); return (E_kin, E_el) [J]."""
     kinetic = 0.0
@@ -140,7 +140,7 @@ CARRY_POWER_D, CARRY_POWER_W, CARRY_READY = 2, 3, 4  # Verlet: last powers [W], 
 CARRY_SIZE = 5
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _rk4_step(pos, vel, carry, dt, r0, v0, r1, v1, h, tau, dtau, model, work):
     """One classical Runge-Kutta step; returns (largest tension, largest strain) at its start."""
     mass, springs, rest, stiffness, damping, ballistic, reflective, env = model
@@ -186,7 +186,7 @@ def _rk4_step(pos, vel, carry, dt, r0, v0, r1, v1, h, tau, dtau, model, work):
     return tension, strain
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _verlet_step(pos, vel, acc, carry, dt, r0, v0, r1, v1, h, tau, dtau, model, work):
     """One velocity-Verlet step with the velocity-dependent (damping) forces evaluated at the predicted
     velocity ``v + dt a`` (Groot & Warren 1997, lambda = 1/2). Symplectic, and energy-conserving to O(dt^2),
@@ -225,7 +225,7 @@ def _verlet_step(pos, vel, acc, carry, dt, r0, v0, r1, v1, h, tau, dtau, model, 
     return tension, strain
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def advance(
     method, pos, vel, acc, carry, ephemeris_r, ephemeris_v, sample_interval, steps_per_sample, model, bullets,
     out_bullet_pos, out_bullet_vel, out_com, out_com_vel, out_scalars, out_positions,

@@ -12,7 +12,7 @@ from numba import njit
 from sim.constants import J2_EARTH, MU_EARTH, OMEGA_EARTH, R_EARTH
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def two_body(x: float, y: float, z: float, mu: float = MU_EARTH) -> tuple[float, float, float]:
     """Central gravity ``-mu r / |r|^3`` (the paper's Eq. 4)."""
     r2 = x * x + y * y + z * z
@@ -20,7 +20,7 @@ def two_body(x: float, y: float, z: float, mu: float = MU_EARTH) -> tuple[float,
     return factor * x, factor * y, factor * z
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def j2(
     x: float, y: float, z: float, mu: float = MU_EARTH, j2_coefficient: float = J2_EARTH, radius: float = R_EARTH
 ) -> tuple[float, float, float]:
@@ -31,7 +31,7 @@ def j2(
     return factor * x * (1.0 - z2), factor * y * (1.0 - z2), factor * z * (3.0 - z2)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def drag(
     x: float, y: float, z: float, vx: float, vy: float, vz: float, ballistic: float, rho: float,
     omega_earth: float = OMEGA_EARTH,
@@ -47,7 +47,7 @@ def drag(
     return factor * ux, factor * uy, factor * vz
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def in_shadow(x: float, y: float, z: float, sx: float, sy: float, sz: float, radius: float = R_EARTH) -> bool:
     """Cylindrical Earth shadow: behind the Earth and within R_E of the Earth-Sun line (``s`` a unit vector
     towards the Sun)."""
@@ -60,7 +60,7 @@ def in_shadow(x: float, y: float, z: float, sx: float, sy: float, sz: float, rad
     return px * px + py * py + pz * pz < radius * radius
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def solar_radiation(
     sx: float, sy: float, sz: float, pressure: float, reflective_area_over_mass: float
 ) -> tuple[float, float, float]:

@@ -20,7 +20,7 @@ ENV_SRP_PRESSURE = 11  # radiation pressure at the Sun's distance [N/m^2]
 ENV_SIZE = 12
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def environment(pos, vel, chaser_r, chaser_v, mass, ballistic, reflective, env, acc):
     """Add the environment's relative acceleration of every node to ``acc`` (n, 3) [m/s^2].
 
