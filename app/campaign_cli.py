@@ -220,6 +220,12 @@ def _run_remote(server: str, raw: dict[str, Any], out: Path, quiet: bool) -> dic
 # ----------------------------------------------------------------------------------------------- summary
 
 SUMMARY_OUTPUTS = ("max_area", "deployment_time", "travelling_distance", "effective_period")
+SUMMARY_HEADERS = {
+    "max_area": "max area",
+    "deployment_time": "deploy time",
+    "travelling_distance": "distance",
+    "effective_period": "eff. period",
+}
 
 
 def _print_summary(summary: dict[str, Any]) -> None:
@@ -244,10 +250,10 @@ def _print_summary(summary: dict[str, Any]) -> None:
             "standardised regression coefficient (Spearman rank correlation)"
         )
         table = Table(title=title)
-        table.add_column("material")
-        table.add_column("input")
+        table.add_column("material", no_wrap=True)
+        table.add_column("input", no_wrap=True)
         for output in SUMMARY_OUTPUTS:
-            table.add_column(output, justify="right")
+            table.add_column(SUMMARY_HEADERS[output], justify="right")
         cells: dict[tuple, dict[str, str]] = {}
         for r in rows:
             key = (str(r.get("material")), r["input"])

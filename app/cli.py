@@ -10,8 +10,10 @@ import argparse
 import sys
 
 from app import campaign_cli
+from app import serve as serve_cli
 from app.db import cli as db_cli
 from sim import cli as sim_cli
+from worker import cli as worker_cli
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -19,6 +21,8 @@ def build_parser() -> argparse.ArgumentParser:
     subparsers = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     sim_cli.register(subparsers)
     db_cli.register(subparsers)
+    worker_cli.register(subparsers)
+    serve_cli.register(subparsers)
     campaign_cli.register(subparsers)
     return parser
 

@@ -27,12 +27,8 @@ class Settings(BaseSettings):
         None,
         description="SQLAlchemy URL of the results database; default sqlite:///DATA_DIR/tethernet.sqlite",
     )
-    broker_url: str | None = Field(
-        None, description="Celery broker URL; default sqla+sqlite:///DATA_DIR/broker.sqlite"
-    )
-    queue: str = Field(
-        "tethernet", min_length=1, max_length=200, description="Celery queue of simulation jobs"
-    )
+    broker_url: str | None = Field(None, description="Celery broker URL; default sqla+sqlite:///DATA_DIR/broker.sqlite")
+    queue: str = Field("tethernet", min_length=1, max_length=200, description="Celery queue of simulation jobs")
     worker_concurrency: int = Field(1, ge=1, le=64, description="Worker processes per `tethernet worker`")
 
     # Jobs: time limits, leases, retries.
@@ -49,9 +45,6 @@ class Settings(BaseSettings):
         10.0, gt=0, description="How often each worker looks for lost running jobs to run again [s]"
     )
     max_attempts: int = Field(3, ge=1, le=100, description="Runs of one job before it is marked failed [-]")
-    broker_polling_interval: float = Field(
-        1.0, gt=0, le=60, description="Polling interval of the SQLAlchemy broker transport [s]"
-    )
     broker_visibility_timeout: float = Field(
         3600.0, gt=0, description="Redis: an unacknowledged job is redelivered after this [s]"
     )
@@ -70,9 +63,7 @@ class Settings(BaseSettings):
         le=sim_limits.MAX_NODE_STEPS,
         description="Most node-steps (nodes x t_end / time_step) [-]",
     )
-    max_snapshots: int = Field(
-        200, ge=0, le=sim_limits.MAX_SNAPSHOTS, description="Most stored snapshots [-]"
-    )
+    max_snapshots: int = Field(200, ge=0, le=sim_limits.MAX_SNAPSHOTS, description="Most stored snapshots [-]")
     max_request_bytes: int = Field(1_000_000, ge=1024, description="Largest request body [bytes]")
     max_page_size: int = Field(500, ge=1, le=10_000, description="Largest `limit` of a list request [-]")
 
@@ -101,9 +92,7 @@ class Settings(BaseSettings):
 
     def ensure_data_dir(self) -> None:
         """Create the data directory when an embedded file lives there."""
-        if self.resolved_database_url.startswith("sqlite") or self.resolved_broker_url.startswith(
-            "sqla+sqlite"
-        ):
+        if self.resolved_database_url.startswith("sqlite") or self.resolved_broker_url.startswith("sqla+sqlite"):
             self.data_dir.mkdir(parents=True, exist_ok=True)
 
 

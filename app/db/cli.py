@@ -10,9 +10,7 @@ def register(subparsers) -> None:
     actions = parser.add_subparsers(dest="db_command", required=True, metavar="ACTION")
     up = actions.add_parser("upgrade", help="Migrate to a revision (default: head)")
     up.add_argument("revision", nargs="?", default="head")
-    down = actions.add_parser(
-        "downgrade", help="Migrate back to a revision (default: one step; 'base' = empty)"
-    )
+    down = actions.add_parser("downgrade", help="Migrate back to a revision (default: one step; 'base' = empty)")
     down.add_argument("revision", nargs="?", default="-1")
     actions.add_parser("current", help="Print the database's revision")
     parser.set_defaults(handler=_handle)

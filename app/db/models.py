@@ -73,9 +73,7 @@ class Simulation(Base):
 
     id: Mapped[str] = mapped_column(String(36), primary_key=True, default=new_id)
     status: Mapped[str] = mapped_column(String(16), index=True, default=Status.queued.value)
-    progress: Mapped[float] = mapped_column(
-        Float, default=0.0, doc="Fraction of numerics.t_end simulated [-]"
-    )
+    progress: Mapped[float] = mapped_column(Float, default=0.0, doc="Fraction of numerics.t_end simulated [-]")
     created_at: Mapped[datetime] = mapped_column(UTCDateTime(), index=True, default=utcnow)
     started_at: Mapped[datetime | None] = mapped_column(UTCDateTime())
     finished_at: Mapped[datetime | None] = mapped_column(UTCDateTime())

@@ -1,0 +1,52 @@
+"""The FastAPI application: ``create_app()`` (``uvicorn --factory app.api.main:create_app``)."""
+
+from __future__ import annotations
+
+from fastapi import APIRouter, FastAPI, Request
+
+from app.api.routes import health, materials, simulations
+from app.core import errors
+from app.core.config import Settings, get_settings
+
+API_PREFIX = "/v1"
+
+
+def api_router() -> APIRouter:
+    """All ``/v1`` routes; a new resource (e.g. campaigns) adds one ``include_router`` line here."""
+    router = APIRouter(prefix=API_PREFIX)
+    router.include_router(simulations.router)
+    router.include_router(materials.router)
+    router.include_router(health.router)
+    return router
+
+
+def create_app(settings: Settings | None = None) -> FastAPI:
+    settings = settings or get_settings()
+    app = FastAPI(
+        title="tethernet",
+        version="1",
+        summary="Deployment dynamics of a space tethered net: submit scenarios, read metrics",
+        description="Scenarios are validated here and run by workers; results are stored in SQL. "
+        "Errors are problem+json (RFC 9457) naming the offending field. Units are SI.",
+        docs_url="/docs",
+        openapi_url="/openapi.json",
+    )
+    app.state.settings = settings
+    errors.install(app)
+
+    @app.middleware("http")
+    async def _limit_body(request: Request, call_next):
+        length = request.headers.get("content-length")
+        if length is not None and length.isdigit() and int(length) > settings.max_request_bytes:
+            problem = errors.Problem(
+                413,
+                "Request too large",
+                f"the body has {length} bytes; allowed: at most {settings.max_request_bytes} "
+                "(TETHERNET_MAX_REQUEST_BYTES)",
+                kind="too-large",
+            )
+            return errors.problem_response(problem, request.url.path)
+        return await call_next(request)
+
+    app.include_router(api_router())
+    return app

@@ -1,0 +1,130 @@
+"""``/v1/simulations``: submit, read, list, cancel; time series and snapshots of a finished run."""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+from fastapi import APIRouter, Query, Request, Response
+from fastapi.responses import JSONResponse, PlainTextResponse
+from sqlalchemy.orm import defer
+
+from app.api.deps import SessionDep, SettingsDep
+from app.api.schemas import SimulationDetail, SimulationPage, Submitted, detail, summary
+from app.core.errors import Problem
+from app.db.models import Simulation, SimulationOutput, Status
+from app.services import outputs, submission
+from app.services.queries import ListQuery, list_simulations
+from sim import Scenario
+
+router = APIRouter(prefix="/simulations", tags=["simulations"])
+
+PROBLEM = {"model": None, "content": {"application/problem+json": {}}}
+
+
+def _row(session, simulation_id: str) -> Simulation:
+    row = session.get(Simulation, simulation_id)
+    if row is None:
+        raise Problem(404, "Not found", f"no simulation {simulation_id}", kind="not-found", field="id")
+    return row
+
+
+@router.post(
+    "",
+    status_code=202,
+    response_model=Submitted,
+    summary="Submit a scenario",
+    responses={422: {"description": "Invalid input or beyond the work limits (problem+json)"}, 503: PROBLEM},
+)
+def submit_simulation(scenario: Scenario, session: SessionDep, settings: SettingsDep, response: Response):
+    """Store the scenario as a ``queued`` simulation and queue it for a worker. Answers 202 with the id;
+    ``Location`` is where to poll."""
+    row = submission.submit(session, settings, scenario)
+    location = f"/v1/simulations/{row.id}"
+    response.headers["Location"] = location
+    return Submitted(id=row.id, status=row.status, location=location)
+
+
+@router.get("", response_model=SimulationPage, summary="List simulations")
+def list_all(query: Annotated[ListQuery, Query()], session: SessionDep, settings: SettingsDep, request: Request):
+    """Filter on engine, material, status and ranges of inputs and metrics (``<column>_min``,
+    ``<column>_max``, inclusive), sort, and page through the results."""
+    rows, total = list_simulations(session, query, settings.max_page_size)
+    following = None
+    if query.offset + len(rows) < total:
+        following = str(request.url.include_query_params(offset=query.offset + query.limit, limit=query.limit))
+        following = following[len(str(request.base_url)) - 1 :]
+    return SimulationPage(
+        items=[summary(row) for row in rows], total=total, limit=query.limit, offset=query.offset, next=following
+    )
+
+
+@router.get("/{simulation_id}", response_model=SimulationDetail, summary="One simulation")
+def get_one(simulation_id: str, session: SessionDep):
+    """Status, progress, the scenario and, once succeeded, the metrics (names of ``tethernet run --json``)."""
+    return detail(_row(session, simulation_id))
+
+
+@router.delete("/{simulation_id}", response_model=SimulationDetail, summary="Cancel a simulation")
+def cancel(simulation_id: str, session: SessionDep):
+    """Cancel a queued or running simulation (a running one stops at its next progress report, within
+    about a second). A finished one answers 409."""
+    row = _row(session, simulation_id)
+    if row.status != Status.cancelled and not submission.cancel(session, simulation_id):
+        session.refresh(row)
+        raise Problem(
+            409,
+            "Already finished",
+            f"simulation {simulation_id} is {row.status}; it cannot be cancelled",
+            kind="already-finished",
+        )
+    session.expire_all()
+    return detail(_row(session, simulation_id))
+
+
+def _outputs(session, simulation_id: str, *columns) -> SimulationOutput:
+    row = _row(session, simulation_id)
+    if row.status != Status.succeeded:
+        raise Problem(
+            409,
+            "No outputs yet",
+            f"simulation {simulation_id} is {row.status}; outputs exist once it has succeeded",
+            kind="no-outputs",
+        )
+    output = session.get(
+        SimulationOutput, simulation_id, options=[defer(getattr(SimulationOutput, c)) for c in columns]
+    )
+    if output is None:
+        raise Problem(404, "Not found", f"simulation {simulation_id} has no stored outputs", kind="not-found")
+    return output
+
+
+@router.get(
+    "/{simulation_id}/timeseries",
+    summary="Time series (JSON or CSV)",
+    responses={200: {"content": {"application/json": {}, "text/csv": {}}}},
+)
+def timeseries(
+    simulation_id: str,
+    session: SessionDep,
+    request: Request,
+    format: Annotated[Literal["json", "csv"] | None, Query(description="json or csv; default from Accept")] = None,
+):
+    """Every output sample (``numerics.output_interval`` apart): area, centre of mass, bullets, largest
+    tension and strain, energies. LVLH frame, SI units (listed under ``units``)."""
+    output = _outputs(session, simulation_id, "snapshots")
+    wants_csv = format == "csv" or (format is None and "text/csv" in request.headers.get("accept", ""))
+    if wants_csv:
+        return PlainTextResponse(
+            outputs.timeseries_csv(output.timeseries),
+            media_type="text/csv",
+            headers={"Content-Disposition": f'attachment; filename="{simulation_id}-timeseries.csv"'},
+        )
+    return JSONResponse(outputs.timeseries_json(simulation_id, output.timeseries))
+
+
+@router.get("/{simulation_id}/snapshots", summary="Net snapshots for 3D views")
+def snapshots(simulation_id: str, session: SessionDep):
+    """``points[s][p]`` is point ``p`` of the net at ``time[s]`` (LVLH, m, rounded to 1 µm); each row of
+    ``polylines`` lists the points of one cable, knot to knot."""
+    output = _outputs(session, simulation_id, "timeseries")
+    return JSONResponse(outputs.snapshots_json(simulation_id, output.snapshots))

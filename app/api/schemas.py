@@ -1,0 +1,112 @@
+"""Response bodies of the simulations resource."""
+
+from __future__ import annotations
+
+from datetime import datetime
+from typing import Any, Literal
+
+from pydantic import BaseModel, Field
+
+from app.db.models import Simulation
+
+StatusName = Literal["queued", "running", "succeeded", "failed", "cancelled"]
+
+
+class Inputs(BaseModel):
+    """The scenario's filterable inputs (copied to indexed columns)."""
+
+    engine: str
+    material: str
+    knots_per_side: int = Field(..., description="N [-]")
+    net_side: float = Field(..., description="(N - 1) l0 [m]")
+    mesh_length: float = Field(..., description="l0 [m]")
+    cable_diameter: float = Field(..., description="d [m]")
+    bullet_mass: float = Field(..., description="m_b [kg]")
+    speed: float = Field(..., description="Shooting speed [m/s]")
+    shooting_angle: float = Field(..., description="[deg]")
+    t_end: float = Field(..., description="Simulated time bound [s]")
+
+
+class ErrorInfo(BaseModel):
+    message: str
+    field: str | None = Field(None, description="Dotted path of the input to change, if one is to blame")
+
+
+class Stats(BaseModel):
+    wall_time: float | None = Field(None, description="Integration wall time [s]")
+    steps: int | None = None
+    time_step: float | None = Field(None, description="Integration step used [s]")
+    attempts: int = Field(..., description="Times a worker started this job")
+
+
+class SimulationSummary(BaseModel):
+    id: str
+    status: StatusName
+    progress: float = Field(..., description="Fraction of numerics.t_end simulated [-]")
+    created_at: datetime
+    started_at: datetime | None
+    finished_at: datetime | None
+    inputs: Inputs
+    metrics: dict[str, Any] | None = Field(
+        None, description="The run's metrics (names as in `tethernet run --json`), once succeeded"
+    )
+    error: ErrorInfo | None = None
+
+
+class SimulationDetail(SimulationSummary):
+    scenario: dict[str, Any]
+    stats: Stats
+    links: dict[str, str]
+
+
+class Submitted(BaseModel):
+    id: str
+    status: StatusName
+    location: str
+
+
+class SimulationPage(BaseModel):
+    items: list[SimulationSummary]
+    total: int
+    limit: int
+    offset: int
+    next: str | None = Field(None, description="Path of the next page, if any")
+
+
+def _common(row: Simulation) -> dict[str, Any]:
+    return {
+        "id": row.id,
+        "status": row.status,
+        "progress": row.progress,
+        "created_at": row.created_at,
+        "started_at": row.started_at,
+        "finished_at": row.finished_at,
+        "inputs": Inputs(
+            engine=row.engine,
+            material=row.material,
+            knots_per_side=row.knots_per_side,
+            net_side=row.net_side,
+            mesh_length=row.mesh_length,
+            cable_diameter=row.cable_diameter,
+            bullet_mass=row.bullet_mass,
+            speed=row.speed,
+            shooting_angle=row.shooting_angle,
+            t_end=row.t_end,
+        ),
+        "metrics": row.metrics,
+        "error": ErrorInfo(message=row.error, field=row.error_field) if row.error else None,
+    }
+
+
+def summary(row: Simulation) -> SimulationSummary:
+    return SimulationSummary(**_common(row))
+
+
+def detail(row: Simulation) -> SimulationDetail:
+    base = f"/v1/simulations/{row.id}"
+    return SimulationDetail(
+        **_common(row),
+        scenario=row.scenario,
+        stats=Stats(wall_time=row.wall_time, steps=row.steps, time_step=row.time_step, attempts=row.attempts),
+        links={"self": base, "timeseries": f"{base}/timeseries", "snapshots": f"{base}/snapshots"},
+    )

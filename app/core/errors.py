@@ -1,0 +1,95 @@
+"""Errors as problem+json (RFC 9457): ``type``, ``title``, ``status``, ``detail``, and for invalid input
+``field`` (dotted path of the first offending input, as in the scenario) and ``errors`` (all of them)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from fastapi import FastAPI, Request
+from fastapi.exceptions import RequestValidationError
+from fastapi.responses import JSONResponse
+from starlette.exceptions import HTTPException as StarletteHTTPException
+
+PROBLEM_JSON = "application/problem+json"
+PROBLEM_BASE = "https://tethernet.example/problems/"
+
+
+class Problem(Exception):
+    """Raise from a route to answer with a problem document."""
+
+    def __init__(
+        self,
+        status: int,
+        title: str,
+        detail: str,
+        kind: str = "about:blank",
+        field: str | None = None,
+        errors: list[dict[str, Any]] | None = None,
+        headers: dict[str, str] | None = None,
+    ):
+        super().__init__(detail)
+        self.status = status
+        self.title = title
+        self.detail = detail
+        self.kind = kind
+        self.field = field
+        self.errors = errors
+        self.headers = headers
+
+
+def problem_response(problem: Problem, instance: str | None = None) -> JSONResponse:
+    body: dict[str, Any] = {
+        "type": problem.kind if problem.kind == "about:blank" else PROBLEM_BASE + problem.kind,
+        "title": problem.title,
+        "status": problem.status,
+        "detail": problem.detail,
+    }
+    if instance:
+        body["instance"] = instance
+    if problem.field is not None:
+        body["field"] = problem.field
+    if problem.errors is not None:
+        body["errors"] = problem.errors
+    return JSONResponse(body, status_code=problem.status, media_type=PROBLEM_JSON, headers=problem.headers)
+
+
+def field_path(loc: tuple | list) -> str:
+    """``("body", "net", "knots_per_side")`` -> ``net.knots_per_side``; query parameters keep their name."""
+    parts = [str(part) for part in loc]
+    if parts and parts[0] in ("body", "query", "path", "header"):
+        parts = parts[1:]
+        if loc[0] == "body" and len(loc) == 2 and isinstance(loc[1], int):
+            parts = []  # position of a JSON syntax error, not a field
+    return ".".join(parts) or "(body)"
+
+
+def validation_problem(errors: list[dict[str, Any]]) -> Problem:
+    items = []
+    for error in errors:
+        field = field_path(error.get("loc", ()))
+        message = str(error.get("msg", "invalid")).removeprefix("Value error, ")
+        item = {"field": field, "message": message, "type": error.get("type")}
+        if "input" in error and not isinstance(error["input"], dict | list):
+            item["input"] = error["input"]
+        items.append(item)
+    first = items[0] if items else {"field": "(body)", "message": "invalid request"}
+    detail = f"{first['field']}: {first['message']}"
+    if len(items) > 1:
+        detail += f" (and {len(items) - 1} more)"
+    return Problem(422, "Invalid input", detail, kind="invalid-input", field=first["field"], errors=items)
+
+
+def install(app: FastAPI) -> None:
+    @app.exception_handler(Problem)
+    async def _problem(request: Request, problem: Problem):
+        return problem_response(problem, request.url.path)
+
+    @app.exception_handler(RequestValidationError)
+    async def _invalid(request: Request, error: RequestValidationError):
+        return problem_response(validation_problem(list(error.errors())), request.url.path)
+
+    @app.exception_handler(StarletteHTTPException)
+    async def _http(request: Request, error: StarletteHTTPException):
+        title = {404: "Not found", 405: "Method not allowed", 413: "Request too large"}.get(error.status_code, "Error")
+        problem = Problem(error.status_code, title, str(error.detail), headers=getattr(error, "headers", None))
+        return problem_response(problem, request.url.path)

@@ -1,0 +1,74 @@
+"""``tethernet serve`` (the API alone) and ``tethernet up`` (migrations, the API and one worker process
+together, as ``make run`` uses it; Ctrl-C stops both)."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import signal
+import subprocess
+import sys
+
+
+def register(subparsers) -> None:
+    serve = subparsers.add_parser("serve", help="Start the HTTP API (uvicorn)")
+    _address_arguments(serve)
+    serve.add_argument("--workers", type=int, default=1, help="uvicorn worker processes")
+    serve.set_defaults(handler=_serve)
+
+    up = subparsers.add_parser("up", help="Migrate, then start the API and one worker process together")
+    _address_arguments(up)
+    up.add_argument("--no-migrate", action="store_true", help="Do not run `tethernet db upgrade` first")
+    up.set_defaults(handler=_up)
+
+
+def _address_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--host", default=os.environ.get("HOST", "127.0.0.1"), help="default $HOST or 127.0.0.1")
+    parser.add_argument("--port", type=int, default=int(os.environ.get("PORT", "8000")), help="default $PORT or 8000")
+    parser.add_argument("--log-level", default="info")
+
+
+def _serve(args: argparse.Namespace) -> int:
+    import uvicorn
+
+    uvicorn.run(
+        "app.api.main:create_app",
+        factory=True,
+        host=args.host,
+        port=args.port,
+        workers=args.workers,
+        log_level=args.log_level,
+    )
+    return 0
+
+
+def _up(args: argparse.Namespace) -> int:
+    from app.core.config import get_settings
+    from app.db import migrate
+
+    settings = get_settings()
+    if not args.no_migrate:
+        migrate.upgrade(settings.resolved_database_url)
+    worker = subprocess.Popen([sys.executable, "-m", "app.cli", "worker"])
+    print(
+        f"tethernet: API on http://{args.host}:{args.port} (docs at /docs), worker pid {worker.pid}; Ctrl-C stops both",
+        flush=True,
+    )
+    try:
+        _serve(args)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        _stop(worker)
+    return 0
+
+
+def _stop(process: subprocess.Popen, timeout: float = 20.0) -> None:
+    if process.poll() is not None:
+        return
+    process.send_signal(signal.SIGTERM)
+    try:
+        process.wait(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        process.kill()
+        process.wait()

@@ -1,0 +1,124 @@
+"""Listing simulations: filters on the indexed columns, sorting, pagination."""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field, create_model
+from sqlalchemy import Select, func, select
+from sqlalchemy.orm import Session
+
+from app.core.errors import Problem
+from app.db.models import Simulation
+
+RANGE_COLUMNS: dict[str, str] = {
+    # inputs
+    "speed": "shooting speed [m/s]",
+    "shooting_angle": "shooting angle [deg]",
+    "bullet_mass": "bullet mass [kg]",
+    "net_side": "net side (N - 1) l0 [m]",
+    "knots_per_side": "knots per side N [-]",
+    "mesh_length": "mesh length l0 [m]",
+    "cable_diameter": "cable diameter [m]",
+    "t_end": "simulated time bound [s]",
+    # metrics
+    "max_area": "maximum area [m^2]",
+    "deployment_time": "deployment time [s]",
+    "travelling_distance": "travelling distance [m]",
+    "effective_period": "effective period [s]",
+    "peak_tension": "largest cable tension [N]",
+    "peak_strain": "largest cable strain [-]",
+    "energy_balance_error": "energy balance error [-]",
+    "com_speed": "centre-of-mass speed at the deployment time [m/s]",
+    "capture_time": "capture time [s]",
+    "wall_time": "integration wall time [s]",
+}
+"""Columns with ``<name>_min`` / ``<name>_max`` filters (inclusive)."""
+
+SORTABLE = ("created_at", "started_at", "finished_at", "status", "engine", "material", *RANGE_COLUMNS)
+
+
+class _BaseQuery(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+    engine: str | None = Field(None, description="Engine: mass_spring or ancf")
+    material: str | None = Field(None, description="Material name, e.g. kevlar")
+    status: Literal["queued", "running", "succeeded", "failed", "cancelled"] | None = None
+    cable_broken: bool | None = Field(None, description="Whether a cable passed its elongation at break")
+    capture_in_window: bool | None = Field(None, description="Whether the capture fell in the effective period")
+    sort: str = Field(
+        "-created_at",
+        max_length=500,
+        description="Comma-separated columns, '-' for descending, e.g. '-max_area,speed'; allowed: "
+        + ", ".join(SORTABLE),
+    )
+    limit: int = Field(50, ge=1, le=10_000, description="Page size (at most TETHERNET_MAX_PAGE_SIZE)")
+    offset: int = Field(0, ge=0, description="Rows to skip")
+
+
+def _range_fields() -> dict:
+    fields = {}
+    for name, what in RANGE_COLUMNS.items():
+        fields[f"{name}_min"] = (float | None, Field(None, description=f"Smallest {what}"))
+        fields[f"{name}_max"] = (float | None, Field(None, description=f"Largest {what}"))
+    return fields
+
+
+ListQuery = create_model("ListQuery", __base__=_BaseQuery, **_range_fields())
+
+
+def _ordering(sort: str):
+    order = []
+    for raw in sort.split(","):
+        key = raw.strip()
+        if not key:
+            continue
+        descending = key.startswith("-")
+        name = key.lstrip("-+")
+        if name not in SORTABLE:
+            message = f"cannot sort by {name!r}; allowed: {', '.join(SORTABLE)}"
+            raise Problem(
+                422,
+                "Invalid input",
+                f"sort: {message}",
+                kind="invalid-input",
+                field="sort",
+                errors=[{"field": "sort", "message": message, "type": "value_error"}],
+            )
+        column = getattr(Simulation, name)
+        order.append(column.desc().nulls_last() if descending else column.asc().nulls_last())
+    order.append(Simulation.id.asc())
+    return order
+
+
+def filtered(query) -> Select:
+    statement = select(Simulation)
+    for name in ("engine", "material", "status", "cable_broken", "capture_in_window"):
+        value = getattr(query, name)
+        if value is not None:
+            statement = statement.where(getattr(Simulation, name) == value)
+    for name in RANGE_COLUMNS:
+        low, high = getattr(query, f"{name}_min"), getattr(query, f"{name}_max")
+        column = getattr(Simulation, name)
+        if low is not None:
+            statement = statement.where(column >= low)
+        if high is not None:
+            statement = statement.where(column <= high)
+    return statement
+
+
+def list_simulations(session: Session, query, max_page_size: int) -> tuple[list[Simulation], int]:
+    if query.limit > max_page_size:
+        message = f"{query.limit} is above the largest page size; allowed: 1 to {max_page_size}"
+        raise Problem(
+            422,
+            "Invalid input",
+            f"limit: {message}",
+            kind="invalid-input",
+            field="limit",
+            errors=[{"field": "limit", "message": message, "type": "less_than_equal"}],
+        )
+    statement = filtered(query)
+    total = session.execute(select(func.count()).select_from(statement.subquery())).scalar_one()
+    rows = session.execute(statement.order_by(*_ordering(query.sort)).limit(query.limit).offset(query.offset))
+    return list(rows.scalars()), total

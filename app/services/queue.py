@@ -1,0 +1,56 @@
+"""Sending jobs to the workers. The API knows the task by name only (``worker.names``); it never runs a
+simulation itself."""
+
+from __future__ import annotations
+
+from functools import lru_cache
+
+from celery import Celery
+
+from app.core.config import Settings
+from worker import names
+
+
+@lru_cache(maxsize=4)
+def _client(broker_url: str, visibility_timeout: float) -> Celery:
+    options: dict = {}
+    if broker_url.startswith("sqla+sqlite"):
+        # Passed to sqlalchemy.create_engine by kombu: wait for the file lock instead of failing.
+        options["connect_args"] = {"timeout": 30}
+    if broker_url.startswith(("redis://", "rediss://")):
+        options["visibility_timeout"] = visibility_timeout
+    client = Celery("tethernet-api")
+    client.conf.update(
+        broker_url=broker_url,
+        broker_transport_options=options,
+        broker_connection_retry_on_startup=True,
+        broker_connection_timeout=5,
+        task_ignore_result=True,
+        result_backend=None,
+    )
+    return client
+
+
+def client(settings: Settings) -> Celery:
+    return _client(settings.resolved_broker_url, settings.broker_visibility_timeout)
+
+
+def send_run(settings: Settings, simulation_id: str) -> None:
+    """Queue the run of one row; raises if the broker cannot be reached (after a short retry)."""
+    client(settings).send_task(
+        names.RUN_SIMULATION,
+        args=[simulation_id],
+        queue=settings.queue,
+        retry=True,
+        retry_policy={"max_retries": 2, "interval_start": 0.2, "interval_step": 0.5, "interval_max": 1.0},
+    )
+
+
+def broker_reachable(settings: Settings, timeout: float = 3.0) -> tuple[bool, str]:
+    """Open a connection to the broker (for the health check)."""
+    try:
+        with client(settings).connection_for_write() as connection:
+            connection.ensure_connection(max_retries=1, timeout=timeout)
+        return True, "ok"
+    except Exception as error:  # noqa: BLE001 - reported, not raised
+        return False, f"{type(error).__name__}: {error}"

@@ -1,0 +1,96 @@
+"""Run one simulation row: claim it, simulate with progress and lease heartbeats, store the outcome.
+
+Independent of Celery (the task in :mod:`worker.tasks` is a thin wrapper), so it can be called from any
+process that can reach the database.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+
+from pydantic import ValidationError
+
+from app.core.config import Settings
+from app.db.session import session_factory
+from sim import Scenario, ScenarioError, SimulationError, simulate
+from worker import jobs
+
+log = logging.getLogger(__name__)
+
+
+class JobLost(Exception):
+    """The row stopped being ours while running: cancelled, or taken over after a lost lease."""
+
+
+class ProgressReporter:
+    """The ``progress`` callback of :func:`sim.simulate`: writes progress and renews the lease, at most
+    once per ``interval`` of wall time; aborts the run (raises :class:`JobLost`) when the row is no
+    longer ours, which is how cancellation reaches a running job."""
+
+    def __init__(self, session, claim: jobs.Claim, lease_seconds: float):
+        self.session = session
+        self.claim = claim
+        self.lease_seconds = lease_seconds
+        self.interval = min(1.0, lease_seconds / 5.0)
+        self.last = time.monotonic()
+
+    def __call__(self, fraction: float) -> None:
+        now = time.monotonic()
+        if now - self.last < self.interval:
+            return
+        self.last = now
+        if not jobs.heartbeat(self.session, self.claim, float(fraction), self.lease_seconds):
+            raise JobLost(self.claim.simulation_id)
+
+
+def execute(simulation_id: str, settings: Settings, soft_limit_error: type[BaseException] | None = None) -> str:
+    """Run the job; returns what happened (for logs). ``soft_limit_error`` is Celery's
+    ``SoftTimeLimitExceeded`` when called from the task."""
+    session = session_factory(settings.resolved_database_url)()
+    try:
+        outcome = jobs.claim(session, simulation_id, settings.lease_seconds, settings.max_attempts)
+        if isinstance(outcome, jobs.Skip):
+            log.info("simulation %s skipped: %s", simulation_id, outcome.reason)
+            return f"skipped: {outcome.reason}"
+        claim = outcome
+        log.info("simulation %s started (attempt %d)", simulation_id, claim.attempt)
+        try:
+            scenario = Scenario.model_validate(claim.scenario)
+            result = simulate(scenario, progress=ProgressReporter(session, claim, settings.lease_seconds))
+        except JobLost:
+            status = jobs.status_of(session, simulation_id)
+            log.info("simulation %s stopped: now %s", simulation_id, status)
+            return f"stopped: {status}"
+        except ScenarioError as error:
+            jobs.store_failure(session, claim, error.message, error.field)
+            return "failed"
+        except ValidationError as error:
+            first = error.errors()[0]
+            field = ".".join(str(part) for part in first["loc"])
+            jobs.store_failure(session, claim, f"invalid scenario: {first['msg']}", field)
+            return "failed"
+        except SimulationError as error:
+            jobs.store_failure(session, claim, str(error))
+            return "failed"
+        except BaseException as error:
+            if soft_limit_error is not None and isinstance(error, soft_limit_error):
+                jobs.store_failure(
+                    session,
+                    claim,
+                    f"stopped after the soft time limit of {settings.task_soft_time_limit:g} s of wall time "
+                    "(TETHERNET_TASK_SOFT_TIME_LIMIT); reduce the work (numerics.t_end, net.knots_per_side)",
+                )
+                return "failed"
+            if not isinstance(error, Exception):
+                raise
+            log.exception("simulation %s: internal error", simulation_id)
+            session.rollback()
+            jobs.store_failure(session, claim, f"internal error: {type(error).__name__}: {error}")
+            return "failed"
+        if jobs.store_success(session, claim, result):
+            log.info("simulation %s succeeded in %.2f s", simulation_id, result.stats.wall_time)
+            return "succeeded"
+        return f"result discarded: now {jobs.status_of(session, simulation_id)}"
+    finally:
+        session.close()
