@@ -13,7 +13,7 @@ import math
 from datetime import UTC, datetime
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator, model_validator
 
 from sim import limits
 from sim.materials import Material, lookup_material
@@ -233,6 +233,11 @@ class NumericsConfig(_Section):
     time_step: float = Field(
         1e-4, gt=0.0, le=1e-2, description="Integration step dt [s]; shortened if needed to divide output_interval"
     )
+    auto_step: bool = Field(
+        True,
+        description="Shorten the step to 80 % of the engine's stability limit when time_step is above it (finer "
+        "meshes, more segments, stiffer materials); false: refuse such a step with an error instead",
+    )
     t_end: float = Field(
         3.0, gt=0.0, le=limits.MAX_T_END, description="Upper bound of simulated time after the shot [s]"
     )
@@ -277,11 +282,24 @@ class MetricsConfig(_Section):
 
 
 class AncfConfig(_Section):
-    """Options of the ANCF cable engine (SPEC section 5)."""
+    """Options of the ANCF cable engine (SPEC section 5; ``sim.ancf``)."""
 
-    elements_per_cable: int = Field(2, ge=1, le=8, description="ANCF cable elements per cable [-]")
+    elements_per_cable: int = Field(
+        2, ge=1, le=8,
+        description="ANCF cable elements per cable [-]; 2 = the paper's scheme, each cable folded at its centre",
+    )
     bending: bool = Field(False, description="Include bending energy with E I, I = pi d^4 / 64")
-    tension_only: bool = Field(True, description="No compressive axial stress")
+    tension_only: bool = Field(True, description="No compressive axial stress (a slack cable carries no force)")
+    gauss_points: int = Field(
+        5, ge=3, le=8,
+        description="Gauss-Legendre points per element for the axial forces [-]; 5 integrates the smooth "
+        "strain energy exactly",
+    )
+    spectral_radius: float = Field(
+        0.8, ge=0.0, le=1.0,
+        description="Generalised-alpha high-frequency spectral radius rho_inf [-]: 1 conserves energy "
+        "(trapezoidal rule), lower values damp the unresolved axial modes (0 = asymptotic annihilation)",
+    )
 
 
 class Scenario(_Section):
@@ -297,6 +315,19 @@ class Scenario(_Section):
     metrics: MetricsConfig = Field(default_factory=MetricsConfig)
     ancf: AncfConfig = Field(default_factory=AncfConfig)
 
+    @field_validator("numerics")
+    @classmethod
+    def _step_is_stable(cls, numerics: NumericsConfig, info: ValidationInfo) -> NumericsConfig:
+        if info.data.get("engine", "mass_spring") == "mass_spring" and "net" in info.data and "bullets" in info.data:
+            from sim.errors import ScenarioError
+            from sim.massspring.engine import check_step
+
+            try:
+                check_step(Scenario.model_construct(**info.data, numerics=numerics))
+            except ScenarioError as error:
+                raise ValueError(f"time_step {error.message}") from None
+        return numerics
+
     @model_validator(mode="after")
     def _work_within_limits(self) -> Scenario:
         work = self.node_steps()
@@ -311,12 +342,18 @@ class Scenario(_Section):
         """Number of point masses (mass-spring) or ANCF nodes the engine integrates [-]."""
         n = self.net.knots_per_side
         if self.engine == "ancf":
+            # Position nodes (knots and interior nodes); each also carries slope coordinates.
             return n * n + self.net.cable_count * (self.ancf.elements_per_cable - 1)
         return n * n + self.net.cable_count * (self.net.segments_per_cable - 1)
 
     def node_steps(self) -> float:
-        """Work estimate: nodes x integration steps up to ``t_end`` [-]."""
-        return self.node_count() * self.numerics.t_end / self.numerics.time_step
+        """Work estimate: nodes x integration steps up to ``t_end`` [-], with the step the engine will use."""
+        time_step = self.numerics.time_step
+        if self.engine == "mass_spring":
+            from sim.massspring.engine import effective_time_step
+
+            time_step = effective_time_step(self)
+        return self.node_count() * self.numerics.t_end / time_step
 
     def with_overrides(self, overrides: dict[str, Any]) -> Scenario:
         """A copy with values set by dotted path, e.g. ``{"bullets.speed": 12, "net.material": "zylon"}``.

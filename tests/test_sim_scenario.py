@@ -73,12 +73,43 @@ def test_overrides_by_dotted_path():
         Scenario().with_overrides({"bullets.sped": 12})
 
 
-def test_unstable_step_is_refused_before_running():
-    with pytest.raises(ScenarioError) as excinfo:
-        preflight({"numerics": {"time_step": 5e-4}})
-    assert excinfo.value.field == "numerics.time_step"
-    with pytest.raises(ScenarioError):
-        simulate({"numerics": {"time_step": 5e-4}})
+def test_unstable_step_is_refused_before_running_without_auto_step():
+    unstable = {"numerics": {"time_step": 5e-4, "auto_step": False}}
+    with pytest.raises(ValidationError) as excinfo:
+        Scenario.model_validate(unstable)
+    assert error_fields(excinfo) == ["numerics"]
+    assert "time_step 0.0005 s is above the rk4 stability limit" in str(excinfo.value)
+    # A scenario built without validation still meets the check at start-up.
+    with pytest.raises(ScenarioError) as raised:
+        simulate(Scenario.model_construct(**{**dict(Scenario()), "numerics": Scenario().numerics.model_copy(
+            update={"time_step": 5e-4, "auto_step": False})}))
+    assert raised.value.field == "numerics.time_step"
+    assert preflight(Scenario()) == Scenario()
+
+
+def test_auto_step_shortens_an_unstable_step():
+    from sim.massspring.engine import effective_time_step
+    from sim.massspring.model import build_mass_spring, max_stable_step
+
+    default = Scenario()
+    assert effective_time_step(default) == default.numerics.time_step
+    fine = Scenario.model_validate({"net": {"segments_per_cable": 3}})
+    step = effective_time_step(fine)
+    assert step <= 0.8 * max_stable_step(build_mass_spring(fine)) < default.numerics.time_step
+    # The work estimate counts the shorter step.
+    assert fine.node_steps() == pytest.approx(fine.node_count() * fine.numerics.t_end / step)
+
+
+def test_refined_cables_keep_the_mass_and_the_deployment():
+    """segments_per_cable splits each cable into point masses; the net's mass and, to within a few per cent,
+    the deployment stay those of the paper's model."""
+    base = simulate({"perturbations": {"gravity": False}})
+    refined = simulate({"perturbations": {"gravity": False}, "net": {"segments_per_cable": 2}})
+    assert refined.snapshots.shape[1] == 121 + 220
+    assert refined.polylines.shape == (220, 3)
+    for name in ("max_area", "deployment_time", "travelling_distance"):
+        a, b = getattr(base.metrics, name), getattr(refined.metrics, name)
+        assert abs(a - b) / a < 0.05, f"{name}: {a:.4g} vs {b:.4g}"
 
 
 def test_result_has_series_and_snapshots():

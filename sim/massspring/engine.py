@@ -13,29 +13,44 @@ from sim.massspring import kernel
 from sim.massspring.model import MassSpringModel, build_mass_spring, max_stable_step
 from sim.scenario import Scenario
 
+AUTO_STEP_MARGIN = 0.8
+"""Fraction of the stability limit used when the step is shortened automatically [-]."""
 
-def steps_per_sample(scenario: Scenario) -> int:
-    """Integration steps per output interval: the requested step, shortened to divide the interval."""
+
+def _steps_per_interval(output_interval: float, time_step: float) -> int:
+    return max(1, math.ceil(output_interval / time_step - 1e-9))
+
+
+def check_step(scenario: Scenario, model: MassSpringModel | None = None) -> int:
+    """Integration steps per output interval for ``scenario``.
+
+    The requested step is shortened to divide the output interval; above the integrator's stability limit it
+    is shortened to ``AUTO_STEP_MARGIN`` of the limit (``numerics.auto_step``) or refused with a
+    ``ScenarioError`` naming ``numerics.time_step``.
+    """
     numerics = scenario.numerics
-    return max(1, math.ceil(numerics.output_interval / numerics.time_step - 1e-9))
+    model = build_mass_spring(scenario) if model is None else model
+    steps = _steps_per_interval(numerics.output_interval, numerics.time_step)
+    limit = max_stable_step(model, numerics.integrator)
+    if numerics.output_interval / steps <= limit:
+        return steps
+    if numerics.auto_step:
+        return _steps_per_interval(numerics.output_interval, AUTO_STEP_MARGIN * limit)
+    raise ScenarioError(
+        "numerics.time_step",
+        f"{numerics.time_step:g} s is above the {numerics.integrator} stability limit of this net (stiff "
+        f"cables, light knots); allowed: (0, {limit:.3g}] s, or set numerics.auto_step",
+    )
 
 
-def check_step(scenario: Scenario, model: MassSpringModel) -> float:
-    """The step [s] the run will use; ``ScenarioError`` naming ``numerics.time_step`` if it is unstable."""
-    time_step = scenario.numerics.output_interval / steps_per_sample(scenario)
-    limit = max_stable_step(model, scenario.numerics.integrator)
-    if time_step > limit:
-        raise ScenarioError(
-            "numerics.time_step",
-            f"{scenario.numerics.time_step:g} s is above the {scenario.numerics.integrator} stability limit of "
-            f"this net (stiff cables, light knots); allowed: (0, {limit:.3g}] s",
-        )
-    return time_step
+def effective_time_step(scenario: Scenario) -> float:
+    """The step [s] a run of ``scenario`` will take (see :func:`check_step`)."""
+    return scenario.numerics.output_interval / check_step(scenario)
 
 
 def preflight(scenario: Scenario) -> None:
     """Cheap checks that a run would start (no integration)."""
-    check_step(scenario, build_mass_spring(scenario))
+    check_step(scenario)
 
 
 class MassSpringStepper:
@@ -44,8 +59,8 @@ class MassSpringStepper:
     def __init__(self, scenario: Scenario, environment: RunEnvironment, model: MassSpringModel | None = None):
         """``model`` replaces the net built from the scenario (tests drive arbitrary point sets this way)."""
         model = build_mass_spring(scenario) if model is None else model
-        self.steps_per_sample = steps_per_sample(scenario)
-        self.time_step = check_step(scenario, model)
+        self.steps_per_sample = check_step(scenario, model)
+        self.time_step = scenario.numerics.output_interval / self.steps_per_sample
         self.model = model
         self.env = environment.env
         self.polylines = model.polylines
