@@ -21,10 +21,11 @@ TINY_BASE = {
 
 def tiny_spec() -> CampaignSpec:
     # Member 1 passes validation but its step is above the stability limit of a 3 x 3 Kevlar net
-    # (about 1.2e-4 s), so the engine refuses it at run time.
+    # (about 1.2e-4 s); with auto_step off the engine refuses it at run time.
+    base = {**TINY_BASE, "numerics": {**TINY_BASE["numerics"], "auto_step": False}}
     return CampaignSpec.model_validate({
         "name": "tiny",
-        "base": TINY_BASE,
+        "base": base,
         "design": {"kind": "grid", "parameters": {"numerics.time_step": [1e-4, 5e-3, 5e-5]}},
     })
 

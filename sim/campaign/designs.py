@@ -500,8 +500,9 @@ class CampaignSpec(_Strict):
                 yield member(index, overrides, group=group)
                 index += 1
 
-    def _source_field(self, path: str, member: Member) -> str:
-        """Where in the request a member's value of ``path`` comes from."""
+    def source_field(self, path: str, member: Member) -> str:
+        """Where in the request a member's value of ``path`` comes from (``design.sweeps.bullets.speed[2]``,
+        ``design.ranges.bullets.mass``, or ``base.<path>`` for a path the design does not vary)."""
         design = self.design
         if path in getattr(design, "for_each", {}):
             values = design.for_each[path]
@@ -529,7 +530,7 @@ class CampaignSpec(_Strict):
             )
             if source is None and loc == "":
                 source = next(iter(member.overrides), None) if len(member.overrides) == 1 else None
-            where = self._source_field(source, member) if source else f"base.{loc}" if loc else "base"
+            where = self.source_field(source, member) if source else f"base.{loc}" if loc else "base"
             shown = ", ".join(f"{p}={_short(v)}" for p, v in member.overrides.items())
             raise CampaignError(
                 where, f"member with {shown} is not a valid scenario: {loc or 'scenario'}: {first['msg']}",
