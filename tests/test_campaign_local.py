@@ -20,13 +20,12 @@ TINY_BASE = {
 
 
 def tiny_spec() -> CampaignSpec:
-    # Member 1 passes validation but its step is above the stability limit of a 3 x 3 Kevlar net
-    # (about 1.2e-4 s); with auto_step off the engine refuses it at run time.
-    base = {**TINY_BASE, "numerics": {**TINY_BASE["numerics"], "auto_step": False}}
+    # Member 1 is a valid scenario whose run fails: a Kelvin-Voigt coefficient of 1e4 N s/m on cables of
+    # about 1 g makes the explicit integration blow up (a SimulationError at run time).
     return CampaignSpec.model_validate({
         "name": "tiny",
-        "base": base,
-        "design": {"kind": "grid", "parameters": {"numerics.time_step": [1e-4, 5e-3, 5e-5]}},
+        "base": TINY_BASE,
+        "design": {"kind": "grid", "parameters": {"net.damping_coefficient": [None, 1e4, 0.01]}},
     })
 
 
@@ -38,15 +37,14 @@ def test_pool_records_a_failing_member_and_runs_the_others():
     assert [row["status"] for row in run.rows] == ["succeeded", "failed", "succeeded"]
     assert run.succeeded == 2 and run.failed == 1
     failed = run.rows[1]
-    assert failed["error"].startswith("ScenarioError: numerics.time_step")
-    assert "stability limit" in failed["error"]
+    assert failed["error"].startswith("SimulationError: numerical blow-up")
     assert all(failed[c] is None for c in OUTPUT_COLUMNS)
     for row in (run.rows[0], run.rows[2]):
         assert row["error"] is None
         assert row["max_area"] > 0 and row["com_speed"] > 0
-    assert run.rows[2]["numerics.time_step"] == 5e-5
+    assert run.rows[2]["net.damping_coefficient"] == 0.01
     # The pool's results are the library's.
-    direct = simulate(spec.base.with_overrides({"numerics.time_step": 1e-4})).metrics
+    direct = simulate(spec.base).metrics
     assert run.rows[0]["max_area"] == direct.max_area
     assert run.rows[0]["deployment_time"] == direct.deployment_time
     # Progress: a start call, then one per chunk, ending at (3, 3, 1).
