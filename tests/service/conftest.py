@@ -1,0 +1,50 @@
+"""Fixtures for the service tests: a fresh PostgreSQL database and a private Redis queue per run."""
+
+from __future__ import annotations
+
+import os
+import uuid
+
+import pytest
+
+PG_ADMIN_URL = os.environ.get("TETHERNET_TEST_PG_ADMIN", "postgresql://postgres@127.0.0.1:5432/test")
+"""A database on the test server to connect to while creating and dropping the per-run database."""
+REDIS_URL = os.environ.get("TETHERNET_TEST_REDIS", "redis://127.0.0.1:6379/13")
+"""Redis database for the tests' queues; only keys naming this run's queue are deleted afterwards."""
+
+
+@pytest.fixture(scope="session")
+def postgres_url():
+    """URL of a database created for this test run (``tethernet_test_<random>``), dropped at the end."""
+    import psycopg
+
+    name = f"tethernet_test_{uuid.uuid4().hex[:12]}"
+    with psycopg.connect(PG_ADMIN_URL, autocommit=True) as admin:
+        admin.execute(f'CREATE DATABASE "{name}"')
+    base = PG_ADMIN_URL.rsplit("/", 1)[0].replace("postgresql://", "postgresql+psycopg://", 1)
+    try:
+        yield f"{base}/{name}"
+    finally:
+        from app.db.session import _ENGINES
+
+        for url in [u for u in _ENGINES if name in u]:
+            _ENGINES.pop(url).dispose()
+        with psycopg.connect(PG_ADMIN_URL, autocommit=True) as admin:
+            admin.execute(f'DROP DATABASE IF EXISTS "{name}" WITH (FORCE)')
+
+
+@pytest.fixture(scope="session")
+def redis_url():
+    return REDIS_URL
+
+
+def forget_redis_queue(url: str, queue: str) -> None:
+    """Delete the keys kombu made for ``queue`` (the list and its binding), nothing else."""
+    import redis
+
+    client = redis.Redis.from_url(url)
+    try:
+        for key in client.scan_iter(match=f"*{queue}*"):
+            client.delete(key)
+    finally:
+        client.close()
