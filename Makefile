@@ -4,7 +4,10 @@ VENV ?= .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed-dev
 
-.PHONY: install test lint bench clean
+.PHONY: install run test lint bench clean
+
+HOST ?= 127.0.0.1
+PORT ?= 8000
 
 $(STAMP): pyproject.toml
 	@$(PYTHON) -c 'import sys; sys.exit(sys.version_info < (3, 11))' || { echo "Python 3.11+ is needed (PYTHON=$(PYTHON))"; exit 1; }
@@ -14,6 +17,12 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 install: $(STAMP)
+
+# The API on http://$(HOST):$(PORT) and one worker process, on SQLite files in ./data (or whatever the
+# TETHERNET_* settings say). Ctrl-C stops both.
+run: $(STAMP)
+	$(PY) -m app.cli db upgrade
+	exec $(PY) -m app.cli up --no-migrate --host $(HOST) --port $(PORT)
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .

@@ -36,7 +36,7 @@ def _serve(args: argparse.Namespace) -> int:
         factory=True,
         host=args.host,
         port=args.port,
-        workers=args.workers,
+        workers=getattr(args, "workers", 1),
         log_level=args.log_level,
     )
     return 0

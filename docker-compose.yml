@@ -1,0 +1,72 @@
+# Distributed tethernet: PostgreSQL for results, Redis as the Celery broker, a one-shot migration step,
+# the API, and workers you can scale:  docker compose up --scale worker=4
+# Only settings differ from the embedded mode (README, "Settings").
+x-tethernet-env: &tethernet-env
+  TETHERNET_DATABASE_URL: postgresql+psycopg://tethernet:tethernet@postgres:5432/tethernet
+  TETHERNET_BROKER_URL: redis://redis:6379/0
+  TETHERNET_WORKER_CONCURRENCY: "2"
+
+services:
+  postgres:
+    image: postgres:16
+    environment:
+      POSTGRES_USER: tethernet
+      POSTGRES_PASSWORD: tethernet
+      POSTGRES_DB: tethernet
+    volumes:
+      - pgdata:/var/lib/postgresql/data
+    healthcheck:
+      test: ["CMD-SHELL", "pg_isready -U tethernet -d tethernet"]
+      interval: 2s
+      timeout: 3s
+      retries: 30
+
+  redis:
+    image: redis:7
+    command: ["redis-server", "--appendonly", "yes"]
+    healthcheck:
+      test: ["CMD", "redis-cli", "ping"]
+      interval: 2s
+      timeout: 3s
+      retries: 30
+
+  migrate:
+    build: .
+    image: tethernet:latest
+    command: ["tethernet", "db", "upgrade"]
+    environment: *tethernet-env
+    depends_on:
+      postgres:
+        condition: service_healthy
+    restart: "no"
+
+  api:
+    image: tethernet:latest
+    command: ["tethernet", "serve", "--host", "0.0.0.0", "--port", "8000", "--workers", "2"]
+    environment: *tethernet-env
+    ports:
+      - "8000:8000"
+    depends_on:
+      migrate:
+        condition: service_completed_successfully
+      redis:
+        condition: service_healthy
+    healthcheck:
+      test: ["CMD", "python", "-c", "import urllib.request; urllib.request.urlopen('http://127.0.0.1:8000/v1/health')"]
+      interval: 5s
+      timeout: 5s
+      retries: 12
+
+  worker:
+    image: tethernet:latest
+    command: ["tethernet", "worker"]
+    environment: *tethernet-env
+    depends_on:
+      migrate:
+        condition: service_completed_successfully
+      redis:
+        condition: service_healthy
+    stop_grace_period: 60s
+
+volumes:
+  pgdata:

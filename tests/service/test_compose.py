@@ -1,0 +1,55 @@
+"""docker-compose.yml, checked without a Docker engine: its services, their commands and the settings
+they pass are those the code understands."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import yaml
+
+from app.cli import build_parser
+from app.core.config import Settings
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def compose() -> dict:
+    return yaml.safe_load((ROOT / "docker-compose.yml").read_text())
+
+
+def test_services_and_their_order():
+    services = compose()["services"]
+    assert set(services) == {"postgres", "redis", "migrate", "api", "worker"}
+    assert services["migrate"]["depends_on"]["postgres"]["condition"] == "service_healthy"
+    for name in ("api", "worker"):
+        assert services[name]["depends_on"]["migrate"]["condition"] == "service_completed_successfully"
+        assert services[name]["depends_on"]["redis"]["condition"] == "service_healthy"
+    # The worker must be scalable: no fixed container name or host port.
+    assert "container_name" not in services["worker"] and "ports" not in services["worker"]
+    assert services["migrate"]["build"] == "." and (ROOT / "Dockerfile").exists()
+
+
+def test_commands_parse_with_the_tethernet_cli():
+    parser = build_parser()
+    services = compose()["services"]
+    for name in ("migrate", "api", "worker"):
+        command = services[name]["command"]
+        assert command[0] == "tethernet"
+        args = parser.parse_args(command[1:])
+        assert callable(args.handler)
+    assert services["migrate"]["command"][1:] == ["db", "upgrade"]
+
+
+def test_environment_is_valid_settings_for_postgres_and_redis():
+    services = compose()["services"]
+    postgres_env = services["postgres"]["environment"]
+    for name in ("migrate", "api", "worker"):
+        env = services[name]["environment"]
+        assert all(key.startswith("TETHERNET_") for key in env)
+        settings = Settings(**{key.removeprefix("TETHERNET_").lower(): value for key, value in env.items()})
+        assert settings.resolved_database_url.startswith("postgresql+psycopg://")
+        assert settings.resolved_broker_url.startswith("redis://redis:")
+        assert not settings.embedded
+        user_password = f"{postgres_env['POSTGRES_USER']}:{postgres_env['POSTGRES_PASSWORD']}@postgres"
+        assert user_password in settings.resolved_database_url
+        assert settings.resolved_database_url.endswith("/" + postgres_env["POSTGRES_DB"])
