@@ -46,7 +46,7 @@ def make_celery(settings: Settings | None = None) -> Celery:
     settings = settings or get_settings()
     app = Celery("tethernet")
     app.conf.update(celery_config(settings))
-    app.conf.imports = ("worker.tasks",)
+    app.conf.imports = ("worker.tasks", "worker.campaign_tasks")
     return app
 
 

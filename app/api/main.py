@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from fastapi import APIRouter, FastAPI, Request
 
-from app.api.routes import health, materials, simulations
+from app.api.routes import campaigns, health, materials, simulations
 from app.core import errors
 from app.core.config import Settings, get_settings
 
@@ -16,6 +16,7 @@ def api_router() -> APIRouter:
     router = APIRouter(prefix=API_PREFIX)
     router.include_router(simulations.router)
     router.include_router(materials.router)
+    router.include_router(campaigns.router)
     router.include_router(health.router)
     return router
 

@@ -15,6 +15,7 @@ from pydantic import Field, model_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
 from sim import limits as sim_limits
+from sim.campaign import designs as sim_campaign_limits
 
 
 class Settings(BaseSettings):
@@ -64,6 +65,18 @@ class Settings(BaseSettings):
         description="Most node-steps (nodes x t_end / time_step) [-]",
     )
     max_snapshots: int = Field(200, ge=0, le=sim_limits.MAX_SNAPSHOTS, description="Most stored snapshots [-]")
+    max_campaign_members: int = Field(
+        10_000, ge=1, le=sim_campaign_limits.MAX_CAMPAIGN_MEMBERS, description="Most members of one campaign [-]"
+    )
+    max_campaign_node_steps: float = Field(
+        5.0e10,
+        gt=0,
+        le=sim_campaign_limits.MAX_CAMPAIGN_NODE_STEPS,
+        description="Most total work of one campaign, the sum of its members' node-steps [-]",
+    )
+    campaign_chunk_size: int = Field(
+        0, ge=0, le=1000, description="Members per worker task of a campaign; 0: automatic (1 to 25) [-]"
+    )
     max_request_bytes: int = Field(1_000_000, ge=1024, description="Largest request body [bytes]")
     max_page_size: int = Field(500, ge=1, le=10_000, description="Largest `limit` of a list request [-]")
 

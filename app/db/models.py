@@ -117,6 +117,16 @@ class Simulation(Base):
     steps: Mapped[int | None] = mapped_column(Integer, doc="Integration steps [-]")
     time_step: Mapped[float | None] = mapped_column(Float, doc="Integration step used [s]")
 
+    # Campaign membership (app.db.campaign_models); all None for a simulation submitted on its own.
+    campaign_id: Mapped[str | None] = mapped_column(
+        String(36), ForeignKey("campaigns.id", ondelete="CASCADE"), doc="The campaign this run is a member of"
+    )
+    campaign_member: Mapped[int | None] = mapped_column(Integer, doc="Index of the member in the design's order")
+    campaign_sweep: Mapped[str | None] = mapped_column(String(255), doc="Swept path (one-at-a-time designs)")
+    campaign_inputs: Mapped[dict[str, Any] | None] = mapped_column(
+        JSON, doc="The member's value of every varied input, by dotted path (materials by name)"
+    )
+
     outputs: Mapped[SimulationOutput | None] = relationship(
         back_populates="simulation", cascade="all, delete-orphan", passive_deletes=True, lazy="raise"
     )
@@ -153,3 +163,7 @@ class SimulationOutput(Base):
     snapshots: Mapped[bytes] = mapped_column(LargeBinary, doc="Compressed archive: time, points, polylines")
 
     simulation: Mapped[Simulation] = relationship(back_populates="outputs")
+
+
+# The campaigns table, referenced by simulations.campaign_id, on the same metadata.
+import app.db.campaign_models  # noqa: E402,F401

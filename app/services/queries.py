@@ -43,6 +43,7 @@ class _BaseQuery(BaseModel):
 
     engine: str | None = Field(None, description="Engine: mass_spring or ancf")
     material: str | None = Field(None, description="Material name, e.g. kevlar")
+    campaign_id: str | None = Field(None, max_length=36, description="Only the members of this campaign")
     status: Literal["queued", "running", "succeeded", "failed", "cancelled"] | None = None
     cable_broken: bool | None = Field(None, description="Whether a cable passed its elongation at break")
     capture_in_window: bool | None = Field(None, description="Whether the capture fell in the effective period")
@@ -93,7 +94,7 @@ def _ordering(sort: str):
 
 def filtered(query) -> Select:
     statement = select(Simulation)
-    for name in ("engine", "material", "status", "cable_broken", "capture_in_window"):
+    for name in ("engine", "material", "campaign_id", "status", "cable_broken", "capture_in_window"):
         value = getattr(query, name)
         if value is not None:
             statement = statement.where(getattr(Simulation, name) == value)
