@@ -1,0 +1,149 @@
+"""The ANCF cable engine as a :class:`sim.driver.Stepper`.
+
+State: ANCF coordinates (positions and slopes) *relative to the chaser* in ECI axes, as the mass-spring
+engine's nodes; slopes transform like position differences (rotation only, and their LVLH rest becomes
+``R (omega x r_x)`` in ECI). Time integration: :mod:`sim.ancf.kernel` (generalised-alpha, Newton).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from sim.ancf import kernel, linalg
+from sim.ancf.linalg import add_scalar_element_matrix, add_vector_diagonal
+from sim.ancf.model import AncfModel, build_ancf
+from sim.driver import Samples
+from sim.environment import RunEnvironment
+from sim.errors import SimulationError
+from sim.scenario import Scenario
+
+
+def mass_blocks(model: AncfModel) -> tuple[np.ndarray, np.ndarray]:
+    """The mass matrix (elements and bullets) in the block storage of ``model.pattern``."""
+    diag, off = model.pattern.empty()
+    add_scalar_element_matrix(model.pattern, model.element_mass, diag, off)
+    add_vector_diagonal(model.pattern, model.bullets, np.full(model.bullets.size, model.bullet_mass), diag)
+    return diag, off
+
+
+def steps_per_sample(scenario: Scenario) -> int:
+    """Integration steps per output interval: the requested step, shortened to divide the interval.
+
+    The implicit scheme has no stability limit, so the step is taken as asked."""
+    numerics = scenario.numerics
+    return max(1, math.ceil(numerics.output_interval / numerics.time_step - 1e-9))
+
+
+class AncfStepper:
+    engine = "ancf"
+
+    def __init__(self, scenario: Scenario, environment: RunEnvironment):
+        model = build_ancf(scenario)
+        self.model = model
+        self.steps_per_sample = steps_per_sample(scenario)
+        self.time_step = scenario.numerics.output_interval / self.steps_per_sample
+        self.polylines = model.polylines
+        self.coefficients = kernel.generalized_alpha(scenario.ancf.spectral_radius)
+        q, v = environment.to_relative_eci(model.position, model.velocity)
+        self.q = np.ascontiguousarray(q)
+        self.v = np.ascontiguousarray(v)
+        mass = model.mass_matrix
+        self.model_tuple = (
+            model.elements, model.weight, model.ds, model.dds, model.axial_rigidity, model.strain_rate_coefficient,
+            model.bending_stiffness, model.tension_only, mass.indptr.astype(np.int64),
+            mass.indices.astype(np.int64), mass.data, model.lumped_mass, model.ballistic, model.reflective,
+            environment.env, np.zeros((model.elements.shape[0], model.weight.size), dtype=np.int64),
+        )
+        pattern = model.pattern
+        # Constant part of the Newton matrix: M + h^2 beta' K_bending (assembled once).
+        alpha_m, alpha_f, beta, _ = self.coefficients
+        stiffness_factor = self.time_step**2 * beta * (1.0 - alpha_f) / (1.0 - alpha_m)
+        mass_diag, mass_off = mass_blocks(model)
+        base_diag, base_off = mass_diag.copy(), mass_off.copy()
+        if model.bending_stiffness > 0.0:
+            add_scalar_element_matrix(pattern, stiffness_factor * model.bending_matrix, base_diag, base_off)
+        # The mass matrix, factored once, gives the initial acceleration.
+        if not linalg.factor(
+            mass_diag, mass_off, pattern.col_ptr, pattern.update_ptr, pattern.update_a, pattern.update_b,
+            pattern.update_target,
+        ):
+            raise SimulationError("the ANCF mass matrix is not positive definite", time=0.0)
+        diag, off = pattern.empty()
+        self.newton = (
+            base_diag, base_off, diag, off, pattern.col_ptr, pattern.row_index, pattern.rank, pattern.update_ptr,
+            pattern.update_a, pattern.update_b, pattern.update_target, pattern.slots,
+        )
+        self.carry = np.zeros(kernel.CARRY_SIZE)
+        self.carry[kernel.CARRY_FACTOR_AGE] = -1.0
+        self.accel = np.zeros_like(self.q)
+        n = self.q.shape[0]
+        work = tuple(np.empty((n, 3)) for _ in range(5))
+        r0, v0 = environment.ephemeris(np.zeros(1))
+        dissipated, power = kernel.initial_acceleration(
+            self.q, self.v, r0[0], v0[0], self.model_tuple,
+            (mass_diag, mass_off, pattern.col_ptr, pattern.row_index, pattern.rank), self.accel, work,
+        )
+        self.pseudo = self.accel.copy()
+        self.carry[kernel.CARRY_POWER_D] = dissipated
+        self.carry[kernel.CARRY_POWER_W] = power
+        self.point_count = model.knot_count + model.point_elements.size
+
+    @property
+    def statistics(self) -> dict[str, float]:
+        """Counters of the run so far: steps, Newton iterations, factorisations, unconverged steps."""
+        c = self.carry
+        return {
+            "steps": c[kernel.CARRY_STEPS],
+            "newton_iterations": c[kernel.CARRY_ITERATIONS],
+            "factorisations": c[kernel.CARRY_FACTORISATIONS],
+            "unconverged_steps": c[kernel.CARRY_UNCONVERGED],
+        }
+
+    def _buffers(self, count: int) -> Samples:
+        return Samples(
+            bullet_position=np.empty((count, 4, 3)),
+            bullet_velocity=np.empty((count, 4, 3)),
+            com=np.empty((count, 3)),
+            com_velocity=np.empty((count, 3)),
+            kinetic=np.empty(count),
+            elastic=np.empty(count),
+            dissipated=np.empty(count),
+            external_work=np.empty(count),
+            tension=np.empty(count),
+            strain=np.empty(count),
+            points=np.empty((count, self.point_count, 3)),
+        )
+
+    def initial(self) -> Samples:
+        m = self.model
+        out = self._buffers(1)
+        kinetic, elastic = kernel.measure(
+            self.q, self.v, self.model_tuple, m.translation_weight, m.bullets, out.bullet_position[0],
+            out.bullet_velocity[0], out.com[0], out.com_velocity[0], np.empty_like(self.q),
+        )
+        out.kinetic[0], out.elastic[0] = kinetic, elastic
+        out.dissipated[0] = out.external_work[0] = 0.0
+        out.tension[0] = out.strain[0] = 0.0
+        kernel.sample_points(self.q, m.elements, m.knot_count, m.point_elements, m.point_shape, out.points[0])
+        return out
+
+    def advance(self, chaser_r: np.ndarray, chaser_v: np.ndarray, interval: float) -> tuple[Samples, int]:
+        m = self.model
+        count = chaser_r.shape[0] - 1
+        out = self._buffers(count)
+        scalars = np.empty((count, kernel.SAMPLE_SIZE))
+        completed = kernel.advance(
+            self.q, self.v, self.accel, self.pseudo, self.carry, chaser_r, chaser_v, interval,
+            self.steps_per_sample, self.model_tuple, self.newton, self.coefficients, m.translation_weight,
+            m.bullets, m.knot_count, m.point_elements, m.point_shape, out.bullet_position, out.bullet_velocity,
+            out.com, out.com_velocity, scalars, out.points,
+        )
+        out.kinetic = scalars[:, kernel.SAMPLE_KINETIC]
+        out.elastic = scalars[:, kernel.SAMPLE_ELASTIC]
+        out.dissipated = scalars[:, kernel.SAMPLE_DISSIPATED]
+        out.external_work = scalars[:, kernel.SAMPLE_WORK]
+        out.tension = scalars[:, kernel.SAMPLE_TENSION]
+        out.strain = scalars[:, kernel.SAMPLE_STRAIN]
+        return out, completed

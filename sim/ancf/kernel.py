@@ -1,0 +1,328 @@
+"""Compiled time integration of the ANCF net: generalised-alpha with Newton iterations.
+
+Why implicit
+------------
+The cubic cable elements carry axial modes up to ``omega_max ~ 2e5 rad/s`` (0.5 m elements of Kevlar,
+wave speed 9.5 km/s), ten times the mass-spring net's, and the Kelvin-Voigt strain-rate damping turns them
+into real eigenvalues ``(c_a / E A) omega^2 ~ 1e6 1/s``. An explicit scheme would need steps below
+~3e-6 s. The generalised-alpha method (Chung & Hulbert 1993, in the form of Arnold & Bruels 2007 for
+``M q'' + Q(q, q') = F``) is unconditionally stable for linear systems, second-order accurate, and damps
+the unresolved modes with a controlled spectral radius ``rho_inf`` at infinite frequency, while the
+physical damping of the resolved modes is kept: steps like the mass-spring engine's (1e-4 s) work.
+
+Step (``h`` the step, ``a`` the pseudo-acceleration, ``q''`` the true one)::
+
+    (1 - alpha_m) a_{n+1} + alpha_m a_n = (1 - alpha_f) q''_{n+1} + alpha_f q''_n
+    q_{n+1} = q_n + h q'_n + h^2 (1/2 - beta) a_n + h^2 beta a_{n+1}
+    q'_{n+1} = q'_n + h (1 - gamma) a_n + h gamma a_{n+1}
+    M q''_{n+1} + Q(q_{n+1}, q'_{n+1}) = F_ext(q_{n+1}, q'_{n+1}, t_{n+1})
+
+with ``alpha_m = (2 rho - 1)/(rho + 1)``, ``alpha_f = rho/(rho + 1)``, ``gamma = 1/2 + alpha_f - alpha_m``,
+``beta = (gamma + 1/2)^2 / 4``. Newton iterates on ``q''_{n+1}``; the iteration matrix is
+``M + h gamma' C + h^2 beta' K`` (``gamma' = gamma (1 - alpha_f)/(1 - alpha_m)``, likewise ``beta'``), a
+symmetric positive definite block matrix (tension-only keeps the geometric stiffness non-negative),
+factored by :mod:`sim.ancf.linalg`.
+
+Modified Newton: the factor is reused across iterations and steps while the tension-only active set does
+not change and the iteration contracts; it is rebuilt when a quadrature point goes taut or slack (the
+stiffness jumps by ``E A`` there, which a stale matrix would treat explicitly), when an iteration contracts
+poorly, and at most every ``MAX_FACTOR_AGE`` steps. The residual is always exact, so the converged step
+does not depend on the matrix. Momentum: the mass part of the matrix is exact and internal forces are
+translation invariant, so every Newton update conserves the total momentum to round-off.
+
+The energy accumulators (dissipated by the material, work of the external forces) are integrated with the
+trapezoidal rule over each step; the numerical dissipation of ``rho_inf < 1`` shows up in the driver's
+energy balance, and is zero with ``rho_inf = 1`` (then the scheme is the trapezoidal rule).
+
+External forces come from the shared kernel :mod:`sim.orbit.node_forces`; the chaser's state inside a
+sample interval is interpolated as in the mass-spring engine.
+"""
+
+import numpy as np
+from numba import njit
+
+from sim.ancf import linalg
+from sim.ancf.element import add_tangent, internal_forces, strain_energy
+from sim.orbit.node_forces import environment
+
+# Layout of one sample row of scalar measurements (as in the mass-spring kernel).
+SAMPLE_KINETIC, SAMPLE_ELASTIC, SAMPLE_DISSIPATED, SAMPLE_WORK, SAMPLE_TENSION, SAMPLE_STRAIN = range(6)
+SAMPLE_SIZE = 6
+
+# Layout of the carried integrator state ``carry``.
+CARRY_DISSIPATED, CARRY_WORK = 0, 1  # accumulated energies since the shot [J]
+CARRY_POWER_D, CARRY_POWER_W = 2, 3  # powers at the current time [W]
+CARRY_FACTOR_AGE = 4  # steps since the Newton matrix was factored; < 0: no valid factor
+CARRY_ITERATIONS, CARRY_FACTORISATIONS, CARRY_UNCONVERGED, CARRY_STEPS = 5, 6, 7, 8  # counters
+CARRY_SIZE = 9
+
+NEWTON_TOLERANCE = 1e-10
+"""Convergence: largest change of a coordinate in the last Newton update [m for positions, - for slopes]."""
+
+MAX_NEWTON_ITERATIONS = 25
+"""Iterations before a step is accepted as it is (and counted as unconverged) [-]."""
+
+MAX_FACTOR_AGE = 20
+"""Steps a Newton matrix may be reused while the active set does not change [-]."""
+
+POOR_CONTRACTION = 0.2
+"""Ratio of successive Newton updates above which the matrix is refactored [-]."""
+
+
+@njit(cache=True)
+def chaser_state(p0, v0, p1, v1, h, tau, out_p, out_v):
+    """The chaser's state at fraction ``tau`` of a sample interval of length ``h`` [s], by cubic Hermite
+    interpolation of the exact ephemeris at its ends (the mass-spring kernel's rule: error ~1e-20 m)."""
+    t2 = tau * tau
+    t3 = t2 * tau
+    for k in range(3):
+        out_p[k] = (2 * t3 - 3 * t2 + 1) * p0[k] + (t3 - 2 * t2 + tau) * h * v0[k] + (-2 * t3 + 3 * t2) * p1[k] + (
+            t3 - t2
+        ) * h * v1[k]
+        out_v[k] = (6 * t2 - 6 * tau) / h * p0[k] + (3 * t2 - 4 * tau + 1) * v0[k] + (-6 * t2 + 6 * tau) / h * p1[
+            k
+        ] + (3 * t2 - 2 * tau) * v1[k]
+
+
+def generalized_alpha(spectral_radius: float) -> np.ndarray:
+    """(alpha_m, alpha_f, beta, gamma) for the spectral radius ``rho_inf`` in [0, 1] (Chung & Hulbert)."""
+    rho = spectral_radius
+    alpha_m = (2.0 * rho - 1.0) / (rho + 1.0)
+    alpha_f = rho / (rho + 1.0)
+    gamma = 0.5 + alpha_f - alpha_m
+    beta = 0.25 * (gamma + 0.5) ** 2
+    return np.array([alpha_m, alpha_f, beta, gamma])
+
+
+@njit(cache=True)
+def mass_product(indptr, indices, data, x, out):
+    """``out = kron(M, I3) x`` for the scalar CSR mass matrix and vectors ``x`` (V, 3)."""
+    for i in range(x.shape[0]):
+        s0 = 0.0
+        s1 = 0.0
+        s2 = 0.0
+        for p in range(indptr[i], indptr[i + 1]):
+            j = indices[p]
+            m = data[p]
+            s0 += m * x[j, 0]
+            s1 += m * x[j, 1]
+            s2 += m * x[j, 2]
+        out[i, 0] = s0
+        out[i, 1] = s1
+        out[i, 2] = s2
+
+
+@njit(cache=True)
+def residual(q, v, accel, cr, cv, model, force, external, res):
+    """``res = M q'' + Q(q, q') - F_ext`` at one state; returns (dissipated power [W], external power [W],
+    largest tension [N], largest strain [-], active-set flips)."""
+    (elements, weight, ds, dds, axial, damping, bending, tension_only, indptr, indices, data, lumped,
+     ballistic, reflective, env, active) = model
+    dissipated, tension, strain, flips = internal_forces(
+        q, v, elements, weight, ds, dds, axial, damping, bending, tension_only, force, active
+    )
+    positions = lumped.shape[0]
+    external[:, :] = 0.0
+    power = environment(q[:positions], v[:positions], cr, cv, lumped, ballistic, reflective, env, external)
+    mass_product(indptr, indices, data, accel, res)
+    for i in range(q.shape[0]):
+        for k in range(3):
+            res[i, k] += force[i, k]
+    for i in range(positions):
+        m = lumped[i]
+        for k in range(3):
+            res[i, k] -= m * external[i, k]
+    return dissipated, power, tension, strain, flips
+
+
+@njit(cache=True)
+def initial_acceleration(q, v, cr, cv, model, matrix, accel, work):
+    """Solve ``M q'' = F_ext - Q`` at the initial state with the factored mass matrix ``matrix``.
+
+    Returns (dissipated power, external power) there."""
+    base_diag, base_off, col_ptr, row_index, rank = matrix
+    force, external, res, delta, scratch = work
+    accel[:, :] = 0.0
+    dissipated, power, _, _, _ = residual(q, v, accel, cr, cv, model, force, external, res)
+    for i in range(res.shape[0]):
+        for k in range(3):
+            res[i, k] = -res[i, k]
+    linalg.solve(base_diag, base_off, col_ptr, row_index, rank, res, accel, scratch)
+    return dissipated, power
+
+
+@njit(cache=True)
+def step(q, v, accel, pseudo, carry, dt, cr, cv, model, newton, coefficients, work):
+    """One generalised-alpha step in place. Returns (largest tension [N], largest strain [-]) at its end."""
+    (elements, weight, ds, dds, axial, damping, bending, tension_only, indptr, indices, data, lumped,
+     ballistic, reflective, env, active) = model
+    (base_diag, base_off, diag, off, col_ptr, row_index, rank, update_ptr, update_a, update_b, update_target,
+     slots) = newton
+    force, external, res, delta, scratch, q_hat, v_hat, x = work
+    alpha_m, alpha_f, beta, gamma = coefficients[0], coefficients[1], coefficients[2], coefficients[3]
+    ratio = (1.0 - alpha_f) / (1.0 - alpha_m)
+    dq = dt * dt * beta * ratio  # d q_{n+1} / d q''_{n+1}
+    dv = dt * gamma * ratio  # d q'_{n+1} / d q''_{n+1}
+    n = q.shape[0]
+    for i in range(n):
+        for k in range(3):
+            known = (alpha_f * accel[i, k] - alpha_m * pseudo[i, k]) / (1.0 - alpha_m)
+            q_hat[i, k] = q[i, k] + dt * v[i, k] + dt * dt * ((0.5 - beta) * pseudo[i, k] + beta * known)
+            v_hat[i, k] = v[i, k] + dt * ((1.0 - gamma) * pseudo[i, k] + gamma * known)
+            x[i, k] = accel[i, k]  # predictor: constant acceleration
+    q_new = q  # reuse the state arrays: q and v are rebuilt from q_hat, v_hat and x
+    v_new = v
+    tension = strain = dissipated = power = 0.0
+    previous = 0.0
+    converged = False
+    for iteration in range(MAX_NEWTON_ITERATIONS):
+        for i in range(n):
+            for k in range(3):
+                q_new[i, k] = q_hat[i, k] + dq * x[i, k]
+                v_new[i, k] = v_hat[i, k] + dv * x[i, k]
+        dissipated, power, tension, strain, flips = residual(q_new, v_new, x, cr, cv, model, force, external, res)
+        carry[CARRY_ITERATIONS] += 1.0
+        stale = carry[CARRY_FACTOR_AGE] < 0.0 or carry[CARRY_FACTOR_AGE] >= MAX_FACTOR_AGE or flips > 0
+        if stale:
+            diag[:, :, :] = base_diag
+            off[:, :, :] = base_off
+            add_tangent(q_new, v_new, elements, weight, ds, axial, damping, tension_only, dq, dv, slots, diag, off)
+            if not linalg.factor(diag, off, col_ptr, update_ptr, update_a, update_b, update_target):
+                carry[CARRY_FACTOR_AGE] = -1.0
+                q_new[0, 0] = np.nan
+                return np.nan, np.nan
+            carry[CARRY_FACTOR_AGE] = 0.0
+            carry[CARRY_FACTORISATIONS] += 1.0
+        for i in range(n):
+            for k in range(3):
+                res[i, k] = -res[i, k]
+        linalg.solve(diag, off, col_ptr, row_index, rank, res, delta, scratch)
+        largest = 0.0
+        for i in range(n):
+            for k in range(3):
+                x[i, k] += delta[i, k]
+                largest = max(largest, abs(delta[i, k]))
+        change = dq * largest
+        if not np.isfinite(change):
+            q_new[0, 0] = np.nan
+            return np.nan, np.nan
+        if change < NEWTON_TOLERANCE:
+            converged = True
+            break
+        if iteration > 0 and change > POOR_CONTRACTION * previous:
+            carry[CARRY_FACTOR_AGE] = -1.0  # refactor at the next iteration
+        previous = change
+    if not converged:
+        carry[CARRY_UNCONVERGED] += 1.0
+    for i in range(n):
+        for k in range(3):
+            q_new[i, k] = q_hat[i, k] + dq * x[i, k]
+            v_new[i, k] = v_hat[i, k] + dv * x[i, k]
+            pseudo[i, k] = (alpha_f * accel[i, k] + (1.0 - alpha_f) * x[i, k] - alpha_m * pseudo[i, k]) / (
+                1.0 - alpha_m
+            )
+            accel[i, k] = x[i, k]
+    half = 0.5 * dt
+    carry[CARRY_DISSIPATED] += half * (carry[CARRY_POWER_D] + dissipated)
+    carry[CARRY_WORK] += half * (carry[CARRY_POWER_W] + power)
+    carry[CARRY_POWER_D] = dissipated
+    carry[CARRY_POWER_W] = power
+    if carry[CARRY_FACTOR_AGE] >= 0.0:
+        carry[CARRY_FACTOR_AGE] += 1.0
+    carry[CARRY_STEPS] += 1.0
+    return tension, strain
+
+
+@njit(cache=True)
+def measure(q, v, model, translation_weight, bullets, bullet_pos, bullet_vel, com, com_vel, momentum_work):
+    """Fill one sample: bullet states (4, 3), centre of mass and its velocity (3,); return (E_kin, E_el) [J].
+
+    ``E_kin = 1/2 q'^T M q'`` with the consistent mass matrix; the centre of mass is the first moment
+    ``sum_v w_v q_v`` over the total mass (``w = M u``, ``u`` the rigid translation)."""
+    (elements, weight, ds, dds, axial, damping, bending, tension_only, indptr, indices, data, lumped,
+     ballistic, reflective, env, active) = model
+    mass_product(indptr, indices, data, v, momentum_work)
+    kinetic = 0.0
+    for i in range(q.shape[0]):
+        kinetic += 0.5 * (v[i, 0] * momentum_work[i, 0] + v[i, 1] * momentum_work[i, 1] + v[i, 2] * momentum_work[i, 2])
+    total = 0.0
+    for k in range(3):
+        com[k] = 0.0
+        com_vel[k] = 0.0
+    for i in range(lumped.shape[0]):
+        total += translation_weight[i]
+    for i in range(q.shape[0]):
+        w = translation_weight[i]
+        for k in range(3):
+            com[k] += w * q[i, k]
+            com_vel[k] += w * v[i, k]
+    for k in range(3):
+        com[k] /= total
+        com_vel[k] /= total
+    for c in range(bullets.shape[0]):
+        for k in range(3):
+            bullet_pos[c, k] = q[bullets[c], k]
+            bullet_vel[c, k] = v[bullets[c], k]
+    elastic = strain_energy(q, elements, weight, ds, dds, axial, bending, tension_only)
+    return kinetic, elastic
+
+
+@njit(cache=True)
+def sample_points(q, elements, knot_count, point_elements, point_shape, out):
+    """Snapshot points (P, 3): the knots, then ``r(xi) = S(xi) e`` at the interior stations of the cables."""
+    for i in range(knot_count):
+        for k in range(3):
+            out[i, k] = q[i, k]
+    for p in range(point_elements.shape[0]):
+        e = point_elements[p]
+        for k in range(3):
+            value = 0.0
+            for a in range(4):
+                value += point_shape[p, a] * q[elements[e, a], k]
+            out[knot_count + p, k] = value
+
+
+@njit(cache=True)
+def advance(
+    q, v, accel, pseudo, carry, ephemeris_r, ephemeris_v, sample_interval, steps_per_sample, model, newton,
+    coefficients, translation_weight, bullets, knot_count, point_elements, point_shape,
+    out_bullet_pos, out_bullet_vel, out_com, out_com_vel, out_scalars, out_points,
+):
+    """Advance ``len(ephemeris_r) - 1`` output samples in place (layout as the mass-spring kernel's
+    ``advance``). Returns the number of samples completed with a finite state."""
+    n = q.shape[0]
+    dt = sample_interval / steps_per_sample
+    dtau = 1.0 / steps_per_sample
+    work = (
+        np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)),
+        np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)),
+    )
+    cr = np.empty(3)
+    cv = np.empty(3)
+    samples = ephemeris_r.shape[0] - 1
+    for s in range(samples):
+        r0 = ephemeris_r[s]
+        v0 = ephemeris_v[s]
+        r1 = ephemeris_r[s + 1]
+        v1 = ephemeris_v[s + 1]
+        largest_tension = 0.0
+        largest_strain = 0.0
+        for j in range(steps_per_sample):
+            chaser_state(r0, v0, r1, v1, sample_interval, (j + 1) * dtau, cr, cv)
+            tension, strain = step(q, v, accel, pseudo, carry, dt, cr, cv, model, newton, coefficients, work)
+            largest_tension = max(largest_tension, tension)
+            largest_strain = max(largest_strain, strain)
+        kinetic, elastic = measure(
+            q, v, model, translation_weight, bullets, out_bullet_pos[s], out_bullet_vel[s], out_com[s],
+            out_com_vel[s], work[0],
+        )
+        out_scalars[s, SAMPLE_KINETIC] = kinetic
+        out_scalars[s, SAMPLE_ELASTIC] = elastic
+        out_scalars[s, SAMPLE_DISSIPATED] = carry[CARRY_DISSIPATED]
+        out_scalars[s, SAMPLE_WORK] = carry[CARRY_WORK]
+        out_scalars[s, SAMPLE_TENSION] = largest_tension
+        out_scalars[s, SAMPLE_STRAIN] = largest_strain
+        sample_points(q, model[0], knot_count, point_elements, point_shape, out_points[s])
+        if not np.isfinite(kinetic + elastic):
+            return s
+    return samples

@@ -1,0 +1,247 @@
+"""Sparse symmetric block (3 x 3) Cholesky factorisation with a fixed pattern, compiled.
+
+Every matrix of the ANCF engine (mass, and the Newton matrix ``M + h gamma C + h^2 beta K``) couples the
+3-vectors (positions and slopes) of each element only, and each block is symmetric. The symbolic work is
+done once in Python (:func:`symbolic`): an elimination order that puts the coordinates private to one cable
+(slopes, interior nodes) before the knots, where the cables meet, so that eliminating a cable's interior
+only couples its two end knots (fill-in is the knot grid itself), then the pattern of the factor and,
+for each column, where its outer-product updates land. The numeric factorisation and the solves
+(:func:`factor`, :func:`solve`) are numba loops over that pattern: no allocation, no pivoting (the matrices
+are positive definite).
+
+Storage, in elimination-rank order: ``diag`` (V, 3, 3) the diagonal blocks, ``off`` (nnz, 3, 3) the blocks
+strictly below the diagonal, column by column (``col_ptr``, ``row_index`` as in CSC).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from sim.ancf.element import SKIP_SLOT
+
+
+@dataclass(frozen=True)
+class BlockPattern:
+    """Symbolic factorisation of a symmetric block matrix over V vectors.
+
+    Attributes
+    ----------
+    rank : (V,) elimination rank of each vector
+    order : (V,) vector eliminated at each rank (inverse of ``rank``)
+    col_ptr : (V + 1,) start of each column's blocks in ``row_index`` / ``off``
+    row_index : (nnz,) rank of the row of each off-diagonal block
+    update_ptr : (V + 1,) start of each column's updates in ``update_target``
+    update_a, update_b : (U,) positions in ``off`` of the two factors of each update ``L_a L_b^T``
+    update_target : (U,) where it is subtracted (``>= 0`` into ``off``, ``< 0`` into ``diag[-t - 1]``)
+    slots : (E, 4, 4) location of each element block (``SKIP_SLOT`` for the upper triangle)
+    """
+
+    rank: np.ndarray
+    order: np.ndarray
+    col_ptr: np.ndarray
+    row_index: np.ndarray
+    update_ptr: np.ndarray
+    update_a: np.ndarray
+    update_b: np.ndarray
+    update_target: np.ndarray
+    slots: np.ndarray
+
+    @property
+    def size(self) -> int:
+        return self.rank.size
+
+    @property
+    def nnz(self) -> int:
+        return self.row_index.size
+
+    def empty(self) -> tuple[np.ndarray, np.ndarray]:
+        """Zeroed (diag, off) storage."""
+        return np.zeros((self.size, 3, 3)), np.zeros((self.nnz, 3, 3))
+
+
+def symbolic(vector_count: int, elements: np.ndarray, order: np.ndarray) -> BlockPattern:
+    """Pattern of the Cholesky factor for the element connectivity ``elements`` (E, 4) eliminated in
+    ``order`` (V,), and the slot table for assembling element blocks."""
+    rank = np.empty(vector_count, dtype=np.int64)
+    rank[order] = np.arange(vector_count)
+    adjacency: list[set[int]] = [set() for _ in range(vector_count)]
+    for row in rank[elements]:
+        for a in row:
+            adjacency[a].update(int(b) for b in row if b != a)
+    columns: list[list[int]] = []
+    for k in range(vector_count):
+        later = sorted(j for j in adjacency[k] if j > k)
+        columns.append(later)
+        for j in later:
+            adjacency[j].update(i for i in later if i != j)
+    col_ptr = np.zeros(vector_count + 1, dtype=np.int64)
+    col_ptr[1:] = np.cumsum([len(c) for c in columns])
+    row_index = np.array([j for c in columns for j in c], dtype=np.int64)
+    position = {}
+    for k, c in enumerate(columns):
+        for p, j in enumerate(c):
+            position[(j, k)] = col_ptr[k] + p
+
+    update_a, update_b, update_target, update_ptr = [], [], [], [0]
+    for k, c in enumerate(columns):
+        base = col_ptr[k]
+        for a in range(len(c)):
+            for b in range(a, len(c)):
+                # L_{c[b], k} L_{c[a], k}^T lands on block (row c[b], column c[a]).
+                update_a.append(base + b)
+                update_b.append(base + a)
+                update_target.append(-c[a] - 1 if a == b else position[(c[b], c[a])])
+        update_ptr.append(len(update_a))
+
+    slots = np.full((elements.shape[0], 4, 4), SKIP_SLOT, dtype=np.int64)
+    ranked = rank[elements]
+    for e in range(elements.shape[0]):
+        for a in range(4):
+            for b in range(4):
+                ra, rb = ranked[e, a], ranked[e, b]
+                if ra == rb:
+                    slots[e, a, b] = -ra - 1
+                elif ra > rb:
+                    slots[e, a, b] = position[(ra, rb)]
+    as_int = lambda values: np.asarray(values, dtype=np.int64)  # noqa: E731
+    return BlockPattern(
+        rank, np.asarray(order, dtype=np.int64), col_ptr, row_index, as_int(update_ptr), as_int(update_a),
+        as_int(update_b), as_int(update_target), slots,
+    )
+
+
+def add_scalar_element_matrix(pattern: BlockPattern, matrix: np.ndarray, diag: np.ndarray, off: np.ndarray) -> None:
+    """Add ``kron(matrix[e], I3)`` of every element, ``matrix`` (E, 4, 4) or (4, 4), into (diag, off)."""
+    matrix = np.broadcast_to(matrix, (pattern.slots.shape[0], 4, 4))
+    eye = np.eye(3)
+    for a in range(4):
+        for b in range(4):
+            slot = pattern.slots[:, a, b]
+            keep = slot != SKIP_SLOT
+            contribution = matrix[keep, a, b][:, None, None] * eye
+            target = slot[keep]
+            on_diag = target < 0
+            np.add.at(diag, -target[on_diag] - 1, contribution[on_diag])
+            np.add.at(off, target[~on_diag], contribution[~on_diag])
+
+
+def add_vector_diagonal(pattern: BlockPattern, vectors: np.ndarray, values: np.ndarray, diag: np.ndarray) -> None:
+    """Add ``values[i] * I3`` to the diagonal block of vector ``vectors[i]`` (e.g. the bullets' mass)."""
+    np.add.at(diag, pattern.rank[vectors], values[:, None, None] * np.eye(3))
+
+
+@njit(cache=True)
+def _cholesky3(a):
+    """In-place lower Cholesky factor of a symmetric positive definite 3 x 3 block; False if not SPD."""
+    l00 = a[0, 0]
+    if not l00 > 0.0:
+        return False
+    l00 = np.sqrt(l00)
+    l10 = a[1, 0] / l00
+    l20 = a[2, 0] / l00
+    d1 = a[1, 1] - l10 * l10
+    if not d1 > 0.0:
+        return False
+    l11 = np.sqrt(d1)
+    l21 = (a[2, 1] - l20 * l10) / l11
+    d2 = a[2, 2] - l20 * l20 - l21 * l21
+    if not d2 > 0.0:
+        return False
+    l22 = np.sqrt(d2)
+    a[0, 0] = l00
+    a[1, 0] = l10
+    a[2, 0] = l20
+    a[1, 1] = l11
+    a[2, 1] = l21
+    a[2, 2] = l22
+    a[0, 1] = 0.0
+    a[0, 2] = 0.0
+    a[1, 2] = 0.0
+    return True
+
+
+@njit(cache=True)
+def factor(diag, off, col_ptr, update_ptr, update_a, update_b, update_target):
+    """Right-looking block Cholesky in place: on return ``diag`` holds the lower factors of the diagonal
+    blocks and ``off`` the blocks of L below them. Returns False if a pivot block is not positive
+    definite (the matrix is not SPD)."""
+    n = diag.shape[0]
+    for k in range(n):
+        d = diag[k]
+        if not _cholesky3(d):
+            return False
+        l00, l10, l20, l11, l21, l22 = d[0, 0], d[1, 0], d[2, 0], d[1, 1], d[2, 1], d[2, 2]
+        # L_jk = A_jk L_kk^{-T}: solve each row x of A_jk from L_kk x^T = a^T (forward substitution).
+        for p in range(col_ptr[k], col_ptr[k + 1]):
+            blk = off[p]
+            for r in range(3):
+                x0 = blk[r, 0] / l00
+                x1 = (blk[r, 1] - l10 * x0) / l11
+                x2 = (blk[r, 2] - l20 * x0 - l21 * x1) / l22
+                blk[r, 0] = x0
+                blk[r, 1] = x1
+                blk[r, 2] = x2
+        for u in range(update_ptr[k], update_ptr[k + 1]):
+            la = off[update_a[u]]
+            lb = off[update_b[u]]
+            t = update_target[u]
+            if t >= 0:
+                target = off[t]
+            else:
+                target = diag[-t - 1]
+            for i in range(3):
+                for j in range(3):
+                    target[i, j] -= la[i, 0] * lb[j, 0] + la[i, 1] * lb[j, 1] + la[i, 2] * lb[j, 2]
+    return True
+
+
+@njit(cache=True)
+def solve(diag, off, col_ptr, row_index, rank, rhs, out, work):
+    """Solve ``L L^T x = rhs`` for the vectors ``rhs`` (V, 3) in natural order into ``out`` (V, 3).
+
+    ``work`` (V, 3) is scratch space.
+    """
+    n = diag.shape[0]
+    for i in range(n):
+        r = rank[i]
+        work[r, 0] = rhs[i, 0]
+        work[r, 1] = rhs[i, 1]
+        work[r, 2] = rhs[i, 2]
+    for k in range(n):
+        d = diag[k]
+        y0 = work[k, 0] / d[0, 0]
+        y1 = (work[k, 1] - d[1, 0] * y0) / d[1, 1]
+        y2 = (work[k, 2] - d[2, 0] * y0 - d[2, 1] * y1) / d[2, 2]
+        work[k, 0] = y0
+        work[k, 1] = y1
+        work[k, 2] = y2
+        for p in range(col_ptr[k], col_ptr[k + 1]):
+            j = row_index[p]
+            blk = off[p]
+            for r in range(3):
+                work[j, r] -= blk[r, 0] * y0 + blk[r, 1] * y1 + blk[r, 2] * y2
+    for k in range(n - 1, -1, -1):
+        x0 = work[k, 0]
+        x1 = work[k, 1]
+        x2 = work[k, 2]
+        for p in range(col_ptr[k], col_ptr[k + 1]):
+            j = row_index[p]
+            blk = off[p]
+            x0 -= blk[0, 0] * work[j, 0] + blk[1, 0] * work[j, 1] + blk[2, 0] * work[j, 2]
+            x1 -= blk[0, 1] * work[j, 0] + blk[1, 1] * work[j, 1] + blk[2, 1] * work[j, 2]
+            x2 -= blk[0, 2] * work[j, 0] + blk[1, 2] * work[j, 1] + blk[2, 2] * work[j, 2]
+        d = diag[k]
+        x2 = x2 / d[2, 2]
+        x1 = (x1 - d[2, 1] * x2) / d[1, 1]
+        x0 = (x0 - d[1, 0] * x1 - d[2, 0] * x2) / d[0, 0]
+        work[k, 0] = x0
+        work[k, 1] = x1
+        work[k, 2] = x2
+    for i in range(n):
+        r = rank[i]
+        out[i, 0] = work[r, 0]
+        out[i, 1] = work[r, 1]
+        out[i, 2] = work[r, 2]
