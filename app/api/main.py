@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from fastapi import APIRouter, FastAPI, Request
 
+from app import dashboard
 from app.api.routes import campaigns, health, materials, simulations
 from app.core import errors
 from app.core.config import Settings, get_settings
@@ -50,4 +51,5 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         return await call_next(request)
 
     app.include_router(api_router())
+    dashboard.install(app)  # pages at / and /dashboard/, static files at /dashboard/static
     return app

@@ -1,0 +1,205 @@
+// One campaign: progress (polled), each output against each swept input with one line per material (the
+// paper's figures 7-9), the sensitivity table and the results table with downloads.
+// Data: GET /v1/campaigns/{id}, /results (JSON pages; CSV/Parquet downloads), /sensitivity.
+
+import {
+  ACTIVE, api, colourOf, el, initChrome, labelOf, num, poll, showError, statusBadge, when,
+} from "./common.js";
+import { xyPlot } from "./plots.js";
+
+initChrome("campaigns");
+
+const id = decodeURIComponent(location.pathname.split("/").filter(Boolean).pop());
+const base = `/v1/campaigns/${encodeURIComponent(id)}`;
+document.getElementById("campaign-id").textContent = id;
+const message = document.getElementById("campaign-message");
+
+const FIGURE_OUTPUTS = ["max_area", "deployment_time", "travelling_distance", "effective_period"];
+const TABLE_OUTPUTS = [...FIGURE_OUTPUTS, "peak_tension", "energy_balance_error"];
+const MATERIAL_PATH = "net.material";
+
+let campaign = null;
+let lastDone = -1;
+let sensitivityRows = [];
+
+function renderStatus(c) {
+  document.getElementById("campaign-name").textContent = c.name;
+  document.title = `Campaign ${c.name} · tethernet`;
+  document.getElementById("campaign-status").replaceChildren(statusBadge(c.status, c.progress));
+  const done = c.counts.succeeded + c.counts.failed + c.counts.cancelled;
+  document.querySelector("#campaign-progress > span").style.width = `${(100 * c.progress).toFixed(1)}%`;
+  document.getElementById("campaign-progress-text").textContent = `${done} / ${c.members} members finished (${(100 * c.progress).toFixed(0)} %)`;
+  document.getElementById("campaign-counts").replaceChildren(...["queued", "running", "succeeded", "failed", "cancelled"].map((k) =>
+    el("div", { class: "card", dataset: { count: k } }, el("div", { class: "k" }, k), el("div", { class: "v" }, c.counts[k]))));
+  const t = c.timing || {};
+  const facts = [
+    ["design", c.kind], ["members", c.members], ["members per worker task", c.chunk_size],
+    ["varied inputs", c.varied_paths.join(", ")], ["submitted", when(t.created_at)], ["first start", when(t.started_at)],
+    ["last finish", when(t.finished_at)], ["elapsed", t.elapsed != null ? `${num(t.elapsed, 3)} s` : "–"],
+    ["throughput", t.members_per_second != null ? `${num(t.members_per_second, 3)} members/s` : "–"],
+  ];
+  document.getElementById("campaign-facts").replaceChildren(...facts.flatMap(([k, v]) => [el("dt", {}, k), el("dd", {}, v)]));
+  const actions = document.getElementById("campaign-actions");
+  actions.replaceChildren();
+  if (ACTIVE.has(c.status)) {
+    actions.append(el("button", { type: "button", class: "danger", onclick: async () => {
+      try { await api(base, { method: "DELETE" }); } catch (error) { showError(message, error); }
+    } }, "cancel campaign"));
+  }
+  document.getElementById("campaign-downloads").replaceChildren(el("span", { class: "muted" }, "download:"),
+    el("a", { href: `${base}/results?format=csv`, download: `campaign-${id}-results.csv`, id: "results-csv" }, "results (CSV)"),
+    el("a", { href: `${base}/results?format=json`, target: "_blank" }, "results (JSON)"),
+    el("a", { href: `${base}/results?format=parquet`, download: `campaign-${id}-results.parquet` }, "results (Parquet)"),
+    el("a", { href: `${base}/sensitivity?format=csv`, download: `campaign-${id}-sensitivity.csv`, id: "sensitivity-csv" }, "sensitivity (CSV)"));
+}
+
+async function allResults() {
+  let path = `${base}/results?format=json&limit=500`;
+  let columns = null;
+  const items = [];
+  while (path) {
+    const { data } = await api(path);
+    columns = columns || data.columns;
+    items.push(...data.items);
+    path = data.next;
+  }
+  return { columns, items };
+}
+
+const asNumber = (v) => (v === null || v === undefined || v === "" ? NaN : Number(v));
+
+/** The plots: rows of figures, one row per swept input, one figure per output, one line per material. */
+function renderFigures(c, rows) {
+  const box = document.getElementById("figures");
+  box.replaceChildren();
+  const ok = rows.filter((r) => r.status === "succeeded");
+  if (!ok.length) { box.append(el("span", { class: "muted" }, "plots appear as members succeed")); return; }
+  const byMaterial = c.varied_paths.includes(MATERIAL_PATH);
+  const materialOf = (r) => (byMaterial ? String(r[MATERIAL_PATH]) : "all members");
+  const materials = [...new Set(rows.map(materialOf))];
+  let inputs;
+  const oat = c.kind === "one_at_a_time";
+  if (oat) {
+    inputs = [...new Set(rows.map((r) => r.sweep).filter((s) => s && s !== MATERIAL_PATH))];
+  } else {
+    inputs = c.varied_paths.filter((p) => p !== MATERIAL_PATH && rows.some((r) => Number.isFinite(asNumber(r[p]))));
+  }
+  const lines = oat || inputs.length === 1;
+  box.dataset.inputs = inputs.join(" ");
+  box.dataset.materials = materials.join(" ");
+  for (const input of inputs) {
+    box.append(el("div", { class: "fig-row-title" }, `against ${labelOf(input)} `, el("span", { class: "muted small mono" }, input)));
+    const grid = el("div", { class: "figure-grid", dataset: { input } });
+    box.append(grid);
+    for (const output of FIGURE_OUTPUTS) {
+      const fig = el("div", { class: "fig", dataset: { input, output } });
+      grid.append(fig);
+      const series = materials.map((material, index) => {
+        const members = ok.filter((r) => materialOf(r) === material && (!oat || r.sweep === input))
+          .map((r) => [asNumber(r[input]), asNumber(r[output])]).filter(([x, y]) => Number.isFinite(x) && Number.isFinite(y))
+          .sort((a, b) => a[0] - b[0]);
+        return { label: material, x: members.map((p) => p[0]), y: members.map((p) => p[1]), color: colourOf(material, index), markers: true, line: lines, width: 1.8 };
+      });
+      const plot = xyPlot(fig, { title: labelOf(output), xLabel: labelOf(input), yLabel: labelOf(output), height: 220, series });
+      plot.root.dataset.lines = String(series.filter((s) => s.x.length).length);
+    }
+  }
+}
+
+function percentCell(value) {
+  if (value === null || value === undefined || !Number.isFinite(value)) return el("td", { class: "muted" }, "–");
+  const strength = Math.min(1, Math.abs(value));
+  const colour = value < 0 ? `rgba(220,38,38,${0.08 + 0.35 * strength})` : `rgba(22,163,74,${0.08 + 0.35 * strength})`;
+  return el("td", { style: { background: colour } }, `${value >= 0 ? "+" : ""}${(100 * value).toFixed(2)} %`);
+}
+
+function renderSensitivity(result) {
+  sensitivityRows = result.items || [];
+  const tableEl = document.getElementById("sensitivity-table");
+  const everything = document.getElementById("all-outputs").checked;
+  const oat = sensitivityRows.some((r) => "dependency" in r);
+  document.getElementById("sensitivity-method").textContent = oat
+    ? `D = (ΔO/O₁)/(ΔI/I₁) between each sweep's ends, per material${result.complete ? "" : " (so far)"}`
+    : `standardised regression coefficient (Spearman rank correlation)${result.complete ? "" : " (so far)"}`;
+  const outputs = [...new Set(sensitivityRows.map((r) => r.output))].filter((o) => everything || FIGURE_OUTPUTS.includes(o));
+  const keys = [];
+  const cells = new Map();
+  for (const r of sensitivityRows) {
+    const key = `${r.material ?? ""}\u0000${r.input}`;
+    if (!cells.has(key)) { cells.set(key, {}); keys.push([key, r.material, r.input]); }
+    cells.get(key)[r.output] = r;
+  }
+  const head = el("thead", {}, el("tr", {}, el("th", { class: "text" }, "material"), el("th", { class: "text" }, "input"),
+    outputs.map((o) => el("th", { title: o }, labelOf(o)))));
+  const body = el("tbody");
+  for (const [key, material, input] of keys) {
+    const tr = el("tr", { dataset: { material: material ?? "", input } }, el("td", { class: "text" }, material ?? "–"), el("td", { class: "text mono" }, input));
+    for (const o of outputs) {
+      const r = cells.get(key)[o];
+      if (!r) { tr.append(el("td", { class: "muted" }, "–")); continue; }
+      if (oat) tr.append(percentCell(r.dependency));
+      else tr.append(el("td", {}, `${num(r.src, 3)} (${num(r.spearman, 3)})`));
+    }
+    body.append(tr);
+  }
+  if (!keys.length) body.append(el("tr", {}, el("td", { class: "empty", colSpan: 2 + outputs.length }, "no sensitivity yet (needs succeeded members at both ends of a sweep)")));
+  tableEl.replaceChildren(head, body);
+}
+document.getElementById("all-outputs").addEventListener("change", () => renderSensitivity({ items: sensitivityRows, complete: campaign?.status && !ACTIVE.has(campaign.status) }));
+
+function renderResults(c, data) {
+  const tableEl = document.getElementById("results-table");
+  const varied = c.varied_paths;
+  const has = (name) => data.columns?.includes(name) || data.items.some((r) => name in r);
+  const cols = [
+    ["member", "member"], ["status", "status"], ...(has("sweep") && c.kind === "one_at_a_time" ? [["sweep", "swept"]] : []),
+    ...varied.map((p) => [p, labelOf(p)]), ...TABLE_OUTPUTS.filter(has).map((o) => [o, labelOf(o)]),
+    ...(has("wall_time") ? [["wall_time", "wall time [s]"]] : []), ...(has("simulation_id") ? [["simulation_id", "run"]] : []),
+  ];
+  const text = new Set(["status", "sweep", MATERIAL_PATH, "simulation_id"]);
+  const head = el("thead", {}, el("tr", {}, cols.map(([k, label]) => el("th", { class: text.has(k) ? "text" : "", title: k }, label))));
+  const body = el("tbody");
+  for (const r of data.items) {
+    body.append(el("tr", { dataset: { member: r.member, status: r.status } }, cols.map(([k]) => {
+      if (k === "status") return el("td", { class: "text status-cell", title: r.error || "" }, statusBadge(r.status, 0));
+      if (k === "simulation_id") return el("td", { class: "text" }, r.simulation_id ? el("a", { href: `/dashboard/simulations/${r.simulation_id}`, class: "mono" }, r.simulation_id.slice(0, 8)) : "–");
+      return el("td", { class: text.has(k) ? "text" : "" }, typeof r[k] === "number" ? num(r[k]) : (r[k] ?? "–"));
+    })));
+  }
+  tableEl.replaceChildren(head, body);
+  document.getElementById("results-summary").textContent = `${data.items.length} member${data.items.length === 1 ? "" : "s"}`;
+}
+
+async function refreshTables(c) {
+  const [results, sensitivity] = await Promise.all([allResults(), api(`${base}/sensitivity`).then((r) => r.data)]);
+  renderFigures(c, results.items);
+  renderSensitivity(sensitivity);
+  renderResults(c, results);
+}
+
+let lastTables = 0;
+poll(async () => {
+  try {
+    const { data: c } = await api(base);
+    campaign = c;
+    renderStatus(c);
+    const done = c.counts.succeeded + c.counts.failed + c.counts.cancelled;
+    const finished = !ACTIVE.has(c.status);
+    // Tables and plots: on every change while running (at most every 4 s), and once when finished.
+    if (done !== lastDone && (finished || Date.now() - lastTables > 4000 || lastDone < 0)) {
+      lastDone = done;
+      lastTables = Date.now();
+      await refreshTables(c);
+    }
+    if (finished) {
+      if (done !== lastDone) await refreshTables(c);
+      document.body.dataset.final = c.status;
+      document.body.dataset.ready = "true";
+      return false;
+    }
+  } catch (error) {
+    showError(message, error);
+    if (error.status === 404) return false;
+  }
+  return 2000;
+});

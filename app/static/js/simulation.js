@@ -1,0 +1,237 @@
+// One run: status and progress (polled), inputs and metrics, the area curve with the four metrics marked,
+// the centre of mass and the bullets in LVLH, the net in 3D, tension and energy, the scenario, downloads.
+// Data: GET /v1/simulations/{id}, /timeseries, /snapshots.
+
+import {
+  ACTIVE, api, duration, el, initChrome, METRIC_LABELS, num, percent, poll, showError, statusBadge, when,
+} from "./common.js";
+import { netView } from "./net3d.js";
+import { timePlot, xyPlot } from "./plots.js";
+
+initChrome("simulations");
+
+const id = decodeURIComponent(location.pathname.split("/").filter(Boolean).pop());
+const base = `/v1/simulations/${encodeURIComponent(id)}`;
+document.getElementById("sim-id").textContent = id;
+document.title = `Simulation ${id.slice(0, 8)} · tethernet`;
+const message = document.getElementById("sim-message");
+
+const COLOURS = {
+  area: "#2563eb", max: "#dc2626", deploy: "#9333ea", threshold: "#ea580c", period: "#16a34a", designed: "#9ca3af",
+  com: "#111827", bullets: ["#dc2626", "#2563eb", "#16a34a", "#9333ea"],
+};
+
+let rendered = false;
+
+function renderHeader(sim) {
+  document.getElementById("sim-status").replaceChildren(statusBadge(sim.status, sim.progress),
+    ACTIVE.has(sim.status) ? el("span", { class: "muted small" }, ` ${(100 * (sim.progress || 0)).toFixed(0)} % of t_end simulated`) : "");
+  const actions = document.getElementById("sim-actions");
+  actions.replaceChildren();
+  if (ACTIVE.has(sim.status)) {
+    actions.append(el("button", { type: "button", class: "danger", onclick: async () => {
+      try { await api(base, { method: "DELETE" }); } catch (error) { showError(message, error); }
+    } }, "cancel run"));
+  }
+  const i = sim.inputs;
+  const rows = [
+    ["engine", i.engine], ["material", i.material], ["knots per side N", i.knots_per_side],
+    ["net side", `${num(i.net_side)} m`], ["mesh length", `${num(i.mesh_length)} m`],
+    ["cable diameter", `${num(i.cable_diameter)} m`], ["bullet mass", `${num(i.bullet_mass)} kg`],
+    ["shooting speed", `${num(i.speed)} m/s`], ["shooting angle", `${num(i.shooting_angle)} deg`],
+    ["t_end", `${num(i.t_end)} s`], ["submitted", when(sim.created_at)],
+    ["run time", sim.started_at ? duration(sim.started_at, sim.finished_at) : "–"],
+    ["attempts", sim.stats?.attempts ?? "–"], ["steps", sim.stats?.steps ?? "–"],
+    ["time step", sim.stats?.time_step ? `${num(sim.stats.time_step)} s` : "–"],
+  ];
+  document.getElementById("inputs").replaceChildren(...rows.flatMap(([k, v]) => [el("dt", {}, k), el("dd", {}, v)]));
+
+  const m = sim.metrics;
+  const cards = document.getElementById("metrics");
+  cards.replaceChildren();
+  if (m) {
+    const card = (key, value, unit, extra) => el("div", { class: "card", dataset: { metric: key } },
+      el("div", { class: "k" }, (METRIC_LABELS[key] || [key])[0]),
+      el("div", { class: "v" }, value, unit ? el("small", {}, ` ${unit}`) : "", extra ? el("div", { class: "k" }, extra) : ""));
+    cards.append(
+      card("max_area", num(m.max_area), "m²", m.designed_area ? `${percent(m.max_area / m.designed_area, 1)} of the designed ${num(m.designed_area)} m²` : ""),
+      card("deployment_time", num(m.deployment_time), "s", m.peak_found === false ? "no peak found before t_end" : "time of the largest area"),
+      card("travelling_distance", num(m.travelling_distance), "m", "centre of mass at the deployment time"),
+      card("effective_period", num(m.effective_period), "s", m.effective_start != null ? `area ≥ ${num(m.effective_threshold)} m² from ${num(m.effective_start)} to ${num(m.effective_end)} s` : ""),
+      card("peak_tension", num(m.peak_tension), "N", m.cable_broken ? "a cable passed its elongation at break" : `peak strain ${num(m.peak_strain)}`),
+      card("energy_balance_error", percent(m.energy_balance_error, 3), "", "relative energy balance error"),
+    );
+  } else if (sim.status === "failed" || sim.status === "cancelled") {
+    cards.append(el("div", { class: "message error" }, el("strong", {}, sim.status), ": ", sim.error?.message || "",
+      sim.error?.field ? [" (field ", el("code", {}, sim.error.field), ")"] : ""));
+  } else {
+    cards.append(el("div", { class: "muted" }, "metrics appear when the run has succeeded"));
+  }
+
+  const links = document.getElementById("downloads");
+  links.replaceChildren(el("span", { class: "muted" }, "download:"),
+    el("a", { href: `${base}`, target: "_blank" }, "simulation (JSON)"));
+  if (sim.status === "succeeded") {
+    links.append(
+      el("a", { href: `${base}/timeseries?format=csv`, download: `${id}-timeseries.csv`, id: "download-csv" }, "time series (CSV)"),
+      el("a", { href: `${base}/timeseries?format=json`, target: "_blank", id: "download-timeseries-json" }, "time series (JSON)"),
+      el("a", { href: `${base}/snapshots`, target: "_blank", id: "download-snapshots" }, "snapshots (JSON)"),
+    );
+  }
+  document.getElementById("scenario").textContent = JSON.stringify(sim.scenario, null, 2);
+}
+
+document.getElementById("copy-scenario").addEventListener("click", async () => {
+  try { await navigator.clipboard.writeText(document.getElementById("scenario").textContent); } catch { /* not allowed */ }
+});
+
+function areaPlot(columns, m) {
+  const marks = { bands: [], vlines: [], hlines: [], points: [] };
+  if (m.effective_start != null && m.effective_end != null) {
+    marks.bands.push({ id: "effective-period", x0: m.effective_start, x1: m.effective_end, color: COLOURS.period,
+      label: `effective period ${num(m.effective_period)} s (${num(m.effective_start)}–${num(m.effective_end)} s)` });
+  }
+  if (m.effective_threshold != null) {
+    marks.hlines.push({ id: "threshold", y: m.effective_threshold, color: COLOURS.threshold, dash: true,
+      label: `effective threshold ${num(m.effective_threshold)} m² (80 % of the designed area)`, text: `${num(m.effective_threshold)} m²` });
+  }
+  if (m.designed_area != null) {
+    marks.hlines.push({ id: "designed-area", y: m.designed_area, color: COLOURS.designed, dash: true, label: `designed area ${num(m.designed_area)} m²` });
+  }
+  if (m.deployment_time != null) {
+    marks.vlines.push({ id: "deployment-time", x: m.deployment_time, color: COLOURS.deploy, dash: true, label: `deployment time ${num(m.deployment_time)} s` });
+  }
+  if (m.max_area != null && m.deployment_time != null) {
+    marks.points.push({ id: "max-area", x: m.deployment_time, y: m.max_area, color: COLOURS.max,
+      label: `maximum area ${num(m.max_area)} m²`, text: `max ${num(m.max_area)} m² at ${num(m.deployment_time)} s` });
+  }
+  const top = Math.max(m.designed_area || 0, m.max_area || 0, ...columns.area) * 1.08;
+  return timePlot(document.getElementById("area-plot"), {
+    x: columns.time,
+    xLabel: "time since the shot [s]",
+    yLabel: "net area [m²]",
+    height: 330,
+    yRange: [0, top],
+    series: [{ label: "area [m²]", values: columns.area, color: COLOURS.area, width: 2 }],
+    marks,
+  });
+}
+
+function pathPlots(columns, m) {
+  const bullets = [0, 1, 2, 3].filter((b) => columns[`bullet${b}_x`]);
+  for (const [target, vertical, label] of [["path-yx", "x", "x (radial) [m]"], ["path-yz", "z", "z (orbit normal) [m]"]]) {
+    xyPlot(document.getElementById(target), {
+      title: `${vertical === "x" ? "y–x" : "y–z"} projection`,
+      xLabel: "y (along-track, V-bar) [m]",
+      yLabel: label,
+      height: 230,
+      equal: true,
+      series: [
+        ...bullets.map((b) => ({ label: `bullet ${b}`, x: columns[`bullet${b}_y`], y: columns[`bullet${b}_${vertical}`], color: COLOURS.bullets[b], width: 1.3, endMarker: true })),
+        { label: "centre of mass", x: columns.com_y, y: columns[`com_${vertical}`], color: COLOURS.com, width: 2.6, endMarker: true },
+      ],
+    });
+  }
+}
+
+function tensionPlot(columns) {
+  timePlot(document.getElementById("tension-plot"), {
+    x: columns.time,
+    yLabel: "largest tension [N]",
+    y2Label: "largest strain [–]",
+    height: 260,
+    series: [
+      { label: "tension [N]", values: columns.tension, color: "#dc2626", width: 1.6 },
+      ...(columns.strain ? [{ label: "strain [–]", values: columns.strain, color: "#6b7280", width: 1.2, dash: [4, 3], scale: "y2" }] : []),
+    ],
+  });
+}
+
+function energyPlot(columns) {
+  const names = [
+    ["energy_kinetic", "kinetic", "#2563eb"], ["energy_elastic", "elastic", "#16a34a"],
+    ["energy_dissipated", "dissipated", "#ea580c"], ["energy_external_work", "work of external forces", "#9333ea"],
+  ].filter(([key]) => columns[key]);
+  const series = names.map(([key, label, color]) => ({ label: `${label} [J]`, values: columns[key], color }));
+  if (columns.energy_kinetic && columns.energy_elastic && columns.energy_dissipated) {
+    const work = columns.energy_external_work || columns.time.map(() => 0);
+    const total = columns.time.map((_, i) => columns.energy_kinetic[i] + columns.energy_elastic[i] + columns.energy_dissipated[i] - work[i]);
+    series.push({ label: "balance K + U + D − W [J]", values: total, color: "#111827", dash: [5, 4], width: 1.2 });
+  }
+  timePlot(document.getElementById("energy-plot"), { x: columns.time, yLabel: "energy [J]", height: 260, series });
+}
+
+function player(view, m) {
+  const scrub = document.getElementById("scrub");
+  const label = document.getElementById("snap-time");
+  const button = document.getElementById("play");
+  const speed = document.getElementById("play-speed");
+  const steps = 1000;
+  scrub.max = String(steps);
+  const toT = (v) => view.start + (view.end - view.start) * (v / steps);
+  const toV = (t) => Math.round(((t - view.start) / (view.end - view.start || 1)) * steps);
+  const show = (t) => { view.setTime(t); label.textContent = `t = ${t.toFixed(3)} s`; scrub.value = String(toV(t)); };
+  let playing = false, t = view.start, last = 0;
+  const frame = (now) => {
+    if (!playing) return;
+    t += ((now - last) / 1000) * parseFloat(speed.value);
+    last = now;
+    if (t >= view.end) { t = view.end; playing = false; button.textContent = "▶ play"; }
+    show(t);
+    if (playing) requestAnimationFrame(frame);
+  };
+  button.addEventListener("click", () => {
+    playing = !playing;
+    button.textContent = playing ? "❚❚ pause" : "▶ play";
+    if (playing) {
+      if (t >= view.end) t = view.start;
+      last = performance.now();
+      requestAnimationFrame(frame);
+    }
+  });
+  scrub.addEventListener("input", () => { playing = false; button.textContent = "▶ play"; t = toT(Number(scrub.value)); show(t); });
+  // Start on the most opened net (the deployment time), the picture a reader wants first.
+  t = m.deployment_time != null ? Math.min(Math.max(m.deployment_time, view.start), view.end) : view.end;
+  show(t);
+}
+
+async function renderResults(sim) {
+  rendered = true;
+  document.getElementById("results").hidden = false;
+  const [{ data: ts }, snapshots] = await Promise.all([
+    api(`${base}/timeseries?format=json`),
+    api(`${base}/snapshots`).then((r) => r.data).catch((error) => ({ error })),
+  ]);
+  const columns = ts.columns;
+  const m = sim.metrics || {};
+  areaPlot(columns, m);
+  pathPlots(columns, m);
+  tensionPlot(columns);
+  energyPlot(columns);
+  const container = document.getElementById("net3d");
+  if (snapshots.error || !snapshots.time?.length) {
+    container.replaceChildren(el("div", { class: "overlay" }, snapshots.error ? `snapshots: ${snapshots.error.message}` : "this run stored no snapshots (numerics.snapshot_count = 0)"));
+    container.dataset.renderer = "none";
+    for (const id of ["play", "scrub"]) document.getElementById(id).disabled = true;
+  } else {
+    const view = netView(container, snapshots, columns);
+    player(view, m);
+  }
+  document.body.dataset.ready = "true";
+}
+
+poll(async () => {
+  try {
+    const { data: sim } = await api(base);
+    renderHeader(sim);
+    if (sim.status === "succeeded" && !rendered) await renderResults(sim);
+    if (!ACTIVE.has(sim.status)) {
+      document.body.dataset.final = sim.status;
+      return false;
+    }
+  } catch (error) {
+    showError(message, error);
+    if (error.status === 404) return false;
+  }
+  return 1000;
+});
