@@ -181,3 +181,16 @@ def test_regression_needs_more_samples_than_inputs():
     src, r2 = standardised_regression(np.array([[1.0, 2.0], [2.0, 2.0], [3.0, 2.0], [4.0, 2.0]]),
                                       np.array([2.0, 4.0, 6.0, 8.0]))
     assert src[0] == pytest.approx(1.0) and math.isnan(src[1]) and r2 == pytest.approx(1.0)
+
+
+def test_a_path_that_is_sometimes_unset_groups_the_rows_instead_of_entering_the_regression():
+    spec = CampaignSpec.model_validate({
+        "name": "grid", "design": {"kind": "grid", "parameters": {
+            "net.damping_coefficient": [None, 0.01], "bullets.speed": [10, 12, 14, 16, 18]}},
+    })
+    rows = [member_row(m, {"status": "succeeded", "outputs": {"max_area": 2.0 * m.inputs["bullets.speed"]}},
+                       spec.varied_paths()) for m in spec.expand()]
+    table = sampled_sensitivity(spec, rows, outputs=("max_area",))
+    assert [(r["net.damping_coefficient"], r["input"]) for r in table] == [(None, "bullets.speed"),
+                                                                         (0.01, "bullets.speed")]
+    assert all(r["src"] == pytest.approx(1.0) and r["samples"] == 5 for r in table)

@@ -177,11 +177,8 @@ def sampled_sensitivity(
     base_material = _base_material(spec)
     paths = spec.varied_paths()
     for_each = list(getattr(spec.design, "for_each", {}) or {})
-    numeric = [
-        p for p in paths
-        if p not in for_each and all(_number(r.get(p)) is not None for r in rows if r.get(p) is not None)
-        and any(r.get(p) is not None for r in rows)
-    ]
+    # A regressor has a number in every row; anything else (names, None for "not set") groups the rows.
+    numeric = [p for p in paths if p not in for_each and rows and all(_number(r.get(p)) is not None for r in rows)]
     group_paths = [p for p in paths if p not in numeric]
     groups: dict[tuple, list[dict[str, Any]]] = {}
     for row in sorted(rows, key=lambda r: r["member"]):
