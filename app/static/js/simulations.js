@@ -274,17 +274,22 @@ async function cancel(id) {
   refresh();
 }
 
-let lastPage = null;
 let anyActive = false;
+
+let requestCount = 0;
 
 async function refresh() {
   const q = query();
   history.replaceState(null, "", `${location.pathname}?${q}`);
+  const mine = ++requestCount;
   try {
     const { data } = await api(`/v1/simulations?${q}`);
-    lastPage = data;
+    if (mine !== requestCount) return; // a newer request (other filters or sort) is on its way
     render(data);
+    table.dataset.query = q.toString();
+    table.dataset.sort = state.sort;
   } catch (error) {
+    if (mine !== requestCount) return;
     const body = table.tBodies[0];
     body.replaceChildren(el("tr", {}, el("td", { class: "empty", colSpan: COLUMNS.length }, `could not list: ${error.message}`)));
     if (error.problem?.field) {
