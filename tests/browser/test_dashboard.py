@@ -18,7 +18,7 @@ import pytest
 from sim import Scenario
 from tests.browser.canvas import hex_rgb, over_white, pixels
 from tests.browser.conftest import shoot
-from tests.service.stack import wait_until
+from tests.service.stack import LONG_RUN, wait_until
 
 pytestmark = [pytest.mark.browser, pytest.mark.integration, pytest.mark.timeout(240)]
 
@@ -296,3 +296,38 @@ def test_campaign_submitted_from_the_campaigns_page(page, stack, artifacts):
     page.goto("/dashboard/campaigns/")
     page.wait_for_selector(f"#campaigns-table tr[data-id='{campaign_id}'][data-status='succeeded']")
     shoot(page, artifacts, "09-campaigns-list")
+
+
+def test_failed_run_shows_its_reason(page, stack, artifacts):
+    # A damping coefficient of 1e4 N s/m on ~1 g cables, with the step left as given: the explicit
+    # integration blows up within a tenth of a simulated second.
+    scenario = Scenario().with_overrides(
+        {"net.damping_coefficient": 1e4, "numerics.auto_step": False, "numerics.snapshot_count": 0}
+    )
+    simulation_id = stack.submit(scenario.model_dump(mode="json"))
+    page.goto(f"/dashboard/simulations/{simulation_id}")
+    page.wait_for_selector("body[data-final]", timeout=90_000)
+    assert page.get_attribute("body", "data-final") == "failed"
+    body = stack.get(simulation_id)
+    shown = page.text_content("#metrics")
+    assert body["error"]["message"] in shown
+    if body["error"]["field"]:
+        assert body["error"]["field"] in shown
+    assert page.locator("#results").is_hidden(), "no plots for a run without outputs"
+    assert page.locator("#download-csv").count() == 0
+
+
+def test_live_progress_and_cancel_from_the_run_page(page, stack, artifacts):
+    simulation_id = stack.submit(LONG_RUN)
+    page.goto(f"/dashboard/simulations/{simulation_id}")
+    # The page polls: the run is seen running with its progress, then cancelled from the page.
+    page.wait_for_selector("#sim-status .badge.running", timeout=60_000)
+    page.wait_for_function(
+        "(b => b && parseFloat(b.style.width) > 0)(document.querySelector('#sim-status .progress > span'))",
+        timeout=30_000,
+    )
+    shoot(page, artifacts, "10-run-in-progress", full_page=False)
+    page.click("#sim-actions button.danger")
+    page.wait_for_selector("body[data-final]", timeout=30_000)
+    assert page.get_attribute("body", "data-final") == "cancelled"
+    assert stack.get(simulation_id)["status"] == "cancelled"

@@ -1,7 +1,7 @@
 // Campaigns page: submit a study (JSON, with examples built on the paper baseline) and list campaigns with
 // their progress. Data: POST/GET /v1/campaigns.
 
-import { ACTIVE, api, el, initChrome, num, poll, showError, showOk, statusBadge, when } from "./common.js";
+import { ACTIVE, api, el, initChrome, num, poll, shortWhen, showError, showOk, statusBadge } from "./common.js";
 
 initChrome("campaigns");
 
@@ -110,7 +110,7 @@ async function refresh() {
     for (const c of data.items) {
       if (ACTIVE.has(c.status)) anyActive = true;
       body.append(el("tr", { dataset: { id: c.id, status: c.status } },
-        el("td", { class: "text" }, when(c.timing?.created_at)),
+        el("td", { class: "text" }, shortWhen(c.timing?.created_at)),
         el("td", { class: "text" }, el("a", { href: `/dashboard/campaigns/${c.id}` }, c.name)),
         el("td", { class: "text" }, c.kind),
         el("td", { class: "text status-cell" }, statusBadge(c.status, c.progress)),

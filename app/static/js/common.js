@@ -70,6 +70,20 @@ export function when(iso) {
   return date.toLocaleString(undefined, { dateStyle: "short", timeStyle: "medium" });
 }
 
+/** A short timestamp for tables: the time of day for today, the date otherwise (full value as a tooltip). */
+export function shortWhen(iso) {
+  if (!iso) return "–";
+  const date = new Date(iso);
+  const today = new Date().toDateString() === date.toDateString();
+  const text = today
+    ? date.toLocaleTimeString(undefined, { hour: "2-digit", minute: "2-digit", second: "2-digit", hour12: false })
+    : date.toLocaleDateString(undefined, { year: "2-digit", month: "2-digit", day: "2-digit" });
+  const node = document.createElement("span");
+  node.textContent = text;
+  node.title = date.toISOString();
+  return node;
+}
+
 export function duration(startIso, endIso) {
   if (!startIso) return "–";
   const seconds = ((endIso ? new Date(endIso) : new Date()) - new Date(startIso)) / 1000;

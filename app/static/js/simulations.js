@@ -2,7 +2,7 @@
 // with filters, sorting, pagination and live status. Data: POST/GET /v1/simulations, GET /v1/materials.
 
 import {
-  ACTIVE, api, duration, el, getPath, initChrome, num, poll, setPath, showError, showOk, statusBadge, when,
+  ACTIVE, api, duration, el, getPath, initChrome, num, poll, setPath, shortWhen, showError, showOk, statusBadge,
 } from "./common.js";
 
 initChrome("simulations");
@@ -222,7 +222,7 @@ function query() {
 }
 
 const COLUMNS = [
-  { key: "created_at", label: "submitted", sort: "created_at", text: true, render: (r) => when(r.created_at) },
+  { key: "created_at", label: "submitted", sort: "created_at", text: true, render: (r) => shortWhen(r.created_at) },
   { key: "id", label: "id", text: true, render: (r) => el("a", { href: `/dashboard/simulations/${r.id}`, class: "mono run-link" }, r.id.slice(0, 8)) },
   { key: "status", label: "status", sort: "status", text: true, render: (r) => statusBadge(r.status, r.progress) },
   { key: "engine", label: "engine", sort: "engine", text: true, render: (r) => r.inputs.engine },
