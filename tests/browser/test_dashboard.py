@@ -102,9 +102,9 @@ def test_submit_the_baseline_from_the_form_and_open_the_run(page, stack, artifac
     page.wait_for_url(f"**/dashboard/simulations/{simulation_id}")
     page.wait_for_selector("body[data-ready='true']", timeout=30_000)
     page.wait_for_function("document.querySelector('#net3d').dataset.rendered > 0")
-    check_run_page(page, stack, simulation_id)
     shoot(page, artifacts, "03-run-baseline")
     page.locator("#net3d-panel").screenshot(path=str(artifacts / "04-run-net3d.png"))
+    check_run_page(page, stack, simulation_id)
 
 
 def check_run_page(page, stack, simulation_id: str) -> None:
@@ -276,6 +276,11 @@ def test_campaign_page_plots_each_output_per_material(page, stack, small_campaig
     assert len(rows) == 4 and {r["net.material"] for r in rows} == {"kevlar", "zylon"}
     shoot(page, artifacts, "07-campaign")
     page.locator("#figures-panel").screenshot(path=str(artifacts / "08-campaign-figures.png"))
+
+    # Its members in the simulations table, through the campaign_id filter.
+    page.click("#members-link")
+    page.wait_for_selector(f"#runs-table[data-query*='campaign_id={campaign_id}']")
+    assert page.locator("#runs-table tbody tr[data-id]").count() == 4
 
 
 def test_campaign_submitted_from_the_campaigns_page(page, stack, artifacts):

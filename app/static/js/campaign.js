@@ -50,7 +50,9 @@ function renderStatus(c) {
     el("a", { href: `${base}/results?format=csv`, download: `campaign-${id}-results.csv`, id: "results-csv" }, "results (CSV)"),
     el("a", { href: `${base}/results?format=json`, target: "_blank" }, "results (JSON)"),
     el("a", { href: `${base}/results?format=parquet`, download: `campaign-${id}-results.parquet` }, "results (Parquet)"),
-    el("a", { href: `${base}/sensitivity?format=csv`, download: `campaign-${id}-sensitivity.csv`, id: "sensitivity-csv" }, "sensitivity (CSV)"));
+    el("a", { href: `${base}/sensitivity?format=csv`, download: `campaign-${id}-sensitivity.csv`, id: "sensitivity-csv" }, "sensitivity (CSV)"),
+    el("span", { class: "muted" }, "·"),
+    el("a", { href: `/dashboard/?campaign_id=${encodeURIComponent(id)}`, id: "members-link" }, "members in the simulations table"));
 }
 
 async function allResults() {

@@ -197,6 +197,8 @@ function buildFilters() {
     select.value = params.get(name) || "";
     filtersForm.append(el("label", {}, name, select));
   }
+  const campaign = el("input", { type: "text", name: "campaign_id", placeholder: "any", value: params.get("campaign_id") || "", style: { width: "110px" } });
+  filtersForm.append(el("label", { title: "members of one campaign (its id)" }, "campaign", campaign));
   for (const [name, label] of RANGES) {
     const low = el("input", { type: "number", step: "any", name: `${name}_min`, placeholder: "min", value: params.get(`${name}_min`) || "" });
     const high = el("input", { type: "number", step: "any", name: `${name}_max`, placeholder: "max", value: params.get(`${name}_max`) || "" });
