@@ -210,6 +210,14 @@ def test_invalid_input_names_the_field_and_queues_nothing(page, stack):
     assert stack.total() == before
     page.click("#reset-button")
     assert page.input_value("input[data-path='bullets.speed']") == "10"
+    # The full JSON and the form are one scenario: an edit in either shows in the other.
+    page.click("#json-details summary")
+    edited = json.loads(page.input_value("#scenario-json"))
+    edited["bullets"]["shooting_angle"] = 40.0
+    page.fill("#scenario-json", json.dumps(edited))
+    assert page.input_value("input[data-path='bullets.shooting_angle']") == "40"
+    page.select_option("select[data-path='net.material']", "zylon")
+    assert json.loads(page.input_value("#scenario-json"))["net"]["material"] == "zylon"
 
 
 def test_filters_and_sorting_of_stored_runs(page, stack, small_campaign, artifacts):

@@ -188,16 +188,16 @@ poll(async () => {
     const done = c.counts.succeeded + c.counts.failed + c.counts.cancelled;
     const finished = !ACTIVE.has(c.status);
     // Tables and plots: on every change while running (at most every 4 s), and once when finished.
-    if (done !== lastDone && (finished || Date.now() - lastTables > 4000 || lastDone < 0)) {
-      lastDone = done;
-      lastTables = Date.now();
-      await refreshTables(c);
-    }
     if (finished) {
-      if (done !== lastDone) await refreshTables(c);
+      await refreshTables(c);
       document.body.dataset.final = c.status;
       document.body.dataset.ready = "true";
       return false;
+    }
+    if (done !== lastDone && (Date.now() - lastTables > 4000 || lastDone < 0)) {
+      lastDone = done;
+      lastTables = Date.now();
+      await refreshTables(c);
     }
   } catch (error) {
     showError(message, error);

@@ -238,7 +238,7 @@ const COLUMNS = [
   { key: "travelling_distance", label: "travel. dist. [m]", sort: "travelling_distance", render: (r) => num(r.metrics?.travelling_distance) },
   { key: "effective_period", label: "eff. period [s]", sort: "effective_period", render: (r) => num(r.metrics?.effective_period) },
   { key: "peak_tension", label: "peak tension [N]", sort: "peak_tension", render: (r) => num(r.metrics?.peak_tension) },
-  { key: "run_time", label: "run time", sort: "finished_at", render: (r) => (r.started_at ? duration(r.started_at, r.finished_at) : "–") },
+  { key: "run_time", label: "run time", render: (r) => (r.started_at ? duration(r.started_at, r.finished_at) : "–") },
   { key: "actions", label: "", text: true, render: (r) => (ACTIVE.has(r.status)
     ? el("button", { type: "button", class: "danger small", onclick: () => cancel(r.id) }, "cancel")
     : (r.error ? el("span", { class: "muted small", title: r.error.message }, r.error.field ? `error at ${r.error.field}` : "error") : "")) },
