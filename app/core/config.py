@@ -75,7 +75,10 @@ class Settings(BaseSettings):
         description="Most total work of one campaign, the sum of its members' node-steps [-]",
     )
     campaign_chunk_size: int = Field(
-        0, ge=0, le=1000, description="Members per worker task of a campaign; 0: automatic (1 to 25) [-]"
+        0,
+        ge=0,
+        le=1000,
+        description="Members per worker task of a campaign; 0: automatic (a sixteenth, 1 to 25) [-]",
     )
     max_request_bytes: int = Field(1_000_000, ge=1024, description="Largest request body [bytes]")
     max_page_size: int = Field(500, ge=1, le=10_000, description="Largest `limit` of a list request [-]")

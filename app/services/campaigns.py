@@ -53,13 +53,14 @@ def limits_of(settings: Settings) -> CampaignLimits:
 
 
 def chunk_size_for(members: int, settings: Settings) -> int:
-    """Members per worker task: ``TETHERNET_CAMPAIGN_CHUNK_SIZE`` if set (> 0), else about a fortieth of
-    the campaign, between 1 and 25 (a chunk is one broker round trip, about a second of polling on the
-    embedded SQLite broker, against about 0.3 s per default member)."""
+    """Members per worker task: ``TETHERNET_CAMPAIGN_CHUNK_SIZE`` if set (> 0), else a sixteenth of the
+    campaign, between 1 and 25. A chunk costs one broker round trip (up to a second of polling on the
+    embedded SQLite broker) against 0.15-0.3 s per default member, so chunks should be several seconds of
+    work; sixteen of them keep a few workers balanced to within one chunk at the end."""
     configured = _setting(settings, "campaign_chunk_size", 0)
     if configured:
         return int(configured)
-    return max(1, min(25, math.ceil(members / 40)))
+    return max(1, min(25, math.ceil(members / 16)))
 
 
 def _invalid(field: str, message: str, member: int | None = None, kind: str = "invalid-input",
