@@ -40,6 +40,49 @@ SKIP_SLOT = -(1 << 40)
 """Marker in a slot table for a block that is not stored (upper triangle)."""
 
 
+@njit(cache=True)
+def axial_law(eps, rate, axial_rigidity, strain_rate_coefficient, tension_only, width):
+    """Axial force of one quadrature point and its derivatives.
+
+    Linear Kelvin-Voigt ``sigma = E A eps + c_a eps'`` unless ``tension_only``; then the tension-only law
+    with its kink at ``eps = 0`` rounded over ``0 < eps < width`` (C1: ``E A eps^2 / (2 width)`` and the
+    damping gated by ``eps / width`` there, ``E A (eps - width / 2) + c_a eps'`` beyond), and the total
+    clipped at zero (a cable never pushes). ``width = 0`` is the sharp law of the mass-spring cable.
+
+    Returns (sigma [N], its elastic part [N], d sigma / d eps [N], d sigma / d eps' [N s]).
+    """
+    if not tension_only:
+        return axial_rigidity * eps + strain_rate_coefficient * rate, axial_rigidity * eps, axial_rigidity, (
+            strain_rate_coefficient
+        )
+    if eps <= 0.0:
+        return 0.0, 0.0, 0.0, 0.0
+    if eps < width:
+        gate = eps / width
+        elastic = axial_rigidity * 0.5 * eps * gate
+        stiffness = axial_rigidity * gate + strain_rate_coefficient * rate / width
+    else:
+        gate = 1.0
+        elastic = axial_rigidity * (eps - 0.5 * width)
+        stiffness = axial_rigidity
+    sigma = elastic + strain_rate_coefficient * rate * gate
+    if sigma <= 0.0:
+        return 0.0, elastic, 0.0, 0.0
+    return sigma, elastic, max(stiffness, 0.0), strain_rate_coefficient * gate
+
+
+@njit(cache=True)
+def axial_energy(eps, axial_rigidity, tension_only, width):
+    """Elastic energy per unit length of :func:`axial_law` [J/m]."""
+    if not tension_only:
+        return 0.5 * axial_rigidity * eps * eps
+    if eps <= 0.0:
+        return 0.0
+    if eps < width:
+        return axial_rigidity * eps**3 / (6.0 * width)
+    return axial_rigidity * (0.5 * eps * eps - 0.5 * width * eps + width * width / 6.0)
+
+
 def shape_functions(xi: np.ndarray, length: float) -> np.ndarray:
     """Cubic Hermite shape functions S1..S4 at ``xi`` (any shape) -> (..., 4) [-, m, -, m]."""
     xi = np.asarray(xi, dtype=float)
@@ -121,7 +164,7 @@ def element_bending_matrix(length: float, bending_stiffness: float) -> np.ndarra
 @njit(cache=True)
 def internal_forces(
     q, v, elements, weight, ds, dds, axial_rigidity, strain_rate_coefficient, bending_stiffness, tension_only,
-    force, active,
+    force, active, held, flip_count, hold_after, in_matrix, width,
 ):
     """Generalised internal forces of all elements, overwriting ``force`` (V, 3).
 
@@ -135,12 +178,19 @@ def internal_forces(
     bending_stiffness : E I [N m^2] (0 switches bending off)
     tension_only : bool
     force : (V, 3) out, ``dU/de`` plus damping forces [N for positions, N m for slopes]
-    active : (E, G) out, 1 where the axial force is carried (its tangent is not zero), else 0
+    active : (E, G) in/out, 1 where the axial force is carried (its tangent is not zero), else 0; its
+        previous value is compared to count flips
+    held : (E, G) int in/out, 1 where the tension-only switch is suspended (the point follows the linear
+        law, see :mod:`sim.ancf.kernel`); all zeros for the plain law
+    flip_count : (E, G) int in/out, flips of ``active`` counted per point
+    hold_after : a point is held once it has flipped this many times (0: never)
+    in_matrix : (E, G) int, 1 where the current Newton matrix holds the point's stiffness
+    width : rounding of the tension-only kink (:func:`axial_law`) [-]
 
     Returns
     -------
     (dissipated power [W], largest tension sigma |r_x| [N], largest engineering strain |r_x| - 1 [-],
-    number of quadrature points whose active flag changed)
+    number of active points whose stiffness the Newton matrix lacks)
     """
     force[:, :] = 0.0
     gauss = weight.shape[0]
@@ -167,21 +217,17 @@ def internal_forces(
             stretch2 = rx0 * rx0 + rx1 * rx1 + rx2 * rx2
             eps = 0.5 * (stretch2 - 1.0)
             rate = rx0 * vx0 + rx1 * vx1 + rx2 * vx2
-            elastic = axial_rigidity * eps
-            sigma = elastic + strain_rate_coefficient * rate
-            is_active = 1
-            if tension_only:
-                # The mass-spring rule: no force where slack, and a taut cable may go slack but never push.
-                if eps <= 0.0:
-                    sigma = 0.0
-                    elastic = 0.0
-                    is_active = 0
-                elif sigma < 0.0:
-                    sigma = 0.0
-                    is_active = 0
-            if is_active != active[e, g]:
+            sigma, elastic, stiffness, _ = axial_law(
+                eps, rate, axial_rigidity, strain_rate_coefficient, tension_only and held[e, g] == 0, width
+            )
+            is_active = 1 if stiffness > 0.0 else 0
+            if is_active == 1 and in_matrix[e, g] == 0:
                 flips += 1
+            if is_active != active[e, g]:
                 active[e, g] = is_active
+                flip_count[e, g] += 1
+                if hold_after > 0 and flip_count[e, g] >= hold_after:
+                    held[e, g] = 1
             w = weight[g]
             dissipated += w * (sigma - elastic) * rate
             stretch = np.sqrt(stretch2)
@@ -220,10 +266,10 @@ def internal_forces(
 
 
 @njit(cache=True)
-def strain_energy(q, elements, weight, ds, dds, axial_rigidity, bending_stiffness, tension_only):
+def strain_energy(q, elements, weight, ds, dds, axial_rigidity, bending_stiffness, tension_only, width):
     """Elastic energy ``1/2 int (E A eps^2 + E I r_xx . r_xx) dx`` of all elements [J].
 
-    With ``tension_only`` compressed points store nothing (``eps <= 0``), matching the force law.
+    The axial part follows :func:`axial_law` (with ``tension_only`` compressed points store nothing).
     """
     energy = 0.0
     gauss = weight.shape[0]
@@ -242,59 +288,79 @@ def strain_energy(q, elements, weight, ds, dds, axial_rigidity, bending_stiffnes
                     rxx = dds[g, 0] * q[i0, k] + dds[g, 1] * q[i1, k] + dds[g, 2] * q[i2, k] + dds[g, 3] * q[i3, k]
                     curvature2 += rxx * rxx
             eps = 0.5 * (stretch2 - 1.0)
-            if tension_only and eps <= 0.0:
-                eps = 0.0
-            energy += 0.5 * weight[g] * (axial_rigidity * eps * eps + bending_stiffness * curvature2)
+            energy += weight[g] * (
+                axial_energy(eps, axial_rigidity, tension_only, width) + 0.5 * bending_stiffness * curvature2
+            )
     return energy
 
 
 @njit(cache=True)
 def add_tangent(
-    q, v, elements, weight, ds, axial_rigidity, strain_rate_coefficient, tension_only, stiffness_factor,
-    damping_factor, slots, diag, off,
+    q, v, elements, weight, ds, axial_rigidity, strain_rate_coefficient, tension_only, width, stiffness_factor,
+    damping_factor, active, slots, diag, off, in_matrix, margin,
 ):
     """Add ``stiffness_factor K + damping_factor C`` of the axial forces of all elements into a block matrix.
 
     ``K = dQ/de`` (material ``E A S_k' S_l' r_x r_x^T`` plus geometric ``sigma S_k' S_l' I``; the constant
-    bending stiffness is added once, outside) and
-    ``C = dQ/de'`` (``c_a S_k' S_l' r_x r_x^T``), with the active set of the tension-only law. Left out, so
-    that the matrix stays symmetric and positive definite: the non-symmetric term ``c_a S_k' S_l' r_x r_x'^T``
-    and, without tension-only, the geometric term of compressed points (a modified Newton matrix; the
-    residual is exact, so the converged step is not affected).
+    bending stiffness is added once, outside) and ``C = dQ/de'`` (``c_a S_k' S_l' r_x r_x^T``), at the points
+    flagged ``active`` by :func:`internal_forces` (the generalised Jacobian of the tension-only law) and at
+    the slack points within ``margin`` of the kink (strain above ``-margin``), which may turn taut during
+    the next iterations: a matrix lacking a taut point's stiffness treats it explicitly, one holding the
+    stiffness of a slack point is only stiffer than the Jacobian (slower, stable). Left
+    out, so that the matrix stays symmetric and positive definite: the non-symmetric term
+    ``c_a S_k' S_l' r_x r_x'^T`` (``|r_x'| c_a`` is ~1e-3 of ``E A`` per unit step) and the geometric term of
+    compressed points. The residual is exact, so the converged step does not depend on these omissions.
 
     ``slots`` (E, 4, 4) holds where block (k, l) of element e lives: ``s >= 0`` is ``off[s]``, ``s < 0`` is
     ``diag[-s - 1]``, ``SKIP_SLOT`` marks the upper triangle (each pair is added once; see
-    :mod:`sim.ancf.linalg`). Blocks are symmetric, so no transposition is needed.
+    :mod:`sim.ancf.linalg`). Blocks are symmetric, so no transposition is needed. ``in_matrix`` (E, G) is
+    set to the points included.
     """
     gauss = weight.shape[0]
     block = np.empty((3, 3))
+    rx = np.zeros(3)
+    vx = np.zeros(3)
     for e in range(elements.shape[0]):
         for g in range(gauss):
-            rx = np.zeros(3)
-            vx = np.zeros(3)
             for k in range(3):
+                rx[k] = 0.0
+                vx[k] = 0.0
                 for a in range(4):
                     rx[k] += ds[g, a] * q[elements[e, a], k]
                     vx[k] += ds[g, a] * v[elements[e, a], k]
             eps = 0.5 * (rx[0] * rx[0] + rx[1] * rx[1] + rx[2] * rx[2] - 1.0)
-            rate = rx[0] * vx[0] + rx[1] * vx[1] + rx[2] * vx[2]
-            sigma = axial_rigidity * eps + strain_rate_coefficient * rate
-            material = stiffness_factor * axial_rigidity + damping_factor * strain_rate_coefficient
-            if tension_only and (eps <= 0.0 or sigma <= 0.0):
+            include = active[e, g] == 1 or eps > -margin
+            in_matrix[e, g] = 1 if include else 0
+            if not include:
                 continue
+            rate = rx[0] * vx[0] + rx[1] * vx[1] + rx[2] * vx[2]
+            sigma, _, stiffness, viscosity = axial_law(
+                eps, rate, axial_rigidity, strain_rate_coefficient, tension_only, width
+            )
+            if active[e, g] == 0 or stiffness == 0.0:
+                # Slack, but kept within the margin: as if taut just past the rounded kink.
+                stiffness = axial_rigidity
+                viscosity = strain_rate_coefficient
+            material = stiffness_factor * stiffness + damping_factor * viscosity
             geometric = stiffness_factor * max(sigma, 0.0)
             w = weight[g]
+            for i in range(3):
+                for j in range(3):
+                    block[i, j] = material * rx[i] * rx[j]
+                block[i, i] += geometric
             for a in range(4):
                 for b in range(4):
                     slot = slots[e, a, b]
                     if slot == SKIP_SLOT:
                         continue
                     c = w * ds[g, a] * ds[g, b]
-                    for i in range(3):
-                        for j in range(3):
-                            block[i, j] = c * material * rx[i] * rx[j]
-                        block[i, i] += c * geometric
+                    # Indexed element by element: a slice expression would allocate in the inner loop.
                     if slot >= 0:
-                        off[slot] += block
+                        for i in range(3):
+                            for j in range(3):
+                                off[slot, i, j] += c * block[i, j]
                     else:
-                        diag[-slot - 1] += block
+                        d = -slot - 1
+                        for i in range(3):
+                            for j in range(3):
+                                diag[d, i, j] += c * block[i, j]

@@ -50,11 +50,14 @@ class AncfStepper:
         self.q = np.ascontiguousarray(q)
         self.v = np.ascontiguousarray(v)
         mass = model.mass_matrix
+        # Per quadrature point: active (taut), held (tension-only suspended this step), flips this step, and
+        # whether the Newton matrix holds its stiffness.
+        flags = (np.zeros((model.elements.shape[0], model.weight.size), dtype=np.int64) for _ in range(4))
         self.model_tuple = (
             model.elements, model.weight, model.ds, model.dds, model.axial_rigidity, model.strain_rate_coefficient,
             model.bending_stiffness, model.tension_only, mass.indptr.astype(np.int64),
             mass.indices.astype(np.int64), mass.data, model.lumped_mass, model.ballistic, model.reflective,
-            environment.env, np.zeros((model.elements.shape[0], model.weight.size), dtype=np.int64),
+            environment.env, *flags,
         )
         pattern = model.pattern
         # Constant part of the Newton matrix: M + h^2 beta' K_bending (assembled once).

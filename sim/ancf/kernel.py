@@ -23,11 +23,19 @@ with ``alpha_m = (2 rho - 1)/(rho + 1)``, ``alpha_f = rho/(rho + 1)``, ``gamma =
 symmetric positive definite block matrix (tension-only keeps the geometric stiffness non-negative),
 factored by :mod:`sim.ancf.linalg`.
 
-Modified Newton: the factor is reused across iterations and steps while the tension-only active set does
-not change and the iteration contracts; it is rebuilt when a quadrature point goes taut or slack (the
-stiffness jumps by ``E A`` there, which a stale matrix would treat explicitly), when an iteration contracts
-poorly, and at most every ``MAX_FACTOR_AGE`` steps. The residual is always exact, so the converged step
-does not depend on the matrix. Momentum: the mass part of the matrix is exact and internal forces are
+Newton: the matrix carries the generalised Jacobian of the tension-only law at the iterate where it was
+built (the stiffness of the points taut there). It is rebuilt whenever a point turns taut that the matrix
+lacks (its stiffness jumps by ``E A``; a matrix without it would treat that point explicitly and diverge),
+when an update is not at most ``POOR_CONTRACTION`` of the previous one, and at least every
+``MAX_FACTOR_AGE`` steps; otherwise the factor is reused across iterations and steps (modified Newton). A
+point that went slack but is still in the matrix only makes the matrix stiffer than the Jacobian, which
+slows the iteration a little and keeps it stable. The cables of the folded net
+sit exactly at the kink ``eps = 0`` (their halves are straight at full length), where a point can cycle
+between taut and slack from one iteration to the next; a point that flips ``HOLD_AFTER_FLIPS`` times in
+one step is held on the taut (linear) law for the rest of the step, which makes the iteration converge.
+Such a point sits at ``|eps| ~ 1e-7`` (the size of the last Newton updates), so the compressive force this
+can allow is ``E A |eps| ~ 0.01 N``, against tensions of tens of newtons. The residual is always exact, so
+the converged step does not depend on the matrix. Momentum: the mass part of the matrix is exact and internal forces are
 translation invariant, so every Newton update conserves the total momentum to round-off.
 
 The energy accumulators (dissipated by the material, work of the external forces) are integrated with the
@@ -56,11 +64,23 @@ CARRY_FACTOR_AGE = 4  # steps since the Newton matrix was factored; < 0: no vali
 CARRY_ITERATIONS, CARRY_FACTORISATIONS, CARRY_UNCONVERGED, CARRY_STEPS = 5, 6, 7, 8  # counters
 CARRY_SIZE = 9
 
-NEWTON_TOLERANCE = 1e-10
+NEWTON_TOLERANCE = 1e-8
 """Convergence: largest change of a coordinate in the last Newton update [m for positions, - for slopes]."""
 
 MAX_NEWTON_ITERATIONS = 25
 """Iterations before a step is accepted as it is (and counted as unconverged) [-]."""
+
+KINK_WIDTH = 2e-6
+"""Strain over which the tension-only kink is rounded (:func:`sim.ancf.element.axial_law`) [-]: the law
+stays C1, so Newton settles on points at the kink instead of cycling; it lowers a taut cable's tension by
+``E A KINK_WIDTH / 2`` (0.1 N for the default Kevlar cable)."""
+
+TANGENT_MARGIN = 0.0
+"""Slack points with a strain above ``-TANGENT_MARGIN`` keep their stiffness in the Newton matrix [-]."""
+
+HOLD_AFTER_FLIPS = 3
+"""Tension-only: a quadrature point whose taut/slack state flips this many times within one step's Newton
+iterations is held on the linear (taut) law for the rest of that step [-]."""
 
 MAX_FACTOR_AGE = 20
 """Steps a Newton matrix may be reused while the active set does not change [-]."""
@@ -115,11 +135,12 @@ def mass_product(indptr, indices, data, x, out):
 @njit(cache=True)
 def residual(q, v, accel, cr, cv, model, force, external, res):
     """``res = M q'' + Q(q, q') - F_ext`` at one state; returns (dissipated power [W], external power [W],
-    largest tension [N], largest strain [-], active-set flips)."""
+    largest tension [N], largest strain [-], taut points missing from the Newton matrix)."""
     (elements, weight, ds, dds, axial, damping, bending, tension_only, indptr, indices, data, lumped,
-     ballistic, reflective, env, active) = model
+     ballistic, reflective, env, active, held, flip_count, in_matrix) = model
     dissipated, tension, strain, flips = internal_forces(
-        q, v, elements, weight, ds, dds, axial, damping, bending, tension_only, force, active
+        q, v, elements, weight, ds, dds, axial, damping, bending, tension_only, force, active, held, flip_count,
+        HOLD_AFTER_FLIPS, in_matrix, KINK_WIDTH,
     )
     positions = lumped.shape[0]
     external[:, :] = 0.0
@@ -155,7 +176,7 @@ def initial_acceleration(q, v, cr, cv, model, matrix, accel, work):
 def step(q, v, accel, pseudo, carry, dt, cr, cv, model, newton, coefficients, work):
     """One generalised-alpha step in place. Returns (largest tension [N], largest strain [-]) at its end."""
     (elements, weight, ds, dds, axial, damping, bending, tension_only, indptr, indices, data, lumped,
-     ballistic, reflective, env, active) = model
+     ballistic, reflective, env, active, held, flip_count, in_matrix) = model
     (base_diag, base_off, diag, off, col_ptr, row_index, rank, update_ptr, update_a, update_b, update_target,
      slots) = newton
     force, external, res, delta, scratch, q_hat, v_hat, x = work
@@ -170,6 +191,8 @@ def step(q, v, accel, pseudo, carry, dt, cr, cv, model, newton, coefficients, wo
             q_hat[i, k] = q[i, k] + dt * v[i, k] + dt * dt * ((0.5 - beta) * pseudo[i, k] + beta * known)
             v_hat[i, k] = v[i, k] + dt * ((1.0 - gamma) * pseudo[i, k] + gamma * known)
             x[i, k] = accel[i, k]  # predictor: constant acceleration
+    held[:, :] = 0
+    flip_count[:, :] = 0
     q_new = q  # reuse the state arrays: q and v are rebuilt from q_hat, v_hat and x
     v_new = v
     tension = strain = dissipated = power = 0.0
@@ -186,7 +209,11 @@ def step(q, v, accel, pseudo, carry, dt, cr, cv, model, newton, coefficients, wo
         if stale:
             diag[:, :, :] = base_diag
             off[:, :, :] = base_off
-            add_tangent(q_new, v_new, elements, weight, ds, axial, damping, tension_only, dq, dv, slots, diag, off)
+            add_tangent(
+                q_new, v_new, elements, weight, ds, axial, damping, tension_only, KINK_WIDTH, dq, dv, active, slots,
+                diag, off, in_matrix,
+                TANGENT_MARGIN,
+            )
             if not linalg.factor(diag, off, col_ptr, update_ptr, update_a, update_b, update_target):
                 carry[CARRY_FACTOR_AGE] = -1.0
                 q_new[0, 0] = np.nan
@@ -240,7 +267,7 @@ def measure(q, v, model, translation_weight, bullets, bullet_pos, bullet_vel, co
     ``E_kin = 1/2 q'^T M q'`` with the consistent mass matrix; the centre of mass is the first moment
     ``sum_v w_v q_v`` over the total mass (``w = M u``, ``u`` the rigid translation)."""
     (elements, weight, ds, dds, axial, damping, bending, tension_only, indptr, indices, data, lumped,
-     ballistic, reflective, env, active) = model
+     ballistic, reflective, env, active, held, flip_count, in_matrix) = model
     mass_product(indptr, indices, data, v, momentum_work)
     kinetic = 0.0
     for i in range(q.shape[0]):
@@ -263,7 +290,7 @@ def measure(q, v, model, translation_weight, bullets, bullet_pos, bullet_vel, co
         for k in range(3):
             bullet_pos[c, k] = q[bullets[c], k]
             bullet_vel[c, k] = v[bullets[c], k]
-    elastic = strain_energy(q, elements, weight, ds, dds, axial, bending, tension_only)
+    elastic = strain_energy(q, elements, weight, ds, dds, axial, bending, tension_only, KINK_WIDTH)
     return kinetic, elastic
 
 

@@ -167,34 +167,42 @@ def _cholesky3(a):
 def factor(diag, off, col_ptr, update_ptr, update_a, update_b, update_target):
     """Right-looking block Cholesky in place: on return ``diag`` holds the lower factors of the diagonal
     blocks and ``off`` the blocks of L below them. Returns False if a pivot block is not positive
-    definite (the matrix is not SPD)."""
+    definite (the matrix is not SPD). Blocks are indexed element by element (no temporaries)."""
     n = diag.shape[0]
     for k in range(n):
-        d = diag[k]
-        if not _cholesky3(d):
+        if not _cholesky3(diag[k]):
             return False
-        l00, l10, l20, l11, l21, l22 = d[0, 0], d[1, 0], d[2, 0], d[1, 1], d[2, 1], d[2, 2]
-        # L_jk = A_jk L_kk^{-T}: solve each row x of A_jk from L_kk x^T = a^T (forward substitution).
+        l00, l10, l20 = diag[k, 0, 0], diag[k, 1, 0], diag[k, 2, 0]
+        l11, l21, l22 = diag[k, 1, 1], diag[k, 2, 1], diag[k, 2, 2]
+        # L_jk = A_jk L_kk^{-T}: each row x of the block solves L_kk x^T = a^T (forward substitution).
         for p in range(col_ptr[k], col_ptr[k + 1]):
-            blk = off[p]
             for r in range(3):
-                x0 = blk[r, 0] / l00
-                x1 = (blk[r, 1] - l10 * x0) / l11
-                x2 = (blk[r, 2] - l20 * x0 - l21 * x1) / l22
-                blk[r, 0] = x0
-                blk[r, 1] = x1
-                blk[r, 2] = x2
+                x0 = off[p, r, 0] / l00
+                x1 = (off[p, r, 1] - l10 * x0) / l11
+                x2 = (off[p, r, 2] - l20 * x0 - l21 * x1) / l22
+                off[p, r, 0] = x0
+                off[p, r, 1] = x1
+                off[p, r, 2] = x2
         for u in range(update_ptr[k], update_ptr[k + 1]):
-            la = off[update_a[u]]
-            lb = off[update_b[u]]
+            a = update_a[u]
+            b = update_b[u]
+            a00, a01, a02 = off[a, 0, 0], off[a, 0, 1], off[a, 0, 2]
+            a10, a11, a12 = off[a, 1, 0], off[a, 1, 1], off[a, 1, 2]
+            a20, a21, a22 = off[a, 2, 0], off[a, 2, 1], off[a, 2, 2]
+            b00, b01, b02 = off[b, 0, 0], off[b, 0, 1], off[b, 0, 2]
+            b10, b11, b12 = off[b, 1, 0], off[b, 1, 1], off[b, 1, 2]
+            b20, b21, b22 = off[b, 2, 0], off[b, 2, 1], off[b, 2, 2]
             t = update_target[u]
-            if t >= 0:
-                target = off[t]
-            else:
-                target = diag[-t - 1]
-            for i in range(3):
-                for j in range(3):
-                    target[i, j] -= la[i, 0] * lb[j, 0] + la[i, 1] * lb[j, 1] + la[i, 2] * lb[j, 2]
+            target = off[t] if t >= 0 else diag[-t - 1]
+            target[0, 0] -= a00 * b00 + a01 * b01 + a02 * b02
+            target[0, 1] -= a00 * b10 + a01 * b11 + a02 * b12
+            target[0, 2] -= a00 * b20 + a01 * b21 + a02 * b22
+            target[1, 0] -= a10 * b00 + a11 * b01 + a12 * b02
+            target[1, 1] -= a10 * b10 + a11 * b11 + a12 * b12
+            target[1, 2] -= a10 * b20 + a11 * b21 + a12 * b22
+            target[2, 0] -= a20 * b00 + a21 * b01 + a22 * b02
+            target[2, 1] -= a20 * b10 + a21 * b11 + a22 * b12
+            target[2, 2] -= a20 * b20 + a21 * b21 + a22 * b22
     return True
 
 
@@ -211,32 +219,31 @@ def solve(diag, off, col_ptr, row_index, rank, rhs, out, work):
         work[r, 1] = rhs[i, 1]
         work[r, 2] = rhs[i, 2]
     for k in range(n):
-        d = diag[k]
-        y0 = work[k, 0] / d[0, 0]
-        y1 = (work[k, 1] - d[1, 0] * y0) / d[1, 1]
-        y2 = (work[k, 2] - d[2, 0] * y0 - d[2, 1] * y1) / d[2, 2]
+        y0 = work[k, 0] / diag[k, 0, 0]
+        y1 = (work[k, 1] - diag[k, 1, 0] * y0) / diag[k, 1, 1]
+        y2 = (work[k, 2] - diag[k, 2, 0] * y0 - diag[k, 2, 1] * y1) / diag[k, 2, 2]
         work[k, 0] = y0
         work[k, 1] = y1
         work[k, 2] = y2
         for p in range(col_ptr[k], col_ptr[k + 1]):
             j = row_index[p]
-            blk = off[p]
             for r in range(3):
-                work[j, r] -= blk[r, 0] * y0 + blk[r, 1] * y1 + blk[r, 2] * y2
+                work[j, r] -= off[p, r, 0] * y0 + off[p, r, 1] * y1 + off[p, r, 2] * y2
     for k in range(n - 1, -1, -1):
         x0 = work[k, 0]
         x1 = work[k, 1]
         x2 = work[k, 2]
         for p in range(col_ptr[k], col_ptr[k + 1]):
             j = row_index[p]
-            blk = off[p]
-            x0 -= blk[0, 0] * work[j, 0] + blk[1, 0] * work[j, 1] + blk[2, 0] * work[j, 2]
-            x1 -= blk[0, 1] * work[j, 0] + blk[1, 1] * work[j, 1] + blk[2, 1] * work[j, 2]
-            x2 -= blk[0, 2] * work[j, 0] + blk[1, 2] * work[j, 1] + blk[2, 2] * work[j, 2]
-        d = diag[k]
-        x2 = x2 / d[2, 2]
-        x1 = (x1 - d[2, 1] * x2) / d[1, 1]
-        x0 = (x0 - d[1, 0] * x1 - d[2, 0] * x2) / d[0, 0]
+            w0 = work[j, 0]
+            w1 = work[j, 1]
+            w2 = work[j, 2]
+            x0 -= off[p, 0, 0] * w0 + off[p, 1, 0] * w1 + off[p, 2, 0] * w2
+            x1 -= off[p, 0, 1] * w0 + off[p, 1, 1] * w1 + off[p, 2, 1] * w2
+            x2 -= off[p, 0, 2] * w0 + off[p, 1, 2] * w1 + off[p, 2, 2] * w2
+        x2 = x2 / diag[k, 2, 2]
+        x1 = (x1 - diag[k, 2, 1] * x2) / diag[k, 1, 1]
+        x0 = (x0 - diag[k, 1, 0] * x1 - diag[k, 2, 0] * x2) / diag[k, 0, 0]
         work[k, 0] = x0
         work[k, 1] = x1
         work[k, 2] = x2
