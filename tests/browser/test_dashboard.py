@@ -102,6 +102,7 @@ def test_submit_the_baseline_from_the_form_and_open_the_run(page, stack, artifac
     page.wait_for_url(f"**/dashboard/simulations/{simulation_id}")
     page.wait_for_selector("body[data-ready='true']", timeout=30_000)
     page.wait_for_function("document.querySelector('#net3d').dataset.rendered > 0")
+    assert page.get_attribute("body", "data-draw-errors") is None
     shoot(page, artifacts, "03-run-baseline")
     page.locator("#net3d-panel").screenshot(path=str(artifacts / "04-run-net3d.png"))
     check_run_page(page, stack, simulation_id)
@@ -179,7 +180,10 @@ def check_run_page(page, stack, simulation_id: str) -> None:
 
 
 def test_curved_cables_are_drawn_as_polylines(page, stack, artifacts):
-    scenario = Scenario().with_overrides({"net.segments_per_cable": 2, "numerics.snapshot_count": 12})
+    # Also a target 5 m ahead: marked in the 3D view and the LVLH paths, capture time on the area plot.
+    scenario = Scenario().with_overrides(
+        {"net.segments_per_cable": 2, "numerics.snapshot_count": 12, "approach.target_distance": 5.0}
+    )
     simulation_id = stack.submit(scenario.model_dump(mode="json"))
     page.goto(f"/dashboard/simulations/{simulation_id}")
     page.wait_for_selector("body[data-final]", timeout=90_000)
@@ -191,8 +195,14 @@ def test_curved_cables_are_drawn_as_polylines(page, stack, artifacts):
     assert int(view.get_attribute("data-polylines")) == 2 * n * (n - 1)
     assert int(view.get_attribute("data-max-polyline-length")) == 3, "each cable is knot - middle - knot"
     assert int(view.get_attribute("data-points")) == n * n + 2 * n * (n - 1)
-    net = pixels(page, "#net3d canvas", {"cable": hex_rgb("#7dd3fc")}, tolerance=40)
-    assert net["counts"]["cable"] > 500, net
+    net = pixels(page, "#net3d canvas", {"cable": hex_rgb("#7dd3fc"), "target": hex_rgb("#22d3ee")}, tolerance=20)
+    assert net["counts"]["cable"] > 500 and net["counts"]["target"] > 20, net
+    assert page.get_attribute("body", "data-draw-errors") is None
+    assert page.get_attribute("#path-yx .xy", "data-series") == "6", "four bullets, the centre of mass, the target"
+    capture = stack.get(simulation_id)["metrics"]["capture_time"]
+    if capture is not None:
+        assert "capture-time" in page.get_attribute("#area-plot .time-plot", "data-marks")
+        assert page.locator("#metrics [data-metric='capture_time']").count() == 1
     page.locator("#net3d-panel").screenshot(path=str(artifacts / "05-run-curved-cables.png"))
 
 

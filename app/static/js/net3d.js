@@ -10,6 +10,7 @@ const CABLE = 0x7dd3fc;
 const KNOT = 0xe2e8f0;
 const BULLET = 0xf97316;
 const COM_PATH = 0xfacc15;
+const TARGET = 0x22d3ee;
 
 /** Flatten snapshots to one Float32Array per instant, the segment index list and the knot indices. */
 function prepare(snapshots) {
@@ -34,6 +35,14 @@ function prepare(snapshots) {
     }
   }
   return { frames, segments, knots: [...knots], box };
+}
+
+function include(box, point) {
+  if (!point) return;
+  for (let a = 0; a < 3; a++) {
+    box.min[a] = Math.min(box.min[a], point[a]);
+    box.max[a] = Math.max(box.max[a], point[a]);
+  }
 }
 
 /** Linear interpolation of the net between the two snapshots around time t. */
@@ -73,8 +82,9 @@ function webglAvailable() {
  * Mount the view in `container`. `series` is the time-series columns (for bullets and the CoM path).
  * Returns {setTime(t), times, start, end, renderer: "webgl"|"canvas2d"}.
  */
-export function netView(container, snapshots, series, { onFrame } = {}) {
+export function netView(container, snapshots, series, { onFrame, target } = {}) {
   const prepared = prepare(snapshots);
+  include(prepared.box, target);
   const times = snapshots.time;
   const pointCount = snapshots.points[0]?.length || 0;
   const current = new Float32Array(pointCount * 3);
@@ -83,7 +93,8 @@ export function netView(container, snapshots, series, { onFrame } = {}) {
   const key = document.createElement("div");
   key.className = "axes-key";
   key.innerHTML = '<span style="color:#f87171">x radial (up)</span><br><span style="color:#4ade80">y along-track</span><br>' +
-    '<span style="color:#60a5fa">z orbit normal</span><br><span style="color:#f97316">● bullets</span> <span style="color:#facc15">— CoM path</span>';
+    '<span style="color:#60a5fa">z orbit normal</span><br><span style="color:#f97316">● bullets</span> <span style="color:#facc15">— CoM path</span>' +
+    (target ? '<br><span style="color:#22d3ee">● target</span>' : "");
   container.dataset.points = String(pointCount);
   container.dataset.polylines = String(snapshots.polylines.length);
   container.dataset.maxPolylineLength = String(Math.max(0, ...snapshots.polylines.map((l) => l.length)));
@@ -141,6 +152,11 @@ export function netView(container, snapshots, series, { onFrame } = {}) {
       scene.add(new THREE.LineSegments(geometry, new THREE.LineBasicMaterial({ color: COM_PATH })));
     }
     scene.add(new THREE.AxesHelper(Math.max(1, size * 0.15)));
+    if (target) {
+      const marker = new THREE.Mesh(new THREE.SphereGeometry(size * 0.025, 16, 12), new THREE.MeshBasicMaterial({ color: TARGET }));
+      marker.position.set(target[0], target[1], target[2]);
+      scene.add(marker);
+    }
 
     const centre = new THREE.Vector3(...prepared.box.min.map((v, a) => (v + prepared.box.max[a]) / 2));
     const fov = 40;

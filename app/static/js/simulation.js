@@ -23,6 +23,15 @@ const COLOURS = {
 
 let rendered = false;
 
+/** LVLH position of the target when the scenario gives a target distance: (0, +-D, 0). */
+function targetOf(scenario) {
+  const approach = scenario?.approach || {};
+  if (approach.target_distance == null) return null;
+  const sign = approach.direction === "-v_bar" ? -1 : 1;
+  const offset = approach.net_gun_offset || [0, 0, 0];
+  return { distance: approach.target_distance, position: [0, sign * approach.target_distance, 0], offset };
+}
+
 function renderHeader(sim) {
   document.getElementById("sim-status").replaceChildren(statusBadge(sim.status, sim.progress),
     ACTIVE.has(sim.status) ? el("span", { class: "muted small" }, ` ${(100 * (sim.progress || 0)).toFixed(0)} % of t_end simulated`) : "");
@@ -61,6 +70,12 @@ function renderHeader(sim) {
       card("peak_tension", num(m.peak_tension), "N", m.cable_broken ? "a cable passed its elongation at break" : `peak strain ${num(m.peak_strain)}`),
       card("energy_balance_error", percent(m.energy_balance_error, 3), "", "relative energy balance error"),
     );
+    const target = targetOf(sim.scenario);
+    if (target) {
+      cards.append(card("capture_time", num(m.capture_time), m.capture_time != null ? "s" : "",
+        m.capture_time == null ? `the net does not reach the target ${num(target.distance)} m away`
+          : `net at the target ${num(target.distance)} m away; ${m.capture_in_window ? "inside" : "outside"} the effective period`));
+    }
   } else if (sim.status === "failed" || sim.status === "cancelled") {
     cards.append(el("div", { class: "message error" }, el("strong", {}, sim.status), ": ", sim.error?.message || "",
       sim.error?.field ? [" (field ", el("code", {}, sim.error.field), ")"] : ""));
@@ -101,6 +116,9 @@ function areaPlot(columns, m) {
   if (m.deployment_time != null) {
     marks.vlines.push({ id: "deployment-time", x: m.deployment_time, color: COLOURS.deploy, dash: true, label: `deployment time ${num(m.deployment_time)} s` });
   }
+  if (m.capture_time != null) {
+    marks.vlines.push({ id: "capture-time", x: m.capture_time, color: "#0891b2", label: `capture time ${num(m.capture_time)} s (net at the target)` });
+  }
   if (m.max_area != null && m.deployment_time != null) {
     marks.points.push({ id: "max-area", x: m.deployment_time, y: m.max_area, color: COLOURS.max,
       label: `maximum area ${num(m.max_area)} m²`, text: `max ${num(m.max_area)} m² at ${num(m.deployment_time)} s` });
@@ -117,10 +135,11 @@ function areaPlot(columns, m) {
   });
 }
 
-function pathPlots(columns, m) {
+function pathPlots(columns, m, target) {
   const bullets = [0, 1, 2, 3].filter((b) => columns[`bullet${b}_x`]);
-  for (const [target, vertical, label] of [["path-yx", "x", "x (radial) [m]"], ["path-yz", "z", "z (orbit normal) [m]"]]) {
-    xyPlot(document.getElementById(target), {
+  const axis = { x: 0, y: 1, z: 2 };
+  for (const [box, vertical, label] of [["path-yx", "x", "x (radial) [m]"], ["path-yz", "z", "z (orbit normal) [m]"]]) {
+    xyPlot(document.getElementById(box), {
       title: `${vertical === "x" ? "y–x" : "y–z"} projection`,
       xLabel: "y (along-track, V-bar) [m]",
       yLabel: label,
@@ -129,6 +148,7 @@ function pathPlots(columns, m) {
       series: [
         ...bullets.map((b) => ({ label: `bullet ${b}`, x: columns[`bullet${b}_y`], y: columns[`bullet${b}_${vertical}`], color: COLOURS.bullets[b], width: 1.3, endMarker: true })),
         { label: "centre of mass", x: columns.com_y, y: columns[`com_${vertical}`], color: COLOURS.com, width: 2.6, endMarker: true },
+        ...(target ? [{ label: `target (${num(target.distance)} m)`, x: [target.position[1]], y: [target.position[axis[vertical]]], color: "#0891b2", line: false, markers: true }] : []),
       ],
     });
   }
@@ -204,18 +224,28 @@ async function renderResults(sim) {
   ]);
   const columns = ts.columns;
   const m = sim.metrics || {};
-  areaPlot(columns, m);
-  pathPlots(columns, m);
-  tensionPlot(columns);
-  energyPlot(columns);
+  const target = targetOf(sim.scenario);
+  // Each panel on its own: a failure in one shows in that panel and leaves the others drawn.
+  const section = (boxId, draw) => {
+    try {
+      draw();
+    } catch (error) {
+      console.error(boxId, error);
+      document.getElementById(boxId).append(el("div", { class: "message error" }, `could not draw: ${error.message}`));
+      document.body.dataset.drawErrors = `${document.body.dataset.drawErrors || ""} ${boxId}`.trim();
+    }
+  };
+  section("area-plot", () => areaPlot(columns, m));
+  section("paths-panel", () => pathPlots(columns, m, target));
+  section("tension-plot", () => tensionPlot(columns));
+  section("energy-plot", () => energyPlot(columns));
   const container = document.getElementById("net3d");
   if (snapshots.error || !snapshots.time?.length) {
     container.replaceChildren(el("div", { class: "overlay" }, snapshots.error ? `snapshots: ${snapshots.error.message}` : "this run stored no snapshots (numerics.snapshot_count = 0)"));
     container.dataset.renderer = "none";
     for (const id of ["play", "scrub"]) document.getElementById(id).disabled = true;
   } else {
-    const view = netView(container, snapshots, columns);
-    player(view, m);
+    section("net3d-panel", () => player(netView(container, snapshots, columns, { target: target?.position }), m));
   }
   document.body.dataset.ready = "true";
 }
