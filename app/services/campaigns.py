@@ -83,7 +83,14 @@ def submit_campaign(session: Session, settings: Settings, spec: CampaignSpec) ->
         title = "Beyond the work limits" if "limit" in error.message else "Invalid input"
         kind = "work-limit" if "limit" in error.message else "invalid-input"
         raise _invalid(error.field, error.message, error.member, kind=kind, title=title) from error
+    checked: set[str] = set()
     for member in members:
+        # The service's per-run limits depend on the net, the numerics and the knot masses, not on how
+        # the bullets are shot: check each distinct configuration once (each check builds the net).
+        key = _work_signature(member.scenario)
+        if key in checked:
+            continue
+        checked.add(key)
         try:
             check_work_limits(member.scenario, settings)
         except Problem as problem:
@@ -103,7 +110,7 @@ def submit_campaign(session: Session, settings: Settings, spec: CampaignSpec) ->
         varied_paths=spec.varied_paths(),
         member_count=len(members),
         chunk_size=chunk_size,
-        node_steps=sum(m.scenario.node_steps() for m in members),
+        node_steps=sum(m.node_steps for m in members),
         created_at=utcnow(),
     )
     session.add(campaign)
@@ -138,6 +145,15 @@ def submit_campaign(session: Session, settings: Settings, spec: CampaignSpec) ->
                 kind="broker-unreachable",
             ) from error
     return campaign
+
+
+def _work_signature(scenario) -> str:
+    import json
+
+    data = scenario.model_dump(mode="json")
+    data["bullets"].pop("speed", None)
+    data["bullets"].pop("shooting_angle", None)
+    return json.dumps(data, sort_keys=True)
 
 
 def send_chunk(settings: Settings, campaign_id: str, simulation_ids: Sequence[str]) -> None:

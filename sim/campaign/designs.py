@@ -373,6 +373,7 @@ class Member:
     sweep : the swept path (one-at-a-time designs), else None
     group : the ``for_each`` values of this member (empty without ``for_each``)
     scenario : the validated scenario (not serialised)
+    node_steps : the scenario's work estimate ``Scenario.node_steps()`` [-] (not serialised)
     """
 
     index: int
@@ -381,6 +382,7 @@ class Member:
     sweep: str | None = None
     group: dict[str, Any] = field(default_factory=dict)
     scenario: Scenario | None = field(default=None, repr=False, compare=False)
+    node_steps: float | None = field(default=None, repr=False, compare=False)
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready form (without the scenario), as stored with a campaign's simulation rows."""
@@ -451,7 +453,8 @@ class CampaignSpec(_Strict):
             member.scenario = self._validate_member(base, member)
             dumped = member.scenario.model_dump(mode="json")
             member.inputs = {path: display_value(get_path(dumped, path)) for path in self.varied_paths()}
-            work += member.scenario.node_steps()
+            member.node_steps = member.scenario.node_steps()
+            work += member.node_steps
         if work > limits.max_node_steps:
             raise CampaignError(
                 "design",
