@@ -354,3 +354,29 @@ def test_live_progress_and_cancel_from_the_run_page(page, stack, artifacts):
     page.wait_for_selector("body[data-final]", timeout=30_000)
     assert page.get_attribute("body", "data-final") == "cancelled"
     assert stack.get(simulation_id)["status"] == "cancelled"
+
+
+NO_WEBGL = """
+const original = HTMLCanvasElement.prototype.getContext;
+HTMLCanvasElement.prototype.getContext = function (kind, ...rest) {
+  return /webgl/i.test(kind) ? null : original.call(this, kind, ...rest);
+};
+"""
+
+
+def test_net_view_without_webgl_falls_back_to_a_2d_projection(page, stack, artifacts):
+    listed = stack.client.get("/v1/simulations", params={"status": "succeeded", "sort": "created_at"}).json()
+    with_snapshots = [r for r in listed["items"] if r["inputs"]["t_end"] and r["id"]]
+    simulation_id = next(
+        r["id"] for r in with_snapshots if stack.get(r["id"])["scenario"]["numerics"]["snapshot_count"] > 0
+    )
+    page.add_init_script(NO_WEBGL)
+    page.goto(f"/dashboard/simulations/{simulation_id}")
+    page.wait_for_selector("body[data-ready='true']", timeout=30_000)
+    page.wait_for_function("document.querySelector('#net3d').dataset.rendered > 0")
+    assert page.get_attribute("#net3d", "data-renderer") == "canvas2d"
+    net = pixels(page, "#net3d canvas", {"cable": hex_rgb("#7dd3fc")}, tolerance=40)
+    assert net["counts"]["cable"] > 300, net
+    page.eval_on_selector("#scrub", "s => { s.value = '0'; s.dispatchEvent(new Event('input')); }")
+    page.wait_for_function("document.querySelector('#net3d').dataset.frame === '0'")
+    page.locator("#net3d-panel").screenshot(path=str(artifacts / "11-run-net-2d-fallback.png"))

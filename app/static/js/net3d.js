@@ -233,6 +233,11 @@ export function netView(container, snapshots, series, { onFrame, target } = {}) 
         ctx.moveTo(a[0], a[1]); ctx.lineTo(b[0], b[1]);
       }
       ctx.stroke();
+      if (target) {
+        const q = project(target[0], target[1], target[2], w, h);
+        ctx.fillStyle = "#22d3ee";
+        ctx.beginPath(); ctx.arc(q[0], q[1], 5, 0, 2 * Math.PI); ctx.fill();
+      }
       ctx.fillStyle = "#f97316";
       for (const p of bulletsAt(t)) {
         const q = project(p[0], p[1], p[2], w, h);
