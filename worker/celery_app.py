@@ -9,20 +9,14 @@ from __future__ import annotations
 
 from celery import Celery
 
+from app.core import broker
 from app.core.config import Settings, get_settings
 
 
 def celery_config(settings: Settings) -> dict:
-    broker = settings.resolved_broker_url
-    transport_options: dict = {}
-    if broker.startswith("sqla+sqlite"):
-        # Passed to sqlalchemy.create_engine by kombu: wait for the file lock instead of failing.
-        transport_options["connect_args"] = {"timeout": 30}
-    if broker.startswith(("redis://", "rediss://")):
-        transport_options["visibility_timeout"] = settings.broker_visibility_timeout
     return {
-        "broker_url": broker,
-        "broker_transport_options": transport_options,
+        "broker_url": settings.resolved_broker_url,
+        "broker_transport_options": broker.transport_options(settings),
         "broker_connection_retry_on_startup": True,
         "task_default_queue": settings.queue,
         "task_ignore_result": True,

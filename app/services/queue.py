@@ -3,22 +3,19 @@ simulation itself."""
 
 from __future__ import annotations
 
+import json
 from functools import lru_cache
 
 from celery import Celery
 
+from app.core import broker
 from app.core.config import Settings
 from worker import names
 
 
 @lru_cache(maxsize=4)
-def _client(broker_url: str, visibility_timeout: float) -> Celery:
-    options: dict = {}
-    if broker_url.startswith("sqla+sqlite"):
-        # Passed to sqlalchemy.create_engine by kombu: wait for the file lock instead of failing.
-        options["connect_args"] = {"timeout": 30}
-    if broker_url.startswith(("redis://", "rediss://")):
-        options["visibility_timeout"] = visibility_timeout
+def _client(broker_url: str, options_json: str) -> Celery:
+    options = json.loads(options_json)
     client = Celery("tethernet-api")
     client.conf.update(
         broker_url=broker_url,
@@ -32,7 +29,8 @@ def _client(broker_url: str, visibility_timeout: float) -> Celery:
 
 
 def client(settings: Settings) -> Celery:
-    return _client(settings.resolved_broker_url, settings.broker_visibility_timeout)
+    options = broker.transport_options(settings)
+    return _client(settings.resolved_broker_url, json.dumps(options, sort_keys=True))
 
 
 def send_run(settings: Settings, simulation_id: str) -> None:

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import os
 import uuid
+from collections.abc import Iterator
+from contextlib import contextmanager
 
 import pytest
 
@@ -13,9 +15,9 @@ REDIS_URL = os.environ.get("TETHERNET_TEST_REDIS", "redis://127.0.0.1:6379/13")
 """Redis database for the tests' queues; only keys naming this run's queue are deleted afterwards."""
 
 
-@pytest.fixture(scope="session")
-def postgres_url():
-    """URL of a database created for this test run (``tethernet_test_<random>``), dropped at the end."""
+@contextmanager
+def postgres_database() -> Iterator[str]:
+    """URL of a database created for this use (``tethernet_test_<random>``), dropped afterwards."""
     import psycopg
 
     name = f"tethernet_test_{uuid.uuid4().hex[:12]}"
@@ -31,6 +33,20 @@ def postgres_url():
             _ENGINES.pop(url).dispose()
         with psycopg.connect(PG_ADMIN_URL, autocommit=True) as admin:
             admin.execute(f'DROP DATABASE IF EXISTS "{name}" WITH (FORCE)')
+
+
+@pytest.fixture(scope="session")
+def postgres_url():
+    """A PostgreSQL database for the whole test run (shared by the service stacks)."""
+    with postgres_database() as url:
+        yield url
+
+
+@pytest.fixture
+def fresh_postgres_url():
+    """An empty PostgreSQL database for one test."""
+    with postgres_database() as url:
+        yield url
 
 
 @pytest.fixture(scope="session")

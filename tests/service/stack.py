@@ -71,14 +71,23 @@ class Stack:
     def cli(self, *args: str, timeout: float = 120.0) -> subprocess.CompletedProcess:
         return subprocess.run(
             [sys.executable, "-m", "app.cli", *args],
-            env=self.env, cwd=ROOT, capture_output=True, text=True, timeout=timeout, check=True,
+            env=self.env,
+            cwd=ROOT,
+            capture_output=True,
+            text=True,
+            timeout=timeout,
+            check=True,
         )
 
     def _start(self, name: str, *args: str) -> subprocess.Popen:
         log = open(self.data_dir / f"{name}.log", "w")  # noqa: SIM115 - closed with the process
         process = subprocess.Popen(
             [sys.executable, "-m", "app.cli", *args],
-            env=self.env, cwd=ROOT, stdout=log, stderr=subprocess.STDOUT, start_new_session=True,
+            env=self.env,
+            cwd=ROOT,
+            stdout=log,
+            stderr=subprocess.STDOUT,
+            start_new_session=True,
         )
         process.log_file = log  # type: ignore[attr-defined]
         self.processes[name] = process

@@ -7,6 +7,8 @@ from __future__ import annotations
 import csv
 import io
 import json
+import os
+import signal
 
 import pytest
 
@@ -69,7 +71,13 @@ def test_baseline_end_to_end(stack: Stack, baseline_metrics):
 
     listed = stack.client.get(
         "/v1/simulations",
-        params={"engine": "mass_spring", "material": "kevlar", "max_area_min": 99, "speed_max": 10, "sort": "-max_area"},
+        params={
+            "engine": "mass_spring",
+            "material": "kevlar",
+            "max_area_min": 99,
+            "speed_max": 10,
+            "sort": "-max_area",
+        },
     ).json()
     assert simulation_id in [item["id"] for item in listed["items"]]
     none = stack.client.get("/v1/simulations", params={"max_area_min": 1000}).json()
@@ -90,6 +98,23 @@ def test_cancel_running(stack: Stack):
     assert again.headers["content-type"] == "application/problem+json"
 
 
+def test_pool_process_killed_mid_run_is_run_again(stack: Stack):
+    """Only the process running the job dies (as under the OOM killer): its worker re-queues the job
+    (reject_on_worker_lost) and a new pool process, seeing the holder dead, runs it again at once."""
+    simulation_id = stack.submit(LONG_RUN)
+    wait_until(
+        lambda: (body := stack.get(simulation_id))["status"] == "running" and body["progress"] > 0.05,
+        timeout=90,
+        what="the long run to make progress",
+    )
+    holder = _worker_of(stack, simulation_id)
+    os.kill(stack.pid_of_worker_child(holder), signal.SIGKILL)
+    body = stack.wait_status(simulation_id, ("succeeded", "failed"), timeout=150)
+    assert body["status"] == "succeeded", body["error"]
+    assert body["stats"]["attempts"] == 2
+    assert _worker_of(stack, simulation_id) != holder
+
+
 def test_worker_killed_mid_run_is_run_again(stack: Stack):
     simulation_id = stack.submit(LONG_RUN)
     running = wait_until(
@@ -99,14 +124,12 @@ def test_worker_killed_mid_run_is_run_again(stack: Stack):
     )
     assert running["stats"]["attempts"] == 1
     # The row names host:pid of the pool process; kill its whole worker (main process and pool) at once.
-    detail = stack.client.get(f"/v1/simulations/{simulation_id}").json()
     victim = stack.worker_holding(stack.pid_of_worker_child(_worker_of(stack, simulation_id)))
     stack.kill(victim)
 
     body = stack.wait_status(simulation_id, ("succeeded", "failed"), timeout=150)
     assert body["status"] == "succeeded", body["error"]
     assert body["stats"]["attempts"] == 2
-    assert detail["id"] == simulation_id
     survivor = stack.worker_holding(stack.pid_of_worker_child(_worker_of(stack, simulation_id)))
     assert survivor != victim
     running_rows = stack.client.get("/v1/simulations", params={"status": "running"}).json()

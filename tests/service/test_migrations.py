@@ -20,7 +20,7 @@ TABLES = {"simulations", "simulation_outputs"}
 def database_url(request, tmp_path):
     if request.param == "sqlite":
         return f"sqlite:///{tmp_path / 'migrations.sqlite'}"
-    return request.getfixturevalue("postgres_url")
+    return request.getfixturevalue("fresh_postgres_url")
 
 
 def test_upgrade_to_head_and_downgrade_to_empty(database_url):
