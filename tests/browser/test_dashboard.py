@@ -365,11 +365,8 @@ HTMLCanvasElement.prototype.getContext = function (kind, ...rest) {
 
 
 def test_net_view_without_webgl_falls_back_to_a_2d_projection(page, stack, artifacts):
-    listed = stack.client.get("/v1/simulations", params={"status": "succeeded", "sort": "created_at"}).json()
-    with_snapshots = [r for r in listed["items"] if r["inputs"]["t_end"] and r["id"]]
-    simulation_id = next(
-        r["id"] for r in with_snapshots if stack.get(r["id"])["scenario"]["numerics"]["snapshot_count"] > 0
-    )
+    simulation_id = stack.submit({"numerics": {"snapshot_count": 8}, "approach": {"target_distance": 5.0}})
+    assert stack.wait_status(simulation_id, ("succeeded", "failed"))["status"] == "succeeded"
     page.add_init_script(NO_WEBGL)
     page.goto(f"/dashboard/simulations/{simulation_id}")
     page.wait_for_selector("body[data-ready='true']", timeout=30_000)
