@@ -189,3 +189,29 @@ def test_cli_against_the_server_writes_the_tables(stack: Stack, tmp_path, capsys
     assert {r["material"] for r in table} == {"kevlar", "zylon"}
     printed = capsys.readouterr().out
     assert "10 members, 8 succeeded, 2 failed" in printed
+
+
+def test_a_worker_killed_mid_chunk_loses_no_member(stack: Stack):
+    # Two chunks of three members of about a second each. The only worker is SIGKILLed while it runs the
+    # first chunk: its running member comes back through its own lease, the members still queued in that
+    # chunk through the chunk's delivery deadline, both re-sent by the sweeper of a new worker.
+    spec = {
+        "name": "killed",
+        "base": {"numerics": {"t_end": 4.0, "stop_after_first_expansion": False, "snapshot_count": 2}},
+        "design": {"kind": "grid", "parameters": {"bullets.speed": [10, 11, 12, 13, 14, 15]}},
+    }
+    submitted = submit(stack, spec)
+
+    def running():
+        listed = stack.client.get("/v1/simulations", params={"campaign_id": submitted["id"], "status": "running"})
+        return listed.json()["total"] > 0
+
+    wait_until(running, timeout=60, interval=0.1, what="a member to run")
+    stack.kill("w1")
+    stack.start_worker("w2")
+    body = wait_finished(stack, submitted["id"], timeout=240)
+    assert body["status"] == "succeeded"
+    assert body["counts"]["succeeded"] == 6
+    members = stack.client.get("/v1/simulations", params={"campaign_id": submitted["id"], "limit": 10}).json()
+    attempts = [stack.get(item["id"])["stats"]["attempts"] for item in members["items"]]
+    assert max(attempts) == 2 and sorted(attempts)[:5] == [1] * 5  # the killed member ran twice, no other
