@@ -231,7 +231,8 @@ def test_invalid_input_names_the_field_and_queues_nothing(page, stack):
 
 
 def test_filters_and_sorting_of_stored_runs(page, stack, small_campaign, artifacts):
-    page.goto("/dashboard/?material=zylon&sort=speed")
+    # The campaign's members only (other tests store runs too), zylon ones, by ascending speed.
+    page.goto(f"/dashboard/?campaign_id={small_campaign['id']}&material=zylon&sort=speed")
     page.wait_for_selector("#runs-table tbody tr[data-id]")
     rows = page.locator("#runs-table tbody tr[data-id]")
     materials = rows.locator("td[data-key='material']").all_text_contents()
@@ -245,10 +246,10 @@ def test_filters_and_sorting_of_stored_runs(page, stack, small_campaign, artifac
     page.wait_for_function("document.querySelectorAll('#runs-table tbody tr[data-id]').length === 1")
     assert page.locator("#runs-table tbody tr[data-id] td[data-key='speed']").text_content().strip() == "14"
     assert "speed_min=12" in page.url
-    # Sorting by clicking a header: descending maximum area, then ascending.
+    # Sorting by clicking a header: descending maximum area.
     page.fill("#filters input[name='speed_min']", "")
     page.select_option("#filters select[name='material']", "")
-    page.wait_for_function("document.querySelectorAll('#runs-table tbody tr[data-id]').length >= 4")
+    page.wait_for_function("document.querySelectorAll('#runs-table tbody tr[data-id]').length === 4")
     page.click("#runs-table th[data-key='max_area']")
     page.wait_for_selector("#runs-table th.sorted-desc[data-key='max_area']")
     page.wait_for_selector("#runs-table[data-sort='-max_area']")
