@@ -296,9 +296,10 @@ class AncfConfig(_Section):
         "strain energy exactly",
     )
     spectral_radius: float = Field(
-        0.8, ge=0.0, le=1.0,
+        0.0, ge=0.0, le=1.0,
         description="Generalised-alpha high-frequency spectral radius rho_inf [-]: 1 conserves energy "
-        "(trapezoidal rule), lower values damp the unresolved axial modes (0 = asymptotic annihilation)",
+        "(trapezoidal rule, stable for steps of ~1e-5 s on the folded net), lower values damp the unresolved "
+        "axial modes; 0 (asymptotic annihilation, still second order) keeps 1e-4 s steps stable",
     )
 
 

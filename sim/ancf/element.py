@@ -190,7 +190,7 @@ def internal_forces(
     Returns
     -------
     (dissipated power [W], largest tension sigma |r_x| [N], largest engineering strain |r_x| - 1 [-],
-    number of active points whose stiffness the Newton matrix lacks)
+    number of points stiffer than E A / 2 whose stiffness the Newton matrix lacks)
     """
     force[:, :] = 0.0
     gauss = weight.shape[0]
@@ -221,7 +221,8 @@ def internal_forces(
                 eps, rate, axial_rigidity, strain_rate_coefficient, tension_only and held[e, g] == 0, width
             )
             is_active = 1 if stiffness > 0.0 else 0
-            if is_active == 1 and in_matrix[e, g] == 0:
+            # A point inside the rounded kink is soft; only one stiffer than E A / 2 needs a new matrix.
+            if in_matrix[e, g] == 0 and stiffness > 0.5 * axial_rigidity:
                 flips += 1
             if is_active != active[e, g]:
                 active[e, g] = is_active

@@ -95,13 +95,15 @@ class AncfStepper:
 
     @property
     def statistics(self) -> dict[str, float]:
-        """Counters of the run so far: steps, Newton iterations, factorisations, unconverged steps."""
+        """Counters of the run so far: steps, Newton iterations, factorisations, unconverged steps and the
+        largest last update [m] of those."""
         c = self.carry
         return {
             "steps": c[kernel.CARRY_STEPS],
             "newton_iterations": c[kernel.CARRY_ITERATIONS],
             "factorisations": c[kernel.CARRY_FACTORISATIONS],
             "unconverged_steps": c[kernel.CARRY_UNCONVERGED],
+            "largest_unconverged_update": c[kernel.CARRY_RESIDUAL_CHANGE],
         }
 
     def _buffers(self, count: int) -> Samples:

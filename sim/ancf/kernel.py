@@ -24,19 +24,22 @@ symmetric positive definite block matrix (tension-only keeps the geometric stiff
 factored by :mod:`sim.ancf.linalg`.
 
 Newton: the matrix carries the generalised Jacobian of the tension-only law at the iterate where it was
-built (the stiffness of the points taut there). It is rebuilt whenever a point turns taut that the matrix
-lacks (its stiffness jumps by ``E A``; a matrix without it would treat that point explicitly and diverge),
-when an update is not at most ``POOR_CONTRACTION`` of the previous one, and at least every
-``MAX_FACTOR_AGE`` steps; otherwise the factor is reused across iterations and steps (modified Newton). A
-point that went slack but is still in the matrix only makes the matrix stiffer than the Jacobian, which
-slows the iteration a little and keeps it stable. The cables of the folded net
-sit exactly at the kink ``eps = 0`` (their halves are straight at full length), where a point can cycle
-between taut and slack from one iteration to the next; a point that flips ``HOLD_AFTER_FLIPS`` times in
-one step is held on the taut (linear) law for the rest of the step, which makes the iteration converge.
-Such a point sits at ``|eps| ~ 1e-7`` (the size of the last Newton updates), so the compressive force this
-can allow is ``E A |eps| ~ 0.01 N``, against tensions of tens of newtons. The residual is always exact, so
-the converged step does not depend on the matrix. Momentum: the mass part of the matrix is exact and internal forces are
-translation invariant, so every Newton update conserves the total momentum to round-off.
+built (the stiffness of the points taut there). It is rebuilt whenever a point stiffer than ``E A / 2``
+turns taut that the matrix lacks (a matrix without it would treat that point explicitly and diverge), when
+an update is not at most ``POOR_CONTRACTION`` of the previous one, and at least every ``MAX_FACTOR_AGE``
+steps; otherwise the factor is reused across iterations and steps (modified Newton). A point that went
+slack but is still in the matrix only makes the matrix stiffer than the Jacobian (slower, stable).
+
+The cables of the folded net sit exactly at the tension-only kink ``eps = 0`` (their halves are straight
+at full length), where a point can cycle between taut and slack from one iteration to the next. Three
+measures: the kink is rounded over ``KINK_WIDTH`` (the law is C1); a point that flips ``HOLD_AFTER_FLIPS``
+times in one step is held on the linear law for the rest of the step (it sits at ``|eps| ~ 1e-7``, so the
+compressive force this can allow is ``E A |eps| ~ 0.01 N``); an update that raises the residual's norm
+is halved (up to ``MAX_HALVINGS`` times, a backtracking line search). A step that has not converged after
+``MAX_NEWTON_ITERATIONS`` is taken as it is and counted (:attr:`sim.ancf.engine.AncfStepper.statistics`).
+The residual is always exact, so a converged step does not depend on the matrix. Momentum: the mass part
+of the matrix is exact and internal forces are translation invariant, so every Newton update conserves the
+total momentum to round-off.
 
 The energy accumulators (dissipated by the material, work of the external forces) are integrated with the
 trapezoidal rule over each step; the numerical dissipation of ``rho_inf < 1`` shows up in the driver's
@@ -62,12 +65,13 @@ CARRY_DISSIPATED, CARRY_WORK = 0, 1  # accumulated energies since the shot [J]
 CARRY_POWER_D, CARRY_POWER_W = 2, 3  # powers at the current time [W]
 CARRY_FACTOR_AGE = 4  # steps since the Newton matrix was factored; < 0: no valid factor
 CARRY_ITERATIONS, CARRY_FACTORISATIONS, CARRY_UNCONVERGED, CARRY_STEPS = 5, 6, 7, 8  # counters
-CARRY_SIZE = 9
+CARRY_RESIDUAL_CHANGE = 9  # largest last Newton update of an unconverged step [m]
+CARRY_SIZE = 10
 
 NEWTON_TOLERANCE = 1e-8
 """Convergence: largest change of a coordinate in the last Newton update [m for positions, - for slopes]."""
 
-MAX_NEWTON_ITERATIONS = 25
+MAX_NEWTON_ITERATIONS = 10
 """Iterations before a step is accepted as it is (and counted as unconverged) [-]."""
 
 KINK_WIDTH = 2e-6
@@ -85,7 +89,10 @@ iterations is held on the linear (taut) law for the rest of that step [-]."""
 MAX_FACTOR_AGE = 20
 """Steps a Newton matrix may be reused while the active set does not change [-]."""
 
-POOR_CONTRACTION = 0.2
+POOR_CONTRACTION = 0.5
+
+MAX_HALVINGS = 4
+"""Line search: halvings of a Newton update that raised the residual norm, before it is taken anyway [-]."""
 """Ratio of successive Newton updates above which the matrix is refactored [-]."""
 
 
@@ -197,6 +204,10 @@ def step(q, v, accel, pseudo, carry, dt, cr, cv, model, newton, coefficients, wo
     v_new = v
     tension = strain = dissipated = power = 0.0
     previous = 0.0
+    change = 0.0
+    accepted_norm = 0.0
+    scale = 1.0
+    halvings = 0
     converged = False
     for iteration in range(MAX_NEWTON_ITERATIONS):
         for i in range(n):
@@ -205,6 +216,22 @@ def step(q, v, accel, pseudo, carry, dt, cr, cv, model, newton, coefficients, wo
                 v_new[i, k] = v_hat[i, k] + dv * x[i, k]
         dissipated, power, tension, strain, flips = residual(q_new, v_new, x, cr, cv, model, force, external, res)
         carry[CARRY_ITERATIONS] += 1.0
+        norm = 0.0
+        for i in range(n):
+            for k in range(3):
+                norm += res[i, k] * res[i, k]
+        if iteration > 0 and norm > accepted_norm and halvings < MAX_HALVINGS:
+            # Line search: the full update raised the residual (the iterate crossed kinks of the tension-only
+            # law); go back half way along it.
+            scale *= 0.5
+            halvings += 1
+            for i in range(n):
+                for k in range(3):
+                    x[i, k] -= scale * delta[i, k]
+            continue
+        accepted_norm = norm
+        halvings = 0
+        scale = 1.0
         stale = carry[CARRY_FACTOR_AGE] < 0.0 or carry[CARRY_FACTOR_AGE] >= MAX_FACTOR_AGE or flips > 0
         if stale:
             diag[:, :, :] = base_diag
@@ -241,6 +268,7 @@ def step(q, v, accel, pseudo, carry, dt, cr, cv, model, newton, coefficients, wo
         previous = change
     if not converged:
         carry[CARRY_UNCONVERGED] += 1.0
+        carry[CARRY_RESIDUAL_CHANGE] = max(carry[CARRY_RESIDUAL_CHANGE], change)
     for i in range(n):
         for k in range(3):
             q_new[i, k] = q_hat[i, k] + dq * x[i, k]
