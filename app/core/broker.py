@@ -50,25 +50,54 @@ def transport_options(settings: Settings) -> dict:
         _register()
         options: dict = {"polling_interval": settings.broker_polling_interval}
         if "sqlite" in broker.split("://", 1)[0]:
-            options["connect_args"] = {"timeout": SQLITE_TIMEOUT}
-            _use_wal(broker)
+            path = _use_wal(broker)
+            if path:
+                options["creator"] = _SqliteConnector(path)
+            else:
+                options["connect_args"] = {"timeout": SQLITE_TIMEOUT}
         return options
     if broker.startswith(("redis://", "rediss://")):
         return {"visibility_timeout": settings.broker_visibility_timeout}
     return {}
 
 
+class _SqliteConnector:
+    """``creator`` of the broker's engine: connections that wait for the lock and, in WAL mode, commit
+    without an fsync (``synchronous=NORMAL``: a power cut may lose the last jobs sent, never corrupt
+    the file; the rows of those jobs are in the results database)."""
+
+    def __init__(self, path: str):
+        self.path = path
+
+    def __call__(self) -> sqlite3.Connection:
+        connection = sqlite3.connect(self.path, timeout=SQLITE_TIMEOUT, check_same_thread=False)
+        connection.execute("PRAGMA synchronous=NORMAL")
+        return connection
+
+    def __eq__(self, other) -> bool:
+        return isinstance(other, _SqliteConnector) and other.path == self.path
+
+    def __hash__(self) -> int:
+        return hash(self.path)
+
+    def __repr__(self) -> str:
+        return f"_SqliteConnector({self.path!r})"
+
+
 _WAL_FILES: set[str] = set()
 
 
-def _use_wal(broker_url: str) -> None:
+def _use_wal(broker_url: str) -> str | None:
+    """Switch the broker file to WAL (once per process); returns its path, None for memory or no file."""
     path = broker_url.split(":///", 1)[1] if ":///" in broker_url else ""
-    if not path or path == ":memory:" or path in _WAL_FILES:
-        return
-    _WAL_FILES.add(path)
-    Path(path).parent.mkdir(parents=True, exist_ok=True)
-    connection = sqlite3.connect(path, timeout=SQLITE_TIMEOUT)
-    try:
-        connection.execute("PRAGMA journal_mode=WAL")
-    finally:
-        connection.close()
+    if not path or path == ":memory:":
+        return None
+    if path not in _WAL_FILES:
+        Path(path).parent.mkdir(parents=True, exist_ok=True)
+        connection = sqlite3.connect(path, timeout=SQLITE_TIMEOUT)
+        try:
+            connection.execute("PRAGMA journal_mode=WAL")
+        finally:
+            connection.close()
+        _WAL_FILES.add(path)
+    return path

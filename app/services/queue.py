@@ -3,20 +3,20 @@ simulation itself."""
 
 from __future__ import annotations
 
-import json
-from functools import lru_cache
-
 from celery import Celery
 
 from app.core import broker
 from app.core.config import Settings
 from worker import names
 
+_CLIENTS: dict[tuple[str, str], Celery] = {}
 
-@lru_cache(maxsize=4)
-def _client(broker_url: str, options_json: str) -> Celery:
-    options = json.loads(options_json)
-    client = Celery("tethernet-api")
+
+def _client(broker_url: str, options: dict) -> Celery:
+    key = (broker_url, repr(sorted(options.items())))
+    if key in _CLIENTS:
+        return _CLIENTS[key]
+    client = _CLIENTS[key] = Celery("tethernet-api")
     client.conf.update(
         broker_url=broker_url,
         broker_transport_options=options,
@@ -29,8 +29,7 @@ def _client(broker_url: str, options_json: str) -> Celery:
 
 
 def client(settings: Settings) -> Celery:
-    options = broker.transport_options(settings)
-    return _client(settings.resolved_broker_url, json.dumps(options, sort_keys=True))
+    return _client(settings.resolved_broker_url, broker.transport_options(settings))
 
 
 def send_run(settings: Settings, simulation_id: str) -> None:

@@ -1,0 +1,281 @@
+"""The service under load, on loopback, in both modes (embedded SQLite + SQLAlchemy broker, and
+PostgreSQL + Redis):
+
+- submission latency: median and p99 of ``POST /v1/simulations`` from 50 concurrent clients;
+- read latency: median and p99 of ``GET /v1/simulations/{id}`` from 50 concurrent clients;
+- throughput: 200 default runs with 2 worker processes, from the first start to the last finish
+  (``started_at`` / ``finished_at`` in SQL) and from submission to the last finish.
+
+Every loop is bounded; the processes (API, workers) are real, started with this interpreter, and always
+stopped. PostgreSQL runs in a database created for the benchmark and dropped afterwards; Redis uses a
+queue of its own whose keys are deleted afterwards.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import os
+import signal
+import socket
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+import uuid
+from pathlib import Path
+
+import httpx
+
+ROOT = Path(__file__).resolve().parents[1]
+CLIENTS = 50
+POSTS = 200
+GETS = 1000
+RUNS = POSTS
+WORKERS = 2
+PG_ADMIN_URL = os.environ.get("TETHERNET_BENCH_PG_ADMIN", "postgresql://postgres@127.0.0.1:5432/test")
+REDIS_URL = os.environ.get("TETHERNET_BENCH_REDIS", "redis://127.0.0.1:6379/13")
+TIMEOUT = 900.0
+"""Longest wait for the runs of one mode [s]."""
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _percentiles(samples: list[float]) -> dict:
+    ordered = sorted(samples)
+    p99 = ordered[min(len(ordered) - 1, int(round(0.99 * (len(ordered) - 1))))]
+    return {"median_ms": statistics.median(ordered) * 1e3, "p99_ms": p99 * 1e3, "count": len(ordered)}
+
+
+class _Service:
+    def __init__(self, data_dir: Path, env: dict[str, str]):
+        self.data_dir = data_dir
+        self.env = {k: v for k, v in os.environ.items() if not k.startswith("TETHERNET_")}
+        self.env.update(env, TETHERNET_DATA_DIR=str(data_dir), PYTHONUNBUFFERED="1")
+        self.port = _free_port()
+        self.url = f"http://127.0.0.1:{self.port}"
+        self.processes: list[subprocess.Popen] = []
+
+    def run(self, *args: str) -> None:
+        subprocess.run(
+            [sys.executable, "-m", "app.cli", *args],
+            env=self.env,
+            cwd=ROOT,
+            check=True,
+            capture_output=True,
+            timeout=120,
+        )
+
+    def start(self, name: str, *args: str) -> subprocess.Popen:
+        log = open(self.data_dir / f"{name}.log", "w")  # noqa: SIM115 - the process owns it
+        process = subprocess.Popen(
+            [sys.executable, "-m", "app.cli", *args],
+            env=self.env,
+            cwd=ROOT,
+            stdout=log,
+            stderr=subprocess.STDOUT,
+            start_new_session=True,
+        )
+        self.processes.append(process)
+        return process
+
+    def wait_for(self, predicate, timeout: float, what: str) -> None:
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if predicate():
+                return
+            time.sleep(0.2)
+        raise TimeoutError(f"timed out waiting for {what}")
+
+    def start_api(self) -> None:
+        self.start("api", "serve", "--host", "127.0.0.1", "--port", str(self.port), "--log-level", "warning")
+
+        def healthy() -> bool:
+            try:
+                return httpx.get(self.url + "/v1/health", timeout=5).status_code == 200
+            except httpx.TransportError:
+                return False
+
+        self.wait_for(healthy, 60, "the API")
+
+    def start_worker(self, name: str) -> None:
+        self.start(name, "worker", "--name", f"{name}@%h", "--concurrency", "1", "--loglevel", "WARNING")
+
+    def close(self) -> None:
+        for process in self.processes:
+            if process.poll() is None:
+                os.killpg(process.pid, signal.SIGTERM)
+        for process in self.processes:
+            try:
+                process.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                os.killpg(process.pid, signal.SIGKILL)
+                process.wait(timeout=10)
+
+
+async def _load(url: str, requests: list[tuple[str, str, dict | None]]) -> tuple[list[float], list, int]:
+    """Send ``requests`` from CLIENTS concurrent clients; returns latencies [s], response bodies and the
+    number of connection errors (each retried once on a new connection; its latency is not counted)."""
+    latencies: list[float] = []
+    bodies: list = []
+    errors = 0
+    queue: asyncio.Queue = asyncio.Queue()
+    for item in requests:
+        queue.put_nowait(item)
+    limits = httpx.Limits(max_connections=CLIENTS, max_keepalive_connections=CLIENTS)
+    async with httpx.AsyncClient(base_url=url, timeout=60.0, limits=limits) as client:
+
+        async def one_client() -> None:
+            while not queue.empty():
+                nonlocal errors
+                method, path, body = queue.get_nowait()
+                started = time.perf_counter()
+                try:
+                    response = await client.request(method, path, json=body)
+                    latencies.append(time.perf_counter() - started)
+                except httpx.TransportError:
+                    errors += 1
+                    response = await client.request(method, path, json=body)
+                if response.status_code >= 400:
+                    raise RuntimeError(f"{method} {path}: {response.status_code} {response.text[:200]}")
+                bodies.append(response.json())
+
+        await asyncio.gather(*(one_client() for _ in range(CLIENTS)))
+    return latencies, bodies, errors
+
+
+def _span(database_url: str, ids: list[str]) -> dict:
+    from sqlalchemy import create_engine, func, select
+
+    from app.db.models import Simulation
+
+    engine = create_engine(database_url)
+    try:
+        with engine.connect() as connection:
+            first, last, created, count = connection.execute(
+                select(
+                    func.min(Simulation.started_at),
+                    func.max(Simulation.finished_at),
+                    func.min(Simulation.created_at),
+                    func.count(),
+                ).where(Simulation.id.in_(ids), Simulation.status == "succeeded")
+            ).one()
+    finally:
+        engine.dispose()
+    if isinstance(first, str):  # SQLite without the model's type decorator
+        from datetime import datetime
+
+        first, last, created = (datetime.fromisoformat(v) for v in (first, last, created))
+    return {"first_start": first, "last_finish": last, "first_created": created, "succeeded": count}
+
+
+def bench_mode(mode: str, env: dict[str, str], database_url: str | None) -> dict:
+    with tempfile.TemporaryDirectory(prefix=f"tethernet-bench-{mode}-") as tmp:
+        data_dir = Path(tmp)
+        service = _Service(data_dir, env)
+        try:
+            service.run("db", "upgrade")
+            service.start_api()
+            scenario = json.loads((ROOT / "examples" / "paper-baseline.json").read_text())
+            # 1. Submissions, with no worker running (the API alone on the CPU).
+            post_latency, submitted, post_errors = asyncio.run(
+                _load(service.url, [("POST", "/v1/simulations", scenario)] * POSTS)
+            )
+            ids = [body["id"] for body in submitted]
+            # 2. Reads of single simulations.
+            gets = [("GET", f"/v1/simulations/{ids[i % len(ids)]}", None) for i in range(GETS)]
+            get_latency, _, get_errors = asyncio.run(_load(service.url, gets))
+            # 3. The queued runs, with two worker processes.
+            started = time.monotonic()
+            for k in range(WORKERS):
+                service.start_worker(f"bench{k}")
+
+            def all_done() -> bool:
+                for process in service.processes:
+                    if process.poll() is not None:
+                        raise RuntimeError(f"a service process exited early (see {data_dir})")
+                page = httpx.get(
+                    service.url + "/v1/simulations", params={"status": "succeeded", "limit": 1}, timeout=30
+                ).json()
+                failed = httpx.get(
+                    service.url + "/v1/simulations", params={"status": "failed", "limit": 1}, timeout=30
+                ).json()
+                if failed["total"]:
+                    raise RuntimeError(f"{failed['total']} runs failed: {failed['items'][0]['error']}")
+                return page["total"] >= RUNS
+
+            service.wait_for(all_done, TIMEOUT, f"{RUNS} runs")
+            wall = time.monotonic() - started
+            url = database_url or f"sqlite:///{data_dir / 'tethernet.sqlite'}"
+            span = _span(url, ids)
+            busy = (span["last_finish"] - span["first_start"]).total_seconds()
+            return {
+                "post": {**_percentiles(post_latency), "connection_errors": post_errors},
+                "get": {**_percentiles(get_latency), "connection_errors": get_errors},
+                "runs": span["succeeded"],
+                "workers": WORKERS,
+                "throughput_runs_per_s": span["succeeded"] / busy,
+                "first_start_to_last_finish_s": busy,
+                "wall_s_including_worker_start": wall,
+            }
+        finally:
+            service.close()
+
+
+def _postgres_database() -> tuple[str, str]:
+    import psycopg
+
+    name = f"tethernet_bench_{uuid.uuid4().hex[:10]}"
+    with psycopg.connect(PG_ADMIN_URL, autocommit=True) as admin:
+        admin.execute(f'CREATE DATABASE "{name}"')
+    base = PG_ADMIN_URL.rsplit("/", 1)[0].replace("postgresql://", "postgresql+psycopg://", 1)
+    return name, f"{base}/{name}"
+
+
+def _drop_postgres_database(name: str) -> None:
+    import psycopg
+
+    with psycopg.connect(PG_ADMIN_URL, autocommit=True) as admin:
+        admin.execute(f'DROP DATABASE IF EXISTS "{name}" WITH (FORCE)')
+
+
+def _forget_redis_queue(queue: str) -> None:
+    import redis
+
+    client = redis.Redis.from_url(REDIS_URL)
+    try:
+        for key in client.scan_iter(match=f"*{queue}*"):
+            client.delete(key)
+    finally:
+        client.close()
+
+
+def main() -> dict:
+    report: dict = {
+        "clients": CLIENTS,
+        "posts": POSTS,
+        "gets": GETS,
+        "runs": RUNS,
+        "worker_processes": WORKERS,
+        "cpu_count": os.cpu_count(),
+    }
+    queue = f"tethernet-bench-{uuid.uuid4().hex[:8]}"
+    report["embedded"] = bench_mode("embedded", {"TETHERNET_QUEUE": queue}, None)
+    name, url = _postgres_database()
+    try:
+        report["postgres_redis"] = bench_mode(
+            "pg", {"TETHERNET_QUEUE": queue, "TETHERNET_DATABASE_URL": url, "TETHERNET_BROKER_URL": REDIS_URL}, url
+        )
+    finally:
+        _drop_postgres_database(name)
+        _forget_redis_queue(queue)
+    return report
+
+
+if __name__ == "__main__":
+    print(json.dumps(main(), indent=2, default=str))
