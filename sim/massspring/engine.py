@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -11,6 +12,7 @@ from sim.environment import RunEnvironment
 from sim.errors import ScenarioError
 from sim.massspring import kernel
 from sim.massspring.model import MassSpringModel, build_mass_spring, max_stable_step
+from sim.materials import lookup_material
 from sim.scenario import Scenario
 
 AUTO_STEP_MARGIN = 0.8
@@ -29,9 +31,8 @@ def check_step(scenario: Scenario, model: MassSpringModel | None = None) -> int:
     ``ScenarioError`` naming ``numerics.time_step``.
     """
     numerics = scenario.numerics
-    model = build_mass_spring(scenario) if model is None else model
     steps = _steps_per_interval(numerics.output_interval, numerics.time_step)
-    limit = max_stable_step(model, numerics.integrator)
+    limit = max_stable_step(model, numerics.integrator) if model is not None else _stable_step(scenario)
     if numerics.output_interval / steps <= limit:
         return steps
     if numerics.auto_step:
@@ -41,6 +42,30 @@ def check_step(scenario: Scenario, model: MassSpringModel | None = None) -> int:
         f"{numerics.time_step:g} s is above the {numerics.integrator} stability limit of this net (stiff "
         f"cables, light knots); allowed: (0, {limit:.3g}] s, or set numerics.auto_step",
     )
+
+
+def _stable_step(scenario: Scenario) -> float:
+    """The stability limit [s] of the scenario's net, cached on what it depends on: validating a campaign of
+    thousands of members would otherwise build the same net thousands of times."""
+    net = scenario.net
+    return _stable_step_cached(
+        net.knots_per_side, net.segments_per_cable, net.mesh_length, net.cable_diameter,
+        net.material.youngs_modulus, net.material.density, scenario.bullets.mass, scenario.numerics.integrator,
+    )
+
+
+@functools.lru_cache(maxsize=1024)
+def _stable_step_cached(knots, segments, mesh_length, diameter, youngs_modulus, density, bullet_mass, integrator):
+    scenario = Scenario.model_construct(
+        net=Scenario.model_fields["net"].default_factory().model_copy(update={
+            "knots_per_side": knots, "segments_per_cable": segments, "mesh_length": mesh_length,
+            "cable_diameter": diameter,
+            "material": lookup_material("kevlar").model_copy(update={"youngs_modulus": youngs_modulus,
+                                                                    "density": density}),
+        }),
+        bullets=Scenario.model_fields["bullets"].default_factory().model_copy(update={"mass": bullet_mass}),
+    )
+    return max_stable_step(build_mass_spring(scenario), integrator)
 
 
 def effective_time_step(scenario: Scenario) -> float:
