@@ -295,12 +295,24 @@ class AncfConfig(_Section):
         description="Gauss-Legendre points per element for the axial forces [-]; 5 integrates the smooth "
         "strain energy exactly",
     )
+    max_time_step: float = Field(
+        5e-5, gt=0.0, le=1e-3,
+        description="Longest step the ANCF engine takes [s]; a longer numerics.time_step is shortened to it "
+        "(and to divide the output interval). The folded cables whip open: at 1e-4 s the metrics are "
+        "unchanged but the energy balance of the default net drifts by tens of percent, at 5e-5 s by a few",
+    )
     spectral_radius: float = Field(
         0.0, ge=0.0, le=1.0,
         description="Generalised-alpha high-frequency spectral radius rho_inf [-]: 1 conserves energy "
         "(trapezoidal rule, stable for steps of ~1e-5 s on the folded net), lower values damp the unresolved "
         "axial modes; 0 (asymptotic annihilation, still second order) keeps 1e-4 s steps stable",
     )
+
+
+ANCF_WORK_PER_VECTOR = 20
+"""Wall time of one ANCF coordinate-vector step over one mass-spring node-step, per step of
+``numerics.time_step`` (1e-4 s), measured on the default net: the implicit step with its Newton iterations
+(~3e-6 s against ~3e-7 s), taken twice as the engine caps its step at ``ancf.max_time_step`` (5e-5 s) [-]."""
 
 
 class Scenario(_Section):
@@ -340,11 +352,20 @@ class Scenario(_Section):
         return self
 
     def node_count(self) -> int:
-        """Number of point masses (mass-spring) or ANCF nodes the engine integrates [-]."""
+        """Number of point masses (mass-spring), or work-equivalent nodes (ANCF) the engine integrates [-].
+
+        ANCF: the coordinate 3-vectors (positions of knots and interior nodes, one slope per cable end at
+        each knot, one per interior node and two at the fold, see ``sim.ancf.model``), weighted by
+        ``ANCF_WORK_PER_VECTOR``, the measured cost of one vector-step of the implicit integrator against
+        one mass-spring node-step, so that the work limits mean the same wall time for both engines.
+        """
         n = self.net.knots_per_side
         if self.engine == "ancf":
-            # Position nodes (knots and interior nodes); each also carries slope coordinates.
-            return n * n + self.net.cable_count * (self.ancf.elements_per_cable - 1)
+            per_cable = self.ancf.elements_per_cable
+            cables = self.net.cable_count
+            positions = n * n + cables * (per_cable - 1)
+            slopes = cables * (2 + (per_cable - 1) + (1 if per_cable % 2 == 0 else 0))
+            return ANCF_WORK_PER_VECTOR * (positions + slopes)
         return n * n + self.net.cable_count * (self.net.segments_per_cable - 1)
 
     def node_steps(self) -> float:

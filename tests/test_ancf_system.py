@@ -59,8 +59,9 @@ CONVERGENCE_BANDS = np.array([0.005, 0.01, 0.01, 0.005])
 
 
 def test_convergence_in_the_time_step():
+    """The engine's default step (``ancf.max_time_step``, 5e-5 s) against half of it."""
     coarse = _metrics(ancf(net__knots_per_side=5))
-    fine = _metrics(ancf(net__knots_per_side=5, numerics__time_step=5e-5))
+    fine = _metrics(ancf(net__knots_per_side=5, ancf__max_time_step=2.5e-5))
     assert np.all(np.abs(coarse / fine - 1.0) < CONVERGENCE_BANDS), coarse / fine - 1.0
 
 

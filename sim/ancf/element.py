@@ -68,7 +68,7 @@ def axial_law(eps, rate, axial_rigidity, strain_rate_coefficient, tension_only, 
     sigma = elastic + strain_rate_coefficient * rate * gate
     if sigma <= 0.0:
         return 0.0, elastic, 0.0, 0.0
-    return sigma, elastic, max(stiffness, 0.0), strain_rate_coefficient * gate
+    return sigma, elastic, stiffness, strain_rate_coefficient * gate
 
 
 @njit(cache=True)
@@ -220,7 +220,7 @@ def internal_forces(
             sigma, elastic, stiffness, _ = axial_law(
                 eps, rate, axial_rigidity, strain_rate_coefficient, tension_only and held[e, g] == 0, width
             )
-            is_active = 1 if stiffness > 0.0 else 0
+            is_active = 1 if sigma > 0.0 or (not tension_only or held[e, g] == 1) else 0
             # A point inside the rounded kink is soft; only one stiffer than E A / 2 needs a new matrix.
             if in_matrix[e, g] == 0 and stiffness > 0.5 * axial_rigidity:
                 flips += 1
@@ -330,7 +330,7 @@ def add_tangent(
                     rx[k] += ds[g, a] * q[elements[e, a], k]
                     vx[k] += ds[g, a] * v[elements[e, a], k]
             eps = 0.5 * (rx[0] * rx[0] + rx[1] * rx[1] + rx[2] * rx[2] - 1.0)
-            include = active[e, g] == 1 or eps > -margin
+            include = active[e, g] == 1 or (margin > 0.0 and eps > -margin)
             in_matrix[e, g] = 1 if include else 0
             if not include:
                 continue
@@ -338,11 +338,13 @@ def add_tangent(
             sigma, _, stiffness, viscosity = axial_law(
                 eps, rate, axial_rigidity, strain_rate_coefficient, tension_only, width
             )
-            if active[e, g] == 0 or stiffness == 0.0:
-                # Slack, but kept within the margin: as if taut just past the rounded kink.
+            if active[e, g] == 0 or (stiffness == 0.0 and viscosity == 0.0):
+                # Slack but kept within the margin, or held on the linear law: as if taut.
                 stiffness = axial_rigidity
                 viscosity = strain_rate_coefficient
-            material = stiffness_factor * stiffness + damping_factor * viscosity
+            # Inside the rounded kink a fast-shortening point has d sigma / d eps < 0 (the damping gate
+            # closes); the matrix keeps only the positive part, to stay positive definite.
+            material = max(stiffness_factor * stiffness + damping_factor * viscosity, 0.0)
             geometric = stiffness_factor * max(sigma, 0.0)
             w = weight[g]
             for i in range(3):

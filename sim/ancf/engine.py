@@ -29,11 +29,12 @@ def mass_blocks(model: AncfModel) -> tuple[np.ndarray, np.ndarray]:
 
 
 def steps_per_sample(scenario: Scenario) -> int:
-    """Integration steps per output interval: the requested step, shortened to divide the interval.
-
-    The implicit scheme has no stability limit, so the step is taken as asked."""
+    """Integration steps per output interval: the requested step, capped at ``ancf.max_time_step`` and
+    shortened to divide the interval. (The implicit scheme has no stability limit; the cap is for the
+    accuracy of the energy balance, see :class:`sim.scenario.AncfConfig`.)"""
     numerics = scenario.numerics
-    return max(1, math.ceil(numerics.output_interval / numerics.time_step - 1e-9))
+    step = min(numerics.time_step, scenario.ancf.max_time_step)
+    return max(1, math.ceil(numerics.output_interval / step - 1e-9))
 
 
 class AncfStepper:

@@ -34,8 +34,9 @@ The cables of the folded net sit exactly at the tension-only kink ``eps = 0`` (t
 at full length), where a point can cycle between taut and slack from one iteration to the next. Three
 measures: the kink is rounded over ``KINK_WIDTH`` (the law is C1); a point that flips ``HOLD_AFTER_FLIPS``
 times in one step is held on the linear law for the rest of the step (it sits at ``|eps| ~ 1e-7``, so the
-compressive force this can allow is ``E A |eps| ~ 0.01 N``); an update that raises the residual's norm
-is halved (up to ``MAX_HALVINGS`` times, a backtracking line search). A step that has not converged after
+compressive force this can allow is ``E A |eps| ~ 0.01 N``); optionally, an update that raises the
+residual's norm is halved (up to ``MAX_HALVINGS`` times, a backtracking line search; off by default, it
+did not pay on the default net). A step that has not converged after
 ``MAX_NEWTON_ITERATIONS`` is taken as it is and counted (:attr:`sim.ancf.engine.AncfStepper.statistics`).
 The residual is always exact, so a converged step does not depend on the matrix. Momentum: the mass part
 of the matrix is exact and internal forces are translation invariant, so every Newton update conserves the
@@ -71,7 +72,7 @@ CARRY_SIZE = 10
 NEWTON_TOLERANCE = 1e-8
 """Convergence: largest change of a coordinate in the last Newton update [m for positions, - for slopes]."""
 
-MAX_NEWTON_ITERATIONS = 10
+MAX_NEWTON_ITERATIONS = 20
 """Iterations before a step is accepted as it is (and counted as unconverged) [-]."""
 
 KINK_WIDTH = 2e-6
@@ -91,8 +92,9 @@ MAX_FACTOR_AGE = 20
 
 POOR_CONTRACTION = 0.5
 
-MAX_HALVINGS = 4
-"""Line search: halvings of a Newton update that raised the residual norm, before it is taken anyway [-]."""
+MAX_HALVINGS = 0
+"""Line search: halvings of a Newton update that raised the residual norm, before it is taken anyway
+(0: no line search) [-]."""
 """Ratio of successive Newton updates above which the matrix is refactored [-]."""
 
 
@@ -277,6 +279,8 @@ def step(q, v, accel, pseudo, carry, dt, cr, cv, model, newton, coefficients, wo
                 1.0 - alpha_m
             )
             accel[i, k] = x[i, k]
+    # Powers, tension and strain at the accepted state (the last residual was one update earlier).
+    dissipated, power, tension, strain, _ = residual(q_new, v_new, x, cr, cv, model, force, external, res)
     half = 0.5 * dt
     carry[CARRY_DISSIPATED] += half * (carry[CARRY_POWER_D] + dissipated)
     carry[CARRY_WORK] += half * (carry[CARRY_POWER_W] + power)
