@@ -31,7 +31,7 @@ import httpx
 ROOT = Path(__file__).resolve().parents[1]
 CLIENTS = 50
 POSTS = 200
-GETS = 1000
+GETS = 2000
 RUNS = POSTS
 WORKERS = 2
 PG_ADMIN_URL = os.environ.get("TETHERNET_BENCH_PG_ADMIN", "postgresql://postgres@127.0.0.1:5432/test")
@@ -118,35 +118,52 @@ class _Service:
                 process.wait(timeout=10)
 
 
-async def _load(url: str, requests: list[tuple[str, str, dict | None]]) -> tuple[list[float], list, int]:
-    """Send ``requests`` from CLIENTS concurrent clients; returns latencies [s], response bodies and the
-    number of connection errors (each retried once on a new connection; its latency is not counted)."""
+async def _request(reader, writer, method: str, path: str, body: bytes) -> tuple[int, bytes]:
+    """One HTTP/1.1 request on a kept-alive connection (a minimal client: httpx's own overhead with 50
+    connections would dominate the measurement on a 2-core machine)."""
+    head = (
+        f"{method} {path} HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/json\r\n"
+        f"Content-Length: {len(body)}\r\n\r\n"
+    )
+    writer.write(head.encode() + body)
+    await writer.drain()
+    status = int((await reader.readline()).split()[1])
+    length = 0
+    while True:
+        line = await reader.readline()
+        if line in (b"\r\n", b""):
+            break
+        name, _, value = line.decode("latin-1").partition(":")
+        if name.lower() == "content-length":
+            length = int(value)
+    return status, await reader.readexactly(length)
+
+
+async def _load(
+    port: int, requests: list[tuple[str, str, dict | None]], clients: int = CLIENTS
+) -> tuple[list[float], list]:
+    """Send ``requests`` from CLIENTS concurrent keep-alive connections; latencies [s] and JSON bodies."""
     latencies: list[float] = []
     bodies: list = []
-    errors = 0
-    queue: asyncio.Queue = asyncio.Queue()
-    for item in requests:
-        queue.put_nowait(item)
-    limits = httpx.Limits(max_connections=CLIENTS, max_keepalive_connections=CLIENTS)
-    async with httpx.AsyncClient(base_url=url, timeout=60.0, limits=limits) as client:
+    pending = list(reversed(requests))
 
-        async def one_client() -> None:
-            while not queue.empty():
-                nonlocal errors
-                method, path, body = queue.get_nowait()
+    async def one_client() -> None:
+        reader, writer = await asyncio.open_connection("127.0.0.1", port)
+        try:
+            while pending:
+                method, path, body = pending.pop()
+                payload = b"" if body is None else json.dumps(body).encode()
                 started = time.perf_counter()
-                try:
-                    response = await client.request(method, path, json=body)
-                    latencies.append(time.perf_counter() - started)
-                except httpx.TransportError:
-                    errors += 1
-                    response = await client.request(method, path, json=body)
-                if response.status_code >= 400:
-                    raise RuntimeError(f"{method} {path}: {response.status_code} {response.text[:200]}")
-                bodies.append(response.json())
+                status, data = await asyncio.wait_for(_request(reader, writer, method, path, payload), 120)
+                latencies.append(time.perf_counter() - started)
+                if status >= 400:
+                    raise RuntimeError(f"{method} {path}: {status} {data[:200]!r}")
+                bodies.append(json.loads(data))
+        finally:
+            writer.close()
 
-        await asyncio.gather(*(one_client() for _ in range(CLIENTS)))
-    return latencies, bodies, errors
+    await asyncio.gather(*(one_client() for _ in range(clients)))
+    return latencies, bodies
 
 
 def _span(database_url: str, ids: list[str]) -> dict:
@@ -183,13 +200,17 @@ def bench_mode(mode: str, env: dict[str, str], database_url: str | None) -> dict
             service.start_api()
             scenario = json.loads((ROOT / "examples" / "paper-baseline.json").read_text())
             # 1. Submissions, with no worker running (the API alone on the CPU).
-            post_latency, submitted, post_errors = asyncio.run(
-                _load(service.url, [("POST", "/v1/simulations", scenario)] * POSTS)
+            # 0. One client alone, for reference (these runs are cancelled before the workers start).
+            single_post, extra = asyncio.run(_load(service.port, [("POST", "/v1/simulations", scenario)] * 20, 1))
+            asyncio.run(_load(service.port, [("DELETE", f"/v1/simulations/{b['id']}", None) for b in extra], 1))
+            single_get, _ = asyncio.run(
+                _load(service.port, [("GET", f"/v1/simulations/{extra[0]['id']}", None)] * 50, 1)
             )
+            post_latency, submitted = asyncio.run(_load(service.port, [("POST", "/v1/simulations", scenario)] * POSTS))
             ids = [body["id"] for body in submitted]
             # 2. Reads of single simulations.
             gets = [("GET", f"/v1/simulations/{ids[i % len(ids)]}", None) for i in range(GETS)]
-            get_latency, _, get_errors = asyncio.run(_load(service.url, gets))
+            get_latency, _ = asyncio.run(_load(service.port, gets))
             # 3. The queued runs, with two worker processes.
             started = time.monotonic()
             for k in range(WORKERS):
@@ -215,8 +236,10 @@ def bench_mode(mode: str, env: dict[str, str], database_url: str | None) -> dict
             span = _span(url, ids)
             busy = (span["last_finish"] - span["first_start"]).total_seconds()
             return {
-                "post": {**_percentiles(post_latency), "connection_errors": post_errors},
-                "get": {**_percentiles(get_latency), "connection_errors": get_errors},
+                "post_one_client": _percentiles(single_post),
+                "get_one_client": _percentiles(single_get),
+                "post": _percentiles(post_latency),
+                "get": _percentiles(get_latency),
                 "runs": span["succeeded"],
                 "workers": WORKERS,
                 "throughput_runs_per_s": span["succeeded"] / busy,

@@ -47,7 +47,7 @@ class Settings(BaseSettings):
     )
     max_attempts: int = Field(3, ge=1, le=100, description="Runs of one job before it is marked failed [-]")
     broker_polling_interval: float = Field(
-        0.25, gt=0, le=10, description="Embedded broker: how often an idle worker looks for new jobs [s]"
+        0.1, gt=0, le=10, description="Embedded broker: how often an idle worker looks for new jobs [s]"
     )
     broker_visibility_timeout: float = Field(
         3600.0, gt=0, description="Redis: an unacknowledged job is redelivered after this [s]"

@@ -3,11 +3,13 @@
 
 from __future__ import annotations
 
+import logging
 from typing import Any
 
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
+from sqlalchemy.exc import OperationalError
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
 PROBLEM_JSON = "application/problem+json"
@@ -87,6 +89,23 @@ def install(app: FastAPI) -> None:
     @app.exception_handler(RequestValidationError)
     async def _invalid(request: Request, error: RequestValidationError):
         return problem_response(validation_problem(list(error.errors())), request.url.path)
+
+    @app.exception_handler(OperationalError)
+    async def _database_down(request: Request, error: OperationalError):
+        logging.getLogger("app").error("database unreachable on %s %s: %s", request.method, request.url.path, error)
+        problem = Problem(
+            503,
+            "Database unreachable",
+            "the results database cannot be reached; try again later",
+            kind="database-unreachable",
+        )
+        return problem_response(problem, request.url.path)
+
+    @app.exception_handler(Exception)
+    async def _unexpected(request: Request, error: Exception):
+        logging.getLogger("app").exception("unhandled error on %s %s", request.method, request.url.path)
+        problem = Problem(500, "Internal error", f"the server failed on this request ({type(error).__name__})")
+        return problem_response(problem, request.url.path)
 
     @app.exception_handler(StarletteHTTPException)
     async def _http(request: Request, error: StarletteHTTPException):

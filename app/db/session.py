@@ -3,8 +3,9 @@ processes can write the same file."""
 
 from __future__ import annotations
 
+import threading
 from collections.abc import Iterator
-from contextlib import contextmanager
+from contextlib import AbstractContextManager, contextmanager, nullcontext
 
 from sqlalchemy import Engine, create_engine, event
 from sqlalchemy.orm import Session, sessionmaker
@@ -45,6 +46,18 @@ def forget_engines_after_fork() -> None:
     for engine in _ENGINES.values():
         engine.dispose(close=False)
     _ENGINES.clear()
+
+
+_WRITE_LOCKS: dict[str, threading.Lock] = {}
+
+
+def write_lock(url: str) -> AbstractContextManager:
+    """A per-process lock for writers of a SQLite file (the API's request threads): SQLite admits one
+    writer at a time and makes the others sleep and retry, which under many concurrent requests wastes
+    far more time than waiting in line. Other databases get no lock."""
+    if not url.startswith("sqlite"):
+        return nullcontext()
+    return _WRITE_LOCKS.setdefault(url, threading.Lock())
 
 
 def session_factory(url: str) -> sessionmaker[Session]:

@@ -10,6 +10,7 @@ from sqlalchemy.orm import Session
 from app.core.config import Settings
 from app.core.errors import Problem
 from app.db.models import Simulation, Status, utcnow
+from app.db.session import write_lock
 from app.services import queue
 from app.services.limits import check_work_limits, preflight
 from sim import Scenario
@@ -47,10 +48,12 @@ def submit(session: Session, settings: Settings, scenario: Scenario) -> Simulati
     check_work_limits(scenario, settings)
     preflight(scenario)
     row = simulation_row(scenario)
-    session.add(row)
-    session.commit()
+    with write_lock(settings.resolved_database_url):
+        session.add(row)
+        session.commit()
     try:
-        queue.send_run(settings, row.id)
+        with write_lock(settings.resolved_broker_url.removeprefix("sqla+")):
+            queue.send_run(settings, row.id)
     except Exception as error:  # noqa: BLE001 - turned into a failed row and a 503
         log.exception("could not queue simulation %s", row.id)
         session.execute(

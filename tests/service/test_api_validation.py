@@ -192,3 +192,12 @@ def test_health_reports_an_unreachable_broker(settings):
         response = client.get("/v1/health")
     assert response.status_code == 503
     assert response.json()["database"]["ok"] and not response.json()["broker"]["ok"]
+
+
+def test_an_unreachable_database_is_503_problem(settings):
+    down = settings.model_copy(update={"database_url": "postgresql+psycopg://postgres@127.0.0.1:1/none"})
+    with TestClient(create_app(down), raise_server_exceptions=False) as client:
+        assert_problem(client.get("/v1/simulations"), 503, None)
+        assert_problem(client.post("/v1/simulations", json={}), 503, None)
+        health = client.get("/v1/health")
+    assert health.status_code == 503 and not health.json()["database"]["ok"]
