@@ -18,7 +18,8 @@ Physics
   Kelvin-Voigt law. ``c_a`` [N s] is the strain-rate coefficient; ``c_a = c l0`` reproduces the mass-spring
   cable ``T = k (r - l0) + c r'`` with ``k = E A / l0`` (``eps ~ (r - l0) / l0``).
 - Tension-only (default): like the mass-spring cable, ``sigma = max(E A eps + c_a eps', 0)`` where
-  ``eps > 0`` and ``sigma = 0`` where ``eps <= 0``: a slack cable neither pushes nor damps.
+  ``eps > 0`` and ``sigma = 0`` where ``eps <= 0``: a slack cable neither pushes nor damps. The kink at
+  ``eps = 0`` may be rounded over a tiny strain width (:func:`axial_law`) so that Newton iterations settle.
 - Generalised internal forces ``Q_k = int sigma S_k' r_x dx`` (``S_k' = dS_k/dx``), the gradient of
   ``U = 1/2 int E A eps^2 dx`` plus the damping forces. The cable's physical tension is ``sigma |r_x|`` and
   its engineering strain ``|r_x| - 1``; those are what is reported.

@@ -8,7 +8,11 @@ into real eigenvalues ``(c_a / E A) omega^2 ~ 1e6 1/s``. An explicit scheme woul
 ~3e-6 s. The generalised-alpha method (Chung & Hulbert 1993, in the form of Arnold & Bruels 2007 for
 ``M q'' + Q(q, q') = F``) is unconditionally stable for linear systems, second-order accurate, and damps
 the unresolved modes with a controlled spectral radius ``rho_inf`` at infinite frequency, while the
-physical damping of the resolved modes is kept: steps like the mass-spring engine's (1e-4 s) work.
+physical damping of the resolved modes is kept. Steps of 1e-4 s (the mass-spring engine's) are stable
+with ``rho_inf = 0`` and give the same metrics; the engine caps the step at ``ancf.max_time_step``
+(5e-5 s) because at 1e-4 s the energy balance of the whipping folded cables drifts by tens of percent.
+With ``rho_inf >= 0.5`` steps of 1e-4 s are not stable on the folded net (the cables snap taut within a
+step); ``rho_inf = 1`` (trapezoidal rule, energy-conserving) needs ~1e-5 s.
 
 Step (``h`` the step, ``a`` the pseudo-acceleration, ``q''`` the true one)::
 
@@ -81,21 +85,23 @@ stays C1, so Newton settles on points at the kink instead of cycling; it lowers 
 ``E A KINK_WIDTH / 2`` (0.1 N for the default Kevlar cable)."""
 
 TANGENT_MARGIN = 0.0
-"""Slack points with a strain above ``-TANGENT_MARGIN`` keep their stiffness in the Newton matrix [-]."""
+"""Slack points with a strain above ``-TANGENT_MARGIN`` keep their stiffness in the Newton matrix [-]; 0: only
+the points carrying force (the exact generalised Jacobian; a margin made the matrix too stiff and the
+iteration slow)."""
 
 HOLD_AFTER_FLIPS = 3
 """Tension-only: a quadrature point whose taut/slack state flips this many times within one step's Newton
 iterations is held on the linear (taut) law for the rest of that step [-]."""
 
 MAX_FACTOR_AGE = 20
-"""Steps a Newton matrix may be reused while the active set does not change [-]."""
+"""Steps a Newton matrix may be reused while it keeps converging [-]."""
 
 POOR_CONTRACTION = 0.5
+"""Ratio of successive Newton updates above which the matrix is refactored [-]."""
 
 MAX_HALVINGS = 0
 """Line search: halvings of a Newton update that raised the residual norm, before it is taken anyway
 (0: no line search) [-]."""
-"""Ratio of successive Newton updates above which the matrix is refactored [-]."""
 
 
 @njit(cache=True)
