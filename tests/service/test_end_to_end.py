@@ -89,7 +89,14 @@ def test_cancel_running(stack: Stack):
     stack.wait_status(simulation_id, ("running",))
     response = stack.client.delete(f"/v1/simulations/{simulation_id}")
     assert response.status_code == 200 and response.json()["status"] == "cancelled"
-    # The worker notices at its next heartbeat and takes the next job; the row stays cancelled.
+    # The worker notices at its next heartbeat, stops the run, and takes the next job; the row stays cancelled.
+    wait_until(
+        lambda: any(
+            f"simulation {simulation_id} stopped: now cancelled" in stack.log(name) for name in stack.processes
+        ),
+        timeout=30,
+        what="the worker to stop the cancelled run",
+    )
     follow_up = stack.submit({})
     assert stack.wait_status(follow_up, ("succeeded", "failed"))["status"] == "succeeded"
     assert stack.get(simulation_id)["status"] == "cancelled"
