@@ -274,6 +274,15 @@ def _forget_redis_queue(queue: str) -> None:
     try:
         for key in client.scan_iter(match=f"*{queue}*"):
             client.delete(key)
+        # Messages of this queue left unacknowledged by killed workers (kombu's shared 'unacked' hash).
+        for tag, payload in client.hgetall("unacked").items():
+            try:
+                routing_key = json.loads(payload)[2]
+            except (ValueError, IndexError, TypeError):
+                continue
+            if routing_key == queue:
+                client.hdel("unacked", tag)
+                client.zrem("unacked_index", tag)
     finally:
         client.close()
 
