@@ -13,7 +13,8 @@ import math
 from datetime import UTC, datetime
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic_core import InitErrorDetails, PydanticCustomError
 
 from sim import limits
 from sim.materials import Material, lookup_material
@@ -328,18 +329,25 @@ class Scenario(_Section):
     metrics: MetricsConfig = Field(default_factory=MetricsConfig)
     ancf: AncfConfig = Field(default_factory=AncfConfig)
 
-    @field_validator("numerics")
+    @model_validator(mode="wrap")
     @classmethod
-    def _step_is_stable(cls, numerics: NumericsConfig, info: ValidationInfo) -> NumericsConfig:
-        if info.data.get("engine", "mass_spring") == "mass_spring" and "net" in info.data and "bullets" in info.data:
+    def _engine_can_start(cls, data: Any, handler: Any) -> Scenario:
+        """The engine's start-up checks (the step's stability), reported at the field they name."""
+        scenario = handler(data)
+        if scenario.engine == "mass_spring":
             from sim.errors import ScenarioError
             from sim.massspring.engine import check_step
 
             try:
-                check_step(Scenario.model_construct(**info.data, numerics=numerics))
+                check_step(scenario)
             except ScenarioError as error:
-                raise ValueError(f"time_step {error.message}") from None
-        return numerics
+                detail = InitErrorDetails(
+                    type=PydanticCustomError("value_error", "{message}", {"message": error.message}),
+                    loc=tuple(error.field.split(".")),
+                    input=scenario.numerics.time_step,
+                )
+                raise ValidationError.from_exception_data(cls.__name__, [detail]) from None
+        return scenario
 
     @model_validator(mode="after")
     def _work_within_limits(self) -> Scenario:
@@ -372,9 +380,13 @@ class Scenario(_Section):
         """Work estimate: nodes x integration steps up to ``t_end`` [-], with the step the engine will use."""
         time_step = self.numerics.time_step
         if self.engine == "mass_spring":
+            from sim.errors import ScenarioError
             from sim.massspring.engine import effective_time_step
 
-            time_step = effective_time_step(self)
+            try:
+                time_step = effective_time_step(self)
+            except ScenarioError:
+                pass  # an unstable step is reported by _engine_can_start, at numerics.time_step
         return self.node_count() * self.numerics.t_end / time_step
 
     def with_overrides(self, overrides: dict[str, Any]) -> Scenario:

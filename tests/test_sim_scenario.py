@@ -77,8 +77,8 @@ def test_unstable_step_is_refused_before_running_without_auto_step():
     unstable = {"numerics": {"time_step": 5e-4, "auto_step": False}}
     with pytest.raises(ValidationError) as excinfo:
         Scenario.model_validate(unstable)
-    assert error_fields(excinfo) == ["numerics"]
-    assert "time_step 0.0005 s is above the rk4 stability limit" in str(excinfo.value)
+    assert error_fields(excinfo) == ["numerics.time_step"]
+    assert "0.0005 s is above the rk4 stability limit" in str(excinfo.value)
     # A scenario built without validation still meets the check at start-up.
     with pytest.raises(ScenarioError) as raised:
         simulate(Scenario.model_construct(**{**dict(Scenario()), "numerics": Scenario().numerics.model_copy(
