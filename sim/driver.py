@@ -35,6 +35,11 @@ ENERGY_RUNAWAY = 0.5
 """Energy-balance drift, relative to the initial kinetic energy, taken as a numerical blow-up [-]."""
 
 
+# Layout of the rows of scalar measurements that the engines' kernels write, one row per sample.
+SAMPLE_KINETIC, SAMPLE_ELASTIC, SAMPLE_DISSIPATED, SAMPLE_WORK, SAMPLE_TENSION, SAMPLE_STRAIN = range(6)
+SAMPLE_SIZE = 6
+
+
 @dataclass
 class Samples:
     """Output samples of a stretch of the run, relative ECI (the stepper's frame)."""
@@ -50,6 +55,32 @@ class Samples:
     tension: np.ndarray  # (S,) largest over the interval before the sample [N]
     strain: np.ndarray  # (S,) largest over the interval before the sample [-]
     points: np.ndarray  # (S, P, 3) snapshot points [m]
+
+    @classmethod
+    def allocate(cls, count: int, point_count: int) -> Samples:
+        """Uninitialised buffers for ``count`` samples of ``point_count`` snapshot points."""
+        return cls(
+            bullet_position=np.empty((count, 4, 3)),
+            bullet_velocity=np.empty((count, 4, 3)),
+            com=np.empty((count, 3)),
+            com_velocity=np.empty((count, 3)),
+            kinetic=np.empty(count),
+            elastic=np.empty(count),
+            dissipated=np.empty(count),
+            external_work=np.empty(count),
+            tension=np.empty(count),
+            strain=np.empty(count),
+            points=np.empty((count, point_count, 3)),
+        )
+
+    def take_scalars(self, rows: np.ndarray) -> None:
+        """Set the scalar series from kernel rows (``SAMPLE_*`` layout), (S, SAMPLE_SIZE)."""
+        self.kinetic = rows[:, SAMPLE_KINETIC]
+        self.elastic = rows[:, SAMPLE_ELASTIC]
+        self.dissipated = rows[:, SAMPLE_DISSIPATED]
+        self.external_work = rows[:, SAMPLE_WORK]
+        self.tension = rows[:, SAMPLE_TENSION]
+        self.strain = rows[:, SAMPLE_STRAIN]
 
 
 class Stepper(Protocol):

@@ -14,7 +14,7 @@ import numpy as np
 from sim.ancf import kernel, linalg
 from sim.ancf.linalg import add_scalar_element_matrix, add_vector_diagonal
 from sim.ancf.model import AncfModel, build_ancf
-from sim.driver import Samples
+from sim.driver import SAMPLE_SIZE, Samples
 from sim.environment import RunEnvironment
 from sim.errors import SimulationError
 from sim.scenario import Scenario
@@ -107,24 +107,9 @@ class AncfStepper:
             "largest_unconverged_update": c[kernel.CARRY_RESIDUAL_CHANGE],
         }
 
-    def _buffers(self, count: int) -> Samples:
-        return Samples(
-            bullet_position=np.empty((count, 4, 3)),
-            bullet_velocity=np.empty((count, 4, 3)),
-            com=np.empty((count, 3)),
-            com_velocity=np.empty((count, 3)),
-            kinetic=np.empty(count),
-            elastic=np.empty(count),
-            dissipated=np.empty(count),
-            external_work=np.empty(count),
-            tension=np.empty(count),
-            strain=np.empty(count),
-            points=np.empty((count, self.point_count, 3)),
-        )
-
     def initial(self) -> Samples:
         m = self.model
-        out = self._buffers(1)
+        out = Samples.allocate(1, self.point_count)
         kinetic, elastic = kernel.measure(
             self.q, self.v, self.model_tuple, m.translation_weight, m.bullets, out.bullet_position[0],
             out.bullet_velocity[0], out.com[0], out.com_velocity[0], np.empty_like(self.q),
@@ -138,18 +123,13 @@ class AncfStepper:
     def advance(self, chaser_r: np.ndarray, chaser_v: np.ndarray, interval: float) -> tuple[Samples, int]:
         m = self.model
         count = chaser_r.shape[0] - 1
-        out = self._buffers(count)
-        scalars = np.empty((count, kernel.SAMPLE_SIZE))
+        out = Samples.allocate(count, self.point_count)
+        scalars = np.empty((count, SAMPLE_SIZE))
         completed = kernel.advance(
             self.q, self.v, self.accel, self.pseudo, self.carry, chaser_r, chaser_v, interval,
             self.steps_per_sample, self.model_tuple, self.newton, self.coefficients, m.translation_weight,
             m.bullets, m.knot_count, m.point_elements, m.point_shape, out.bullet_position, out.bullet_velocity,
             out.com, out.com_velocity, scalars, out.points,
         )
-        out.kinetic = scalars[:, kernel.SAMPLE_KINETIC]
-        out.elastic = scalars[:, kernel.SAMPLE_ELASTIC]
-        out.dissipated = scalars[:, kernel.SAMPLE_DISSIPATED]
-        out.external_work = scalars[:, kernel.SAMPLE_WORK]
-        out.tension = scalars[:, kernel.SAMPLE_TENSION]
-        out.strain = scalars[:, kernel.SAMPLE_STRAIN]
+        out.take_scalars(scalars)
         return out, completed

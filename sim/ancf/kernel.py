@@ -59,11 +59,18 @@ from numba import njit
 
 from sim.ancf import linalg
 from sim.ancf.element import add_tangent, internal_forces, strain_energy
+from sim.driver import (
+    SAMPLE_DISSIPATED,
+    SAMPLE_ELASTIC,
+    SAMPLE_KINETIC,
+    SAMPLE_STRAIN,
+    SAMPLE_TENSION,
+    SAMPLE_WORK,
+)
+from sim.orbit.interpolation import hermite_state
 from sim.orbit.node_forces import environment
 
 # Layout of one sample row of scalar measurements (as in the mass-spring kernel).
-SAMPLE_KINETIC, SAMPLE_ELASTIC, SAMPLE_DISSIPATED, SAMPLE_WORK, SAMPLE_TENSION, SAMPLE_STRAIN = range(6)
-SAMPLE_SIZE = 6
 
 # Layout of the carried integrator state ``carry``.
 CARRY_DISSIPATED, CARRY_WORK = 0, 1  # accumulated energies since the shot [J]
@@ -102,21 +109,6 @@ POOR_CONTRACTION = 0.5
 MAX_HALVINGS = 0
 """Line search: halvings of a Newton update that raised the residual norm, before it is taken anyway
 (0: no line search) [-]."""
-
-
-@njit(cache=True)
-def chaser_state(p0, v0, p1, v1, h, tau, out_p, out_v):
-    """The chaser's state at fraction ``tau`` of a sample interval of length ``h`` [s], by cubic Hermite
-    interpolation of the exact ephemeris at its ends (the mass-spring kernel's rule: error ~1e-20 m)."""
-    t2 = tau * tau
-    t3 = t2 * tau
-    for k in range(3):
-        out_p[k] = (2 * t3 - 3 * t2 + 1) * p0[k] + (t3 - 2 * t2 + tau) * h * v0[k] + (-2 * t3 + 3 * t2) * p1[k] + (
-            t3 - t2
-        ) * h * v1[k]
-        out_v[k] = (6 * t2 - 6 * tau) / h * p0[k] + (3 * t2 - 4 * tau + 1) * v0[k] + (-6 * t2 + 6 * tau) / h * p1[
-            k
-        ] + (3 * t2 - 2 * tau) * v1[k]
 
 
 def generalized_alpha(spectral_radius: float) -> np.ndarray:
@@ -373,7 +365,7 @@ def advance(
         largest_tension = 0.0
         largest_strain = 0.0
         for j in range(steps_per_sample):
-            chaser_state(r0, v0, r1, v1, sample_interval, (j + 1) * dtau, cr, cv)
+            hermite_state(r0, v0, r1, v1, sample_interval, (j + 1) * dtau, cr, cv)
             tension, strain = step(q, v, accel, pseudo, carry, dt, cr, cv, model, newton, coefficients, work)
             largest_tension = max(largest_tension, tension)
             largest_strain = max(largest_strain, strain)

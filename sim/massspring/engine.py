@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 
-from sim.driver import Samples
+from sim.driver import SAMPLE_SIZE, Samples
 from sim.environment import RunEnvironment
 from sim.errors import ScenarioError
 from sim.massspring import kernel
@@ -100,25 +100,9 @@ class MassSpringStepper:
             model.reflective, self.env,
         )
 
-    def _buffers(self, count: int) -> Samples:
-        n = self.position.shape[0]
-        return Samples(
-            bullet_position=np.empty((count, 4, 3)),
-            bullet_velocity=np.empty((count, 4, 3)),
-            com=np.empty((count, 3)),
-            com_velocity=np.empty((count, 3)),
-            kinetic=np.empty(count),
-            elastic=np.empty(count),
-            dissipated=np.empty(count),
-            external_work=np.empty(count),
-            tension=np.empty(count),
-            strain=np.empty(count),
-            points=np.empty((count, n, 3)),
-        )
-
     def initial(self) -> Samples:
         m = self.model
-        out = self._buffers(1)
+        out = Samples.allocate(1, self.position.shape[0])
         kinetic, elastic = kernel.measure(
             self.position, self.velocity, m.mass, m.springs, m.rest_length, m.stiffness, m.bullets,
             out.bullet_position[0], out.bullet_velocity[0], out.com[0], out.com_velocity[0],
@@ -132,17 +116,12 @@ class MassSpringStepper:
     def advance(self, chaser_r: np.ndarray, chaser_v: np.ndarray, interval: float) -> tuple[Samples, int]:
         m = self.model
         count = chaser_r.shape[0] - 1
-        out = self._buffers(count)
-        scalars = np.empty((count, kernel.SAMPLE_SIZE))
+        out = Samples.allocate(count, self.position.shape[0])
+        scalars = np.empty((count, SAMPLE_SIZE))
         completed = kernel.advance(
             self.method, self.position, self.velocity, self.acceleration, self.carry, chaser_r, chaser_v,
             interval, self.steps_per_sample, self.arrays, m.bullets, out.bullet_position, out.bullet_velocity,
             out.com, out.com_velocity, scalars, out.points,
         )
-        out.kinetic = scalars[:, kernel.SAMPLE_KINETIC]
-        out.elastic = scalars[:, kernel.SAMPLE_ELASTIC]
-        out.dissipated = scalars[:, kernel.SAMPLE_DISSIPATED]
-        out.external_work = scalars[:, kernel.SAMPLE_WORK]
-        out.tension = scalars[:, kernel.SAMPLE_TENSION]
-        out.strain = scalars[:, kernel.SAMPLE_STRAIN]
+        out.take_scalars(scalars)
         return out, completed

@@ -14,11 +14,16 @@ relative dynamics only through the gravity gradient.
 import numpy as np
 from numba import njit
 
+from sim.driver import (
+    SAMPLE_DISSIPATED,
+    SAMPLE_ELASTIC,
+    SAMPLE_KINETIC,
+    SAMPLE_STRAIN,
+    SAMPLE_TENSION,
+    SAMPLE_WORK,
+)
+from sim.orbit.interpolation import hermite_state
 from sim.orbit.node_forces import environment
-
-# Layout of one sample row of scalar measurements.
-SAMPLE_KINETIC, SAMPLE_ELASTIC, SAMPLE_DISSIPATED, SAMPLE_WORK, SAMPLE_TENSION, SAMPLE_STRAIN = range(6)
-SAMPLE_SIZE = 6
 
 
 @njit(cache=True, error_model="numpy")
@@ -80,24 +85,6 @@ def derivative(
 
 
 @njit(cache=True, error_model="numpy")
-def _hermite(p0, v0, p1, v1, h, tau, out_p, out_v):
-    """Cubic Hermite interpolation on an interval of length ``h`` at fraction ``tau``."""
-    t2 = tau * tau
-    t3 = t2 * tau
-    h00 = 2 * t3 - 3 * t2 + 1
-    h10 = t3 - 2 * t2 + tau
-    h01 = -2 * t3 + 3 * t2
-    h11 = t3 - t2
-    d00 = (6 * t2 - 6 * tau) / h
-    d10 = 3 * t2 - 4 * tau + 1
-    d01 = (-6 * t2 + 6 * tau) / h
-    d11 = 3 * t2 - 2 * tau
-    for k in range(3):
-        out_p[k] = h00 * p0[k] + h10 * h * v0[k] + h01 * p1[k] + h11 * h * v1[k]
-        out_v[k] = d00 * p0[k] + d10 * v0[k] + d01 * p1[k] + d11 * v1[k]
-
-
-@njit(cache=True, error_model="numpy")
 def measure(pos, vel, mass, springs, rest, stiffness, bullets, bullet_pos, bullet_vel, com, com_vel):
     """Fill one sample: bullet states (4, 3), centre of mass and its velocity (3,); return (E_kin, E_el) [J]."""
     kinetic = 0.0
@@ -147,7 +134,7 @@ def _rk4_step(pos, vel, carry, dt, r0, v0, r1, v1, h, tau, dtau, model, work):
     k1a, k2a, k3a, k4a, k2v, k3v, stage_pos, stage_vel, cr, cv = work
     n = pos.shape[0]
     half = 0.5 * dt
-    _hermite(r0, v0, r1, v1, h, tau, cr, cv)
+    hermite_state(r0, v0, r1, v1, h, tau, cr, cv)
     d1, w1, tension, strain = derivative(
         pos, vel, cr, cv, mass, springs, rest, stiffness, damping, ballistic, reflective, env, k1a
     )
@@ -155,7 +142,7 @@ def _rk4_step(pos, vel, carry, dt, r0, v0, r1, v1, h, tau, dtau, model, work):
         for k in range(3):
             stage_pos[i, k] = pos[i, k] + half * vel[i, k]
             stage_vel[i, k] = vel[i, k] + half * k1a[i, k]
-    _hermite(r0, v0, r1, v1, h, tau + 0.5 * dtau, cr, cv)
+    hermite_state(r0, v0, r1, v1, h, tau + 0.5 * dtau, cr, cv)
     d2, w2, _, _ = derivative(
         stage_pos, stage_vel, cr, cv, mass, springs, rest, stiffness, damping, ballistic, reflective, env, k2a
     )
@@ -172,7 +159,7 @@ def _rk4_step(pos, vel, carry, dt, r0, v0, r1, v1, h, tau, dtau, model, work):
             k3v[i, k] = stage_vel[i, k]
             stage_pos[i, k] = pos[i, k] + dt * k3v[i, k]
             stage_vel[i, k] = vel[i, k] + dt * k3a[i, k]
-    _hermite(r0, v0, r1, v1, h, tau + dtau, cr, cv)
+    hermite_state(r0, v0, r1, v1, h, tau + dtau, cr, cv)
     d4, w4, _, _ = derivative(
         stage_pos, stage_vel, cr, cv, mass, springs, rest, stiffness, damping, ballistic, reflective, env, k4a
     )
@@ -198,7 +185,7 @@ def _verlet_step(pos, vel, acc, carry, dt, r0, v0, r1, v1, h, tau, dtau, model, 
     half = 0.5 * dt
     tension = strain = 0.0
     if carry[CARRY_READY] == 0.0:
-        _hermite(r0, v0, r1, v1, h, tau, cr, cv)
+        hermite_state(r0, v0, r1, v1, h, tau, cr, cv)
         d0, w0, tension, strain = derivative(
             pos, vel, cr, cv, mass, springs, rest, stiffness, damping, ballistic, reflective, env, acc
         )
@@ -210,7 +197,7 @@ def _verlet_step(pos, vel, acc, carry, dt, r0, v0, r1, v1, h, tau, dtau, model, 
             vel[i, k] += half * acc[i, k]
             pos[i, k] += dt * vel[i, k]
             stage_vel[i, k] = vel[i, k] + half * acc[i, k]
-    _hermite(r0, v0, r1, v1, h, tau + dtau, cr, cv)
+    hermite_state(r0, v0, r1, v1, h, tau + dtau, cr, cv)
     d1, w1, tension, strain = derivative(
         pos, stage_vel, cr, cv, mass, springs, rest, stiffness, damping, ballistic, reflective, env, k1a
     )
