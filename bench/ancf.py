@@ -8,6 +8,7 @@ under 10 s per deployment on one core; the paper reports 0.114 s per step for it
 7.9 ms for its mass-spring net.
 
     python -m bench.ancf              # JSON of the timings
+    python -m bench.ancf --repeats 1  # one deployment per engine (the ANCF one takes tens of seconds)
     python -m bench.ancf --sweep      # also the agreement table over the paper's sweeps
 """
 
@@ -74,7 +75,9 @@ def timings(repeats: int = 3) -> dict:
         if stats:
             entry["newton_iterations_per_step"] = stats["newton_iterations"] / stats["steps"]
             entry["factorisations_per_step"] = stats["factorisations"] / stats["steps"]
+            entry["unconverged_steps"] = stats["unconverged_steps"]
             entry["unconverged_step_fraction"] = stats["unconverged_steps"] / stats["steps"]
+            entry["energy_balance_error"] = result.metrics.energy_balance_error
         report[engine] = entry
     report["ratio_ancf_to_mass_spring"] = {
         "time_per_step": report["ancf"]["time_per_step_s"] / report["mass_spring"]["time_per_step_s"],
@@ -105,7 +108,8 @@ def sweep() -> list[dict]:
 
 def main(argv: list[str] | None = None) -> dict:
     argv = [] if argv is None else argv
-    report = timings()
+    repeats = int(argv[argv.index("--repeats") + 1]) if "--repeats" in argv else 3
+    report = timings(repeats)
     if "--sweep" in argv:
         report["sweep"] = sweep()
     return report

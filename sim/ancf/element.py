@@ -319,23 +319,36 @@ def add_tangent(
     set to the points included.
     """
     gauss = weight.shape[0]
-    block = np.empty((3, 3))
-    rx = np.zeros(3)
-    vx = np.zeros(3)
+    # Per element: the symmetric 3 x 3 point matrices (xx, yy, zz, xy, xz, yz) and the geometric scalars,
+    # weighted, then each element block as their sum with the shape-derivative products (one scattered write
+    # per block instead of one per block and point).
+    point = np.zeros((gauss, 7))
     for e in range(elements.shape[0]):
+        i0 = elements[e, 0]
+        i1 = elements[e, 1]
+        i2 = elements[e, 2]
+        i3 = elements[e, 3]
+        included = 0
         for g in range(gauss):
-            for k in range(3):
-                rx[k] = 0.0
-                vx[k] = 0.0
-                for a in range(4):
-                    rx[k] += ds[g, a] * q[elements[e, a], k]
-                    vx[k] += ds[g, a] * v[elements[e, a], k]
-            eps = 0.5 * (rx[0] * rx[0] + rx[1] * rx[1] + rx[2] * rx[2] - 1.0)
+            d0 = ds[g, 0]
+            d1 = ds[g, 1]
+            d2 = ds[g, 2]
+            d3 = ds[g, 3]
+            rx0 = d0 * q[i0, 0] + d1 * q[i1, 0] + d2 * q[i2, 0] + d3 * q[i3, 0]
+            rx1 = d0 * q[i0, 1] + d1 * q[i1, 1] + d2 * q[i2, 1] + d3 * q[i3, 1]
+            rx2 = d0 * q[i0, 2] + d1 * q[i1, 2] + d2 * q[i2, 2] + d3 * q[i3, 2]
+            eps = 0.5 * (rx0 * rx0 + rx1 * rx1 + rx2 * rx2 - 1.0)
             include = active[e, g] == 1 or (margin > 0.0 and eps > -margin)
             in_matrix[e, g] = 1 if include else 0
             if not include:
+                for k in range(7):
+                    point[g, k] = 0.0
                 continue
-            rate = rx[0] * vx[0] + rx[1] * vx[1] + rx[2] * vx[2]
+            included += 1
+            vx0 = d0 * v[i0, 0] + d1 * v[i1, 0] + d2 * v[i2, 0] + d3 * v[i3, 0]
+            vx1 = d0 * v[i0, 1] + d1 * v[i1, 1] + d2 * v[i2, 1] + d3 * v[i3, 1]
+            vx2 = d0 * v[i0, 2] + d1 * v[i1, 2] + d2 * v[i2, 2] + d3 * v[i3, 2]
+            rate = rx0 * vx0 + rx1 * vx1 + rx2 * vx2
             sigma, _, stiffness, viscosity = axial_law(
                 eps, rate, axial_rigidity, strain_rate_coefficient, tension_only, width
             )
@@ -345,26 +358,40 @@ def add_tangent(
                 viscosity = strain_rate_coefficient
             # Inside the rounded kink a fast-shortening point has d sigma / d eps < 0 (the damping gate
             # closes); the matrix keeps only the positive part, to stay positive definite.
-            material = max(stiffness_factor * stiffness + damping_factor * viscosity, 0.0)
-            geometric = stiffness_factor * max(sigma, 0.0)
             w = weight[g]
-            for i in range(3):
-                for j in range(3):
-                    block[i, j] = material * rx[i] * rx[j]
-                block[i, i] += geometric
-            for a in range(4):
-                for b in range(4):
-                    slot = slots[e, a, b]
-                    if slot == SKIP_SLOT:
-                        continue
-                    c = w * ds[g, a] * ds[g, b]
-                    # Indexed element by element: a slice expression would allocate in the inner loop.
-                    if slot >= 0:
-                        for i in range(3):
-                            for j in range(3):
-                                off[slot, i, j] += c * block[i, j]
-                    else:
-                        d = -slot - 1
-                        for i in range(3):
-                            for j in range(3):
-                                diag[d, i, j] += c * block[i, j]
+            material = w * max(stiffness_factor * stiffness + damping_factor * viscosity, 0.0)
+            point[g, 0] = material * rx0 * rx0
+            point[g, 1] = material * rx1 * rx1
+            point[g, 2] = material * rx2 * rx2
+            point[g, 3] = material * rx0 * rx1
+            point[g, 4] = material * rx0 * rx2
+            point[g, 5] = material * rx1 * rx2
+            point[g, 6] = w * stiffness_factor * max(sigma, 0.0)
+        if included == 0:
+            continue
+        for a in range(4):
+            for b in range(4):
+                slot = slots[e, a, b]
+                if slot == SKIP_SLOT:
+                    continue
+                xx = yy = zz = xy = xz = yz = geometric = 0.0
+                for g in range(gauss):
+                    c = ds[g, a] * ds[g, b]
+                    xx += c * point[g, 0]
+                    yy += c * point[g, 1]
+                    zz += c * point[g, 2]
+                    xy += c * point[g, 3]
+                    xz += c * point[g, 4]
+                    yz += c * point[g, 5]
+                    geometric += c * point[g, 6]
+                # Indexed element by element: a slice expression would allocate in the inner loop.
+                target = off[slot] if slot >= 0 else diag[-slot - 1]
+                target[0, 0] += xx + geometric
+                target[1, 1] += yy + geometric
+                target[2, 2] += zz + geometric
+                target[0, 1] += xy
+                target[1, 0] += xy
+                target[0, 2] += xz
+                target[2, 0] += xz
+                target[1, 2] += yz
+                target[2, 1] += yz

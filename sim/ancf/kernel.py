@@ -80,8 +80,11 @@ CARRY_ITERATIONS, CARRY_FACTORISATIONS, CARRY_UNCONVERGED, CARRY_STEPS = 5, 6, 7
 CARRY_RESIDUAL_CHANGE = 9  # largest last Newton update of an unconverged step [m]
 CARRY_SIZE = 10
 
-NEWTON_TOLERANCE = 1e-8
-"""Convergence: largest change of a coordinate in the last Newton update [m for positions, - for slopes]."""
+NEWTON_TOLERANCE = 1e-7
+"""Convergence: largest change of a coordinate in the last Newton update [m for positions, - for slopes].
+1e-7 m over a 0.5 m element is a strain of 2e-7, a tension of 0.02 N in the default Kevlar cable: a fifth
+of the offset the rounded kink already makes (``E A KINK_WIDTH / 2``). (1e-8 took an iteration more per
+step and left more steps unconverged, for metrics equal to 1e-5.)"""
 
 MAX_NEWTON_ITERATIONS = 20
 """Iterations before a step is accepted as it is (and counted as unconverged) [-]."""
@@ -103,8 +106,10 @@ iterations is held on the linear (taut) law for the rest of that step [-]."""
 MAX_FACTOR_AGE = 20
 """Steps a Newton matrix may be reused while it keeps converging [-]."""
 
-POOR_CONTRACTION = 0.5
-"""Ratio of successive Newton updates above which the matrix is refactored [-]."""
+POOR_CONTRACTION = 0.8
+"""Ratio of successive Newton updates above which the matrix is refactored [-]. A refactorisation costs
+about two iterations, so a contraction of 0.5-0.8 is cheaper to iterate through (0.5 refactored 10 % more
+often for the same iteration count; 0.9 left more steps unconverged)."""
 
 MAX_HALVINGS = 0
 """Line search: halvings of a Newton update that raised the residual norm, before it is taken anyway

@@ -2,10 +2,12 @@
 
 Every matrix of the ANCF engine (mass, and the Newton matrix ``M + h gamma C + h^2 beta K``) couples the
 3-vectors (positions and slopes) of each element only, and each block is symmetric. The symbolic work is
-done once in Python (:func:`symbolic`): an elimination order that puts the coordinates private to one cable
-(slopes, interior nodes) before the knots, where the cables meet, so that eliminating a cable's interior
-only couples its two end knots (fill-in is the knot grid itself), then the pattern of the factor and,
-for each column, where its outer-product updates land. The numeric factorisation and the solves
+done once in Python (:func:`symbolic`): an elimination order (:func:`minimum_degree`: the greedy
+minimum-degree ordering of the element graph; it eliminates each cable's private slopes and interior nodes
+first, in the order that couples the fewest vectors, and then orders the knot grid itself, where the
+cables meet, with less fill than a row-by-row order: half the factor work of eliminating each cable in
+chain order and the knots by rows), then the pattern of the factor and, for each column, where its
+outer-product updates land. The numeric factorisation and the solves
 (:func:`factor`, :func:`solve`) are numba loops over that pattern: no allocation, no pivoting (the matrices
 are positive definite).
 
@@ -15,6 +17,7 @@ strictly below the diagonal, column by column (``col_ptr``, ``row_index`` as in 
 
 from __future__ import annotations
 
+import heapq
 from dataclasses import dataclass
 
 import numpy as np
@@ -60,6 +63,34 @@ class BlockPattern:
     def empty(self) -> tuple[np.ndarray, np.ndarray]:
         """Zeroed (diag, off) storage."""
         return np.zeros((self.size, 3, 3)), np.zeros((self.nnz, 3, 3))
+
+
+def minimum_degree(vector_count: int, elements: np.ndarray) -> np.ndarray:
+    """Greedy minimum-degree elimination order (V,) of the graph coupling the vectors of each element.
+
+    At each stage the vector with the fewest uneliminated neighbours (ties: the lowest index, so the order
+    is deterministic) is eliminated and its neighbours joined into a clique (the fill of the factor)."""
+    adjacency: list[set[int]] = [set() for _ in range(vector_count)]
+    for row in np.asarray(elements):
+        for a in row:
+            adjacency[int(a)].update(int(b) for b in row if b != a)
+    heap = [(len(adjacency[i]), i) for i in range(vector_count)]
+    heapq.heapify(heap)
+    eliminated = np.zeros(vector_count, dtype=bool)
+    order = []
+    while heap:
+        degree, k = heapq.heappop(heap)
+        if eliminated[k] or degree != len(adjacency[k]):
+            continue  # stale entry: the vector is gone or its degree changed since it was pushed
+        eliminated[k] = True
+        order.append(k)
+        neighbours = adjacency[k]
+        for j in neighbours:
+            adjacency[j].discard(k)
+            adjacency[j].update(i for i in neighbours if i != j)
+            heapq.heappush(heap, (len(adjacency[j]), j))
+        adjacency[k] = set()
+    return np.asarray(order, dtype=np.int64)
 
 
 def symbolic(vector_count: int, elements: np.ndarray, order: np.ndarray) -> BlockPattern:
@@ -167,19 +198,23 @@ def _cholesky3(a):
 def factor(diag, off, col_ptr, update_ptr, update_a, update_b, update_target):
     """Right-looking block Cholesky in place: on return ``diag`` holds the lower factors of the diagonal
     blocks and ``off`` the blocks of L below them. Returns False if a pivot block is not positive
-    definite (the matrix is not SPD). Blocks are indexed element by element (no temporaries)."""
+    definite (the matrix is not SPD). Blocks are indexed element by element (no temporaries). Updates of a
+    diagonal block (``L_a L_a^T``) are symmetric and write its lower triangle only, the part
+    :func:`_cholesky3` and :func:`solve` read."""
     n = diag.shape[0]
     for k in range(n):
         if not _cholesky3(diag[k]):
             return False
         l00, l10, l20 = diag[k, 0, 0], diag[k, 1, 0], diag[k, 2, 0]
         l11, l21, l22 = diag[k, 1, 1], diag[k, 2, 1], diag[k, 2, 2]
-        # L_jk = A_jk L_kk^{-T}: each row x of the block solves L_kk x^T = a^T (forward substitution).
+        i00 = 1.0 / l00
+        i11 = 1.0 / l11
+        i22 = 1.0 / l22
         for p in range(col_ptr[k], col_ptr[k + 1]):
             for r in range(3):
-                x0 = off[p, r, 0] / l00
-                x1 = (off[p, r, 1] - l10 * x0) / l11
-                x2 = (off[p, r, 2] - l20 * x0 - l21 * x1) / l22
+                x0 = off[p, r, 0] * i00
+                x1 = (off[p, r, 1] - l10 * x0) * i11
+                x2 = (off[p, r, 2] - l20 * x0 - l21 * x1) * i22
                 off[p, r, 0] = x0
                 off[p, r, 1] = x1
                 off[p, r, 2] = x2
@@ -189,20 +224,29 @@ def factor(diag, off, col_ptr, update_ptr, update_a, update_b, update_target):
             a00, a01, a02 = off[a, 0, 0], off[a, 0, 1], off[a, 0, 2]
             a10, a11, a12 = off[a, 1, 0], off[a, 1, 1], off[a, 1, 2]
             a20, a21, a22 = off[a, 2, 0], off[a, 2, 1], off[a, 2, 2]
-            b00, b01, b02 = off[b, 0, 0], off[b, 0, 1], off[b, 0, 2]
-            b10, b11, b12 = off[b, 1, 0], off[b, 1, 1], off[b, 1, 2]
-            b20, b21, b22 = off[b, 2, 0], off[b, 2, 1], off[b, 2, 2]
             t = update_target[u]
-            target = off[t] if t >= 0 else diag[-t - 1]
-            target[0, 0] -= a00 * b00 + a01 * b01 + a02 * b02
-            target[0, 1] -= a00 * b10 + a01 * b11 + a02 * b12
-            target[0, 2] -= a00 * b20 + a01 * b21 + a02 * b22
-            target[1, 0] -= a10 * b00 + a11 * b01 + a12 * b02
-            target[1, 1] -= a10 * b10 + a11 * b11 + a12 * b12
-            target[1, 2] -= a10 * b20 + a11 * b21 + a12 * b22
-            target[2, 0] -= a20 * b00 + a21 * b01 + a22 * b02
-            target[2, 1] -= a20 * b10 + a21 * b11 + a22 * b12
-            target[2, 2] -= a20 * b20 + a21 * b21 + a22 * b22
+            if t >= 0:
+                b00, b01, b02 = off[b, 0, 0], off[b, 0, 1], off[b, 0, 2]
+                b10, b11, b12 = off[b, 1, 0], off[b, 1, 1], off[b, 1, 2]
+                b20, b21, b22 = off[b, 2, 0], off[b, 2, 1], off[b, 2, 2]
+                off[t, 0, 0] -= a00 * b00 + a01 * b01 + a02 * b02
+                off[t, 0, 1] -= a00 * b10 + a01 * b11 + a02 * b12
+                off[t, 0, 2] -= a00 * b20 + a01 * b21 + a02 * b22
+                off[t, 1, 0] -= a10 * b00 + a11 * b01 + a12 * b02
+                off[t, 1, 1] -= a10 * b10 + a11 * b11 + a12 * b12
+                off[t, 1, 2] -= a10 * b20 + a11 * b21 + a12 * b22
+                off[t, 2, 0] -= a20 * b00 + a21 * b01 + a22 * b02
+                off[t, 2, 1] -= a20 * b10 + a21 * b11 + a22 * b12
+                off[t, 2, 2] -= a20 * b20 + a21 * b21 + a22 * b22
+            else:
+                d = -t - 1
+                # a == b: the update is symmetric; only the lower triangle is read by _cholesky3.
+                diag[d, 0, 0] -= a00 * a00 + a01 * a01 + a02 * a02
+                diag[d, 1, 0] -= a10 * a00 + a11 * a01 + a12 * a02
+                diag[d, 1, 1] -= a10 * a10 + a11 * a11 + a12 * a12
+                diag[d, 2, 0] -= a20 * a00 + a21 * a01 + a22 * a02
+                diag[d, 2, 1] -= a20 * a10 + a21 * a11 + a22 * a12
+                diag[d, 2, 2] -= a20 * a20 + a21 * a21 + a22 * a22
     return True
 
 

@@ -51,7 +51,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from sim.ancf.element import element_bending_matrix, element_mass_matrix, quadrature, shape_functions
-from sim.ancf.linalg import BlockPattern, symbolic
+from sim.ancf.linalg import BlockPattern, minimum_degree, symbolic
 from sim.net import bullet_velocities, folded_knot_positions, net_topology, travelling_direction
 from sim.scenario import Scenario
 
@@ -237,9 +237,8 @@ def build_ancf(scenario: Scenario) -> AncfModel:
     drag_area[topology.corners] += scenario.bullets.drag_coefficient * scenario.bullets.drag_area
     srp_area[topology.corners] += scenario.bullets.reflectivity * scenario.bullets.drag_area
 
-    # Elimination order: each cable's private vectors (chain order), then the knots.
-    order = np.array([v for chain in private for v in chain] + list(range(knot_count)), dtype=np.int64)
-    pattern = symbolic(vector_count, elements, order)
+    # Elimination order: minimum degree (each cable's private vectors go first, then the knot grid).
+    pattern = symbolic(vector_count, elements, minimum_degree(vector_count, elements))
 
     weight, ds, dds = quadrature(options.gauss_points, length)[1:]
     bending_stiffness = net.material.youngs_modulus * np.pi * net.cable_diameter**4 / 64.0 if options.bending else 0.0
