@@ -8,6 +8,7 @@ Nothing here imports web, SQL or queue code.
 """
 
 from sim.errors import ScenarioError, SimulationError
+from sim.massspring.batch import simulate_batch
 from sim.materials import MATERIALS, Material
 from sim.result import Metrics, SimulationResult
 from sim.scenario import Scenario
@@ -23,4 +24,5 @@ __all__ = [
     "SimulationResult",
     "preflight",
     "simulate",
+    "simulate_batch",
 ]

@@ -105,32 +105,61 @@ StepperFactory = Callable[[Scenario, RunEnvironment], Stepper]
 
 
 def run(scenario: Scenario, make_stepper: StepperFactory, progress: ProgressCallback | None = None) -> SimulationResult:
-    numerics = scenario.numerics
     environment = run_environment(scenario)
     stepper = make_stepper(scenario, environment)
-    interval = numerics.output_interval
-    total_samples = max(1, math.ceil(numerics.t_end / interval - 1e-9))
-    per_chunk = max(1, round(CHUNK_SIMULATED_TIME / interval))
-    snapshot_stride = max(1, total_samples // max(1, SNAPSHOT_OVERSAMPLING * numerics.snapshot_count))
-    threshold = scenario.metrics.effective_area_fraction * scenario.net.designed_area
-
-    chunks = [stepper.initial()]
-    energy0 = float(chunks[0].kinetic[0] + chunks[0].elastic[0])
-    scale = max(float(chunks[0].kinetic[0]), 1e-12)
-    areas = [bullet_area(chunks[0].bullet_position)]
-    done = 0
+    loop = RunLoop(scenario, environment, stepper.initial(), progress)
     started = wallclock.perf_counter()
-    while done < total_samples:
-        count = min(per_chunk, total_samples - done)
-        times = (done + np.arange(count + 1)) * interval
-        chaser_r, chaser_v = environment.ephemeris(times)
-        samples, completed = stepper.advance(chaser_r, chaser_v, interval)
+    while not loop.finished:
+        chaser_r, chaser_v = environment.ephemeris(loop.chunk_times())
+        samples, completed = stepper.advance(chaser_r, chaser_v, loop.interval)
+        loop.accept(samples, completed)
+    return loop.result(stepper, wallclock.perf_counter() - started)
+
+
+class RunLoop:
+    """The bookkeeping of one run between a stepper's chunks: chunk sizes, blow-up checks, snapshot thinning,
+    progress and the early stop, then the assembly of the result. :func:`run` drives one; the batched engine
+    (:mod:`sim.massspring.batch`) drives one per lane, so that each lane stops exactly where :func:`run`
+    would."""
+
+    def __init__(self, scenario: Scenario, environment: RunEnvironment, initial: Samples,
+                 progress: ProgressCallback | None = None):
+        numerics = scenario.numerics
+        self.scenario = scenario
+        self.environment = environment
+        self.progress = progress
+        self.interval = interval = numerics.output_interval
+        self.total_samples = max(1, math.ceil(numerics.t_end / interval - 1e-9))
+        self.per_chunk = max(1, round(CHUNK_SIMULATED_TIME / interval))
+        self.snapshot_stride = max(1, self.total_samples // max(1, SNAPSHOT_OVERSAMPLING * numerics.snapshot_count))
+        self.threshold = scenario.metrics.effective_area_fraction * scenario.net.designed_area
+        self.chunks = [initial]
+        self.energy0 = float(initial.kinetic[0] + initial.elastic[0])
+        self.scale = max(float(initial.kinetic[0]), 1e-12)
+        self.areas = [bullet_area(initial.bullet_position)]
+        self.done = 0
+        self.finished = False
+        self.final_points = None
+
+    def chunk_count(self) -> int:
+        """Samples in the next chunk."""
+        return min(self.per_chunk, self.total_samples - self.done)
+
+    def chunk_times(self) -> np.ndarray:
+        """Times of the next chunk's samples, the current time first [s]."""
+        return (self.done + np.arange(self.chunk_count() + 1)) * self.interval
+
+    def accept(self, samples: Samples, completed: int) -> None:
+        """Take the next chunk (``chunk_count()`` samples, ``completed`` of them finite); raises
+        :class:`SimulationError` on a blow-up; sets ``finished``."""
+        count = self.chunk_count()
+        done, interval, scale = self.done, self.interval, self.scale
         if completed < count:
             raise SimulationError(
                 "numerical blow-up: the state stopped being finite; reduce numerics.time_step",
                 time=(done + completed + 1) * interval,
             )
-        balance = samples.kinetic + samples.elastic + samples.dissipated - samples.external_work - energy0
+        balance = samples.kinetic + samples.elastic + samples.dissipated - samples.external_work - self.energy0
         if np.max(np.abs(balance)) > ENERGY_RUNAWAY * scale:
             k = int(np.argmax(np.abs(balance) > ENERGY_RUNAWAY * scale))
             raise SimulationError(
@@ -139,22 +168,30 @@ def run(scenario: Scenario, make_stepper: StepperFactory, progress: ProgressCall
                 time=(done + k + 1) * interval,
             )
         # Keep every snapshot_stride-th frame, and the latest one (the run may stop after any chunk).
-        final_points = samples.points[-1].copy()
-        keep = ((done + 1 + np.arange(count)) % snapshot_stride) == 0
+        self.final_points = samples.points[-1].copy()
+        keep = ((done + 1 + np.arange(count)) % self.snapshot_stride) == 0
         samples.points = samples.points[keep]
-        chunks.append(samples)
-        areas.append(bullet_area(samples.bullet_position))
-        done += count
-        if progress is not None:
-            progress(min(1.0, done * interval / numerics.t_end))
-        if numerics.stop_after_first_expansion:
-            area = np.concatenate(areas)
-            if first_expansion_end(area, threshold, numerics.stop_fraction) is not None:
-                break
-    wall_time = wallclock.perf_counter() - started
-    if done % snapshot_stride:
-        chunks[-1].points = np.concatenate([chunks[-1].points, final_points[None]])
-    return _assemble(scenario, environment, stepper, chunks, interval, snapshot_stride, wall_time, done)
+        self.chunks.append(samples)
+        self.areas.append(bullet_area(samples.bullet_position))
+        self.done = done = done + count
+        numerics = self.scenario.numerics
+        if self.progress is not None:
+            self.progress(min(1.0, done * interval / numerics.t_end))
+        if done >= self.total_samples:
+            self.finished = True
+        elif numerics.stop_after_first_expansion:
+            area = np.concatenate(self.areas)
+            if first_expansion_end(area, self.threshold, numerics.stop_fraction) is not None:
+                self.finished = True
+
+    def result(self, stepper: Stepper, wall_time: float) -> SimulationResult:
+        """The run's result (``stepper`` gives the engine's name, step and polylines)."""
+        chunks, done = self.chunks, self.done
+        if done % self.snapshot_stride:
+            chunks[-1].points = np.concatenate([chunks[-1].points, self.final_points[None]])
+        return _assemble(
+            self.scenario, self.environment, stepper, chunks, self.interval, self.snapshot_stride, wall_time, done
+        )
 
 
 def _concat(chunks: list[Samples], name: str) -> np.ndarray:
