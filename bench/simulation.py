@@ -1,7 +1,9 @@
 """Speed of the mass-spring engine: one default deployment, time per step, and batch throughput.
 
 Figures are medians of repeated runs; ratios are against baselines measured in the same process:
-the paper's 7.9 ms per step, and one process running the same batch serially.
+the paper's 7.9 ms per step, and one process running the same batch serially. The batch is run three ways:
+``simulate`` per scenario on a process pool, and the batched engine (``simulate_batch``, 8 scenarios per
+SIMD lane set) in one process and on a pool (one ``simulate_batch`` call per chunk).
 """
 
 from __future__ import annotations
@@ -14,7 +16,8 @@ from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
-from sim import Scenario, simulate
+from sim import Scenario, simulate, simulate_batch
+from sim.massspring import batch as sim_batch
 
 PAPER_STEP_TIME = 7.9e-3
 """The paper's mass-spring implementation: seconds per step for the default net."""
@@ -38,6 +41,10 @@ def varied_scenarios(count: int, seed: int = 7) -> list[dict]:
 
 def _run(data: dict) -> float:
     return simulate(Scenario.model_validate(data)).metrics.max_area
+
+
+def _run_batch(datas: list[dict]) -> list[float]:
+    return [r.metrics.max_area for r in simulate_batch([Scenario.model_validate(d) for d in datas])]
 
 
 def _time(fn, repeats: int) -> list[float]:
@@ -84,12 +91,36 @@ def main(repeats: int = 7, batch: int = int(os.environ.get("TETHERNET_BENCH_BATC
     with ProcessPoolExecutor(max_workers=workers) as pool:
         list(pool.map(_run, scenarios[:workers]))  # warm the workers (numba cache load)
         parallel = statistics.median(_time(lambda: list(pool.map(_run, scenarios, chunksize=4)), 1))
+    # The batched engine: one process (median of repeats), then a pool with one chunk per worker call.
+    batched_runs = []
+    walls = []
+    for _ in range(max(1, repeats // 3)):
+        start = time.perf_counter()
+        batched_runs = simulate_batch(scenarios)
+        walls.append(time.perf_counter() - start)
+    batched = statistics.median(walls)
+    succeeded = [r for r in batched_runs if not isinstance(r, Exception)]
+    lane_steps = sum(r.stats.steps for r in succeeded)
+    chunk = max(1, -(-batch // (2 * workers)))
+    chunks = [scenarios[k : k + chunk] for k in range(0, batch, chunk)]
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        list(pool.map(_run_batch, [scenarios[k : k + 2] for k in range(0, 2 * workers, 2)]))  # warm the workers
+        batched_parallel = statistics.median(_time(lambda: list(pool.map(_run_batch, chunks)), 1))
     results["batch"] = {
         "scenarios": batch,
         "workers": workers,
         "scenarios_per_s": batch / parallel,
         "serial_scenarios_per_s_same_command": serial_rate,
         "ratio_parallel_to_serial": (batch / parallel) / serial_rate,
+        "batched_lanes": sim_batch.LANES,
+        "batched_1_process_scenarios_per_s": batch / batched,
+        "ratio_batched_1_process_to_serial": (batch / batched) / serial_rate,
+        "batched_pool_chunk": chunk,
+        "batched_pool_scenarios_per_s": batch / batched_parallel,
+        "ratio_batched_pool_to_serial": (batch / batched_parallel) / serial_rate,
+        "batched_time_per_lane_step_s": sum(r.stats.wall_time for r in succeeded) / lane_steps,
+        "serial_time_per_step_s": results["default_run"]["time_per_step_median_s"],
+        "batched_failures": len(batched_runs) - len(succeeded),
     }
     return results
 

@@ -44,13 +44,28 @@ def assert_same_run(lane, alone):
     assert np.array_equal(lane.polylines, alone.polylines)
 
 
-def test_each_lane_reproduces_simulate_bit_for_bit():
+def spy_groups(monkeypatch) -> list[int]:
+    """Sizes of the groups run in lanes."""
+    sizes = []
+    run_group = batch._run_group
+
+    def spy(members, results, report):
+        sizes.append(len(members))
+        return run_group(members, results, report)
+
+    monkeypatch.setattr(batch, "_run_group", spy)
+    return sizes
+
+
+def test_each_lane_reproduces_simulate_bit_for_bit(monkeypatch):
     scenarios = [Scenario().with_overrides(o) for o in VARIED]
-    # Two in free space: their own group (other perturbation switches), run in lanes too.
-    scenarios += [Scenario().with_overrides({**FREE_SPACE, "bullets.speed": s}) for s in (11.0, 22.0)]
+    # Four in free space: their own group (other perturbation switches), run in lanes too.
+    scenarios += [Scenario().with_overrides({**FREE_SPACE, "bullets.speed": s}) for s in (11.0, 15.0, 19.0, 23.0)]
     assert len({batch.group_key(s) for s in scenarios}) == 2
+    groups = spy_groups(monkeypatch)
     calls = []
     results = simulate_batch(scenarios, progress=calls.append)
+    assert sorted(groups) == [4, len(VARIED)]
     assert len(results) == len(scenarios)
     for scenario, result in zip(scenarios, results, strict=True):
         assert_same_run(result, simulate(scenario))
@@ -59,7 +74,7 @@ def test_each_lane_reproduces_simulate_bit_for_bit():
     assert calls[-1] == 1.0 and len(calls) == len(scenarios)
 
 
-def test_lanes_refill_with_ragged_durations_and_verlet():
+def test_lanes_refill_with_ragged_durations_and_verlet(monkeypatch):
     """More members than lanes: a finished lane takes the next one; durations and stop settings differ per
     lane, and the Verlet integrator (restarted per lane) matches too."""
     members = []
@@ -69,8 +84,10 @@ def test_lanes_refill_with_ragged_durations_and_verlet():
             "numerics.stop_after_first_expansion": k % 2 == 0,
         }))
     members += [Scenario().with_overrides({**TINY, "numerics.integrator": "verlet", "bullets.speed": s})
-                for s in (9.0, 15.0, 21.0)]
+                for s in (9.0, 13.0, 17.0, 21.0)]
+    groups = spy_groups(monkeypatch)
     results = simulate_batch(members)
+    assert sorted(groups) == [4, batch.LANES + 4]
     for scenario, result in zip(members, results, strict=True):
         assert_same_run(result, simulate(scenario))
 
@@ -78,7 +95,7 @@ def test_lanes_refill_with_ragged_durations_and_verlet():
 def test_momentum_is_conserved_in_every_free_space_lane():
     scenarios = [
         Scenario().with_overrides({**FREE_SPACE, "bullets.speed": speed, "bullets.mass": mass})
-        for speed, mass in ((10.0, 1.0), (25.0, 0.5), (16.0, 2.2))
+        for speed, mass in ((10.0, 1.0), (25.0, 0.5), (16.0, 2.2), (20.0, 1.4))
     ]
     for result in simulate_batch(scenarios):
         # No external force: the centre of mass moves uniformly (as fired), whatever the cables do.
@@ -86,31 +103,55 @@ def test_momentum_is_conserved_in_every_free_space_lane():
         assert drift < 1e-9 * result.scenario.bullets.speed
 
 
-def test_a_lane_that_blows_up_is_reported_without_stopping_the_others():
+def test_a_lane_that_blows_up_is_reported_without_stopping_the_others(monkeypatch):
     # A Kelvin-Voigt coefficient of 1e4 N s/m on cables of about 1 g makes the explicit integration blow up;
     # the stability limit (from stiffness and masses) does not see damping, so it shares the others' lanes.
-    scenarios = [Scenario().with_overrides({**TINY, "bullets.speed": s}) for s in (10.0, 20.0)]
+    scenarios = [Scenario().with_overrides({**TINY, "bullets.speed": s}) for s in (10.0, 20.0, 15.0)]
     scenarios.insert(1, Scenario().with_overrides({**TINY, "net.damping_coefficient": 1e4}))
     assert len({batch.group_key(s) for s in scenarios}) == 1
+    groups = spy_groups(monkeypatch)
     results = simulate_batch(scenarios)
+    assert groups == [4]
     assert isinstance(results[1], SimulationError)
     with pytest.raises(SimulationError) as alone:
         simulate(scenarios[1])
     assert str(results[1]) == str(alone.value)
-    for k in (0, 2):
+    for k in (0, 2, 3):
         assert_same_run(results[k], simulate(scenarios[k]))
 
 
-def test_incompatible_scenarios_fall_back_to_simulate():
+def test_incompatible_scenarios_fall_back_to_simulate(monkeypatch):
     lone_size = Scenario().with_overrides({**TINY, "net.knots_per_side": 4})
     ancf = Scenario(engine="ancf").with_overrides({**TINY, "numerics.t_end": 0.02, "numerics.snapshot_count": 0})
-    tiny = [Scenario().with_overrides({**TINY, "bullets.speed": s}) for s in (10.0, 14.0)]
+    tiny = [Scenario().with_overrides({**TINY, "bullets.speed": s}) for s in (10.0, 12.0, 14.0, 16.0)]
+    pair = [Scenario().with_overrides({**TINY, "numerics.integrator": "verlet", "bullets.speed": s}) for s in (9, 11)]
     invalid = {"bullets": {"speed": -1.0}}
     assert batch.group_key(ancf) is None
     assert batch.group_key(lone_size) != batch.group_key(tiny[0])
-    results = simulate_batch([tiny[0], lone_size, invalid, ancf, tiny[1]])
+    groups = spy_groups(monkeypatch)
+    listed = [tiny[0], lone_size, invalid, ancf, tiny[1], pair[0], tiny[2], pair[1], tiny[3]]
+    results = simulate_batch(listed)
+    assert groups == [4]  # the pair is below MIN_GROUP: run alone, like the odd size and the ANCF scenario
     assert isinstance(results[2], pydantic.ValidationError)
     assert results[3].stats.engine == "ancf"
     assert results[3].metrics == simulate(ancf).metrics
-    for k, scenario in ((0, tiny[0]), (1, lone_size), (4, tiny[1])):
-        assert_same_run(results[k], simulate(scenario))
+    for k in (0, 1, 4, 5, 6, 7, 8):
+        assert_same_run(results[k], simulate(listed[k]))
+
+
+def test_a_campaign_chunk_runs_in_lanes_with_the_outputs_of_single_runs(monkeypatch):
+    from sim.campaign.local import run_chunk
+    from sim.campaign.results import run_member
+
+    base = Scenario().with_overrides(TINY).model_dump(mode="json")
+    chunk = [(k, {"bullets.speed": 9.0 + k}) for k in range(5)] + [(5, {"net.damping_coefficient": 1e4})]
+    groups = spy_groups(monkeypatch)
+    outcomes = run_chunk(base, chunk)
+    assert groups == [6]
+    assert [index for index, _ in outcomes] == list(range(6))
+    for index, outcome in outcomes:
+        alone = run_member(Scenario.model_validate(base).with_overrides(dict(chunk)[index]))
+        assert (outcome["status"], outcome["outputs"], outcome["error"]) == (
+            alone["status"], alone["outputs"], alone["error"]
+        )
+    assert outcomes[5][1]["error"].startswith("SimulationError: numerical blow-up")

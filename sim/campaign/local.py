@@ -4,6 +4,8 @@ Members are sent to a :class:`concurrent.futures.ProcessPoolExecutor` in chunks 
 task, so that process round trips and pickling are paid once per chunk, not per member). Each worker
 rebuilds its members' scenarios from the base and the overrides; a member that fails (invalid at run time,
 numerical blow-up) is recorded with its reason and the others go on. Rows come back in member order.
+Within a chunk, compatible mass-spring members (same net topology, integrator, step) run together in SIMD
+lanes through :func:`sim.simulate_batch`, with the results :func:`sim.simulate` would give.
 """
 
 from __future__ import annotations
@@ -19,7 +21,8 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from sim.campaign.designs import CampaignLimits, CampaignSpec, Member
-from sim.campaign.results import member_row, run_member, table_columns
+from sim.campaign.results import member_row, run_member, scalar_outputs, table_columns
+from sim.massspring.batch import MIN_GROUP, simulate_batch
 from sim.scenario import Scenario
 
 ProgressCallback = Callable[[int, int, int], None]
@@ -53,13 +56,15 @@ class CampaignRun:
 
 
 def run_chunk(base: dict[str, Any], chunk: list[tuple[int, dict[str, Any]]]) -> list[tuple[int, dict[str, Any]]]:
-    """Run members ``(index, overrides)`` one after the other on ``base`` (a scenario dict).
+    """Run members ``(index, overrides)`` on ``base`` (a scenario dict), compatible ones together in SIMD
+    lanes (:func:`sim.simulate_batch`) when there are at least ``MIN_GROUP``.
 
     Returns ``(index, outcome)`` pairs (see :func:`sim.campaign.results.run_member`); never raises for a
     failing member.
     """
     base_scenario = Scenario.model_validate(base)
     out = []
+    runnable = []
     for index, overrides in chunk:
         try:
             scenario = base_scenario.with_overrides(overrides)
@@ -67,8 +72,24 @@ def run_chunk(base: dict[str, Any], chunk: list[tuple[int, dict[str, Any]]]) -> 
             out.append((index, {"status": "failed", "outputs": {}, "wall_time": 0.0,
                                 "error": f"{type(error).__name__}: {error}"}))
             continue
-        out.append((index, run_member(scenario)))
+        runnable.append((index, scenario))
+    if len(runnable) < MIN_GROUP:
+        out.extend((index, run_member(scenario)) for index, scenario in runnable)
+    else:
+        # Compatible mass-spring members are integrated together in SIMD lanes (sim.simulate_batch), each
+        # with the result simulate() would give; a member's wall_time is its share of the batch's time.
+        for (index, _), result in zip(runnable, simulate_batch([s for _, s in runnable]), strict=True):
+            out.append((index, member_outcome(result)))
+    out.sort(key=lambda item: item[0])
     return out
+
+
+def member_outcome(result) -> dict[str, Any]:
+    """The outcome (see :func:`sim.campaign.results.run_member`) of a :func:`sim.simulate_batch` entry."""
+    if isinstance(result, Exception):
+        return {"status": "failed", "outputs": {}, "error": f"{type(result).__name__}: {result}", "wall_time": 0.0}
+    return {"status": "succeeded", "outputs": scalar_outputs(result.metrics), "error": None,
+            "wall_time": result.stats.wall_time}
 
 
 def default_workers() -> int:

@@ -714,8 +714,9 @@ def advance(
 # --- Python side: grouping scenarios into lanes and driving one RunLoop per lane ---------------------------
 
 
-MIN_GROUP = 2
-"""Smallest group of compatible scenarios run in lanes; a lone scenario runs with :func:`sim.simulate`."""
+MIN_GROUP = 4
+"""Smallest group of compatible scenarios run in lanes; smaller ones run with :func:`sim.simulate` (an 8-lane
+step costs about three scalar steps, so fewer than 4 members would not gain)."""
 
 
 def group_key(scenario) -> tuple | None:
