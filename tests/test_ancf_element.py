@@ -6,6 +6,7 @@ from scipy.optimize import fsolve
 
 from sim.ancf import linalg
 from sim.ancf.element import (
+    add_tangent,
     element_mass_matrix,
     internal_forces,
     quadrature,
@@ -188,3 +189,73 @@ def test_folded_initial_state_is_strain_free_with_unstretched_halves():
     first = model.elements[0::2]
     half = np.linalg.norm(model.position[first[:, 2]] - model.position[first[:, 0]], axis=1)
     np.testing.assert_allclose(half, 0.5 * scenario.net.mesh_length, rtol=1e-12)
+
+
+def test_newton_matrix_assembly_and_factor_match_the_dense_jacobian():
+    """``M + dq K + dv C`` assembled by ``add_tangent`` into the minimum-degree block pattern and factored:
+    it equals the dense matrix built from central differences of the internal forces (linear law,
+    every point taut: a uniformly stretched, slightly perturbed 3 x 3 net; with ``v = 0`` the omitted
+    non-symmetric damping term vanishes), and its factor solves it."""
+    model = build_ancf(Scenario(engine="ancf").with_overrides({"net.knots_per_side": 3, "ancf.tension_only": False}))
+    pattern = model.pattern
+    rng = np.random.default_rng(3)
+    q = model.position * 1.002 + 1e-5 * rng.standard_normal(model.position.shape)
+    v = np.zeros_like(q)
+    n, points = q.shape[0], model.weight.size
+    flags = [np.zeros((model.elements.shape[0], points), dtype=np.int64) for _ in range(4)]
+    active, held, flip_count, in_matrix = flags
+
+    def force(q_, v_):
+        out = np.zeros_like(q_)
+        internal_forces(q_, v_, model.elements, model.weight, model.ds, model.dds, model.axial_rigidity,
+                        model.strain_rate_coefficient, 0.0, False, out, active, held, flip_count, 0, in_matrix, 0.0)
+        return out.ravel()
+
+    force(q, v)  # sets ``active``
+    assert np.all(active == 1)
+    dq, dv = 1.25e-9, 7.5e-5
+    dense = np.kron(model.mass_matrix.toarray(), np.eye(3))
+    h = 1e-7
+    for j in range(3 * n):
+        step = np.zeros(3 * n)
+        step[j] = h
+        dense[:, j] += dq * (force(q + step.reshape(n, 3), v) - force(q - step.reshape(n, 3), v)) / (2 * h)
+        dense[:, j] += dv * (force(q, v + step.reshape(n, 3)) - force(q, v - step.reshape(n, 3))) / (2 * h)
+    diag, off = mass_blocks(model)
+    add_tangent(q, v, model.elements, model.weight, model.ds, model.axial_rigidity, model.strain_rate_coefficient,
+                False, 0.0, dq, dv, active, pattern.slots, diag, off, in_matrix, 0.0)
+    assert np.all(in_matrix == 1)
+    assembled = _dense(pattern, diag, off)
+    np.testing.assert_allclose(assembled, dense, rtol=0.0, atol=1e-8 * np.abs(dense).max())
+    assert linalg.factor(diag, off, pattern.col_ptr, pattern.update_ptr, pattern.update_a, pattern.update_b,
+                         pattern.update_target)
+    rhs = rng.standard_normal((n, 3))
+    out, work = np.empty_like(rhs), np.empty_like(rhs)
+    linalg.solve(diag, off, pattern.col_ptr, pattern.row_index, pattern.rank, rhs, out, work)
+    np.testing.assert_allclose(assembled @ out.ravel(), rhs.ravel(), rtol=1e-9, atol=1e-9)
+
+
+def _dense(pattern, diag, off):
+    """The symmetric matrix of block storage (diag, off) in natural order, dense (3 V, 3 V)."""
+    n = pattern.size
+    dense = np.zeros((3 * n, 3 * n))
+    for r in range(n):
+        i = pattern.order[r]
+        dense[3 * i:3 * i + 3, 3 * i:3 * i + 3] = diag[r]
+    for k in range(n):
+        j = pattern.order[k]
+        for p in range(pattern.col_ptr[k], pattern.col_ptr[k + 1]):
+            i = pattern.order[pattern.row_index[p]]
+            dense[3 * i:3 * i + 3, 3 * j:3 * j + 3] = off[p]
+            dense[3 * j:3 * j + 3, 3 * i:3 * i + 3] = off[p].T
+    return dense
+
+
+def test_minimum_degree_order_is_a_permutation_with_less_fill_than_chains_then_knots():
+    model = build_ancf(Scenario(engine="ancf"))
+    order = linalg.minimum_degree(model.pattern.size, model.elements)
+    assert np.array_equal(np.sort(order), np.arange(model.pattern.size))
+    # The private vectors (interior positions and slopes) in index order, then the knots by rows.
+    private = list(range(model.knot_count, model.pattern.size))
+    chain = linalg.symbolic(model.pattern.size, model.elements, np.array(private + list(range(model.knot_count))))
+    assert model.pattern.update_a.size < 0.5 * chain.update_a.size
