@@ -11,10 +11,20 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import numpy as np
+from numba import njit
 from scipy.integrate import solve_ivp
 
 from sim.orbit import forces
 from sim.orbit.kepler import kepler_propagate
+
+
+@njit(cache=True, error_model="numpy")
+def _two_body_j2_rhs(_t: float, y: np.ndarray) -> np.ndarray:
+    """State derivative under two-body gravity and J2 (compiled: scipy calls it ~60 times per run)."""
+    gx, gy, gz = forces.two_body(y[0], y[1], y[2])
+    jx, jy, jz = forces.j2(y[0], y[1], y[2])
+    return np.array([y[3], y[4], y[5], gx + jx, gy + jy, gz + jz])
+
 
 Ephemeris = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]
 """``times [s] -> (position [m], velocity [m/s])``, each (T, 3), ECI."""
@@ -41,12 +51,8 @@ def reference_orbit(
 
         return keplerian
 
-    def rhs(_t: float, y: np.ndarray) -> np.ndarray:
-        r = y[:3]
-        return np.concatenate([y[3:], np.add(forces.two_body(*r), forces.j2(*r))])
-
     solution = solve_ivp(
-        rhs,
+        _two_body_j2_rhs,
         (0.0, max(t_end, 1e-9)),
         np.concatenate([r0, v0]),
         method="DOP853",
