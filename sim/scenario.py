@@ -310,10 +310,10 @@ class AncfConfig(_Section):
     )
 
 
-ANCF_WORK_PER_VECTOR = 20
-"""Wall time of one ANCF coordinate-vector step over one mass-spring node-step, per step of
-``numerics.time_step`` (1e-4 s), measured on the default net: the implicit step with its Newton iterations
-(~3e-6 s against ~3e-7 s), taken twice as the engine caps its step at ``ancf.max_time_step`` (5e-5 s) [-]."""
+ANCF_WORK_PER_VECTOR = 10
+"""Wall time of one ANCF coordinate-vector step over one mass-spring node-step, measured on the default net in
+the same run (bench/ancf.py): the implicit step with its Newton iterations, 1.86 ms over 1,221 vectors
+(1.5e-6 s), against 20 us over 121 nodes (1.6e-7 s) [-]."""
 
 
 class Scenario(_Section):
@@ -387,6 +387,8 @@ class Scenario(_Section):
                 time_step = effective_time_step(self)
             except ScenarioError:
                 pass  # an unstable step is reported by _engine_can_start, at numerics.time_step
+        else:
+            time_step = min(time_step, self.ancf.max_time_step)  # the ANCF engine's cap on its step
         return self.node_count() * self.numerics.t_end / time_step
 
     def with_overrides(self, overrides: dict[str, Any]) -> Scenario:
