@@ -33,6 +33,7 @@ from sim.driver import (
 )
 from sim.massspring.kernel import CARRY_DISSIPATED, CARRY_POWER_D, CARRY_POWER_W, CARRY_READY, CARRY_WORK
 from sim.orbit.atmosphere import density
+from sim.orbit.interpolation import hermite_state
 from sim.orbit.node_forces import (
     ENV_CONST,
     ENV_DRAG,
@@ -505,24 +506,6 @@ def derivative(p, v, cr, cv, model, f):
         _st(f, o + 2 * LANES, _mul(_ld(f, o + 2 * LANES), inv_m))
     external = environment(p, v, cr, cv, mass, ballistic, reflective, env, f)
     return dissipated, external, tension, strain
-
-
-@njit(cache=True, error_model="numpy")
-def hermite_state(p0, v0, p1, v1, h, tau, out_p, out_v):
-    """:func:`sim.orbit.interpolation.hermite_state` per lane (states (3, LANES) flat)."""
-    t2 = tau * tau
-    t3 = t2 * tau
-    h00 = 2 * t3 - 3 * t2 + 1
-    h10 = t3 - 2 * t2 + tau
-    h01 = -2 * t3 + 3 * t2
-    h11 = t3 - t2
-    d00 = (6 * t2 - 6 * tau) / h
-    d10 = 3 * t2 - 4 * tau + 1
-    d01 = (-6 * t2 + 6 * tau) / h
-    d11 = 3 * t2 - 2 * tau
-    for j in range(3 * LANES):
-        out_p[j] = h00 * p0[j] + h10 * h * v0[j] + h01 * p1[j] + h11 * h * v1[j]
-        out_v[j] = d00 * p0[j] + d10 * v0[j] + d01 * p1[j] + d11 * v1[j]
 
 
 @njit(cache=True, error_model="numpy")

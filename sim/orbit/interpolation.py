@@ -7,6 +7,7 @@ from numba import njit
 def hermite_state(p0, v0, p1, v1, h, tau, out_p, out_v):
     """Cubic Hermite interpolation of a state (position ``p`` [m], velocity ``v`` [m/s]) known exactly at both
     ends of an interval of length ``h`` [s], at fraction ``tau`` of it; written into ``out_p``, ``out_v``.
+    The arrays are flat: 3 components, or 3 per lane for the batched engine.
 
     Over a 1 ms interval of a low Earth orbit its position error is ~1e-20 m; the engines use it only to
     evaluate the gravity gradient and the atmosphere's relative velocity.
@@ -21,6 +22,6 @@ def hermite_state(p0, v0, p1, v1, h, tau, out_p, out_v):
     d10 = 3 * t2 - 4 * tau + 1
     d01 = (-6 * t2 + 6 * tau) / h
     d11 = 3 * t2 - 2 * tau
-    for k in range(3):
+    for k in range(out_p.shape[0]):
         out_p[k] = h00 * p0[k] + h10 * h * v0[k] + h01 * p1[k] + h11 * h * v1[k]
         out_v[k] = d00 * p0[k] + d10 * v0[k] + d01 * p1[k] + d11 * v1[k]
