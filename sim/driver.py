@@ -13,6 +13,7 @@ from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
+from numba import njit
 
 from sim.environment import RunEnvironment, run_environment
 from sim.errors import SimulationError
@@ -38,6 +39,18 @@ ENERGY_RUNAWAY = 0.5
 # Layout of the rows of scalar measurements that the engines' kernels write, one row per sample.
 SAMPLE_KINETIC, SAMPLE_ELASTIC, SAMPLE_DISSIPATED, SAMPLE_WORK, SAMPLE_TENSION, SAMPLE_STRAIN = range(6)
 SAMPLE_SIZE = 6
+
+
+@njit(cache=True)
+def write_sample(rows, s, kinetic, elastic, dissipated, work, tension, strain):
+    """Write sample ``s`` into the kernel rows (``SAMPLE_*`` layout): energies [J], largest tension [N] and
+    strain [-] over the interval."""
+    rows[s, SAMPLE_KINETIC] = kinetic
+    rows[s, SAMPLE_ELASTIC] = elastic
+    rows[s, SAMPLE_DISSIPATED] = dissipated
+    rows[s, SAMPLE_WORK] = work
+    rows[s, SAMPLE_TENSION] = tension
+    rows[s, SAMPLE_STRAIN] = strain
 
 
 @dataclass

@@ -59,14 +59,7 @@ from numba import njit
 
 from sim.ancf import linalg
 from sim.ancf.element import add_tangent, internal_forces, strain_energy
-from sim.driver import (
-    SAMPLE_DISSIPATED,
-    SAMPLE_ELASTIC,
-    SAMPLE_KINETIC,
-    SAMPLE_STRAIN,
-    SAMPLE_TENSION,
-    SAMPLE_WORK,
-)
+from sim.driver import write_sample
 from sim.orbit.interpolation import hermite_state
 from sim.orbit.node_forces import environment
 
@@ -378,12 +371,10 @@ def advance(
             q, v, model, translation_weight, bullets, out_bullet_pos[s], out_bullet_vel[s], out_com[s],
             out_com_vel[s], work[0],
         )
-        out_scalars[s, SAMPLE_KINETIC] = kinetic
-        out_scalars[s, SAMPLE_ELASTIC] = elastic
-        out_scalars[s, SAMPLE_DISSIPATED] = carry[CARRY_DISSIPATED]
-        out_scalars[s, SAMPLE_WORK] = carry[CARRY_WORK]
-        out_scalars[s, SAMPLE_TENSION] = largest_tension
-        out_scalars[s, SAMPLE_STRAIN] = largest_strain
+        write_sample(
+            out_scalars, s, kinetic, elastic, carry[CARRY_DISSIPATED], carry[CARRY_WORK], largest_tension,
+            largest_strain,
+        )
         sample_points(q, model[0], knot_count, point_elements, point_shape, out_points[s])
         if not np.isfinite(kinetic + elastic):
             return s
