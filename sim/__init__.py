@@ -8,11 +8,10 @@ Nothing here imports web, SQL or queue code.
 """
 
 from sim.errors import ScenarioError, SimulationError
-from sim.massspring.batch import simulate_batch
 from sim.materials import MATERIALS, Material
 from sim.result import Metrics, SimulationResult
 from sim.scenario import Scenario
-from sim.simulate import preflight, simulate
+from sim.simulate import preflight, simulate, simulate_batch
 
 __all__ = [
     "MATERIALS",

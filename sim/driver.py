@@ -13,14 +13,22 @@ from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
-from numba import njit
 
+from sim.engines import ENGINES
 from sim.environment import RunEnvironment, run_environment
 from sim.errors import SimulationError
 from sim.metrics import bullet_area, bullet_area_rate, capture_time, deployment_metrics, first_expansion_end
 from sim.net import travelling_direction
 from sim.orbit.frames import eci_relative_to_lvlh
 from sim.result import Metrics, RunStats, SimulationResult
+from sim.sample_rows import (
+    SAMPLE_DISSIPATED,
+    SAMPLE_ELASTIC,
+    SAMPLE_KINETIC,
+    SAMPLE_STRAIN,
+    SAMPLE_TENSION,
+    SAMPLE_WORK,
+)
 from sim.scenario import Scenario
 
 ProgressCallback = Callable[[float], None]
@@ -34,23 +42,6 @@ SNAPSHOT_OVERSAMPLING = 4
 
 ENERGY_RUNAWAY = 0.5
 """Energy-balance drift, relative to the initial kinetic energy, taken as a numerical blow-up [-]."""
-
-
-# Layout of the rows of scalar measurements that the engines' kernels write, one row per sample.
-SAMPLE_KINETIC, SAMPLE_ELASTIC, SAMPLE_DISSIPATED, SAMPLE_WORK, SAMPLE_TENSION, SAMPLE_STRAIN = range(6)
-SAMPLE_SIZE = 6
-
-
-@njit(cache=True)
-def write_sample(rows, s, kinetic, elastic, dissipated, work, tension, strain):
-    """Write sample ``s`` into the kernel rows (``SAMPLE_*`` layout): energies [J], largest tension [N] and
-    strain [-] over the interval."""
-    rows[s, SAMPLE_KINETIC] = kinetic
-    rows[s, SAMPLE_ELASTIC] = elastic
-    rows[s, SAMPLE_DISSIPATED] = dissipated
-    rows[s, SAMPLE_WORK] = work
-    rows[s, SAMPLE_TENSION] = tension
-    rows[s, SAMPLE_STRAIN] = strain
 
 
 @dataclass
@@ -202,9 +193,12 @@ class RunLoop:
         chunks, done = self.chunks, self.done
         if done % self.snapshot_stride:
             chunks[-1].points = np.concatenate([chunks[-1].points, self.final_points[None]])
-        return _assemble(
+        result = _assemble(
             self.scenario, self.environment, stepper, chunks, self.interval, self.snapshot_stride, wall_time, done
         )
+        engine = ENGINES.get(stepper.engine)
+        result.diagnostics = engine.diagnostics(stepper) if engine is not None else {}
+        return result
 
 
 def _concat(chunks: list[Samples], name: str) -> np.ndarray:

@@ -18,8 +18,9 @@ MAX_T_END = 60.0
 MAX_STEPS = 5_000_000
 """Most integration steps t_end / time_step [-]."""
 
-MAX_NODE_STEPS = 2.0e9
-"""Most node-steps (integrated nodes x steps): about a minute of one core [-]."""
+MAX_CORE_SECONDS = 600.0
+"""Most estimated work of one run up to ``t_end``, in core-seconds of the engine's measured cost per
+node-step (``Scenario.work()``) [s]."""
 
 MAX_SNAPSHOTS = 500
 """Most stored snapshots of all node positions [-]."""

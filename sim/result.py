@@ -93,6 +93,8 @@ class SimulationResult:
     polylines: np.ndarray
     stats: RunStats
     extras: dict[str, Any] = field(default_factory=dict)
+    diagnostics: dict[str, Any] = field(default_factory=dict)
+    """Engine-specific figures of the run (``Engine.diagnostics``), e.g. ANCF: ``{"newton": {...}}``."""
 
     def timeseries(self) -> dict[str, np.ndarray]:
         """Flat columns, one array per name, for tables and CSV."""
@@ -127,6 +129,7 @@ class SimulationResult:
                 "time_step": self.stats.time_step,
             },
             "scenario": self.scenario.model_dump(mode="json"),
+            "diagnostics": self.diagnostics,
         }
         if include_series:
             out["timeseries"] = {name: values.tolist() for name, values in self.timeseries().items()}

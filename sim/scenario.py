@@ -310,16 +310,14 @@ class AncfConfig(_Section):
     )
 
 
-ANCF_WORK_PER_VECTOR = 10
-"""Wall time of one ANCF coordinate-vector step over one mass-spring node-step, measured on the default net in
-the same run (bench/ancf.py): the implicit step with its Newton iterations, 1.86 ms over 1,221 vectors
-(1.5e-6 s), against 20 us over 121 nodes (1.6e-7 s) [-]."""
-
-
 class Scenario(_Section):
     """One net deployment. Every number carries its unit in its description."""
 
-    engine: Literal["mass_spring", "ancf"] = Field("mass_spring", description="Simulation engine")
+    engine: str = Field(
+        "mass_spring",
+        description="Simulation engine, a name of the registry sim.engines.ENGINES: mass_spring (lumped masses and "
+        "springs, explicit) or ancf (ANCF cable elements, implicit)",
+    )
     net: NetConfig = Field(default_factory=NetConfig)
     bullets: BulletConfig = Field(default_factory=BulletConfig)
     orbit: OrbitConfig = Field(default_factory=OrbitConfig)
@@ -329,67 +327,66 @@ class Scenario(_Section):
     metrics: MetricsConfig = Field(default_factory=MetricsConfig)
     ancf: AncfConfig = Field(default_factory=AncfConfig)
 
+    @field_validator("engine")
+    @classmethod
+    def _engine_registered(cls, value: str) -> str:
+        from sim.engines import ENGINES
+
+        if value not in ENGINES:
+            raise ValueError(f"unknown engine {value!r}; allowed: {', '.join(ENGINES)}")
+        return value
+
     @model_validator(mode="wrap")
     @classmethod
     def _engine_can_start(cls, data: Any, handler: Any) -> Scenario:
-        """The engine's start-up checks (the step's stability), reported at the field they name."""
-        scenario = handler(data)
-        if scenario.engine == "mass_spring":
-            from sim.errors import ScenarioError
-            from sim.massspring.engine import check_step
+        """The engine's start-up checks (the step's stability) and the work limit, reported at the field they
+        name."""
+        from sim.errors import ScenarioError
 
-            try:
-                check_step(scenario)
-            except ScenarioError as error:
-                detail = InitErrorDetails(
-                    type=PydanticCustomError("value_error", "{message}", {"message": error.message}),
-                    loc=tuple(error.field.split(".")),
-                    input=scenario.numerics.time_step,
+        scenario = handler(data)
+        engine = scenario.engine_object()
+        try:
+            engine.check(scenario)
+            work = engine.work(scenario)
+            if work.core_seconds > limits.MAX_CORE_SECONDS:
+                raise ScenarioError(
+                    engine.work_fields[0],
+                    f"the run needs an estimated {work.core_seconds:.3g} core-seconds ({scenario.engine} engine, "
+                    f"up to numerics.t_end), above the limit of {limits.MAX_CORE_SECONDS:.3g}: "
+                    f"{engine.work_advice()}",
                 )
-                raise ValidationError.from_exception_data(cls.__name__, [detail]) from None
+        except ScenarioError as error:
+            detail = InitErrorDetails(
+                type=PydanticCustomError("value_error", "{message}", {"message": error.message}),
+                loc=tuple(error.field.split(".")),
+                input=_value_at(scenario, error.field),
+            )
+            raise ValidationError.from_exception_data(cls.__name__, [detail]) from None
         return scenario
 
-    @model_validator(mode="after")
-    def _work_within_limits(self) -> Scenario:
-        work = self.node_steps()
-        if work > limits.MAX_NODE_STEPS:
-            raise ValueError(
-                f"the run needs {work:.3g} node-steps (nodes x t_end / time_step), above the limit of "
-                f"{limits.MAX_NODE_STEPS:.3g}: reduce net.knots_per_side, net.segments_per_cable or numerics.t_end"
-            )
-        return self
+    def engine_object(self):
+        """The :class:`sim.engines.Engine` that runs this scenario."""
+        from sim.engines import get_engine
+
+        return get_engine(self.engine)
+
+    def work(self):
+        """The engine's work estimate (:class:`sim.engines.WorkEstimate`: node-steps, estimated core-seconds,
+        step) of a run up to ``numerics.t_end``."""
+        return self.engine_object().work(self)
 
     def node_count(self) -> int:
-        """Number of point masses (mass-spring), or work-equivalent nodes (ANCF) the engine integrates [-].
-
-        ANCF: the coordinate 3-vectors (positions of knots and interior nodes, one slope per cable end at
-        each knot, one per interior node and two at the fold, see ``sim.ancf.model``), weighted by
-        ``ANCF_WORK_PER_VECTOR``, the measured cost of one vector-step of the implicit integrator against
-        one mass-spring node-step, so that the work limits mean the same wall time for both engines.
-        """
-        n = self.net.knots_per_side
-        if self.engine == "ancf":
-            per_cable = self.ancf.elements_per_cable
-            cables = self.net.cable_count
-            positions = n * n + cables * (per_cable - 1)
-            slopes = cables * (2 + (per_cable - 1) + (1 if per_cable % 2 == 0 else 0))
-            return ANCF_WORK_PER_VECTOR * (positions + slopes)
-        return n * n + self.net.cable_count * (self.net.segments_per_cable - 1)
+        """Integrated unknowns of the engine: point masses (mass-spring) or coordinate 3-vectors (ANCF) [-]."""
+        return self.engine_object().node_count(self)
 
     def node_steps(self) -> float:
-        """Work estimate: nodes x integration steps up to ``t_end`` [-], with the step the engine will use."""
-        time_step = self.numerics.time_step
-        if self.engine == "mass_spring":
-            from sim.errors import ScenarioError
-            from sim.massspring.engine import effective_time_step
+        """Work estimate in mass-spring node-step equivalents up to ``t_end``, with the step the engine will
+        use [-] (``work().node_steps``)."""
+        return self.work().node_steps
 
-            try:
-                time_step = effective_time_step(self)
-            except ScenarioError:
-                pass  # an unstable step is reported by _engine_can_start, at numerics.time_step
-        else:
-            time_step = min(time_step, self.ancf.max_time_step)  # the ANCF engine's cap on its step
-        return self.node_count() * self.numerics.t_end / time_step
+    def core_seconds(self) -> float:
+        """Work estimate: wall time of a run up to ``t_end`` on one core [s] (``work().core_seconds``)."""
+        return self.work().core_seconds
 
     def with_overrides(self, overrides: dict[str, Any]) -> Scenario:
         """A copy with values set by dotted path, e.g. ``{"bullets.speed": 12, "net.material": "zylon"}``.
@@ -428,6 +425,13 @@ def set_path(data: dict[str, Any], path: str, value: Any) -> None:
             node[part] = {}
         node = node[part]
         model = sub_model
+
+
+def _value_at(scenario: Scenario, path: str) -> Any:
+    try:
+        return get_path(scenario.model_dump(), path)
+    except (KeyError, TypeError):
+        return None
 
 
 def get_path(data: dict[str, Any], path: str) -> Any:

@@ -47,13 +47,13 @@ def assert_same_run(lane, alone):
 def spy_groups(monkeypatch) -> list[int]:
     """Sizes of the groups run in lanes."""
     sizes = []
-    run_group = batch._run_group
+    run_group = batch.run_lanes
 
     def spy(members, results, report):
         sizes.append(len(members))
         return run_group(members, results, report)
 
-    monkeypatch.setattr(batch, "_run_group", spy)
+    monkeypatch.setattr(batch, "run_lanes", spy)
     return sizes
 
 

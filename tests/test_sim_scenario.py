@@ -56,7 +56,8 @@ def test_unknown_material_lists_the_allowed_names():
 def test_work_limit_names_the_inputs_to_reduce():
     with pytest.raises(ValidationError) as excinfo:
         Scenario.model_validate({"net": {"knots_per_side": 41, "segments_per_cable": 8}, "numerics": {"t_end": 60}})
-    assert "node-steps" in str(excinfo.value) and "net.knots_per_side" in str(excinfo.value)
+    assert "core-seconds" in str(excinfo.value) and "net.knots_per_side" in str(excinfo.value)
+    assert excinfo.value.errors()[0]["loc"] == ("net", "knots_per_side")
 
 
 def test_material_by_name_or_custom_object():

@@ -61,11 +61,11 @@ class Settings(BaseSettings):
         4, ge=1, le=sim_limits.MAX_SEGMENTS_PER_CABLE, description="Finest mass-spring refinement [-]"
     )
     max_t_end: float = Field(30.0, gt=0, le=sim_limits.MAX_T_END, description="Longest simulated time [s]")
-    max_node_steps: float = Field(
-        5.0e8,
+    max_run_core_seconds: float = Field(
+        300.0,
         gt=0,
-        le=sim_limits.MAX_NODE_STEPS,
-        description="Most node-steps (nodes x t_end / time_step) [-]",
+        le=sim_limits.MAX_CORE_SECONDS,
+        description="Most estimated work of one run up to t_end, in core-seconds of the engine's measured cost [s]",
     )
     max_snapshots: int = Field(200, ge=0, le=sim_limits.MAX_SNAPSHOTS, description="Most stored snapshots [-]")
     max_campaign_members: int = Field(

@@ -43,13 +43,14 @@ def check_work_limits(scenario: Scenario, settings: Settings) -> None:
             "numerics.snapshot_count",
             f"{numerics.snapshot_count} is above this service's limit; allowed: 0 to {settings.max_snapshots}",
         )
-    work = scenario.node_steps()
-    if work > settings.max_node_steps:
+    engine = scenario.engine_object()
+    work = engine.work(scenario)
+    if work.core_seconds > settings.max_run_core_seconds:
         raise _beyond(
-            "numerics.t_end",
-            f"the run needs {work:.3g} node-steps (nodes x t_end / time_step), above this service's limit of "
-            f"{settings.max_node_steps:.3g}: reduce numerics.t_end, net.knots_per_side or "
-            "net.segments_per_cable, or increase numerics.time_step",
+            engine.work_fields[0],
+            f"the run needs an estimated {work.core_seconds:.3g} core-seconds ({scenario.engine} engine, up to "
+            f"numerics.t_end), above this service's limit of {settings.max_run_core_seconds:.3g}: "
+            f"{engine.work_advice()}",
         )
 
 

@@ -14,9 +14,11 @@ import numpy as np
 from sim.ancf import kernel, linalg
 from sim.ancf.linalg import add_scalar_element_matrix, add_vector_diagonal
 from sim.ancf.model import AncfModel, build_ancf
-from sim.driver import SAMPLE_SIZE, Samples
+from sim.driver import Samples
+from sim.engines import Engine
 from sim.environment import RunEnvironment
 from sim.errors import SimulationError
+from sim.sample_rows import SAMPLE_SIZE
 from sim.scenario import Scenario
 
 
@@ -133,3 +135,45 @@ class AncfStepper:
         )
         out.take_scalars(scalars)
         return out, completed
+
+
+SECONDS_PER_VECTOR_STEP = 1.5e-6
+"""Wall time of one coordinate-vector step of the implicit integrator on one core [s], measured on the default
+net (bench/ancf.py): 1.86 ms per step over 1,221 vectors, Newton iterations included."""
+
+WORK_PER_VECTOR = 10
+"""One ANCF vector-step over one mass-spring node-step (1.5e-6 s against 1.4e-7 s), for node-step counts [-]."""
+
+
+class AncfEngine(Engine):
+    """Absolute-nodal-coordinate cable elements, implicit generalised-alpha with Newton (``sim.ancf``)."""
+
+    name = "ancf"
+    description = "ANCF cable elements (continuous cables, optional bending), implicit generalised-alpha"
+    work_fields = ("ancf.elements_per_cable", "net.knots_per_side", "numerics.t_end")
+    node_step_weight = WORK_PER_VECTOR
+
+    def time_step(self, scenario: Scenario) -> float:
+        return scenario.numerics.output_interval / steps_per_sample(scenario)
+
+    def node_count(self, scenario: Scenario) -> int:
+        """The coordinate 3-vectors: positions of knots and interior nodes, one slope per cable end at each
+        knot, one per interior node and two at the fold (see ``sim.ancf.model``)."""
+        per_cable = scenario.ancf.elements_per_cable
+        cables = scenario.net.cable_count
+        positions = scenario.net.knots_per_side**2 + cables * (per_cable - 1)
+        slopes = cables * (2 + (per_cable - 1) + (1 if per_cable % 2 == 0 else 0))
+        return positions + slopes
+
+    def seconds_per_node_step(self, scenario: Scenario) -> float:
+        return SECONDS_PER_VECTOR_STEP
+
+    def stepper(self, scenario: Scenario, environment: RunEnvironment) -> AncfStepper:
+        return AncfStepper(scenario, environment)
+
+    def diagnostics(self, stepper: AncfStepper) -> dict:
+        """The Newton statistics (:attr:`AncfStepper.statistics`)."""
+        return {"newton": stepper.statistics}
+
+
+ENGINE = AncfEngine()

@@ -59,9 +59,9 @@ from numba import njit
 
 from sim.ancf import linalg
 from sim.ancf.element import add_tangent, internal_forces, strain_energy
-from sim.driver import write_sample
 from sim.orbit.interpolation import hermite_state
 from sim.orbit.node_forces import environment
+from sim.sample_rows import write_sample
 
 # Layout of one sample row of scalar measurements (as in the mass-spring kernel).
 

@@ -22,15 +22,6 @@ import numpy as np
 from numba import njit
 
 from sim.constants import J2_EARTH, MU_EARTH, OMEGA_EARTH, R_EARTH
-from sim.driver import (
-    SAMPLE_DISSIPATED,
-    SAMPLE_ELASTIC,
-    SAMPLE_KINETIC,
-    SAMPLE_SIZE,
-    SAMPLE_STRAIN,
-    SAMPLE_TENSION,
-    SAMPLE_WORK,
-)
 from sim.massspring.kernel import CARRY_DISSIPATED, CARRY_POWER_D, CARRY_POWER_W, CARRY_READY, CARRY_WORK
 from sim.orbit.atmosphere import density
 from sim.orbit.interpolation import hermite_state
@@ -44,6 +35,16 @@ from sim.orbit.node_forces import (
     ENV_SRP_PRESSURE,
     ENV_SUN,
 )
+from sim.sample_rows import (
+    SAMPLE_DISSIPATED,
+    SAMPLE_ELASTIC,
+    SAMPLE_KINETIC,
+    SAMPLE_SIZE,
+    SAMPLE_STRAIN,
+    SAMPLE_TENSION,
+    SAMPLE_WORK,
+)
+from sim.simulate import simulate_batch  # noqa: F401 - its former home; callers import it from here
 
 LANES = 8
 """Scenarios integrated together. The kernels are written for exactly 8 lanes: each per-lane quantity is an
@@ -53,6 +54,10 @@ question between lanes, unlike a loop over lanes with stores into the force arra
 
 METHOD_RK4 = 0
 METHOD_VERLET = 1
+
+MIN_GROUP = 4
+"""Smallest group of compatible scenarios run in lanes (``MassSpringEngine.min_batch``): an 8-lane step costs
+about three scalar steps, so fewer than 4 members would not gain."""
 
 _R2 = R_EARTH * R_EARTH
 _U1, _U2, _U3, _U4, _U5, _U6, _U7 = (np.uint64(k) for k in range(1, 8))
@@ -697,31 +702,14 @@ def advance(
 # --- Python side: grouping scenarios into lanes and driving one RunLoop per lane ---------------------------
 
 
-MIN_GROUP = 4
-"""Smallest group of compatible scenarios run in lanes; smaller ones run with :func:`sim.simulate` (an 8-lane
-step costs about three scalar steps, so fewer than 4 members would not gain)."""
 
 
 def group_key(scenario) -> tuple | None:
-    """What scenarios must share to run in the same lanes, or None if this one cannot run in lanes.
+    """What scenarios must share to run in the same lanes (the engine's ``batch_key``), or None if this one
+    cannot run in lanes."""
+    from sim.engines import get_engine
 
-    Equal keys mean the same net topology (knots, segments per cable), integrator, steps per output
-    interval and output interval, and the same perturbation switches; everything else (materials, bullets,
-    orbits, durations, stop settings) may differ per lane.
-    """
-    from sim.massspring.engine import check_step
-
-    if scenario.engine != "mass_spring":
-        return None
-    numerics, p = scenario.numerics, scenario.perturbations
-    try:
-        steps = check_step(scenario)
-    except Exception:  # noqa: BLE001 - the scenario's own run reports it
-        return None
-    return (
-        scenario.net.knots_per_side, scenario.net.segments_per_cable, numerics.integrator, steps,
-        numerics.output_interval, p.gravity, p.gravity and p.j2, p.drag, p.srp, p.eclipse,
-    )
+    return get_engine(scenario.engine).batch_key(scenario)
 
 
 class _Lanes:
@@ -787,7 +775,7 @@ class _LaneRun:
         self.cost = 0.0
 
 
-def _run_group(members, results, report) -> list:
+def run_lanes(members, results, report) -> list:
     """Run ``members`` [(index, scenario)] of one group in lanes; fill ``results[index]``. Returns the members
     that turned out incompatible with the group (to be run alone)."""
     import time as wallclock
@@ -896,59 +884,3 @@ def _run_group(members, results, report) -> list:
                     lanes.load(q, following.stepper)
                     lanes.runs[q] = following
     return alone
-
-
-def simulate_batch(scenarios, progress=None) -> list:
-    """Simulate many scenarios, integrating compatible mass-spring ones together in SIMD lanes.
-
-    Returns one entry per scenario, in order: its :class:`sim.SimulationResult`, or the exception that
-    :func:`sim.simulate` would have raised for it (``pydantic.ValidationError``, :class:`sim.ScenarioError`,
-    :class:`sim.SimulationError`); a failing scenario never stops the others. Each result equals what
-    :func:`sim.simulate` gives for the scenario (same samples, same early stop, same metrics), except
-    ``stats.wall_time``: a lane's share of the batch's time.
-
-    Scenarios are grouped by :func:`group_key` (topology, integrator, step, output interval, perturbation
-    switches); groups of at least ``MIN_GROUP`` run ``LANES`` at a time, a lane that finishes taking the
-    group's next scenario. Other scenarios (the ANCF engine, lone members) run with :func:`sim.simulate`.
-    ``progress`` is called with the fraction of scenarios finished (0 to 1).
-    """
-    from sim.scenario import Scenario
-    from sim.simulate import simulate
-
-    total = len(scenarios)
-    results: list = [None] * total
-    finished = 0
-
-    def report():
-        nonlocal finished
-        finished += 1
-        if progress is not None:
-            progress(finished / max(total, 1))
-
-    groups: dict = {}
-    alone = []
-    for index, scenario in enumerate(scenarios):
-        if not isinstance(scenario, Scenario):
-            try:
-                scenario = Scenario.model_validate(scenario)
-            except Exception as error:  # noqa: BLE001 - reported for this scenario
-                results[index] = error
-                report()
-                continue
-        key = group_key(scenario)
-        if key is None:
-            alone.append((index, scenario))
-        else:
-            groups.setdefault(key, []).append((index, scenario))
-    for members in groups.values():
-        if len(members) < MIN_GROUP:
-            alone.extend(members)
-        else:
-            alone.extend(_run_group(members, results, report))
-    for index, scenario in sorted(alone, key=lambda item: item[0]):
-        try:
-            results[index] = simulate(scenario)
-        except Exception as error:  # noqa: BLE001 - reported for this scenario
-            results[index] = error
-        report()
-    return results

@@ -7,12 +7,14 @@ import math
 
 import numpy as np
 
-from sim.driver import SAMPLE_SIZE, Samples
+from sim.driver import Samples
+from sim.engines import Engine
 from sim.environment import RunEnvironment
 from sim.errors import ScenarioError
 from sim.massspring import kernel
 from sim.massspring.model import MassSpringModel, build_mass_spring, max_stable_step
 from sim.materials import lookup_material
+from sim.sample_rows import SAMPLE_SIZE
 from sim.scenario import Scenario
 
 AUTO_STEP_MARGIN = 0.8
@@ -125,3 +127,56 @@ class MassSpringStepper:
         )
         out.take_scalars(scalars)
         return out, completed
+
+
+SECONDS_PER_NODE_STEP = {"rk4": 1.4e-7, "verlet": 4.0e-8}
+"""Wall time of one node-step on one core [s], measured on the baseline (121 nodes, 3 s without early stop:
+RK4 0.49 s for 30,000 steps, Verlet 0.20 s for 42,000 steps; bench/simulation.py)."""
+
+
+class MassSpringEngine(Engine):
+    """Point masses joined by Kelvin-Voigt springs, explicit RK4 or velocity Verlet (``sim.massspring``)."""
+
+    name = "mass_spring"
+    description = "lumped-mass net (point masses and Kelvin-Voigt springs), explicit RK4 or Verlet"
+    work_fields = ("net.knots_per_side", "net.segments_per_cable", "numerics.t_end")
+    min_batch = 4
+    """``sim.massspring.batch.MIN_GROUP``: an 8-lane step costs about three scalar steps."""
+
+    def check(self, scenario: Scenario) -> None:
+        check_step(scenario)
+
+    def time_step(self, scenario: Scenario) -> float:
+        return effective_time_step(scenario)
+
+    def node_count(self, scenario: Scenario) -> int:
+        net = scenario.net
+        return net.knots_per_side**2 + net.cable_count * (net.segments_per_cable - 1)
+
+    def seconds_per_node_step(self, scenario: Scenario) -> float:
+        return SECONDS_PER_NODE_STEP[scenario.numerics.integrator]
+
+    def stepper(self, scenario: Scenario, environment: RunEnvironment) -> MassSpringStepper:
+        return MassSpringStepper(scenario, environment)
+
+    def batch_key(self, scenario: Scenario) -> tuple | None:
+        """Equal keys mean the same net topology (knots, segments per cable), integrator, steps per output
+        interval and output interval, and the same perturbation switches; everything else (materials,
+        bullets, orbits, durations, stop settings) may differ per lane."""
+        numerics, p = scenario.numerics, scenario.perturbations
+        try:
+            steps = check_step(scenario)
+        except ScenarioError:  # the scenario's own run reports it
+            return None
+        return (
+            scenario.net.knots_per_side, scenario.net.segments_per_cable, numerics.integrator, steps,
+            numerics.output_interval, p.gravity, p.gravity and p.j2, p.drag, p.srp, p.eclipse,
+        )
+
+    def run_batch(self, members: list, results: list, report) -> list:
+        from sim.massspring.batch import run_lanes
+
+        return run_lanes(members, results, report)
+
+
+ENGINE = MassSpringEngine()

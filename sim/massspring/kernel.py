@@ -14,9 +14,9 @@ relative dynamics only through the gravity gradient.
 import numpy as np
 from numba import njit
 
-from sim.driver import write_sample
 from sim.orbit.interpolation import hermite_state
 from sim.orbit.node_forces import environment
+from sim.sample_rows import write_sample
 
 
 @njit(cache=True, error_model="numpy")

@@ -88,9 +88,9 @@ def test_invalid_input_is_422_naming_the_field(client, settings, scenario, field
             "allowed: 1 to 4",
         ),
         (
-            {"net": {"knots_per_side": 21, "segments_per_cable": 3}, "numerics": {"t_end": 10.0, "time_step": 2e-5}},
-            "numerics.t_end",
-            "node-steps",
+            {"net": {"knots_per_side": 21, "segments_per_cable": 4}, "numerics": {"t_end": 10.0, "time_step": 1e-5}},
+            "net.knots_per_side",
+            "core-seconds",
         ),
     ],
 )
