@@ -255,16 +255,20 @@ def _assemble(scenario, environment, stepper, chunks, interval, snapshot_stride,
     com_velocity_at_peak = np.array(
         [np.interp(found.deployment_time, time, com_velocity[:, k]) for k in range(3)]
     )
+    window_complete = found.effective_end is not None or (found.effective_start is None and found.peak_found)
     capture, in_window = None, None
     if scenario.approach.target_distance is not None:
         capture = capture_time(
             time, com, com_velocity, travelling_direction(scenario), scenario.approach.target_distance
         )
-        in_window = bool(
-            capture is not None
-            and found.effective_start is not None
-            and found.effective_start <= capture <= (found.effective_end or time[-1])
-        )
+        if capture is not None and found.effective_start is not None and found.effective_start <= capture <= (
+            found.effective_end or time[-1]
+        ):
+            in_window = True
+        elif window_complete or (capture is not None and (found.effective_start is None or capture < found.effective_start)):
+            in_window = False
+        else:
+            in_window = None  # the window was still open when the run ended: not judged on a cut window
     peak_strain = float(strain.max())
     total_mass = scenario.net.net_mass + 4 * scenario.bullets.mass
     metrics = Metrics(
@@ -288,6 +292,7 @@ def _assemble(scenario, environment, stepper, chunks, interval, snapshot_stride,
         capture_time=capture,
         capture_in_window=in_window,
         simulated_time=float(time[-1]),
+        effective_period_complete=window_complete,
     )
     return SimulationResult(
         scenario=scenario,

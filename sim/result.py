@@ -45,6 +45,23 @@ class Metrics(BaseModel):
         None, description="Whether the capture time falls inside the effective period (if a target is given)"
     )
     simulated_time: float = Field(..., description="Simulated time at which the run stopped [s]")
+    effective_period_complete: bool = Field(
+        True,
+        description="False if the area was still above the effective threshold (or still rising towards it) when "
+        "the run ended: effective_period is then a lower bound; raise numerics.t_end",
+    )
+    converged: bool | None = Field(
+        None,
+        description="Whether the accuracy guarantee held: the four metrics within 0.5 % (area, effective period) "
+        "and 1 % (deployment time, travelling distance) of a run at a 4x smaller step, judged by the engine "
+        "(energy balance) or, with numerics.verify, by the rerun at half the step. False also when it could not "
+        "be established (ANCF without verify, lightly damped cables, incomplete metrics); see docs/simulation.md",
+    )
+    step_refinements: int = Field(0, description="Times the automatic step was halved to meet the guarantee [-]")
+    numerical_error: dict[str, float] | None = Field(
+        None,
+        description="numerics.verify: relative change of each of the four metrics on halving the step [-]",
+    )
 
 
 @dataclass

@@ -236,8 +236,15 @@ class NumericsConfig(_Section):
     )
     auto_step: bool = Field(
         True,
-        description="Shorten the step to 80 % of the engine's stability limit when time_step is above it (finer "
-        "meshes, more segments, stiffer materials); false: refuse such a step with an error instead",
+        description="Let the engine choose the step: time_step at most, shortened to 80 % of the stability limit "
+        "(damping included) and to the a-priori accuracy rule, and halved (up to twice) and rerun if the result "
+        "misses the accuracy guarantee (see docs/simulation.md); false: take time_step as it is and refuse an "
+        "unstable one with an error",
+    )
+    verify: bool = Field(
+        False,
+        description="Rerun at half the step and store each metric's relative change (metrics.numerical_error); "
+        "about triples the cost",
     )
     t_end: float = Field(
         3.0, gt=0.0, le=limits.MAX_T_END, description="Upper bound of simulated time after the shot [s]"

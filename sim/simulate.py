@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from sim import limits
+from sim.accuracy import MAX_REFINEMENTS, relative_changes, within_limits
 from sim.driver import ProgressCallback, run
 from sim.engines import get_engine
 from sim.result import SimulationResult
@@ -40,7 +42,41 @@ def simulate(scenario: Scenario | dict, progress: ProgressCallback | None = None
     """
     if not isinstance(scenario, Scenario):
         scenario = Scenario.model_validate(scenario)
-    return run(scenario, get_engine(scenario.engine).stepper, progress)
+    engine = get_engine(scenario.engine)
+    return assure_accuracy(scenario, run(scenario, engine.stepper, progress), progress)
+
+
+def _at_step(scenario: Scenario, time_step: float) -> Scenario:
+    numerics = scenario.numerics.model_copy(update={"time_step": time_step})
+    return scenario.model_copy(update={"numerics": numerics})
+
+
+def assure_accuracy(scenario: Scenario, result: SimulationResult,
+                    progress: ProgressCallback | None = None) -> SimulationResult:
+    """Apply the accuracy guarantee (:mod:`sim.accuracy`) to the first run of ``scenario``: with
+    ``numerics.auto_step``, halve the step and run again while the engine judges the result not converged
+    (at most ``MAX_REFINEMENTS`` times, within the library's work limit); with ``numerics.verify``, rerun at
+    half the step and store each metric's relative change. Sets ``metrics.converged``,
+    ``metrics.step_refinements`` and ``metrics.numerical_error``."""
+    engine = get_engine(scenario.engine)
+    verdict = engine.judge(result)
+    refinements = 0
+    while verdict is False and scenario.numerics.auto_step and refinements < MAX_REFINEMENTS:
+        finer = _at_step(scenario, result.stats.time_step / 2.0)
+        if engine.work(finer).core_seconds > limits.MAX_CORE_SECONDS:
+            break
+        result = run(finer, engine.stepper, progress)
+        refinements += 1
+        verdict = engine.judge(result)
+    if scenario.numerics.verify:
+        half = run(_at_step(scenario, result.stats.time_step / 2.0), engine.stepper)
+        changes = relative_changes(result.metrics.model_dump(), half.metrics.model_dump())
+        result.metrics.numerical_error = changes
+        verdict = within_limits(changes) and verdict is not False
+    result.metrics.converged = verdict is True
+    result.metrics.step_refinements = refinements
+    result.scenario = scenario
+    return result
 
 
 def simulate_batch(scenarios, progress=None) -> list:
@@ -86,8 +122,14 @@ def simulate_batch(scenarios, progress=None) -> list:
         engine = get_engine(name)
         if len(members) < engine.min_batch:
             alone.extend(members)
-        else:
-            alone.extend(engine.run_batch(members, results, report))
+            continue
+        alone.extend(engine.run_batch(members, results, report))
+        for index, scenario in members:  # the same guarantee as simulate(): refine or verify where asked
+            if isinstance(results[index], SimulationResult):
+                try:
+                    results[index] = assure_accuracy(scenario, results[index])
+                except Exception as error:  # noqa: BLE001 - reported for this scenario
+                    results[index] = error
     for index, scenario in sorted(alone, key=lambda item: item[0]):
         try:
             results[index] = simulate(scenario)

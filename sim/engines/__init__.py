@@ -22,6 +22,7 @@ from typing import TYPE_CHECKING, Any
 if TYPE_CHECKING:  # only for annotations: the engines import the scenario, not the other way round
     from sim.driver import Stepper
     from sim.environment import RunEnvironment
+    from sim.result import SimulationResult
     from sim.scenario import Scenario
 
 
@@ -101,6 +102,11 @@ class Engine:
     def stepper(self, scenario: Scenario, environment: RunEnvironment) -> Stepper:
         """A :class:`sim.driver.Stepper` for one run."""
         raise NotImplementedError
+
+    def judge(self, result: SimulationResult) -> bool | None:
+        """Whether ``result`` meets the accuracy guarantee (:mod:`sim.accuracy`) without a rerun: True, False
+        (the automatic step then halves the step and runs again), or None when this engine cannot tell."""
+        return None
 
     def diagnostics(self, stepper: Stepper) -> dict[str, Any]:
         """Engine-specific figures of a finished run (``SimulationResult.diagnostics``)."""

@@ -4,70 +4,109 @@ from __future__ import annotations
 
 import functools
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
+from sim.accuracy import ENERGY_TOLERANCE, period_condition
 from sim.driver import Samples
 from sim.engines import Engine
 from sim.environment import RunEnvironment
 from sim.errors import ScenarioError
 from sim.massspring import kernel
-from sim.massspring.model import MassSpringModel, build_mass_spring, max_stable_step
+from sim.massspring.model import MassSpringModel, build_mass_spring
+from sim.massspring.stability import accurate_step_factor, highest_mode, stable_step_factor
 from sim.materials import lookup_material
 from sim.sample_rows import SAMPLE_SIZE
 from sim.scenario import Scenario
 
 AUTO_STEP_MARGIN = 0.8
-"""Fraction of the stability limit used when the step is shortened automatically [-]."""
+"""Fraction of the (damped) stability limit used when the step is chosen automatically [-]."""
 
 
 def _steps_per_interval(output_interval: float, time_step: float) -> int:
     return max(1, math.ceil(output_interval / time_step - 1e-9))
 
 
-def check_step(scenario: Scenario, model: MassSpringModel | None = None) -> int:
-    """Integration steps per output interval for ``scenario``.
+@dataclass(frozen=True)
+class StepLimits:
+    """What limits the step of a net (:mod:`sim.massspring.stability`)."""
 
-    The requested step is shortened to divide the output interval; above the integrator's stability limit it
-    is shortened to ``AUTO_STEP_MARGIN`` of the limit (``numerics.auto_step``) or refused with a
-    ``ScenarioError`` naming ``numerics.time_step``.
-    """
-    numerics = scenario.numerics
-    steps = _steps_per_interval(numerics.output_interval, numerics.time_step)
-    limit = max_stable_step(model, numerics.integrator) if model is not None else _stable_step(scenario)
-    if numerics.output_interval / steps <= limit:
-        return steps
-    if numerics.auto_step:
-        return _steps_per_interval(numerics.output_interval, AUTO_STEP_MARGIN * limit)
-    raise ScenarioError(
-        "numerics.time_step",
-        f"{numerics.time_step:g} s is above the {numerics.integrator} stability limit of this net (stiff "
-        f"cables, light knots); allowed: (0, {limit:.3g}] s, or set numerics.auto_step",
+    omega_max: float
+    """Gershgorin bound of the highest angular frequency [rad/s]."""
+    zeta_top: float
+    """Damping ratio of that mode [-]."""
+    stable: float
+    """Largest stable step with the integrator, damping included [s]."""
+    accurate: float
+    """Step of the a-priori accuracy rule [s]."""
+
+
+def step_limits(scenario: Scenario, model: MassSpringModel | None = None) -> StepLimits:
+    """The stability limit and the a-priori accurate step of ``scenario``'s net (``model`` if given)."""
+    integrator = scenario.numerics.integrator
+    if model is not None:
+        omega_max, zeta_top = highest_mode(model.mass, model.springs, model.stiffness, model.damping)
+    else:
+        omega_max, zeta_top = _highest_mode(scenario)
+    if omega_max == 0.0:
+        return StepLimits(0.0, 0.0, math.inf, math.inf)
+    key = float(f"{zeta_top:.4g}")  # the factors are smooth in zeta_top; a coarse key keeps the cache small
+    return StepLimits(
+        omega_max, zeta_top, stable_step_factor(integrator, key) / omega_max,
+        accurate_step_factor(integrator, zeta_top) / omega_max,
     )
 
 
-def _stable_step(scenario: Scenario) -> float:
-    """The stability limit [s] of the scenario's net, cached on what it depends on: validating a campaign of
+def check_step(scenario: Scenario, model: MassSpringModel | None = None) -> int:
+    """Integration steps per output interval for ``scenario``.
+
+    ``numerics.auto_step``: the step is the requested one, shortened to ``AUTO_STEP_MARGIN`` of the damped
+    stability limit and to the a-priori accuracy rule (:mod:`sim.massspring.stability`), and to divide the
+    output interval. Without it the requested step is taken as it is (shortened to divide the interval), or
+    refused with a ``ScenarioError`` naming ``numerics.time_step`` if it is above the stability limit.
+    """
+    numerics = scenario.numerics
+    limits = step_limits(scenario, model)
+    if numerics.auto_step:
+        step = min(numerics.time_step, AUTO_STEP_MARGIN * limits.stable, limits.accurate)
+        return _steps_per_interval(numerics.output_interval, step)
+    steps = _steps_per_interval(numerics.output_interval, numerics.time_step)
+    if numerics.output_interval / steps <= limits.stable:
+        return steps
+    raise ScenarioError(
+        "numerics.time_step",
+        f"{numerics.time_step:g} s is above the {numerics.integrator} stability limit of this net (stiff or "
+        f"strongly damped cables, light knots: highest mode {limits.omega_max:.3g} rad/s with damping ratio "
+        f"{limits.zeta_top:.2g}); allowed: (0, {limits.stable:.3g}] s, or set numerics.auto_step",
+    )
+
+
+def _highest_mode(scenario: Scenario) -> tuple[float, float]:
+    """``highest_mode`` of the scenario's net, cached on what it depends on: validating a campaign of
     thousands of members would otherwise build the same net thousands of times."""
     net = scenario.net
-    return _stable_step_cached(
+    return _highest_mode_cached(
         net.knots_per_side, net.segments_per_cable, net.mesh_length, net.cable_diameter,
-        net.material.youngs_modulus, net.material.density, scenario.bullets.mass, scenario.numerics.integrator,
+        net.material.youngs_modulus, net.material.density, scenario.bullets.mass, net.damping_ratio,
+        net.damping_coefficient,
     )
 
 
 @functools.lru_cache(maxsize=1024)
-def _stable_step_cached(knots, segments, mesh_length, diameter, youngs_modulus, density, bullet_mass, integrator):
+def _highest_mode_cached(knots, segments, mesh_length, diameter, youngs_modulus, density, bullet_mass,
+                         damping_ratio, damping_coefficient):
     scenario = Scenario.model_construct(
         net=Scenario.model_fields["net"].default_factory().model_copy(update={
             "knots_per_side": knots, "segments_per_cable": segments, "mesh_length": mesh_length,
-            "cable_diameter": diameter,
+            "cable_diameter": diameter, "damping_ratio": damping_ratio, "damping_coefficient": damping_coefficient,
             "material": lookup_material("kevlar").model_copy(update={"youngs_modulus": youngs_modulus,
                                                                     "density": density}),
         }),
         bullets=Scenario.model_fields["bullets"].default_factory().model_copy(update={"mass": bullet_mass}),
     )
-    return max_stable_step(build_mass_spring(scenario), integrator)
+    m = build_mass_spring(scenario)
+    return highest_mode(m.mass, m.springs, m.stiffness, m.damping)
 
 
 def effective_time_step(scenario: Scenario) -> float:
@@ -129,6 +168,10 @@ class MassSpringStepper:
         return out, completed
 
 
+LIGHT_DAMPING = 0.05
+"""Cable damping ratio below which the mass-spring engine does not call a run converged without a
+verification rerun (see :meth:`MassSpringEngine.judge`) [-]."""
+
 SECONDS_PER_NODE_STEP = {"rk4": 1.4e-7, "verlet": 4.0e-8}
 """Wall time of one node-step on one core [s], measured on the baseline (121 nodes, 3 s without early stop:
 RK4 0.49 s for 30,000 steps, Verlet 0.20 s for 42,000 steps; bench/simulation.py)."""
@@ -172,6 +215,24 @@ class MassSpringEngine(Engine):
             scenario.net.knots_per_side, scenario.net.segments_per_cable, numerics.integrator, steps,
             numerics.output_interval, p.gravity, p.gravity and p.j2, p.drag, p.srp, p.eclipse,
         )
+
+    def judge(self, result) -> bool | None:
+        """The energy balance within ``ENERGY_TOLERANCE`` over the effective period's condition number.
+
+        Not judged (None) if a metric is incomplete (no peak, or the window still open at the end) or the
+        cables are lightly damped (``LIGHT_DAMPING``): there the metrics wander by more than the limits from
+        one step to the next, however small (measured: zeta = 0.02, effective period 0.326 to 0.330 s for
+        steps from 4.8e-5 to 6e-6 s, with energy errors below 1e-4), which no step rule can promise."""
+        m = result.metrics
+        net = result.scenario.net
+        zeta = net.cable_damping / (2.0 * math.sqrt(net.cable_stiffness * net.cable_mass))
+        if not m.peak_found or not m.effective_period_complete or zeta < LIGHT_DAMPING:
+            return None
+        condition = period_condition(
+            result.time, result.area, result.area_rate, m.effective_threshold, m.effective_start, m.effective_end,
+            m.effective_period,
+        )
+        return m.energy_balance_error <= ENERGY_TOLERANCE / condition
 
     def run_batch(self, members: list, results: list, report) -> list:
         from sim.massspring.batch import run_lanes

@@ -115,22 +115,12 @@ def build_mass_spring(scenario: Scenario) -> MassSpringModel:
     )
 
 
-STABILITY_INTERVAL = {"rk4": 2.0 * np.sqrt(2.0), "verlet": 2.0}
-"""Largest |omega dt| on the imaginary axis for which each integrator is stable [-]."""
-
-
 def max_stable_step(model: MassSpringModel, integrator: str = "rk4") -> float:
-    """Largest step [s] that keeps the taut net stable with ``integrator``, from a Gershgorin bound.
+    """Largest step [s] that keeps the taut net stable with ``integrator``, damping included
+    (:mod:`sim.massspring.stability`)."""
+    from sim.massspring.stability import highest_mode, stable_step_factor
 
-    omega_max^2 <= max_i sum_j k_ij (1/m_i + 1/m_j); the step must keep |omega_max dt| inside the
-    integrator's stability interval (damping shrinks it a little, hence the 0.9).
-    """
-    if model.springs.shape[0] == 0:
+    omega_max, zeta_top = highest_mode(model.mass, model.springs, model.stiffness, model.damping)
+    if omega_max == 0.0:
         return np.inf
-    i, j = model.springs[:, 0], model.springs[:, 1]
-    coupling = model.stiffness * (1.0 / model.mass[i] + 1.0 / model.mass[j])
-    row = np.zeros(model.mass.size)
-    np.add.at(row, i, coupling)
-    np.add.at(row, j, coupling)
-    omega_max = np.sqrt(row.max())
-    return 0.9 * STABILITY_INTERVAL[integrator] / omega_max
+    return stable_step_factor(integrator, float(f"{zeta_top:.4g}")) / omega_max

@@ -1,0 +1,157 @@
+"""Trustworthy results (issue 9): the automatic step is stable for every damping in the bounds and accurate
+enough for the four metrics, or the result says it is not (``metrics.converged``), against a run at a 4x
+smaller step; the effective period cut off by ``t_end`` is marked incomplete; ``numerics.verify`` stores an
+error bar per metric."""
+
+from __future__ import annotations
+
+import random
+
+import pydantic
+import pytest
+
+from sim import Scenario, ScenarioError, simulate
+from sim.accuracy import METRIC_LIMITS, relative_changes, within_limits
+
+
+def finer(scenario: Scenario, step: float) -> Scenario:
+    """The same scenario at exactly ``step`` (no automatic step, no refinement)."""
+    return scenario.with_overrides({"numerics.time_step": step, "numerics.auto_step": False})
+
+
+def agreement(scenario: Scenario):
+    """(result at the default, relative changes against a 4x smaller step)."""
+    result = simulate(scenario)
+    reference = simulate(finer(scenario, result.stats.time_step / 4.0))
+    return result, relative_changes(result.metrics.model_dump(), reference.metrics.model_dump())
+
+
+QUIET = {"numerics.snapshot_count": 0}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("zeta", [0.75, 1.0, 2.0])
+def test_heavy_damping_runs_at_the_automatic_step_and_agrees(zeta):
+    """Failed before with 'numerical blow-up ... reduce numerics.time_step': the step ignored damping."""
+    result, changes = agreement(Scenario().with_overrides({**QUIET, "net.damping_ratio": zeta}))
+    assert result.metrics.converged is True
+    assert within_limits(changes), changes
+
+
+@pytest.mark.slow
+def test_undamped_net_is_refined_until_it_agrees():
+    """Reported 96.2 m^2 (converged ~90) at the default step before, flagged by nothing."""
+    result, changes = agreement(Scenario().with_overrides({**QUIET, "net.damping_ratio": 0.0}))
+    assert 89.0 < result.metrics.max_area < 91.5
+    assert result.metrics.energy_balance_error < 0.01
+    assert within_limits(changes), changes
+    # zeta = 0 is below LIGHT_DAMPING: the engine does not promise it without a verification rerun.
+    assert result.metrics.converged is False
+
+
+@pytest.mark.slow
+def test_light_damping_is_flagged_not_converged():
+    """zeta = 0.02: the effective period wanders by ~1.5 % from one step to the next (3 % off at 1e-4 s
+    before, unflagged); the result must not claim convergence."""
+    result, changes = agreement(Scenario().with_overrides({**QUIET, "net.damping_ratio": 0.02}))
+    assert result.metrics.converged is False
+    assert abs(result.metrics.effective_period - 0.328) / 0.328 < 0.02
+
+
+@pytest.mark.slow
+def test_thick_cable_window_cut_by_t_end_is_marked_incomplete():
+    """5 mm cable, t_end 3 s: the area is still above the threshold at the end (the period was reported as
+    1.656 s against 2.118 s at t_end = 10, with no flag)."""
+    scenario = Scenario().with_overrides({**QUIET, "net.cable_diameter": 0.005, "approach.target_distance": 60.0})
+    result = simulate(scenario)
+    metrics = result.metrics
+    assert metrics.effective_period_complete is False
+    assert metrics.converged is False
+    assert metrics.effective_end is None and metrics.simulated_time == pytest.approx(3.0)
+    assert metrics.capture_in_window in (None, True)  # never False on a window that had not closed
+
+
+def test_ancf_at_light_bullets_is_not_called_converged():
+    """The ANCF energy balance drifts by 17.9 % at bullets.mass = 0.4 by design of its damped scheme: the
+    engine cannot judge from it, so the result says not converged (numerics.verify can establish it)."""
+    scenario = Scenario.model_validate({
+        "engine": "ancf", "net": {"knots_per_side": 3}, "bullets": {"mass": 0.4},
+        "numerics": {"t_end": 0.05, "snapshot_count": 0},
+    })
+    result = simulate(scenario)
+    assert result.metrics.converged is False
+    assert result.metrics.step_refinements == 0
+
+
+def test_baseline_is_converged_without_refinement():
+    result = simulate(Scenario().with_overrides(QUIET))
+    assert result.metrics.converged is True and result.metrics.step_refinements == 0
+    assert result.metrics.effective_period_complete and result.metrics.peak_found
+    assert result.stats.time_step >= 5e-5  # at most twice today's number of steps (1e-4 s)
+
+
+def test_verify_stores_the_relative_change_of_each_metric():
+    scenario = Scenario.model_validate(
+        {"net": {"knots_per_side": 5}, "numerics": {"verify": True, "snapshot_count": 0, "t_end": 1.5}}
+    )
+    result = simulate(scenario)
+    assert set(result.metrics.numerical_error) == set(METRIC_LIMITS)
+    half = simulate(finer(scenario.with_overrides({"numerics.verify": False}), result.stats.time_step / 2))
+    expected = relative_changes(result.metrics.model_dump(), half.metrics.model_dump())
+    assert result.metrics.numerical_error == pytest.approx(expected)
+    assert result.metrics.converged == (within_limits(expected) and result.metrics.converged)
+
+
+def test_unstable_explicit_step_is_refused_at_validation_naming_the_damping():
+    with pytest.raises(pydantic.ValidationError) as excinfo:
+        Scenario.model_validate({"net": {"damping_ratio": 2.0}, "numerics": {"auto_step": False}})
+    error = excinfo.value.errors()[0]
+    assert error["loc"] == ("numerics", "time_step") and "damp" in error["msg"]
+
+
+def _draw(rng: random.Random) -> dict:
+    return {
+        "net": {
+            "knots_per_side": 5,
+            "damping_ratio": rng.choice([0.0, 0.01, 0.05, 0.1, 0.3, 0.75, 1.0, 1.5, 2.0]),
+            "cable_diameter": rng.choice([0.5e-3, 1e-3, 2e-3, 5e-3]),
+            "mesh_length": rng.choice([0.5, 1.0, 2.0]),
+            "segments_per_cable": rng.choice([1, 1, 2, 3]),
+            "material": rng.choice(["kevlar", "spectra", "zylon", "carbon_fibre"]),
+        },
+        "bullets": {
+            "speed": rng.uniform(3.0, 30.0),
+            "shooting_angle": rng.uniform(20.0, 75.0),
+            "mass": rng.choice([0.2, 0.5, 1.0, 3.0]),
+        },
+        "numerics": {"snapshot_count": 0, "t_end": 3.0},
+    }
+
+
+@pytest.mark.slow
+def test_sampled_scenarios_run_or_are_refused_and_never_claim_false_convergence(capsys):
+    rng = random.Random(9)
+    outcomes = {"converged": 0, "not converged": 0, "refused": 0}
+    false_claims = []
+    for _ in range(32):
+        data = _draw(rng)
+        try:
+            scenario = Scenario.model_validate(data)
+        except pydantic.ValidationError:
+            outcomes["refused"] += 1
+            continue
+        try:
+            result, changes = agreement(scenario)
+        except ScenarioError:  # refused before integrating, naming the field
+            outcomes["refused"] += 1
+            continue
+        if result.metrics.converged:
+            outcomes["converged"] += 1
+            if not within_limits(changes):
+                false_claims.append((data, changes))
+        else:
+            outcomes["not converged"] += 1
+    with capsys.disabled():
+        print(f"\nsampled scenarios: {outcomes}")
+    assert not false_claims, false_claims
+    assert outcomes["converged"] >= 10  # the guarantee holds for most of the bounds, not only by flagging
