@@ -56,9 +56,36 @@ def _time(fn, repeats: int) -> list[float]:
     return out
 
 
+OLD_DEFAULT_STEP = {"numerics.time_step": 1e-4, "numerics.auto_step": False}
+"""Today's path before the accuracy guarantee: the fixed 1e-4 s step (stable for the baseline), no
+refinement."""
+
+
+def default_step_cost(repeats: int) -> dict:
+    """Wall time of a whole ``simulate`` call (refinements included) with the automatic, accuracy-guaranteed
+    step against the old fixed 1e-4 s step, medians of ``repeats`` runs in the same command."""
+    out = {}
+    for label, overrides in {"baseline": {}, "undamped_zeta_0": {"net.damping_ratio": 0.0}}.items():
+        new, old = Scenario().with_overrides(overrides), Scenario().with_overrides({**overrides, **OLD_DEFAULT_STEP})
+        walls = {"new": [], "old": []}
+        for _ in range(repeats):
+            for key, scenario in (("new", new), ("old", old)):
+                start = time.perf_counter()
+                result = simulate(scenario)
+                walls[key].append(time.perf_counter() - start)
+                out.setdefault(label, {})[f"{key}_time_step_s"] = result.stats.time_step
+                out[label][f"{key}_converged"] = result.metrics.converged
+                out[label][f"{key}_max_area_m2"] = result.metrics.max_area
+        out[label]["new_wall_median_s"] = statistics.median(walls["new"])
+        out[label]["old_wall_median_s"] = statistics.median(walls["old"])
+        out[label]["ratio_new_to_old"] = out[label]["new_wall_median_s"] / out[label]["old_wall_median_s"]
+    out["baseline"]["within_2x"] = out["baseline"]["ratio_new_to_old"] <= 2.0
+    return out
+
+
 def main(repeats: int = 7, batch: int = int(os.environ.get("TETHERNET_BENCH_BATCH", "100"))) -> dict:
     simulate(Scenario())  # compile (or load the numba cache) outside the timings
-    results = {}
+    results = {"default_step_cost": default_step_cost(repeats)}
     for label, overrides in {
         "default_run": {},
         "full_1.6s": FULL_DEPLOYMENT,

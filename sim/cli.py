@@ -112,18 +112,28 @@ class _DelayedProgress:
 
 def metrics_table(result: SimulationResult) -> str:
     m = result.metrics
+    error = m.numerical_error or {}
+
+    def bar(name: str) -> str:  # numerics.verify: the change on halving the step
+        return f"+/- {100 * error[name]:.2f} %" if name in error else ""
+
     rows = [
-        ("maximum area", f"{m.max_area:.3f}", "m^2"),
-        ("deployment time", f"{m.deployment_time:.4f}", "s"),
-        ("travelling distance", f"{m.travelling_distance:.3f}", "m"),
-        ("effective period", f"{m.effective_period:.4f}", "s"),
+        ("maximum area", f"{m.max_area:.3f}", f"m^2 {bar('max_area')}"),
+        ("deployment time", f"{m.deployment_time:.4f}", f"s {bar('deployment_time')}"),
+        ("travelling distance", f"{m.travelling_distance:.3f}", f"m {bar('travelling_distance')}"),
+        ("effective period", f"{m.effective_period:.4f}", f"s {bar('effective_period')}"),
         ("peak tension", f"{m.peak_tension:.1f}", "N"),
         ("peak strain", f"{m.peak_strain * 100:.3f}", "%"),
         ("cable broken", "yes" if m.cable_broken else "no", ""),
         ("energy balance error", f"{m.energy_balance_error:.2e}", "-"),
+        ("converged", "yes" if m.converged else "no", "(within 0.5 % / 1 % of a 4x smaller step)"
+         if m.converged else "(accuracy not established: see docs/simulation.md, or set numerics.verify)"),
+        ("effective period complete", "yes" if m.effective_period_complete else "no",
+         "" if m.effective_period_complete else "(window still open at t_end: a lower bound; raise numerics.t_end)"),
+        ("peak found", "yes" if m.peak_found else "no", ""),
     ]
     if m.capture_time is not None or result.scenario.approach.target_distance is not None:
-        window = "inside" if m.capture_in_window else "outside"
+        window = {True: "inside", False: "outside", None: "undecided, window cut by t_end:"}[m.capture_in_window]
         when = "not reached" if m.capture_time is None else f"{m.capture_time:.4f} s ({window} the effective period)"
         rows.append(("reaches the target", when, ""))
     if not m.peak_found:
@@ -131,8 +141,9 @@ def metrics_table(result: SimulationResult) -> str:
     width = max(len(r[0]) for r in rows)
     lines = [f"{label:<{width}}  {value:>12} {unit}".rstrip() for label, value, unit in rows]
     lines.append(
-        f"({result.stats.engine}, {result.stats.steps} steps of {result.stats.time_step:g} s, "
-        f"{result.stats.wall_time:.2f} s wall)"
+        f"({result.stats.engine}, {result.stats.steps} steps of {result.stats.time_step:.3g} s"
+        + (f" after {m.step_refinements} halving(s) of the step" if m.step_refinements else "")
+        + f", {result.stats.wall_time:.2f} s wall)"
     )
     return "\n".join(lines)
 

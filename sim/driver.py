@@ -265,7 +265,9 @@ def _assemble(scenario, environment, stepper, chunks, interval, snapshot_stride,
             found.effective_end or time[-1]
         ):
             in_window = True
-        elif window_complete or (capture is not None and (found.effective_start is None or capture < found.effective_start)):
+        elif window_complete or (
+            capture is not None and (found.effective_start is None or capture < found.effective_start)
+        ):
             in_window = False
         else:
             in_window = None  # the window was still open when the run ended: not judged on a cut window

@@ -15,8 +15,10 @@ from sim.accuracy import METRIC_LIMITS, relative_changes, within_limits
 
 
 def finer(scenario: Scenario, step: float) -> Scenario:
-    """The same scenario at exactly ``step`` (no automatic step, no refinement)."""
-    return scenario.with_overrides({"numerics.time_step": step, "numerics.auto_step": False})
+    """The same scenario at exactly ``step`` (no automatic step, no refinement); not validated again, as a
+    reference may take more steps than a user's run is allowed."""
+    numerics = scenario.numerics.model_copy(update={"time_step": step, "auto_step": False, "verify": False})
+    return scenario.model_copy(update={"numerics": numerics})
 
 
 def agreement(scenario: Scenario):
@@ -39,7 +41,7 @@ def test_heavy_damping_runs_at_the_automatic_step_and_agrees(zeta):
 
 
 @pytest.mark.slow
-def test_undamped_net_is_refined_until_it_agrees():
+def test_undamped_net_runs_at_a_resolved_step_and_says_it_is_not_guaranteed():
     """Reported 96.2 m^2 (converged ~90) at the default step before, flagged by nothing."""
     result, changes = agreement(Scenario().with_overrides({**QUIET, "net.damping_ratio": 0.0}))
     assert 89.0 < result.metrics.max_area < 91.5
@@ -96,7 +98,7 @@ def test_verify_stores_the_relative_change_of_each_metric():
     )
     result = simulate(scenario)
     assert set(result.metrics.numerical_error) == set(METRIC_LIMITS)
-    half = simulate(finer(scenario.with_overrides({"numerics.verify": False}), result.stats.time_step / 2))
+    half = simulate(finer(scenario, result.stats.time_step / 2))
     expected = relative_changes(result.metrics.model_dump(), half.metrics.model_dump())
     assert result.metrics.numerical_error == pytest.approx(expected)
     assert result.metrics.converged == (within_limits(expected) and result.metrics.converged)

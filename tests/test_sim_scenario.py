@@ -168,3 +168,17 @@ def test_the_scenario_reference_is_current():
 
     path = Path(__file__).resolve().parents[1] / "docs" / "scenario.md"
     assert path.read_text() == markdown(), "run: python -m sim.docs > docs/scenario.md"
+
+
+def test_cli_table_shows_the_quality_flags_and_error_bars():
+    done = tethernet("run", "--set", "net.knots_per_side=5", "--set", "numerics.verify=true", "--quiet")
+    assert done.returncode == 0, done.stderr
+    lines = {line.split("  ")[0]: line for line in done.stdout.splitlines()}
+    assert "+/-" in lines["maximum area"] and "%" in lines["effective period"]
+    assert lines["converged"].split()[1] in ("yes", "no")
+    assert "effective period complete" in lines and "peak found" in lines
+    cut = tethernet("run", "--set", "net.knots_per_side=5", "--set", "numerics.t_end=0.3", "--quiet")
+    assert cut.returncode == 0, cut.stderr
+    flags = {line.split()[0] + " " + line.split()[1]: line for line in cut.stdout.splitlines() if len(line.split()) > 1}
+    assert flags["converged no"] and "lower bound" in flags["effective period"]
+    assert "+/-" not in cut.stdout

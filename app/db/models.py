@@ -113,6 +113,12 @@ class Simulation(Base):
     capture_in_window: Mapped[bool | None] = mapped_column(Boolean, index=True)
     net_mass: Mapped[float | None] = mapped_column(Float, doc="[kg]")
     simulated_time: Mapped[float | None] = mapped_column(Float, doc="[s]")
+    converged: Mapped[bool | None] = mapped_column(Boolean, index=True, doc="The accuracy guarantee held")
+    effective_period_complete: Mapped[bool | None] = mapped_column(
+        Boolean, index=True, doc="The effective window closed before the run ended"
+    )
+    peak_found: Mapped[bool | None] = mapped_column(Boolean, index=True, doc="The area peaked within the run")
+    step_refinements: Mapped[int | None] = mapped_column(Integer, doc="Halvings of the automatic step [-]")
     wall_time: Mapped[float | None] = mapped_column(Float, doc="Integration wall time [s]")
     steps: Mapped[int | None] = mapped_column(Integer, doc="Integration steps [-]")
     time_step: Mapped[float | None] = mapped_column(Float, doc="Integration step used [s]")
@@ -146,6 +152,10 @@ METRIC_COLUMNS = (
     "capture_in_window",
     "net_mass",
     "simulated_time",
+    "converged",
+    "effective_period_complete",
+    "peak_found",
+    "step_refinements",
 )
 """Scalar metrics copied from ``sim.Metrics`` to columns of the same name."""
 

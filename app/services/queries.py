@@ -47,6 +47,11 @@ class _BaseQuery(BaseModel):
     status: Literal["queued", "running", "succeeded", "failed", "cancelled"] | None = None
     cable_broken: bool | None = Field(None, description="Whether a cable passed its elongation at break")
     capture_in_window: bool | None = Field(None, description="Whether the capture fell in the effective period")
+    converged: bool | None = Field(None, description="Whether the accuracy guarantee held (metrics.converged)")
+    effective_period_complete: bool | None = Field(
+        None, description="Whether the effective window closed before the run ended"
+    )
+    peak_found: bool | None = Field(None, description="Whether the area peaked within the run")
     sort: str = Field(
         "-created_at",
         max_length=500,
@@ -94,7 +99,8 @@ def _ordering(sort: str):
 
 def filtered(query) -> Select:
     statement = select(Simulation)
-    for name in ("engine", "material", "campaign_id", "status", "cable_broken", "capture_in_window"):
+    for name in ("engine", "material", "campaign_id", "status", "cable_broken", "capture_in_window", "converged",
+                 "effective_period_complete", "peak_found"):
         value = getattr(query, name)
         if value is not None:
             statement = statement.where(getattr(Simulation, name) == value)

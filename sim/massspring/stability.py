@@ -25,7 +25,9 @@ _Y = np.linspace(4e-3, 6.0, 1500)
 """Candidate steps h omega_max [-]."""
 
 
-def highest_mode(mass: np.ndarray, springs: np.ndarray, stiffness: np.ndarray, damping: np.ndarray) -> tuple[float, float]:
+def highest_mode(
+    mass: np.ndarray, springs: np.ndarray, stiffness: np.ndarray, damping: np.ndarray
+) -> tuple[float, float]:
     """(omega_max [rad/s], zeta_top [-]): a Gershgorin upper bound of the net's highest angular frequency,
     omega_max^2 <= max_i sum_j k_ij (1/m_i + 1/m_j), and the damping ratio of that mode, alpha omega_max / 2
     with alpha the largest c / k of the springs [s]."""

@@ -378,3 +378,29 @@ def test_net_view_without_webgl_falls_back_to_a_2d_projection(page, stack, artif
     page.eval_on_selector("#scrub", "s => { s.value = '0'; s.dispatchEvent(new Event('input')); }")
     page.wait_for_function("document.querySelector('#net3d').dataset.frame === '0'")
     page.locator("#net3d-panel").screenshot(path=str(artifacts / "11-run-net-2d-fallback.png"))
+
+
+def test_run_page_shows_the_quality_flags_and_error_bars(page, stack, artifacts):
+    # A verified run (numerics.verify: error bars) and a run whose window is cut by t_end (flags).
+    verified = stack.submit({"net": {"knots_per_side": 5}, "numerics": {"verify": True, "snapshot_count": 4}})
+    cut = stack.submit({"net": {"knots_per_side": 5}, "numerics": {"t_end": 0.3, "snapshot_count": 4}})
+    page.goto(f"/dashboard/simulations/{verified}")
+    page.wait_for_selector("body[data-final]", timeout=90_000)
+    assert page.get_attribute("body", "data-final") == "succeeded"
+    metrics = stack.get(verified)["metrics"]
+    for name in ("max_area", "deployment_time", "travelling_distance", "effective_period"):
+        bar = page.locator(f"#metrics [data-error-bar='{name}']")
+        assert bar.count() == 1, name
+        shown = float(re.search(r"±\s*([0-9.]+)\s*%", bar.inner_text()).group(1))
+        assert shown == pytest.approx(100 * metrics["numerical_error"][name], abs=0.006), name
+    converged = page.locator("#quality [data-flag='converged']")
+    assert converged.get_attribute("data-value") == str(metrics["converged"]).lower()
+    page.locator("#metrics").screenshot(path=str(artifacts / "11-run-quality-flags.png"))
+
+    page.goto(f"/dashboard/simulations/{cut}")
+    page.wait_for_selector("body[data-final]", timeout=90_000)
+    assert stack.get(cut)["metrics"]["peak_found"] is False
+    assert page.locator("#quality [data-flag='peak_found']").get_attribute("data-value") == "false"
+    assert page.locator("#quality [data-flag='converged']").get_attribute("data-value") == "false"
+    assert "no peak" in page.locator("#quality [data-flag='peak_found']").inner_text()
+    assert page.locator("#metrics [data-error-bar]").count() == 0  # no verify, no error bars

@@ -29,10 +29,18 @@ def test_ancf_baseline_succeeds_through_the_service_with_default_settings(tmp_pa
         assert "segments_per_cable" not in refused.json()["detail"]
 
         simulation_id = stack.submit({"engine": "ancf"})
+        small = stack.submit({"net": {"knots_per_side": 5}, "numerics": {"snapshot_count": 0}})
         body = stack.wait_status(simulation_id, ("succeeded", "failed"), timeout=300)
         assert body["status"] == "succeeded", body["error"]
         assert body["scenario"]["engine"] == "ancf"
         assert body["metrics"]["peak_found"] is True
         assert body["metrics"]["max_area"] > 80.0  # the paper's baseline opens to ~90 m^2 of 100
+        # The quality flags, stored as columns and filterable: ANCF cannot judge its accuracy without verify.
+        assert body["metrics"]["converged"] is False
+        assert stack.wait_status(small, ("succeeded", "failed"))["metrics"]["converged"] is True
+        listed = stack.client.get("/v1/simulations", params={"converged": "false"}).json()
+        assert [row["id"] for row in listed["items"]] == [simulation_id]
+        listed = stack.client.get("/v1/simulations", params={"converged": "true", "peak_found": "true"}).json()
+        assert [row["id"] for row in listed["items"]] == [small]
     finally:
         stack.close()

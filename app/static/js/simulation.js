@@ -62,11 +62,25 @@ function renderHeader(sim) {
     const card = (key, value, unit, extra) => el("div", { class: "card", dataset: { metric: key } },
       el("div", { class: "k" }, (METRIC_LABELS[key] || [key])[0]),
       el("div", { class: "v" }, value, unit ? el("small", {}, ` ${unit}`) : "", extra ? el("div", { class: "k" }, extra) : ""));
+    // numerics.verify: the relative change of each metric on halving the step, shown as its error bar.
+    const bar = (key) => m.numerical_error && m.numerical_error[key] != null
+      ? el("span", { class: "error-bar", dataset: { errorBar: key } }, ` ± ${percent(m.numerical_error[key], 2)}`) : "";
+    const flag = (key, ok, yes, no) => el("li", { class: ok ? "flag ok" : "flag warn", dataset: { flag: key, value: String(ok) } },
+      ok ? yes : no);
+    cards.append(el("ul", { class: "quality", id: "quality" },
+      flag("converged", m.converged === true, "converged: within 0.5 % / 1 % of a 4× smaller step",
+        "not converged: the accuracy guarantee was not established (see docs/simulation.md)"),
+      flag("effective_period_complete", m.effective_period_complete !== false, "effective window closed before the run ended",
+        "effective window still open at t_end: the effective period is a lower bound"),
+      flag("peak_found", m.peak_found !== false, "area peak found", "no peak before t_end"),
+      flag("energy_balance_error", (m.energy_balance_error ?? 1) <= 0.005, `energy balance error ${percent(m.energy_balance_error, 3)}`,
+        `energy balance error ${percent(m.energy_balance_error, 3)}`),
+    ));
     cards.append(
-      card("max_area", num(m.max_area), "m²", m.designed_area ? `${percent(m.max_area / m.designed_area, 1)} of the designed ${num(m.designed_area)} m²` : ""),
-      card("deployment_time", num(m.deployment_time), "s", m.peak_found === false ? "no peak found before t_end" : "time of the largest area"),
-      card("travelling_distance", num(m.travelling_distance), "m", "centre of mass at the deployment time"),
-      card("effective_period", num(m.effective_period), "s", m.effective_start != null ? `area ≥ ${num(m.effective_threshold)} m² from ${num(m.effective_start)} to ${num(m.effective_end)} s` : ""),
+      card("max_area", [num(m.max_area), bar("max_area")], "m²", m.designed_area ? `${percent(m.max_area / m.designed_area, 1)} of the designed ${num(m.designed_area)} m²` : ""),
+      card("deployment_time", [num(m.deployment_time), bar("deployment_time")], "s", m.peak_found === false ? "no peak found before t_end" : "time of the largest area"),
+      card("travelling_distance", [num(m.travelling_distance), bar("travelling_distance")], "m", "centre of mass at the deployment time"),
+      card("effective_period", [num(m.effective_period), bar("effective_period")], "s", m.effective_start != null ? `area ≥ ${num(m.effective_threshold)} m² from ${num(m.effective_start)} to ${num(m.effective_end)} s` : ""),
       card("peak_tension", num(m.peak_tension), "N", m.cable_broken ? "a cable passed its elongation at break" : `peak strain ${num(m.peak_strain)}`),
       card("energy_balance_error", percent(m.energy_balance_error, 3), "", "relative energy balance error"),
     );
