@@ -8,6 +8,7 @@ COPY pyproject.toml README.md alembic.ini ./
 COPY sim ./sim
 COPY app ./app
 COPY worker ./worker
+COPY tethernet ./tethernet
 COPY migrations ./migrations
 COPY examples ./examples
 RUN pip install . \

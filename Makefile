@@ -21,8 +21,8 @@ install: $(STAMP)
 # The API on http://$(HOST):$(PORT) and one worker process, on SQLite files in ./data (or whatever the
 # TETHERNET_* settings say). Ctrl-C stops both.
 run: $(STAMP)
-	$(PY) -m app.cli db upgrade
-	exec $(PY) -m app.cli up --no-migrate --host $(HOST) --port $(PORT)
+	$(PY) -m tethernet db upgrade
+	exec $(PY) -m tethernet up --no-migrate --host $(HOST) --port $(PORT)
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .

@@ -49,7 +49,7 @@ def _up(args: argparse.Namespace) -> int:
     settings = get_settings()
     if not args.no_migrate:
         migrate.upgrade(settings.resolved_database_url)
-    worker = subprocess.Popen([sys.executable, "-m", "app.cli", "worker"])
+    worker = subprocess.Popen([sys.executable, "-m", "tethernet", "worker"])
     print(
         f"tethernet: API on http://{args.host}:{args.port} (docs at /docs), worker pid {worker.pid}; Ctrl-C stops both",
         flush=True,

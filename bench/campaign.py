@@ -110,7 +110,7 @@ def _service(raw: dict) -> dict:
     env.update(TETHERNET_DATA_DIR=str(data_dir), TETHERNET_QUEUE="bench", PYTHONUNBUFFERED="1")
     port = _free_port()
     base = f"http://127.0.0.1:{port}"
-    command = [sys.executable, "-m", "app.cli"]
+    command = [sys.executable, "-m", "tethernet"]
     subprocess.run([*command, "db", "upgrade"], env=env, cwd=ROOT, check=True, capture_output=True)
     processes = []
     cpu_before = _children_cpu()

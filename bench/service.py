@@ -63,7 +63,7 @@ class _Service:
 
     def run(self, *args: str) -> None:
         subprocess.run(
-            [sys.executable, "-m", "app.cli", *args],
+            [sys.executable, "-m", "tethernet", *args],
             env=self.env,
             cwd=ROOT,
             check=True,
@@ -74,7 +74,7 @@ class _Service:
     def start(self, name: str, *args: str) -> subprocess.Popen:
         log = open(self.data_dir / f"{name}.log", "w")  # noqa: SIM115 - the process owns it
         process = subprocess.Popen(
-            [sys.executable, "-m", "app.cli", *args],
+            [sys.executable, "-m", "tethernet", *args],
             env=self.env,
             cwd=ROOT,
             stdout=log,

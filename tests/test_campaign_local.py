@@ -7,10 +7,10 @@ import json
 
 import pytest
 
-from app.cli import main
 from sim import simulate
 from sim.campaign import CampaignSpec, run_local
 from sim.campaign.results import OUTPUT_COLUMNS
+from tethernet.cli import main
 
 # A 3 x 3 net for 0.1 s: a few milliseconds per run once compiled.
 TINY_BASE = {

@@ -49,9 +49,9 @@ def spy_groups(monkeypatch) -> list[int]:
     sizes = []
     run_group = batch._run_group
 
-    def spy(members, results, report):
+    def spy(members, *rest):
         sizes.append(len(members))
-        return run_group(members, results, report)
+        return run_group(members, *rest)
 
     monkeypatch.setattr(batch, "_run_group", spy)
     return sizes

@@ -133,7 +133,7 @@ def test_progress_is_reported_and_monotonic():
 
 def tethernet(*args):
     return subprocess.run(
-        [sys.executable, "-m", "app.cli", *args], capture_output=True, text=True, timeout=300
+        [sys.executable, "-m", "tethernet", *args], capture_output=True, text=True, timeout=300
     )
 
 

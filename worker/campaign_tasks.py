@@ -1,140 +1,135 @@
-"""The campaign chunk task: several member simulations run one after the other in one task, so that the
-broker round trip and the task start-up are paid once per chunk instead of once per member.
+"""The campaign chunk task: the members of one chunk run as one batch through the campaign execution path
+that ``tethernet campaign`` uses locally (:func:`sim.campaign.execution.run_members`: compatible members
+integrated together in SIMD lanes, the others one by one), so the service runs at the batch engine's speed.
 
-Each member goes through the same :func:`worker.runner.execute` as a single simulation (claim, lease
-heartbeats, idempotency, outcome stored on its row), so a chunk delivered twice, a member cancelled with
-its campaign or a member re-sent alone by the sweeper are all handled the same way: a finished or
-cancelled row is skipped. A failing member is stored as failed and the chunk goes on.
+The rows' life is that of single simulations (:mod:`worker.jobs`), for many at once:
 
-Lost workers: while a chunk runs, its members that are still ``queued`` carry a delivery deadline
-(``lease_expires_at``) that a background thread of the task renews every third of
-``TETHERNET_LEASE_SECONDS``. If the worker process dies mid-chunk (killed, out of memory), the renewals
-stop, and once the deadline passes the sweeper of any live worker re-sends each of those members on its
-own, as it does for a lost single simulation (the running member is recovered by its own lease). Before
-a chunk starts its members have no deadline, so members waiting behind a long queue are never re-sent.
-
-Time limits: each member has the per-run soft limit (``TETHERNET_TASK_SOFT_TIME_LIMIT``), enforced here
-with a real-time interval timer around each member, since Celery's own limits apply to the whole task;
-the hard limit of the task is the per-run one times the chunk length (set when the chunk is queued).
+- **claim**: the batch's rows are claimed in one conditional ``UPDATE`` (:func:`worker.batch_claims.claim_many`);
+  a row finished, cancelled or running elsewhere is skipped, so a chunk delivered twice runs nothing twice;
+- **lease**: between chunks of steps the batch renews the lease of every claimed row still waiting or
+  running, in one statement, at most every ``min(1 s, lease / 5)``; a row missing from the renewal's answer
+  was cancelled (or swept and taken over) and its lane is stopped there;
+- **time limit**: a member whose charged wall time (its share of the lanes' time, the ``wall_time`` stored
+  for it) passes ``TETHERNET_TASK_SOFT_TIME_LIMIT`` is stopped and failed; the others go on;
+- **outcome**: each member's outcome is stored as soon as its lane finishes, so a worker killed mid-batch
+  loses only what was in flight: those rows' leases run out and the sweeper of any live worker re-sends
+  each one alone, as it does for a lost single simulation.
 """
 
 from __future__ import annotations
 
 import logging
-import signal
-import threading
-from contextlib import contextmanager
-from datetime import timedelta
+import time
 
-from celery.exceptions import SoftTimeLimitExceeded
-from sqlalchemy import update
 from sqlalchemy.exc import OperationalError
 
-from app.core.config import get_settings
-from app.db.models import Simulation, Status, utcnow
+from app.core.config import Settings, get_settings
+from app.core.tasks import RUN_CAMPAIGN_CHUNK
+from app.db.campaign_status import refresh_status_by_id
 from app.db.session import session_factory
-from worker import names
+from sim.campaign.execution import run_members
+from worker import batch_claims, jobs
 from worker.celery_app import celery_app
-from worker.runner import execute
+from worker.runner import SOFT_LIMIT_MESSAGE, failure_of
 
 log = logging.getLogger(__name__)
 
 
-@contextmanager
-def member_time_limit(seconds: float):
-    """Raise ``SoftTimeLimitExceeded`` in this thread after ``seconds`` of wall time (main thread only;
-    elsewhere, e.g. in a threads pool, no per-member limit is set)."""
-    if threading.current_thread() is not threading.main_thread() or not hasattr(signal, "setitimer"):
-        yield
-        return
-
-    def _expired(_signum, _frame):
-        raise SoftTimeLimitExceeded(f"member over {seconds:g} s")
-
-    previous = signal.signal(signal.SIGALRM, _expired)
-    signal.setitimer(signal.ITIMER_REAL, seconds)
-    try:
-        yield
-    finally:
-        signal.setitimer(signal.ITIMER_REAL, 0)
-        signal.signal(signal.SIGALRM, previous)
+class MemberLost(Exception):
+    """The row stopped being ours while its batch ran: cancelled, or taken over after a lost lease."""
 
 
-class ChunkLease(threading.Thread):
-    """Keeps a delivery deadline on the chunk's members that are still queued, while the chunk runs."""
+class MemberOverTime(Exception):
+    """The member used up the per-run soft time limit."""
 
-    def __init__(self, url: str, simulation_ids: list[str], lease_seconds: float):
-        super().__init__(name="tethernet-chunk-lease", daemon=True)
-        self.url = url
-        self.waiting = list(simulation_ids)
-        self.lease_seconds = lease_seconds
-        self.stopped = threading.Event()
-        self.lock = threading.Lock()
 
-    def started(self, simulation_id: str) -> None:
-        """``simulation_id`` is being run now (its own lease takes over)."""
-        with self.lock:
-            if simulation_id in self.waiting:
-                self.waiting.remove(simulation_id)
+class Batch:
+    """The claimed rows of one chunk while it runs: leases, stop decisions, outcomes as they come."""
 
-    def renew(self) -> None:
-        with self.lock:
-            waiting = list(self.waiting)
-        if not waiting:
+    def __init__(self, session, settings: Settings, claims: list[jobs.Claim]):
+        self.session = session
+        self.settings = settings
+        self.claims = {claim.simulation_id: claim for claim in claims}
+        self.open = dict(self.claims)
+        """Claimed rows without a stored outcome yet."""
+        self.interval = min(1.0, settings.lease_seconds / 5.0)
+        self.last_beat = time.monotonic()
+        self.tally: dict[str, int] = {}
+
+    def count(self, what: str) -> None:
+        self.tally[what] = self.tally.get(what, 0) + 1
+
+    def check(self, running: dict[str, float]) -> dict[str, Exception]:
+        """Between chunks of steps: renew the leases (throttled), stop the lost and the overdue members."""
+        stops: dict[str, Exception] = {}
+        limit = self.settings.task_soft_time_limit
+        for simulation_id, seconds in running.items():
+            if seconds > limit:
+                stops[simulation_id] = MemberOverTime(SOFT_LIMIT_MESSAGE.format(seconds=limit))
+        now = time.monotonic()
+        if now - self.last_beat >= self.interval and self.open:
+            self.last_beat = now
+            mine = batch_claims.heartbeat_many(self.session, list(self.open.values()), self.settings.lease_seconds)
+            for simulation_id in self.open:
+                if simulation_id not in mine:
+                    stops[simulation_id] = MemberLost(simulation_id)
+        return stops
+
+    def store(self, simulation_id: str, outcome) -> None:
+        """Store one member's outcome (a result, or the exception it stopped with) on its row."""
+        claim = self.open.pop(simulation_id)
+        session = self.session
+        if isinstance(outcome, MemberLost):
+            log.info("simulation %s stopped: now %s", simulation_id, jobs.status_of(session, simulation_id))
+            self.count("stopped")
             return
-        session = session_factory(self.url)()
-        try:
-            for start in range(0, len(waiting), 500):
-                session.execute(
-                    update(Simulation)
-                    .where(Simulation.id.in_(waiting[start : start + 500]), Simulation.status == Status.queued.value)
-                    .values(lease_expires_at=utcnow() + timedelta(seconds=self.lease_seconds))
-                    .execution_options(synchronize_session=False)
-                )
-            session.commit()
-        finally:
-            session.close()
-
-    def run(self) -> None:
-        while not self.stopped.wait(self.lease_seconds / 3.0):
-            try:
-                self.renew()
-            except Exception:  # noqa: BLE001 - the next renewal tries again; the sweeper is the backstop
-                log.exception("could not renew the delivery deadline of a campaign chunk")
-
-    def stop(self) -> None:
-        self.stopped.set()
+        if isinstance(outcome, MemberOverTime):
+            jobs.store_failure(session, claim, str(outcome))
+            self.count("failed")
+            return
+        if isinstance(outcome, Exception):
+            described = failure_of(outcome)
+            if described is None:
+                log.error("simulation %s: internal error", simulation_id, exc_info=outcome)
+                session.rollback()
+                described = (f"internal error: {type(outcome).__name__}: {outcome}", None)
+            jobs.store_failure(session, claim, *described)
+            self.count("failed")
+            return
+        if jobs.store_success(session, claim, outcome):
+            self.count("succeeded")
+        else:
+            self.count("discarded")
 
 
 def run_chunk(campaign_id: str, simulation_ids: list[str]) -> dict[str, int]:
-    """Run the members in order; returns how many ended each way (for logs)."""
-    from app.services.campaigns import refresh_status_by_id
-
+    """Claim the chunk's rows and run them as one batch; returns how many ended each way (for logs)."""
     settings = get_settings()
-    tally: dict[str, int] = {}
-    lease = ChunkLease(settings.resolved_database_url, simulation_ids, settings.lease_seconds)
-    lease.renew()
-    lease.start()
-    try:
-        for simulation_id in simulation_ids:
-            lease.started(simulation_id)
-            with member_time_limit(settings.task_soft_time_limit):
-                outcome = execute(simulation_id, settings, soft_limit_error=SoftTimeLimitExceeded)
-            key = outcome.split(":")[0]
-            tally[key] = tally.get(key, 0) + 1
-    finally:
-        lease.stop()
     session = session_factory(settings.resolved_database_url)()
+    batch = Batch(session, settings, [])
     try:
+        claims = batch_claims.claim_many(session, simulation_ids, settings.lease_seconds, settings.max_attempts)
+        batch = Batch(session, settings, claims)
+        skipped = len(simulation_ids) - len(claims)
+        if skipped:
+            batch.tally["skipped"] = skipped
+        if claims:
+            try:
+                run_members([(c.simulation_id, c.scenario) for c in claims], batch.store, batch.check)
+            finally:
+                # Rows still open here were not run (e.g. the whole task hit Celery's limits): their leases
+                # run out and the sweeper sends them again, one by one.
+                if batch.open:
+                    log.warning("campaign %s: %d members left unfinished by this chunk", campaign_id, len(batch.open))
         refresh_status_by_id(session, campaign_id)
     finally:
         session.close()
-    log.info("campaign %s: chunk of %d members: %s", campaign_id, len(simulation_ids), tally)
-    return tally
+    log.info("campaign %s: chunk of %d members: %s", campaign_id, len(simulation_ids), batch.tally)
+    return batch.tally
 
 
 @celery_app.task(
-    name=names.RUN_CAMPAIGN_CHUNK,
+    name=RUN_CAMPAIGN_CHUNK,
     bind=True,
     acks_late=True,
     reject_on_worker_lost=True,
@@ -144,5 +139,5 @@ def run_chunk(campaign_id: str, simulation_ids: list[str]) -> dict[str, int]:
     max_retries=30,
 )
 def run_campaign_chunk(self, campaign_id: str, simulation_ids: list[str]) -> dict[str, int]:
-    """Run the campaign members ``simulation_ids`` sequentially (idempotent: finished ones are skipped)."""
+    """Run the campaign members ``simulation_ids`` as one batch (idempotent: finished ones are skipped)."""
     return run_chunk(campaign_id, simulation_ids)

@@ -44,6 +44,25 @@ class ProgressReporter:
             raise JobLost(self.claim.simulation_id)
 
 
+SOFT_LIMIT_MESSAGE = (
+    "stopped after the soft time limit of {seconds:g} s of wall time (TETHERNET_TASK_SOFT_TIME_LIMIT); reduce "
+    "the work (numerics.t_end, net.knots_per_side)"
+)
+
+
+def failure_of(error: Exception) -> tuple[str, str | None] | None:
+    """What to store for a run that raised ``error``: ``(message, field)`` for the failures of the run
+    itself (invalid scenario, not runnable, numerical blow-up); None for anything else (an internal error)."""
+    if isinstance(error, ScenarioError):
+        return error.message, error.field
+    if isinstance(error, ValidationError):
+        first = error.errors()[0]
+        return f"invalid scenario: {first['msg']}", ".".join(str(part) for part in first["loc"])
+    if isinstance(error, SimulationError):
+        return str(error), None
+    return None
+
+
 def execute(simulation_id: str, settings: Settings, soft_limit_error: type[BaseException] | None = None) -> str:
     """Run the job; returns what happened (for logs). ``soft_limit_error`` is Celery's
     ``SoftTimeLimitExceeded`` when called from the task."""
@@ -62,25 +81,12 @@ def execute(simulation_id: str, settings: Settings, soft_limit_error: type[BaseE
             status = jobs.status_of(session, simulation_id)
             log.info("simulation %s stopped: now %s", simulation_id, status)
             return f"stopped: {status}"
-        except ScenarioError as error:
-            jobs.store_failure(session, claim, error.message, error.field)
-            return "failed"
-        except ValidationError as error:
-            first = error.errors()[0]
-            field = ".".join(str(part) for part in first["loc"])
-            jobs.store_failure(session, claim, f"invalid scenario: {first['msg']}", field)
-            return "failed"
-        except SimulationError as error:
-            jobs.store_failure(session, claim, str(error))
+        except (ScenarioError, ValidationError, SimulationError) as error:
+            jobs.store_failure(session, claim, *failure_of(error))
             return "failed"
         except BaseException as error:
             if soft_limit_error is not None and isinstance(error, soft_limit_error):
-                jobs.store_failure(
-                    session,
-                    claim,
-                    f"stopped after the soft time limit of {settings.task_soft_time_limit:g} s of wall time "
-                    "(TETHERNET_TASK_SOFT_TIME_LIMIT); reduce the work (numerics.t_end, net.knots_per_side)",
-                )
+                jobs.store_failure(session, claim, SOFT_LIMIT_MESSAGE.format(seconds=settings.task_soft_time_limit))
                 return "failed"
             if not isinstance(error, Exception):
                 raise

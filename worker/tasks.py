@@ -9,8 +9,8 @@ from celery.exceptions import SoftTimeLimitExceeded
 from sqlalchemy.exc import OperationalError
 
 from app.core.config import get_settings
+from app.core.tasks import RUN_SIMULATION
 from app.db.session import forget_engines_after_fork
-from worker import names
 from worker.celery_app import celery_app
 from worker.runner import execute
 from worker.sweeper import Sweeper
@@ -19,7 +19,7 @@ log = logging.getLogger(__name__)
 
 
 @celery_app.task(
-    name=names.RUN_SIMULATION,
+    name=RUN_SIMULATION,
     bind=True,
     acks_late=True,
     reject_on_worker_lost=True,
@@ -35,7 +35,7 @@ def run_simulation(self, simulation_id: str) -> str:
 
 
 def send_run(simulation_id: str) -> None:
-    celery_app.send_task(names.RUN_SIMULATION, args=[simulation_id], queue=get_settings().queue)
+    celery_app.send_task(RUN_SIMULATION, args=[simulation_id], queue=get_settings().queue)
 
 
 _sweeper: Sweeper | None = None

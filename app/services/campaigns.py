@@ -10,17 +10,17 @@ from __future__ import annotations
 
 import io
 import logging
-import math
 from collections.abc import Sequence
-from datetime import datetime
 from typing import Any
 
-from sqlalchemy import func, select, update
+from sqlalchemy import select, update
 from sqlalchemy.orm import Session, load_only
 
 from app.core.config import Settings
 from app.core.errors import Problem
+from app.core.tasks import RUN_CAMPAIGN_CHUNK
 from app.db.campaign_models import Campaign
+from app.db.campaign_status import MEMBER_STATUSES, counts, refresh_status, status_from, timing  # noqa: F401
 from app.db.models import Simulation, Status, new_id, utcnow
 from app.services import queue
 from app.services.limits import check_work_limits
@@ -32,14 +32,11 @@ from sim.campaign.designs import (
     CampaignLimits,
     CampaignSpec,
 )
-from sim.campaign.results import OUTPUT_COLUMNS, scalar_outputs, table_columns
+from sim.campaign.execution import chunk_size
+from sim.campaign.results import results_row, scalar_outputs, table_columns, to_csv  # noqa: F401 (to_csv: routes)
 from sim.campaign.sensitivity import sensitivity_table
-from worker import names
 
 log = logging.getLogger(__name__)
-
-MEMBER_STATUSES = ("queued", "running", "succeeded", "failed", "cancelled")
-
 
 def _setting(settings: Settings, name: str, default):
     return getattr(settings, name, default)
@@ -53,14 +50,12 @@ def limits_of(settings: Settings) -> CampaignLimits:
 
 
 def chunk_size_for(members: int, settings: Settings) -> int:
-    """Members per worker task: ``TETHERNET_CAMPAIGN_CHUNK_SIZE`` if set (> 0), else a sixteenth of the
-    campaign, between 1 and 25. A chunk costs one broker round trip (up to a second of polling on the
-    embedded SQLite broker) against 0.15-0.3 s per default member, so chunks should be several seconds of
-    work; sixteen of them keep a few workers balanced to within one chunk at the end."""
+    """Members per worker task: ``TETHERNET_CAMPAIGN_CHUNK_SIZE`` if set (> 0), else the campaign execution
+    path's rule (:func:`sim.campaign.execution.chunk_size`) for ``TETHERNET_WORKER_CONCURRENCY`` processes."""
     configured = _setting(settings, "campaign_chunk_size", 0)
     if configured:
         return int(configured)
-    return max(1, min(25, math.ceil(members / 16)))
+    return chunk_size(members, settings.worker_concurrency)
 
 
 def _invalid(field: str, message: str, member: int | None = None, kind: str = "invalid-input",
@@ -160,7 +155,7 @@ def send_chunk(settings: Settings, campaign_id: str, simulation_ids: Sequence[st
     """Queue one chunk task: the members run one after the other in one worker process. The task's hard
     time limit scales with the chunk (each member still has the per-run soft limit)."""
     queue.client(settings).send_task(
-        names.RUN_CAMPAIGN_CHUNK,
+        RUN_CAMPAIGN_CHUNK,
         args=[campaign_id, list(simulation_ids)],
         queue=settings.queue,
         time_limit=settings.task_time_limit * len(simulation_ids),
@@ -186,78 +181,6 @@ def _fail_unsent(session: Session, ids: Sequence[str], error: Exception) -> None
 
 
 # ------------------------------------------------------------------------------------------------- status
-
-
-def counts(session: Session, campaign_id: str) -> dict[str, int]:
-    """Members per status (every status present, zeros included)."""
-    rows = session.execute(
-        select(Simulation.status, func.count())
-        .where(Simulation.campaign_id == campaign_id)
-        .group_by(Simulation.status)
-    ).all()
-    out = {name: 0 for name in MEMBER_STATUSES}
-    for status, count in rows:
-        out[status] = int(count)
-    return out
-
-
-def timing(session: Session, campaign_id: str) -> dict[str, datetime | None]:
-    first, last = session.execute(
-        select(func.min(Simulation.started_at), func.max(Simulation.finished_at)).where(
-            Simulation.campaign_id == campaign_id
-        )
-    ).one()
-    return {"started_at": _utc(first), "last_finished_at": _utc(last)}
-
-
-def _utc(value):
-    from datetime import UTC
-
-    if value is not None and value.tzinfo is None:
-        value = value.replace(tzinfo=UTC)
-    return value
-
-
-def status_from(counts_: dict[str, int], cancelled: bool) -> str:
-    total = sum(counts_.values())
-    active = counts_["queued"] + counts_["running"]
-    if cancelled:
-        return "cancelled"
-    if active == 0 and total > 0:
-        if counts_["failed"] == 0 and counts_["cancelled"] == 0:
-            return "succeeded"
-        if counts_["succeeded"] == 0:
-            return "failed"
-        return "completed"
-    if counts_["queued"] == total:
-        return "queued"
-    return "running"
-
-
-def refresh_status(session: Session, campaign: Campaign) -> dict[str, int]:
-    """Recompute the campaign's status from its members and store it; returns the counts."""
-    counts_ = counts(session, campaign.id)
-    status = status_from(counts_, campaign.cancelled_at is not None)
-    values: dict[str, Any] = {}
-    if status != campaign.status:
-        values["status"] = status
-    if counts_["queued"] + counts_["running"] == 0 and campaign.finished_at is None:
-        values["finished_at"] = timing(session, campaign.id)["last_finished_at"] or utcnow()
-    if values:
-        session.execute(
-            update(Campaign).where(Campaign.id == campaign.id).values(**values)
-            .execution_options(synchronize_session=False)
-        )
-        session.commit()
-        for key, value in values.items():
-            setattr(campaign, key, value)
-    return counts_
-
-
-def refresh_status_by_id(session: Session, campaign_id: str) -> None:
-    campaign = session.get(Campaign, campaign_id)
-    if campaign is not None and campaign.finished_at is None:
-        refresh_status(session, campaign)
 
 
 def cancel_campaign(session: Session, campaign: Campaign) -> int:
@@ -292,9 +215,8 @@ ROW_COLUMNS = (
 def results_rows(
     session: Session, campaign: Campaign, status: str | None = None, limit: int | None = None, offset: int = 0
 ) -> list[dict[str, Any]]:
-    """One row per member, in member order: ``member``, ``status``, ``sweep``, the varied inputs by dotted
-    path, every scalar output (see :mod:`sim.campaign.results`), ``error``, ``wall_time`` [s] and
-    ``simulation_id``."""
+    """One row per member, in member order, as :func:`sim.campaign.results.results_row` lays it out (the
+    local runner's layout), plus ``simulation_id``."""
     statement = (
         select(Simulation)
         .options(load_only(*(getattr(Simulation, c) for c in ROW_COLUMNS)))
@@ -308,22 +230,17 @@ def results_rows(
     rows = []
     paths = list(campaign.varied_paths)
     for sim_row in session.execute(statement).scalars():
-        inputs = sim_row.campaign_inputs or {}
-        outputs = scalar_outputs(sim_row.metrics) if sim_row.metrics else {}
-        row: dict[str, Any] = {
-            "member": sim_row.campaign_member,
-            "status": sim_row.status,
-            "sweep": sim_row.campaign_sweep,
-        }
-        for path in paths:
-            row[path] = inputs.get(path)
-        for column in OUTPUT_COLUMNS:
-            row[column] = outputs.get(column)
         error = sim_row.error
         if error and sim_row.error_field:
             error = f"{sim_row.error_field}: {error}"
-        row["error"] = error
-        row["wall_time"] = sim_row.wall_time
+        outcome = {
+            "status": sim_row.status,
+            "outputs": scalar_outputs(sim_row.metrics) if sim_row.metrics else {},
+            "error": error,
+            "wall_time": sim_row.wall_time,
+        }
+        row = results_row(sim_row.campaign_member, sim_row.campaign_sweep, sim_row.campaign_inputs or {}, outcome,
+                          paths)
         row["simulation_id"] = sim_row.id
         rows.append(row)
     return rows
@@ -343,21 +260,6 @@ def sensitivity(session: Session, campaign: Campaign) -> tuple[str, list[dict[st
     spec = spec_of(campaign)
     method = "dependency" if spec.design.kind == "one_at_a_time" else "src_spearman"
     return method, sensitivity_table(spec, results_rows(session, campaign))
-
-
-def to_csv(rows: Sequence[dict[str, Any]], columns: Sequence[str] | None = None) -> str:
-    import csv
-
-    if columns is None:
-        columns = []
-        for row in rows:
-            columns.extend(k for k in row if k not in columns)
-    buffer = io.StringIO()
-    writer = csv.DictWriter(buffer, fieldnames=list(columns), extrasaction="ignore", lineterminator="\n")
-    writer.writeheader()
-    for row in rows:
-        writer.writerow({k: ("" if v is None else v) for k, v in row.items()})
-    return buffer.getvalue()
 
 
 def to_parquet(rows: Sequence[dict[str, Any]], columns: Sequence[str]) -> bytes:

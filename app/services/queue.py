@@ -1,4 +1,4 @@
-"""Sending jobs to the workers. The API knows the task by name only (``worker.names``); it never runs a
+"""Sending jobs to the workers. The API knows the task by name only (``app.core.tasks``); it never runs a
 simulation itself."""
 
 from __future__ import annotations
@@ -7,7 +7,7 @@ from celery import Celery
 
 from app.core import broker
 from app.core.config import Settings
-from worker import names
+from app.core.tasks import RUN_SIMULATION
 
 _CLIENTS: dict[tuple[str, str], Celery] = {}
 
@@ -35,7 +35,7 @@ def client(settings: Settings) -> Celery:
 def send_run(settings: Settings, simulation_id: str) -> None:
     """Queue the run of one row; raises if the broker cannot be reached (after a short retry)."""
     client(settings).send_task(
-        names.RUN_SIMULATION,
+        RUN_SIMULATION,
         args=[simulation_id],
         queue=settings.queue,
         retry=True,

@@ -20,8 +20,9 @@ from sim.campaign.designs import (
     OneAtATimeDesign,
     load_spec,
 )
+from sim.campaign.execution import chunk_size, run_members
 from sim.campaign.local import CampaignRun, run_local
-from sim.campaign.results import OUTPUT_COLUMNS, member_row, run_member, write_csv
+from sim.campaign.results import OUTPUT_COLUMNS, member_row, outcome_of, results_row, run_member, to_csv, write_csv
 from sim.campaign.sensitivity import (
     one_at_a_time_sensitivity,
     sampled_sensitivity,
@@ -39,12 +40,17 @@ __all__ = [
     "Member",
     "MonteCarloDesign",
     "OneAtATimeDesign",
+    "chunk_size",
     "load_spec",
     "member_row",
     "one_at_a_time_sensitivity",
+    "outcome_of",
+    "results_row",
     "run_local",
     "run_member",
+    "run_members",
     "sampled_sensitivity",
     "sensitivity_table",
+    "to_csv",
     "write_csv",
 ]

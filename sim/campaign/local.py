@@ -4,13 +4,13 @@ Members are sent to a :class:`concurrent.futures.ProcessPoolExecutor` in chunks 
 task, so that process round trips and pickling are paid once per chunk, not per member). Each worker
 rebuilds its members' scenarios from the base and the overrides; a member that fails (invalid at run time,
 numerical blow-up) is recorded with its reason and the others go on. Rows come back in member order.
-Within a chunk, compatible mass-spring members (same net topology, integrator, step) run together in SIMD
-lanes through :func:`sim.simulate_batch`, with the results :func:`sim.simulate` would give.
+Each chunk goes through the campaign execution path that the service's worker uses too
+(:mod:`sim.campaign.execution`): compatible mass-spring members (same net topology, integrator, step) run
+together in SIMD lanes through :func:`sim.simulate_batch`, with the results :func:`sim.simulate` would give.
 """
 
 from __future__ import annotations
 
-import math
 import multiprocessing
 import os
 import time
@@ -21,9 +21,9 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from sim.campaign.designs import CampaignLimits, CampaignSpec, Member
-from sim.campaign.results import member_row, run_member, scalar_outputs, table_columns
-from sim.massspring.batch import MIN_GROUP, simulate_batch
-from sim.scenario import Scenario
+from sim.campaign.execution import chunk_size as default_chunk_size
+from sim.campaign.execution import member_scenarios, run_members
+from sim.campaign.results import member_row, outcome_of, table_columns
 
 ProgressCallback = Callable[[int, int, int], None]
 """``progress(done, total, failed)``: members finished so far (succeeded or failed), of ``total``."""
@@ -56,40 +56,16 @@ class CampaignRun:
 
 
 def run_chunk(base: dict[str, Any], chunk: list[tuple[int, dict[str, Any]]]) -> list[tuple[int, dict[str, Any]]]:
-    """Run members ``(index, overrides)`` on ``base`` (a scenario dict), compatible ones together in SIMD
-    lanes (:func:`sim.simulate_batch`) when there are at least ``MIN_GROUP``.
+    """Run members ``(index, overrides)`` on ``base`` (a scenario dict) through the campaign execution path
+    (:func:`sim.campaign.execution.run_members`: compatible members together in SIMD lanes).
 
-    Returns ``(index, outcome)`` pairs (see :func:`sim.campaign.results.run_member`); never raises for a
-    failing member.
+    Returns ``(index, outcome)`` pairs in index order (see :func:`sim.campaign.results.outcome_of`); never
+    raises for a failing member.
     """
-    base_scenario = Scenario.model_validate(base)
-    out = []
-    runnable = []
-    for index, overrides in chunk:
-        try:
-            scenario = base_scenario.with_overrides(overrides)
-        except Exception as error:  # noqa: BLE001 - recorded per member
-            out.append((index, {"status": "failed", "outputs": {}, "wall_time": 0.0,
-                                "error": f"{type(error).__name__}: {error}"}))
-            continue
-        runnable.append((index, scenario))
-    if len(runnable) < MIN_GROUP:
-        out.extend((index, run_member(scenario)) for index, scenario in runnable)
-    else:
-        # Compatible mass-spring members are integrated together in SIMD lanes (sim.simulate_batch), each
-        # with the result simulate() would give; a member's wall_time is its share of the batch's time.
-        for (index, _), result in zip(runnable, simulate_batch([s for _, s in runnable]), strict=True):
-            out.append((index, member_outcome(result)))
+    out: list[tuple[int, dict[str, Any]]] = []
+    run_members(member_scenarios(base, chunk), lambda index, result: out.append((index, outcome_of(result))))
     out.sort(key=lambda item: item[0])
     return out
-
-
-def member_outcome(result) -> dict[str, Any]:
-    """The outcome (see :func:`sim.campaign.results.run_member`) of a :func:`sim.simulate_batch` entry."""
-    if isinstance(result, Exception):
-        return {"status": "failed", "outputs": {}, "error": f"{type(result).__name__}: {result}", "wall_time": 0.0}
-    return {"status": "succeeded", "outputs": scalar_outputs(result.metrics), "error": None,
-            "wall_time": result.stats.wall_time}
 
 
 def default_workers() -> int:
@@ -98,11 +74,6 @@ def default_workers() -> int:
         return max(1, len(os.sched_getaffinity(0)))
     except AttributeError:  # not on Linux
         return max(1, os.cpu_count() or 1)
-
-
-def default_chunk_size(members: int, workers: int) -> int:
-    """About four chunks per worker (load balance), at most 25 members per chunk (progress granularity)."""
-    return max(1, min(25, math.ceil(members / (4 * workers))))
 
 
 def run_local(
@@ -119,7 +90,7 @@ def run_local(
     ----------
     spec : the campaign
     workers : processes; default all cores. ``1`` runs in this process, without a pool.
-    chunk_size : members per task; default :func:`default_chunk_size`
+    chunk_size : members per task; default :func:`sim.campaign.execution.chunk_size`
     progress : called as ``progress(done, total, failed)`` after each chunk
     limits : size limits (default :class:`CampaignLimits`)
     members : already expanded members of ``spec`` (skips the expansion)

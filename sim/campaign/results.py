@@ -10,6 +10,7 @@ centre-of-mass velocity split into ``com_velocity_x/y/z``), ``error`` (why a fai
 from __future__ import annotations
 
 import csv
+import io
 import time
 from collections.abc import Iterable, Sequence
 from typing import Any
@@ -46,38 +47,42 @@ def scalar_outputs(metrics: Metrics | dict[str, Any]) -> dict[str, Any]:
     return out
 
 
-def run_member(scenario: Scenario) -> dict[str, Any]:
-    """Simulate one member; never raises for a failing run.
+def outcome_of(result) -> dict[str, Any]:
+    """The outcome of one member from what :func:`sim.simulate` or :func:`sim.simulate_batch` gave for it (a
+    :class:`sim.SimulationResult`, or the exception): ``{"status", "outputs", "error", "wall_time"}``,
+    ``outputs`` the scalar outputs (empty when failed), ``error`` ``"<ExceptionType>: <message>"`` when
+    failed, ``wall_time`` the run's time [s] (0 for a member that failed before it started)."""
+    if isinstance(result, BaseException):
+        return {"status": "failed", "outputs": {}, "error": f"{type(result).__name__}: {result}",
+                "wall_time": 0.0}
+    return {"status": "succeeded", "outputs": scalar_outputs(result.metrics), "error": None,
+            "wall_time": result.stats.wall_time}
 
-    Returns ``{"status", "outputs", "error", "wall_time"}``: ``outputs`` the scalar outputs (empty when
-    failed), ``error`` ``"<ExceptionType>: <message>"`` when failed, ``wall_time`` in seconds.
-    """
+
+def run_member(scenario: Scenario) -> dict[str, Any]:
+    """Simulate one member alone; never raises for a failing run. Returns its :func:`outcome_of`."""
     from sim.simulate import simulate
 
     started = time.perf_counter()
     try:
-        result = simulate(scenario)
+        return outcome_of(simulate(scenario))
     except Exception as error:  # noqa: BLE001 - a failed member is recorded, never fatal to the campaign
-        return {
-            "status": "failed",
-            "outputs": {},
-            "error": f"{type(error).__name__}: {error}",
-            "wall_time": time.perf_counter() - started,
-        }
-    return {
-        "status": "succeeded",
-        "outputs": scalar_outputs(result.metrics),
-        "error": None,
-        "wall_time": time.perf_counter() - started,
-    }
+        return {**outcome_of(error), "wall_time": time.perf_counter() - started}
 
 
 def member_row(member: Member, outcome: dict[str, Any] | None, varied_paths: Sequence[str]) -> dict[str, Any]:
-    """One results-table row; ``outcome`` None for a member that has not run (status ``queued``)."""
+    """One results-table row of a design member; ``outcome`` None for a member that has not run."""
+    return results_row(member.index, member.sweep, member.inputs, outcome, varied_paths)
+
+
+def results_row(index: int, sweep: str | None, inputs: dict[str, Any], outcome: dict[str, Any] | None,
+                varied_paths: Sequence[str]) -> dict[str, Any]:
+    """The one builder of a results-table row (local runs and the service's stored members alike):
+    ``outcome`` as from :func:`outcome_of`, None for a member that has not run (status ``queued``)."""
     outcome = outcome or {"status": "queued", "outputs": {}, "error": None, "wall_time": None}
-    row: dict[str, Any] = {"member": member.index, "status": outcome["status"], "sweep": member.sweep}
+    row: dict[str, Any] = {"member": index, "status": outcome["status"], "sweep": sweep}
     for path in varied_paths:
-        row[path] = member.inputs.get(path)
+        row[path] = inputs.get(path)
     outputs = outcome.get("outputs") or {}
     for column in OUTPUT_COLUMNS:
         row[column] = outputs.get(column)
@@ -91,16 +96,25 @@ def table_columns(varied_paths: Sequence[str]) -> list[str]:
     return ["member", "status", "sweep", *varied_paths, *OUTPUT_COLUMNS, "error", "wall_time"]
 
 
-def write_csv(path: str, rows: Iterable[dict[str, Any]], columns: Sequence[str] | None = None) -> int:
-    """Write rows as CSV (header from ``columns`` or the first row's keys; None as empty); returns the count."""
+def to_csv(rows: Iterable[dict[str, Any]], columns: Sequence[str] | None = None) -> str:
+    """The one CSV writer of results and sensitivity tables (files and HTTP answers alike): header from
+    ``columns``, or every key in first-seen order; None as an empty cell; keys outside ``columns`` ignored."""
     rows = list(rows)
     if columns is None:
-        columns = list(rows[0]) if rows else []
-        for row in rows[1:]:
-            columns.extend(key for key in row if key not in columns)
-    with open(path, "w", newline="", encoding="utf-8") as handle:
-        writer = csv.DictWriter(handle, fieldnames=list(columns), extrasaction="ignore")
-        writer.writeheader()
+        columns = []
         for row in rows:
-            writer.writerow({key: ("" if value is None else value) for key, value in row.items()})
+            columns.extend(key for key in row if key not in columns)
+    buffer = io.StringIO()
+    writer = csv.DictWriter(buffer, fieldnames=list(columns), extrasaction="ignore", lineterminator="\n")
+    writer.writeheader()
+    for row in rows:
+        writer.writerow({key: ("" if value is None else value) for key, value in row.items()})
+    return buffer.getvalue()
+
+
+def write_csv(path: str, rows: Iterable[dict[str, Any]], columns: Sequence[str] | None = None) -> int:
+    """Write :func:`to_csv` of the rows to ``path``; returns the row count."""
+    rows = list(rows)
+    with open(path, "w", newline="", encoding="utf-8") as handle:
+        handle.write(to_csv(rows, columns))
     return len(rows)

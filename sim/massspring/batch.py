@@ -787,9 +787,41 @@ class _LaneRun:
         self.cost = 0.0
 
 
-def _run_group(members, results, report) -> list:
-    """Run ``members`` [(index, scenario)] of one group in lanes; fill ``results[index]``. Returns the members
-    that turned out incompatible with the group (to be run alone)."""
+class _Outcomes:
+    """Where the batch's outcomes go: ``results[index]``, the ``on_result`` hook as soon as a scenario has
+    its outcome, the progress fraction, and the scenarios that ``check`` asked to stop."""
+
+    def __init__(self, total: int, progress=None, on_result=None, check=None):
+        self.results: list = [None] * total
+        self.progress = progress
+        self.on_result = on_result
+        self.check = check
+        self.stopped: dict = {}
+        self.finished = 0
+
+    def record(self, index: int, outcome) -> None:
+        self.results[index] = outcome
+        self.finished += 1
+        if self.on_result is not None:
+            self.on_result(index, outcome)
+        if self.progress is not None:
+            self.progress(self.finished / max(len(self.results), 1))
+
+    def stops(self, running: dict) -> dict:
+        """Ask ``check`` which scenarios to stop (``running``: index -> seconds charged so far); the ones not
+        running now are kept in ``stopped`` and skipped when their turn comes."""
+        if self.check is None:
+            return {}
+        stops = dict(self.check(running) or {})
+        for index, error in stops.items():
+            if index not in running and self.results[index] is None:
+                self.stopped.setdefault(index, error)
+        return {index: error for index, error in stops.items() if index in running}
+
+
+def _run_group(members, outcomes: _Outcomes) -> list:
+    """Run ``members`` [(index, scenario)] of one group in lanes; record each outcome in ``outcomes`` as soon
+    as the lane has it. Returns the members that turned out incompatible with the group (to be run alone)."""
     import time as wallclock
 
     from sim.driver import RunLoop, Samples
@@ -803,12 +835,14 @@ def _run_group(members, results, report) -> list:
     def start_next():
         while pending:
             index, scenario = pending.pop()
+            if index in outcomes.stopped:
+                outcomes.record(index, outcomes.stopped.pop(index))
+                continue
             try:
                 environment = run_environment(scenario)
                 stepper = MassSpringStepper(scenario, environment)
             except Exception as error:  # noqa: BLE001 - reported for this scenario, as simulate() would raise it
-                results[index] = error
-                report()
+                outcomes.record(index, error)
                 continue
             nonlocal lanes
             if lanes is None:
@@ -819,6 +853,14 @@ def _run_group(members, results, report) -> list:
                 continue
             return _LaneRun(index, stepper, environment, RunLoop(scenario, environment, stepper.initial()))
         return None
+
+    def release(q: int) -> None:
+        """Lane ``q``'s run has its outcome: load the group's next scenario into the lane."""
+        lanes.runs[q] = None
+        following = start_next()
+        if following is not None:
+            lanes.load(q, following.stepper)
+            lanes.runs[q] = following
 
     # Fill the lanes; lanes left empty carry a copy of the first lane, unobserved.
     for q in range(LANES):
@@ -837,6 +879,15 @@ def _run_group(members, results, report) -> list:
     n = lanes.pos.shape[0]
     completed = np.zeros(LANES, dtype=np.int64)
     while any(r is not None for r in lanes.runs):
+        # Between chunks of steps: the caller may stop some runs (cancelled, over a time limit).
+        stops = outcomes.stops({r.index: r.cost for r in lanes.runs if r is not None})
+        for q in range(LANES):
+            run = lanes.runs[q]
+            if run is not None and run.index in stops:
+                outcomes.record(run.index, stops[run.index])
+                release(q)
+        if all(r is None for r in lanes.runs):
+            break
         started = wallclock.perf_counter()
         active = [q for q in range(LANES) if lanes.runs[q] is not None]
         counts = {q: lanes.runs[q].loop.chunk_count() for q in active}
@@ -880,25 +931,19 @@ def _run_group(members, results, report) -> list:
             tick = wallclock.perf_counter()
             try:
                 run.loop.accept(samples, min(int(completed[q]), c))
-                finished = run.loop.finished
             except Exception as error:  # noqa: BLE001 - this lane's failure, the others go on
-                results[run.index] = error
-                finished = False
-                lanes.runs[q] = None
+                outcomes.record(run.index, error)
+                release(q)
+                continue
             run.cost += share + wallclock.perf_counter() - tick
-            if finished:
-                results[run.index] = run.loop.result(run.stepper, run.cost)
-                lanes.runs[q] = None
-            if lanes.runs[q] is None:
-                report()
-                following = start_next()
-                if following is not None:
-                    lanes.load(q, following.stepper)
-                    lanes.runs[q] = following
+            if run.loop.finished:
+                # Where a lane finishes: its result is delivered now, before the other lanes go on.
+                outcomes.record(run.index, run.loop.result(run.stepper, run.cost))
+                release(q)
     return alone
 
 
-def simulate_batch(scenarios, progress=None) -> list:
+def simulate_batch(scenarios, progress=None, on_result=None, check=None) -> list:
     """Simulate many scenarios, integrating compatible mass-spring ones together in SIMD lanes.
 
     Returns one entry per scenario, in order: its :class:`sim.SimulationResult`, or the exception that
@@ -910,21 +955,19 @@ def simulate_batch(scenarios, progress=None) -> list:
     Scenarios are grouped by :func:`group_key` (topology, integrator, step, output interval, perturbation
     switches); groups of at least ``MIN_GROUP`` run ``LANES`` at a time, a lane that finishes taking the
     group's next scenario. Other scenarios (the ANCF engine, lone members) run with :func:`sim.simulate`.
-    ``progress`` is called with the fraction of scenarios finished (0 to 1).
+
+    Hooks (all optional):
+
+    - ``progress(fraction)``: the fraction of scenarios finished (0 to 1);
+    - ``on_result(index, outcome)``: called once per scenario as soon as it has its outcome (the result or
+      the exception), while the others are still running;
+    - ``check(running) -> {index: exception}``: called between chunks of steps with the scenarios running
+      now (index -> seconds of wall time charged to each so far, its ``stats.wall_time`` to be); every
+      scenario it names is stopped (or, not started yet, skipped) with that exception as its outcome.
     """
     from sim.scenario import Scenario
-    from sim.simulate import simulate
 
-    total = len(scenarios)
-    results: list = [None] * total
-    finished = 0
-
-    def report():
-        nonlocal finished
-        finished += 1
-        if progress is not None:
-            progress(finished / max(total, 1))
-
+    outcomes = _Outcomes(len(scenarios), progress, on_result, check)
     groups: dict = {}
     alone = []
     for index, scenario in enumerate(scenarios):
@@ -932,8 +975,7 @@ def simulate_batch(scenarios, progress=None) -> list:
             try:
                 scenario = Scenario.model_validate(scenario)
             except Exception as error:  # noqa: BLE001 - reported for this scenario
-                results[index] = error
-                report()
+                outcomes.record(index, error)
                 continue
         key = group_key(scenario)
         if key is None:
@@ -944,11 +986,29 @@ def simulate_batch(scenarios, progress=None) -> list:
         if len(members) < MIN_GROUP:
             alone.extend(members)
         else:
-            alone.extend(_run_group(members, results, report))
+            alone.extend(_run_group(members, outcomes))
     for index, scenario in sorted(alone, key=lambda item: item[0]):
-        try:
-            results[index] = simulate(scenario)
-        except Exception as error:  # noqa: BLE001 - reported for this scenario
-            results[index] = error
-        report()
-    return results
+        if index in outcomes.stopped:
+            outcomes.record(index, outcomes.stopped.pop(index))
+            continue
+        outcomes.record(index, _run_alone(index, scenario, outcomes))
+    return outcomes.results
+
+
+def _run_alone(index: int, scenario, outcomes: _Outcomes):
+    """:func:`sim.simulate` of one scenario, with ``check`` asked after each chunk of steps."""
+    import time as wallclock
+
+    from sim.simulate import simulate
+
+    started = wallclock.perf_counter()
+
+    def between_chunks(_fraction: float) -> None:
+        stops = outcomes.stops({index: wallclock.perf_counter() - started})
+        if index in stops:
+            raise stops[index]
+
+    try:
+        return simulate(scenario, progress=between_chunks if outcomes.check is not None else None)
+    except Exception as error:  # noqa: BLE001 - reported for this scenario
+        return error

@@ -70,7 +70,7 @@ class Stack:
     # processes -----------------------------------------------------------------------------------
     def cli(self, *args: str, timeout: float = 120.0) -> subprocess.CompletedProcess:
         return subprocess.run(
-            [sys.executable, "-m", "app.cli", *args],
+            [sys.executable, "-m", "tethernet", *args],
             env=self.env,
             cwd=ROOT,
             capture_output=True,
@@ -82,7 +82,7 @@ class Stack:
     def _start(self, name: str, *args: str) -> subprocess.Popen:
         log = open(self.data_dir / f"{name}.log", "w")  # noqa: SIM115 - closed with the process
         process = subprocess.Popen(
-            [sys.executable, "-m", "app.cli", *args],
+            [sys.executable, "-m", "tethernet", *args],
             env=self.env,
             cwd=ROOT,
             stdout=log,

@@ -13,10 +13,10 @@ import json
 import pyarrow.parquet as pq
 import pytest
 
-from app.cli import main as tethernet
 from sim import Scenario, simulate
 from sim.campaign.sensitivity import dependency
 from tests.service.stack import Stack, wait_until
+from tethernet.cli import main as tethernet
 
 pytestmark = [pytest.mark.integration, pytest.mark.timeout(300)]
 
@@ -43,7 +43,7 @@ FINISHED = ("succeeded", "completed", "failed", "cancelled")
 @pytest.fixture(scope="module")
 def stack(tmp_path_factory):
     running = Stack(tmp_path_factory.mktemp("campaigns"))
-    running.env.update(TETHERNET_CAMPAIGN_CHUNK_SIZE="3", TETHERNET_MAX_CAMPAIGN_MEMBERS="40")
+    running.env.update(TETHERNET_CAMPAIGN_CHUNK_SIZE="6", TETHERNET_MAX_CAMPAIGN_MEMBERS="40")
     try:
         running.cli("db", "upgrade")
         running.start_api()
@@ -78,7 +78,7 @@ def test_small_campaign_completes_with_one_row_per_member(stack: Stack):
     body = wait_finished(stack, submitted["id"])
     assert body["status"] == "completed"  # finished, some members failed
     assert body["counts"] == {"queued": 0, "running": 0, "succeeded": 8, "failed": 2, "cancelled": 0}
-    assert body["progress"] == 1.0 and body["chunk_size"] == 3
+    assert body["progress"] == 1.0 and body["chunk_size"] == 6  # chunks of 6 and 4: both run in lanes
     assert body["timing"]["started_at"] and body["timing"]["finished_at"]
     assert body["timing"]["members_per_second"] > 0
     assert body["varied_paths"] == ["net.material", "bullets.speed", "net.damping_coefficient"]
@@ -158,7 +158,7 @@ def test_invalid_campaigns_name_the_field_and_queue_nothing(stack: Stack):
 
 
 def test_cancel_stops_what_has_not_run(stack: Stack):
-    # 36 members of a full-size net (about 0.3 s each) in chunks of 3: most are still queued at the DELETE.
+    # 36 members of a full-size net (about 0.3 s each) in chunks of 6: most are still queued at the DELETE.
     spec = {
         "name": "to cancel",
         "base": {"numerics": {"snapshot_count": 0}},
@@ -191,27 +191,32 @@ def test_cli_against_the_server_writes_the_tables(stack: Stack, tmp_path, capsys
     assert "10 members, 8 succeeded, 2 failed" in printed
 
 
-def test_a_worker_killed_mid_chunk_loses_no_member(stack: Stack):
-    # Two chunks of three members of about a second each. The only worker is SIGKILLed while it runs the
-    # first chunk: its running member comes back through its own lease, the members still queued in that
-    # chunk through the chunk's delivery deadline, both re-sent by the sweeper of a new worker.
+def test_a_worker_killed_mid_batch_loses_no_member(stack: Stack):
+    # One chunk of six members run together in SIMD lanes, of different lengths. The only worker is
+    # SIGKILLed once the shortest members are stored and the others still run: the stored ones stay as they
+    # are (run once), the others come back through their leases, re-sent one by one by a new worker.
     spec = {
         "name": "killed",
-        "base": {"numerics": {"t_end": 4.0, "stop_after_first_expansion": False, "snapshot_count": 2}},
-        "design": {"kind": "grid", "parameters": {"bullets.speed": [10, 11, 12, 13, 14, 15]}},
+        "base": {"numerics": {"stop_after_first_expansion": False, "snapshot_count": 2}},
+        "design": {"kind": "grid", "parameters": {"numerics.t_end": [0.3, 0.5, 6.0, 6.5, 7.0, 7.5]}},
     }
     submitted = submit(stack, spec)
+    members_url = "/v1/simulations"
 
-    def running():
-        listed = stack.client.get("/v1/simulations", params={"campaign_id": submitted["id"], "status": "running"})
-        return listed.json()["total"] > 0
+    def some_stored_others_running():
+        params = {"campaign_id": submitted["id"], "limit": 10}
+        items = stack.client.get(members_url, params=params).json()["items"]
+        statuses = [item["status"] for item in items]
+        done = {item["id"] for item in items if item["status"] == "succeeded"}
+        return done if done and statuses.count("running") >= 2 else None
 
-    wait_until(running, timeout=60, interval=0.1, what="a member to run")
+    stored_before = wait_until(some_stored_others_running, timeout=90, interval=0.1, what="a member stored mid-batch")
     stack.kill("w1")
     stack.start_worker("w2")
     body = wait_finished(stack, submitted["id"], timeout=240)
     assert body["status"] == "succeeded"
     assert body["counts"]["succeeded"] == 6
-    members = stack.client.get("/v1/simulations", params={"campaign_id": submitted["id"], "limit": 10}).json()
-    attempts = [stack.get(item["id"])["stats"]["attempts"] for item in members["items"]]
-    assert max(attempts) == 2 and sorted(attempts)[:5] == [1] * 5  # the killed member ran twice, no other
+    members = stack.client.get(members_url, params={"campaign_id": submitted["id"], "limit": 10}).json()
+    attempts = {item["id"]: stack.get(item["id"])["stats"]["attempts"] for item in members["items"]}
+    assert all(attempts[i] == 1 for i in stored_before)  # stored before the kill: never run again
+    assert all(attempts[i] == 2 for i in set(attempts) - stored_before)  # in flight: run once more

@@ -7,8 +7,8 @@ from pathlib import Path
 
 import yaml
 
-from app.cli import build_parser
 from app.core.config import Settings
+from tethernet.cli import build_parser
 
 ROOT = Path(__file__).resolve().parents[2]
 

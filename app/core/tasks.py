@@ -1,4 +1,5 @@
-"""Task names: the only part of ``worker`` that the API imports (it sends tasks by name)."""
+"""Task names, shared by the API (which sends tasks by name) and the workers (which register them), so that
+neither imports the other."""
 
 RUN_SIMULATION = "tethernet.run_simulation"
 """Run one ``simulations`` row; the single argument is its id."""

@@ -1,4 +1,5 @@
-"""The ``tethernet`` command. Each subcommand lives beside the code it drives and registers itself here.
+"""The ``tethernet`` command, the composition root: the one place that knows every layer (``sim``, ``app``,
+``worker``). Each subcommand lives beside the code it drives and registers itself here.
 
 ``run`` is pure simulation (``sim.cli``); the service commands import the service lazily so that
 ``tethernet run`` starts fast.

@@ -1,0 +1,91 @@
+"""The campaign execution path (``sim.campaign.execution``, over ``sim.simulate_batch``'s hooks): each
+member's outcome is delivered as soon as its lane finishes, a member can be stopped between chunks of steps
+(running in a lane, waiting for one, or running alone), the others keep the results of their own runs; and
+the one chunk-size rule."""
+
+from __future__ import annotations
+
+import pytest
+
+from sim import Scenario, simulate, simulate_batch
+from sim.campaign.execution import chunk_size, member_scenarios, run_members
+from sim.campaign.results import outcome_of
+from sim.massspring.batch import LANES, MIN_GROUP
+
+TINY = {"net.knots_per_side": 3, "numerics.output_interval": 0.01, "numerics.snapshot_count": 0,
+        "numerics.stop_after_first_expansion": False}
+
+
+def tiny(t_end: float, speed: float = 12.0, **more) -> Scenario:
+    return Scenario().with_overrides({**TINY, "numerics.t_end": t_end, "bullets.speed": speed, **more})
+
+
+class Stop(Exception):
+    pass
+
+
+def test_each_outcome_arrives_when_its_lane_finishes_while_the_others_run():
+    durations = [0.4, 0.1, 0.3, 0.2, 0.05, 0.25]
+    scenarios = [tiny(t) for t in durations]
+    running_seen: list[set[int]] = []
+    delivered: list[tuple[int, set[int]]] = []
+
+    def check(running):
+        running_seen.append(set(running))
+        return {}
+
+    def on_result(index, result):
+        # The lanes still running at the last check before this result.
+        delivered.append((index, set(running_seen[-1])))
+
+    results = simulate_batch(scenarios, on_result=on_result, check=check)
+    assert [index for index, _ in delivered] == sorted(range(6), key=lambda k: durations[k])
+    for index, still_running in delivered[:-1]:
+        longer = {k for k in range(6) if durations[k] > durations[index]}
+        assert longer <= still_running  # delivered before the longer members finished
+    for k, result in enumerate(results):
+        assert result.metrics == simulate(scenarios[k]).metrics
+
+
+def test_check_stops_a_lane_a_waiting_member_and_a_member_run_alone():
+    lanes = [tiny(0.2, speed=10.0 + k) for k in range(LANES + 2)]  # two members wait for a free lane
+    alone = tiny(0.2, **{"net.knots_per_side": 4})  # a group of one: run with simulate()
+    scenarios = [*lanes, alone]
+    last = len(scenarios) - 1
+    calls = []
+
+    def check(running):
+        calls.append(dict(running))
+        assert all(seconds >= 0.0 for seconds in running.values())
+        if len(calls) == 2:  # after the first chunk: stop lane 0 and the last member waiting for a lane
+            return {0: Stop("lane"), LANES + 1: Stop("waiting")}
+        if last in running:  # the lone member, between its chunks
+            return {last: Stop("alone")}
+        return {}
+
+    results = simulate_batch(scenarios, on_result=lambda *_: None, check=check)
+    assert str(results[0]) == "lane" and str(results[LANES + 1]) == "waiting" and str(results[last]) == "alone"
+    assert 0 in calls[1] and LANES + 1 not in calls[1]  # lane 0 was running, the other one waiting
+    assert calls[-1] == {last: calls[-1][last]}  # the lone member was asked about, alone
+    for k in range(1, LANES + 1):
+        assert results[k].metrics == simulate(scenarios[k]).metrics  # bit for bit, as run alone
+
+
+def test_run_members_reports_invalid_overrides_and_keys_outcomes():
+    base = Scenario().with_overrides({**TINY, "numerics.t_end": 0.1}).model_dump(mode="json")
+    overrides = [("a", {"bullets.speed": 11.0}), ("b", {"bullets.speed": -1.0})]
+    overrides += [(f"m{k}", {"bullets.speed": 12.0 + k}) for k in range(MIN_GROUP)]
+    got = {}
+    run_members(member_scenarios(base, overrides), lambda key, result: got.setdefault(key, outcome_of(result)))
+    assert set(got) == {key for key, _ in overrides}
+    assert got["b"]["status"] == "failed" and "bullets.speed" in got["b"]["error"]
+    expected = simulate(Scenario.model_validate(base).with_overrides({"bullets.speed": 13.0})).metrics
+    assert got["m1"]["outputs"]["max_area"] == expected.max_area
+
+
+@pytest.mark.parametrize(
+    ("members", "workers", "expected"),
+    [(10, 1, 8), (88, 2, 16), (1000, 2, 48), (3, 2, 3), (200, 2, 32), (0, 1, 1)],
+)
+def test_chunks_are_whole_lane_sets_about_four_per_worker(members, workers, expected):
+    assert chunk_size(members, workers) == expected

@@ -1,0 +1,7 @@
+"""``python -m tethernet``: the ``tethernet`` command."""
+
+import sys
+
+from tethernet.cli import main
+
+sys.exit(main())
