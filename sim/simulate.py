@@ -1,25 +1,11 @@
-"""``simulate``: run one scenario with the engine it names."""
+"""``simulate`` and ``simulate_batch``: run scenarios with the engines they name (:mod:`sim.engines`)."""
 
 from __future__ import annotations
 
-from sim.driver import ProgressCallback, StepperFactory, run
+from sim.driver import ProgressCallback, run
+from sim.engines import get_engine
 from sim.result import SimulationResult
 from sim.scenario import Scenario
-
-
-def _engine_module(engine: str):
-    if engine == "mass_spring":
-        from sim.massspring import engine as module
-    elif engine == "ancf":
-        from sim.ancf import engine as module
-    else:
-        raise ValueError(f"unknown engine {engine!r}")
-    return module
-
-
-def _stepper_factory(engine: str) -> StepperFactory:
-    module = _engine_module(engine)
-    return module.MassSpringStepper if engine == "mass_spring" else module.AncfStepper
 
 
 def preflight(scenario: Scenario | dict) -> Scenario:
@@ -30,9 +16,7 @@ def preflight(scenario: Scenario | dict) -> Scenario:
     """
     if not isinstance(scenario, Scenario):
         scenario = Scenario.model_validate(scenario)
-    check = getattr(_engine_module(scenario.engine), "preflight", None)
-    if check is not None:
-        check(scenario)
+    get_engine(scenario.engine).check(scenario)
     return scenario
 
 
@@ -56,4 +40,113 @@ def simulate(scenario: Scenario | dict, progress: ProgressCallback | None = None
     """
     if not isinstance(scenario, Scenario):
         scenario = Scenario.model_validate(scenario)
-    return run(scenario, _stepper_factory(scenario.engine), progress)
+    return run(scenario, get_engine(scenario.engine).stepper, progress)
+
+
+class BatchOutcomes:
+    """Where a batch's outcomes go: ``results[index]``, the ``on_result`` hook as soon as a scenario has its
+    outcome, the progress fraction; and the ``check`` hook, asked between chunks of steps which scenarios
+    to stop (an engine's ``run_batch`` calls :meth:`record` and :meth:`stops`)."""
+
+    def __init__(self, total: int, progress=None, on_result=None, check=None):
+        self.results: list = [None] * total
+        self.progress = progress
+        self.on_result = on_result
+        self.check = check
+        self.stopped: dict = {}
+        """Scenarios asked to stop before they started: index -> their outcome, recorded at their turn."""
+        self.finished = 0
+
+    def record(self, index: int, outcome) -> None:
+        """Scenario ``index`` has its outcome (a result or an exception)."""
+        self.results[index] = outcome
+        self.finished += 1
+        if self.on_result is not None:
+            self.on_result(index, outcome)
+        if self.progress is not None:
+            self.progress(self.finished / max(len(self.results), 1))
+
+    def take_stopped(self, index: int) -> bool:
+        """If scenario ``index`` was asked to stop before it started, record that outcome now (True)."""
+        if index not in self.stopped:
+            return False
+        self.record(index, self.stopped.pop(index))
+        return True
+
+    def stops(self, running: dict) -> dict:
+        """Ask ``check`` which scenarios to stop (``running``: index -> wall time charged so far [s]); returns
+        those among ``running``, and keeps the others (not started yet) in :attr:`stopped`."""
+        if self.check is None:
+            return {}
+        stops = dict(self.check(running) or {})
+        for index, error in stops.items():
+            if index not in running and self.results[index] is None:
+                self.stopped.setdefault(index, error)
+        return {index: error for index, error in stops.items() if index in running}
+
+
+def simulate_batch(scenarios, progress=None, on_result=None, check=None) -> list:
+    """Simulate many scenarios, integrating together those an engine can batch (the mass-spring SIMD lanes).
+
+    Returns one entry per scenario, in order: its :class:`sim.SimulationResult`, or the exception that
+    :func:`simulate` would have raised for it (``pydantic.ValidationError``, :class:`sim.ScenarioError`,
+    :class:`sim.SimulationError`); a failing scenario never stops the others. Each result equals what
+    :func:`simulate` gives for the scenario (same samples, same early stop, same metrics), except
+    ``stats.wall_time``: a member's share of the batch's time.
+
+    Scenarios are grouped by engine and the engine's ``batch_key``; groups of at least the engine's
+    ``min_batch`` run through its ``run_batch``. Other scenarios (engines without batch capability, lone
+    members) run with :func:`simulate`.
+
+    Hooks (all optional):
+
+    - ``progress(fraction)``: the fraction of scenarios finished (0 to 1);
+    - ``on_result(index, outcome)``: called once per scenario as soon as it has its outcome (the result or
+      the exception), while the others are still running;
+    - ``check(running) -> {index: exception}``: called between chunks of steps with the scenarios running
+      now (index -> wall time charged to each so far [s], its ``stats.wall_time`` to be); every scenario it
+      names is stopped (or, not started yet, skipped) with that exception as its outcome.
+    """
+    outcomes = BatchOutcomes(len(scenarios), progress, on_result, check)
+    groups: dict = {}
+    alone = []
+    for index, scenario in enumerate(scenarios):
+        if not isinstance(scenario, Scenario):
+            try:
+                scenario = Scenario.model_validate(scenario)
+            except Exception as error:  # noqa: BLE001 - reported for this scenario
+                outcomes.record(index, error)
+                continue
+        engine = get_engine(scenario.engine)
+        key = engine.batch_key(scenario) if engine.min_batch else None
+        if key is None:
+            alone.append((index, scenario))
+        else:
+            groups.setdefault((engine.name, key), []).append((index, scenario))
+    for (name, _), members in groups.items():
+        engine = get_engine(name)
+        if len(members) < engine.min_batch:
+            alone.extend(members)
+        else:
+            alone.extend(engine.run_batch(members, outcomes))
+    for index, scenario in sorted(alone, key=lambda item: item[0]):
+        if not outcomes.take_stopped(index):
+            outcomes.record(index, _run_alone(index, scenario, outcomes))
+    return outcomes.results
+
+
+def _run_alone(index: int, scenario: Scenario, outcomes: BatchOutcomes):
+    """:func:`simulate` of one scenario of a batch, with ``check`` asked after each chunk of steps."""
+    import time as wallclock
+
+    started = wallclock.perf_counter()
+
+    def between_chunks(_fraction: float) -> None:
+        stops = outcomes.stops({index: wallclock.perf_counter() - started})
+        if index in stops:
+            raise stops[index]
+
+    try:
+        return simulate(scenario, progress=between_chunks if outcomes.check is not None else None)
+    except Exception as error:  # noqa: BLE001 - reported for this scenario
+        return error

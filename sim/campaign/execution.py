@@ -13,8 +13,9 @@ import math
 from collections.abc import Callable, Hashable, Mapping, Sequence
 from typing import Any, TypeVar
 
-from sim.massspring.batch import LANES, simulate_batch
+from sim.massspring.batch import LANES
 from sim.scenario import Scenario
+from sim.simulate import simulate_batch
 
 Key = TypeVar("Key", bound=Hashable)
 
