@@ -5,7 +5,7 @@ from __future__ import annotations
 from fastapi import APIRouter, FastAPI, Request
 
 from app import dashboard
-from app.api.routes import campaigns, health, materials, simulations
+from app.api.routes import campaigns, estimates, health, materials, simulations
 from app.core import errors
 from app.core.config import Settings, get_settings
 
@@ -18,6 +18,7 @@ def api_router() -> APIRouter:
     router.include_router(simulations.router)
     router.include_router(materials.router)
     router.include_router(campaigns.router)
+    router.include_router(estimates.router)
     router.include_router(health.router)
     return router
 

@@ -31,6 +31,7 @@ from sim.campaign.designs import (
     CampaignError,
     CampaignLimits,
     CampaignSpec,
+    Member,
 )
 from sim.campaign.execution import chunk_size
 from sim.campaign.results import results_row, scalar_outputs, table_columns, to_csv  # noqa: F401 (to_csv: routes)
@@ -67,9 +68,10 @@ def _invalid(field: str, message: str, member: int | None = None, kind: str = "i
     return Problem(422, title, detail, kind=kind, field=field, errors=[item])
 
 
-def submit_campaign(session: Session, settings: Settings, spec: CampaignSpec) -> Campaign:
-    """Check the campaign's size and every member, store the campaign and its members (``queued``), then
-    queue the members in chunks. Nothing is stored or queued unless every check passes."""
+def checked_members(settings: Settings, spec: CampaignSpec) -> list[Member]:
+    """The campaign's members, expanded and validated, once its size (members, then total work) and every
+    member's run are within this service's limits; a 422 :class:`Problem` naming the field otherwise. What
+    submission checks, and what the work estimate (:mod:`app.services.estimates`) reports."""
     limits = limits_of(settings)
     try:
         spec.check_count(limits)  # before expanding anything
@@ -93,7 +95,13 @@ def submit_campaign(session: Session, settings: Settings, spec: CampaignSpec) ->
             field = spec.source_field(path, member) if path != "base" else "base"
             message = problem.detail.split(": ", 1)[-1]
             raise _invalid(field, message, member.index, kind="work-limit", title=problem.title) from problem
+    return members
 
+
+def submit_campaign(session: Session, settings: Settings, spec: CampaignSpec) -> Campaign:
+    """Check the campaign's size and every member, store the campaign and its members (``queued``), then
+    queue the members in chunks. Nothing is stored or queued unless every check passes."""
+    members = checked_members(settings, spec)
     chunk_size = chunk_size_for(len(members), settings)
     campaign = Campaign(
         id=new_id(),

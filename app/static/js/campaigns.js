@@ -2,6 +2,7 @@
 // their progress. Data: POST/GET /v1/campaigns.
 
 import { ACTIVE, api, el, initChrome, num, poll, shortWhen, showError, showOk, statusBadge } from "./common.js";
+import { serverEstimate } from "./estimates.js";
 
 initChrome("campaigns");
 
@@ -50,24 +51,20 @@ const EXAMPLES = {
   }),
 };
 
-function memberEstimate(spec) {
-  const d = spec?.design || {};
-  const product = (o) => Object.values(o || {}).reduce((n, v) => n * (Array.isArray(v) ? v.length : 1), 1);
-  if (d.kind === "grid") return product(d.parameters);
-  if (d.kind === "one_at_a_time") return product(d.for_each) * Object.values(d.sweeps || {}).reduce((n, v) => n + (v?.length || 0), 0);
-  if (d.kind === "monte_carlo" || d.kind === "latin_hypercube") return d.samples;
-  return null;
-}
+const showEstimate = serverEstimate("campaign", document.getElementById("campaign-size"));
 
+/** The server's estimate of the campaign in the box (members as the service expands them, work, limits). */
 function showSize() {
+  let spec;
   try {
-    const n = memberEstimate(JSON.parse(textarea.value));
-    document.getElementById("campaign-size").textContent = n ? `about ${n} members` : "";
+    spec = JSON.parse(textarea.value);
     textarea.classList.remove("invalid");
   } catch {
     document.getElementById("campaign-size").textContent = "not valid JSON";
     textarea.classList.add("invalid");
+    return;
   }
+  showEstimate(spec);
 }
 
 function load(example) {

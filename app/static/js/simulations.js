@@ -4,12 +4,15 @@
 import {
   ACTIVE, api, duration, el, getPath, initChrome, num, poll, setPath, shortWhen, showError, showOk, statusBadge,
 } from "./common.js";
+import { serverEstimate } from "./estimates.js";
 
 initChrome("simulations");
 
 const BASELINE = JSON.parse(document.getElementById("baseline").textContent);
 let scenario = structuredClone(BASELINE);
 let materials = ["spectra", "kevlar", "zylon", "carbon_fibre"];
+/** The server's work estimate of the scenario in the form (POST /v1/estimates/simulation). */
+const showEstimate = serverEstimate("simulation", document.getElementById("work-estimate"));
 
 // ------------------------------------------------------------------------------------------- the form
 
@@ -106,19 +109,10 @@ function syncFields() {
   }
 }
 
-function workEstimate() {
-  const n = scenario.net?.knots_per_side || 0;
-  const cables = 2 * n * (n - 1);
-  const extra = scenario.engine === "ancf" ? (scenario.ancf?.elements_per_cable || 1) - 1 : (scenario.net?.segments_per_cable || 1) - 1;
-  const nodes = n * n + cables * extra;
-  const steps = (scenario.numerics?.t_end || 0) / (scenario.numerics?.time_step || 1);
-  return `${nodes} nodes × ${num(steps, 3)} steps (at most) = ${num(nodes * steps, 3)} node-steps`;
-}
-
 function syncJson() {
   jsonBox.value = JSON.stringify(scenario, null, 2);
   jsonBox.classList.remove("invalid");
-  document.getElementById("work-estimate").textContent = workEstimate();
+  showEstimate(scenario);
 }
 
 jsonBox.addEventListener("input", () => {
@@ -126,7 +120,7 @@ jsonBox.addEventListener("input", () => {
     scenario = JSON.parse(jsonBox.value);
     jsonBox.classList.remove("invalid");
     syncFields();
-    document.getElementById("work-estimate").textContent = workEstimate();
+    showEstimate(scenario);
   } catch {
     jsonBox.classList.add("invalid");
   }

@@ -1,0 +1,55 @@
+"""``/v1/estimates``: how much work a scenario or a campaign is, and whether this service accepts it, before
+submitting it (nothing is stored or queued)."""
+
+from __future__ import annotations
+
+from typing import Any, Literal
+
+from fastapi import APIRouter
+from pydantic import BaseModel, Field
+
+from app.api.deps import SettingsDep
+from app.api.routes.campaigns import _CampaignRoute
+from app.services import estimates
+from sim import Scenario
+from sim.campaign.designs import CampaignSpec
+
+router = APIRouter(prefix="/estimates", tags=["estimates"])
+campaign_router = APIRouter(route_class=_CampaignRoute)  # design errors named as on POST /v1/campaigns
+
+
+class Estimate(BaseModel):
+    kind: Literal["simulation", "campaign"]
+    members: int = Field(..., description="Runs it makes (a campaign's design expanded, for_each included) [-]")
+    engines: dict[str, int] = Field(..., description="Members per engine [-]")
+    node_steps: float | None = Field(
+        ..., description="Work: mass-spring node-step equivalents up to numerics.t_end, summed over members [-]; "
+        "null if the members cannot be expanded"
+    )
+    core_seconds: float | None = Field(
+        ..., description="Estimated wall time on one core, each member run alone up to numerics.t_end, summed "
+        "[s]; an upper bound (early stops and SIMD lanes take less); null if the members cannot be expanded"
+    )
+    time_step: float | None = Field(..., description="Integration step the engine will take (a simulation) [s]")
+    within_limits: bool = Field(..., description="Whether submitting it would be accepted")
+    problems: list[dict[str, Any]] = Field(
+        ..., description="Why not: what the submission would answer (field, message, type, member)"
+    )
+    limits: dict[str, float] = Field(..., description="This service's work limits")
+
+
+@router.post("/simulation", response_model=Estimate, summary="Estimate a scenario's work")
+def estimate_simulation(scenario: Scenario, settings: SettingsDep):
+    """The work of a run of ``scenario`` (the body of ``POST /v1/simulations``) and whether it is within
+    this service's limits. An invalid scenario is a 422 naming the field, as on submission."""
+    return estimates.estimate_simulation(settings, scenario)
+
+
+@campaign_router.post("/campaign", response_model=Estimate, summary="Estimate a campaign's work")
+def estimate_campaign(spec: CampaignSpec, settings: SettingsDep):
+    """Members, total work and core-seconds of a campaign (the body of ``POST /v1/campaigns``) and whether
+    it is within this service's limits. A malformed campaign is a 422 naming the field, as on submission."""
+    return estimates.estimate_campaign(settings, spec)
+
+
+router.include_router(campaign_router)
