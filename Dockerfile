@@ -11,9 +11,16 @@ COPY worker ./worker
 COPY tethernet ./tethernet
 COPY migrations ./migrations
 COPY examples ./examples
+# numba's on-disk cache of every compiled kernel, written at build time by the same warm-up a worker runs at
+# start (sim.warmup: each engine alone and in SIMD lanes), readable by the unprivileged user: a worker of
+# this image loads the kernels in well under a second instead of compiling them for about ten. The warm-up
+# runs outside /srv/tethernet so that it imports the installed package, as the `tethernet` command does
+# (numba's cache is keyed by the path of each kernel's source file).
+ENV NUMBA_CACHE_DIR=/srv/tethernet/numba-cache
 RUN pip install . \
     && useradd --create-home --uid 1000 tethernet \
-    && python -c "import sim; sim.simulate(sim.Scenario())"  # compile and cache the numba kernels in the image
+    && cd / && python -m sim.warmup \
+    && chmod -R a+rX "$NUMBA_CACHE_DIR"
 
 USER tethernet
 EXPOSE 8000

@@ -1,8 +1,22 @@
-"""``tethernet worker``: start a Celery worker on the configured broker and database."""
+"""``tethernet worker``: start a Celery worker on the configured broker and database.
+
+Before it takes a job the worker compiles every kernel (or loads them from numba's on-disk cache), in its
+main process, so that the pool processes forked from it start with them (:func:`sim.warmup.warm_up`): no
+job pays for compiling, and the run time stored for a job is the time it ran. Once the warm-up is done and
+Celery consumes the queue, the worker logs ``worker ready`` (with the warm-up's duration): scripts can wait
+for that line.
+"""
 
 from __future__ import annotations
 
 import argparse
+import logging
+import time
+
+log = logging.getLogger("tethernet.worker")
+
+READY_LINE = "worker ready"
+"""The log line a started worker prints once it takes jobs."""
 
 
 def register(subparsers) -> None:
@@ -18,12 +32,28 @@ def register(subparsers) -> None:
 def _handle(args: argparse.Namespace) -> int:
     import os
 
+    from celery import signals
+
     from app.core.config import get_settings
+    from sim.warmup import warm_up
     from worker.tasks import celery_app
 
+    logging.basicConfig(level=args.loglevel.upper(), format="[%(asctime)s: %(levelname)s/%(name)s] %(message)s")
     settings = get_settings()
     concurrency = args.concurrency or settings.worker_concurrency
     name = args.name or f"tethernet-{os.getpid()}@%h"
+    started = time.perf_counter()
+    engines = warm_up()
+    warm_seconds = time.perf_counter() - started
+
+    @signals.worker_ready.connect(weak=False)
+    def _announce(**_kwargs) -> None:
+        # WARNING, so that it shows at every log level the worker is started with.
+        log.warning(
+            "%s: kernels of %s compiled or loaded in %.2f s; %d process(es) on queue %s",
+            READY_LINE, ", ".join(engines) or "no engine", warm_seconds, concurrency, settings.queue,
+        )
+
     celery_app.worker_main(
         [
             "worker",
