@@ -79,7 +79,61 @@ def assure_accuracy(scenario: Scenario, result: SimulationResult,
     return result
 
 
-def simulate_batch(scenarios, progress=None) -> list:
+class BatchOutcomes:
+    """Where a batch's outcomes go: ``results[index]``, the ``on_result`` hook as soon as a scenario has its
+    outcome, the progress fraction; and the ``check`` hook, asked between chunks of steps which scenarios
+    to stop (an engine's ``run_batch`` calls :meth:`record` and :meth:`stops`)."""
+
+    def __init__(self, total: int, progress=None, on_result=None, check=None, finish=None):
+        self.results: list = [None] * total
+        self.progress = progress
+        self.on_result = on_result
+        self.check = check
+        self.finish = finish
+        """``finish(index, result) -> result``: applied to a lane's result before it is recorded (the accuracy
+        guarantee of :func:`simulate`, which a lane's first run has not had)."""
+        self.stopped: dict = {}
+        """Scenarios asked to stop before they started: index -> their outcome, recorded at their turn."""
+        self.finished = 0
+
+    def record(self, index: int, outcome) -> None:
+        """Scenario ``index`` has its outcome from a lane (a result or an exception): ``finish`` first."""
+        if self.finish is not None and isinstance(outcome, SimulationResult):
+            try:
+                outcome = self.finish(index, outcome)
+            except Exception as error:  # noqa: BLE001 - reported for this scenario
+                outcome = error
+        self.store(index, outcome)
+
+    def store(self, index: int, outcome) -> None:
+        """Scenario ``index`` has its final outcome (a result or an exception)."""
+        self.results[index] = outcome
+        self.finished += 1
+        if self.on_result is not None:
+            self.on_result(index, outcome)
+        if self.progress is not None:
+            self.progress(self.finished / max(len(self.results), 1))
+
+    def take_stopped(self, index: int) -> bool:
+        """If scenario ``index`` was asked to stop before it started, record that outcome now (True)."""
+        if index not in self.stopped:
+            return False
+        self.store(index, self.stopped.pop(index))
+        return True
+
+    def stops(self, running: dict) -> dict:
+        """Ask ``check`` which scenarios to stop (``running``: index -> wall time charged so far [s]); returns
+        those among ``running``, and keeps the others (not started yet) in :attr:`stopped`."""
+        if self.check is None:
+            return {}
+        stops = dict(self.check(running) or {})
+        for index, error in stops.items():
+            if index not in running and self.results[index] is None:
+                self.stopped.setdefault(index, error)
+        return {index: error for index, error in stops.items() if index in running}
+
+
+def simulate_batch(scenarios, progress=None, on_result=None, check=None) -> list:
     """Simulate many scenarios, integrating together those an engine can batch (the mass-spring SIMD lanes).
 
     Returns one entry per scenario, in order: its :class:`sim.SimulationResult`, or the exception that
@@ -90,18 +144,20 @@ def simulate_batch(scenarios, progress=None) -> list:
 
     Scenarios are grouped by engine and the engine's ``batch_key``; groups of at least the engine's
     ``min_batch`` run through its ``run_batch``. Other scenarios (engines without batch capability, lone
-    members) run with :func:`simulate`. ``progress`` is called with the fraction of scenarios finished.
+    members) run with :func:`simulate`.
+
+    Hooks (all optional):
+
+    - ``progress(fraction)``: the fraction of scenarios finished (0 to 1);
+    - ``on_result(index, outcome)``: called once per scenario as soon as it has its outcome (the result or
+      the exception), while the others are still running;
+    - ``check(running) -> {index: exception}``: called between chunks of steps with the scenarios running
+      now (index -> wall time charged to each so far [s], its ``stats.wall_time`` to be); every scenario it
+      names is stopped (or, not started yet, skipped) with that exception as its outcome.
     """
-    total = len(scenarios)
-    results: list = [None] * total
-    finished = 0
-
-    def report():
-        nonlocal finished
-        finished += 1
-        if progress is not None:
-            progress(finished / max(total, 1))
-
+    validated: dict[int, Scenario] = {}
+    outcomes = BatchOutcomes(len(scenarios), progress, on_result, check,
+                             finish=lambda index, result: assure_accuracy(validated[index], result))
     groups: dict = {}
     alone = []
     for index, scenario in enumerate(scenarios):
@@ -109,9 +165,9 @@ def simulate_batch(scenarios, progress=None) -> list:
             try:
                 scenario = Scenario.model_validate(scenario)
             except Exception as error:  # noqa: BLE001 - reported for this scenario
-                results[index] = error
-                report()
+                outcomes.store(index, error)
                 continue
+        validated[index] = scenario
         engine = get_engine(scenario.engine)
         key = engine.batch_key(scenario) if engine.min_batch else None
         if key is None:
@@ -122,18 +178,26 @@ def simulate_batch(scenarios, progress=None) -> list:
         engine = get_engine(name)
         if len(members) < engine.min_batch:
             alone.extend(members)
-            continue
-        alone.extend(engine.run_batch(members, results, report))
-        for index, scenario in members:  # the same guarantee as simulate(): refine or verify where asked
-            if isinstance(results[index], SimulationResult):
-                try:
-                    results[index] = assure_accuracy(scenario, results[index])
-                except Exception as error:  # noqa: BLE001 - reported for this scenario
-                    results[index] = error
+        else:
+            alone.extend(engine.run_batch(members, outcomes))
     for index, scenario in sorted(alone, key=lambda item: item[0]):
-        try:
-            results[index] = simulate(scenario)
-        except Exception as error:  # noqa: BLE001 - reported for this scenario
-            results[index] = error
-        report()
-    return results
+        if not outcomes.take_stopped(index):
+            outcomes.store(index, _run_alone(index, scenario, outcomes))
+    return outcomes.results
+
+
+def _run_alone(index: int, scenario: Scenario, outcomes: BatchOutcomes):
+    """:func:`simulate` of one scenario of a batch, with ``check`` asked after each chunk of steps."""
+    import time as wallclock
+
+    started = wallclock.perf_counter()
+
+    def between_chunks(_fraction: float) -> None:
+        stops = outcomes.stops({index: wallclock.perf_counter() - started})
+        if index in stops:
+            raise stops[index]
+
+    try:
+        return simulate(scenario, progress=between_chunks if outcomes.check is not None else None)
+    except Exception as error:  # noqa: BLE001 - reported for this scenario
+        return error

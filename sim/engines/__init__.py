@@ -15,7 +15,7 @@ from outside the project, ``register_engine(MyEngine())`` before the scenarios n
 from __future__ import annotations
 
 import importlib
-from collections.abc import Callable, Iterator, Mapping
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -120,9 +120,11 @@ class Engine:
         """What scenarios must share to be integrated together, or None if this one cannot be."""
         return None
 
-    def run_batch(self, members: list, results: list, report: Callable[[], None]) -> list:
-        """Run ``members`` [(index, scenario)] of one batch key together, filling ``results[index]`` with a
-        result or the exception; ``report()`` after each member. Returns the members to run alone."""
+    def run_batch(self, members: list, outcomes) -> list:
+        """Run ``members`` [(index, scenario)] of one batch key together; ``outcomes`` (a
+        :class:`sim.simulate.BatchOutcomes`) takes each member's result or exception by ``record(index,
+        outcome)`` as soon as it is known, and says between chunks of steps which runs to stop
+        (``stops(running)``; ``take_stopped(index)`` before starting one). Returns the members to run alone."""
         return list(members)
 
 

@@ -775,9 +775,10 @@ class _LaneRun:
         self.cost = 0.0
 
 
-def run_lanes(members, results, report) -> list:
-    """Run ``members`` [(index, scenario)] of one group in lanes; fill ``results[index]``. Returns the members
-    that turned out incompatible with the group (to be run alone)."""
+def run_lanes(members, outcomes) -> list:
+    """Run ``members`` [(index, scenario)] of one group in lanes; record each outcome in ``outcomes`` (a
+    :class:`sim.simulate.BatchOutcomes`) as soon as its lane has it, and ask it between chunks of steps which
+    runs to stop. Returns the members that turned out incompatible with the group (to be run alone)."""
     import time as wallclock
 
     from sim.driver import RunLoop, Samples
@@ -791,12 +792,13 @@ def run_lanes(members, results, report) -> list:
     def start_next():
         while pending:
             index, scenario = pending.pop()
+            if outcomes.take_stopped(index):
+                continue
             try:
                 environment = run_environment(scenario)
                 stepper = MassSpringStepper(scenario, environment)
             except Exception as error:  # noqa: BLE001 - reported for this scenario, as simulate() would raise it
-                results[index] = error
-                report()
+                outcomes.record(index, error)
                 continue
             nonlocal lanes
             if lanes is None:
@@ -807,6 +809,14 @@ def run_lanes(members, results, report) -> list:
                 continue
             return _LaneRun(index, stepper, environment, RunLoop(scenario, environment, stepper.initial()))
         return None
+
+    def release(q: int) -> None:
+        """Lane ``q``'s run has its outcome: load the group's next scenario into the lane."""
+        lanes.runs[q] = None
+        following = start_next()
+        if following is not None:
+            lanes.load(q, following.stepper)
+            lanes.runs[q] = following
 
     # Fill the lanes; lanes left empty carry a copy of the first lane, unobserved.
     for q in range(LANES):
@@ -825,6 +835,15 @@ def run_lanes(members, results, report) -> list:
     n = lanes.pos.shape[0]
     completed = np.zeros(LANES, dtype=np.int64)
     while any(r is not None for r in lanes.runs):
+        # Between chunks of steps: the caller may stop some runs (cancelled, over a time limit).
+        stops = outcomes.stops({r.index: r.cost for r in lanes.runs if r is not None})
+        for q in range(LANES):
+            run = lanes.runs[q]
+            if run is not None and run.index in stops:
+                outcomes.record(run.index, stops[run.index])
+                release(q)
+        if all(r is None for r in lanes.runs):
+            break
         started = wallclock.perf_counter()
         active = [q for q in range(LANES) if lanes.runs[q] is not None]
         counts = {q: lanes.runs[q].loop.chunk_count() for q in active}
@@ -868,19 +887,13 @@ def run_lanes(members, results, report) -> list:
             tick = wallclock.perf_counter()
             try:
                 run.loop.accept(samples, min(int(completed[q]), c))
-                finished = run.loop.finished
             except Exception as error:  # noqa: BLE001 - this lane's failure, the others go on
-                results[run.index] = error
-                finished = False
-                lanes.runs[q] = None
+                outcomes.record(run.index, error)
+                release(q)
+                continue
             run.cost += share + wallclock.perf_counter() - tick
-            if finished:
-                results[run.index] = run.loop.result(run.stepper, run.cost)
-                lanes.runs[q] = None
-            if lanes.runs[q] is None:
-                report()
-                following = start_next()
-                if following is not None:
-                    lanes.load(q, following.stepper)
-                    lanes.runs[q] = following
+            if run.loop.finished:
+                # Where a lane finishes: its result is delivered now, before the other lanes go on.
+                outcomes.record(run.index, run.loop.result(run.stepper, run.cost))
+                release(q)
     return alone

@@ -234,10 +234,10 @@ class MassSpringEngine(Engine):
         )
         return m.energy_balance_error <= ENERGY_TOLERANCE / condition
 
-    def run_batch(self, members: list, results: list, report) -> list:
+    def run_batch(self, members: list, outcomes) -> list:
         from sim.massspring.batch import run_lanes
 
-        return run_lanes(members, results, report)
+        return run_lanes(members, outcomes)
 
 
 ENGINE = MassSpringEngine()
