@@ -2,7 +2,9 @@
 
 Results live in SQL, so there is no result backend. Jobs are acknowledged after they finish
 (``acks_late``), re-queued if the process running them dies (``reject_on_worker_lost``), and a worker
-reserves one job at a time (prefetch 1), so a long run never holds other jobs hostage.
+reserves one job at a time (prefetch 1), so a long run never holds other jobs hostage. The pool is
+Celery's prefork pool guarded against a lost idle process (:mod:`worker.pool`), and every wait on the
+broker is bounded (``TETHERNET_BROKER_TIMEOUT``).
 """
 
 from __future__ import annotations
@@ -18,6 +20,9 @@ def celery_config(settings: Settings) -> dict:
         "broker_url": settings.resolved_broker_url,
         "broker_transport_options": broker.transport_options(settings),
         "broker_connection_retry_on_startup": True,
+        "broker_connection_timeout": settings.broker_timeout,
+        "task_publish_retry_policy": broker.publish_retry_policy(settings),
+        "worker_pool": "worker.pool:TaskPool",
         "task_default_queue": settings.queue,
         "task_ignore_result": True,
         "result_backend": None,

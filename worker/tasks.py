@@ -10,10 +10,11 @@ from sqlalchemy.exc import OperationalError
 
 from app.core.config import get_settings
 from app.db.session import forget_engines_after_fork
+from app.services import queue
 from worker import names
 from worker.celery_app import celery_app
 from worker.runner import execute
-from worker.sweeper import Sweeper
+from worker.sweeper import Heartbeat, Sweeper, worker_name
 
 log = logging.getLogger(__name__)
 
@@ -35,7 +36,7 @@ def run_simulation(self, simulation_id: str) -> str:
 
 
 def send_run(simulation_id: str) -> None:
-    celery_app.send_task(names.RUN_SIMULATION, args=[simulation_id], queue=get_settings().queue)
+    queue.send_run(get_settings(), simulation_id)
 
 
 _sweeper: Sweeper | None = None
@@ -48,9 +49,14 @@ def _child_started(**_kwargs) -> None:
 
 
 @signals.worker_ready.connect
-def _start_sweeper(**_kwargs) -> None:
+def _start_sweeper(sender=None, **_kwargs) -> None:
     global _sweeper
-    _sweeper = Sweeper(get_settings(), send_run)
+    settings = get_settings()
+    node = getattr(sender, "hostname", None) or "worker"
+    pool = getattr(getattr(sender, "pool", None), "__class__", type(None)).__module__
+    concurrency = getattr(getattr(sender, "pool", None), "limit", None) or settings.worker_concurrency
+    heartbeat = Heartbeat(settings, worker_name(node), "prefork" if "pool" in pool else pool, int(concurrency))
+    _sweeper = Sweeper(settings, send_run, heartbeat)
     _sweeper.start()
 
 
@@ -58,3 +64,8 @@ def _start_sweeper(**_kwargs) -> None:
 def _stop_sweeper(**_kwargs) -> None:
     if _sweeper is not None:
         _sweeper.stop()
+        if _sweeper.heartbeat is not None:
+            try:
+                _sweeper.heartbeat.remove()
+            except Exception:  # noqa: BLE001 - it ages out of /v1/health anyway
+                log.warning("could not remove this worker's heartbeat row")

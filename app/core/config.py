@@ -46,6 +46,21 @@ class Settings(BaseSettings):
         10.0, gt=0, description="How often each worker looks for lost running jobs to run again [s]"
     )
     max_attempts: int = Field(3, ge=1, le=100, description="Runs of one job before it is marked failed [-]")
+    resend_delay: float = Field(
+        15.0,
+        gt=0,
+        description="A queued job that no worker holds and whose message is no longer in the broker is sent "
+        "again after this (also the outbox's delay for a job its API never sent) [s]",
+    )
+    database_timeout: float = Field(
+        5.0,
+        gt=0,
+        le=300,
+        description="Longest wait for the database: connect, each statement, SQLite's busy lock [s]",
+    )
+    broker_timeout: float = Field(
+        3.0, gt=0, le=300, description="Longest wait for the broker: connect and each socket read or write [s]"
+    )
     broker_polling_interval: float = Field(
         0.1, gt=0, le=10, description="Embedded broker: how often an idle worker looks for new jobs [s]"
     )
@@ -68,6 +83,16 @@ class Settings(BaseSettings):
         description="Most node-steps (nodes x t_end / time_step) [-]",
     )
     max_snapshots: int = Field(200, ge=0, le=sim_limits.MAX_SNAPSHOTS, description="Most stored snapshots [-]")
+    max_samples: int = Field(
+        100_000,
+        ge=10,
+        description="Most time-series samples of one run (numerics.t_end / numerics.output_interval + 1) [-]",
+    )
+    max_output_bytes: int = Field(
+        50_000_000,
+        ge=100_000,
+        description="Most bytes of time series and snapshots one run may store, before compression [bytes]",
+    )
     max_campaign_members: int = Field(
         10_000, ge=1, le=sim_campaign_limits.MAX_CAMPAIGN_MEMBERS, description="Most members of one campaign [-]"
     )

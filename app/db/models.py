@@ -82,6 +82,10 @@ class Simulation(Base):
         UTCDateTime(), index=True, doc="A running row past this instant has lost its worker"
     )
     attempts: Mapped[int] = mapped_column(Integer, default=0, doc="Times a worker started this job [-]")
+    sent_at: Mapped[datetime | None] = mapped_column(
+        UTCDateTime(), doc="When the job's latest message was sent to the broker (the outbox's record)"
+    )
+    send_count: Mapped[int] = mapped_column(Integer, default=0, doc="Messages sent for this job so far [-]")
     worker: Mapped[str | None] = mapped_column(String(255), doc="node@host:pid of the worker running it")
     error: Mapped[str | None] = mapped_column(Text, doc="Why the run failed or was cancelled")
     error_field: Mapped[str | None] = mapped_column(String(255), doc="Input to change, dotted path")
@@ -165,5 +169,7 @@ class SimulationOutput(Base):
     simulation: Mapped[Simulation] = relationship(back_populates="outputs")
 
 
-# The campaigns table, referenced by simulations.campaign_id, on the same metadata.
+# The campaigns table, referenced by simulations.campaign_id, on the same metadata; workers and
+# idempotency keys (app.db.delivery_models).
 import app.db.campaign_models  # noqa: E402,F401
+import app.db.delivery_models  # noqa: E402,F401

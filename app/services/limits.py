@@ -43,6 +43,7 @@ def check_work_limits(scenario: Scenario, settings: Settings) -> None:
             "numerics.snapshot_count",
             f"{numerics.snapshot_count} is above this service's limit; allowed: 0 to {settings.max_snapshots}",
         )
+    check_output_limits(scenario, settings)
     work = scenario.node_steps()
     if work > settings.max_node_steps:
         raise _beyond(
@@ -50,6 +51,45 @@ def check_work_limits(scenario: Scenario, settings: Settings) -> None:
             f"the run needs {work:.3g} node-steps (nodes x t_end / time_step), above this service's limit of "
             f"{settings.max_node_steps:.3g}: reduce numerics.t_end, net.knots_per_side or "
             "net.segments_per_cable, or increase numerics.time_step",
+        )
+
+
+TIMESERIES_COLUMNS = 27
+"""Float64 columns of a stored time series (time, area, area rate, centre of mass and its velocity, four
+bullets, tension, strain, four energies); see ``sim.result.Result.timeseries``."""
+
+
+def output_size(scenario: Scenario) -> tuple[int, int]:
+    """(samples, bytes before compression) a run of ``scenario`` stores: the time series plus the
+    snapshots (float32 points)."""
+    numerics = scenario.numerics
+    samples = int(numerics.t_end / numerics.output_interval) + 1
+    points = scenario.node_count()
+    if scenario.engine == "ancf":
+        points = max(points, scenario.net.cable_count * scenario.ancf.elements_per_cable * 4)
+    size = samples * TIMESERIES_COLUMNS * 8 + numerics.snapshot_count * points * 3 * 4
+    return samples, size
+
+
+def check_output_limits(scenario: Scenario, settings: Settings) -> None:
+    """The run's stored output (samples, bytes) within ``TETHERNET_MAX_SAMPLES`` and
+    ``TETHERNET_MAX_OUTPUT_BYTES``; the field named is ``numerics.output_interval``."""
+    numerics = scenario.numerics
+    samples, size = output_size(scenario)
+    if samples > settings.max_samples:
+        shortest = numerics.t_end / (settings.max_samples - 1)
+        raise _beyond(
+            "numerics.output_interval",
+            f"{numerics.output_interval:g} s over numerics.t_end {numerics.t_end:g} s stores {samples} samples, "
+            f"above this service's limit of {settings.max_samples}: allowed: at least {shortest:.3g} s "
+            "(or a shorter numerics.t_end)",
+        )
+    if size > settings.max_output_bytes:
+        raise _beyond(
+            "numerics.output_interval",
+            f"the run would store about {size / 1e6:.3g} MB of time series and snapshots, above this service's "
+            f"limit of {settings.max_output_bytes / 1e6:.3g} MB: increase numerics.output_interval or reduce "
+            "numerics.snapshot_count",
         )
 
 

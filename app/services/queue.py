@@ -1,5 +1,6 @@
 """Sending jobs to the workers. The API knows the task by name only (``worker.names``); it never runs a
-simulation itself."""
+simulation itself. Every wait is bounded (``TETHERNET_BROKER_TIMEOUT``, one publish retry), so a frozen
+broker costs a request a few seconds and a 503, never a hang."""
 
 from __future__ import annotations
 
@@ -12,7 +13,7 @@ from worker import names
 _CLIENTS: dict[tuple[str, str], Celery] = {}
 
 
-def _client(broker_url: str, options: dict) -> Celery:
+def _client(broker_url: str, options: dict, timeout: float) -> Celery:
     key = (broker_url, repr(sorted(options.items())))
     if key in _CLIENTS:
         return _CLIENTS[key]
@@ -21,7 +22,8 @@ def _client(broker_url: str, options: dict) -> Celery:
         broker_url=broker_url,
         broker_transport_options=options,
         broker_connection_retry_on_startup=True,
-        broker_connection_timeout=5,
+        broker_connection_timeout=timeout,
+        broker_connection_max_retries=1,
         task_ignore_result=True,
         result_backend=None,
     )
@@ -29,25 +31,46 @@ def _client(broker_url: str, options: dict) -> Celery:
 
 
 def client(settings: Settings) -> Celery:
-    return _client(settings.resolved_broker_url, broker.transport_options(settings))
+    return _client(settings.resolved_broker_url, broker.transport_options(settings), settings.broker_timeout)
 
 
 def send_run(settings: Settings, simulation_id: str) -> None:
-    """Queue the run of one row; raises if the broker cannot be reached (after a short retry)."""
+    """Queue the run of one row; raises if the broker cannot be reached (after one short retry)."""
     client(settings).send_task(
         names.RUN_SIMULATION,
         args=[simulation_id],
         queue=settings.queue,
         retry=True,
-        retry_policy={"max_retries": 2, "interval_start": 0.2, "interval_step": 0.5, "interval_max": 1.0},
+        retry_policy=broker.publish_retry_policy(settings),
     )
 
 
-def broker_reachable(settings: Settings, timeout: float = 3.0) -> tuple[bool, str]:
-    """Open a connection to the broker (for the health check)."""
+def describe_error(error: BaseException) -> str:
+    """What went wrong, without the driver's message (which names hosts, ports and users)."""
+    name = type(error).__name__
+    text = str(error).lower()
+    if "timeout" in name.lower() or "timed out" in text:
+        return "unreachable: no answer within the timeout"
+    if "refused" in text:
+        return "unreachable: connection refused"
+    return f"unreachable ({name})"
+
+
+def broker_reachable(settings: Settings) -> tuple[bool, str]:
+    """Open a connection to the broker (for the health check), within ``TETHERNET_BROKER_TIMEOUT``."""
+    if settings.resolved_broker_url.startswith(("redis://", "rediss://")):
+        try:
+            connection = broker._redis(settings)
+            try:
+                connection.ping()
+            finally:
+                connection.close()
+            return True, "ok"
+        except Exception as error:  # noqa: BLE001 - reported, not raised
+            return False, describe_error(error)
     try:
         with client(settings).connection_for_write() as connection:
-            connection.ensure_connection(max_retries=1, timeout=timeout)
+            connection.ensure_connection(max_retries=1, timeout=settings.broker_timeout)
         return True, "ok"
     except Exception as error:  # noqa: BLE001 - reported, not raised
-        return False, f"{type(error).__name__}: {error}"
+        return False, describe_error(error)

@@ -1,17 +1,22 @@
-"""Submitting a scenario: check the limits, write the row (status ``queued``), then queue its id."""
+"""Submitting a scenario: check the limits, write the row (status ``queued``, its send recorded) and the
+``Idempotency-Key``'s answer in one transaction, then queue its id. Should the API die between the
+commit and the send, the workers' reconciler (worker.sweeper) sends it after ``TETHERNET_RESEND_DELAY``:
+the row is the outbox."""
 
 from __future__ import annotations
 
 import logging
+from dataclasses import dataclass
 
 from sqlalchemy import update
+from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
 from app.core.config import Settings
 from app.core.errors import Problem
-from app.db.models import Simulation, Status, utcnow
+from app.db.models import Simulation, Status, new_id, utcnow
 from app.db.session import write_lock
-from app.services import queue
+from app.services import idempotency, queue
 from app.services.limits import check_work_limits, preflight
 from sim import Scenario
 
@@ -42,15 +47,47 @@ def simulation_row(scenario: Scenario, **extra) -> Simulation:
     )
 
 
-def submit(session: Session, settings: Settings, scenario: Scenario) -> Simulation:
+@dataclass(frozen=True)
+class Submitted:
+    id: str
+    status: str
+    location: str
+    replayed: bool = False
+
+    def body(self) -> dict:
+        return {"id": self.id, "status": self.status, "location": self.location}
+
+
+SCOPE = "simulations"
+
+
+def submit(session: Session, settings: Settings, scenario: Scenario, idempotency_key: str | None = None) -> Submitted:
     """Validate the work, store the row, queue it. A broker failure marks the row failed (so nothing is
-    silently lost) and answers 503."""
+    silently lost) and answers 503. With ``idempotency_key``, a repeated request returns the first answer."""
+    request_hash = None
+    if idempotency_key is not None:
+        idempotency.check_key(idempotency_key)
+        request_hash = idempotency.digest(scenario)
+        prior = idempotency.replay(session, SCOPE, idempotency_key, request_hash)
+        if prior is not None:
+            return Submitted(**prior.response, replayed=True)
     check_work_limits(scenario, settings)
     preflight(scenario)
-    row = simulation_row(scenario)
+    now = utcnow()
+    row = simulation_row(scenario, id=new_id(), sent_at=now, send_count=1)
+    answer = Submitted(row.id, Status.queued.value, f"/v1/simulations/{row.id}")
     with write_lock(settings.resolved_database_url):
         session.add(row)
-        session.commit()
+        if idempotency_key is not None:
+            idempotency.remember(session, SCOPE, idempotency_key, request_hash, 202, answer.body())
+        try:
+            session.commit()
+        except IntegrityError:
+            session.rollback()  # the same key, committed by a concurrent request a moment ago
+            prior = idempotency.replay(session, SCOPE, idempotency_key, request_hash) if idempotency_key else None
+            if prior is None:
+                raise
+            return Submitted(**prior.response, replayed=True)
     try:
         with write_lock(settings.resolved_broker_url.removeprefix("sqla+")):
             queue.send_run(settings, row.id)
@@ -66,13 +103,15 @@ def submit(session: Session, settings: Settings, scenario: Scenario) -> Simulati
             )
         )
         session.commit()
+        if idempotency_key is not None:
+            idempotency.forget(session, SCOPE, idempotency_key)
         raise Problem(
             503,
             "Broker unreachable",
             f"the simulation {row.id} was stored but could not be queued; submit it again later",
             kind="broker-unreachable",
         ) from error
-    return row
+    return answer
 
 
 def cancel(session: Session, simulation_id: str) -> bool:

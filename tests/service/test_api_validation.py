@@ -171,8 +171,11 @@ def test_materials_health_and_docs(client):
     kevlar = next(item for item in materials["items"] if item["name"] == "kevlar")
     assert kevlar["youngs_modulus"] == 130e9 and kevlar["density"] == 1440.0
     health = client.get("/v1/health")
-    assert health.status_code == 200
-    assert health.json()["database"]["ok"] and health.json()["broker"]["ok"] and health.json()["mode"] == "embedded"
+    body = health.json()
+    assert body["database"]["ok"] and body["broker"]["ok"] and body["mode"] == "embedded"
+    # No worker runs in this module: with jobs queued by the tests above, that is a 503 naming the workers.
+    assert health.status_code == (503 if body["queue"]["queued"] else 200)
+    assert body["workers"]["live"] == 0
     assert client.get("/docs").status_code == 200
     paths = client.get("/openapi.json").json()["paths"]
     for path in (

@@ -1,16 +1,48 @@
-"""``/v1/health``: can the service reach its database and its broker?"""
+"""``/v1/health``: can the service reach its database and its broker, are workers alive to run what is
+queued? Each part says whether it is ok, with a short reason (never a driver's message, which names
+hosts and ports). Every check is bounded by the database and broker timeouts."""
 
 from __future__ import annotations
 
+from datetime import timedelta
+from typing import Literal
+
 from fastapi import APIRouter
 from fastapi.responses import JSONResponse
-from sqlalchemy import text
+from pydantic import BaseModel, Field
+from sqlalchemy import func, select, text
 
 from app.api.deps import SettingsDep
-from app.db.session import engine_for
+from app.core.config import Settings
+from app.db.delivery_models import WorkerRow
+from app.db.models import Simulation, Status, utcnow
+from app.db.session import engine_for, session_factory
 from app.services import queue
 
 router = APIRouter(prefix="/health", tags=["health"])
+
+
+class Part(BaseModel):
+    ok: bool
+    detail: str = Field(..., description="ok, or why not")
+
+
+class Workers(Part):
+    live: int = Field(..., description="Workers whose heartbeat is younger than TETHERNET_LEASE_SECONDS [-]")
+
+
+class QueueState(Part):
+    queued: int = Field(..., description="Jobs waiting for a worker [-]")
+    oldest_queued_age: float | None = Field(None, description="How long the oldest queued job has waited [s]")
+
+
+class Health(BaseModel):
+    status: Literal["ok", "degraded"] = Field(..., description="ok when every part is ok")
+    mode: Literal["embedded", "distributed"]
+    database: Part
+    broker: Part
+    workers: Workers | None = Field(None, description="Absent when the database is unreachable")
+    queue: QueueState | None = Field(None, description="Absent when the database is unreachable")
 
 
 def _database(url: str) -> tuple[bool, str]:
@@ -19,18 +51,63 @@ def _database(url: str) -> tuple[bool, str]:
             connection.execute(text("SELECT 1"))
         return True, "ok"
     except Exception as error:  # noqa: BLE001 - reported
-        return False, f"{type(error).__name__}: {error}"
+        return False, queue.describe_error(error)
 
 
-@router.get("", summary="Database and broker reachability", responses={503: {"description": "Degraded"}})
+def _work(settings: Settings) -> tuple[Workers, QueueState]:
+    session = session_factory(settings.resolved_database_url)()
+    try:
+        now = utcnow()
+        live = session.execute(
+            select(func.count()).select_from(WorkerRow).where(
+                WorkerRow.heartbeat_at > now - timedelta(seconds=settings.lease_seconds)
+            )
+        ).scalar_one()
+        queued, oldest = session.execute(
+            select(func.count(), func.min(Simulation.created_at)).where(Simulation.status == Status.queued.value)
+        ).one()
+    finally:
+        session.close()
+    if oldest is not None and oldest.tzinfo is None:
+        from datetime import UTC
+
+        oldest = oldest.replace(tzinfo=UTC)
+    age = (now - oldest).total_seconds() if oldest is not None else None
+    workers_ok = live > 0 or queued == 0
+    workers = Workers(
+        ok=workers_ok,
+        live=live,
+        detail="ok" if live else ("no live worker: queued jobs cannot run" if queued else "no live worker"),
+    )
+    state = QueueState(ok=workers_ok, queued=queued, oldest_queued_age=age,
+                       detail="ok" if workers_ok else "jobs are queued and no worker is alive")
+    return workers, state
+
+
+@router.get(
+    "",
+    summary="Database, broker and workers",
+    response_model=Health,
+    responses={503: {"description": "Degraded: a part is down, or jobs are queued and no worker is alive"}},
+)
 def health(settings: SettingsDep):
-    """200 when both the database and the broker answer, 503 otherwise; each part says why."""
+    """200 when the database and the broker answer and, if jobs are queued, a worker is alive; 503
+    otherwise. Each part says why."""
     db_ok, db_detail = _database(settings.resolved_database_url)
     broker_ok, broker_detail = queue.broker_reachable(settings)
-    body = {
-        "status": "ok" if db_ok and broker_ok else "degraded",
-        "mode": "embedded" if settings.embedded else "distributed",
-        "database": {"ok": db_ok, "detail": db_detail},
-        "broker": {"ok": broker_ok, "detail": broker_detail},
-    }
-    return JSONResponse(body, status_code=200 if db_ok and broker_ok else 503)
+    workers = state = None
+    if db_ok:
+        try:
+            workers, state = _work(settings)
+        except Exception as error:  # noqa: BLE001 - e.g. not migrated yet
+            db_ok, db_detail = False, queue.describe_error(error)
+    ok = db_ok and broker_ok and (workers is None or workers.ok)
+    body = Health(
+        status="ok" if ok else "degraded",
+        mode="embedded" if settings.embedded else "distributed",
+        database=Part(ok=db_ok, detail=db_detail),
+        broker=Part(ok=broker_ok, detail=broker_detail),
+        workers=workers,
+        queue=state,
+    )
+    return JSONResponse(body.model_dump(mode="json"), status_code=200 if ok else 503)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Annotated, Literal
 
-from fastapi import APIRouter, Query, Request, Response
+from fastapi import APIRouter, Header, Query, Request, Response
 from fastapi.responses import JSONResponse, PlainTextResponse
 from sqlalchemy.orm import defer
 
@@ -19,6 +19,10 @@ from sim import Scenario
 router = APIRouter(prefix="/simulations", tags=["simulations"])
 
 PROBLEM = {"model": None, "content": {"application/problem+json": {}}}
+IDEMPOTENCY_HELP = (
+    "Any unique string (e.g. a UUID): a retry with the same key and body returns the first answer instead "
+    "of submitting again; the same key with another body answers 422. Kept 24 hours."
+)
 
 
 def _row(session, simulation_id: str) -> Simulation:
@@ -35,13 +39,20 @@ def _row(session, simulation_id: str) -> Simulation:
     summary="Submit a scenario",
     responses={422: {"description": "Invalid input or beyond the work limits (problem+json)"}, 503: PROBLEM},
 )
-def submit_simulation(scenario: Scenario, session: SessionDep, settings: SettingsDep, response: Response):
+def submit_simulation(
+    scenario: Scenario,
+    session: SessionDep,
+    settings: SettingsDep,
+    response: Response,
+    idempotency_key: Annotated[str | None, Header(alias="Idempotency-Key", description=IDEMPOTENCY_HELP)] = None,
+):
     """Store the scenario as a ``queued`` simulation and queue it for a worker. Answers 202 with the id;
     ``Location`` is where to poll."""
-    row = submission.submit(session, settings, scenario)
-    location = f"/v1/simulations/{row.id}"
-    response.headers["Location"] = location
-    return Submitted(id=row.id, status=row.status, location=location)
+    answer = submission.submit(session, settings, scenario, idempotency_key)
+    response.headers["Location"] = answer.location
+    if answer.replayed:
+        response.headers["Idempotent-Replayed"] = "true"
+    return Submitted(id=answer.id, status=answer.status, location=answer.location)
 
 
 @router.get("", response_model=SimulationPage, summary="List simulations")
