@@ -16,13 +16,15 @@ from datetime import datetime
 from typing import Any
 
 from sqlalchemy import func, select, update
+from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session, load_only
 
+from app.core import broker
 from app.core.config import Settings
 from app.core.errors import Problem
 from app.db.campaign_models import Campaign
 from app.db.models import Simulation, Status, new_id, utcnow
-from app.services import queue
+from app.services import idempotency, queue
 from app.services.limits import check_work_limits
 from app.services.submission import simulation_row
 from sim.campaign.designs import (
@@ -72,12 +74,49 @@ def _invalid(field: str, message: str, member: int | None = None, kind: str = "i
     return Problem(422, title, detail, kind=kind, field=field, errors=[item])
 
 
-def submit_campaign(session: Session, settings: Settings, spec: CampaignSpec) -> Campaign:
+SHOT_PATHS = {"bullets.speed", "bullets.shooting_angle"}
+"""Inputs that change neither a member's work nor its output size (see ``_work_signature``)."""
+
+
+def check_total_before_expanding(spec: CampaignSpec, settings: Settings, limits: CampaignLimits) -> None:
+    """When the design varies only how the bullets are shot, every member has the base's work and output:
+    check the base's per-run limits once and the campaign's total work, before any member is validated
+    (validating thousands of members costs seconds of API time)."""
+    if not set(spec.varied_paths()) <= SHOT_PATHS:
+        return
+    try:
+        check_work_limits(spec.base, settings)
+    except Problem as problem:
+        field = f"base.{problem.field}" if problem.field else "base"
+        raise _invalid(field, problem.detail.split(": ", 1)[-1], kind="work-limit", title=problem.title) from problem
+    work = spec.member_count() * spec.base.node_steps()
+    if work > limits.max_node_steps:
+        raise _invalid(
+            "design",
+            f"the campaign needs {work:.3g} node-steps in total (sum over members of nodes x t_end / time_step), "
+            f"above the limit of {limits.max_node_steps:.3g}; reduce the member count, base.numerics.t_end or "
+            "the net size",
+            kind="work-limit",
+            title="Beyond the work limits",
+        )
+
+
+def submit_campaign(session: Session, settings: Settings, spec: CampaignSpec,
+                    idempotency_key: str | None = None) -> Campaign:
     """Check the campaign's size and every member, store the campaign and its members (``queued``), then
-    queue the members in chunks. Nothing is stored or queued unless every check passes."""
+    queue the members in chunks. Nothing is stored or queued unless every check passes. With
+    ``idempotency_key``, a repeated request returns the campaign the first one created."""
+    request_hash = None
+    if idempotency_key is not None:
+        idempotency.check_key(idempotency_key)
+        request_hash = idempotency.digest(spec)
+        prior = idempotency.replay(session, "campaigns", idempotency_key, request_hash)
+        if prior is not None:
+            return session.get(Campaign, prior.response["id"])
     limits = limits_of(settings)
     try:
         spec.check_count(limits)  # before expanding anything
+        check_total_before_expanding(spec, settings, limits)
         members = spec.expand(limits)
     except CampaignError as error:
         title = "Beyond the work limits" if "limit" in error.message else "Invalid input"
@@ -114,11 +153,17 @@ def submit_campaign(session: Session, settings: Settings, spec: CampaignSpec) ->
         created_at=utcnow(),
     )
     session.add(campaign)
+    if idempotency_key is not None:
+        idempotency.remember(session, "campaigns", idempotency_key, request_hash, 202,
+                             {"id": campaign.id, "members": len(members)})
     ids = []
+    now = utcnow()
     for member in members:
         row = simulation_row(
             member.scenario,
             id=new_id(),
+            sent_at=now,
+            send_count=1,
             campaign_id=campaign.id,
             campaign_member=member.index,
             campaign_sweep=member.sweep,
@@ -126,7 +171,14 @@ def submit_campaign(session: Session, settings: Settings, spec: CampaignSpec) ->
         )
         ids.append(row.id)
         session.add(row)
-    session.commit()
+    try:
+        session.commit()
+    except IntegrityError:
+        session.rollback()  # the same key, committed by a concurrent request a moment ago
+        prior = idempotency.replay(session, "campaigns", idempotency_key, request_hash) if idempotency_key else None
+        if prior is None:
+            raise
+        return session.get(Campaign, prior.response["id"])
 
     chunks = [ids[start : start + chunk_size] for start in range(0, len(ids), chunk_size)]
     for number, chunk in enumerate(chunks):
@@ -137,6 +189,8 @@ def submit_campaign(session: Session, settings: Settings, spec: CampaignSpec) ->
             unsent = [i for c in chunks[number:] for i in c]
             _fail_unsent(session, unsent, error)
             refresh_status(session, campaign)
+            if idempotency_key is not None:
+                idempotency.forget(session, "campaigns", idempotency_key)
             raise Problem(
                 503,
                 "Broker unreachable",
@@ -166,7 +220,7 @@ def send_chunk(settings: Settings, campaign_id: str, simulation_ids: Sequence[st
         time_limit=settings.task_time_limit * len(simulation_ids),
         soft_time_limit=settings.task_soft_time_limit * len(simulation_ids),
         retry=True,
-        retry_policy={"max_retries": 2, "interval_start": 0.2, "interval_step": 0.5, "interval_max": 1.0},
+        retry_policy=broker.publish_retry_policy(settings),
     )
 
 

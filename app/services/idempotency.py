@@ -18,6 +18,10 @@ from app.db.delivery_models import IdempotencyKey
 from app.db.models import utcnow
 
 HEADER = "Idempotency-Key"
+HELP = (
+    "Any unique string (e.g. a UUID): a retry with the same key and body returns the first answer instead "
+    "of submitting again; the same key with another body answers 422. Kept 24 hours."
+)
 
 
 @dataclass(frozen=True)

@@ -7,7 +7,7 @@ from collections.abc import Callable
 from datetime import datetime
 from typing import Annotated, Literal
 
-from fastapi import APIRouter, Query, Request, Response
+from fastapi import APIRouter, Header, Query, Request, Response
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse, PlainTextResponse
 from fastapi.routing import APIRoute
@@ -18,6 +18,7 @@ from app.api.deps import SessionDep, SettingsDep
 from app.core.errors import Problem
 from app.db.campaign_models import Campaign
 from app.services import campaigns as service
+from app.services import idempotency
 from sim.campaign.designs import CampaignSpec
 
 DESIGN_KINDS = ("grid", "one_at_a_time", "monte_carlo", "latin_hypercube")
@@ -148,11 +149,17 @@ def _status(session, campaign: Campaign) -> CampaignStatus:
     responses={422: {"description": "Invalid design or member, or beyond the campaign limits (problem+json)"},
                503: PROBLEM},
 )
-def submit_campaign(spec: CampaignSpec, session: SessionDep, settings: SettingsDep, response: Response):
+def submit_campaign(
+    spec: CampaignSpec,
+    session: SessionDep,
+    settings: SettingsDep,
+    response: Response,
+    idempotency_key: Annotated[str | None, Header(alias="Idempotency-Key", description=idempotency.HELP)] = None,
+):
     """Expand the design over the base scenario, check its size (members, then total work) and every
     member before anything is queued, store one simulation per member and queue them in chunks. Answers
     202 with the id; ``Location`` is where to poll."""
-    campaign = service.submit_campaign(session, settings, spec)
+    campaign = service.submit_campaign(session, settings, spec, idempotency_key)
     location = f"/v1/campaigns/{campaign.id}"
     response.headers["Location"] = location
     return CampaignSubmitted(id=campaign.id, status=campaign.status, members=campaign.member_count,

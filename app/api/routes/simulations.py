@@ -12,17 +12,13 @@ from app.api.deps import SessionDep, SettingsDep
 from app.api.schemas import SimulationDetail, SimulationPage, Submitted, detail, summary
 from app.core.errors import Problem
 from app.db.models import Simulation, SimulationOutput, Status
-from app.services import outputs, submission
+from app.services import idempotency, outputs, submission
 from app.services.queries import ListQuery, list_simulations
 from sim import Scenario
 
 router = APIRouter(prefix="/simulations", tags=["simulations"])
 
 PROBLEM = {"model": None, "content": {"application/problem+json": {}}}
-IDEMPOTENCY_HELP = (
-    "Any unique string (e.g. a UUID): a retry with the same key and body returns the first answer instead "
-    "of submitting again; the same key with another body answers 422. Kept 24 hours."
-)
 
 
 def _row(session, simulation_id: str) -> Simulation:
@@ -44,7 +40,7 @@ def submit_simulation(
     session: SessionDep,
     settings: SettingsDep,
     response: Response,
-    idempotency_key: Annotated[str | None, Header(alias="Idempotency-Key", description=IDEMPOTENCY_HELP)] = None,
+    idempotency_key: Annotated[str | None, Header(alias="Idempotency-Key", description=idempotency.HELP)] = None,
 ):
     """Store the scenario as a ``queued`` simulation and queue it for a worker. Answers 202 with the id;
     ``Location`` is where to poll."""
