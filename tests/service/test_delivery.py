@@ -86,7 +86,9 @@ def test_a_backlog_is_not_sent_again_and_a_taken_message_is(session, settings):
         assert reconciler.run_once() == []
     # A worker takes the first message (kombu marks it delivered) and dies before claiming its row.
     with broker._sql_engine(settings).begin() as connection:
-        connection.exec_driver_sql("UPDATE kombu_message SET visible = 0 WHERE id = (SELECT MIN(id) FROM kombu_message)")
+        connection.exec_driver_sql(
+            "UPDATE kombu_message SET visible = 0 WHERE id = (SELECT MIN(id) FROM kombu_message)"
+        )
     assert reconciler.run_once() == []
     assert reconciler.run_once() == [ids[0]]
     assert sent == [ids[0]]
@@ -138,7 +140,8 @@ def test_a_retried_post_with_the_same_idempotency_key_creates_one_row(client, se
     assert first.status_code == again.status_code == 202
     assert again.json() == first.json() and again.headers["idempotent-replayed"] == "true"
     assert _count(settings) == 1
-    other = client.post("/v1/simulations", json={**TINY, "bullets": {"speed": 12}}, headers={"Idempotency-Key": "abc-1"})
+    changed = {**TINY, "bullets": {"speed": 12}}
+    other = client.post("/v1/simulations", json=changed, headers={"Idempotency-Key": "abc-1"})
     assert other.status_code == 422 and other.json()["field"] == "Idempotency-Key"
     assert _count(settings) == 1
     assert client.post("/v1/simulations", json=TINY).json()["id"] != first.json()["id"]
@@ -167,7 +170,8 @@ def test_health_is_503_when_jobs_are_queued_and_no_worker_is_alive(client, setti
     session.commit()
     assert client.get("/v1/health").status_code == 200
     # A wedged (frozen) worker stops beating: once its heartbeat is older than the lease, 503 again.
-    session.execute(text("UPDATE workers SET heartbeat_at = :t"), {"t": (utcnow() - timedelta(seconds=6)).replace(tzinfo=None)})
+    stale = (utcnow() - timedelta(seconds=6)).replace(tzinfo=None)
+    session.execute(text("UPDATE workers SET heartbeat_at = :t"), {"t": stale})
     session.commit()
     assert client.get("/v1/health").status_code == 503
 
