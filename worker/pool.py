@@ -23,9 +23,11 @@ import logging
 import os
 import signal
 import sys
+import threading
 
 from billiard.pool import RUN
 from billiard.pool import Pool as BlockingPool
+from celery import signals
 from celery.concurrency.prefork import TaskPool as PreforkTaskPool
 
 log = logging.getLogger(__name__)
@@ -42,10 +44,28 @@ class GuardedBlockingPool(BlockingPool):
             return
         if getattr(worker, "_controlled_termination", False):
             return
+        if -exitcode in (signal.SIGTERM, signal.SIGINT, signal.SIGQUIT):
+            _STOPPING.wait(2.0)  # e.g. the whole process group told to stop: let the main process see it too
+        if _shutting_down():
+            return
         busy = any(worker.pid in (job.worker_pids() or ()) for job in list(self._cache.values()))
         if busy:
             return  # it was running a job: it held no lock, the pool replaces it
         restart_worker(self, worker.pid, -exitcode)
+
+
+_STOPPING = threading.Event()
+
+
+@signals.worker_shutting_down.connect
+def _stopping(**_kwargs) -> None:
+    _STOPPING.set()
+
+
+def _shutting_down() -> bool:
+    from celery.worker import state
+
+    return _STOPPING.is_set() or bool(state.should_stop or state.should_terminate)
 
 
 def restart_worker(pool: BlockingPool, dead_pid: int, signum: int) -> None:

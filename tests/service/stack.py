@@ -93,18 +93,21 @@ class Stack:
         self.processes[name] = process
         return process
 
-    def start_api(self) -> None:
+    def start_api(self, require_ok: bool = True) -> None:
+        """Start the API and wait for ``/v1/health`` to answer (200, or with ``require_ok=False`` any answer:
+        a 503 naming a part down, e.g. no live worker while jobs are queued)."""
         self._start("api", "serve", "--host", "127.0.0.1", "--port", str(self.port), "--log-level", "warning")
-        wait_until(self._healthy, timeout=60, what="the API's /v1/health")
+        wait_until(lambda: self._healthy(require_ok), timeout=60, what="the API's /v1/health")
 
-    def _healthy(self) -> bool:
+    def _healthy(self, require_ok: bool = True) -> bool:
         try:
-            return self.client.get("/v1/health").status_code == 200
+            status = self.client.get("/v1/health").status_code
         except httpx.TransportError:
             return False
+        return status == 200 or (not require_ok and status == 503)
 
-    def start_worker(self, name: str) -> subprocess.Popen:
-        process = self._start(name, "worker", "--name", f"{name}@%h", "--concurrency", "1")
+    def start_worker(self, name: str, concurrency: int = 1) -> subprocess.Popen:
+        process = self._start(name, "worker", "--name", f"{name}@%h", "--concurrency", str(concurrency))
         wait_until(lambda: "ready." in self.log(name), timeout=60, what=f"worker {name} to be ready")
         return process
 
