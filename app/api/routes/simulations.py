@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Annotated, Literal
 
-from fastapi import APIRouter, Query, Request, Response
+from fastapi import APIRouter, Header, Query, Request, Response
 from fastapi.responses import JSONResponse, PlainTextResponse
 from sqlalchemy.orm import defer
 
@@ -12,7 +12,7 @@ from app.api.deps import SessionDep, SettingsDep
 from app.api.schemas import SimulationDetail, SimulationPage, Submitted, detail, summary
 from app.core.errors import Problem
 from app.db.models import Simulation, SimulationOutput, Status
-from app.services import outputs, submission
+from app.services import idempotency, outputs, submission
 from app.services.queries import ListQuery, list_simulations
 from sim import Scenario
 
@@ -35,13 +35,20 @@ def _row(session, simulation_id: str) -> Simulation:
     summary="Submit a scenario",
     responses={422: {"description": "Invalid input or beyond the work limits (problem+json)"}, 503: PROBLEM},
 )
-def submit_simulation(scenario: Scenario, session: SessionDep, settings: SettingsDep, response: Response):
+def submit_simulation(
+    scenario: Scenario,
+    session: SessionDep,
+    settings: SettingsDep,
+    response: Response,
+    idempotency_key: Annotated[str | None, Header(alias="Idempotency-Key", description=idempotency.HELP)] = None,
+):
     """Store the scenario as a ``queued`` simulation and queue it for a worker. Answers 202 with the id;
     ``Location`` is where to poll."""
-    row = submission.submit(session, settings, scenario)
-    location = f"/v1/simulations/{row.id}"
-    response.headers["Location"] = location
-    return Submitted(id=row.id, status=row.status, location=location)
+    answer = submission.submit(session, settings, scenario, idempotency_key)
+    response.headers["Location"] = answer.location
+    if answer.replayed:
+        response.headers["Idempotent-Replayed"] = "true"
+    return Submitted(id=answer.id, status=answer.status, location=answer.location)
 
 
 @router.get("", response_model=SimulationPage, summary="List simulations")
