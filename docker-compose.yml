@@ -43,7 +43,10 @@ services:
   api:
     image: tethernet:latest
     command: ["tethernet", "serve", "--host", "0.0.0.0", "--port", "8000", "--workers", "2"]
-    environment: *tethernet-env
+    environment:
+      <<: *tethernet-env
+      TETHERNET_AUTH: required
+      TETHERNET_ADMIN_KEY: ${TETHERNET_ADMIN_KEY:?set TETHERNET_ADMIN_KEY to an admin API key of 20+ characters}
     ports:
       - "8000:8000"
     depends_on:

@@ -9,7 +9,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from app import campaign_cli
+from app import campaign_cli, keys_cli
 from app import serve as serve_cli
 from app.db import cli as db_cli
 from sim import cli as sim_cli
@@ -24,6 +24,7 @@ def build_parser() -> argparse.ArgumentParser:
     worker_cli.register(subparsers)
     serve_cli.register(subparsers)
     campaign_cli.register(subparsers)
+    keys_cli.register(subparsers)
     return parser
 
 

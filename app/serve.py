@@ -9,6 +9,9 @@ import signal
 import subprocess
 import sys
 
+EXIT_REFUSED = 2
+"""Exit status of ``tethernet serve|up`` when it refuses to listen without access control."""
+
 
 def register(subparsers) -> None:
     serve = subparsers.add_parser("serve", help="Start the HTTP API (uvicorn)")
@@ -28,9 +31,29 @@ def _address_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--log-level", default="info")
 
 
-def _serve(args: argparse.Namespace) -> int:
+def _check_access(host: str) -> bool:
+    """Log the access-control mode, pin it for the server's processes; False (after saying why) if the
+    server must not start: listening beyond loopback with no access control and no TETHERNET_ALLOW_OPEN."""
+    from app.api.auth import RefuseToStart, startup_mode
+    from app.core.config import get_settings
+
+    try:
+        mode, message = startup_mode(get_settings(), host)
+    except RefuseToStart as error:
+        print(f"tethernet serve: {error}", file=sys.stderr, flush=True)
+        return False
+    print(f"tethernet: {message}", file=sys.stderr, flush=True)
+    if mode != get_settings().auth:
+        os.environ["TETHERNET_AUTH"] = mode  # read by the app factory, here and in uvicorn's workers
+        get_settings.cache_clear()
+    return True
+
+
+def _serve(args: argparse.Namespace, checked: bool = False) -> int:
     import uvicorn
 
+    if not checked and not _check_access(args.host):
+        return EXIT_REFUSED
     uvicorn.run(
         "app.api.main:create_app",
         factory=True,
@@ -49,13 +72,15 @@ def _up(args: argparse.Namespace) -> int:
     settings = get_settings()
     if not args.no_migrate:
         migrate.upgrade(settings.resolved_database_url)
+    if not _check_access(args.host):
+        return EXIT_REFUSED
     worker = subprocess.Popen([sys.executable, "-m", "app.cli", "worker"])
     print(
         f"tethernet: API on http://{args.host}:{args.port} (docs at /docs), worker pid {worker.pid}; Ctrl-C stops both",
         flush=True,
     )
     try:
-        _serve(args)
+        _serve(args, checked=True)
     except KeyboardInterrupt:
         pass
     finally:

@@ -5,7 +5,7 @@ from __future__ import annotations
 from fastapi import APIRouter, FastAPI, Request
 
 from app import dashboard
-from app.api.routes import campaigns, health, materials, simulations
+from app.api.routes import campaigns, health, keys, materials, simulations
 from app.core import errors
 from app.core.config import Settings, get_settings
 
@@ -19,6 +19,7 @@ def api_router() -> APIRouter:
     router.include_router(materials.router)
     router.include_router(campaigns.router)
     router.include_router(health.router)
+    router.include_router(keys.router)
     return router
 
 

@@ -1,13 +1,15 @@
-"""Response bodies of the simulations resource."""
+"""Request and response bodies of the API. This module imports only pydantic (the ORM rows are duck-typed),
+so that the Python client (:mod:`tethernet_client`) shares these models without the server's packages."""
 
 from __future__ import annotations
 
 from datetime import datetime
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 from pydantic import BaseModel, Field
 
-from app.db.models import Simulation
+if TYPE_CHECKING:
+    from app.db.models import Simulation
 
 StatusName = Literal["queued", "running", "succeeded", "failed", "cancelled"]
 
@@ -110,3 +112,33 @@ def detail(row: Simulation) -> SimulationDetail:
         stats=Stats(wall_time=row.wall_time, steps=row.steps, time_step=row.time_step, attempts=row.attempts),
         links={"self": base, "timeseries": f"{base}/timeseries", "snapshots": f"{base}/snapshots"},
     )
+
+
+class KeyRequest(BaseModel):
+    """A new API key."""
+
+    team: str = Field(..., min_length=1, max_length=100, pattern=r"^[A-Za-z0-9][A-Za-z0-9_.-]*$",
+                      description="The team whose work the key sees and submits")
+    admin: bool = Field(False, description="May create, list and revoke keys")
+    note: str | None = Field(None, max_length=200, description="Who holds the key, what for")
+
+
+class KeyInfo(BaseModel):
+    """An API key as listed: never the key itself, only its first characters."""
+
+    id: str
+    team: str
+    admin: bool
+    prefix: str = Field(..., description="First characters of the key, to recognise it")
+    note: str | None = None
+    created_at: datetime
+    revoked_at: datetime | None = None
+
+
+class KeyCreated(KeyInfo):
+    key: str = Field(..., description="The key: shown this once, stored only as a hash")
+
+
+def key_info(row) -> KeyInfo:
+    return KeyInfo(id=row.id, team=row.team, admin=row.admin, prefix=row.prefix, note=row.note,
+                   created_at=row.created_at, revoked_at=row.revoked_at)

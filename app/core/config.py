@@ -10,8 +10,9 @@ from __future__ import annotations
 
 from functools import lru_cache
 from pathlib import Path
+from typing import Literal
 
-from pydantic import Field, model_validator
+from pydantic import Field, SecretStr, model_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
 from sim import limits as sim_limits
@@ -85,6 +86,22 @@ class Settings(BaseSettings):
     )
     max_request_bytes: int = Field(1_000_000, ge=1024, description="Largest request body [bytes]")
     max_page_size: int = Field(500, ge=1, le=10_000, description="Largest `limit` of a list request [-]")
+
+    # Access control (app/api/auth.py).
+    auth: Literal["auto", "required", "open"] = Field(
+        "auto",
+        description="API keys: required (every /v1 call but health and materials needs one), open (no access "
+        "control) or auto (open while no key exists, required once one does)",
+    )
+    allow_open: bool = Field(
+        False, description="Let `tethernet serve` listen on an address other than loopback without keys"
+    )
+    admin_key: SecretStr | None = Field(
+        None,
+        min_length=20,
+        description="An admin API key (team admin) accepted besides those in the database, e.g. for "
+        "docker-compose; compared by hash",
+    )
 
     @model_validator(mode="after")
     def _hard_limit_after_soft(self) -> Settings:

@@ -49,6 +49,9 @@ class Campaign(Base):
     created_at: Mapped[datetime] = mapped_column(UTCDateTime(), index=True, default=utcnow)
     finished_at: Mapped[datetime | None] = mapped_column(UTCDateTime(), doc="When the last member finished")
     cancelled_at: Mapped[datetime | None] = mapped_column(UTCDateTime())
+    team: Mapped[str | None] = mapped_column(
+        String(100), index=True, doc="Team of the API key that submitted it (NULL: submitted to an open service)"
+    )
 
 
 # Members of a campaign in order: the results table's query.

@@ -117,6 +117,10 @@ class Simulation(Base):
     steps: Mapped[int | None] = mapped_column(Integer, doc="Integration steps [-]")
     time_step: Mapped[float | None] = mapped_column(Float, doc="Integration step used [s]")
 
+    team: Mapped[str | None] = mapped_column(
+        String(100), index=True, doc="Team of the API key that submitted it (NULL: submitted to an open service)"
+    )
+
     # Campaign membership (app.db.campaign_models); all None for a simulation submitted on its own.
     campaign_id: Mapped[str | None] = mapped_column(
         String(36), ForeignKey("campaigns.id", ondelete="CASCADE"), doc="The campaign this run is a member of"
@@ -165,5 +169,6 @@ class SimulationOutput(Base):
     simulation: Mapped[Simulation] = relationship(back_populates="outputs")
 
 
-# The campaigns table, referenced by simulations.campaign_id, on the same metadata.
+# The campaigns table, referenced by simulations.campaign_id, on the same metadata; the API keys.
 import app.db.campaign_models  # noqa: E402,F401
+import app.db.key_models  # noqa: E402,F401

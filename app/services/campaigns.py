@@ -72,9 +72,9 @@ def _invalid(field: str, message: str, member: int | None = None, kind: str = "i
     return Problem(422, title, detail, kind=kind, field=field, errors=[item])
 
 
-def submit_campaign(session: Session, settings: Settings, spec: CampaignSpec) -> Campaign:
-    """Check the campaign's size and every member, store the campaign and its members (``queued``), then
-    queue the members in chunks. Nothing is stored or queued unless every check passes."""
+def submit_campaign(session: Session, settings: Settings, spec: CampaignSpec, team: str | None = None) -> Campaign:
+    """Check the campaign's size and every member, store the campaign and its members (``queued``, owned by
+    ``team``), then queue the members in chunks. Nothing is stored or queued unless every check passes."""
     limits = limits_of(settings)
     try:
         spec.check_count(limits)  # before expanding anything
@@ -112,6 +112,7 @@ def submit_campaign(session: Session, settings: Settings, spec: CampaignSpec) ->
         chunk_size=chunk_size,
         node_steps=sum(m.node_steps for m in members),
         created_at=utcnow(),
+        team=team,
     )
     session.add(campaign)
     ids = []
@@ -123,6 +124,7 @@ def submit_campaign(session: Session, settings: Settings, spec: CampaignSpec) ->
             campaign_member=member.index,
             campaign_sweep=member.sweep,
             campaign_inputs=member.inputs,
+            team=team,
         )
         ids.append(row.id)
         session.add(row)

@@ -108,7 +108,8 @@ def filtered(query) -> Select:
     return statement
 
 
-def list_simulations(session: Session, query, max_page_size: int) -> tuple[list[Simulation], int]:
+def list_simulations(session: Session, query, max_page_size: int, access=None) -> tuple[list[Simulation], int]:
+    """A page of the rows ``query`` selects, among those ``access`` (:class:`app.api.auth.Access`) sees."""
     if query.limit > max_page_size:
         message = f"{query.limit} is above the largest page size; allowed: 1 to {max_page_size}"
         raise Problem(
@@ -120,6 +121,8 @@ def list_simulations(session: Session, query, max_page_size: int) -> tuple[list[
             errors=[{"field": "limit", "message": message, "type": "less_than_equal"}],
         )
     statement = filtered(query)
+    if access is not None:
+        statement = access.scoped(statement, Simulation.team)
     total = session.execute(select(func.count()).select_from(statement.subquery())).scalar_one()
     rows = session.execute(statement.order_by(*_ordering(query.sort)).limit(query.limit).offset(query.offset))
     return list(rows.scalars()), total

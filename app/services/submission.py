@@ -42,12 +42,12 @@ def simulation_row(scenario: Scenario, **extra) -> Simulation:
     )
 
 
-def submit(session: Session, settings: Settings, scenario: Scenario) -> Simulation:
-    """Validate the work, store the row, queue it. A broker failure marks the row failed (so nothing is
-    silently lost) and answers 503."""
+def submit(session: Session, settings: Settings, scenario: Scenario, team: str | None = None) -> Simulation:
+    """Validate the work, store the row (owned by ``team``), queue it. A broker failure marks the row failed
+    (so nothing is silently lost) and answers 503."""
     check_work_limits(scenario, settings)
     preflight(scenario)
-    row = simulation_row(scenario)
+    row = simulation_row(scenario, team=team)
     with write_lock(settings.resolved_database_url):
         session.add(row)
         session.commit()

@@ -53,3 +53,10 @@ def test_environment_is_valid_settings_for_postgres_and_redis():
         user_password = f"{postgres_env['POSTGRES_USER']}:{postgres_env['POSTGRES_PASSWORD']}@postgres"
         assert user_password in settings.resolved_database_url
         assert settings.resolved_database_url.endswith("/" + postgres_env["POSTGRES_DB"])
+
+
+def test_the_api_requires_keys_and_takes_its_admin_key_from_the_environment():
+    env = compose()["services"]["api"]["environment"]
+    settings = Settings(**{key.removeprefix("TETHERNET_").lower(): value for key, value in env.items()})
+    assert settings.auth == "required"
+    assert env["TETHERNET_ADMIN_KEY"].startswith("${TETHERNET_ADMIN_KEY:?")  # compose refuses to start without it

@@ -14,6 +14,7 @@ from fastapi.routing import APIRoute
 from pydantic import BaseModel, Field
 from sqlalchemy import func, select
 
+from app.api.auth import Access, AccessDep
 from app.api.deps import SessionDep, SettingsDep
 from app.core.errors import Problem
 from app.db.campaign_models import Campaign
@@ -99,9 +100,9 @@ class CampaignPage(BaseModel):
     offset: int
 
 
-def _campaign(session, campaign_id: str) -> Campaign:
+def _campaign(session, campaign_id: str, access: Access) -> Campaign:
     campaign = session.get(Campaign, campaign_id)
-    if campaign is None:
+    if campaign is None or not access.sees(campaign.team):  # another team's campaign does not exist for this key
         raise Problem(404, "Not found", f"no campaign {campaign_id}", kind="not-found", field="id")
     return campaign
 
@@ -148,11 +149,13 @@ def _status(session, campaign: Campaign) -> CampaignStatus:
     responses={422: {"description": "Invalid design or member, or beyond the campaign limits (problem+json)"},
                503: PROBLEM},
 )
-def submit_campaign(spec: CampaignSpec, session: SessionDep, settings: SettingsDep, response: Response):
+def submit_campaign(
+    spec: CampaignSpec, session: SessionDep, settings: SettingsDep, response: Response, access: AccessDep
+):
     """Expand the design over the base scenario, check its size (members, then total work) and every
     member before anything is queued, store one simulation per member and queue them in chunks. Answers
     202 with the id; ``Location`` is where to poll."""
-    campaign = service.submit_campaign(session, settings, spec)
+    campaign = service.submit_campaign(session, settings, spec, team=access.team)
     location = f"/v1/campaigns/{campaign.id}"
     response.headers["Location"] = location
     return CampaignSubmitted(id=campaign.id, status=campaign.status, members=campaign.member_count,
@@ -163,6 +166,7 @@ def submit_campaign(spec: CampaignSpec, session: SessionDep, settings: SettingsD
 def list_campaigns(
     session: SessionDep,
     settings: SettingsDep,
+    access: AccessDep,
     name: Annotated[str | None, Query(max_length=200, description="Exact campaign name")] = None,
     kind: Annotated[Literal["grid", "one_at_a_time", "monte_carlo", "latin_hypercube"] | None, Query()] = None,
     limit: Annotated[int, Query(ge=1, le=10_000, description="Page size")] = 50,
@@ -173,7 +177,7 @@ def list_campaigns(
         message = f"{limit} is above the largest page size; allowed: 1 to {settings.max_page_size}"
         raise Problem(422, "Invalid input", f"limit: {message}", kind="invalid-input", field="limit",
                       errors=[{"field": "limit", "message": message, "type": "less_than_equal"}])
-    statement = select(Campaign)
+    statement = access.scoped(select(Campaign), Campaign.team)
     if name is not None:
         statement = statement.where(Campaign.name == name)
     if kind is not None:
@@ -186,15 +190,15 @@ def list_campaigns(
 
 
 @router.get("/{campaign_id}", response_model=CampaignStatus, summary="A campaign's status")
-def get_campaign(campaign_id: str, session: SessionDep):
+def get_campaign(campaign_id: str, session: SessionDep, access: AccessDep):
     """Status, member counts (queued, running, succeeded, failed, cancelled) and timing."""
-    return _status(session, _campaign(session, campaign_id))
+    return _status(session, _campaign(session, campaign_id, access))
 
 
 @router.delete("/{campaign_id}", response_model=CampaignStatus, summary="Cancel a campaign")
-def cancel_campaign(campaign_id: str, session: SessionDep):
+def cancel_campaign(campaign_id: str, session: SessionDep, access: AccessDep):
     """Cancel every member that has not started; running members finish and are kept."""
-    campaign = _campaign(session, campaign_id)
+    campaign = _campaign(session, campaign_id, access)
     service.cancel_campaign(session, campaign)
     return _status(session, campaign)
 
@@ -229,6 +233,7 @@ def results(
     session: SessionDep,
     settings: SettingsDep,
     request: Request,
+    access: AccessDep,
     format: Format = None,
     status: Annotated[Literal["queued", "running", "succeeded", "failed", "cancelled"] | None,
                       Query(description="Only members with this status")] = None,
@@ -238,7 +243,7 @@ def results(
     """Member index, status, swept path (one-at-a-time), the varied inputs by dotted path (materials by
     name), every scalar output of the run (names of ``tethernet run --json``; SI units), the error of a
     failed member, its wall time [s] and its simulation id. Members not run yet have empty outputs."""
-    campaign = _campaign(session, campaign_id)
+    campaign = _campaign(session, campaign_id, access)
     kind = _format(format, request)
     columns = service.result_columns(campaign)
     if kind == "json":
@@ -266,14 +271,14 @@ def results(
     summary="Sensitivity of each output to each input",
     responses={200: {"content": {"application/json": {}, "text/csv": {}}}},
 )
-def sensitivity(campaign_id: str, session: SessionDep, request: Request,
+def sensitivity(campaign_id: str, session: SessionDep, request: Request, access: AccessDep,
                 format: Annotated[Literal["json", "csv"] | None, Query(description="json or csv")] = None):
     """One-at-a-time designs: rows ``{material, input, output, dependency, input_start, input_end,
     output_start, output_end}`` with ``dependency = (dO/O_1)/(dI/I_1)`` between the sweep's first and last
     value (SPEC section 8), a fraction (-0.3561 is -35.61 %), per material. Sampled designs and grids:
     rows ``{material, input, output, src, spearman, spearman_pvalue, r2, samples}`` (standardised
     regression coefficient, Spearman rank correlation). Computed from the members that succeeded so far."""
-    campaign = _campaign(session, campaign_id)
+    campaign = _campaign(session, campaign_id, access)
     method, rows = service.sensitivity(session, campaign)
     if _format(format, request, ("json", "csv")) == "csv":
         return PlainTextResponse(service.to_csv(rows), media_type="text/csv", headers={

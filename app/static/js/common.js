@@ -2,6 +2,18 @@
 
 export const API = "/v1";
 
+/** The API key of the user's team (localStorage; set in the top bar), or "" for an open service. */
+export const KEY_STORAGE = "tethernet.apiKey";
+export function apiKey() {
+  try { return localStorage.getItem(KEY_STORAGE) || ""; } catch { return ""; }
+}
+
+/** Request headers with the API key, if one is set. */
+export function authHeaders(headers = {}) {
+  const key = apiKey();
+  return key ? { ...headers, Authorization: `Bearer ${key}` } : headers;
+}
+
 /** An HTTP error with the problem+json document (RFC 9457) the API answered, if any. */
 export class ApiError extends Error {
   constructor(status, problem, text) {
@@ -13,7 +25,7 @@ export class ApiError extends Error {
 
 /** fetch() a /v1 path and decode JSON; throws ApiError on a non-2xx answer. */
 export async function api(path, { method = "GET", body, signal } = {}) {
-  const init = { method, headers: { Accept: "application/json" }, signal };
+  const init = { method, headers: authHeaders({ Accept: "application/json" }), signal };
   if (body !== undefined) {
     init.headers["Content-Type"] = "application/json";
     init.body = typeof body === "string" ? body : JSON.stringify(body);
@@ -143,11 +155,44 @@ export function poll(fn, interval = 1500) {
   return () => { stopped = true; clearTimeout(timer); };
 }
 
-/** Top bar: highlight the current section and show /v1/health. */
+/** Download links (<a download href="/v1/...">) carry no headers: with a key set, fetch the file with it. */
+function keyedDownloads() {
+  document.addEventListener("click", async (event) => {
+    const link = event.target.closest && event.target.closest("a[download]");
+    if (!link || !apiKey() || !link.getAttribute("href")?.startsWith(API)) return;
+    event.preventDefault();
+    const response = await fetch(link.href, { headers: authHeaders() });
+    if (!response.ok) { alert(`${link.textContent}: HTTP ${response.status}`); return; }
+    const url = URL.createObjectURL(await response.blob());
+    const save = Object.assign(document.createElement("a"), { href: url, download: link.getAttribute("download") });
+    document.body.append(save);
+    save.click();
+    save.remove();
+    setTimeout(() => URL.revokeObjectURL(url), 10000);
+  });
+}
+
+/** The top bar's key field: stored in localStorage, the page reloads to show the team's work. */
+function keyField() {
+  const input = document.getElementById("api-key");
+  if (!input) return;
+  input.value = apiKey();
+  input.addEventListener("change", () => {
+    try {
+      if (input.value.trim()) localStorage.setItem(KEY_STORAGE, input.value.trim());
+      else localStorage.removeItem(KEY_STORAGE);
+    } catch (error) { console.warn("localStorage:", error); }
+    location.reload();
+  });
+}
+
+/** Top bar: highlight the current section, show /v1/health, take the API key. */
 export function initChrome(section) {
   for (const link of document.querySelectorAll(".topbar nav a")) {
     link.classList.toggle("active", link.dataset.nav === section);
   }
+  keyField();
+  keyedDownloads();
   const badge = document.getElementById("health");
   if (!badge) return;
   const check = async () => {

@@ -1,0 +1,144 @@
+"""Who is calling: the API key of a request (``Authorization: Bearer <key>`` or ``X-API-Key: <key>``)
+and the team whose work it may see.
+
+Modes (``TETHERNET_AUTH``): ``required``, every ``/v1`` call but health and materials needs a valid key;
+``open``, no access control (a call without a key sees every team's work); ``auto`` (default), open
+while no active key exists (neither in the database nor ``TETHERNET_ADMIN_KEY``), required as soon as
+one does. A key that is presented is always checked, in every mode: an unknown or revoked one is 401.
+"""
+
+from __future__ import annotations
+
+import ipaddress
+from dataclasses import dataclass
+from typing import Annotated
+
+from fastapi import Depends
+from fastapi.security import APIKeyHeader, HTTPAuthorizationCredentials, HTTPBearer
+from sqlalchemy import Select
+
+from app.api.deps import SessionDep, SettingsDep
+from app.core.config import Settings
+from app.core.errors import Problem
+from app.services import keys
+
+_bearer = HTTPBearer(auto_error=False, description="An API key: `Authorization: Bearer tn_...`")
+_header = APIKeyHeader(name="X-API-Key", auto_error=False, description="An API key, the same as the bearer token")
+
+
+@dataclass(frozen=True)
+class Access:
+    """The caller: ``team`` None means an open service (every team's work is visible)."""
+
+    team: str | None
+    admin: bool = False
+    key_id: str | None = None
+
+    def sees(self, team: str | None) -> bool:
+        return self.team is None or self.team == team
+
+    def scoped(self, statement: Select, column) -> Select:
+        """``statement`` restricted to the caller's team."""
+        return statement if self.team is None else statement.where(column == self.team)
+
+
+OPEN = Access(team=None)
+
+
+def _unauthorized(detail: str) -> Problem:
+    return Problem(401, "Unauthorized", detail, kind="unauthorized", headers={"WWW-Authenticate": "Bearer"})
+
+
+def authenticate(
+    session: SessionDep,
+    settings: SettingsDep,
+    bearer: Annotated[HTTPAuthorizationCredentials | None, Depends(_bearer)] = None,
+    header: Annotated[str | None, Depends(_header)] = None,
+) -> Access:
+    token = (bearer.credentials if bearer is not None else None) or header
+    if token:
+        token = token.strip()
+        secret = settings.admin_key.get_secret_value() if settings.admin_key is not None else None
+        if secret is not None and keys.matches(token, secret):
+            return Access(team=keys.ENV_ADMIN_TEAM, admin=True, key_id=keys.ENV_ADMIN_ID)
+        row = keys.find(session, token)
+        if row is None:
+            raise _unauthorized("the API key is unknown or revoked")
+        return Access(team=row.team, admin=row.admin, key_id=row.id)
+    if settings.auth == "open":
+        return OPEN
+    if settings.auth == "auto" and settings.admin_key is None and not keys.active_exists(session):
+        return OPEN
+    raise _unauthorized("an API key is required: send `Authorization: Bearer <key>` or `X-API-Key: <key>`")
+
+
+AccessDep = Annotated[Access, Depends(authenticate)]
+
+
+def require_admin(access: AccessDep) -> Access:
+    if not access.admin:
+        raise Problem(403, "Forbidden", "managing API keys needs an admin key (tethernet keys create --admin)",
+                      kind="forbidden")
+    return access
+
+
+AdminDep = Annotated[Access, Depends(require_admin)]
+
+
+# ------------------------------------------------------------------------------------------- start-up check
+
+
+def is_loopback(host: str) -> bool:
+    if host in ("localhost", "ip6-localhost"):
+        return True
+    try:
+        return ipaddress.ip_address(host.strip("[]")).is_loopback
+    except ValueError:
+        return False
+
+
+def keys_exist(settings: Settings) -> bool:
+    """Whether an active key exists (the environment's or one in the database; an unmigrated or
+    unreachable database counts as none)."""
+    if settings.admin_key is not None:
+        return True
+    from app.db.session import session_scope
+
+    try:
+        with session_scope(settings.resolved_database_url) as session:
+            return keys.active_exists(session)
+    except Exception:  # noqa: BLE001 - no table yet, or no database: no key
+        return False
+
+
+class RefuseToStart(RuntimeError):
+    pass
+
+
+def startup_mode(settings: Settings, host: str) -> tuple[str, str]:
+    """``(mode, message)`` for a server about to listen on ``host``: the mode it must run in and a line
+    for the log. Raises RefuseToStart when it would listen beyond loopback with no access control."""
+    loopback = is_loopback(host)
+    have_keys = keys_exist(settings) if settings.auth != "open" else False
+    allowed = "set TETHERNET_ALLOW_OPEN=true to allow it"
+    if settings.auth == "required":
+        if not have_keys:
+            return "required", (
+                "access control: API keys required, but none exists yet: every call will be refused (401) until "
+                "`tethernet keys create --team T` or TETHERNET_ADMIN_KEY provides one"
+            )
+        return "required", "access control: API keys required"
+    if settings.auth == "open" or not have_keys:
+        why = "TETHERNET_AUTH=open" if settings.auth == "open" else "no API key exists"
+        if not loopback and not settings.allow_open:
+            raise RefuseToStart(
+                f"refusing to listen on {host} without access control ({why}): anyone who can reach the port could "
+                f"read and cancel every team's work. Create a key (`tethernet keys create --team T --admin`), set "
+                f"TETHERNET_ADMIN_KEY, or {allowed}."
+            )
+        return "open", (
+            f"access control: OPEN ({why}): any caller sees and cancels every run; "
+            "`tethernet keys create --team T` turns access control on"
+        )
+    # auto with keys: beyond loopback, pin the mode so that revoking the last key does not open the port.
+    return ("auto" if loopback else "required"), "access control: API keys required"

@@ -1,0 +1,107 @@
+"""API keys: made, listed and revoked here (by ``tethernet keys`` and the ``/v1/keys`` routes), and
+checked on every request (:mod:`app.api.auth`).
+
+A token is ``tn_`` followed by 43 URL-safe characters (256 random bits). Only its SHA-256 is stored:
+with that much entropy a slow password hash would add nothing, and a hash per request stays cheap. The
+comparison after the indexed look-up is constant-time.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import hmac
+import re
+import secrets
+from dataclasses import dataclass
+
+from sqlalchemy import select, update
+from sqlalchemy.orm import Session
+
+from app.db.key_models import ApiKey
+from app.db.models import utcnow
+
+TOKEN_PREFIX = "tn_"
+PREFIX_SHOWN = 10
+"""Characters of the token kept in clear (``tn_`` and 7 random ones) so that a holder can recognise it."""
+TEAM_PATTERN = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,99}$")
+ENV_ADMIN_TEAM = "admin"
+ENV_ADMIN_ID = "env"
+"""Team and id of the key given by ``TETHERNET_ADMIN_KEY``."""
+
+
+@dataclass(frozen=True)
+class NewKey:
+    """A key just made: ``token`` is shown once and stored nowhere."""
+
+    row: ApiKey
+    token: str
+
+
+def hash_token(token: str) -> str:
+    return hashlib.sha256(token.encode("utf-8", "surrogatepass")).hexdigest()
+
+
+def check_team(team: str) -> str:
+    if not TEAM_PATTERN.match(team or ""):
+        raise ValueError(
+            f"team {team!r}: allowed: 1 to 100 letters, digits, '_', '.' or '-', starting with a letter or digit"
+        )
+    return team
+
+
+def create(session: Session, team: str, admin: bool = False, note: str | None = None) -> NewKey:
+    check_team(team)
+    if note is not None and len(note) > 200:
+        raise ValueError("note: allowed: at most 200 characters")
+    token = TOKEN_PREFIX + secrets.token_urlsafe(32)
+    row = ApiKey(
+        id=secrets.token_hex(6),
+        team=team,
+        admin=admin,
+        key_hash=hash_token(token),
+        prefix=token[:PREFIX_SHOWN],
+        note=note,
+        created_at=utcnow(),
+    )
+    session.add(row)
+    session.commit()
+    return NewKey(row=row, token=token)
+
+
+def listing(session: Session, include_revoked: bool = False) -> list[ApiKey]:
+    statement = select(ApiKey).order_by(ApiKey.team, ApiKey.created_at, ApiKey.id)
+    if not include_revoked:
+        statement = statement.where(ApiKey.revoked_at.is_(None))
+    return list(session.execute(statement).scalars())
+
+
+def revoke(session: Session, key_id: str) -> ApiKey | None:
+    """Revoke a key (kept, with its revocation time, so that it can be listed); None if there is none."""
+    row = session.get(ApiKey, key_id)
+    if row is None:
+        return None
+    if row.revoked_at is None:
+        session.execute(
+            update(ApiKey).where(ApiKey.id == key_id, ApiKey.revoked_at.is_(None)).values(revoked_at=utcnow())
+        )
+        session.commit()
+        session.refresh(row)
+    return row
+
+
+def active_exists(session: Session) -> bool:
+    return session.execute(select(ApiKey.id).where(ApiKey.revoked_at.is_(None)).limit(1)).first() is not None
+
+
+def find(session: Session, token: str) -> ApiKey | None:
+    """The active key of this token, or None (unknown or revoked)."""
+    digest = hash_token(token)
+    row = session.execute(select(ApiKey).where(ApiKey.key_hash == digest)).scalar_one_or_none()
+    if row is None or row.revoked_at is not None or not hmac.compare_digest(row.key_hash, digest):
+        return None
+    return row
+
+
+def matches(token: str, secret: str) -> bool:
+    """Constant-time comparison of a presented token with a configured one (``TETHERNET_ADMIN_KEY``)."""
+    return hmac.compare_digest(hash_token(token), hash_token(secret))

@@ -1,0 +1,246 @@
+"""Access control: API keys of two teams on one service (in process, on a migrated database, no worker).
+A key of team A cannot read, list, cancel team B's simulations or campaigns (404 everywhere, as if
+they did not exist); a revoked key is refused; keys are stored as hashes only; the server refuses to listen
+beyond loopback without access control."""
+
+from __future__ import annotations
+
+import hashlib
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from fastapi.testclient import TestClient
+from sqlalchemy import create_engine, text
+
+from app.api.auth import RefuseToStart, startup_mode
+from app.api.main import create_app
+from app.core.config import Settings
+from app.db import arrays, migrate
+from app.db.models import Simulation, SimulationOutput, Status, utcnow
+from app.db.session import session_scope
+from app.services import keys
+from tests.service.stack import ROOT, free_port
+
+CAMPAIGN = {
+    "name": "access-2",
+    "base": {"numerics": {"snapshot_count": 0}},
+    "design": {"kind": "grid", "parameters": {"bullets.speed": [10, 12]}},
+}
+
+
+@pytest.fixture(scope="module", params=["sqlite", "postgresql"])
+def settings(request, tmp_path_factory) -> Settings:
+    data_dir = tmp_path_factory.mktemp("access")
+    extra = {}
+    if request.param == "postgresql":
+        extra["database_url"] = request.getfixturevalue("postgres_url")
+    settings = Settings(data_dir=data_dir, queue=f"tethernet-access-{request.param}", **extra)
+    settings.ensure_data_dir()
+    migrate.upgrade(settings.resolved_database_url)
+    return settings
+
+
+@pytest.fixture(scope="module")
+def tokens(settings) -> dict[str, str]:
+    with session_scope(settings.resolved_database_url) as session:
+        return {
+            "a": keys.create(session, "team-a").token,
+            "b": keys.create(session, "team-b").token,
+            "admin": keys.create(session, "ops", admin=True).token,
+        }
+
+
+@pytest.fixture(scope="module")
+def client(settings, tokens):
+    with TestClient(create_app(settings)) as test_client:
+        yield test_client
+
+
+def auth(token: str) -> dict[str, str]:
+    return {"Authorization": f"Bearer {token}"}
+
+
+def succeeded_with_outputs(settings: Settings, simulation_id: str) -> None:
+    """Mark a run succeeded with small stored outputs (no worker in these tests)."""
+    with session_scope(settings.resolved_database_url) as session:
+        row = session.get(Simulation, simulation_id)
+        row.status, row.finished_at, row.progress, row.metrics = Status.succeeded.value, utcnow(), 1.0, {}
+        time = np.linspace(0.0, 1.0, 5)
+        session.add(SimulationOutput(
+            simulation_id=simulation_id, sample_count=5, snapshot_count=1,
+            timeseries=arrays.encode({"time": time, "area": time**2}),
+            snapshots=arrays.encode({"time": np.zeros(1), "points": np.zeros((1, 4, 3)),
+                                     "polylines": np.array([[0, 1, 2, 3]])}),
+        ))
+
+
+@pytest.fixture(scope="module")
+def work(client, settings, tokens) -> dict[str, str]:
+    """One run of each team, finished with outputs, and one campaign of team B."""
+    ids = {}
+    for team in ("a", "b"):
+        response = client.post("/v1/simulations", json={}, headers=auth(tokens[team]))
+        assert response.status_code == 202, response.text
+        ids[f"sim_{team}"] = response.json()["id"]
+        succeeded_with_outputs(settings, ids[f"sim_{team}"])
+    response = client.post("/v1/campaigns", json=CAMPAIGN, headers=auth(tokens["b"]))
+    assert response.status_code == 202, response.text
+    ids["campaign_b"] = response.json()["id"]
+    return ids
+
+
+def test_a_call_without_a_key_is_401_once_keys_exist(client, work):
+    for method, path in (("GET", "/v1/simulations"), ("POST", "/v1/simulations"), ("GET", "/v1/campaigns"),
+                         ("GET", f"/v1/simulations/{work['sim_a']}"), ("GET", "/v1/keys")):
+        response = client.request(method, path, json={} if method == "POST" else None)
+        assert response.status_code == 401, (method, path, response.text)
+        assert response.headers["www-authenticate"] == "Bearer"
+        assert "API key is required" in response.json()["detail"]
+    # Health and materials stay public (load balancers, the dashboard's badge).
+    assert client.get("/v1/health").status_code == 200
+    assert client.get("/v1/materials").status_code == 200
+
+
+SIMULATION_READS = ("", "/timeseries", "/snapshots", "/timeseries?format=csv")
+CAMPAIGN_READS = ("", "/results", "/results?format=csv", "/results?format=parquet", "/sensitivity")
+
+
+def test_a_team_sees_its_own_work(client, tokens, work):
+    for suffix in SIMULATION_READS:
+        response = client.get(f"/v1/simulations/{work['sim_b']}{suffix}", headers=auth(tokens["b"]))
+        assert response.status_code == 200, (suffix, response.text)
+    for suffix in CAMPAIGN_READS:
+        response = client.get(f"/v1/campaigns/{work['campaign_b']}{suffix}", headers=auth(tokens["b"]))
+        assert response.status_code == 200, (suffix, response.text)
+    listed = client.get("/v1/simulations", headers=auth(tokens["b"])).json()
+    assert {item["id"] for item in listed["items"]} >= {work["sim_b"]} and listed["total"] == 3  # 1 + 2 members
+
+
+def test_another_teams_work_does_not_exist_for_a_key(client, tokens, work):
+    a = auth(tokens["a"])
+    for suffix in SIMULATION_READS:
+        response = client.get(f"/v1/simulations/{work['sim_b']}{suffix}", headers=a)
+        assert response.status_code == 404, (suffix, response.text)
+    for suffix in CAMPAIGN_READS:
+        response = client.get(f"/v1/campaigns/{work['campaign_b']}{suffix}", headers=a)
+        assert response.status_code == 404, (suffix, response.text)
+    # Lists: only team A's rows, and no filter reaches B's (its campaign's members included).
+    listed = client.get("/v1/simulations", headers=a).json()
+    assert [item["id"] for item in listed["items"]] == [work["sim_a"]] and listed["total"] == 1
+    by_campaign = client.get("/v1/simulations", params={"campaign_id": work["campaign_b"]}, headers=a).json()
+    assert by_campaign["total"] == 0
+    assert client.get("/v1/campaigns", headers=a).json()["total"] == 0
+    assert client.get("/v1/campaigns", headers=auth(tokens["b"])).json()["total"] == 1
+    # Cancel and purge: 404, and B's work is untouched.
+    assert client.delete(f"/v1/simulations/{work['sim_b']}", headers=a).status_code == 404
+    assert client.delete(f"/v1/campaigns/{work['campaign_b']}", headers=a).status_code == 404
+    b = auth(tokens["b"])
+    assert client.get(f"/v1/simulations/{work['sim_b']}", headers=b).json()["status"] == "succeeded"
+    campaign = client.get(f"/v1/campaigns/{work['campaign_b']}", headers=b).json()
+    assert campaign["status"] == "queued" and campaign["counts"]["queued"] == 2
+
+
+def test_x_api_key_header_is_accepted(client, tokens, work):
+    response = client.get(f"/v1/simulations/{work['sim_a']}", headers={"X-API-Key": tokens["a"]})
+    assert response.status_code == 200
+
+
+def test_keys_are_stored_as_hashes_only(settings, tokens):
+    engine = create_engine(settings.resolved_database_url)
+    try:
+        with engine.connect() as connection:
+            rows = [tuple(str(v) for v in row) for row in connection.execute(text("SELECT * FROM api_keys"))]
+            hashes = {row[0] for row in connection.execute(text("SELECT key_hash FROM api_keys"))}
+    finally:
+        engine.dispose()
+    assert len(rows) >= 3
+    for token in tokens.values():
+        assert len(token) >= 40
+        assert not any(token in cell for row in rows for cell in row), "a key is stored in clear"
+        assert hashlib.sha256(token.encode()).hexdigest() in hashes
+
+
+def test_admin_keys_manage_keys_and_a_revoked_key_is_refused(client, tokens, work):
+    assert client.get("/v1/keys", headers=auth(tokens["a"])).status_code == 403
+    admin = auth(tokens["admin"])
+    made = client.post("/v1/keys", json={"team": "team-a", "note": "laptop"}, headers=admin)
+    assert made.status_code == 201, made.text
+    new = made.json()
+    assert new["key"].startswith(new["prefix"]) and new["team"] == "team-a" and not new["admin"]
+    listed = client.get("/v1/keys", headers=admin).json()
+    assert new["id"] in {k["id"] for k in listed} and all("key" not in k for k in listed)
+    assert client.get(f"/v1/simulations/{work['sim_a']}", headers=auth(new["key"])).status_code == 200
+
+    revoked = client.delete(f"/v1/keys/{new['id']}", headers=admin)
+    assert revoked.status_code == 200 and revoked.json()["revoked_at"]
+    response = client.get(f"/v1/simulations/{work['sim_a']}", headers=auth(new["key"]))
+    assert response.status_code == 401 and "unknown or revoked" in response.json()["detail"]
+    assert new["id"] not in {k["id"] for k in client.get("/v1/keys", headers=admin).json()}
+    assert new["id"] in {k["id"] for k in client.get("/v1/keys?include_revoked=true", headers=admin).json()}
+    # Bad input names the field.
+    bad = client.post("/v1/keys", json={"team": "no spaces"}, headers=admin)
+    assert bad.status_code == 422 and bad.json()["field"] == "team"
+    assert client.delete("/v1/keys/nope", headers=admin).status_code == 404
+    assert client.get("/v1/simulations", headers=auth("tn_not-a-key")).status_code == 401
+
+
+def test_the_cli_manages_keys_on_the_database(settings):
+    env = {"TETHERNET_DATA_DIR": str(settings.data_dir), "PATH": "/usr/bin:/bin"}
+    if settings.database_url:
+        env["TETHERNET_DATABASE_URL"] = settings.database_url
+
+    def cli(*args):
+        return subprocess.run([sys.executable, "-m", "app.cli", "keys", *args], env=env, cwd=ROOT,
+                              capture_output=True, text=True, timeout=120)
+
+    created = cli("create", "--team", "cli-team", "--note", "from the CLI")
+    assert created.returncode == 0, created.stderr
+    token = created.stdout.strip()
+    key_id = created.stderr.split()[1]
+    with session_scope(settings.resolved_database_url) as session:
+        assert keys.find(session, token).team == "cli-team"
+    listed = cli("list")
+    assert key_id in listed.stdout and "cli-team" in listed.stdout and token not in listed.stdout
+    assert cli("revoke", key_id).returncode == 0
+    with session_scope(settings.resolved_database_url) as session:
+        assert keys.find(session, token) is None
+    assert key_id not in cli("list").stdout and key_id in cli("list", "--all").stdout
+    bad = cli("create", "--team", "bad team")
+    assert bad.returncode == 2 and "team" in bad.stderr
+    assert cli("revoke", "nope").returncode == 2
+
+
+def test_modes_at_start_up(tmp_path):
+    empty = Settings(data_dir=tmp_path)  # no database yet: no key
+    mode, message = startup_mode(empty, "127.0.0.1")
+    assert mode == "open" and "OPEN" in message
+    with pytest.raises(RefuseToStart, match="refusing to listen on 0.0.0.0"):
+        startup_mode(empty, "0.0.0.0")
+    with pytest.raises(RefuseToStart):
+        startup_mode(Settings(data_dir=tmp_path, auth="open"), "192.168.1.20")
+    assert startup_mode(Settings(data_dir=tmp_path, allow_open=True), "0.0.0.0")[0] == "open"
+    keyed = Settings(data_dir=tmp_path, admin_key="k" * 40)
+    assert startup_mode(keyed, "0.0.0.0")[0] == "required"  # pinned: revoking every key cannot open it
+    assert startup_mode(keyed, "::1")[0] == "auto"
+
+
+def test_serve_refuses_to_listen_on_all_addresses_without_keys(tmp_path):
+    env = {"TETHERNET_DATA_DIR": str(tmp_path), "PATH": "/usr/bin:/bin"}
+    process = subprocess.run(
+        [sys.executable, "-m", "app.cli", "serve", "--host", "0.0.0.0", "--port", str(free_port())],
+        env=env, cwd=ROOT, capture_output=True, text=True, timeout=120,
+    )
+    assert process.returncode != 0
+    assert "refusing to listen on 0.0.0.0 without access control" in process.stderr
+    assert "TETHERNET_ALLOW_OPEN" in process.stderr and "tethernet keys create" in process.stderr
+
+
+def test_the_admin_key_of_the_environment(settings, tokens, work):
+    secret = "tn_" + "x" * 40
+    configured = Settings(data_dir=settings.data_dir, database_url=settings.database_url, queue=settings.queue,
+                          admin_key=secret, auth="required")
+    with TestClient(create_app(configured)) as client:
+        assert client.get("/v1/keys", headers=auth(secret)).status_code == 200
+        assert client.get("/v1/keys", headers=auth(secret + "y")).status_code == 401
