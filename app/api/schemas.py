@@ -53,6 +53,8 @@ class SimulationSummary(BaseModel):
         None, description="The run's metrics (names as in `tethernet run --json`), once succeeded"
     )
     error: ErrorInfo | None = None
+    campaign_id: str | None = Field(None, description="The campaign this run is a member of, if any")
+    campaign_member: int | None = Field(None, description="Index of the member in the campaign design's order")
 
 
 class SimulationDetail(SimulationSummary):
@@ -73,6 +75,59 @@ class SimulationPage(BaseModel):
     limit: int
     offset: int
     next: str | None = Field(None, description="Path of the next page, if any")
+
+
+# ------------------------------------------------------------------------------------------------ campaigns
+
+
+class Counts(BaseModel):
+    queued: int
+    running: int
+    succeeded: int
+    failed: int
+    cancelled: int
+
+
+class Timing(BaseModel):
+    created_at: datetime
+    started_at: datetime | None = Field(None, description="When the first member started")
+    finished_at: datetime | None = Field(None, description="When the last member finished")
+    elapsed: float | None = Field(None, description="From the first start to the last finish (or now) [s]")
+    members_per_second: float | None = Field(None, description="Finished members over elapsed time [1/s]")
+
+
+class CampaignStatus(BaseModel):
+    id: str
+    name: str
+    kind: Literal["grid", "one_at_a_time", "monte_carlo", "latin_hypercube"]
+    status: Literal["queued", "running", "succeeded", "completed", "failed", "cancelled"] = Field(
+        ..., description="succeeded: all members succeeded; completed: all finished, some failed; failed: all "
+        "failed; cancelled: cancelled by request (members that had not started are cancelled)"
+    )
+    members: int = Field(..., description="Number of members [-]")
+    chunk_size: int = Field(..., description="Members per worker task [-]")
+    progress: float = Field(..., description="Fraction of members finished [-]")
+    counts: Counts
+    timing: Timing
+    varied_paths: list[str]
+    links: dict[str, str]
+
+
+class CampaignSubmitted(BaseModel):
+    id: str
+    status: str
+    members: int
+    location: str
+
+
+class CampaignPage(BaseModel):
+    items: list[CampaignStatus]
+    total: int
+    limit: int
+    offset: int
+
+
+# -------------------------------------------------------------------------------------- rows to responses
 
 
 def _common(row: Simulation) -> dict[str, Any]:
@@ -97,6 +152,8 @@ def _common(row: Simulation) -> dict[str, Any]:
         ),
         "metrics": row.metrics,
         "error": ErrorInfo(message=row.error, field=row.error_field) if row.error else None,
+        "campaign_id": row.campaign_id,
+        "campaign_member": row.campaign_member,
     }
 
 

@@ -44,6 +44,9 @@ class _BaseQuery(BaseModel):
     engine: str | None = Field(None, description="Engine: mass_spring or ancf")
     material: str | None = Field(None, description="Material name, e.g. kevlar")
     campaign_id: str | None = Field(None, max_length=36, description="Only the members of this campaign")
+    include_members: bool = Field(
+        False, description="Also list campaign members (hidden by default; `campaign_id` selects one campaign's)"
+    )
     status: Literal["queued", "running", "succeeded", "failed", "cancelled"] | None = None
     cable_broken: bool | None = Field(None, description="Whether a cable passed its elongation at break")
     capture_in_window: bool | None = Field(None, description="Whether the capture fell in the effective period")
@@ -98,6 +101,8 @@ def filtered(query) -> Select:
         value = getattr(query, name)
         if value is not None:
             statement = statement.where(getattr(Simulation, name) == value)
+    if query.campaign_id is None and not query.include_members:
+        statement = statement.where(Simulation.campaign_id.is_(None))
     for name in RANGE_COLUMNS:
         low, high = getattr(query, f"{name}_min"), getattr(query, f"{name}_max")
         column = getattr(Simulation, name)

@@ -1,5 +1,5 @@
 """Access control: API keys of two teams on one service (in process, on a migrated database, no worker).
-A key of team A cannot read, list, cancel team B's simulations or campaigns (404 everywhere, as if
+A key of team A cannot read, list, cancel or purge team B's simulations or campaigns (404 everywhere, as if
 they did not exist); a revoked key is refused; keys are stored as hashes only; the server refuses to listen
 beyond loopback without access control."""
 
@@ -114,7 +114,7 @@ def test_a_team_sees_its_own_work(client, tokens, work):
     for suffix in CAMPAIGN_READS:
         response = client.get(f"/v1/campaigns/{work['campaign_b']}{suffix}", headers=auth(tokens["b"]))
         assert response.status_code == 200, (suffix, response.text)
-    listed = client.get("/v1/simulations", headers=auth(tokens["b"])).json()
+    listed = client.get("/v1/simulations", params={"include_members": "true"}, headers=auth(tokens["b"])).json()
     assert {item["id"] for item in listed["items"]} >= {work["sim_b"]} and listed["total"] == 3  # 1 + 2 members
 
 
@@ -127,7 +127,7 @@ def test_another_teams_work_does_not_exist_for_a_key(client, tokens, work):
         response = client.get(f"/v1/campaigns/{work['campaign_b']}{suffix}", headers=a)
         assert response.status_code == 404, (suffix, response.text)
     # Lists: only team A's rows, and no filter reaches B's (its campaign's members included).
-    listed = client.get("/v1/simulations", headers=a).json()
+    listed = client.get("/v1/simulations", params={"include_members": "true"}, headers=a).json()
     assert [item["id"] for item in listed["items"]] == [work["sim_a"]] and listed["total"] == 1
     by_campaign = client.get("/v1/simulations", params={"campaign_id": work["campaign_b"]}, headers=a).json()
     assert by_campaign["total"] == 0
@@ -135,7 +135,10 @@ def test_another_teams_work_does_not_exist_for_a_key(client, tokens, work):
     assert client.get("/v1/campaigns", headers=auth(tokens["b"])).json()["total"] == 1
     # Cancel and purge: 404, and B's work is untouched.
     assert client.delete(f"/v1/simulations/{work['sim_b']}", headers=a).status_code == 404
+    assert client.delete(f"/v1/simulations/{work['sim_b']}", params={"purge": "true"}, headers=a).status_code == 404
     assert client.delete(f"/v1/campaigns/{work['campaign_b']}", headers=a).status_code == 404
+    assert client.delete(f"/v1/campaigns/{work['campaign_b']}", params={"purge": "true"},
+                         headers=a).status_code == 404
     b = auth(tokens["b"])
     assert client.get(f"/v1/simulations/{work['sim_b']}", headers=b).json()["status"] == "succeeded"
     campaign = client.get(f"/v1/campaigns/{work['campaign_b']}", headers=b).json()

@@ -4,21 +4,21 @@ row per member (JSON, CSV or Parquet) and the sensitivity table; cancel what has
 from __future__ import annotations
 
 from collections.abc import Callable
-from datetime import datetime
 from typing import Annotated, Literal
 
 from fastapi import APIRouter, Query, Request, Response
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse, PlainTextResponse
 from fastapi.routing import APIRoute
-from pydantic import BaseModel, Field
 from sqlalchemy import func, select
 
 from app.api.auth import Access, AccessDep
 from app.api.deps import SessionDep, SettingsDep
+from app.api.schemas import CampaignPage, CampaignStatus, CampaignSubmitted, Counts, Timing
 from app.core.errors import Problem
 from app.db.campaign_models import Campaign
 from app.services import campaigns as service
+from app.services import purge
 from sim.campaign.designs import CampaignSpec
 
 DESIGN_KINDS = ("grid", "one_at_a_time", "monte_carlo", "latin_hypercube")
@@ -51,53 +51,6 @@ class _CampaignRoute(APIRoute):
 router = APIRouter(prefix="/campaigns", tags=["campaigns"], route_class=_CampaignRoute)
 
 PROBLEM = {"model": None, "content": {"application/problem+json": {}}}
-
-
-class Counts(BaseModel):
-    queued: int
-    running: int
-    succeeded: int
-    failed: int
-    cancelled: int
-
-
-class Timing(BaseModel):
-    created_at: datetime
-    started_at: datetime | None = Field(None, description="When the first member started")
-    finished_at: datetime | None = Field(None, description="When the last member finished")
-    elapsed: float | None = Field(None, description="From the first start to the last finish (or now) [s]")
-    members_per_second: float | None = Field(None, description="Finished members over elapsed time [1/s]")
-
-
-class CampaignStatus(BaseModel):
-    id: str
-    name: str
-    kind: Literal["grid", "one_at_a_time", "monte_carlo", "latin_hypercube"]
-    status: Literal["queued", "running", "succeeded", "completed", "failed", "cancelled"] = Field(
-        ..., description="succeeded: all members succeeded; completed: all finished, some failed; failed: all "
-        "failed; cancelled: cancelled by request (members that had not started are cancelled)"
-    )
-    members: int = Field(..., description="Number of members [-]")
-    chunk_size: int = Field(..., description="Members per worker task [-]")
-    progress: float = Field(..., description="Fraction of members finished [-]")
-    counts: Counts
-    timing: Timing
-    varied_paths: list[str]
-    links: dict[str, str]
-
-
-class CampaignSubmitted(BaseModel):
-    id: str
-    status: str
-    members: int
-    location: str
-
-
-class CampaignPage(BaseModel):
-    items: list[CampaignStatus]
-    total: int
-    limit: int
-    offset: int
 
 
 def _campaign(session, campaign_id: str, access: Access) -> Campaign:
@@ -195,10 +148,27 @@ def get_campaign(campaign_id: str, session: SessionDep, access: AccessDep):
     return _status(session, _campaign(session, campaign_id, access))
 
 
-@router.delete("/{campaign_id}", response_model=CampaignStatus, summary="Cancel a campaign")
-def cancel_campaign(campaign_id: str, session: SessionDep, access: AccessDep):
-    """Cancel every member that has not started; running members finish and are kept."""
+@router.delete(
+    "/{campaign_id}",
+    response_model=CampaignStatus,
+    summary="Cancel a campaign, or purge a finished one",
+    responses={204: {"description": "Purged (with ``purge=true``)"}, 409: PROBLEM},
+)
+def cancel_campaign(
+    campaign_id: str,
+    session: SessionDep,
+    access: AccessDep,
+    purge_: Annotated[
+        bool, Query(alias="purge", description="Remove the finished campaign with its members instead of cancelling")
+    ] = False,
+):
+    """Cancel every member that has not started; running members finish and are kept. With
+    ``purge=true``, remove the campaign, its members and their outputs for good (204); a campaign with
+    members queued or running answers 409 (cancel it first)."""
     campaign = _campaign(session, campaign_id, access)
+    if purge_:
+        purge.purge_campaign(session, campaign)
+        return Response(status_code=204)
     service.cancel_campaign(session, campaign)
     return _status(session, campaign)
 

@@ -13,7 +13,7 @@ from app.api.deps import SessionDep, SettingsDep
 from app.api.schemas import SimulationDetail, SimulationPage, Submitted, detail, summary
 from app.core.errors import Problem
 from app.db.models import Simulation, SimulationOutput, Status
-from app.services import outputs, submission
+from app.services import outputs, purge, submission
 from app.services.queries import ListQuery, list_simulations
 from sim import Scenario
 
@@ -70,11 +70,28 @@ def get_one(simulation_id: str, session: SessionDep, access: AccessDep):
     return detail(_row(session, simulation_id, access))
 
 
-@router.delete("/{simulation_id}", response_model=SimulationDetail, summary="Cancel a simulation")
-def cancel(simulation_id: str, session: SessionDep, access: AccessDep):
+@router.delete(
+    "/{simulation_id}",
+    response_model=SimulationDetail,
+    summary="Cancel a simulation, or purge a finished one",
+    responses={204: {"description": "Purged (with ``purge=true``)"}, 409: PROBLEM},
+)
+def cancel(
+    simulation_id: str,
+    session: SessionDep,
+    access: AccessDep,
+    purge_: Annotated[
+        bool, Query(alias="purge", description="Remove the finished run and its outputs instead of cancelling")
+    ] = False,
+):
     """Cancel a queued or running simulation (a running one stops at its next progress report, within
-    about a second). A finished one answers 409."""
+    about a second); a finished one answers 409. With ``purge=true``, remove a finished simulation and its
+    outputs for good (204); a queued or running one answers 409 (cancel it first), and so does a campaign
+    member (purge its campaign)."""
     row = _row(session, simulation_id, access)
+    if purge_:
+        purge.purge_simulation(session, row)
+        return Response(status_code=204)
     if row.status != Status.cancelled and not submission.cancel(session, simulation_id):
         session.refresh(row)
         raise Problem(
