@@ -8,6 +8,8 @@ from __future__ import annotations
 import hashlib
 import subprocess
 import sys
+from collections.abc import Iterator
+from contextlib import ExitStack
 
 import numpy as np
 import pytest
@@ -21,6 +23,7 @@ from app.db import arrays, migrate
 from app.db.models import Simulation, SimulationOutput, Status, utcnow
 from app.db.session import session_scope
 from app.services import keys
+from tests.service.conftest import postgres_database
 from tests.service.stack import ROOT, free_port
 
 CAMPAIGN = {
@@ -31,15 +34,16 @@ CAMPAIGN = {
 
 
 @pytest.fixture(scope="module", params=["sqlite", "postgresql"])
-def settings(request, tmp_path_factory) -> Settings:
+def settings(request, tmp_path_factory) -> Iterator[Settings]:
     data_dir = tmp_path_factory.mktemp("access")
-    extra = {}
-    if request.param == "postgresql":
-        extra["database_url"] = request.getfixturevalue("postgres_url")
-    settings = Settings(data_dir=data_dir, queue=f"tethernet-access-{request.param}", **extra)
-    settings.ensure_data_dir()
-    migrate.upgrade(settings.resolved_database_url)
-    return settings
+    with ExitStack() as cleanup:
+        extra = {}
+        if request.param == "postgresql":  # a database of its own: its keys must not reach the other tests
+            extra["database_url"] = cleanup.enter_context(postgres_database())
+        settings = Settings(data_dir=data_dir, queue=f"tethernet-access-{request.param}", **extra)
+        settings.ensure_data_dir()
+        migrate.upgrade(settings.resolved_database_url)
+        yield settings
 
 
 @pytest.fixture(scope="module")
