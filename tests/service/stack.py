@@ -18,6 +18,8 @@ from pathlib import Path
 
 import httpx
 
+from tethernet_client import Client
+
 ROOT = Path(__file__).resolve().parents[2]
 BASELINE = ROOT / "examples" / "paper-baseline.json"
 
@@ -66,6 +68,8 @@ class Stack:
         self.port = free_port()
         self.base_url = f"http://127.0.0.1:{self.port}"
         self.client = httpx.Client(base_url=self.base_url, timeout=30.0)
+        self.tn = Client(self.base_url, timeout=30.0)
+        """The package's client (typed answers); ``client`` is plain httpx for requests it does not model."""
 
     # processes -----------------------------------------------------------------------------------
     def cli(self, *args: str, timeout: float = 120.0) -> subprocess.CompletedProcess:
@@ -133,6 +137,7 @@ class Stack:
 
     def close(self) -> None:
         self.client.close()
+        self.tn.close()
         for name in list(self.processes):
             self.stop(name)
 
@@ -149,15 +154,12 @@ class Stack:
 
     # API helpers ---------------------------------------------------------------------------------
     def submit(self, scenario: dict) -> str:
-        response = self.client.post("/v1/simulations", json=scenario)
-        assert response.status_code == 202, response.text
-        assert response.headers["location"] == f"/v1/simulations/{response.json()['id']}"
-        return response.json()["id"]
+        submitted = self.tn.submit(scenario)
+        assert submitted.location == f"/v1/simulations/{submitted.id}"
+        return submitted.id
 
     def get(self, simulation_id: str) -> dict:
-        response = self.client.get(f"/v1/simulations/{simulation_id}")
-        assert response.status_code == 200, response.text
-        return response.json()
+        return self.tn.simulation(simulation_id).model_dump(mode="json")
 
     def wait_status(self, simulation_id: str, statuses: tuple[str, ...], timeout: float = 90.0) -> dict:
         def reached():
@@ -167,7 +169,7 @@ class Stack:
         return wait_until(reached, timeout=timeout, interval=0.25, what=f"{simulation_id} to be {statuses}")
 
     def total(self) -> int:
-        return self.client.get("/v1/simulations", params={"limit": 1}).json()["total"]
+        return self.tn.simulations(limit=1, include_members=True).total
 
 
 def start_stack(data_dir: Path, workers: tuple[str, ...], **urls) -> Stack:
