@@ -7,25 +7,24 @@
 Writes ``results.csv`` (one row per member: varied inputs, every scalar output, status and error) and
 ``sensitivity.csv`` (SPEC section 8 dependency per material for one-at-a-time designs; standardised
 regression coefficients and Spearman rank correlations for sampled designs) into ``--out`` and prints a
-summary. The server mode is a plain HTTP client (stdlib ``urllib``), so this module, not ``sim``, owns it.
+summary. The server mode uses the package's client (:mod:`tethernet_client`), so this module, not ``sim``,
+owns it; its API key comes from ``--api-key`` or the environment variable ``TETHERNET_API_KEY``.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import re
 import sys
 import time
-import urllib.error
-import urllib.request
 from pathlib import Path
 from typing import Any
 
 EXIT_BAD_INPUT = 2
 EXIT_FAILED = 3
 
-FINAL_STATUSES = {"succeeded", "failed", "cancelled", "completed"}
 POLL_INTERVAL = 1.0
 """Seconds between status requests in server mode."""
 
@@ -39,6 +38,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     parser.add_argument("spec", help="campaign JSON file: {\"name\", \"base\": SCENARIO, \"design\": DESIGN}")
     parser.add_argument("--server", metavar="URL", help="submit to this tethernet server instead of running here")
+    parser.add_argument("--api-key", metavar="KEY", default=os.environ.get("TETHERNET_API_KEY"),
+                        help="API key for --server (default: $TETHERNET_API_KEY)")
     parser.add_argument(
         "--out", metavar="DIR", help="directory for results.csv and sensitivity.csv (default: campaign-NAME)"
     )
@@ -79,7 +80,7 @@ def campaign_command(args: argparse.Namespace) -> int:
     out = Path(args.out or f"campaign-{_slug(spec.name)}")
     try:
         if args.server:
-            summary = _run_remote(args.server, raw, out, quiet=args.quiet)
+            summary = _run_remote(args.server, raw, out, quiet=args.quiet, api_key=args.api_key)
         else:
             summary = _run_here(spec, out, args.workers, args.chunk_size, quiet=args.quiet)
     except CampaignError as error:
@@ -150,69 +151,43 @@ class RemoteError(RuntimeError):
         self.status = status
 
 
-def _request(method: str, url: str, body: Any = None, accept: str = "application/json") -> tuple[int, bytes, dict]:
-    data = None if body is None else json.dumps(body).encode()
-    headers = {"Accept": accept}
-    if data is not None:
-        headers["Content-Type"] = "application/json"
-    request = urllib.request.Request(url, data=data, method=method, headers=headers)
-    try:
-        with urllib.request.urlopen(request, timeout=60) as response:
-            return response.status, response.read(), dict(response.headers)
-    except urllib.error.HTTPError as error:
-        payload = error.read()
-        detail = payload.decode(errors="replace")
-        try:
-            problem = json.loads(payload)
-            detail = problem.get("detail") or problem.get("title") or detail
-            if problem.get("errors"):
-                detail += "; " + "; ".join(
-                    f"{e.get('field', '?')}: {e.get('message', e.get('msg', ''))}" for e in problem["errors"]
-                )
-        except (ValueError, AttributeError):
-            pass
-        raise RemoteError(f"{method} {url}: HTTP {error.code}: {detail}", status=error.code) from None
-    except urllib.error.URLError as error:
-        raise RemoteError(f"{method} {url}: cannot reach the server: {error.reason}") from None
+def _run_remote(server: str, raw: dict[str, Any], out: Path, quiet: bool, api_key: str | None = None) -> dict[str, Any]:
+    import httpx
 
+    from tethernet_client import ApiError, Client
 
-def _run_remote(server: str, raw: dict[str, Any], out: Path, quiet: bool) -> dict[str, Any]:
     base = server.rstrip("/")
-    status, payload, _ = _request("POST", f"{base}/v1/campaigns", raw)
-    submitted = json.loads(payload)
-    campaign_id = submitted["id"]
     started = time.perf_counter()
-    with _progress_bar(quiet) as bar:
-        task = bar.add_task(f"{raw.get('name', 'campaign')} ({campaign_id})", total=submitted.get("members"), failed=0)
-        while True:
-            _, payload, _ = _request("GET", f"{base}/v1/campaigns/{campaign_id}")
-            state = json.loads(payload)
-            counts = state.get("counts", {})
-            done = counts.get("succeeded", 0) + counts.get("failed", 0) + counts.get("cancelled", 0)
-            bar.update(task, total=state.get("members"), completed=done, failed=counts.get("failed", 0))
-            if state.get("status") in FINAL_STATUSES:
-                break
-            time.sleep(POLL_INTERVAL)
-    out.mkdir(parents=True, exist_ok=True)
-    _, csv_bytes, _ = _request("GET", f"{base}/v1/campaigns/{campaign_id}/results?format=csv", accept="text/csv")
-    (out / "results.csv").write_bytes(csv_bytes)
-    _, sens_bytes, _ = _request("GET", f"{base}/v1/campaigns/{campaign_id}/sensitivity?format=csv",
-                                accept="text/csv")
-    (out / "sensitivity.csv").write_bytes(sens_bytes)
-    _, sens_json, _ = _request("GET", f"{base}/v1/campaigns/{campaign_id}/sensitivity")
-    _, results_json, _ = _request("GET", f"{base}/v1/campaigns/{campaign_id}/results?format=json")
-    rows = json.loads(results_json)
-    rows = rows.get("items", rows) if isinstance(rows, dict) else rows
+    try:
+        with Client(base, api_key=api_key) as tn, _progress_bar(quiet) as bar:
+            submitted = tn.submit_campaign(raw)
+            task = bar.add_task(f"{raw.get('name', 'campaign')} ({submitted.id})", total=submitted.members, failed=0)
+
+            def progress(state) -> None:
+                counts = state.counts
+                bar.update(task, total=state.members, completed=counts.succeeded + counts.failed + counts.cancelled,
+                           failed=counts.failed)
+
+            state = tn.wait_campaign(submitted.id, interval=POLL_INTERVAL, progress=progress)
+            out.mkdir(parents=True, exist_ok=True)
+            (out / "results.csv").write_bytes(tn.campaign_results_csv(submitted.id))
+            (out / "sensitivity.csv").write_bytes(tn.sensitivity_csv(submitted.id))
+            sensitivity = tn.sensitivity(submitted.id)
+            rows = tn.campaign_rows(submitted.id)
+    except ApiError as error:
+        raise RemoteError(str(error), status=error.status) from None
+    except httpx.TransportError as error:
+        raise RemoteError(f"{base}: cannot reach the server: {error}") from None
     return {
         "name": raw.get("name"),
         "kind": raw.get("design", {}).get("kind"),
-        "where": f"server {base}, campaign {campaign_id}, status {state.get('status')}",
-        "members": state.get("members", len(rows)),
-        "succeeded": counts.get("succeeded", 0),
-        "failed": counts.get("failed", 0),
+        "where": f"server {base}, campaign {submitted.id}, status {state.status}",
+        "members": state.members,
+        "succeeded": state.counts.succeeded,
+        "failed": state.counts.failed,
         "wall_time": time.perf_counter() - started,
         "out": out,
-        "sensitivity": json.loads(sens_json).get("items", []),
+        "sensitivity": sensitivity.get("items", []),
         "errors": [(r.get("member"), r.get("error")) for r in rows if r.get("status") == "failed"],
     }
 

@@ -30,8 +30,11 @@ import subprocess
 import sys
 import tempfile
 import time
-import urllib.request
 from pathlib import Path
+
+import httpx
+
+from tethernet_client import Client
 
 ROOT = Path(__file__).resolve().parents[1]
 WORKERS = 2
@@ -97,13 +100,6 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
-def _http(method: str, url: str, body: dict | None = None) -> dict:
-    data = None if body is None else json.dumps(body).encode()
-    request = urllib.request.Request(url, data=data, method=method, headers={"Content-Type": "application/json"})
-    with urllib.request.urlopen(request, timeout=120) as response:
-        return json.loads(response.read())
-
-
 def _service(raw: dict) -> dict:
     data_dir = Path(tempfile.mkdtemp(prefix="tethernet-bench-"))
     env = {k: v for k, v in os.environ.items() if not k.startswith("TETHERNET_")}
@@ -115,6 +111,7 @@ def _service(raw: dict) -> dict:
     processes = []
     cpu_before = _children_cpu()
     result: dict = {}
+    tn = Client(base, timeout=120)
     try:
         for name, args in (
             ("api", ["serve", "--host", "127.0.0.1", "--port", str(port), "--log-level", "warning"]),
@@ -126,35 +123,36 @@ def _service(raw: dict) -> dict:
         deadline = time.monotonic() + 90
         while True:
             try:
-                _http("GET", f"{base}/v1/health")
+                tn.health()
                 break
-            except OSError:
+            except httpx.TransportError:
                 if time.monotonic() > deadline:
                     raise RuntimeError(f"the API did not start; see {data_dir / 'api.log'}") from None
                 time.sleep(0.3)
         # Warm the workers (numba cache load in each pool process) outside the clock.
-        warm = _http("POST", f"{base}/v1/campaigns", {**spec(2 * WORKERS), "name": "warm-up"})
-        _wait(base, warm["id"])
+        warm = tn.submit_campaign({**spec(2 * WORKERS), "name": "warm-up"})
+        _wait(tn, warm.id)
 
         load = os.getloadavg()[0]
         started = time.perf_counter()
-        submitted = _http("POST", f"{base}/v1/campaigns", raw)
+        submitted = tn.submit_campaign(raw)
         accepted = time.perf_counter() - started
-        status = _wait(base, submitted["id"])
+        status = _wait(tn, submitted.id)
         wall = time.perf_counter() - started
         result = {
             "load_average_1min_at_start": load,
-            "members": status["members"],
-            "failed": status["counts"]["failed"],
+            "members": status.members,
+            "failed": status.counts.failed,
             "workers": WORKERS,
-            "chunk_size": status["chunk_size"],
+            "chunk_size": status.chunk_size,
             "submit_s": accepted,
             "wall_time_s": wall,
-            "members_per_s": status["members"] / wall,
-            "server_members_per_s_first_start_to_last_finish": status["timing"]["members_per_second"],
+            "members_per_s": status.members / wall,
+            "server_members_per_s_first_start_to_last_finish": status.timing.members_per_second,
             "database": "sqlite (embedded), broker sqla+sqlite",
         }
     finally:
+        tn.close()
         for process, log in processes:
             if process.poll() is None:
                 os.killpg(process.pid, signal.SIGTERM)
@@ -171,11 +169,11 @@ def _service(raw: dict) -> dict:
     return result
 
 
-def _wait(base: str, campaign_id: str, timeout: float = 7200.0) -> dict:
+def _wait(tn: Client, campaign_id: str, timeout: float = 7200.0):
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
-        status = _http("GET", f"{base}/v1/campaigns/{campaign_id}")
-        if status["counts"]["queued"] + status["counts"]["running"] == 0:
+        status = tn.campaign(campaign_id)
+        if status.counts.queued + status.counts.running == 0:
             return status
         time.sleep(0.5)
     raise RuntimeError(f"campaign {campaign_id} did not finish in {timeout:g} s")

@@ -28,6 +28,8 @@ from pathlib import Path
 
 import httpx
 
+from tethernet_client import Client
+
 ROOT = Path(__file__).resolve().parents[1]
 CLIENTS = 50
 POSTS = 200
@@ -220,15 +222,12 @@ def bench_mode(mode: str, env: dict[str, str], database_url: str | None) -> dict
                 for process in service.processes:
                     if process.poll() is not None:
                         raise RuntimeError(f"a service process exited early (see {data_dir})")
-                page = httpx.get(
-                    service.url + "/v1/simulations", params={"status": "succeeded", "limit": 1}, timeout=30
-                ).json()
-                failed = httpx.get(
-                    service.url + "/v1/simulations", params={"status": "failed", "limit": 1}, timeout=30
-                ).json()
-                if failed["total"]:
-                    raise RuntimeError(f"{failed['total']} runs failed: {failed['items'][0]['error']}")
-                return page["total"] >= RUNS
+                with Client(service.url, timeout=30) as tn:
+                    page = tn.simulations(status="succeeded", limit=1)
+                    failed = tn.simulations(status="failed", limit=1)
+                if failed.total:
+                    raise RuntimeError(f"{failed.total} runs failed: {failed.items[0].error}")
+                return page.total >= RUNS
 
             service.wait_for(all_done, TIMEOUT, f"{RUNS} runs")
             wall = time.monotonic() - started

@@ -38,7 +38,7 @@ FINISHED = ("succeeded", "completed", "failed", "cancelled")
 
 def wait_campaign(stack, campaign_id: str, timeout: float = 120.0) -> dict:
     def finished():
-        body = stack.client.get(f"/v1/campaigns/{campaign_id}").json()
+        body = stack.tn.campaign(campaign_id).model_dump(mode="json")
         return body if body["status"] in FINISHED else None
 
     return wait_until(finished, timeout=timeout, interval=0.5, what=f"campaign {campaign_id} to finish")

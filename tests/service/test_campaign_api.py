@@ -65,7 +65,7 @@ def submit(stack: Stack, spec: dict) -> dict:
 
 def wait_finished(stack: Stack, campaign_id: str, timeout: float = 180.0) -> dict:
     def finished():
-        body = stack.client.get(f"/v1/campaigns/{campaign_id}").json()
+        body = stack.tn.campaign(campaign_id).model_dump(mode="json")
         done = body["status"] in FINISHED and body["counts"]["queued"] + body["counts"]["running"] == 0
         return body if done else None
 

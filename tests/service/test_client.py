@@ -143,3 +143,20 @@ def test_the_client_does_not_import_the_library_or_the_server():
     code = f"import sys, tethernet_client; print(sorted(m for m in {heavy} if m in sys.modules))"
     out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]"
+
+
+def test_the_campaign_command_uses_the_client_with_a_key(stack: Stack, tmp_path, capsys, monkeypatch):
+    import json
+
+    from app.cli import main as tethernet
+
+    path = tmp_path / "spec.json"
+    path.write_text(json.dumps(CAMPAIGN))
+    monkeypatch.delenv("TETHERNET_API_KEY", raising=False)
+    refused = tethernet(["campaign", str(path), "--server", stack.base_url, "--out", str(tmp_path / "a"), "--quiet"])
+    assert refused == 2 and "HTTP 401" in capsys.readouterr().err
+    out = tmp_path / "b"
+    monkeypatch.setenv("TETHERNET_API_KEY", stack.key)
+    assert tethernet(["campaign", str(path), "--server", stack.base_url, "--out", str(out), "--quiet"]) == 0
+    assert (out / "results.csv").read_text().count("\n") == 3  # header and two members
+    assert "2 members, 2 succeeded, 0 failed" in capsys.readouterr().out
