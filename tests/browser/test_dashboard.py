@@ -259,6 +259,20 @@ def test_filters_and_sorting_of_stored_runs(page, stack, small_campaign, artifac
     shoot(page, artifacts, "06-simulations-filtered")
 
 
+def test_campaign_members_are_hidden_until_asked_for_with_their_campaign_shown(page, stack, small_campaign, artifacts):
+    page.goto("/dashboard/")
+    page.wait_for_selector("#runs-table[data-query]")
+    page.wait_for_selector("#runs-table tbody tr")
+    assert page.locator("#runs-table tbody a.campaign-link").count() == 0  # no member among the runs
+    page.check("#filters input[name='include_members']")
+    page.wait_for_selector("#runs-table[data-query*='include_members=true']")
+    page.wait_for_selector(f"#runs-table tbody a.campaign-link[href='/dashboard/campaigns/{small_campaign['id']}']")
+    texts = page.locator("#runs-table tbody td[data-key='campaign']").all_text_contents()
+    assert any(t.startswith(small_campaign["id"][:8] + " #") for t in texts), texts
+    assert "include_members=true" in page.url
+    shoot(page, artifacts, "06b-simulations-with-members")
+
+
 def test_campaign_page_plots_each_output_per_material(page, stack, small_campaign, artifacts):
     campaign_id = small_campaign["id"]
     page.goto(f"/dashboard/campaigns/{campaign_id}")

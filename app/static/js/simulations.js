@@ -199,6 +199,8 @@ function buildFilters() {
   }
   const campaign = el("input", { type: "text", name: "campaign_id", placeholder: "any", value: params.get("campaign_id") || "", style: { width: "110px" } });
   filtersForm.append(el("label", { title: "members of one campaign (its id)" }, "campaign", campaign));
+  const members = el("input", { type: "checkbox", name: "include_members", checked: params.get("include_members") === "true" });
+  filtersForm.append(el("label", { title: "campaign members are hidden unless a campaign is selected or this is ticked" }, members, "campaign members"));
   for (const [name, label] of RANGES) {
     const low = el("input", { type: "number", step: "any", name: `${name}_min`, placeholder: "min", value: params.get(`${name}_min`) || "" });
     const high = el("input", { type: "number", step: "any", name: `${name}_max`, placeholder: "max", value: params.get(`${name}_max`) || "" });
@@ -206,7 +208,7 @@ function buildFilters() {
   }
   filtersForm.append(el("div", { class: "actions", style: { marginTop: 0 } },
     el("button", { type: "submit" }, "Apply"),
-    el("button", { type: "button", onclick: () => { filtersForm.reset(); for (const i of filtersForm.elements) if (i.name) i.value = ""; state.offset = 0; refresh(); } }, "Clear")));
+    el("button", { type: "button", onclick: () => { filtersForm.reset(); for (const i of filtersForm.elements) { if (i.type === "checkbox") i.checked = false; else if (i.name) i.value = ""; } state.offset = 0; refresh(); } }, "Clear")));
 }
 
 filtersForm.addEventListener("submit", (event) => { event.preventDefault(); state.offset = 0; refresh(); });
@@ -215,6 +217,7 @@ filtersForm.addEventListener("change", () => { state.offset = 0; refresh(); });
 function query() {
   const q = new URLSearchParams();
   for (const input of filtersForm.elements) {
+    if (input.type === "checkbox") { if (input.name && input.checked) q.set(input.name, "true"); continue; }
     if (input.name && input.value !== "") q.set(input.name, input.value);
   }
   q.set("sort", state.sort);
@@ -226,6 +229,9 @@ function query() {
 const COLUMNS = [
   { key: "created_at", label: "submitted", sort: "created_at", text: true, render: (r) => shortWhen(r.created_at) },
   { key: "id", label: "id", text: true, render: (r) => el("a", { href: `/dashboard/simulations/${r.id}`, class: "mono run-link" }, r.id.slice(0, 8)) },
+  { key: "campaign", label: "campaign", text: true, render: (r) => (r.campaign_id
+    ? el("a", { href: `/dashboard/campaigns/${r.campaign_id}`, class: "mono campaign-link", title: `member ${r.campaign_member} of campaign ${r.campaign_id}` }, `${r.campaign_id.slice(0, 8)} #${r.campaign_member}`)
+    : "–") },
   { key: "status", label: "status", sort: "status", text: true, render: (r) => statusBadge(r.status, r.progress) },
   { key: "engine", label: "engine", sort: "engine", text: true, render: (r) => r.inputs.engine },
   { key: "material", label: "material", sort: "material", text: true, render: (r) => r.inputs.material },
