@@ -143,29 +143,27 @@ class Client(_Operations):
 
     def wait(self, simulation_id: str, timeout: float | None = None, interval: float = 0.5,
              progress: Progress | None = None) -> schemas.SimulationDetail:
-        """Poll until the run has finished (succeeded, failed or cancelled); ``progress(detail)`` each time."""
-        deadline = _deadline(timeout)
-        while True:
-            detail = self.simulation(simulation_id)
-            if progress is not None:
-                progress(detail)
-            if detail.status in SIMULATION_FINISHED:
-                return detail
-            if time.monotonic() + interval > deadline:
-                raise _timed_out(f"simulation {simulation_id}", timeout, detail)
-            time.sleep(interval)
+        """Poll until the run has finished (succeeded, failed or cancelled); ``progress(detail)`` each time;
+        ``TimeoutError`` after ``timeout`` seconds (None: no limit)."""
+        return self._poll(lambda: self.simulation(simulation_id), SIMULATION_FINISHED,
+                          f"simulation {simulation_id}", timeout, interval, progress)
 
     def wait_campaign(self, campaign_id: str, timeout: float | None = None, interval: float = 1.0,
                       progress: Progress | None = None) -> schemas.CampaignStatus:
+        """Poll until the campaign has finished; ``progress(status)`` each time."""
+        return self._poll(lambda: self.campaign(campaign_id), CAMPAIGN_FINISHED,
+                          f"campaign {campaign_id}", timeout, interval, progress)
+
+    def _poll(self, read, finished, what, timeout, interval, progress):
         deadline = _deadline(timeout)
         while True:
-            status = self.campaign(campaign_id)
+            state = read()
             if progress is not None:
-                progress(status)
-            if status.status in CAMPAIGN_FINISHED:
-                return status
+                progress(state)
+            if state.status in finished:
+                return state
             if time.monotonic() + interval > deadline:
-                raise _timed_out(f"campaign {campaign_id}", timeout, status)
+                raise _timed_out(what, timeout, state)
             time.sleep(interval)
 
     def campaign_rows(self, campaign_id: str, status: str | None = None) -> list[dict[str, Any]]:
@@ -214,26 +212,24 @@ class AsyncClient(_Operations):
 
     async def wait(self, simulation_id: str, timeout: float | None = None, interval: float = 0.5,
                    progress: Progress | None = None) -> schemas.SimulationDetail:
-        deadline = _deadline(timeout)
-        while True:
-            detail = await self.simulation(simulation_id)
-            await _report(progress, detail)
-            if detail.status in SIMULATION_FINISHED:
-                return detail
-            if time.monotonic() + interval > deadline:
-                raise _timed_out(f"simulation {simulation_id}", timeout, detail)
-            await asyncio.sleep(interval)
+        """As ``Client.wait``; ``progress`` may be a coroutine function."""
+        return await self._poll(lambda: self.simulation(simulation_id), SIMULATION_FINISHED,
+                                f"simulation {simulation_id}", timeout, interval, progress)
 
     async def wait_campaign(self, campaign_id: str, timeout: float | None = None, interval: float = 1.0,
                             progress: Progress | None = None) -> schemas.CampaignStatus:
+        return await self._poll(lambda: self.campaign(campaign_id), CAMPAIGN_FINISHED,
+                                f"campaign {campaign_id}", timeout, interval, progress)
+
+    async def _poll(self, read, finished, what, timeout, interval, progress):
         deadline = _deadline(timeout)
         while True:
-            status = await self.campaign(campaign_id)
-            await _report(progress, status)
-            if status.status in CAMPAIGN_FINISHED:
-                return status
+            state = await read()
+            await _report(progress, state)
+            if state.status in finished:
+                return state
             if time.monotonic() + interval > deadline:
-                raise _timed_out(f"campaign {campaign_id}", timeout, status)
+                raise _timed_out(what, timeout, state)
             await asyncio.sleep(interval)
 
     async def campaign_rows(self, campaign_id: str, status: str | None = None) -> list[dict[str, Any]]:

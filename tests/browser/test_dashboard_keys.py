@@ -7,7 +7,7 @@ from __future__ import annotations
 import pytest
 
 from tests.browser.conftest import shoot
-from tests.service.stack import Stack
+from tests.service.stack import Stack, start_stack
 from tethernet_client import Client
 
 pytestmark = [pytest.mark.browser, pytest.mark.integration, pytest.mark.timeout(240)]
@@ -15,18 +15,14 @@ pytestmark = [pytest.mark.browser, pytest.mark.integration, pytest.mark.timeout(
 SHORT = {"numerics": {"t_end": 0.3, "stop_after_first_expansion": False, "snapshot_count": 2}}
 
 
+def make_keys(stack: Stack) -> None:
+    stack.keys = {team: stack.cli("keys", "create", "--team", team).stdout.strip() for team in ("red", "blue")}
+
+
 @pytest.fixture(scope="module")
 def stack(tmp_path_factory):
     """A stack of its own (the other browser tests run open), with keys of two teams."""
-    running = Stack(tmp_path_factory.mktemp("dashboard-keys"))
-    try:
-        running.cli("db", "upgrade")
-        running.keys = {team: running.cli("keys", "create", "--team", team).stdout.strip() for team in ("red", "blue")}
-        running.start_api()
-        running.start_worker("w1")
-    except BaseException:
-        running.close()
-        raise
+    running = start_stack(tmp_path_factory.mktemp("dashboard-keys"), ("w1",), before_api=make_keys)
     yield running
     running.close()
 

@@ -172,10 +172,13 @@ class Stack:
         return self.tn.simulations(limit=1, include_members=True).total
 
 
-def start_stack(data_dir: Path, workers: tuple[str, ...], **urls) -> Stack:
+def start_stack(data_dir: Path, workers: tuple[str, ...], before_api=None, **urls) -> Stack:
+    """Migrate, call ``before_api(stack)`` if given (e.g. to make API keys), start the API and the workers."""
     stack = Stack(data_dir, **urls)
     try:
         stack.cli("db", "upgrade")
+        if before_api is not None:
+            before_api(stack)
         stack.start_api()
         for name in workers:
             stack.start_worker(name)

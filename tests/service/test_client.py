@@ -12,7 +12,7 @@ import numpy as np
 import pyarrow as pa
 import pytest
 
-from tests.service.stack import ROOT, Stack
+from tests.service.stack import ROOT, Stack, start_stack
 from tethernet_client import ApiError, AsyncClient, Client, NotSucceeded
 
 pytestmark = [pytest.mark.integration, pytest.mark.timeout(300)]
@@ -26,18 +26,13 @@ CAMPAIGN = {
 }
 
 
+def make_key(stack: Stack) -> None:
+    stack.key = stack.cli("keys", "create", "--team", "client-team").stdout.strip()
+
+
 @pytest.fixture(scope="module")
 def stack(tmp_path_factory):
-    running = Stack(tmp_path_factory.mktemp("client"))
-    try:
-        running.cli("db", "upgrade")
-        created = running.cli("keys", "create", "--team", "client-team")
-        running.key = created.stdout.strip()
-        running.start_api()
-        running.start_worker("w1")
-    except BaseException:
-        running.close()
-        raise
+    running = start_stack(tmp_path_factory.mktemp("client"), ("w1",), before_api=make_key)
     yield running
     running.close()
 
