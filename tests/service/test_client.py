@@ -93,6 +93,10 @@ def test_sync_client_end_to_end(stack: Stack):
         assert gone.value.status == 404
 
 
+def test_the_api_says_at_start_up_that_keys_are_required(stack: Stack):
+    assert "tethernet: access control: API keys required" in stack.log("api")
+
+
 def test_without_a_key_the_client_gets_401(stack: Stack):
     with Client(stack.base_url) as tn:
         with pytest.raises(ApiError) as refused:
