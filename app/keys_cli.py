@@ -30,11 +30,22 @@ def register(subparsers) -> None:
 
 
 def _handle(args: argparse.Namespace) -> int:
+    from sqlalchemy.exc import OperationalError, ProgrammingError
+
     from app.core.config import get_settings
+
+    try:
+        return _act(args, get_settings().resolved_database_url)
+    except (OperationalError, ProgrammingError) as error:
+        print(f"error: the database is not reachable or not migrated (run `tethernet db upgrade`): "
+              f"{type(error.orig).__name__}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+
+
+def _act(args: argparse.Namespace, url: str) -> int:
     from app.db.session import session_scope
     from app.services import keys
 
-    url = get_settings().resolved_database_url
     with session_scope(url) as session:
         if args.keys_command == "create":
             try:

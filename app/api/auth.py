@@ -44,6 +44,13 @@ class Access:
 
 OPEN = Access(team=None)
 
+AUTH_RESPONSES = {401: {"description": "No valid API key (problem+json)", "content": {"application/problem+json": {}}}}
+"""The answers every route behind a key may give, for the OpenAPI document (``APIRouter(responses=...)``)."""
+ADMIN_RESPONSES = {
+    **AUTH_RESPONSES,
+    403: {"description": "The key is not an admin key (problem+json)", "content": {"application/problem+json": {}}},
+}
+
 
 def _unauthorized(detail: str) -> Problem:
     return Problem(401, "Unauthorized", detail, kind="unauthorized", headers={"WWW-Authenticate": "Bearer"})

@@ -219,6 +219,13 @@ def test_the_cli_manages_keys_on_the_database(settings):
     assert cli("revoke", "nope").returncode == 2
 
 
+def test_the_cli_names_an_unmigrated_database(tmp_path):
+    env = {"TETHERNET_DATA_DIR": str(tmp_path), "PATH": "/usr/bin:/bin"}
+    done = subprocess.run([sys.executable, "-m", "app.cli", "keys", "list"], env=env, cwd=ROOT,
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 2 and "tethernet db upgrade" in done.stderr and "Traceback" not in done.stderr
+
+
 def test_modes_at_start_up(tmp_path):
     empty = Settings(data_dir=tmp_path)  # no database yet: no key
     mode, message = startup_mode(empty, "127.0.0.1")

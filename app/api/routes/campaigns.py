@@ -12,7 +12,7 @@ from fastapi.responses import JSONResponse, PlainTextResponse
 from fastapi.routing import APIRoute
 from sqlalchemy import func, select
 
-from app.api.auth import Access, AccessDep
+from app.api.auth import AUTH_RESPONSES, Access, AccessDep
 from app.api.deps import SessionDep, SettingsDep
 from app.api.schemas import CampaignPage, CampaignStatus, CampaignSubmitted, Counts, Timing
 from app.core.errors import Problem
@@ -48,7 +48,7 @@ class _CampaignRoute(APIRoute):
         return route_handler
 
 
-router = APIRouter(prefix="/campaigns", tags=["campaigns"], route_class=_CampaignRoute)
+router = APIRouter(prefix="/campaigns", tags=["campaigns"], route_class=_CampaignRoute, responses=AUTH_RESPONSES)
 
 PROBLEM = {"model": None, "content": {"application/problem+json": {}}}
 

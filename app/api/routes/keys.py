@@ -4,13 +4,13 @@ from __future__ import annotations
 
 from fastapi import APIRouter
 
-from app.api.auth import AdminDep
+from app.api.auth import ADMIN_RESPONSES, AdminDep
 from app.api.deps import SessionDep
 from app.api.schemas import KeyCreated, KeyInfo, KeyRequest, key_info
 from app.core.errors import Problem
 from app.services import keys
 
-router = APIRouter(prefix="/keys", tags=["keys"])
+router = APIRouter(prefix="/keys", tags=["keys"], responses=ADMIN_RESPONSES)
 
 
 @router.post("", status_code=201, response_model=KeyCreated, summary="Create an API key")

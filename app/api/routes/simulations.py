@@ -8,7 +8,7 @@ from fastapi import APIRouter, Query, Request, Response
 from fastapi.responses import JSONResponse, PlainTextResponse
 from sqlalchemy.orm import defer
 
-from app.api.auth import Access, AccessDep
+from app.api.auth import AUTH_RESPONSES, Access, AccessDep
 from app.api.deps import SessionDep, SettingsDep
 from app.api.schemas import SimulationDetail, SimulationPage, Submitted, detail, summary
 from app.core.errors import Problem
@@ -17,7 +17,7 @@ from app.services import outputs, purge, submission
 from app.services.queries import ListQuery, list_simulations
 from sim import Scenario
 
-router = APIRouter(prefix="/simulations", tags=["simulations"])
+router = APIRouter(prefix="/simulations", tags=["simulations"], responses=AUTH_RESPONSES)
 
 PROBLEM = {"model": None, "content": {"application/problem+json": {}}}
 
