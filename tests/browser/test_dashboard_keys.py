@@ -34,6 +34,7 @@ def test_the_key_field_sends_the_key_and_scopes_the_runs(page, stack, artifacts)
 
     page.goto("/dashboard/")
     page.wait_for_selector("#runs-table tbody td.empty:has-text('API key is required')")
+    page.wait_for_selector("#api-key.needed")  # the field to fill is pointed at
     page.fill("#api-key", stack.keys["red"])
     with page.expect_navigation():
         page.dispatch_event("#api-key", "change")

@@ -36,6 +36,7 @@ export async function api(path, { method = "GET", body, signal } = {}) {
   if (text) {
     try { data = JSON.parse(text); } catch { data = null; }
   }
+  if (response.status === 401) document.getElementById("api-key")?.classList.add("needed"); // point at the field
   if (!response.ok) throw new ApiError(response.status, data, text);
   return { data, response };
 }
