@@ -5,7 +5,7 @@ from __future__ import annotations
 from fastapi import APIRouter, FastAPI, Request
 
 from app import dashboard
-from app.api.routes import campaigns, estimates, health, materials, simulations
+from app.api.routes import campaigns, estimates, health, keys, materials, simulations
 from app.core import errors
 from app.core.config import Settings, get_settings
 
@@ -20,6 +20,7 @@ def api_router() -> APIRouter:
     router.include_router(campaigns.router)
     router.include_router(estimates.router)
     router.include_router(health.router)
+    router.include_router(keys.router)
     return router
 
 

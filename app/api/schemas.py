@@ -1,13 +1,15 @@
-"""Response bodies of the simulations resource."""
+"""Request and response bodies of the API. This module imports only pydantic (the ORM rows are duck-typed),
+so that the Python client (:mod:`tethernet_client`) shares these models without the server's packages."""
 
 from __future__ import annotations
 
 from datetime import datetime
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 from pydantic import BaseModel, Field
 
-from app.db.models import Simulation
+if TYPE_CHECKING:
+    from app.db.models import Simulation
 
 StatusName = Literal["queued", "running", "succeeded", "failed", "cancelled"]
 
@@ -51,6 +53,8 @@ class SimulationSummary(BaseModel):
         None, description="The run's metrics (names as in `tethernet run --json`), once succeeded"
     )
     error: ErrorInfo | None = None
+    campaign_id: str | None = Field(None, description="The campaign this run is a member of, if any")
+    campaign_member: int | None = Field(None, description="Index of the member in the campaign design's order")
 
 
 class SimulationDetail(SimulationSummary):
@@ -71,6 +75,59 @@ class SimulationPage(BaseModel):
     limit: int
     offset: int
     next: str | None = Field(None, description="Path of the next page, if any")
+
+
+# ------------------------------------------------------------------------------------------------ campaigns
+
+
+class Counts(BaseModel):
+    queued: int
+    running: int
+    succeeded: int
+    failed: int
+    cancelled: int
+
+
+class Timing(BaseModel):
+    created_at: datetime
+    started_at: datetime | None = Field(None, description="When the first member started")
+    finished_at: datetime | None = Field(None, description="When the last member finished")
+    elapsed: float | None = Field(None, description="From the first start to the last finish (or now) [s]")
+    members_per_second: float | None = Field(None, description="Finished members over elapsed time [1/s]")
+
+
+class CampaignStatus(BaseModel):
+    id: str
+    name: str
+    kind: Literal["grid", "one_at_a_time", "monte_carlo", "latin_hypercube"]
+    status: Literal["queued", "running", "succeeded", "completed", "failed", "cancelled"] = Field(
+        ..., description="succeeded: all members succeeded; completed: all finished, some failed; failed: all "
+        "failed; cancelled: cancelled by request (members that had not started are cancelled)"
+    )
+    members: int = Field(..., description="Number of members [-]")
+    chunk_size: int = Field(..., description="Members per worker task [-]")
+    progress: float = Field(..., description="Fraction of members finished [-]")
+    counts: Counts
+    timing: Timing
+    varied_paths: list[str]
+    links: dict[str, str]
+
+
+class CampaignSubmitted(BaseModel):
+    id: str
+    status: str
+    members: int
+    location: str
+
+
+class CampaignPage(BaseModel):
+    items: list[CampaignStatus]
+    total: int
+    limit: int
+    offset: int
+
+
+# -------------------------------------------------------------------------------------- rows to responses
 
 
 def _common(row: Simulation) -> dict[str, Any]:
@@ -95,6 +152,8 @@ def _common(row: Simulation) -> dict[str, Any]:
         ),
         "metrics": row.metrics,
         "error": ErrorInfo(message=row.error, field=row.error_field) if row.error else None,
+        "campaign_id": row.campaign_id,
+        "campaign_member": row.campaign_member,
     }
 
 
@@ -110,3 +169,33 @@ def detail(row: Simulation) -> SimulationDetail:
         stats=Stats(wall_time=row.wall_time, steps=row.steps, time_step=row.time_step, attempts=row.attempts),
         links={"self": base, "timeseries": f"{base}/timeseries", "snapshots": f"{base}/snapshots"},
     )
+
+
+class KeyRequest(BaseModel):
+    """A new API key."""
+
+    team: str = Field(..., min_length=1, max_length=100, pattern=r"^[A-Za-z0-9][A-Za-z0-9_.-]*$",
+                      description="The team whose work the key sees and submits")
+    admin: bool = Field(False, description="May create, list and revoke keys")
+    note: str | None = Field(None, max_length=200, description="Who holds the key, what for")
+
+
+class KeyInfo(BaseModel):
+    """An API key as listed: never the key itself, only its first characters."""
+
+    id: str
+    team: str
+    admin: bool
+    prefix: str = Field(..., description="First characters of the key, to recognise it")
+    note: str | None = None
+    created_at: datetime
+    revoked_at: datetime | None = None
+
+
+class KeyCreated(KeyInfo):
+    key: str = Field(..., description="The key: shown this once, stored only as a hash")
+
+
+def key_info(row) -> KeyInfo:
+    return KeyInfo(id=row.id, team=row.team, admin=row.admin, prefix=row.prefix, note=row.note,
+                   created_at=row.created_at, revoked_at=row.revoked_at)

@@ -127,6 +127,10 @@ class Simulation(Base):
     steps: Mapped[int | None] = mapped_column(Integer, doc="Integration steps [-]")
     time_step: Mapped[float | None] = mapped_column(Float, doc="Integration step used [s]")
 
+    team: Mapped[str | None] = mapped_column(
+        String(100), index=True, doc="Team of the API key that submitted it (NULL: submitted to an open service)"
+    )
+
     # Campaign membership (app.db.campaign_models); all None for a simulation submitted on its own.
     campaign_id: Mapped[str | None] = mapped_column(
         String(36), ForeignKey("campaigns.id", ondelete="CASCADE"), doc="The campaign this run is a member of"
@@ -180,6 +184,7 @@ class SimulationOutput(Base):
 
 
 # The campaigns table, referenced by simulations.campaign_id, on the same metadata; workers and
-# idempotency keys (app.db.delivery_models).
+# idempotency keys (app.db.delivery_models); the API keys (app.db.key_models).
 import app.db.campaign_models  # noqa: E402,F401
 import app.db.delivery_models  # noqa: E402,F401
+import app.db.key_models  # noqa: E402,F401

@@ -129,15 +129,16 @@ def checked_members(settings: Settings, spec: CampaignSpec) -> list[Member]:
 
 
 def submit_campaign(session: Session, settings: Settings, spec: CampaignSpec,
-                    idempotency_key: str | None = None) -> Campaign:
-    """Check the campaign's size and every member, store the campaign and its members (``queued``), then
-    queue the members in chunks. Nothing is stored or queued unless every check passes. With
-    ``idempotency_key``, a repeated request returns the campaign the first one created."""
+                    idempotency_key: str | None = None, team: str | None = None) -> Campaign:
+    """Check the campaign's size and every member, store the campaign and its members (``queued``, owned by
+    ``team``), then queue the members in chunks. Nothing is stored or queued unless every check passes. With
+    ``idempotency_key``, a repeated request of the same team returns the campaign the first one created."""
+    scope = idempotency.scope_of("campaigns", team)
     request_hash = None
     if idempotency_key is not None:
         idempotency.check_key(idempotency_key)
         request_hash = idempotency.digest(spec)
-        prior = idempotency.replay(session, "campaigns", idempotency_key, request_hash)
+        prior = idempotency.replay(session, scope, idempotency_key, request_hash)
         if prior is not None:
             return session.get(Campaign, prior.response["id"])
     members = checked_members(settings, spec)
@@ -154,10 +155,11 @@ def submit_campaign(session: Session, settings: Settings, spec: CampaignSpec,
         chunk_size=chunk_size,
         node_steps=sum(m.node_steps for m in members),
         created_at=utcnow(),
+        team=team,
     )
     session.add(campaign)
     if idempotency_key is not None:
-        idempotency.remember(session, "campaigns", idempotency_key, request_hash, 202,
+        idempotency.remember(session, scope, idempotency_key, request_hash, 202,
                              {"id": campaign.id, "members": len(members)})
     ids = []
     now = utcnow()
@@ -171,6 +173,7 @@ def submit_campaign(session: Session, settings: Settings, spec: CampaignSpec,
             campaign_member=member.index,
             campaign_sweep=member.sweep,
             campaign_inputs=member.inputs,
+            team=team,
         )
         ids.append(row.id)
         session.add(row)
@@ -178,7 +181,7 @@ def submit_campaign(session: Session, settings: Settings, spec: CampaignSpec,
         session.commit()
     except IntegrityError:
         session.rollback()  # the same key, committed by a concurrent request a moment ago
-        prior = idempotency.replay(session, "campaigns", idempotency_key, request_hash) if idempotency_key else None
+        prior = idempotency.replay(session, scope, idempotency_key, request_hash) if idempotency_key else None
         if prior is None:
             raise
         return session.get(Campaign, prior.response["id"])
@@ -193,7 +196,7 @@ def submit_campaign(session: Session, settings: Settings, spec: CampaignSpec,
             _fail_unsent(session, unsent, error)
             refresh_status(session, campaign)
             if idempotency_key is not None:
-                idempotency.forget(session, "campaigns", idempotency_key)
+                idempotency.forget(session, scope, idempotency_key)
             raise Problem(
                 503,
                 "Broker unreachable",

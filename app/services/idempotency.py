@@ -37,6 +37,14 @@ def digest(body: BaseModel) -> str:
     return hashlib.sha256(json.dumps(body.model_dump(mode="json"), sort_keys=True).encode()).hexdigest()
 
 
+def scope_of(resource: str, team: str | None) -> str:
+    """The namespace of keys: one per route and team, so that a key can never replay another team's answer
+    (the team is hashed to fit the column)."""
+    if team is None:
+        return resource
+    return f"{resource}:{hashlib.sha256(team.encode()).hexdigest()[:16]}"
+
+
 def check_key(key: str) -> str:
     if not key or len(key) > 255 or not key.isprintable():
         message = "must be 1 to 255 printable characters"

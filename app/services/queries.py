@@ -44,6 +44,9 @@ class _BaseQuery(BaseModel):
     engine: str | None = Field(None, description="Engine: mass_spring or ancf")
     material: str | None = Field(None, description="Material name, e.g. kevlar")
     campaign_id: str | None = Field(None, max_length=36, description="Only the members of this campaign")
+    include_members: bool = Field(
+        False, description="Also list campaign members (hidden by default; `campaign_id` selects one campaign's)"
+    )
     status: Literal["queued", "running", "succeeded", "failed", "cancelled"] | None = None
     cable_broken: bool | None = Field(None, description="Whether a cable passed its elongation at break")
     capture_in_window: bool | None = Field(None, description="Whether the capture fell in the effective period")
@@ -104,6 +107,8 @@ def filtered(query) -> Select:
         value = getattr(query, name)
         if value is not None:
             statement = statement.where(getattr(Simulation, name) == value)
+    if query.campaign_id is None and not query.include_members:
+        statement = statement.where(Simulation.campaign_id.is_(None))
     for name in RANGE_COLUMNS:
         low, high = getattr(query, f"{name}_min"), getattr(query, f"{name}_max")
         column = getattr(Simulation, name)
@@ -114,7 +119,8 @@ def filtered(query) -> Select:
     return statement
 
 
-def list_simulations(session: Session, query, max_page_size: int) -> tuple[list[Simulation], int]:
+def list_simulations(session: Session, query, max_page_size: int, access=None) -> tuple[list[Simulation], int]:
+    """A page of the rows ``query`` selects, among those ``access`` (:class:`app.api.auth.Access`) sees."""
     if query.limit > max_page_size:
         message = f"{query.limit} is above the largest page size; allowed: 1 to {max_page_size}"
         raise Problem(
@@ -126,6 +132,8 @@ def list_simulations(session: Session, query, max_page_size: int) -> tuple[list[
             errors=[{"field": "limit", "message": message, "type": "less_than_equal"}],
         )
     statement = filtered(query)
+    if access is not None:
+        statement = access.scoped(statement, Simulation.team)
     total = session.execute(select(func.count()).select_from(statement.subquery())).scalar_one()
     rows = session.execute(statement.order_by(*_ordering(query.sort)).limit(query.limit).offset(query.offset))
     return list(rows.scalars()), total

@@ -61,30 +61,33 @@ class Submitted:
 SCOPE = "simulations"
 
 
-def submit(session: Session, settings: Settings, scenario: Scenario, idempotency_key: str | None = None) -> Submitted:
-    """Validate the work, store the row, queue it. A broker failure marks the row failed (so nothing is
-    silently lost) and answers 503. With ``idempotency_key``, a repeated request returns the first answer."""
+def submit(session: Session, settings: Settings, scenario: Scenario, idempotency_key: str | None = None,
+           team: str | None = None) -> Submitted:
+    """Validate the work, store the row (owned by ``team``), queue it. A broker failure marks the row failed
+    (so nothing is silently lost) and answers 503. With ``idempotency_key``, a repeated request of the same
+    team returns the first answer."""
+    scope = idempotency.scope_of(SCOPE, team)
     request_hash = None
     if idempotency_key is not None:
         idempotency.check_key(idempotency_key)
         request_hash = idempotency.digest(scenario)
-        prior = idempotency.replay(session, SCOPE, idempotency_key, request_hash)
+        prior = idempotency.replay(session, scope, idempotency_key, request_hash)
         if prior is not None:
             return Submitted(**prior.response, replayed=True)
     check_work_limits(scenario, settings)
     preflight(scenario)
     now = utcnow()
-    row = simulation_row(scenario, id=new_id(), sent_at=now, send_count=1)
+    row = simulation_row(scenario, id=new_id(), sent_at=now, send_count=1, team=team)
     answer = Submitted(row.id, Status.queued.value, f"/v1/simulations/{row.id}")
     with write_lock(settings.resolved_database_url):
         session.add(row)
         if idempotency_key is not None:
-            idempotency.remember(session, SCOPE, idempotency_key, request_hash, 202, answer.body())
+            idempotency.remember(session, scope, idempotency_key, request_hash, 202, answer.body())
         try:
             session.commit()
         except IntegrityError:
             session.rollback()  # the same key, committed by a concurrent request a moment ago
-            prior = idempotency.replay(session, SCOPE, idempotency_key, request_hash) if idempotency_key else None
+            prior = idempotency.replay(session, scope, idempotency_key, request_hash) if idempotency_key else None
             if prior is None:
                 raise
             return Submitted(**prior.response, replayed=True)
@@ -104,7 +107,7 @@ def submit(session: Session, settings: Settings, scenario: Scenario, idempotency
         )
         session.commit()
         if idempotency_key is not None:
-            idempotency.forget(session, SCOPE, idempotency_key)
+            idempotency.forget(session, scope, idempotency_key)
         raise Problem(
             503,
             "Broker unreachable",

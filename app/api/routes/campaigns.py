@@ -4,21 +4,21 @@ row per member (JSON, CSV or Parquet) and the sensitivity table; cancel what has
 from __future__ import annotations
 
 from collections.abc import Callable
-from datetime import datetime
 from typing import Annotated, Literal
 
 from fastapi import APIRouter, Header, Query, Request, Response
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse, PlainTextResponse
 from fastapi.routing import APIRoute
-from pydantic import BaseModel, Field
 from sqlalchemy import func, select
 
+from app.api.auth import AUTH_RESPONSES, Access, AccessDep
 from app.api.deps import SessionDep, SettingsDep
+from app.api.schemas import CampaignPage, CampaignStatus, CampaignSubmitted, Counts, Timing
 from app.core.errors import Problem
 from app.db.campaign_models import Campaign
 from app.services import campaigns as service
-from app.services import idempotency
+from app.services import idempotency, purge
 from sim.campaign.designs import CampaignSpec
 
 DESIGN_KINDS = ("grid", "one_at_a_time", "monte_carlo", "latin_hypercube")
@@ -48,61 +48,14 @@ class _CampaignRoute(APIRoute):
         return route_handler
 
 
-router = APIRouter(prefix="/campaigns", tags=["campaigns"], route_class=_CampaignRoute)
+router = APIRouter(prefix="/campaigns", tags=["campaigns"], route_class=_CampaignRoute, responses=AUTH_RESPONSES)
 
 PROBLEM = {"model": None, "content": {"application/problem+json": {}}}
 
 
-class Counts(BaseModel):
-    queued: int
-    running: int
-    succeeded: int
-    failed: int
-    cancelled: int
-
-
-class Timing(BaseModel):
-    created_at: datetime
-    started_at: datetime | None = Field(None, description="When the first member started")
-    finished_at: datetime | None = Field(None, description="When the last member finished")
-    elapsed: float | None = Field(None, description="From the first start to the last finish (or now) [s]")
-    members_per_second: float | None = Field(None, description="Finished members over elapsed time [1/s]")
-
-
-class CampaignStatus(BaseModel):
-    id: str
-    name: str
-    kind: Literal["grid", "one_at_a_time", "monte_carlo", "latin_hypercube"]
-    status: Literal["queued", "running", "succeeded", "completed", "failed", "cancelled"] = Field(
-        ..., description="succeeded: all members succeeded; completed: all finished, some failed; failed: all "
-        "failed; cancelled: cancelled by request (members that had not started are cancelled)"
-    )
-    members: int = Field(..., description="Number of members [-]")
-    chunk_size: int = Field(..., description="Members per worker task [-]")
-    progress: float = Field(..., description="Fraction of members finished [-]")
-    counts: Counts
-    timing: Timing
-    varied_paths: list[str]
-    links: dict[str, str]
-
-
-class CampaignSubmitted(BaseModel):
-    id: str
-    status: str
-    members: int
-    location: str
-
-
-class CampaignPage(BaseModel):
-    items: list[CampaignStatus]
-    total: int
-    limit: int
-    offset: int
-
-
-def _campaign(session, campaign_id: str) -> Campaign:
+def _campaign(session, campaign_id: str, access: Access) -> Campaign:
     campaign = session.get(Campaign, campaign_id)
-    if campaign is None:
+    if campaign is None or not access.sees(campaign.team):  # another team's campaign does not exist for this key
         raise Problem(404, "Not found", f"no campaign {campaign_id}", kind="not-found", field="id")
     return campaign
 
@@ -154,12 +107,13 @@ def submit_campaign(
     session: SessionDep,
     settings: SettingsDep,
     response: Response,
+    access: AccessDep,
     idempotency_key: Annotated[str | None, Header(alias="Idempotency-Key", description=idempotency.HELP)] = None,
 ):
     """Expand the design over the base scenario, check its size (members, then total work) and every
     member before anything is queued, store one simulation per member and queue them in chunks. Answers
     202 with the id; ``Location`` is where to poll."""
-    campaign = service.submit_campaign(session, settings, spec, idempotency_key)
+    campaign = service.submit_campaign(session, settings, spec, idempotency_key, team=access.team)
     location = f"/v1/campaigns/{campaign.id}"
     response.headers["Location"] = location
     return CampaignSubmitted(id=campaign.id, status=campaign.status, members=campaign.member_count,
@@ -170,6 +124,7 @@ def submit_campaign(
 def list_campaigns(
     session: SessionDep,
     settings: SettingsDep,
+    access: AccessDep,
     name: Annotated[str | None, Query(max_length=200, description="Exact campaign name")] = None,
     kind: Annotated[Literal["grid", "one_at_a_time", "monte_carlo", "latin_hypercube"] | None, Query()] = None,
     limit: Annotated[int, Query(ge=1, le=10_000, description="Page size")] = 50,
@@ -180,7 +135,7 @@ def list_campaigns(
         message = f"{limit} is above the largest page size; allowed: 1 to {settings.max_page_size}"
         raise Problem(422, "Invalid input", f"limit: {message}", kind="invalid-input", field="limit",
                       errors=[{"field": "limit", "message": message, "type": "less_than_equal"}])
-    statement = select(Campaign)
+    statement = access.scoped(select(Campaign), Campaign.team)
     if name is not None:
         statement = statement.where(Campaign.name == name)
     if kind is not None:
@@ -193,15 +148,32 @@ def list_campaigns(
 
 
 @router.get("/{campaign_id}", response_model=CampaignStatus, summary="A campaign's status")
-def get_campaign(campaign_id: str, session: SessionDep):
+def get_campaign(campaign_id: str, session: SessionDep, access: AccessDep):
     """Status, member counts (queued, running, succeeded, failed, cancelled) and timing."""
-    return _status(session, _campaign(session, campaign_id))
+    return _status(session, _campaign(session, campaign_id, access))
 
 
-@router.delete("/{campaign_id}", response_model=CampaignStatus, summary="Cancel a campaign")
-def cancel_campaign(campaign_id: str, session: SessionDep):
-    """Cancel every member that has not started; running members finish and are kept."""
-    campaign = _campaign(session, campaign_id)
+@router.delete(
+    "/{campaign_id}",
+    response_model=CampaignStatus,
+    summary="Cancel a campaign, or purge a finished one",
+    responses={204: {"description": "Purged (with ``purge=true``)"}, 409: PROBLEM},
+)
+def cancel_campaign(
+    campaign_id: str,
+    session: SessionDep,
+    access: AccessDep,
+    purge_: Annotated[
+        bool, Query(alias="purge", description="Remove the finished campaign with its members instead of cancelling")
+    ] = False,
+):
+    """Cancel every member that has not started; running members finish and are kept. With
+    ``purge=true``, remove the campaign, its members and their outputs for good (204); a campaign with
+    members queued or running answers 409 (cancel it first)."""
+    campaign = _campaign(session, campaign_id, access)
+    if purge_:
+        purge.purge_campaign(session, campaign)
+        return Response(status_code=204)
     service.cancel_campaign(session, campaign)
     return _status(session, campaign)
 
@@ -236,6 +208,7 @@ def results(
     session: SessionDep,
     settings: SettingsDep,
     request: Request,
+    access: AccessDep,
     format: Format = None,
     status: Annotated[Literal["queued", "running", "succeeded", "failed", "cancelled"] | None,
                       Query(description="Only members with this status")] = None,
@@ -245,7 +218,7 @@ def results(
     """Member index, status, swept path (one-at-a-time), the varied inputs by dotted path (materials by
     name), every scalar output of the run (names of ``tethernet run --json``; SI units), the error of a
     failed member, its wall time [s] and its simulation id. Members not run yet have empty outputs."""
-    campaign = _campaign(session, campaign_id)
+    campaign = _campaign(session, campaign_id, access)
     kind = _format(format, request)
     columns = service.result_columns(campaign)
     if kind == "json":
@@ -273,14 +246,14 @@ def results(
     summary="Sensitivity of each output to each input",
     responses={200: {"content": {"application/json": {}, "text/csv": {}}}},
 )
-def sensitivity(campaign_id: str, session: SessionDep, request: Request,
+def sensitivity(campaign_id: str, session: SessionDep, request: Request, access: AccessDep,
                 format: Annotated[Literal["json", "csv"] | None, Query(description="json or csv")] = None):
     """One-at-a-time designs: rows ``{material, input, output, dependency, input_start, input_end,
     output_start, output_end}`` with ``dependency = (dO/O_1)/(dI/I_1)`` between the sweep's first and last
     value (SPEC section 8), a fraction (-0.3561 is -35.61 %), per material. Sampled designs and grids:
     rows ``{material, input, output, src, spearman, spearman_pvalue, r2, samples}`` (standardised
     regression coefficient, Spearman rank correlation). Computed from the members that succeeded so far."""
-    campaign = _campaign(session, campaign_id)
+    campaign = _campaign(session, campaign_id, access)
     method, rows = service.sensitivity(session, campaign)
     if _format(format, request, ("json", "csv")) == "csv":
         return PlainTextResponse(service.to_csv(rows), media_type="text/csv", headers={

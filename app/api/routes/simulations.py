@@ -8,22 +8,23 @@ from fastapi import APIRouter, Header, Query, Request, Response
 from fastapi.responses import JSONResponse, PlainTextResponse
 from sqlalchemy.orm import defer
 
+from app.api.auth import AUTH_RESPONSES, Access, AccessDep
 from app.api.deps import SessionDep, SettingsDep
 from app.api.schemas import SimulationDetail, SimulationPage, Submitted, detail, summary
 from app.core.errors import Problem
 from app.db.models import Simulation, SimulationOutput, Status
-from app.services import idempotency, outputs, submission
+from app.services import idempotency, outputs, purge, submission
 from app.services.queries import ListQuery, list_simulations
 from sim import Scenario
 
-router = APIRouter(prefix="/simulations", tags=["simulations"])
+router = APIRouter(prefix="/simulations", tags=["simulations"], responses=AUTH_RESPONSES)
 
 PROBLEM = {"model": None, "content": {"application/problem+json": {}}}
 
 
-def _row(session, simulation_id: str) -> Simulation:
+def _row(session, simulation_id: str, access: Access) -> Simulation:
     row = session.get(Simulation, simulation_id)
-    if row is None:
+    if row is None or not access.sees(row.team):  # another team's run does not exist for this key
         raise Problem(404, "Not found", f"no simulation {simulation_id}", kind="not-found", field="id")
     return row
 
@@ -40,11 +41,12 @@ def submit_simulation(
     session: SessionDep,
     settings: SettingsDep,
     response: Response,
+    access: AccessDep,
     idempotency_key: Annotated[str | None, Header(alias="Idempotency-Key", description=idempotency.HELP)] = None,
 ):
     """Store the scenario as a ``queued`` simulation and queue it for a worker. Answers 202 with the id;
     ``Location`` is where to poll."""
-    answer = submission.submit(session, settings, scenario, idempotency_key)
+    answer = submission.submit(session, settings, scenario, idempotency_key, team=access.team)
     response.headers["Location"] = answer.location
     if answer.replayed:
         response.headers["Idempotent-Replayed"] = "true"
@@ -52,10 +54,13 @@ def submit_simulation(
 
 
 @router.get("", response_model=SimulationPage, summary="List simulations")
-def list_all(query: Annotated[ListQuery, Query()], session: SessionDep, settings: SettingsDep, request: Request):
+def list_all(
+    query: Annotated[ListQuery, Query()], session: SessionDep, settings: SettingsDep, request: Request,
+    access: AccessDep,
+):
     """Filter on engine, material, status and ranges of inputs and metrics (``<column>_min``,
     ``<column>_max``, inclusive), sort, and page through the results."""
-    rows, total = list_simulations(session, query, settings.max_page_size)
+    rows, total = list_simulations(session, query, settings.max_page_size, access)
     following = None
     if query.offset + len(rows) < total:
         following = str(request.url.include_query_params(offset=query.offset + query.limit, limit=query.limit))
@@ -66,16 +71,33 @@ def list_all(query: Annotated[ListQuery, Query()], session: SessionDep, settings
 
 
 @router.get("/{simulation_id}", response_model=SimulationDetail, summary="One simulation")
-def get_one(simulation_id: str, session: SessionDep):
+def get_one(simulation_id: str, session: SessionDep, access: AccessDep):
     """Status, progress, the scenario and, once succeeded, the metrics (names of ``tethernet run --json``)."""
-    return detail(_row(session, simulation_id))
+    return detail(_row(session, simulation_id, access))
 
 
-@router.delete("/{simulation_id}", response_model=SimulationDetail, summary="Cancel a simulation")
-def cancel(simulation_id: str, session: SessionDep):
+@router.delete(
+    "/{simulation_id}",
+    response_model=SimulationDetail,
+    summary="Cancel a simulation, or purge a finished one",
+    responses={204: {"description": "Purged (with ``purge=true``)"}, 409: PROBLEM},
+)
+def cancel(
+    simulation_id: str,
+    session: SessionDep,
+    access: AccessDep,
+    purge_: Annotated[
+        bool, Query(alias="purge", description="Remove the finished run and its outputs instead of cancelling")
+    ] = False,
+):
     """Cancel a queued or running simulation (a running one stops at its next progress report, within
-    about a second). A finished one answers 409."""
-    row = _row(session, simulation_id)
+    about a second); a finished one answers 409. With ``purge=true``, remove a finished simulation and its
+    outputs for good (204); a queued or running one answers 409 (cancel it first), and so does a campaign
+    member (purge its campaign)."""
+    row = _row(session, simulation_id, access)
+    if purge_:
+        purge.purge_simulation(session, row)
+        return Response(status_code=204)
     if row.status != Status.cancelled and not submission.cancel(session, simulation_id):
         session.refresh(row)
         raise Problem(
@@ -85,11 +107,11 @@ def cancel(simulation_id: str, session: SessionDep):
             kind="already-finished",
         )
     session.expire_all()
-    return detail(_row(session, simulation_id))
+    return detail(_row(session, simulation_id, access))
 
 
-def _outputs(session, simulation_id: str, *columns) -> SimulationOutput:
-    row = _row(session, simulation_id)
+def _outputs(session, simulation_id: str, access: Access, *columns) -> SimulationOutput:
+    row = _row(session, simulation_id, access)
     if row.status != Status.succeeded:
         raise Problem(
             409,
@@ -114,11 +136,12 @@ def timeseries(
     simulation_id: str,
     session: SessionDep,
     request: Request,
+    access: AccessDep,
     format: Annotated[Literal["json", "csv"] | None, Query(description="json or csv; default from Accept")] = None,
 ):
     """Every output sample (``numerics.output_interval`` apart): area, centre of mass, bullets, largest
     tension and strain, energies. LVLH frame, SI units (listed under ``units``)."""
-    output = _outputs(session, simulation_id, "snapshots")
+    output = _outputs(session, simulation_id, access, "snapshots")
     wants_csv = format == "csv" or (format is None and "text/csv" in request.headers.get("accept", ""))
     if wants_csv:
         return PlainTextResponse(
@@ -130,8 +153,8 @@ def timeseries(
 
 
 @router.get("/{simulation_id}/snapshots", summary="Net snapshots for 3D views")
-def snapshots(simulation_id: str, session: SessionDep):
+def snapshots(simulation_id: str, session: SessionDep, access: AccessDep):
     """``points[s][p]`` is point ``p`` of the net at ``time[s]`` (LVLH, m, rounded to 1 µm); each row of
     ``polylines`` lists the points of one cable, knot to knot."""
-    output = _outputs(session, simulation_id, "timeseries")
+    output = _outputs(session, simulation_id, access, "timeseries")
     return JSONResponse(outputs.snapshots_json(simulation_id, output.snapshots))
