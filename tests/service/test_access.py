@@ -102,8 +102,10 @@ def test_a_call_without_a_key_is_401_once_keys_exist(client, work):
         assert response.status_code == 401, (method, path, response.text)
         assert response.headers["www-authenticate"] == "Bearer"
         assert "API key is required" in response.json()["detail"]
-    # Health and materials stay public (load balancers, the dashboard's badge).
-    assert client.get("/v1/health").status_code == 200
+    # Health and materials stay public (load balancers, the dashboard's badge). Health answers by its own
+    # rules: 503 here, since jobs are queued and no worker is alive, but never 401.
+    health = client.get("/v1/health")
+    assert health.status_code in (200, 503) and "workers" in health.json(), health.text
     assert client.get("/v1/materials").status_code == 200
 
 
