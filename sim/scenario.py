@@ -353,7 +353,6 @@ class Scenario(_Section):
         scenario = handler(data)
         engine = scenario.engine_object()
         try:
-            engine.check(scenario)
             work = engine.work(scenario)
             if work.core_seconds > limits.MAX_CORE_SECONDS:
                 raise ScenarioError(
@@ -362,6 +361,7 @@ class Scenario(_Section):
                     f"up to numerics.t_end), above the limit of {limits.MAX_CORE_SECONDS:.3g}: "
                     f"{engine.work_advice()}",
                 )
+            engine.check(scenario)
         except ScenarioError as error:
             detail = InitErrorDetails(
                 type=PydanticCustomError("value_error", "{message}", {"message": error.message}),

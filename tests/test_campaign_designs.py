@@ -229,7 +229,8 @@ def test_member_count_limit_is_checked_before_expanding():
 def test_total_work_limit_counts_node_steps():
     s = spec({"kind": "grid", "parameters": {"bullets.speed": [10, 20, 30]}})
     work = sum(m.scenario.node_steps() for m in s.expand())
-    assert work == pytest.approx(3 * 121 * 3.0 / 1e-4)
+    step = s.expand()[0].scenario.work().time_step  # the automatic step (7.1e-5 s for the baseline net)
+    assert work == pytest.approx(3 * 121 * 3.0 / step)
     with pytest.raises(CampaignError, match="node-steps"):
         s.expand(CampaignLimits(max_node_steps=work * 0.99))
     assert len(s.expand(CampaignLimits(max_node_steps=work))) == 3

@@ -20,12 +20,15 @@ TINY_BASE = {
 
 
 def tiny_spec() -> CampaignSpec:
-    # Member 1 is a valid scenario whose run fails: a Kelvin-Voigt coefficient of 1e4 N s/m on cables of
-    # about 1 g makes the explicit integration blow up (a SimulationError at run time).
+    # Member 1 is a valid scenario whose run fails: the ANCF engine with the energy-conserving trapezoidal
+    # rule (ancf.spectral_radius = 1) at 1e-3 s steps blows up on the folded net (a SimulationError at run
+    # time). (The mass-spring engine no longer blows up inside its bounds: its step accounts for damping.)
     return CampaignSpec.model_validate({
         "name": "tiny",
-        "base": TINY_BASE,
-        "design": {"kind": "grid", "parameters": {"net.damping_coefficient": [None, 1e4, 0.01]}},
+        "base": {**TINY_BASE, "ancf": {"spectral_radius": 1.0, "max_time_step": 1e-3},
+                 "numerics": {**TINY_BASE["numerics"], "time_step": 1e-3}},
+        "design": {"kind": "grid", "parameters": {"engine": ["mass_spring", "ancf"],
+                                                  "net.damping_coefficient": [None, 0.01]}},
     })
 
 
@@ -33,22 +36,26 @@ def test_pool_records_a_failing_member_and_runs_the_others():
     spec = tiny_spec()
     calls = []
     run = run_local(spec, workers=2, chunk_size=1, progress=lambda *args: calls.append(args))
-    assert [row["member"] for row in run.rows] == [0, 1, 2]
-    assert [row["status"] for row in run.rows] == ["succeeded", "failed", "succeeded"]
-    assert run.succeeded == 2 and run.failed == 1
-    failed = run.rows[1]
-    assert failed["error"].startswith("SimulationError: numerical blow-up")
-    assert all(failed[c] is None for c in OUTPUT_COLUMNS)
-    for row in (run.rows[0], run.rows[2]):
+    assert [row["member"] for row in run.rows] == [0, 1, 2, 3]
+    engines = [row["engine"] for row in run.rows]
+    statuses = [row["status"] for row in run.rows]
+    assert statuses == ["failed" if engine == "ancf" else "succeeded" for engine in engines]
+    assert run.succeeded == 2 and run.failed == 2
+    for failed in (row for row in run.rows if row["engine"] == "ancf"):
+        assert failed["error"].startswith("SimulationError: numerical blow-up")
+        assert all(failed[c] is None for c in OUTPUT_COLUMNS)
+    ok = [row for row in run.rows if row["engine"] == "mass_spring"]
+    for row in ok:
         assert row["error"] is None
         assert row["max_area"] > 0 and row["com_speed"] > 0
-    assert run.rows[2]["net.damping_coefficient"] == 0.01
+    assert {row["net.damping_coefficient"] for row in ok} == {None, 0.01}
     # The pool's results are the library's.
-    direct = simulate(spec.base).metrics
-    assert run.rows[0]["max_area"] == direct.max_area
-    assert run.rows[0]["deployment_time"] == direct.deployment_time
-    # Progress: a start call, then one per chunk, ending at (3, 3, 1).
-    assert calls[0] == (0, 3, 0) and calls[-1] == (3, 3, 1) and len(calls) == 4
+    first = run.rows[engines.index("mass_spring")]
+    direct = simulate(spec.base.with_overrides({"net.damping_coefficient": first["net.damping_coefficient"]})).metrics
+    assert first["max_area"] == direct.max_area
+    assert first["deployment_time"] == direct.deployment_time
+    # Progress: a start call, then one per chunk, ending at (4 done, 4 members, 2 failed).
+    assert calls[0] == (0, 4, 0) and calls[-1] == (4, 4, 2) and len(calls) == 5
 
 
 def test_cli_writes_one_results_row_per_member_and_the_sensitivity_table(tmp_path, capsys):

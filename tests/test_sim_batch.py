@@ -6,6 +6,8 @@ samples and metrics are compared for exact equality with :func:`sim.simulate` of
 
 from __future__ import annotations
 
+from collections import Counter
+
 import numpy as np
 import pydantic
 import pytest
@@ -61,11 +63,15 @@ def test_each_lane_reproduces_simulate_bit_for_bit(monkeypatch):
     scenarios = [Scenario().with_overrides(o) for o in VARIED]
     # Four in free space: their own group (other perturbation switches), run in lanes too.
     scenarios += [Scenario().with_overrides({**FREE_SPACE, "bullets.speed": s}) for s in (11.0, 15.0, 19.0, 23.0)]
-    assert len({batch.group_key(s) for s in scenarios}) == 2
+    # The automatic step depends on the material and the damping (stability and accuracy): the default,
+    # spectra, heavier bullets and another orbit share one step; zylon, carbon fibre and c = 0 take others.
+    keys = [batch.group_key(s) for s in scenarios]
+    assert keys[0] == keys[1] == keys[4] == keys[5] != keys[6]
     groups = spy_groups(monkeypatch)
     calls = []
     results = simulate_batch(scenarios, progress=calls.append)
-    assert sorted(groups) == [4, len(VARIED)]
+    sizes = Counter(keys).values()
+    assert sorted(groups) == sorted(size for size in sizes if size >= batch.MIN_GROUP) == [4, 4]
     assert len(results) == len(scenarios)
     for scenario, result in zip(scenarios, results, strict=True):
         assert_same_run(result, simulate(scenario))
@@ -103,11 +109,23 @@ def test_momentum_is_conserved_in_every_free_space_lane():
         assert drift < 1e-9 * result.scenario.bullets.speed
 
 
-def test_a_lane_that_blows_up_is_reported_without_stopping_the_others(monkeypatch):
-    # A Kelvin-Voigt coefficient of 1e4 N s/m on cables of about 1 g makes the explicit integration blow up;
-    # the stability limit (from stiffness and masses) does not see damping, so it shares the others' lanes.
-    scenarios = [Scenario().with_overrides({**TINY, "bullets.speed": s}) for s in (10.0, 20.0, 15.0)]
-    scenarios.insert(1, Scenario().with_overrides({**TINY, "net.damping_coefficient": 1e4}))
+@pytest.fixture
+def damping_blind_step(monkeypatch):
+    """The step rule of before (stability from stiffness and masses only), so that a strongly damped net
+    shares the others' lanes and blows up in them, as no valid scenario does any more."""
+    from sim.massspring import engine
+
+    undamped = engine.stable_step_factor
+    monkeypatch.setattr(engine, "stable_step_factor", lambda integrator, zeta_top: undamped(integrator, 0.0))
+
+
+def test_a_lane_that_blows_up_is_reported_without_stopping_the_others(monkeypatch, damping_blind_step):
+    # A Kelvin-Voigt coefficient of 1e4 N s/m on cables of about 1 g makes the explicit integration blow up
+    # at a step that ignores damping.
+    # A step of 5e-5 s, shorter than every member's automatic one, gives them all the same step.
+    short = {**TINY, "numerics.time_step": 5e-5}
+    scenarios = [Scenario().with_overrides({**short, "bullets.speed": s}) for s in (10.0, 20.0, 15.0)]
+    scenarios.insert(1, Scenario().with_overrides({**short, "net.damping_coefficient": 1e4}))
     assert len({batch.group_key(s) for s in scenarios}) == 1
     groups = spy_groups(monkeypatch)
     results = simulate_batch(scenarios)
@@ -139,11 +157,11 @@ def test_incompatible_scenarios_fall_back_to_simulate(monkeypatch):
         assert_same_run(results[k], simulate(listed[k]))
 
 
-def test_a_campaign_chunk_runs_in_lanes_with_the_outputs_of_single_runs(monkeypatch):
+def test_a_campaign_chunk_runs_in_lanes_with_the_outputs_of_single_runs(monkeypatch, damping_blind_step):
     from sim.campaign.local import run_chunk
     from sim.campaign.results import run_member
 
-    base = Scenario().with_overrides(TINY).model_dump(mode="json")
+    base = Scenario().with_overrides({**TINY, "numerics.time_step": 5e-5}).model_dump(mode="json")
     chunk = [(k, {"bullets.speed": 9.0 + k}) for k in range(5)] + [(5, {"net.damping_coefficient": 1e4})]
     groups = spy_groups(monkeypatch)
     outcomes = run_chunk(base, chunk)

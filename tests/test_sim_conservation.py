@@ -29,7 +29,7 @@ def test_momentum_is_conserved_to_round_off_without_external_forces(baseline, in
 def undamped_energy_drift(baseline, time_step, integrator="rk4"):
     scenario = baseline.with_overrides(
         {**FREE_SPACE, **FULL_RUN, "net.damping_ratio": 0.0, "numerics.time_step": time_step,
-         "numerics.integrator": integrator}
+         "numerics.integrator": integrator, "numerics.auto_step": False}
     )
     result = simulate(scenario)
     total = result.energy["kinetic"] + result.energy["elastic"]

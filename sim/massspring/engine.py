@@ -28,6 +28,16 @@ def _steps_per_interval(output_interval: float, time_step: float) -> int:
     return max(1, math.ceil(output_interval / time_step - 1e-9))
 
 
+def _on_ladder(steps: int) -> int:
+    """``steps`` rounded up to 1-8, then 4, 5, 6 or 7 times a power of two (10, 12, 14, 16, 20, 24, ...): the
+    automatic step then takes few distinct values, so that scenarios differing in material, diameter or
+    damping still share the batched engine's lanes (which need equal steps), for at most 25 % more steps."""
+    if steps <= 8:
+        return steps
+    power = 1 << (steps.bit_length() - 3)  # steps / power in [4, 8)
+    return power * math.ceil(steps / power)
+
+
 @dataclass(frozen=True)
 class StepLimits:
     """What limits the step of a net (:mod:`sim.massspring.stability`)."""
@@ -58,7 +68,7 @@ def step_limits(scenario: Scenario, model: MassSpringModel | None = None) -> Ste
     )
 
 
-def check_step(scenario: Scenario, model: MassSpringModel | None = None) -> int:
+def check_step(scenario: Scenario, model: MassSpringModel | None = None, count_limit: bool = True) -> int:
     """Integration steps per output interval for ``scenario``.
 
     ``numerics.auto_step``: the step is the requested one, shortened to ``AUTO_STEP_MARGIN`` of the damped
@@ -69,8 +79,12 @@ def check_step(scenario: Scenario, model: MassSpringModel | None = None) -> int:
     numerics = scenario.numerics
     limits = step_limits(scenario, model)
     if numerics.auto_step:
-        step = min(numerics.time_step, AUTO_STEP_MARGIN * limits.stable, limits.accurate)
-        return _steps_per_interval(numerics.output_interval, step)
+        requested = _steps_per_interval(numerics.output_interval, numerics.time_step)
+        needed = _steps_per_interval(numerics.output_interval, min(AUTO_STEP_MARGIN * limits.stable, limits.accurate))
+        steps = requested if requested >= needed else max(requested, _on_ladder(needed))
+        if count_limit:
+            _check_step_count(scenario, numerics.output_interval / steps, limits)
+        return steps
     steps = _steps_per_interval(numerics.output_interval, numerics.time_step)
     if numerics.output_interval / steps <= limits.stable:
         return steps
@@ -79,6 +93,28 @@ def check_step(scenario: Scenario, model: MassSpringModel | None = None) -> int:
         f"{numerics.time_step:g} s is above the {numerics.integrator} stability limit of this net (stiff or "
         f"strongly damped cables, light knots: highest mode {limits.omega_max:.3g} rad/s with damping ratio "
         f"{limits.zeta_top:.2g}); allowed: (0, {limits.stable:.3g}] s, or set numerics.auto_step",
+    )
+
+
+def _check_step_count(scenario: Scenario, step: float, limits: StepLimits) -> None:
+    """Refuse, at the field to change, a step so short that the run would take more than the library's
+    ``MAX_STEPS`` (very strong damping, or a very stiff net)."""
+    from sim.limits import MAX_STEPS
+
+    count = scenario.numerics.t_end / step
+    if count <= MAX_STEPS:
+        return
+    net = scenario.net
+    damped = limits.zeta_top > 1.0
+    field = ("net.damping_coefficient" if net.damping_coefficient is not None else "net.damping_ratio") if damped \
+        else "net.segments_per_cable"
+    raise ScenarioError(
+        field,
+        f"the net's highest mode ({limits.omega_max:.3g} rad/s, damping ratio {limits.zeta_top:.3g}) needs steps of "
+        f"{step:.3g} s, {count:.3g} steps up to numerics.t_end, above the limit of {MAX_STEPS:.3g}: reduce {field}, "
+        "net.segments_per_cable or numerics.t_end" if field != "net.segments_per_cable" else
+        f"{step:.3g} s, {count:.3g} steps up to numerics.t_end, above the limit of {MAX_STEPS:.3g}: reduce "
+        "net.segments_per_cable or numerics.t_end",
     )
 
 
@@ -110,8 +146,9 @@ def _highest_mode_cached(knots, segments, mesh_length, diameter, youngs_modulus,
 
 
 def effective_time_step(scenario: Scenario) -> float:
-    """The step [s] a run of ``scenario`` will take (see :func:`check_step`)."""
-    return scenario.numerics.output_interval / check_step(scenario)
+    """The step [s] a run of ``scenario`` will take (see :func:`check_step`), even if it would take more steps
+    than the library allows (for the work estimate)."""
+    return scenario.numerics.output_interval / check_step(scenario, count_limit=False)
 
 
 def preflight(scenario: Scenario) -> None:

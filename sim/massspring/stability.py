@@ -21,8 +21,8 @@ import numpy as np
 MODE_SAMPLES = np.geomspace(0.02, 1.0, 24)
 """Mode frequencies tested, as fractions of omega_max [-]."""
 
-_Y = np.linspace(4e-3, 6.0, 1500)
-"""Candidate steps h omega_max [-]."""
+_Y = np.geomspace(1e-6, 6.0, 1600)
+"""Candidate steps h omega_max [-], 1 % apart (the limit found is the last stable one, so at most 1 % low)."""
 
 
 def highest_mode(
