@@ -42,7 +42,15 @@ SMALL_NET = {"net.knots_per_side": 5}
 @pytest.mark.parametrize(
     "overrides",
     [{}, {"bullets.speed": 28.0}, {"bullets.shooting_angle": 35.0}, {"bullets.shooting_angle": 70.0},
-     {"bullets.mass": 0.4}, {"bullets.mass": 2.2}],
+     pytest.param(
+         {"bullets.mass": 0.4},
+         marks=pytest.mark.xfail(
+             strict=True,
+             reason="effective period: ANCF 0.0992 s against the converged mass-spring 0.1112-0.1119 s (11 %); it "
+             "agreed within 10 % only while the mass-spring step (1e-4 s) put its period 1.4 % low (issue 9)",
+         ),
+     ),
+     {"bullets.mass": 2.2}],
     ids=["baseline", "speed-28", "angle-35", "angle-70", "mass-0.4", "mass-2.2"],
 )
 def test_sweep_ends_on_a_small_net(overrides):

@@ -205,7 +205,7 @@ class MassSpringStepper:
         return out, completed
 
 
-LIGHT_DAMPING = 0.05
+LIGHT_DAMPING = 0.08
 """Cable damping ratio below which the mass-spring engine does not call a run converged without a
 verification rerun (see :meth:`MassSpringEngine.judge`) [-]."""
 

@@ -323,11 +323,13 @@ def test_campaign_submitted_from_the_campaigns_page(page, stack, artifacts):
 
 
 def test_failed_run_shows_its_reason(page, stack, artifacts):
-    # A damping coefficient of 1e4 N s/m on ~1 g cables, with the step left as given: the explicit
-    # integration blows up within a tenth of a simulated second.
-    scenario = Scenario().with_overrides(
-        {"net.damping_coefficient": 1e4, "numerics.auto_step": False, "numerics.snapshot_count": 0}
-    )
+    # The ANCF engine at 1e-3 s steps (ancf.max_time_step raised to 1e-3) on a small net: the folded net's
+    # integration blows up within a tenth of a simulated second. (The mass-spring engine no longer blows up
+    # inside its bounds: its step accounts for damping.)
+    scenario = Scenario.model_validate({
+        "engine": "ancf", "net": {"knots_per_side": 3}, "ancf": {"max_time_step": 1e-3},
+        "numerics": {"time_step": 1e-3, "output_interval": 0.01, "snapshot_count": 0},
+    })
     simulation_id = stack.submit(scenario.model_dump(mode="json"))
     page.goto(f"/dashboard/simulations/{simulation_id}")
     page.wait_for_selector("body[data-final]", timeout=90_000)

@@ -28,13 +28,14 @@ TINY_BASE = {
 
 STUDY = {
     "name": "tiny study",
-    "base": TINY_BASE,
+    # The ANCF engine (the mass-spring engine no longer blows up inside its bounds): with steps of 1e-3 s
+    # (ancf.max_time_step raised to 1e-3) the folded net's integration blows up, so members 4 and 9 fail
+    # at run time; at its default 5e-5 s it runs.
+    "base": {**TINY_BASE, "engine": "ancf", "numerics": {**TINY_BASE["numerics"], "time_step": 1e-3}},
     "design": {
         "kind": "one_at_a_time",
         "for_each": {"net.material": ["kevlar", "zylon"]},
-        # A damping coefficient of 1e4 N s/m on ~1 g cables blows the explicit integration up: members 3
-        # and 7 fail at run time.
-        "sweeps": {"bullets.speed": [10, 15, 20], "net.damping_coefficient": [0.01, 1e4]},
+        "sweeps": {"bullets.speed": [10, 15, 20], "ancf.max_time_step": [5e-5, 1e-3]},
     },
 }
 FINISHED = ("succeeded", "completed", "failed", "cancelled")
@@ -81,7 +82,7 @@ def test_small_campaign_completes_with_one_row_per_member(stack: Stack):
     assert body["progress"] == 1.0 and body["chunk_size"] == 3
     assert body["timing"]["started_at"] and body["timing"]["finished_at"]
     assert body["timing"]["members_per_second"] > 0
-    assert body["varied_paths"] == ["net.material", "bullets.speed", "net.damping_coefficient"]
+    assert body["varied_paths"] == ["net.material", "bullets.speed", "ancf.max_time_step"]
     base = f"/v1/campaigns/{submitted['id']}"
 
     # CSV: one row per member, in member order, inputs by dotted path, outputs by metric name.
@@ -91,12 +92,12 @@ def test_small_campaign_completes_with_one_row_per_member(stack: Stack):
     assert len(rows) == 10
     assert [int(r["member"]) for r in rows] == list(range(10))
     assert [r["net.material"] for r in rows] == ["kevlar"] * 5 + ["zylon"] * 5
-    assert [r["sweep"] for r in rows[:5]] == ["bullets.speed"] * 3 + ["net.damping_coefficient"] * 2
+    assert [r["sweep"] for r in rows[:5]] == ["bullets.speed"] * 3 + ["ancf.max_time_step"] * 2
     assert [r["status"] for r in rows].count("failed") == 2
     for r in (rows[4], rows[9]):
         assert r["status"] == "failed" and "blow-up" in r["error"] and r["max_area"] == ""
     # A member's outputs are the library's, to the last digit.
-    expected = simulate(Scenario.model_validate(TINY_BASE).with_overrides(
+    expected = simulate(Scenario.model_validate(STUDY["base"]).with_overrides(
         {"net.material": "zylon", "bullets.speed": 15})).metrics
     assert float(rows[6]["max_area"]) == expected.max_area
     assert float(rows[6]["deployment_time"]) == expected.deployment_time
@@ -123,7 +124,7 @@ def test_small_campaign_completes_with_one_row_per_member(stack: Stack):
         assert row["dependency"] == pytest.approx(
             dependency(10.0, 20.0, float(first["max_area"]), float(last["max_area"])), rel=1e-12
         )
-        assert items[(material, "net.damping_coefficient", "max_area")]["dependency"] is None  # failed end
+        assert items[(material, "ancf.max_time_step", "max_area")]["dependency"] is None  # failed end
     sens_csv = stack.client.get(f"{base}/sensitivity", params={"format": "csv"}).text
     assert len(list(csv.DictReader(io.StringIO(sens_csv)))) == len(sensitivity["items"])
 
