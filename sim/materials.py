@@ -8,7 +8,7 @@ from pydantic import BaseModel, ConfigDict, Field
 class Material(BaseModel):
     """A homogeneous, linear-elastic cable material."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
     name: str = Field("custom", min_length=1, max_length=64, description="Name used in tables and filters")
     youngs_modulus: float = Field(..., gt=1e6, le=2e12, description="Young's modulus E [Pa]")

@@ -11,7 +11,7 @@ from __future__ import annotations
 import json
 import math
 from datetime import UTC, datetime
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 from pydantic_core import InitErrorDetails, PydanticCustomError
@@ -19,11 +19,27 @@ from pydantic_core import InitErrorDetails, PydanticCustomError
 from sim import limits
 from sim.materials import Material, lookup_material
 
-Vector3 = tuple[float, float, float]
+
+def bounded_vector(bound: float) -> Any:
+    """Three finite components, each within [-bound, bound] (errors name the component: ``....0``)."""
+    component = Annotated[float, Field(ge=-bound, le=bound)]
+    return tuple[component, component, component]
+
+
+def field_error(model: str, path: str, message: str, value: Any) -> ValidationError:
+    """A validation error located at ``path`` (dotted, relative to the model), so that a check of the whole
+    model still names the input to change (a plain ValueError would name the model itself)."""
+    detail = InitErrorDetails(
+        type=PydanticCustomError("value_error", "{message}", {"message": message}),
+        loc=tuple(path.split(".")),
+        input=value,
+    )
+    return ValidationError.from_exception_data(model, [detail])
 
 
 class _Section(BaseModel):
-    model_config = ConfigDict(extra="forbid", validate_assignment=True)
+    # NaN and infinities are refused at the field (a comparison with NaN passes every bound).
+    model_config = ConfigDict(extra="forbid", validate_assignment=True, allow_inf_nan=False)
 
 
 class NetConfig(_Section):
@@ -32,8 +48,10 @@ class NetConfig(_Section):
     knots_per_side: int = Field(
         11, ge=2, le=limits.MAX_KNOTS_PER_SIDE, description="Knots along each side N [-]; N x N knots"
     )
-    mesh_length: float = Field(1.0, gt=0.0, le=10.0, description="Unstretched cable length l0 between knots [m]")
-    cable_diameter: float = Field(1e-3, gt=0.0, le=0.05, description="Cable diameter d [m]")
+    mesh_length: float = Field(
+        1.0, ge=1e-3, le=10.0, description="Unstretched cable length l0 between knots [m]; at least 1 mm"
+    )
+    cable_diameter: float = Field(1e-3, ge=1e-6, le=0.05, description="Cable diameter d [m]; at least 1 um")
     material: Material = Field(
         default_factory=lambda: lookup_material("kevlar"),
         description="A material name of SPEC Table 1 (spectra, kevlar, zylon, carbon_fibre) or a custom "
@@ -47,7 +65,7 @@ class NetConfig(_Section):
         None, ge=0.0, le=1e4, description="Kelvin-Voigt coefficient c of one cable [N s/m]; overrides damping_ratio"
     )
     initial_compression: float = Field(
-        0.1, gt=0.0, le=1.0, description="Folded knot spacing as a fraction s of the mesh length [-]"
+        0.1, ge=1e-3, le=1.0, description="Folded knot spacing as a fraction s of the mesh length [-]"
     )
     segments_per_cable: int = Field(
         1, ge=1, le=limits.MAX_SEGMENTS_PER_CABLE,
@@ -114,7 +132,7 @@ class NetConfig(_Section):
 class BulletConfig(_Section):
     """The four corner bullets (flying weights)."""
 
-    mass: float = Field(1.0, gt=0.0, le=100.0, description="Mass of each bullet m_b [kg]")
+    mass: float = Field(1.0, ge=1e-3, le=100.0, description="Mass of each bullet m_b [kg]; at least 1 g")
     speed: float = Field(10.0, gt=0.0, le=200.0, description="Shooting speed v relative to the chaser [m/s]")
     shooting_angle: float = Field(
         55.0, gt=0.0, lt=90.0, description="Angle theta between a bullet's velocity and the travelling direction [deg]"
@@ -125,8 +143,12 @@ class BulletConfig(_Section):
 
 
 class StateVector(_Section):
-    position: Vector3 = Field(..., description="ECI position of the chaser [m]")
-    velocity: Vector3 = Field(..., description="ECI velocity of the chaser [m/s]")
+    position: bounded_vector(1e9) = Field(
+        ..., description="ECI position of the chaser [m]; each component within [-1e9, 1e9] m, |r| above R_E"
+    )
+    velocity: bounded_vector(2e4) = Field(
+        ..., description="ECI velocity of the chaser [m/s]; each component within [-20000, 20000] m/s"
+    )
 
     @model_validator(mode="after")
     def _above_ground(self) -> StateVector:
@@ -190,16 +212,11 @@ class ApproachConfig(_Section):
     direction: Literal["+v_bar", "-v_bar"] = Field(
         "+v_bar", description="Side of the chaser where the target sits: ahead (+v_bar) or behind (-v_bar)"
     )
-    net_gun_offset: Vector3 = Field(
-        (0.0, 0.0, 0.0), description="LVLH position of the net-gun exit relative to the chaser's centre of mass [m]"
+    net_gun_offset: bounded_vector(100.0) = Field(
+        (0.0, 0.0, 0.0),
+        description="LVLH position of the net-gun exit relative to the chaser's centre of mass [m]; each "
+        "component within [-100, 100] m",
     )
-
-    @field_validator("net_gun_offset")
-    @classmethod
-    def _offset_small(cls, value: Vector3) -> Vector3:
-        if max(abs(c) for c in value) > 100.0:
-            raise ValueError("each component must lie within [-100, 100] m")
-        return value
 
 
 class PerturbationConfig(_Section):
@@ -210,16 +227,11 @@ class PerturbationConfig(_Section):
     drag: bool = Field(True, description="Aerodynamic drag in an atmosphere co-rotating with the Earth")
     srp: bool = Field(True, description="Solar radiation pressure (cannonball model)")
     eclipse: bool = Field(True, description="Switch SRP off inside the Earth's cylindrical shadow")
-    constant_acceleration: Vector3 = Field(
-        (0.0, 0.0, 0.0), description="Extra acceleration on every node, ECI axes [m/s^2] (for tests)"
+    constant_acceleration: bounded_vector(1e3) = Field(
+        (0.0, 0.0, 0.0),
+        description="Extra acceleration on every node, ECI axes [m/s^2] (for tests); each component within "
+        "[-1000, 1000] m/s^2",
     )
-
-    @field_validator("constant_acceleration")
-    @classmethod
-    def _acceleration_bounded(cls, value: Vector3) -> Vector3:
-        if max(abs(c) for c in value) > 1e3:
-            raise ValueError("each component must lie within [-1000, 1000] m/s^2")
-        return value
 
 
 class NumericsConfig(_Section):
@@ -261,8 +273,11 @@ class NumericsConfig(_Section):
             raise ValueError("output_interval must be at least time_step")
         steps = self.t_end / self.time_step
         if steps > limits.MAX_STEPS:
-            raise ValueError(
-                f"t_end / time_step = {steps:.3g} steps is above the limit of {limits.MAX_STEPS:.3g}"
+            raise field_error(
+                type(self).__name__,
+                "t_end",
+                f"t_end / time_step = {steps:.3g} steps is above the limit of {limits.MAX_STEPS:.3g}",
+                self.t_end,
             )
         return self
 
@@ -353,9 +368,12 @@ class Scenario(_Section):
     def _work_within_limits(self) -> Scenario:
         work = self.node_steps()
         if work > limits.MAX_NODE_STEPS:
-            raise ValueError(
+            raise field_error(
+                type(self).__name__,
+                "numerics.t_end",
                 f"the run needs {work:.3g} node-steps (nodes x t_end / time_step), above the limit of "
-                f"{limits.MAX_NODE_STEPS:.3g}: reduce net.knots_per_side, net.segments_per_cable or numerics.t_end"
+                f"{limits.MAX_NODE_STEPS:.3g}: reduce net.knots_per_side, net.segments_per_cable or numerics.t_end",
+                self.numerics.t_end,
             )
         return self
 

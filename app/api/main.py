@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
-from fastapi import APIRouter, FastAPI, Request
+from fastapi import APIRouter, FastAPI
 
 from app import dashboard
+from app.api.guard import RequestGuard
 from app.api.routes import campaigns, health, materials, simulations
 from app.core import errors
 from app.core.config import Settings, get_settings
+from app.services import limits
 
 API_PREFIX = "/v1"
 
@@ -34,21 +36,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         openapi_url="/openapi.json",
     )
     app.state.settings = settings
-    errors.install(app)
+    errors.install(app, explain=lambda items: limits.explain_bounds(items, settings))
 
-    @app.middleware("http")
-    async def _limit_body(request: Request, call_next):
-        length = request.headers.get("content-length")
-        if length is not None and length.isdigit() and int(length) > settings.max_request_bytes:
-            problem = errors.Problem(
-                413,
-                "Request too large",
-                f"the body has {length} bytes; allowed: at most {settings.max_request_bytes} "
-                "(TETHERNET_MAX_REQUEST_BYTES)",
-                kind="too-large",
-            )
-            return errors.problem_response(problem, request.url.path)
-        return await call_next(request)
+    app.add_middleware(RequestGuard, max_bytes=settings.max_request_bytes)
 
     app.include_router(api_router())
     dashboard.install(app)  # pages at / and /dashboard/, static files at /dashboard/static

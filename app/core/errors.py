@@ -4,6 +4,8 @@
 from __future__ import annotations
 
 import logging
+import math
+from collections.abc import Callable
 from typing import Any
 
 from fastapi import FastAPI, Request
@@ -39,6 +41,52 @@ class Problem(Exception):
         self.headers = headers
 
 
+ECHO_CHARS = 80
+"""Longest excerpt of an offending input echoed in ``errors[].input`` [characters]."""
+MESSAGE_CHARS = 400
+"""Longest message or detail in a problem document [characters]."""
+MAX_ERRORS = 20
+"""Most entries of ``errors`` in one problem document (the detail counts the rest)."""
+
+
+def _short(text: str, limit: int) -> str:
+    """``text`` cut to ``limit`` characters, lone surrogates and NUL replaced, so that it encodes as UTF-8."""
+    if len(text) > limit:
+        text = text[: limit - 1] + "\u2026"
+    return text.encode("utf-8", "replace").decode("utf-8").replace("\x00", "\ufffd")
+
+
+def encodable(value: Any, limit: int = MESSAGE_CHARS) -> Any:
+    """A copy of a problem body that JSON can encode: short strings, non-finite numbers as strings."""
+    if isinstance(value, str):
+        return _short(value, limit)
+    if isinstance(value, float) and not math.isfinite(value):
+        return str(value)
+    if isinstance(value, dict):
+        return {_short(str(key), 100): encodable(item, limit) for key, item in value.items()}
+    if isinstance(value, list | tuple):
+        return [encodable(item, limit) for item in value]
+    if value is None or isinstance(value, bool | int | float):
+        return value
+    return _short(str(value), limit)
+
+
+def echo(value: Any) -> Any:
+    """An excerpt of an offending input for ``errors[].input``: scalars as they are (long ones cut), bytes
+    decoded, containers left out (the field names where in them)."""
+    if isinstance(value, bytes | bytearray):
+        value = bytes(value[: ECHO_CHARS * 4]).decode("utf-8", "replace")
+    if isinstance(value, int) and not isinstance(value, bool) and abs(value) >= 10**15:
+        value = str(value)
+    if isinstance(value, str):
+        return _short(value, ECHO_CHARS)
+    if isinstance(value, float) and not math.isfinite(value):
+        return str(value)
+    if value is None or isinstance(value, bool | int | float):
+        return value
+    return None
+
+
 def problem_response(problem: Problem, instance: str | None = None) -> JSONResponse:
     body: dict[str, Any] = {
         "type": problem.kind if problem.kind == "about:blank" else PROBLEM_BASE + problem.kind,
@@ -51,8 +99,10 @@ def problem_response(problem: Problem, instance: str | None = None) -> JSONRespo
     if problem.field is not None:
         body["field"] = problem.field
     if problem.errors is not None:
-        body["errors"] = problem.errors
-    return JSONResponse(body, status_code=problem.status, media_type=PROBLEM_JSON, headers=problem.headers)
+        body["errors"] = problem.errors[:MAX_ERRORS]
+    return JSONResponse(
+        encodable(body), status_code=problem.status, media_type=PROBLEM_JSON, headers=problem.headers
+    )
 
 
 def field_path(loc: tuple | list) -> str:
@@ -65,15 +115,20 @@ def field_path(loc: tuple | list) -> str:
     return ".".join(parts) or "(body)"
 
 
-def validation_problem(errors: list[dict[str, Any]]) -> Problem:
+def validation_problem(
+    errors: list[dict[str, Any]], explain: Callable[[list[dict]], list[dict]] | None = None
+) -> Problem:
+    """A 422 problem from pydantic's errors; ``explain`` may reword the items (the service's limits)."""
     items = []
     for error in errors:
         field = field_path(error.get("loc", ()))
         message = str(error.get("msg", "invalid")).removeprefix("Value error, ")
         item = {"field": field, "message": message, "type": error.get("type")}
-        if "input" in error and not isinstance(error["input"], dict | list):
-            item["input"] = error["input"]
+        if "input" in error and echo(error["input"]) is not None:
+            item["input"] = echo(error["input"])
         items.append(item)
+    if explain is not None:
+        items = explain(items)
     first = items[0] if items else {"field": "(body)", "message": "invalid request"}
     detail = f"{first['field']}: {first['message']}"
     if len(items) > 1:
@@ -81,14 +136,16 @@ def validation_problem(errors: list[dict[str, Any]]) -> Problem:
     return Problem(422, "Invalid input", detail, kind="invalid-input", field=first["field"], errors=items)
 
 
-def install(app: FastAPI) -> None:
+def install(app: FastAPI, explain: Callable[[list[dict]], list[dict]] | None = None) -> None:
+    """The handlers answering problem+json; ``explain`` rewords validation errors (see validation_problem)."""
+
     @app.exception_handler(Problem)
     async def _problem(request: Request, problem: Problem):
         return problem_response(problem, request.url.path)
 
     @app.exception_handler(RequestValidationError)
     async def _invalid(request: Request, error: RequestValidationError):
-        return problem_response(validation_problem(list(error.errors())), request.url.path)
+        return problem_response(validation_problem(list(error.errors()), explain), request.url.path)
 
     @app.exception_handler(OperationalError)
     async def _database_down(request: Request, error: OperationalError):

@@ -20,29 +20,62 @@ def _beyond(field: str, message: str) -> Problem:
     )
 
 
+NARROWED: dict[str, tuple[str, float, str]] = {
+    "net.knots_per_side": ("max_knots_per_side", 2, ""),
+    "net.segments_per_cable": ("max_segments_per_cable", 1, ""),
+    "numerics.t_end": ("max_t_end", 0.0, " s"),
+    "numerics.snapshot_count": ("max_snapshots", 0, ""),
+}
+"""Scenario inputs whose bound this service narrows: dotted path -> (setting of the upper bound, lower bound,
+unit). ``numerics.t_end`` excludes its lower bound 0. One message for both tiers: the model's own bound (a
+request above ``sim/limits.py``) and this service's (see :func:`explain_bounds`)."""
+
+
+def allowed_range(path: str, settings: Settings) -> str:
+    setting, low, unit = NARROWED[path]
+    high = getattr(settings, setting)
+    if isinstance(high, float):
+        return f"({low:g}, {high:g}]{unit}"
+    return f"{low} to {high}{unit}"
+
+
+def _bound_message(path: str, value: float, settings: Settings) -> str:
+    high = getattr(settings, NARROWED[path][0])
+    shown = f"{value:g}{NARROWED[path][2]}" if isinstance(value, float) else str(value)
+    where = "above this service's limit" if value > high else "below the smallest value"
+    return f"{shown} is {where}; allowed: {allowed_range(path, settings)}"
+
+
+BOUND_ERRORS = ("less_than_equal", "less_than", "greater_than_equal", "greater_than")
+
+
+def explain_bounds(items: list[dict], settings: Settings) -> list[dict]:
+    """Validation errors (``{field, message, type, input}``) with the model's bound errors on the inputs of
+    :data:`NARROWED` told as this service's range, so that 1000 knots and 40 knots answer the same
+    "allowed: 2 to 31". A campaign's base scenario (``base.net.knots_per_side``) is matched too."""
+    explained = []
+    for item in items:
+        path = next((p for p in NARROWED if item.get("field", "").endswith(p)), None)
+        value = item.get("input")
+        if path and item.get("type") in BOUND_ERRORS and isinstance(value, int | float) and not isinstance(
+            value, bool
+        ):
+            item = {**item, "message": _bound_message(path, value, settings)}
+        explained.append(item)
+    return explained
+
+
 def check_work_limits(scenario: Scenario, settings: Settings) -> None:
     """Raise a 422 :class:`Problem` naming the field if the scenario asks for more work than allowed."""
-    net, numerics = scenario.net, scenario.numerics
-    if net.knots_per_side > settings.max_knots_per_side:
-        raise _beyond(
-            "net.knots_per_side",
-            f"{net.knots_per_side} is above this service's limit; allowed: 2 to {settings.max_knots_per_side}",
-        )
-    if net.segments_per_cable > settings.max_segments_per_cable:
-        raise _beyond(
-            "net.segments_per_cable",
-            f"{net.segments_per_cable} is above this service's limit; allowed: 1 to {settings.max_segments_per_cable}",
-        )
-    if numerics.t_end > settings.max_t_end:
-        raise _beyond(
-            "numerics.t_end",
-            f"{numerics.t_end:g} s is above this service's limit; allowed: (0, {settings.max_t_end:g}] s",
-        )
-    if numerics.snapshot_count > settings.max_snapshots:
-        raise _beyond(
-            "numerics.snapshot_count",
-            f"{numerics.snapshot_count} is above this service's limit; allowed: 0 to {settings.max_snapshots}",
-        )
+    values = {
+        "net.knots_per_side": scenario.net.knots_per_side,
+        "net.segments_per_cable": scenario.net.segments_per_cable,
+        "numerics.t_end": scenario.numerics.t_end,
+        "numerics.snapshot_count": scenario.numerics.snapshot_count,
+    }
+    for path, value in values.items():
+        if value > getattr(settings, NARROWED[path][0]):
+            raise _beyond(path, _bound_message(path, value, settings))
     work = scenario.node_steps()
     if work > settings.max_node_steps:
         raise _beyond(

@@ -35,6 +35,9 @@ RANGE_COLUMNS: dict[str, str] = {
 }
 """Columns with ``<name>_min`` / ``<name>_max`` filters (inclusive)."""
 
+MAX_OFFSET = 1_000_000_000
+"""Largest ``offset`` of a list request (a database's integers end at 2^63; no table here comes near) [-]."""
+
 SORTABLE = ("created_at", "started_at", "finished_at", "status", "engine", "material", *RANGE_COLUMNS)
 
 
@@ -53,8 +56,10 @@ class _BaseQuery(BaseModel):
         description="Comma-separated columns, '-' for descending, e.g. '-max_area,speed'; allowed: "
         + ", ".join(SORTABLE),
     )
-    limit: int = Field(50, ge=1, le=10_000, description="Page size (at most TETHERNET_MAX_PAGE_SIZE)")
-    offset: int = Field(0, ge=0, description="Rows to skip")
+    # No fixed upper bound on limit: the service's TETHERNET_MAX_PAGE_SIZE is the only one (check_page_size),
+    # so that every too-large page answers the same message.
+    limit: int = Field(50, ge=1, description="Page size, 1 to TETHERNET_MAX_PAGE_SIZE (default 500)")
+    offset: int = Field(0, ge=0, le=MAX_OFFSET, description="Rows to skip")
 
 
 def _range_fields() -> dict:
@@ -108,9 +113,11 @@ def filtered(query) -> Select:
     return statement
 
 
-def list_simulations(session: Session, query, max_page_size: int) -> tuple[list[Simulation], int]:
-    if query.limit > max_page_size:
-        message = f"{query.limit} is above the largest page size; allowed: 1 to {max_page_size}"
+def check_page_size(limit: int | None, max_page_size: int) -> None:
+    """422 naming ``limit`` if a page is larger than ``TETHERNET_MAX_PAGE_SIZE``."""
+    if limit is not None and limit > max_page_size:
+        shown = limit if limit < 10**15 else f"{limit:.3g}"
+        message = f"{shown} is above the largest page size; allowed: 1 to {max_page_size}"
         raise Problem(
             422,
             "Invalid input",
@@ -119,6 +126,10 @@ def list_simulations(session: Session, query, max_page_size: int) -> tuple[list[
             field="limit",
             errors=[{"field": "limit", "message": message, "type": "less_than_equal"}],
         )
+
+
+def list_simulations(session: Session, query, max_page_size: int) -> tuple[list[Simulation], int]:
+    check_page_size(query.limit, max_page_size)
     statement = filtered(query)
     total = session.execute(select(func.count()).select_from(statement.subquery())).scalar_one()
     rows = session.execute(statement.order_by(*_ordering(query.sort)).limit(query.limit).offset(query.offset))

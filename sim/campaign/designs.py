@@ -129,7 +129,7 @@ def display_value(value: Any) -> Any:
 
 
 class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
 
 
 Values = Annotated[list[Any], Field(min_length=1, max_length=MAX_VALUES_PER_PATH)]

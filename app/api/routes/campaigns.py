@@ -18,6 +18,7 @@ from app.api.deps import SessionDep, SettingsDep
 from app.core.errors import Problem
 from app.db.campaign_models import Campaign
 from app.services import campaigns as service
+from app.services.queries import MAX_OFFSET, check_page_size
 from sim.campaign.designs import CampaignSpec
 
 DESIGN_KINDS = ("grid", "one_at_a_time", "monte_carlo", "latin_hypercube")
@@ -165,14 +166,11 @@ def list_campaigns(
     settings: SettingsDep,
     name: Annotated[str | None, Query(max_length=200, description="Exact campaign name")] = None,
     kind: Annotated[Literal["grid", "one_at_a_time", "monte_carlo", "latin_hypercube"] | None, Query()] = None,
-    limit: Annotated[int, Query(ge=1, le=10_000, description="Page size")] = 50,
-    offset: Annotated[int, Query(ge=0)] = 0,
+    limit: Annotated[int, Query(ge=1, description="Page size, 1 to TETHERNET_MAX_PAGE_SIZE")] = 50,
+    offset: Annotated[int, Query(ge=0, le=MAX_OFFSET)] = 0,
 ):
     """Newest first."""
-    if limit > settings.max_page_size:
-        message = f"{limit} is above the largest page size; allowed: 1 to {settings.max_page_size}"
-        raise Problem(422, "Invalid input", f"limit: {message}", kind="invalid-input", field="limit",
-                      errors=[{"field": "limit", "message": message, "type": "less_than_equal"}])
+    check_page_size(limit, settings.max_page_size)
     statement = select(Campaign)
     if name is not None:
         statement = statement.where(Campaign.name == name)
@@ -232,8 +230,9 @@ def results(
     format: Format = None,
     status: Annotated[Literal["queued", "running", "succeeded", "failed", "cancelled"] | None,
                       Query(description="Only members with this status")] = None,
-    limit: Annotated[int | None, Query(ge=1, le=10_000, description="JSON page size (CSV and Parquet: all)")] = None,
-    offset: Annotated[int, Query(ge=0, description="JSON rows to skip")] = 0,
+    limit: Annotated[int | None, Query(ge=1, description="JSON page size, 1 to TETHERNET_MAX_PAGE_SIZE (CSV and "
+                                                         "Parquet: all)")] = None,
+    offset: Annotated[int, Query(ge=0, le=MAX_OFFSET, description="JSON rows to skip")] = 0,
 ):
     """Member index, status, swept path (one-at-a-time), the varied inputs by dotted path (materials by
     name), every scalar output of the run (names of ``tethernet run --json``; SI units), the error of a
@@ -242,7 +241,8 @@ def results(
     kind = _format(format, request)
     columns = service.result_columns(campaign)
     if kind == "json":
-        page = min(limit or settings.max_page_size, settings.max_page_size)
+        check_page_size(limit, settings.max_page_size)
+        page = limit or settings.max_page_size
         rows = service.results_rows(session, campaign, status=status, limit=page, offset=offset)
         total = campaign.member_count if status is None else service.counts(session, campaign.id)[status]
         following = None
