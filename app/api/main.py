@@ -5,6 +5,7 @@ from __future__ import annotations
 from fastapi import APIRouter, FastAPI
 
 from app import dashboard
+from app.api import openapi
 from app.api.guard import RequestGuard
 from app.api.routes import campaigns, health, materials, simulations
 from app.core import errors
@@ -34,6 +35,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         "Errors are problem+json (RFC 9457) naming the offending field. Units are SI.",
         docs_url="/docs",
         openapi_url="/openapi.json",
+        generate_unique_id_function=openapi.operation_id,
     )
     app.state.settings = settings
     errors.install(app, explain=lambda items: limits.explain_bounds(items, settings))
@@ -41,5 +43,6 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.add_middleware(RequestGuard, max_bytes=settings.max_request_bytes)
 
     app.include_router(api_router())
+    openapi.install(app, settings)
     dashboard.install(app)  # pages at / and /dashboard/, static files at /dashboard/static
     return app

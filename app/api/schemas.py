@@ -1,13 +1,15 @@
-"""Response bodies of the simulations resource."""
+"""Response bodies of the API: simulations, their outputs, health, and the problem document of every
+error (RFC 9457). Campaign bodies are in ``app/api/routes/campaigns.py``."""
 
 from __future__ import annotations
 
 from datetime import datetime
 from typing import Any, Literal
 
-from pydantic import BaseModel, Field
+from pydantic import BaseModel, ConfigDict, Field
 
 from app.db.models import Simulation
+from sim.result import Metrics
 
 StatusName = Literal["queued", "running", "succeeded", "failed", "cancelled"]
 
@@ -47,7 +49,7 @@ class SimulationSummary(BaseModel):
     started_at: datetime | None
     finished_at: datetime | None
     inputs: Inputs
-    metrics: dict[str, Any] | None = Field(
+    metrics: Metrics | None = Field(
         None, description="The run's metrics (names as in `tethernet run --json`), once succeeded"
     )
     error: ErrorInfo | None = None
@@ -110,3 +112,109 @@ def detail(row: Simulation) -> SimulationDetail:
         stats=Stats(wall_time=row.wall_time, steps=row.steps, time_step=row.time_step, attempts=row.attempts),
         links={"self": base, "timeseries": f"{base}/timeseries", "snapshots": f"{base}/snapshots"},
     )
+
+
+class TimeSeries(BaseModel):
+    """Every output sample of a succeeded run, column by column."""
+
+    simulation_id: str
+    frame: str = Field(..., description="Frame and origin of the positions and velocities")
+    sample_count: int = Field(..., description="Samples per column [-]")
+    units: dict[str, str] = Field(..., description="Unit of each column (SI; '-' for a ratio)")
+    columns: dict[str, list[float]] = Field(
+        ..., description="time [s], area [m^2], area_rate [m^2/s], com_* [m, m/s], bullet* [m], tension [N], "
+        "strain [-], energy_* [J]: one value per sample"
+    )
+
+
+class Snapshots(BaseModel):
+    """Positions of every point of the net at a few instants, for 3D views."""
+
+    simulation_id: str
+    frame: str
+    units: dict[str, str]
+    time: list[float] = Field(..., description="Instant of each snapshot [s]")
+    points: list[list[list[float]]] = Field(..., description="points[s][p] = (x, y, z) of point p at time[s] [m]")
+    polylines: list[list[int]] = Field(..., description="Point indices of each cable, knot to knot")
+
+
+class HealthPart(BaseModel):
+    ok: bool
+    detail: str = Field(..., description="'ok', or why this part cannot be reached")
+
+
+class HealthResponse(BaseModel):
+    """Whether the service can reach its database and its broker."""
+
+    status: Literal["ok", "degraded"]
+    mode: Literal["embedded", "distributed"] = Field(
+        ..., description="embedded: SQLite files in TETHERNET_DATA_DIR; distributed: the configured servers"
+    )
+    database: HealthPart
+    broker: HealthPart
+
+
+class ProblemItem(BaseModel):
+    field: str = Field(..., description="Dotted path of the offending input, e.g. net.knots_per_side; (body) "
+                       "for the body as a whole")
+    message: str
+    type: str | None = Field(None, description="Kind of error, e.g. less_than_equal, work_limit")
+    input: str | float | int | bool | None = Field(None, description="A short excerpt of the offending input")
+
+
+class ProblemDocument(BaseModel):
+    """An error (RFC 9457 problem details, ``application/problem+json``)."""
+
+    type: str = Field(..., description="URI of the kind of problem, or about:blank")
+    title: str
+    status: int = Field(..., description="The HTTP status code")
+    detail: str = Field(..., description="What went wrong; for invalid input '<field>: <message>'")
+    instance: str | None = Field(None, description="Path of the request")
+    field: str | None = Field(None, description="Dotted path of the (first) input to change")
+    errors: list[ProblemItem] | None = Field(None, description="Every invalid input (at most 20)")
+
+
+class ResultsPage(BaseModel):
+    """One row per member of a campaign (JSON format), a page at a time."""
+
+    columns: list[str] = Field(..., description="The keys of each row, in table order")
+    items: list[dict[str, str | float | int | bool | None]] = Field(
+        ..., description="member, status, sweep, the varied inputs by dotted path, every scalar output (SI), "
+        "error, wall_time [s], simulation_id; outputs are null until the member has succeeded"
+    )
+    total: int
+    limit: int
+    offset: int
+    next: str | None = Field(None, description="Path of the next page, if any")
+
+
+class SensitivityRow(BaseModel):
+    """One input-output pair. One-at-a-time designs fill ``dependency`` and the sweep's ends; sampled
+    designs and grids fill ``src``, ``spearman``, ``spearman_pvalue``, ``r2`` and ``samples``. Other
+    grouping inputs of the design (its ``for_each`` paths) appear as extra keys."""
+
+    model_config = ConfigDict(extra="allow")
+
+    material: str | None = None
+    input: str = Field(..., description="Dotted path of the input")
+    output: str = Field(..., description="Name of the output (as in the metrics)")
+    dependency: float | None = Field(None, description="(dO/O_1)/(dI/I_1) over the sweep, a fraction [-]")
+    input_start: float | None = None
+    input_end: float | None = None
+    output_start: float | None = None
+    output_end: float | None = None
+    src: float | None = Field(None, description="Standardised regression coefficient [-]")
+    spearman: float | None = Field(None, description="Spearman rank correlation [-]")
+    spearman_pvalue: float | None = None
+    r2: float | None = Field(None, description="R^2 of the linear regression [-]")
+    samples: int | None = Field(None, description="Members used [-]")
+
+
+class Sensitivity(BaseModel):
+    campaign_id: str
+    method: Literal["dependency", "src_spearman"] = Field(
+        ..., description="dependency (one-at-a-time designs) or src_spearman (sampled designs and grids)"
+    )
+    complete: bool = Field(..., description="Whether every member has finished")
+    members_succeeded: int
+    items: list[SensitivityRow]

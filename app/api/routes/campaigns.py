@@ -15,6 +15,7 @@ from pydantic import BaseModel, Field
 from sqlalchemy import func, select
 
 from app.api.deps import SessionDep, SettingsDep
+from app.api.schemas import ResultsPage, Sensitivity
 from app.core.errors import Problem
 from app.db.campaign_models import Campaign
 from app.services import campaigns as service
@@ -50,7 +51,7 @@ class _CampaignRoute(APIRoute):
 
 router = APIRouter(prefix="/campaigns", tags=["campaigns"], route_class=_CampaignRoute)
 
-PROBLEM = {"model": None, "content": {"application/problem+json": {}}}
+CONFLICT = {409: {"description": "Not in a state that allows this (problem+json)"}}
 
 
 class Counts(BaseModel):
@@ -145,9 +146,9 @@ def _status(session, campaign: Campaign) -> CampaignStatus:
     "",
     status_code=202,
     response_model=CampaignSubmitted,
+    operation_id="campaigns-create",
     summary="Submit a campaign",
-    responses={422: {"description": "Invalid design or member, or beyond the campaign limits (problem+json)"},
-               503: PROBLEM},
+    responses={422: {"description": "Invalid design or member, or beyond the campaign limits (problem+json)"}},
 )
 def submit_campaign(spec: CampaignSpec, session: SessionDep, settings: SettingsDep, response: Response):
     """Expand the design over the base scenario, check its size (members, then total work) and every
@@ -160,7 +161,7 @@ def submit_campaign(spec: CampaignSpec, session: SessionDep, settings: SettingsD
                              location=location)
 
 
-@router.get("", response_model=CampaignPage, summary="List campaigns")
+@router.get("", response_model=CampaignPage, operation_id="campaigns-list", summary="List campaigns")
 def list_campaigns(
     session: SessionDep,
     settings: SettingsDep,
@@ -183,13 +184,15 @@ def list_campaigns(
     return CampaignPage(items=[_status(session, c) for c in rows], total=total, limit=limit, offset=offset)
 
 
-@router.get("/{campaign_id}", response_model=CampaignStatus, summary="A campaign's status")
+@router.get("/{campaign_id}", response_model=CampaignStatus, operation_id="campaigns-get",
+            summary="A campaign's status")
 def get_campaign(campaign_id: str, session: SessionDep):
     """Status, member counts (queued, running, succeeded, failed, cancelled) and timing."""
     return _status(session, _campaign(session, campaign_id))
 
 
-@router.delete("/{campaign_id}", response_model=CampaignStatus, summary="Cancel a campaign")
+@router.delete("/{campaign_id}", response_model=CampaignStatus, operation_id="campaigns-cancel",
+               summary="Cancel a campaign")
 def cancel_campaign(campaign_id: str, session: SessionDep):
     """Cancel every member that has not started; running members finish and are kept."""
     campaign = _campaign(session, campaign_id)
@@ -219,8 +222,13 @@ def _format(format: str | None, request: Request, allowed=("json", "csv", "parqu
 
 @router.get(
     "/{campaign_id}/results",
+    response_model=ResultsPage,
+    operation_id="campaigns-results",
     summary="One row per member (JSON, CSV or Parquet)",
-    responses={200: {"content": {"application/json": {}, "text/csv": {}, "application/vnd.apache.parquet": {}}}},
+    responses={200: {"content": {
+        "text/csv": {"schema": {"type": "string"}},
+        "application/vnd.apache.parquet": {"schema": {"type": "string", "format": "binary"}},
+    }}},
 )
 def results(
     campaign_id: str,
@@ -263,8 +271,10 @@ def results(
 
 @router.get(
     "/{campaign_id}/sensitivity",
+    response_model=Sensitivity,
+    operation_id="campaigns-sensitivity",
     summary="Sensitivity of each output to each input",
-    responses={200: {"content": {"application/json": {}, "text/csv": {}}}},
+    responses={200: {"content": {"text/csv": {"schema": {"type": "string"}}}}},
 )
 def sensitivity(campaign_id: str, session: SessionDep, request: Request,
                 format: Annotated[Literal["json", "csv"] | None, Query(description="json or csv")] = None):

@@ -7,6 +7,7 @@ from fastapi.responses import JSONResponse
 from sqlalchemy import text
 
 from app.api.deps import SettingsDep
+from app.api.schemas import HealthResponse
 from app.db.session import engine_for
 from app.services import queue
 
@@ -22,7 +23,13 @@ def _database(url: str) -> tuple[bool, str]:
         return False, f"{type(error).__name__}: {error}"
 
 
-@router.get("", summary="Database and broker reachability", responses={503: {"description": "Degraded"}})
+@router.get(
+    "",
+    response_model=HealthResponse,
+    operation_id="health-get",
+    summary="Database and broker reachability",
+    responses={503: {"model": HealthResponse, "description": "Degraded: a part cannot be reached"}},
+)
 def health(settings: SettingsDep):
     """200 when both the database and the broker answer, 503 otherwise; each part says why."""
     db_ok, db_detail = _database(settings.resolved_database_url)

@@ -23,7 +23,7 @@ class MaterialList(BaseModel):
     total: int
 
 
-@router.get("", response_model=MaterialList, summary="Cable materials")
+@router.get("", response_model=MaterialList, operation_id="materials-list", summary="Cable materials")
 def materials() -> MaterialList:
     """Names usable as ``net.material``; a custom material object with the same fields is accepted too."""
     items = [MaterialOut(**material.model_dump()) for material in MATERIALS.values()]

@@ -9,7 +9,15 @@ from fastapi.responses import JSONResponse, PlainTextResponse
 from sqlalchemy.orm import defer
 
 from app.api.deps import SessionDep, SettingsDep
-from app.api.schemas import SimulationDetail, SimulationPage, Submitted, detail, summary
+from app.api.schemas import (
+    SimulationDetail,
+    SimulationPage,
+    Snapshots,
+    Submitted,
+    TimeSeries,
+    detail,
+    summary,
+)
 from app.core.errors import Problem
 from app.db.models import Simulation, SimulationOutput, Status
 from app.services import outputs, submission
@@ -18,7 +26,7 @@ from sim import Scenario
 
 router = APIRouter(prefix="/simulations", tags=["simulations"])
 
-PROBLEM = {"model": None, "content": {"application/problem+json": {}}}
+CONFLICT = {409: {"description": "Not in a state that allows this (problem+json)"}}
 
 
 def _row(session, simulation_id: str) -> Simulation:
@@ -32,8 +40,9 @@ def _row(session, simulation_id: str) -> Simulation:
     "",
     status_code=202,
     response_model=Submitted,
+    operation_id="simulations-create",
     summary="Submit a scenario",
-    responses={422: {"description": "Invalid input or beyond the work limits (problem+json)"}, 503: PROBLEM},
+    responses={422: {"description": "Invalid input or beyond the work limits (problem+json)"}},
 )
 def submit_simulation(scenario: Scenario, session: SessionDep, settings: SettingsDep, response: Response):
     """Store the scenario as a ``queued`` simulation and queue it for a worker. Answers 202 with the id;
@@ -44,7 +53,7 @@ def submit_simulation(scenario: Scenario, session: SessionDep, settings: Setting
     return Submitted(id=row.id, status=row.status, location=location)
 
 
-@router.get("", response_model=SimulationPage, summary="List simulations")
+@router.get("", response_model=SimulationPage, operation_id="simulations-list", summary="List simulations")
 def list_all(query: Annotated[ListQuery, Query()], session: SessionDep, settings: SettingsDep, request: Request):
     """Filter on engine, material, status and ranges of inputs and metrics (``<column>_min``,
     ``<column>_max``, inclusive), sort, and page through the results."""
@@ -58,13 +67,21 @@ def list_all(query: Annotated[ListQuery, Query()], session: SessionDep, settings
     )
 
 
-@router.get("/{simulation_id}", response_model=SimulationDetail, summary="One simulation")
+@router.get(
+    "/{simulation_id}", response_model=SimulationDetail, operation_id="simulations-get", summary="One simulation"
+)
 def get_one(simulation_id: str, session: SessionDep):
     """Status, progress, the scenario and, once succeeded, the metrics (names of ``tethernet run --json``)."""
     return detail(_row(session, simulation_id))
 
 
-@router.delete("/{simulation_id}", response_model=SimulationDetail, summary="Cancel a simulation")
+@router.delete(
+    "/{simulation_id}",
+    response_model=SimulationDetail,
+    operation_id="simulations-cancel",
+    summary="Cancel a simulation",
+    responses=CONFLICT,
+)
 def cancel(simulation_id: str, session: SessionDep):
     """Cancel a queued or running simulation (a running one stops at its next progress report, within
     about a second). A finished one answers 409."""
@@ -100,8 +117,10 @@ def _outputs(session, simulation_id: str, *columns) -> SimulationOutput:
 
 @router.get(
     "/{simulation_id}/timeseries",
+    response_model=TimeSeries,
+    operation_id="simulations-timeseries",
     summary="Time series (JSON or CSV)",
-    responses={200: {"content": {"application/json": {}, "text/csv": {}}}},
+    responses={200: {"content": {"text/csv": {"schema": {"type": "string"}}}}, **CONFLICT},
 )
 def timeseries(
     simulation_id: str,
@@ -122,7 +141,13 @@ def timeseries(
     return JSONResponse(outputs.timeseries_json(simulation_id, output.timeseries))
 
 
-@router.get("/{simulation_id}/snapshots", summary="Net snapshots for 3D views")
+@router.get(
+    "/{simulation_id}/snapshots",
+    response_model=Snapshots,
+    operation_id="simulations-snapshots",
+    summary="Net snapshots for 3D views",
+    responses=CONFLICT,
+)
 def snapshots(simulation_id: str, session: SessionDep):
     """``points[s][p]`` is point ``p`` of the net at ``time[s]`` (LVLH, m, rounded to 1 µm); each row of
     ``polylines`` lists the points of one cable, knot to knot."""

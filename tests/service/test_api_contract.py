@@ -1,0 +1,111 @@
+"""The OpenAPI document as a contract (issue 11): operation ids ``resource-action``, every success typed,
+every error a problem+json ``ProblemDocument``, examples from ``examples/``, the service's own bounds; and
+the bodies the API answers match it."""
+
+from __future__ import annotations
+
+import json
+import re
+from pathlib import Path
+
+import pytest
+from fastapi.testclient import TestClient
+
+from app.api.main import create_app
+from app.api.schemas import HealthResponse, ProblemDocument
+from app.core.config import Settings
+from app.db import migrate
+
+EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
+
+
+@pytest.fixture(scope="module")
+def client(tmp_path_factory):
+    settings = Settings(data_dir=tmp_path_factory.mktemp("contract"), queue="tethernet-contract", max_knots_per_side=25)
+    settings.ensure_data_dir()
+    migrate.upgrade(settings.resolved_database_url)
+    with TestClient(create_app(settings)) as test_client:
+        yield test_client
+
+
+@pytest.fixture(scope="module")
+def document(client) -> dict:
+    return client.get("/openapi.json").json()
+
+
+def operations(document):
+    for path, item in document["paths"].items():
+        for method, operation in item.items():
+            yield path, method, operation
+
+
+def test_operation_ids_are_resource_action_and_unique(document):
+    ids = [operation["operationId"] for _, _, operation in operations(document)]
+    assert len(ids) >= 14 and len(set(ids)) == len(ids)
+    for identifier in ids:
+        assert re.fullmatch(r"[a-z]+-[a-z]+(-[a-z]+)*", identifier), identifier
+    assert {"simulations-create", "simulations-list", "simulations-get", "simulations-cancel",
+            "simulations-timeseries", "simulations-snapshots", "materials-list", "campaigns-create",
+            "campaigns-list", "campaigns-get", "campaigns-cancel", "campaigns-results",
+            "campaigns-sensitivity", "health-get"} <= set(ids)
+
+
+def test_every_success_has_a_schema_and_every_error_is_a_problem(document):
+    schemas = document["components"]["schemas"]
+    assert "HTTPValidationError" not in schemas and "ProblemDocument" in schemas
+    for path, method, operation in operations(document):
+        responses = operation["responses"]
+        successes = [status for status in responses if status.startswith("2")]
+        assert successes, (method, path)
+        for status in successes:
+            schema = responses[status]["content"]["application/json"]["schema"]
+            assert "$ref" in schema, (method, path, schema)
+        assert {"422", "503"} <= set(responses)
+        if "{" in path:
+            assert "404" in responses
+        if "requestBody" in operation:
+            assert {"413", "415"} <= set(responses)
+        for status, response in responses.items():
+            if int(status) >= 400 and operation["operationId"] != "health-get":
+                assert list(response["content"]) == ["application/problem+json"], (method, path, status)
+                assert response["content"]["application/problem+json"]["schema"]["$ref"].endswith(
+                    "/ProblemDocument"
+                )
+
+
+def test_metrics_and_outputs_are_typed(document):
+    schemas = document["components"]["schemas"]
+    metrics = schemas["SimulationSummary"]["properties"]["metrics"]
+    assert any(v.get("$ref", "").endswith("/Metrics") for v in metrics["anyOf"])
+    assert {"max_area", "deployment_time", "travelling_distance", "effective_period"} <= set(
+        schemas["Metrics"]["properties"]
+    )
+    for name in ("TimeSeries", "Snapshots", "ResultsPage", "Sensitivity", "HealthResponse"):
+        assert schemas[name]["properties"], name
+
+
+def test_request_bodies_carry_the_examples(document):
+    for operation_id, name in (("simulations-create", "paper-baseline"), ("campaigns-create", "paper-study")):
+        operation = next(op for _, _, op in operations(document) if op["operationId"] == operation_id)
+        examples = operation["requestBody"]["content"]["application/json"]["examples"]
+        assert examples[name]["value"] == json.loads((EXAMPLES / f"{name}.json").read_text())
+
+
+def test_the_document_shows_the_services_bounds(document):
+    knots = document["components"]["schemas"]["NetConfig"]["properties"]["knots_per_side"]
+    assert knots["maximum"] == 25
+    listing = document["paths"]["/v1/simulations"]["get"]["parameters"]
+    limit = next(p for p in listing if p["name"] == "limit")
+    assert limit["schema"]["maximum"] == 500
+
+
+def test_answers_match_the_models(client):
+    for response in (
+        client.get("/v1/simulations/nope"),
+        client.get("/v1/simulations", params={"limit": 0}),
+        client.post("/v1/simulations", content=b"x=1", headers={"content-type": "application/x-www-form-urlencoded"}),
+        client.post("/v1/simulations", json={"bullets": {"speed": -1}}),
+    ):
+        assert response.headers["content-type"] == "application/problem+json"
+        ProblemDocument.model_validate(response.json())
+    HealthResponse.model_validate(client.get("/v1/health").json())
