@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 from fastapi import APIRouter, FastAPI
+from starlette.middleware.trustedhost import TrustedHostMiddleware
 
 from app import dashboard
 from app.api import openapi
 from app.api.guard import RequestGuard
+from app.api.headers import SecurityHeaders
 from app.api.routes import campaigns, health, materials, simulations
 from app.core import errors
 from app.core.config import Settings, get_settings
@@ -40,7 +42,11 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.settings = settings
     errors.install(app, explain=lambda items: limits.explain_bounds(items, settings))
 
+    # Outermost last: the Host check, then the security headers (on every answer, errors included), then the
+    # request guard in front of the routes.
     app.add_middleware(RequestGuard, max_bytes=settings.max_request_bytes)
+    app.add_middleware(SecurityHeaders)
+    app.add_middleware(TrustedHostMiddleware, allowed_hosts=settings.allowed_hosts)
 
     app.include_router(api_router())
     openapi.install(app, settings)

@@ -9,6 +9,7 @@ from pathlib import Path
 from fastapi import APIRouter, FastAPI
 from fastapi.responses import HTMLResponse, RedirectResponse
 from fastapi.staticfiles import StaticFiles
+from starlette.exceptions import HTTPException
 
 from sim import Scenario
 
@@ -17,6 +18,23 @@ STATIC_DIR = Path(__file__).resolve().parent.parent / "static"
 STATIC_URL = "/dashboard/static"
 
 router = APIRouter(include_in_schema=False)
+
+ASSET_SUFFIXES = frozenset({".css", ".js", ".mjs", ".map", ".png", ".svg", ".ico", ".woff", ".woff2"})
+"""What ``/dashboard/static`` serves: the pages' assets. Anything else in the package directory (its
+``__init__.py``, ``__pycache__``, READMEs and licence notes) answers 404."""
+
+
+class AssetFiles(StaticFiles):
+    """Static files restricted to :data:`ASSET_SUFFIXES`, outside any dot or ``__pycache__`` directory."""
+
+    def get_path(self, scope) -> str:
+        path = super().get_path(scope)
+        parts = Path(path).parts
+        if Path(path).suffix.lower() not in ASSET_SUFFIXES or any(
+            part.startswith((".", "__")) for part in parts
+        ):
+            raise HTTPException(status_code=404)
+        return path
 
 
 @lru_cache
@@ -80,5 +98,5 @@ def campaign_page(campaign_id: str) -> HTMLResponse:
 
 def install(app: FastAPI) -> None:
     """Add the dashboard to the service's application (called by ``app.api.main.create_app``)."""
-    app.mount(STATIC_URL, StaticFiles(directory=STATIC_DIR), name="dashboard-static")
+    app.mount(STATIC_URL, AssetFiles(directory=STATIC_DIR), name="dashboard-static")
     app.include_router(router)

@@ -32,7 +32,7 @@ from sim.campaign.designs import (
     CampaignLimits,
     CampaignSpec,
 )
-from sim.campaign.results import OUTPUT_COLUMNS, scalar_outputs, table_columns
+from sim.campaign.results import OUTPUT_COLUMNS, csv_safe, scalar_outputs, table_columns
 from sim.campaign.sensitivity import sensitivity_table
 from worker import names
 
@@ -356,7 +356,7 @@ def to_csv(rows: Sequence[dict[str, Any]], columns: Sequence[str] | None = None)
     writer = csv.DictWriter(buffer, fieldnames=list(columns), extrasaction="ignore", lineterminator="\n")
     writer.writeheader()
     for row in rows:
-        writer.writerow({k: ("" if v is None else v) for k, v in row.items()})
+        writer.writerow({k: csv_safe(v) for k, v in row.items()})
     return buffer.getvalue()
 
 

@@ -91,6 +91,20 @@ def table_columns(varied_paths: Sequence[str]) -> list[str]:
     return ["member", "status", "sweep", *varied_paths, *OUTPUT_COLUMNS, "error", "wall_time"]
 
 
+FORMULA_STARTS = ("=", "+", "-", "@", "\t", "\r")
+"""First characters that make a spreadsheet read a cell as a formula (CSV injection)."""
+
+
+def csv_safe(value: Any) -> Any:
+    """A CSV cell: None as empty, a text that a spreadsheet would run as a formula (``=1+2``, ``@SUM``,
+    ``-cmd``) prefixed with ``'`` so that it shows as text; numbers unchanged."""
+    if value is None:
+        return ""
+    if isinstance(value, str) and value.startswith(FORMULA_STARTS):
+        return "'" + value
+    return value
+
+
 def write_csv(path: str, rows: Iterable[dict[str, Any]], columns: Sequence[str] | None = None) -> int:
     """Write rows as CSV (header from ``columns`` or the first row's keys; None as empty); returns the count."""
     rows = list(rows)
@@ -102,5 +116,5 @@ def write_csv(path: str, rows: Iterable[dict[str, Any]], columns: Sequence[str] 
         writer = csv.DictWriter(handle, fieldnames=list(columns), extrasaction="ignore")
         writer.writeheader()
         for row in rows:
-            writer.writerow({key: ("" if value is None else value) for key, value in row.items()})
+            writer.writerow({key: csv_safe(value) for key, value in row.items()})
     return len(rows)
