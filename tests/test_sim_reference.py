@@ -8,7 +8,8 @@ import pytest
 from sim import simulate
 from tests.conftest import FREE_SPACE
 
-REFERENCE_CSV = Path(__file__).resolve().parents[2] / "shared" / "reference" / "baseline-area.csv"
+REFERENCE_CSV = Path(__file__).resolve().parent / "data" / "baseline-area.csv"
+"""Reference area curves of two independent codes (provenance: tests/data/README.md)."""
 
 # SPEC section 8: bands that three independent codes agree on, default Kevlar scenario.
 BANDS = {
