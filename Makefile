@@ -4,16 +4,19 @@ VENV ?= .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed-dev
 
-.PHONY: install run test lint bench clean
+.PHONY: install run test test-fast lint lock bench clean
 
 HOST ?= 127.0.0.1
 PORT ?= 8000
 
-$(STAMP): pyproject.toml
+# The service, plotting and test extras, pinned by constraints.txt (make lock refreshes it).
+EXTRAS := service,plot,dev
+
+$(STAMP): pyproject.toml constraints.txt
 	@$(PYTHON) -c 'import sys; sys.exit(sys.version_info < (3, 11))' || { echo "Python 3.11+ is needed (PYTHON=$(PYTHON))"; exit 1; }
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet -e ".[dev]"
+	$(PY) -m pip install --quiet -c constraints.txt -e ".[$(EXTRAS)]"
 	touch $(STAMP)
 
 install: $(STAMP)
@@ -29,6 +32,17 @@ lint: $(STAMP)
 
 test: lint
 	$(PY) -m pytest
+
+# The inner loop: the tests that need no servers and no browser (not integration, not browser).
+test-fast: $(STAMP)
+	$(PY) -m pytest -q -m "not integration and not browser and not slow"
+
+# Re-resolve every dependency to its newest allowed release and pin it in constraints.txt (commit the result
+# after make test passes with it).
+lock: $(STAMP)
+	$(PY) -m pip install --quiet uv
+	$(VENV)/bin/uv pip compile pyproject.toml --extra service --extra plot --extra dev --python-version 3.11 \
+		--upgrade --annotation-style line --custom-compile-command "make lock" -o constraints.txt
 
 bench: $(STAMP)
 	$(PY) -m bench

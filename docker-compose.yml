@@ -5,6 +5,8 @@ x-tethernet-env: &tethernet-env
   TETHERNET_DATABASE_URL: postgresql+psycopg://tethernet:tethernet@postgres:5432/tethernet
   TETHERNET_BROKER_URL: redis://redis:6379/0
   TETHERNET_WORKER_CONCURRENCY: "2"
+  # The API answers these Host names: the published port on this machine, and "api" inside the network.
+  TETHERNET_ALLOWED_HOSTS: localhost,127.0.0.1,api
 
 services:
   postgres:

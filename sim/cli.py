@@ -95,7 +95,11 @@ class _DelayedProgress:
         if self.bar is None:
             if time.perf_counter() - self.started < PROGRESS_DELAY:
                 return
-            from rich.progress import BarColumn, Progress, TimeElapsedColumn
+            try:
+                from rich.progress import BarColumn, Progress, TimeElapsedColumn
+            except ImportError:  # the library installed without tethernet[service]: no bar
+                self.enabled = False
+                return
 
             self.bar = Progress(
                 "simulating", BarColumn(), "{task.percentage:>3.0f}% of t_end", TimeElapsedColumn(),
