@@ -43,6 +43,16 @@ EXAMPLES = {
 }
 
 
+LINKS = {
+    "simulations-create": ("simulation_id", ("simulations-get", "simulations-cancel", "simulations-timeseries",
+                                             "simulations-snapshots")),
+    "campaigns-create": ("campaign_id", ("campaigns-get", "campaigns-cancel", "campaigns-results",
+                                         "campaigns-sensitivity")),
+}
+"""OpenAPI links from a submission's ``id`` to the operations on what it made (clients and the fuzzer
+follow them)."""
+
+
 def operation_id(route: APIRoute) -> str:
     """``<first tag>-<function name with dashes>`` for a route that sets no ``operation_id``."""
     resource = str(route.tags[0]) if route.tags else "service"
@@ -96,6 +106,20 @@ def _examples(openapi: dict[str, Any]) -> None:
             media["examples"] = {path.stem: {"summary": example[1], "value": json.loads(path.read_text())}}
 
 
+def _links(openapi: dict[str, Any]) -> None:
+    for item in openapi.get("paths", {}).values():
+        for operation in item.values():
+            link = LINKS.get(operation.get("operationId"))
+            if link is None:
+                continue
+            parameter, targets = link
+            response = operation["responses"]["202"]
+            response["links"] = {
+                target.split("-", 1)[1]: {"operationId": target, "parameters": {parameter: "$response.body#/id"}}
+                for target in targets
+            }
+
+
 def _service_bounds(openapi: dict[str, Any], settings: Settings) -> None:
     """``maximum`` of each narrowed scenario input and of every page size is this service's
     (``TETHERNET_MAX_*``)."""
@@ -132,6 +156,7 @@ def install(app: FastAPI, settings: Settings) -> None:
             )
             _errors(document)
             _examples(document)
+            _links(document)
             _service_bounds(document, settings)
             app.openapi_schema = document
         return app.openapi_schema

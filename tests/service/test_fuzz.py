@@ -1,0 +1,81 @@
+"""The OpenAPI document checked against the running app by a schema-driven fuzzer (schemathesis), on the
+embedded default (SQLite files, no worker: submissions only queue): zero 5xx, zero responses that break
+their documented status, content type, headers or schema, on every operation.
+
+The report (operations covered, test cases run, failures, requests the API answered) is printed and
+written to ``artifacts/schemathesis/`` (summary.json, schemathesis' JSON and JUnit reports). Bounded by
+``FUZZ_EXAMPLES`` per operation (about a minute on two busy cores); ``TETHERNET_FUZZ_EXAMPLES`` raises it.
+
+Two of schemathesis' checks are left out, for reasons of the API's design, not of its correctness:
+- ``positive_data_acceptance`` (a request valid by the schema must be accepted): the scenario's rules that
+  tie fields together (the net's side under 200 m, the step's stability, the output interval at least the
+  step, a campaign's paths naming scenario fields) cannot be written in JSON Schema; such requests are
+  422 naming the field, which is what the API promises.
+- ``use_after_free`` (a DELETEd resource must be gone): ``DELETE /v1/simulations/{id}`` and
+  ``DELETE /v1/campaigns/{id}`` cancel, and a cancelled run stays readable with its status.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from tests.service.stack import ROOT, Stack, wait_until
+
+pytestmark = [pytest.mark.integration, pytest.mark.timeout(900)]
+
+FUZZ_EXAMPLES = int(os.environ.get("TETHERNET_FUZZ_EXAMPLES", "80"))
+ARTIFACTS = ROOT / "artifacts" / "schemathesis"
+EXCLUDED_CHECKS = "positive_data_acceptance,use_after_free"
+ACCESS_LINE = re.compile(r'"[A-Z]+ [^"]* HTTP/1\.1" (\d{3})')
+
+
+def test_the_fuzzer_finds_no_5xx_and_no_schema_violation(tmp_path):
+    stack = Stack(tmp_path)
+    try:
+        stack.cli("db", "upgrade")
+        stack._start("api", "serve", "--host", "127.0.0.1", "--port", str(stack.port), "--log-level", "info")
+        wait_until(stack._healthy, timeout=60, what="the API's /v1/health")
+        ARTIFACTS.mkdir(parents=True, exist_ok=True)
+        for old in ARTIFACTS.glob("*"):
+            old.unlink()
+        command = [
+            str(Path(sys.executable).parent / "schemathesis"), "run", f"{stack.base_url}/openapi.json",
+            "--checks", "all", "--exclude-checks", EXCLUDED_CHECKS,
+            "--phases", "examples,coverage,fuzzing,stateful",
+            "--max-examples", str(FUZZ_EXAMPLES), "--seed", "20261215", "--workers", "1",
+            "--report", "json,junit", "--report-dir", str(ARTIFACTS), "--no-color",
+        ]
+        run = subprocess.run(command, capture_output=True, text=True, timeout=800, cwd=tmp_path)
+        (ARTIFACTS / "output.txt").write_text(run.stdout + run.stderr)
+    finally:
+        stack.close()
+
+    report = json.loads(next(ARTIFACTS.glob("json-*.json")).read_text())
+    statuses = [int(code) for code in ACCESS_LINE.findall(stack.log("api"))]
+    summary = {
+        "operations": report["operations"],
+        "test_cases": report["test_cases"],
+        "failures": report["failures"],
+        "errors": report["errors"],
+        "requests": len(statuses),
+        "responses_5xx": sum(status >= 500 for status in statuses),
+        "excluded_checks": EXCLUDED_CHECKS.split(","),
+        "max_examples": FUZZ_EXAMPLES,
+        "running_time_s": round(report["running_time"], 1),
+    }
+    (ARTIFACTS / "summary.json").write_text(json.dumps(summary, indent=2))
+    print("\nschemathesis:", json.dumps(summary, indent=2))
+
+    tail = (run.stdout + run.stderr)[-4000:]
+    assert report["operations"]["tested"] == report["operations"]["total"] >= 14, tail
+    assert report["test_cases"]["generated"] > 100, tail
+    assert report["failures"] == [] and report["errors"] == [], tail
+    assert summary["requests"] >= report["test_cases"]["generated"] and summary["responses_5xx"] == 0
+    assert run.returncode == 0, tail
