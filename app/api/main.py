@@ -6,7 +6,7 @@ from fastapi import APIRouter, FastAPI
 from starlette.middleware.trustedhost import TrustedHostMiddleware
 
 from app import dashboard
-from app.api import openapi
+from app.api import docs, openapi
 from app.api.guard import RequestGuard
 from app.api.headers import SecurityHeaders
 from app.api.routes import campaigns, health, materials, simulations
@@ -35,7 +35,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         summary="Deployment dynamics of a space tethered net: submit scenarios, read metrics",
         description="Scenarios are validated here and run by workers; results are stored in SQL. "
         "Errors are problem+json (RFC 9457) naming the offending field. Units are SI.",
-        docs_url="/docs",
+        docs_url=None,  # app.api.docs serves /docs and /redoc from vendored assets
+        redoc_url=None,
         openapi_url="/openapi.json",
         generate_unique_id_function=openapi.operation_id,
     )
@@ -49,6 +50,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.add_middleware(TrustedHostMiddleware, allowed_hosts=settings.allowed_hosts)
 
     app.include_router(api_router())
+    app.include_router(docs.router)
     openapi.install(app, settings)
     dashboard.install(app)  # pages at / and /dashboard/, static files at /dashboard/static
     return app

@@ -82,7 +82,11 @@ class PageErrors(list):
 def page(browser, stack):
     """A fresh browser page on the stack's origin; fails the test on an uncaught script error, and checks
     that the page fetched nothing from any other origin (everything is served by the API)."""
-    context = browser.new_context(viewport=VIEWPORT, base_url=stack.base_url, accept_downloads=True)
+    # Playwright's wait_for_function evaluates its predicate as a string, which the pages' policy (no eval)
+    # refuses; tests/browser/test_docs.py checks the pages under their real Content-Security-Policy.
+    context = browser.new_context(
+        viewport=VIEWPORT, base_url=stack.base_url, accept_downloads=True, bypass_csp=True
+    )
     tab = context.new_page()
     errors = PageErrors()
     foreign: list[str] = []
