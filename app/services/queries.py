@@ -42,7 +42,7 @@ SORTABLE = ("created_at", "started_at", "finished_at", "status", "engine", "mate
 
 
 class _BaseQuery(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
 
     engine: str | None = Field(None, description="Engine: mass_spring or ancf")
     material: str | None = Field(None, description="Material name, e.g. kevlar")

@@ -74,3 +74,14 @@ def forget_redis_queue(url: str, queue: str) -> None:
                 client.zrem("unacked_index", tag)
     finally:
         client.close()
+
+
+def migrated_settings(data_dir, **overrides):
+    """Settings of an embedded installation in ``data_dir`` (or on ``database_url``), its schema migrated."""
+    from app.core.config import Settings
+    from app.db import migrate
+
+    settings = Settings(data_dir=data_dir, **overrides)
+    settings.ensure_data_dir()
+    migrate.upgrade(settings.resolved_database_url)
+    return settings

@@ -13,17 +13,14 @@ from fastapi.testclient import TestClient
 
 from app.api.main import create_app
 from app.api.schemas import HealthResponse, ProblemDocument
-from app.core.config import Settings
-from app.db import migrate
+from tests.service.conftest import migrated_settings
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 
 
 @pytest.fixture(scope="module")
 def client(tmp_path_factory):
-    settings = Settings(data_dir=tmp_path_factory.mktemp("contract"), queue="tethernet-contract", max_knots_per_side=25)
-    settings.ensure_data_dir()
-    migrate.upgrade(settings.resolved_database_url)
+    settings = migrated_settings(tmp_path_factory.mktemp("contract"), queue="tethernet-contract", max_knots_per_side=25)
     with TestClient(create_app(settings)) as test_client:
         yield test_client
 

@@ -11,8 +11,7 @@ import pytest
 from fastapi.testclient import TestClient
 
 from app.api.main import create_app
-from app.core.config import Settings
-from app.db import migrate
+from tests.service.conftest import migrated_settings
 
 PROBLEM = "application/problem+json"
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
@@ -30,11 +29,9 @@ def client(request, tmp_path_factory):
         request.addfinalizer(lambda: context.__exit__(None, None, None))
     else:
         database_url = None
-    settings = Settings(
-        data_dir=data_dir, database_url=database_url, queue="tethernet-inputs", max_knots_per_side=21, max_t_end=10.0
+    settings = migrated_settings(
+        data_dir, database_url=database_url, queue="tethernet-inputs", max_knots_per_side=21, max_t_end=10.0
     )
-    settings.ensure_data_dir()
-    migrate.upgrade(settings.resolved_database_url)
     with TestClient(create_app(settings), raise_server_exceptions=False) as test_client:
         yield test_client
 
@@ -143,6 +140,11 @@ def test_unstorable_strings_are_422_naming_the_field(client, text, field):
     before = counts(client)
     problem(client.post("/v1/simulations", content=text, headers=JSON), 422, field)
     assert counts(client) == before
+
+
+@pytest.mark.parametrize("value", ["nan", "inf", "-Infinity", "1e309"])
+def test_non_finite_filters_are_422(client, value):
+    problem(client.get("/v1/simulations", params={"speed_min": value}), 422, "speed_min")
 
 
 def test_nul_in_the_path_or_the_query_is_422(client):

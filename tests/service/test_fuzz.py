@@ -36,7 +36,7 @@ EXCLUDED_CHECKS = "positive_data_acceptance,use_after_free"
 ACCESS_LINE = re.compile(r'"[A-Z]+ [^"]* HTTP/1\.1" (\d{3})')
 
 
-def test_the_fuzzer_finds_no_5xx_and_no_schema_violation(tmp_path):
+def test_the_fuzzer_finds_no_5xx_and_no_schema_violation(tmp_path, capsys):
     stack = Stack(tmp_path)
     try:
         stack.cli("db", "upgrade")
@@ -71,7 +71,8 @@ def test_the_fuzzer_finds_no_5xx_and_no_schema_violation(tmp_path):
         "running_time_s": round(report["running_time"], 1),
     }
     (ARTIFACTS / "summary.json").write_text(json.dumps(summary, indent=2))
-    print("\nschemathesis:", json.dumps(summary, indent=2))
+    with capsys.disabled():  # in the test run's output, not only in the artifacts
+        print("\nschemathesis report:", json.dumps(summary, indent=2))
 
     tail = (run.stdout + run.stderr)[-4000:]
     assert report["operations"]["tested"] == report["operations"]["total"] >= 14, tail

@@ -12,18 +12,15 @@ from fastapi.testclient import TestClient
 
 from app.api.main import create_app
 from app.core.config import Settings
-from app.db import migrate
 from sim.campaign.results import csv_safe, write_csv
+from tests.service.conftest import migrated_settings
 
 INJECTION = "=1+2+cmd|' /C calc'!A0"
 
 
 @pytest.fixture(scope="module")
 def settings(tmp_path_factory) -> Settings:
-    settings = Settings(data_dir=tmp_path_factory.mktemp("hardening"), queue="tethernet-hardening")
-    settings.ensure_data_dir()
-    migrate.upgrade(settings.resolved_database_url)
-    return settings
+    return migrated_settings(tmp_path_factory.mktemp("hardening"), queue="tethernet-hardening")
 
 
 @pytest.fixture(scope="module")
