@@ -72,6 +72,8 @@ def test_every_dependency_is_pinned_and_make_installs_from_the_pins():
     wanted = [*project["dependencies"], *(spec for specs in extras for spec in specs)]
     for spec in wanted:
         name = spec.split("[")[0].split(">")[0].split("=")[0].strip().lower()
+        if name == project["name"]:
+            continue  # dev includes the service and plot extras
         assert name in pins, f"{name} has no pin in constraints.txt"
     makefile = (ROOT / "Makefile").read_text()
     assert "-c constraints.txt" in makefile and "service,plot,dev" in makefile and "\nlock:" in makefile
