@@ -20,6 +20,7 @@ JSON = {"content-type": "application/json"}
 
 @pytest.fixture(scope="module", params=["sqlite", pytest.param("postgresql", marks=pytest.mark.integration)])
 def client(request, tmp_path_factory):
+    """A test client of the app on a migrated database (``client.app.state.settings`` says which)."""
     data_dir = tmp_path_factory.mktemp(f"inputs-{request.param}")
     if request.param == "postgresql":
         from tests.service.conftest import postgres_database
@@ -267,3 +268,26 @@ def test_the_examples_are_accepted(client):
         )
         assert response.status_code == 202
     assert json.loads((EXAMPLES / "paper-baseline.json").read_text())
+
+
+def test_every_stored_scenario_is_valid_json_for_sql(client):
+    """Last in this module, after every refused input above: the whole scenario column reads as JSON in SQL
+    (a stored NaN made it unreadable for the whole table), and every submission of the module is there."""
+    from sqlalchemy import text
+
+    from app.db.session import engine_for
+
+    assert client.post("/v1/simulations", json={"approach": {"net_gun_offset": [0.5, -0.25, 1e-3]}}).status_code == 202
+    url = client.app.state.settings.resolved_database_url
+    with engine_for(url).connect() as connection:
+        total = connection.execute(text("SELECT count(*) FROM simulations")).scalar_one()
+        if url.startswith("sqlite"):
+            readable = connection.execute(
+                text("SELECT count(*) FROM simulations WHERE json_valid(scenario) AND json_extract(scenario, "
+                     "'$.engine') IS NOT NULL")
+            ).scalar_one()
+        else:
+            readable = connection.execute(
+                text("SELECT count(*) FROM simulations WHERE (scenario::jsonb ->> 'engine') IS NOT NULL")
+            ).scalar_one()
+    assert total > 0 and readable == total
