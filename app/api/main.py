@@ -2,12 +2,17 @@
 
 from __future__ import annotations
 
-from fastapi import APIRouter, FastAPI, Request
+from fastapi import APIRouter, FastAPI
+from starlette.middleware.trustedhost import TrustedHostMiddleware
 
 from app import dashboard
+from app.api import docs, openapi
+from app.api.guard import RequestGuard
+from app.api.headers import SecurityHeaders
 from app.api.routes import campaigns, estimates, health, keys, materials, simulations
 from app.core import errors
 from app.core.config import Settings, get_settings
+from app.services import limits
 
 API_PREFIX = "/v1"
 
@@ -32,26 +37,22 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         summary="Deployment dynamics of a space tethered net: submit scenarios, read metrics",
         description="Scenarios are validated here and run by workers; results are stored in SQL. "
         "Errors are problem+json (RFC 9457) naming the offending field. Units are SI.",
-        docs_url="/docs",
+        docs_url=None,  # app.api.docs serves /docs and /redoc from vendored assets
+        redoc_url=None,
         openapi_url="/openapi.json",
+        generate_unique_id_function=openapi.operation_id,
     )
     app.state.settings = settings
-    errors.install(app)
+    errors.install(app, explain=lambda items: limits.explain_bounds(items, settings))
 
-    @app.middleware("http")
-    async def _limit_body(request: Request, call_next):
-        length = request.headers.get("content-length")
-        if length is not None and length.isdigit() and int(length) > settings.max_request_bytes:
-            problem = errors.Problem(
-                413,
-                "Request too large",
-                f"the body has {length} bytes; allowed: at most {settings.max_request_bytes} "
-                "(TETHERNET_MAX_REQUEST_BYTES)",
-                kind="too-large",
-            )
-            return errors.problem_response(problem, request.url.path)
-        return await call_next(request)
+    # Outermost last: the Host check, then the security headers (on every answer, errors included), then the
+    # request guard in front of the routes.
+    app.add_middleware(RequestGuard, max_bytes=settings.max_request_bytes)
+    app.add_middleware(SecurityHeaders)
+    app.add_middleware(TrustedHostMiddleware, allowed_hosts=settings.allowed_hosts)
 
     app.include_router(api_router())
+    app.include_router(docs.router)
+    openapi.install(app, settings)
     dashboard.install(app)  # pages at / and /dashboard/, static files at /dashboard/static
     return app

@@ -96,9 +96,24 @@ def table_columns(varied_paths: Sequence[str]) -> list[str]:
     return ["member", "status", "sweep", *varied_paths, *OUTPUT_COLUMNS, "error", "wall_time"]
 
 
+FORMULA_STARTS = ("=", "+", "-", "@", "\t", "\r")
+"""First characters that make a spreadsheet read a cell as a formula (CSV injection)."""
+
+
+def csv_safe(value: Any) -> Any:
+    """A CSV cell: None as empty, a text that a spreadsheet would run as a formula (``=1+2``, ``@SUM``,
+    ``-cmd``) prefixed with ``'`` so that it shows as text; numbers unchanged."""
+    if value is None:
+        return ""
+    if isinstance(value, str) and value.startswith(FORMULA_STARTS):
+        return "'" + value
+    return value
+
+
 def to_csv(rows: Iterable[dict[str, Any]], columns: Sequence[str] | None = None) -> str:
     """The one CSV writer of results and sensitivity tables (files and HTTP answers alike): header from
-    ``columns``, or every key in first-seen order; None as an empty cell; keys outside ``columns`` ignored."""
+    ``columns``, or every key in first-seen order; cells through :func:`csv_safe`; keys outside ``columns``
+    ignored."""
     rows = list(rows)
     if columns is None:
         columns = []
@@ -108,7 +123,7 @@ def to_csv(rows: Iterable[dict[str, Any]], columns: Sequence[str] | None = None)
     writer = csv.DictWriter(buffer, fieldnames=list(columns), extrasaction="ignore", lineterminator="\n")
     writer.writeheader()
     for row in rows:
-        writer.writerow({key: ("" if value is None else value) for key, value in row.items()})
+        writer.writerow({key: csv_safe(value) for key, value in row.items()})
     return buffer.getvalue()
 
 

@@ -14,11 +14,12 @@ from sqlalchemy import func, select
 
 from app.api.auth import AUTH_RESPONSES, Access, AccessDep
 from app.api.deps import SessionDep, SettingsDep
-from app.api.schemas import CampaignPage, CampaignStatus, CampaignSubmitted, Counts, Timing
+from app.api.schemas import CampaignPage, CampaignStatus, CampaignSubmitted, Counts, ResultsPage, Sensitivity, Timing
 from app.core.errors import Problem
 from app.db.campaign_models import Campaign
 from app.services import campaigns as service
 from app.services import idempotency, purge
+from app.services.queries import MAX_OFFSET, check_page_size
 from sim.campaign.designs import CampaignSpec
 
 DESIGN_KINDS = ("grid", "one_at_a_time", "monte_carlo", "latin_hypercube")
@@ -50,7 +51,7 @@ class _CampaignRoute(APIRoute):
 
 router = APIRouter(prefix="/campaigns", tags=["campaigns"], route_class=_CampaignRoute, responses=AUTH_RESPONSES)
 
-PROBLEM = {"model": None, "content": {"application/problem+json": {}}}
+CONFLICT = {409: {"description": "Not in a state that allows this (problem+json)"}}
 
 
 def _campaign(session, campaign_id: str, access: Access) -> Campaign:
@@ -98,9 +99,9 @@ def _status(session, campaign: Campaign) -> CampaignStatus:
     "",
     status_code=202,
     response_model=CampaignSubmitted,
+    operation_id="campaigns-create",
     summary="Submit a campaign",
-    responses={422: {"description": "Invalid design or member, or beyond the campaign limits (problem+json)"},
-               503: PROBLEM},
+    responses={422: {"description": "Invalid design or member, or beyond the campaign limits (problem+json)"}},
 )
 def submit_campaign(
     spec: CampaignSpec,
@@ -120,21 +121,18 @@ def submit_campaign(
                              location=location)
 
 
-@router.get("", response_model=CampaignPage, summary="List campaigns")
+@router.get("", response_model=CampaignPage, operation_id="campaigns-list", summary="List campaigns")
 def list_campaigns(
     session: SessionDep,
     settings: SettingsDep,
     access: AccessDep,
     name: Annotated[str | None, Query(max_length=200, description="Exact campaign name")] = None,
     kind: Annotated[Literal["grid", "one_at_a_time", "monte_carlo", "latin_hypercube"] | None, Query()] = None,
-    limit: Annotated[int, Query(ge=1, le=10_000, description="Page size")] = 50,
-    offset: Annotated[int, Query(ge=0)] = 0,
+    limit: Annotated[int, Query(ge=1, description="Page size, 1 to TETHERNET_MAX_PAGE_SIZE")] = 50,
+    offset: Annotated[int, Query(ge=0, le=MAX_OFFSET)] = 0,
 ):
     """Newest first."""
-    if limit > settings.max_page_size:
-        message = f"{limit} is above the largest page size; allowed: 1 to {settings.max_page_size}"
-        raise Problem(422, "Invalid input", f"limit: {message}", kind="invalid-input", field="limit",
-                      errors=[{"field": "limit", "message": message, "type": "less_than_equal"}])
+    check_page_size(limit, settings.max_page_size)
     statement = access.scoped(select(Campaign), Campaign.team)
     if name is not None:
         statement = statement.where(Campaign.name == name)
@@ -147,7 +145,8 @@ def list_campaigns(
     return CampaignPage(items=[_status(session, c) for c in rows], total=total, limit=limit, offset=offset)
 
 
-@router.get("/{campaign_id}", response_model=CampaignStatus, summary="A campaign's status")
+@router.get("/{campaign_id}", response_model=CampaignStatus, operation_id="campaigns-get",
+            summary="A campaign's status")
 def get_campaign(campaign_id: str, session: SessionDep, access: AccessDep):
     """Status, member counts (queued, running, succeeded, failed, cancelled) and timing."""
     return _status(session, _campaign(session, campaign_id, access))
@@ -156,8 +155,9 @@ def get_campaign(campaign_id: str, session: SessionDep, access: AccessDep):
 @router.delete(
     "/{campaign_id}",
     response_model=CampaignStatus,
+    operation_id="campaigns-cancel",
     summary="Cancel a campaign, or purge a finished one",
-    responses={204: {"description": "Purged (with ``purge=true``)"}, 409: PROBLEM},
+    responses={204: {"description": "Purged (with ``purge=true``)"}, **CONFLICT},
 )
 def cancel_campaign(
     campaign_id: str,
@@ -200,8 +200,13 @@ def _format(format: str | None, request: Request, allowed=("json", "csv", "parqu
 
 @router.get(
     "/{campaign_id}/results",
+    response_model=ResultsPage,
+    operation_id="campaigns-results",
     summary="One row per member (JSON, CSV or Parquet)",
-    responses={200: {"content": {"application/json": {}, "text/csv": {}, "application/vnd.apache.parquet": {}}}},
+    responses={200: {"content": {
+        "text/csv": {"schema": {"type": "string"}},
+        "application/vnd.apache.parquet": {"schema": {"type": "string", "format": "binary"}},
+    }}},
 )
 def results(
     campaign_id: str,
@@ -212,8 +217,9 @@ def results(
     format: Format = None,
     status: Annotated[Literal["queued", "running", "succeeded", "failed", "cancelled"] | None,
                       Query(description="Only members with this status")] = None,
-    limit: Annotated[int | None, Query(ge=1, le=10_000, description="JSON page size (CSV and Parquet: all)")] = None,
-    offset: Annotated[int, Query(ge=0, description="JSON rows to skip")] = 0,
+    limit: Annotated[int | None, Query(ge=1, description="JSON page size, 1 to TETHERNET_MAX_PAGE_SIZE (CSV and "
+                                                         "Parquet: all)")] = None,
+    offset: Annotated[int, Query(ge=0, le=MAX_OFFSET, description="JSON rows to skip")] = 0,
 ):
     """Member index, status, swept path (one-at-a-time), the varied inputs by dotted path (materials by
     name), every scalar output of the run (names of ``tethernet run --json``; SI units), the error of a
@@ -222,7 +228,8 @@ def results(
     kind = _format(format, request)
     columns = service.result_columns(campaign)
     if kind == "json":
-        page = min(limit or settings.max_page_size, settings.max_page_size)
+        check_page_size(limit, settings.max_page_size)
+        page = limit or settings.max_page_size
         rows = service.results_rows(session, campaign, status=status, limit=page, offset=offset)
         total = campaign.member_count if status is None else service.counts(session, campaign.id)[status]
         following = None
@@ -243,8 +250,10 @@ def results(
 
 @router.get(
     "/{campaign_id}/sensitivity",
+    response_model=Sensitivity,
+    operation_id="campaigns-sensitivity",
     summary="Sensitivity of each output to each input",
-    responses={200: {"content": {"application/json": {}, "text/csv": {}}}},
+    responses={200: {"content": {"text/csv": {"schema": {"type": "string"}}}}},
 )
 def sensitivity(campaign_id: str, session: SessionDep, request: Request, access: AccessDep,
                 format: Annotated[Literal["json", "csv"] | None, Query(description="json or csv")] = None):

@@ -5,14 +5,13 @@ hosts and ports). Every check is bounded by the database and broker timeouts."""
 from __future__ import annotations
 
 from datetime import timedelta
-from typing import Literal
 
 from fastapi import APIRouter
 from fastapi.responses import JSONResponse
-from pydantic import BaseModel, Field
 from sqlalchemy import func, select, text
 
 from app.api.deps import SettingsDep
+from app.api.schemas import HealthPart, HealthQueue, HealthResponse, HealthWorkers
 from app.core.config import Settings
 from app.db.delivery_models import WorkerRow
 from app.db.models import Simulation, Status, utcnow
@@ -20,29 +19,6 @@ from app.db.session import engine_for, session_factory
 from app.services import queue
 
 router = APIRouter(prefix="/health", tags=["health"])
-
-
-class Part(BaseModel):
-    ok: bool
-    detail: str = Field(..., description="ok, or why not")
-
-
-class Workers(Part):
-    live: int = Field(..., description="Workers whose heartbeat is younger than TETHERNET_LEASE_SECONDS [-]")
-
-
-class QueueState(Part):
-    queued: int = Field(..., description="Jobs waiting for a worker [-]")
-    oldest_queued_age: float | None = Field(None, description="How long the oldest queued job has waited [s]")
-
-
-class Health(BaseModel):
-    status: Literal["ok", "degraded"] = Field(..., description="ok when every part is ok")
-    mode: Literal["embedded", "distributed"]
-    database: Part
-    broker: Part
-    workers: Workers | None = Field(None, description="Absent when the database is unreachable")
-    queue: QueueState | None = Field(None, description="Absent when the database is unreachable")
 
 
 def _database(url: str) -> tuple[bool, str]:
@@ -54,7 +30,7 @@ def _database(url: str) -> tuple[bool, str]:
         return False, queue.describe_error(error)
 
 
-def _work(settings: Settings) -> tuple[Workers, QueueState]:
+def _work(settings: Settings) -> tuple[HealthWorkers, HealthQueue]:
     session = session_factory(settings.resolved_database_url)()
     try:
         now = utcnow()
@@ -74,21 +50,23 @@ def _work(settings: Settings) -> tuple[Workers, QueueState]:
         oldest = oldest.replace(tzinfo=UTC)
     age = (now - oldest).total_seconds() if oldest is not None else None
     workers_ok = live > 0 or queued == 0
-    workers = Workers(
+    workers = HealthWorkers(
         ok=workers_ok,
         live=live,
         detail="ok" if live else ("no live worker: queued jobs cannot run" if queued else "no live worker"),
     )
-    state = QueueState(ok=workers_ok, queued=queued, oldest_queued_age=age,
+    state = HealthQueue(ok=workers_ok, queued=queued, oldest_queued_age=age,
                        detail="ok" if workers_ok else "jobs are queued and no worker is alive")
     return workers, state
 
 
 @router.get(
     "",
+    response_model=HealthResponse,
+    operation_id="health-get",
     summary="Database, broker and workers",
-    response_model=Health,
-    responses={503: {"description": "Degraded: a part is down, or jobs are queued and no worker is alive"}},
+    responses={503: {"model": HealthResponse,
+                     "description": "Degraded: a part is down, or jobs are queued and no worker is alive"}},
 )
 def health(settings: SettingsDep):
     """200 when the database and the broker answer and, if jobs are queued, a worker is alive; 503
@@ -102,11 +80,11 @@ def health(settings: SettingsDep):
         except Exception as error:  # noqa: BLE001 - e.g. not migrated yet
             db_ok, db_detail = False, queue.describe_error(error)
     ok = db_ok and broker_ok and (workers is None or workers.ok)
-    body = Health(
+    body = HealthResponse(
         status="ok" if ok else "degraded",
         mode="embedded" if settings.embedded else "distributed",
-        database=Part(ok=db_ok, detail=db_detail),
-        broker=Part(ok=broker_ok, detail=broker_detail),
+        database=HealthPart(ok=db_ok, detail=db_detail),
+        broker=HealthPart(ok=broker_ok, detail=broker_detail),
         workers=workers,
         queue=state,
     )

@@ -10,7 +10,15 @@ from sqlalchemy.orm import defer
 
 from app.api.auth import AUTH_RESPONSES, Access, AccessDep
 from app.api.deps import SessionDep, SettingsDep
-from app.api.schemas import SimulationDetail, SimulationPage, Submitted, detail, summary
+from app.api.schemas import (
+    SimulationDetail,
+    SimulationPage,
+    Snapshots,
+    Submitted,
+    TimeSeries,
+    detail,
+    summary,
+)
 from app.core.errors import Problem
 from app.db.models import Simulation, SimulationOutput, Status
 from app.services import idempotency, outputs, purge, submission
@@ -19,7 +27,7 @@ from sim import Scenario
 
 router = APIRouter(prefix="/simulations", tags=["simulations"], responses=AUTH_RESPONSES)
 
-PROBLEM = {"model": None, "content": {"application/problem+json": {}}}
+CONFLICT = {409: {"description": "Not in a state that allows this (problem+json)"}}
 
 
 def _row(session, simulation_id: str, access: Access) -> Simulation:
@@ -33,8 +41,9 @@ def _row(session, simulation_id: str, access: Access) -> Simulation:
     "",
     status_code=202,
     response_model=Submitted,
+    operation_id="simulations-create",
     summary="Submit a scenario",
-    responses={422: {"description": "Invalid input or beyond the work limits (problem+json)"}, 503: PROBLEM},
+    responses={422: {"description": "Invalid input or beyond the work limits (problem+json)"}},
 )
 def submit_simulation(
     scenario: Scenario,
@@ -53,7 +62,7 @@ def submit_simulation(
     return Submitted(id=answer.id, status=answer.status, location=answer.location)
 
 
-@router.get("", response_model=SimulationPage, summary="List simulations")
+@router.get("", response_model=SimulationPage, operation_id="simulations-list", summary="List simulations")
 def list_all(
     query: Annotated[ListQuery, Query()], session: SessionDep, settings: SettingsDep, request: Request,
     access: AccessDep,
@@ -70,7 +79,9 @@ def list_all(
     )
 
 
-@router.get("/{simulation_id}", response_model=SimulationDetail, summary="One simulation")
+@router.get(
+    "/{simulation_id}", response_model=SimulationDetail, operation_id="simulations-get", summary="One simulation"
+)
 def get_one(simulation_id: str, session: SessionDep, access: AccessDep):
     """Status, progress, the scenario and, once succeeded, the metrics (names of ``tethernet run --json``)."""
     return detail(_row(session, simulation_id, access))
@@ -79,8 +90,9 @@ def get_one(simulation_id: str, session: SessionDep, access: AccessDep):
 @router.delete(
     "/{simulation_id}",
     response_model=SimulationDetail,
+    operation_id="simulations-cancel",
     summary="Cancel a simulation, or purge a finished one",
-    responses={204: {"description": "Purged (with ``purge=true``)"}, 409: PROBLEM},
+    responses={204: {"description": "Purged (with ``purge=true``)"}, **CONFLICT},
 )
 def cancel(
     simulation_id: str,
@@ -129,8 +141,10 @@ def _outputs(session, simulation_id: str, access: Access, *columns) -> Simulatio
 
 @router.get(
     "/{simulation_id}/timeseries",
+    response_model=TimeSeries,
+    operation_id="simulations-timeseries",
     summary="Time series (JSON or CSV)",
-    responses={200: {"content": {"application/json": {}, "text/csv": {}}}},
+    responses={200: {"content": {"text/csv": {"schema": {"type": "string"}}}}, **CONFLICT},
 )
 def timeseries(
     simulation_id: str,
@@ -152,7 +166,13 @@ def timeseries(
     return JSONResponse(outputs.timeseries_json(simulation_id, output.timeseries))
 
 
-@router.get("/{simulation_id}/snapshots", summary="Net snapshots for 3D views")
+@router.get(
+    "/{simulation_id}/snapshots",
+    response_model=Snapshots,
+    operation_id="simulations-snapshots",
+    summary="Net snapshots for 3D views",
+    responses=CONFLICT,
+)
 def snapshots(simulation_id: str, session: SessionDep, access: AccessDep):
     """``points[s][p]`` is point ``p`` of the net at ``time[s]`` (LVLH, m, rounded to 1 µm); each row of
     ``polylines`` lists the points of one cable, knot to knot."""
