@@ -1,18 +1,17 @@
-"""Campaign throughput: members per second of a default-net mass-spring campaign run by the service with
-two worker processes, against the same members run one by one with ``sim.simulate`` in one process.
+"""Campaign throughput, in members per second: the service (API + one ``tethernet worker --concurrency 2``,
+embedded: SQLite database and broker) against ``tethernet campaign``'s local pool (``sim.campaign.run_local``,
+2 processes, no database), and against the service of another revision (default ``main``: today's path, the
+worker running members one by one), all in this one command, on two studies:
 
-The campaign is a Latin hypercube over shooting speed (10-28 m/s), shooting angle (35-70 deg) and bullet
-mass (0.4-2.2 kg) on the default Kevlar net (everything else at the paper's baseline), ``N`` members
-(``TETHERNET_BENCH_CAMPAIGN_MEMBERS``, default 1000; each run is about 0.3 s, so the default takes about
-five minutes per configuration on two free cores). Three figures:
+- ``paper_study``: the paper's 88-member one-at-a-time study (``examples/paper-study.json``);
+- ``monte_carlo``: a Monte Carlo over shooting speed (10-28 m/s), angle (35-70 deg) and bullet mass
+  (0.4-2.2 kg) on the default net, ``N`` members (``TETHERNET_BENCH_CAMPAIGN_MEMBERS``, default 1000).
 
-- ``serial``: ``sim.simulate`` on every member in this process, after a warm-up run (numba compiled);
-- ``service``: an embedded installation (SQLite database and broker) in a temporary directory, migrated,
-  with the API and one ``tethernet worker --concurrency 2``; the clock runs from ``POST /v1/campaigns``
-  until the campaign's status says every member finished (expansion, validation, row inserts, queueing,
-  broker latency, result storage all included);
-- ``local``: ``sim.campaign.run_local`` with two processes (no database), unless
-  ``TETHERNET_BENCH_CAMPAIGN_LOCAL=0``.
+The service clock runs from ``POST /v1/campaigns`` until every member finished (expansion, validation,
+row inserts, queueing, broker latency, result storage included), after a warm-up campaign. The revision
+compared against is exported with ``git archive`` into a temporary directory
+(``TETHERNET_BENCH_CAMPAIGN_BASELINE_REF``, empty to skip). CPU per member counts every process of the
+installation (start-up and warm-up included).
 
     python -m bench campaign
     TETHERNET_BENCH_CAMPAIGN_MEMBERS=100 python -m bench campaign
@@ -24,65 +23,32 @@ import json
 import os
 import resource
 import shutil
-import signal
-import socket
-import subprocess
-import sys
-import tempfile
 import time
-import urllib.request
-from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
+from bench._stack import ROOT, Service, export_tree, http
+
 WORKERS = 2
 
 
-def spec(members: int) -> dict:
+def monte_carlo(members: int) -> dict:
     return {
-        "name": f"bench-{members}",
-        "base": {},
+        "name": f"bench-monte-carlo-{members}",
+        "base": {"numerics": {"snapshot_count": 0}},
         "design": {
-            "kind": "latin_hypercube",
+            "kind": "monte_carlo",
             "samples": members,
             "seed": 2017,
-            "ranges": {"bullets.speed": [10, 28], "bullets.shooting_angle": [35, 70], "bullets.mass": [0.4, 2.2]},
+            "distributions": {
+                "bullets.speed": {"uniform": {"low": 10, "high": 28}},
+                "bullets.shooting_angle": {"uniform": {"low": 35, "high": 70}},
+                "bullets.mass": {"uniform": {"low": 0.4, "high": 2.2}},
+            },
         },
     }
 
 
-def _serial(campaign) -> dict:
-    from sim import Scenario, simulate
-
-    simulate(Scenario())  # compile, or load numba's cache, outside the clock
-    members = campaign.expand()
-    load = os.getloadavg()[0]
-    started, cpu = time.perf_counter(), time.process_time()
-    failed = 0
-    for member in members:
-        try:
-            simulate(member.scenario)
-        except Exception:  # noqa: BLE001 - counted
-            failed += 1
-    wall, cpu = time.perf_counter() - started, time.process_time() - cpu
-    return {"members": len(members), "failed": failed, "wall_time_s": wall, "members_per_s": len(members) / wall,
-            "cpu_s_per_member": cpu / len(members), "load_average_1min_at_start": load}
-
-
-def _local(campaign) -> dict:
-    from sim.campaign import run_local
-
-    load, before = os.getloadavg()[0], _children_cpu()
-    run = run_local(campaign, workers=WORKERS)
-    return {
-        "cpu_s_per_member": (_children_cpu() - before) / len(run.rows),
-        "load_average_1min_at_start": load,
-        "members": len(run.rows),
-        "failed": run.failed,
-        "workers": WORKERS,
-        "chunk_size": run.chunk_size,
-        "wall_time_s": run.wall_time,
-        "members_per_s": run.members_per_second,
-    }
+def paper_study() -> dict:
+    return json.loads((ROOT / "examples" / "paper-study.json").read_text())
 
 
 def _children_cpu() -> float:
@@ -91,110 +57,86 @@ def _children_cpu() -> float:
     return usage.ru_utime + usage.ru_stime
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
+def _local(raw: dict) -> dict:
+    from sim.campaign import load_spec, run_local
 
-
-def _http(method: str, url: str, body: dict | None = None) -> dict:
-    data = None if body is None else json.dumps(body).encode()
-    request = urllib.request.Request(url, data=data, method=method, headers={"Content-Type": "application/json"})
-    with urllib.request.urlopen(request, timeout=120) as response:
-        return json.loads(response.read())
-
-
-def _service(raw: dict) -> dict:
-    data_dir = Path(tempfile.mkdtemp(prefix="tethernet-bench-"))
-    env = {k: v for k, v in os.environ.items() if not k.startswith("TETHERNET_")}
-    env.update(TETHERNET_DATA_DIR=str(data_dir), TETHERNET_QUEUE="bench", PYTHONUNBUFFERED="1")
-    port = _free_port()
-    base = f"http://127.0.0.1:{port}"
-    command = [sys.executable, "-m", "tethernet"]
-    subprocess.run([*command, "db", "upgrade"], env=env, cwd=ROOT, check=True, capture_output=True)
-    processes = []
-    cpu_before = _children_cpu()
-    result: dict = {}
-    try:
-        for name, args in (
-            ("api", ["serve", "--host", "127.0.0.1", "--port", str(port), "--log-level", "warning"]),
-            ("worker", ["worker", "--concurrency", str(WORKERS), "--loglevel", "WARNING"]),
-        ):
-            log = open(data_dir / f"{name}.log", "w")  # noqa: SIM115 - closed below
-            processes.append((subprocess.Popen([*command, *args], env=env, cwd=ROOT, stdout=log,
-                                               stderr=subprocess.STDOUT, start_new_session=True), log))
-        deadline = time.monotonic() + 90
-        while True:
-            try:
-                _http("GET", f"{base}/v1/health")
-                break
-            except OSError:
-                if time.monotonic() > deadline:
-                    raise RuntimeError(f"the API did not start; see {data_dir / 'api.log'}") from None
-                time.sleep(0.3)
-        # Warm the workers (numba cache load in each pool process) outside the clock.
-        warm = _http("POST", f"{base}/v1/campaigns", {**spec(2 * WORKERS), "name": "warm-up"})
-        _wait(base, warm["id"])
-
-        load = os.getloadavg()[0]
-        started = time.perf_counter()
-        submitted = _http("POST", f"{base}/v1/campaigns", raw)
-        accepted = time.perf_counter() - started
-        status = _wait(base, submitted["id"])
-        wall = time.perf_counter() - started
-        result = {
-            "load_average_1min_at_start": load,
-            "members": status["members"],
-            "failed": status["counts"]["failed"],
-            "workers": WORKERS,
-            "chunk_size": status["chunk_size"],
-            "submit_s": accepted,
-            "wall_time_s": wall,
-            "members_per_s": status["members"] / wall,
-            "server_members_per_s_first_start_to_last_finish": status["timing"]["members_per_second"],
-            "database": "sqlite (embedded), broker sqla+sqlite",
-        }
-    finally:
-        for process, log in processes:
-            if process.poll() is None:
-                os.killpg(process.pid, signal.SIGTERM)
-                try:
-                    process.wait(timeout=20)
-                except subprocess.TimeoutExpired:
-                    os.killpg(process.pid, signal.SIGKILL)
-                    process.wait()
-            log.close()
-        if result:  # keep the logs of a failed run for inspection
-            shutil.rmtree(data_dir, ignore_errors=True)
-    # API and worker processes (with the pool), start-up and the warm-up campaign included.
-    result["cpu_s_per_member_including_startup"] = (_children_cpu() - cpu_before) / max(result.get("members", 1), 1)
-    return result
+    spec = load_spec(raw)
+    load, before = os.getloadavg()[0], _children_cpu()
+    run = run_local(spec, workers=WORKERS)
+    return {
+        "members": len(run.rows),
+        "failed": run.failed,
+        "chunk_size": run.chunk_size,
+        "wall_time_s": run.wall_time,
+        "members_per_s": run.members_per_second,
+        "cpu_s_per_member": (_children_cpu() - before) / len(run.rows),
+        "load_average_1min_at_start": load,
+    }
 
 
 def _wait(base: str, campaign_id: str, timeout: float = 7200.0) -> dict:
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
-        status = _http("GET", f"{base}/v1/campaigns/{campaign_id}")
+        status = http("GET", f"{base}/v1/campaigns/{campaign_id}")
         if status["counts"]["queued"] + status["counts"]["running"] == 0:
             return status
-        time.sleep(0.5)
+        time.sleep(0.2)
     raise RuntimeError(f"campaign {campaign_id} did not finish in {timeout:g} s")
 
 
-def main() -> dict:
-    from sim.campaign import load_spec
+def _service(tree, studies: dict[str, dict]) -> dict:
+    """Every study through one installation of ``tree``; returns the figures per study."""
+    cpu_before = _children_cpu()
+    out: dict = {}
+    with Service(tree, {"TETHERNET_WORKER_CONCURRENCY": str(WORKERS)}) as service:
+        service.migrate()
+        service.start_api()
+        service.start("worker", "worker", "--concurrency", str(WORKERS), "--loglevel", "WARNING")
+        # Warm the pool (compiled kernels in each process) outside the clock.
+        warm = http("POST", f"{service.base}/v1/campaigns", {**monte_carlo(4 * WORKERS), "name": "warm-up"})
+        _wait(service.base, warm["id"])
+        for name, raw in studies.items():
+            load = os.getloadavg()[0]
+            started = time.perf_counter()
+            submitted = http("POST", f"{service.base}/v1/campaigns", raw)
+            accepted = time.perf_counter() - started
+            status = _wait(service.base, submitted["id"])
+            wall = time.perf_counter() - started
+            out[name] = {
+                "members": status["members"],
+                "failed": status["counts"]["failed"],
+                "chunk_size": status["chunk_size"],
+                "submit_s": accepted,
+                "wall_time_s": wall,
+                "members_per_s": status["members"] / wall,
+                "load_average_1min_at_start": load,
+            }
+    members = sum(r["members"] for r in out.values())
+    out["cpu_s_per_member_including_startup"] = (_children_cpu() - cpu_before) / max(members, 1)
+    return out
 
+
+def main() -> dict:
     members = int(os.environ.get("TETHERNET_BENCH_CAMPAIGN_MEMBERS", "1000"))
-    raw = spec(members)
-    campaign = load_spec(raw)
-    report: dict = {"members": members, "design": "latin_hypercube over speed, angle, bullet mass; default net",
-                    "cpu_count": os.cpu_count()}
-    report["serial"] = _serial(campaign)
-    report["service"] = _service(raw)
-    report["service_over_serial"] = report["service"]["members_per_s"] / report["serial"]["members_per_s"]
-    if os.environ.get("TETHERNET_BENCH_CAMPAIGN_LOCAL", "1") != "0":
-        report["local"] = _local(campaign)
-        report["local_over_serial"] = report["local"]["members_per_s"] / report["serial"]["members_per_s"]
+    ref = os.environ.get("TETHERNET_BENCH_CAMPAIGN_BASELINE_REF", "main")
+    studies = {"paper_study": paper_study(), "monte_carlo": monte_carlo(members)}
+    report: dict = {"workers": WORKERS, "cpu_count": os.cpu_count(), "monte_carlo_members": members,
+                    "database": "sqlite (embedded), broker sqla+sqlite", "baseline_ref": ref or None}
+    report["local"] = {name: _local(raw) for name, raw in studies.items()}
+    report["service"] = _service(ROOT, studies)
+    if ref:
+        tree = export_tree(ref)
+        try:
+            report["service_before"] = _service(tree, studies)
+        finally:
+            shutil.rmtree(tree, ignore_errors=True)
+    ratios: dict = {}
+    for name in studies:
+        rate = report["service"][name]["members_per_s"]
+        ratios[name] = {"service_over_local": rate / report["local"][name]["members_per_s"]}
+        if "service_before" in report:
+            ratios[name]["service_over_service_before"] = rate / report["service_before"][name]["members_per_s"]
+    report["ratios"] = ratios
     return report
 
 

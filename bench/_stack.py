@@ -1,0 +1,124 @@
+"""A service installation for the benchmarks: an embedded (SQLite database and broker) data directory, the
+API and one ``tethernet worker`` started from a source tree (this checkout, or another revision exported
+with :func:`export_tree` for a before/after comparison in the same command), stopped at the end."""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import tarfile
+import tempfile
+import time
+import urllib.request
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def export_tree(ref: str) -> Path:
+    """The files of git revision ``ref`` of this repository in a new temporary directory (``git archive``);
+    nothing in the checkout is touched."""
+    target = Path(tempfile.mkdtemp(prefix=f"tethernet-{ref.replace('/', '-')}-"))
+    archive = subprocess.run(["git", "archive", "--format=tar", ref], cwd=ROOT, check=True, capture_output=True)
+    with tarfile.open(fileobj=io.BytesIO(archive.stdout)) as tar:
+        tar.extractall(target, filter="data")
+    return target
+
+
+def command_of(tree: Path) -> list[str]:
+    """How to run the ``tethernet`` command of ``tree`` (its composition root moved from ``app.cli``)."""
+    module = "tethernet" if (tree / "tethernet" / "cli.py").exists() else "app.cli"
+    return [sys.executable, "-m", module]
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def http(method: str, url: str, body: dict | None = None) -> dict:
+    data = None if body is None else json.dumps(body).encode()
+    request = urllib.request.Request(url, data=data, method=method, headers={"Content-Type": "application/json"})
+    with urllib.request.urlopen(request, timeout=120) as response:
+        return json.loads(response.read())
+
+
+class Service:
+    """API + worker of ``tree`` on a fresh embedded installation; ``env`` adds settings."""
+
+    def __init__(self, tree: Path = ROOT, env: dict[str, str] | None = None):
+        self.tree = tree
+        self.data_dir = Path(tempfile.mkdtemp(prefix="tethernet-bench-"))
+        self.env = {k: v for k, v in os.environ.items() if not k.startswith("TETHERNET_")}
+        self.env.update(TETHERNET_DATA_DIR=str(self.data_dir), TETHERNET_QUEUE="bench", PYTHONUNBUFFERED="1",
+                        PYTHONDONTWRITEBYTECODE="1")
+        self.env.update(env or {})
+        self.command = command_of(tree)
+        self.port = free_port()
+        self.base = f"http://127.0.0.1:{self.port}"
+        self.processes: dict[str, tuple[subprocess.Popen, object]] = {}
+        self.keep_logs = False
+
+    def migrate(self) -> None:
+        subprocess.run([*self.command, "db", "upgrade"], env=self.env, cwd=self.tree, check=True, capture_output=True)
+
+    def start(self, name: str, *args: str) -> float:
+        """Start a process; returns when it was started (``time.perf_counter()``)."""
+        log = open(self.data_dir / f"{name}.log", "w")  # noqa: SIM115 - closed in close()
+        started = time.perf_counter()
+        process = subprocess.Popen([*self.command, *args], env=self.env, cwd=self.tree, stdout=log,
+                                   stderr=subprocess.STDOUT, start_new_session=True)
+        self.processes[name] = (process, log)
+        return started
+
+    def start_api(self) -> None:
+        self.start("api", "serve", "--host", "127.0.0.1", "--port", str(self.port), "--log-level", "warning")
+        self.wait(lambda: self._healthy(), 90, "the API")
+
+    def _healthy(self) -> bool:
+        try:
+            http("GET", f"{self.base}/v1/health")
+            return True
+        except OSError:
+            return False
+
+    def log(self, name: str) -> str:
+        return (self.data_dir / f"{name}.log").read_text(errors="replace")
+
+    def wait(self, predicate, timeout: float, what: str, interval: float = 0.02):
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            value = predicate()
+            if value:
+                return value
+            time.sleep(interval)
+        self.keep_logs = True
+        raise RuntimeError(f"timed out waiting for {what}; logs in {self.data_dir}")
+
+    def close(self) -> None:
+        for process, log in self.processes.values():
+            if process.poll() is None:
+                os.killpg(process.pid, signal.SIGTERM)
+                try:
+                    process.wait(timeout=20)
+                except subprocess.TimeoutExpired:
+                    os.killpg(process.pid, signal.SIGKILL)
+                    process.wait()
+            log.close()
+        if not self.keep_logs:
+            shutil.rmtree(self.data_dir, ignore_errors=True)
+
+    def __enter__(self) -> Service:
+        return self
+
+    def __exit__(self, kind, *_exc) -> None:
+        if kind is not None:
+            self.keep_logs = True
+        self.close()
