@@ -20,6 +20,10 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 
+BEFORE = "df75dc9"
+"""The revision compared against by default: the service as it was before the campaign path was shared (its
+worker ran campaign members one by one, and compiled the kernels during its first job)."""
+
 
 def export_tree(ref: str) -> Path:
     """The files of git revision ``ref`` of this repository in a new temporary directory (``git archive``);

@@ -1,7 +1,7 @@
 """Campaign throughput, in members per second: the service (API + one ``tethernet worker --concurrency 2``,
 embedded: SQLite database and broker) against ``tethernet campaign``'s local pool (``sim.campaign.run_local``,
-2 processes, no database), and against the service of another revision (default ``main``: today's path, the
-worker running members one by one), all in this one command, on two studies:
+2 processes, no database), and against the service of another revision (default ``bench._stack.BEFORE``: the
+old path, the worker running members one by one), all in this one command, on two studies:
 
 - ``paper_study``: the paper's 88-member one-at-a-time study (``examples/paper-study.json``);
 - ``monte_carlo``: a Monte Carlo over shooting speed (10-28 m/s), angle (35-70 deg) and bullet mass
@@ -25,7 +25,7 @@ import resource
 import shutil
 import time
 
-from bench._stack import ROOT, Service, export_tree, http
+from bench._stack import BEFORE, ROOT, Service, export_tree, http
 
 WORKERS = 2
 
@@ -118,7 +118,7 @@ def _service(tree, studies: dict[str, dict]) -> dict:
 
 def main() -> dict:
     members = int(os.environ.get("TETHERNET_BENCH_CAMPAIGN_MEMBERS", "1000"))
-    ref = os.environ.get("TETHERNET_BENCH_CAMPAIGN_BASELINE_REF", "main")
+    ref = os.environ.get("TETHERNET_BENCH_CAMPAIGN_BASELINE_REF", BEFORE)
     studies = {"paper_study": paper_study(), "monte_carlo": monte_carlo(members)}
     report: dict = {"workers": WORKERS, "cpu_count": os.cpu_count(), "monte_carlo_members": members,
                     "database": "sqlite (embedded), broker sqla+sqlite", "baseline_ref": ref or None}

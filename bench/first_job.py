@@ -4,9 +4,9 @@ the same job on the then warm worker (median of ``REPEATS``), on the embedded in
 and broker), API + ``tethernet worker --concurrency 1``. Also: how long the worker took to be ready (the
 warm-up compiling every kernel), and the run time stored for each job (``stats.wall_time``).
 
-The same is measured for another revision (``TETHERNET_BENCH_FIRST_JOB_BASELINE_REF``, default ``main``,
-exported with ``git archive``; empty to skip), whose worker reports ready (Celery's ``ready.``) before
-compiling anything.
+The same is measured for another revision (``TETHERNET_BENCH_FIRST_JOB_BASELINE_REF``, default
+``bench._stack.BEFORE``, exported with ``git archive``; empty to skip), whose worker reports ready
+(Celery's ``ready.``) before compiling anything.
 
     python -m bench first_job
 """
@@ -21,7 +21,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from bench._stack import ROOT, Service, export_tree, http
+from bench._stack import BEFORE, ROOT, Service, export_tree, http
 
 REPEATS = 5
 BASELINE = json.loads((ROOT / "examples" / "paper-baseline.json").read_text())
@@ -65,7 +65,7 @@ def _measure(tree: Path) -> dict:
 
 
 def main() -> dict:
-    ref = os.environ.get("TETHERNET_BENCH_FIRST_JOB_BASELINE_REF", "main")
+    ref = os.environ.get("TETHERNET_BENCH_FIRST_JOB_BASELINE_REF", BEFORE)
     report: dict = {"scenario": "examples/paper-baseline.json", "numba_cache": "empty at worker start",
                     "database": "sqlite (embedded), broker sqla+sqlite", "this_tree": _measure(ROOT)}
     if ref:
