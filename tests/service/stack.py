@@ -105,7 +105,9 @@ class Stack:
 
     def start_worker(self, name: str) -> subprocess.Popen:
         process = self._start(name, "worker", "--name", f"{name}@%h", "--concurrency", "1")
-        wait_until(lambda: "ready." in self.log(name), timeout=60, what=f"worker {name} to be ready")
+        # A worker compiles every kernel before it is ready: a second with numba's cache, a minute or more
+        # on a fresh clone of a busy machine.
+        wait_until(lambda: "ready." in self.log(name), timeout=300, what=f"worker {name} to be ready")
         return process
 
     def log(self, name: str) -> str:
