@@ -20,3 +20,13 @@ FREE_SPACE = {
 @pytest.fixture(scope="session")
 def baseline() -> Scenario:
     return Scenario()
+
+
+@pytest.fixture
+def damping_blind_step(monkeypatch):
+    """The step rule of before (stability from stiffness and masses only), so that a strongly damped net
+    shares the others' lanes and blows up in them, as no valid scenario does any more."""
+    from sim.massspring import engine
+
+    undamped = engine.stable_step_factor
+    monkeypatch.setattr(engine, "stable_step_factor", lambda integrator, zeta_top: undamped(integrator, 0.0))

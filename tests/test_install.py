@@ -30,7 +30,7 @@ def run_blocked(code: str) -> subprocess.CompletedProcess:
 
 def test_sim_imports_without_the_extras():
     code = f"""
-import sim, sim.campaign, sim.cli, sim.docs, app.cli
+import sim, sim.campaign, sim.cli, sim.docs, tethernet.cli
 scenario = sim.Scenario.model_validate({{"net": {{"knots_per_side": 3}}, "numerics": {{"t_end": 0.01}}}})
 sim.preflight(scenario)
 loaded = sorted({{m.split(".")[0] for m in sys.modules}} & set({EXTRA_ONLY!r}))

@@ -109,16 +109,6 @@ def test_momentum_is_conserved_in_every_free_space_lane():
         assert drift < 1e-9 * result.scenario.bullets.speed
 
 
-@pytest.fixture
-def damping_blind_step(monkeypatch):
-    """The step rule of before (stability from stiffness and masses only), so that a strongly damped net
-    shares the others' lanes and blows up in them, as no valid scenario does any more."""
-    from sim.massspring import engine
-
-    undamped = engine.stable_step_factor
-    monkeypatch.setattr(engine, "stable_step_factor", lambda integrator, zeta_top: undamped(integrator, 0.0))
-
-
 def test_a_lane_that_blows_up_is_reported_without_stopping_the_others(monkeypatch, damping_blind_step):
     # A Kelvin-Voigt coefficient of 1e4 N s/m on cables of about 1 g makes the explicit integration blow up
     # at a step that ignores damping.

@@ -217,7 +217,7 @@ def create_key(team: str, admin: bool = False, note: str | None = None) -> Call:
 
 
 def keys(include_revoked: bool = False) -> Call:
-    return Call("GET", "/v1/keys", lambda r: [schemas.KeyInfo.model_validate(k) for k in r.json()],
+    return Call("GET", "/v1/keys", lambda r: schemas.KeyPage.model_validate(r.json()).items,
                 params=_params({"include_revoked": include_revoked}))
 
 

@@ -194,6 +194,12 @@ class KeyInfo(BaseModel):
     revoked_at: datetime | None = None
 
 
+class KeyPage(BaseModel):
+    """The API keys (newest first)."""
+
+    items: list[KeyInfo]
+
+
 class KeyCreated(KeyInfo):
     key: str = Field(..., description="The key: shown this once, stored only as a hash")
 

@@ -178,7 +178,7 @@ def test_admin_keys_manage_keys_and_a_revoked_key_is_refused(client, tokens, wor
     assert made.status_code == 201, made.text
     new = made.json()
     assert new["key"].startswith(new["prefix"]) and new["team"] == "team-a" and not new["admin"]
-    listed = client.get("/v1/keys", headers=admin).json()
+    listed = client.get("/v1/keys", headers=admin).json()["items"]
     assert new["id"] in {k["id"] for k in listed} and all("key" not in k for k in listed)
     assert client.get(f"/v1/simulations/{work['sim_a']}", headers=auth(new["key"])).status_code == 200
 
@@ -186,8 +186,8 @@ def test_admin_keys_manage_keys_and_a_revoked_key_is_refused(client, tokens, wor
     assert revoked.status_code == 200 and revoked.json()["revoked_at"]
     response = client.get(f"/v1/simulations/{work['sim_a']}", headers=auth(new["key"]))
     assert response.status_code == 401 and "unknown or revoked" in response.json()["detail"]
-    assert new["id"] not in {k["id"] for k in client.get("/v1/keys", headers=admin).json()}
-    assert new["id"] in {k["id"] for k in client.get("/v1/keys?include_revoked=true", headers=admin).json()}
+    assert new["id"] not in {k["id"] for k in client.get("/v1/keys", headers=admin).json()["items"]}
+    assert new["id"] in {k["id"] for k in client.get("/v1/keys?include_revoked=true", headers=admin).json()["items"]}
     # Bad input names the field.
     bad = client.post("/v1/keys", json={"team": "no spaces"}, headers=admin)
     assert bad.status_code == 422 and bad.json()["field"] == "team"

@@ -55,6 +55,9 @@ def test_every_success_has_a_schema_and_every_error_is_a_problem(document):
         successes = [status for status in responses if status.startswith("2")]
         assert successes, (method, path)
         for status in successes:
+            if status == "204":  # no content (a purge)
+                assert "content" not in responses[status], (method, path)
+                continue
             schema = responses[status]["content"]["application/json"]["schema"]
             assert "$ref" in schema, (method, path, schema)
         assert {"422", "503"} <= set(responses)

@@ -252,10 +252,12 @@ def test_page_sizes_answer_one_range(client, path, limit):
 
 
 def test_a_run_beyond_the_library_work_limit_names_a_field(client):
-    scenario = {"net": {"knots_per_side": 21, "segments_per_cable": 4}, "numerics": {"t_end": 10.0}}
+    # About 1,300 estimated core-seconds, above the library's 600 (sim.limits.MAX_CORE_SECONDS): refused by the
+    # model, naming the engine's most effective field, not (body).
+    scenario = {"net": {"knots_per_side": 31, "segments_per_cable": 4}, "numerics": {"t_end": 30.0}}
     body = problem(client.post("/v1/simulations", json=scenario), 422)
-    assert body["field"] != "(body)" and body["field"].startswith("numerics.")
-    assert "node-steps" in body["detail"]
+    assert body["field"] == "net.knots_per_side"
+    assert "core-seconds" in body["detail"]
 
 
 def test_the_examples_are_accepted(client):

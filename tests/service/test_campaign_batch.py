@@ -80,9 +80,12 @@ def test_a_batch_is_claimed_in_one_go_and_its_leases_renewed_together(session, s
     assert "gave up after 2 attempts" in session.get(Simulation, ids[0]).error
 
 
-def test_a_chunk_runs_in_lanes_storing_each_outcome(session, settings, monkeypatch):
-    scenarios = [Scenario().with_overrides({**TINY, "bullets.speed": 10.0 + k}) for k in range(6)]
-    scenarios.append(Scenario().with_overrides({**TINY, "net.damping_coefficient": 1e4}))  # blows up
+def test_a_chunk_runs_in_lanes_storing_each_outcome(session, settings, monkeypatch, damping_blind_step):
+    # A Kelvin-Voigt coefficient of 1e4 N s/m blows up at a step that ignores damping; 5e-5 s, shorter than
+    # every member's automatic step, puts them all in the same lanes.
+    short = {**TINY, "numerics.time_step": 5e-5}
+    scenarios = [Scenario().with_overrides({**short, "bullets.speed": 10.0 + k}) for k in range(6)]
+    scenarios.append(Scenario().with_overrides({**short, "net.damping_coefficient": 1e4}))  # blows up
     campaign_id, ids = campaign_rows(session, scenarios)
     monkeypatch.setattr(campaign_tasks, "get_settings", lambda: settings)
     stored: list[tuple[str, int]] = []  # (id, rows already finished when it was stored)

@@ -38,14 +38,16 @@ class Estimate(BaseModel):
     limits: dict[str, float] = Field(..., description="This service's work limits")
 
 
-@router.post("/simulation", response_model=Estimate, summary="Estimate a scenario's work")
+@router.post("/simulation", response_model=Estimate, operation_id="estimates-simulation",
+             summary="Estimate a scenario's work")
 def estimate_simulation(scenario: Scenario, settings: SettingsDep):
     """The work of a run of ``scenario`` (the body of ``POST /v1/simulations``) and whether it is within
     this service's limits. An invalid scenario is a 422 naming the field, as on submission."""
     return estimates.estimate_simulation(settings, scenario)
 
 
-@campaign_router.post("/campaign", response_model=Estimate, summary="Estimate a campaign's work")
+@campaign_router.post("/campaign", response_model=Estimate, operation_id="estimates-campaign",
+                      summary="Estimate a campaign's work")
 def estimate_campaign(spec: CampaignSpec, settings: SettingsDep):
     """Members, total work and core-seconds of a campaign (the body of ``POST /v1/campaigns``) and whether
     it is within this service's limits. A malformed campaign is a 422 naming the field, as on submission."""

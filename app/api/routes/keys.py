@@ -6,26 +6,26 @@ from fastapi import APIRouter
 
 from app.api.auth import ADMIN_RESPONSES, AdminDep
 from app.api.deps import SessionDep
-from app.api.schemas import KeyCreated, KeyInfo, KeyRequest, key_info
+from app.api.schemas import KeyCreated, KeyInfo, KeyPage, KeyRequest, key_info
 from app.core.errors import Problem
 from app.services import keys
 
 router = APIRouter(prefix="/keys", tags=["keys"], responses=ADMIN_RESPONSES)
 
 
-@router.post("", status_code=201, response_model=KeyCreated, summary="Create an API key")
+@router.post("", status_code=201, response_model=KeyCreated, operation_id="keys-create", summary="Create an API key")
 def create_key(body: KeyRequest, session: SessionDep, _admin: AdminDep):
     """The answer holds the key itself, once: only its SHA-256 is stored."""
     made = keys.create(session, body.team, admin=body.admin, note=body.note)
     return KeyCreated(**key_info(made.row).model_dump(), key=made.token)
 
 
-@router.get("", response_model=list[KeyInfo], summary="List API keys")
+@router.get("", response_model=KeyPage, operation_id="keys-list", summary="List API keys")
 def list_keys(session: SessionDep, _admin: AdminDep, include_revoked: bool = False):
-    return [key_info(row) for row in keys.listing(session, include_revoked=include_revoked)]
+    return KeyPage(items=[key_info(row) for row in keys.listing(session, include_revoked=include_revoked)])
 
 
-@router.delete("/{key_id}", response_model=KeyInfo, summary="Revoke an API key")
+@router.delete("/{key_id}", response_model=KeyInfo, operation_id="keys-revoke", summary="Revoke an API key")
 def revoke_key(key_id: str, session: SessionDep, _admin: AdminDep):
     """The key is refused (401) from now on; it stays listed with ``include_revoked=true``."""
     row = keys.revoke(session, key_id)
