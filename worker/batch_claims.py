@@ -16,7 +16,8 @@ from datetime import timedelta
 from sqlalchemy import and_, or_, select, tuple_, update
 from sqlalchemy.orm import Session
 
-from app.db.models import FINISHED, Simulation, Status, utcnow
+from app.db.models import Simulation, utcnow
+from app.db.statuses import SIMULATION_FINISHED, SimulationStatus
 from worker import jobs
 
 STATEMENT_ROWS = 500
@@ -42,11 +43,12 @@ def claim_many(session: Session, simulation_ids: Sequence[str], lease_seconds: f
             select(Simulation.id, Simulation.status, Simulation.attempts, Simulation.worker,
                    Simulation.lease_expires_at).where(Simulation.id.in_(part))
         ).all()
-        dead = sorted({r.worker for r in rows if r.status == Status.running.value and jobs.holder_is_dead(r.worker)})
+        running = SimulationStatus.running.value
+        dead = sorted({r.worker for r in rows if r.status == running and jobs.holder_is_dead(r.worker)})
         takeable = [
             r for r in rows
-            if r.status not in FINISHED
-            and (r.status == Status.queued.value or r.worker in dead
+            if r.status not in SIMULATION_FINISHED
+            and (r.status == SimulationStatus.queued.value or r.worker in dead
                  or r.lease_expires_at is None or r.lease_expires_at <= now)
         ]
         for row in takeable:
@@ -58,16 +60,16 @@ def claim_many(session: Session, simulation_ids: Sequence[str], lease_seconds: f
                 Simulation.id.in_([r.id for r in takeable if r.attempts < max_attempts]),
                 Simulation.attempts < max_attempts,
                 or_(
-                    Simulation.status == Status.queued.value,
+                    Simulation.status == SimulationStatus.queued.value,
                     and_(
-                        Simulation.status == Status.running.value,
+                        Simulation.status == SimulationStatus.running.value,
                         or_(Simulation.lease_expires_at.is_(None), Simulation.lease_expires_at <= now,
                             Simulation.worker.in_(dead)),
                     ),
                 ),
             )
             .values(
-                status=Status.running.value,
+                status=SimulationStatus.running.value,
                 attempts=Simulation.attempts + 1,
                 worker=me,
                 progress=0.0,
@@ -98,7 +100,7 @@ def heartbeat_many(session: Session, claims: Sequence[jobs.Claim], lease_seconds
             update(Simulation)
             .where(
                 tuple_(Simulation.id, Simulation.attempts).in_([(c.simulation_id, c.attempt) for c in part]),
-                Simulation.status == Status.running.value,
+                Simulation.status == SimulationStatus.running.value,
                 Simulation.worker == part[0].worker,
             )
             .values(heartbeat_at=now, lease_expires_at=now + timedelta(seconds=lease_seconds))

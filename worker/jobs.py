@@ -17,7 +17,8 @@ from sqlalchemy import select, update
 from sqlalchemy.orm import Session
 
 from app.db import arrays
-from app.db.models import FINISHED, METRIC_COLUMNS, Simulation, SimulationOutput, Status, utcnow
+from app.db.models import METRIC_COLUMNS, Simulation, SimulationOutput, utcnow
+from app.db.statuses import SIMULATION_FINISHED, SimulationStatus
 
 
 def worker_identity() -> str:
@@ -59,10 +60,10 @@ def claim(session: Session, simulation_id: str, lease_seconds: float, max_attemp
     row = session.get(Simulation, simulation_id)
     if row is None:
         return Skip("no such simulation")
-    if row.status in FINISHED:
+    if row.status in SIMULATION_FINISHED:
         return Skip(f"already {row.status}")
     now = utcnow()
-    if row.status == Status.running:
+    if row.status == SimulationStatus.running:
         live = row.lease_expires_at is not None and row.lease_expires_at > now
         if live and not holder_is_dead(row.worker):
             return Skip(f"running on {row.worker}")
@@ -78,7 +79,7 @@ def claim(session: Session, simulation_id: str, lease_seconds: float, max_attemp
             Simulation.attempts == row.attempts,
         )
         .values(
-            status=Status.running.value,
+            status=SimulationStatus.running.value,
             attempts=row.attempts + 1,
             worker=me,
             progress=0.0,
@@ -101,7 +102,7 @@ def _give_up(session: Session, row: Simulation, max_attempts: int) -> None:
         update(Simulation)
         .where(Simulation.id == row.id, Simulation.status == row.status, Simulation.attempts == row.attempts)
         .values(
-            status=Status.failed.value,
+            status=SimulationStatus.failed.value,
             finished_at=utcnow(),
             lease_expires_at=None,
             error=(
@@ -117,7 +118,7 @@ def _give_up(session: Session, row: Simulation, max_attempts: int) -> None:
 def _mine(claim: Claim):
     return (
         Simulation.id == claim.simulation_id,
-        Simulation.status == Status.running.value,
+        Simulation.status == SimulationStatus.running.value,
         Simulation.attempts == claim.attempt,
         Simulation.worker == claim.worker,
     )
@@ -148,7 +149,7 @@ def store_success(session: Session, claim: Claim, result) -> bool:
         update(Simulation)
         .where(*_mine(claim))
         .values(
-            status=Status.succeeded.value,
+            status=SimulationStatus.succeeded.value,
             progress=1.0,
             finished_at=utcnow(),
             lease_expires_at=None,
@@ -188,7 +189,7 @@ def store_failure(session: Session, claim: Claim, message: str, field: str | Non
         update(Simulation)
         .where(*_mine(claim))
         .values(
-            status=Status.failed.value,
+            status=SimulationStatus.failed.value,
             finished_at=utcnow(),
             lease_expires_at=None,
             error=message,

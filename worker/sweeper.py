@@ -33,10 +33,10 @@ from sqlalchemy import delete, func, or_, select, update
 
 from app.core import broker
 from app.core.config import Settings
-from app.db.campaign_models import Campaign
-from app.db.delivery_models import IdempotencyKey, WorkerRow
-from app.db.models import Simulation, Status, utcnow
+from app.db.campaign_status import refresh_status
+from app.db.models import Campaign, IdempotencyKey, Simulation, WorkerRow, utcnow
 from app.db.session import session_factory
+from app.db.statuses import SimulationStatus
 from worker import jobs
 
 log = logging.getLogger(__name__)
@@ -59,25 +59,25 @@ def sweep_once(settings: Settings, send: Callable[[str], None]) -> list[str]:
         now = utcnow()
         stale = session.execute(
             select(Simulation.id, Simulation.attempts)
-            .where(Simulation.status == Status.running.value, Simulation.lease_expires_at < now)
+            .where(Simulation.status == SimulationStatus.running.value, Simulation.lease_expires_at < now)
             .limit(BATCH)
         ).all()
         for simulation_id, attempts in stale:
             if attempts >= settings.max_attempts:
                 row = session.get(Simulation, simulation_id)
-                if row is not None and row.status == Status.running:
+                if row is not None and row.status == SimulationStatus.running:
                     jobs._give_up(session, row, settings.max_attempts)
                 continue
             result = session.execute(
                 update(Simulation)
                 .where(
                     Simulation.id == simulation_id,
-                    Simulation.status == Status.running.value,
+                    Simulation.status == SimulationStatus.running.value,
                     Simulation.attempts == attempts,
                     Simulation.lease_expires_at < now,
                 )
                 .values(
-                    status=Status.queued.value,
+                    status=SimulationStatus.queued.value,
                     worker=None,
                     progress=0.0,
                     lease_expires_at=None,
@@ -113,7 +113,7 @@ class Reconciler:
         rows = session.execute(
             select(Simulation.id, Simulation.send_count)
             .where(
-                Simulation.status == Status.queued.value,
+                Simulation.status == SimulationStatus.queued.value,
                 _unheld(now),
                 func.coalesce(Simulation.sent_at, Simulation.created_at) < before,
             )
@@ -144,7 +144,7 @@ class Reconciler:
                     update(Simulation)
                     .where(
                         Simulation.id == simulation_id,
-                        Simulation.status == Status.queued.value,
+                        Simulation.status == SimulationStatus.queued.value,
                         Simulation.send_count == candidates[simulation_id],
                         _unheld(now),
                     )
@@ -166,14 +166,15 @@ class Reconciler:
 
 def finish_campaigns(settings: Settings) -> int:
     """Store the final status of campaigns whose members have all ended (whoever ran the last one)."""
-    from app.services.campaigns import refresh_status
-
     session = session_factory(settings.resolved_database_url)()
     finished = 0
     try:
         active = (
             select(Simulation.id)
-            .where(Simulation.campaign_id == Campaign.id, Simulation.status.in_(["queued", "running"]))
+            .where(
+                Simulation.campaign_id == Campaign.id,
+                Simulation.status.in_([SimulationStatus.queued.value, SimulationStatus.running.value]),
+            )
             .exists()
         )
         for campaign in session.execute(

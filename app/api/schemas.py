@@ -1,7 +1,8 @@
 """Request and response bodies of the API: simulations, their outputs, campaigns, keys, health, and the
-problem document of every error (RFC 9457). This module imports only pydantic (the ORM rows are
-duck-typed), so that the Python client (:mod:`tethernet_client`) shares these models without the server's
-packages. ``metrics`` is typed in the OpenAPI document by ``sim.result.Metrics`` (``app.api.openapi``)."""
+problem document of every error (RFC 9457). This module imports only pydantic and the status values
+(:mod:`app.db.statuses`, plain Python; the ORM rows are duck-typed), so that the Python client
+(:mod:`tethernet_client`) shares these models without the server's packages. ``metrics`` is typed in the
+OpenAPI document by ``sim.result.Metrics`` (``app.api.openapi``)."""
 
 from __future__ import annotations
 
@@ -10,10 +11,10 @@ from typing import TYPE_CHECKING, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
+from app.db.statuses import CampaignStatusName, SimulationStatusName
+
 if TYPE_CHECKING:
     from app.db.models import Simulation
-
-StatusName = Literal["queued", "running", "succeeded", "failed", "cancelled"]
 
 
 class Inputs(BaseModel):
@@ -45,7 +46,7 @@ class Stats(BaseModel):
 
 class SimulationSummary(BaseModel):
     id: str
-    status: StatusName
+    status: SimulationStatusName
     progress: float = Field(..., description="Fraction of numerics.t_end simulated [-]")
     created_at: datetime
     started_at: datetime | None
@@ -67,7 +68,7 @@ class SimulationDetail(SimulationSummary):
 
 class Submitted(BaseModel):
     id: str
-    status: StatusName
+    status: SimulationStatusName
     location: str
 
 
@@ -102,7 +103,7 @@ class CampaignStatus(BaseModel):
     id: str
     name: str
     kind: Literal["grid", "one_at_a_time", "monte_carlo", "latin_hypercube"]
-    status: Literal["queued", "running", "succeeded", "completed", "failed", "cancelled"] = Field(
+    status: CampaignStatusName = Field(
         ..., description="succeeded: all members succeeded; completed: all finished, some failed; failed: all "
         "failed; cancelled: cancelled by request (members that had not started are cancelled)"
     )

@@ -10,10 +10,10 @@ from typing import Any
 from sqlalchemy import func, select, update
 from sqlalchemy.orm import Session
 
-from app.db.campaign_models import Campaign
-from app.db.models import Simulation, utcnow
+from app.db.models import Campaign, Simulation, utcnow
+from app.db.statuses import CampaignStatus, SimulationStatus
 
-MEMBER_STATUSES = ("queued", "running", "succeeded", "failed", "cancelled")
+MEMBER_STATUSES = tuple(status.value for status in SimulationStatus)
 
 
 def counts(session: Session, campaign_id: str) -> dict[str, int]:
@@ -45,19 +45,20 @@ def _utc(value):
 
 
 def status_from(counts_: dict[str, int], cancelled: bool) -> str:
+    """The campaign's status (a ``CampaignStatus`` value) from its members' counts."""
     total = sum(counts_.values())
-    active = counts_["queued"] + counts_["running"]
+    active = counts_[SimulationStatus.queued.value] + counts_[SimulationStatus.running.value]
     if cancelled:
-        return "cancelled"
+        return CampaignStatus.cancelled.value
     if active == 0 and total > 0:
-        if counts_["failed"] == 0 and counts_["cancelled"] == 0:
-            return "succeeded"
-        if counts_["succeeded"] == 0:
-            return "failed"
-        return "completed"
-    if counts_["queued"] == total:
-        return "queued"
-    return "running"
+        if counts_[SimulationStatus.failed.value] == 0 and counts_[SimulationStatus.cancelled.value] == 0:
+            return CampaignStatus.succeeded.value
+        if counts_[SimulationStatus.succeeded.value] == 0:
+            return CampaignStatus.failed.value
+        return CampaignStatus.completed.value
+    if counts_[SimulationStatus.queued.value] == total:
+        return CampaignStatus.queued.value
+    return CampaignStatus.running.value
 
 
 def refresh_status(session: Session, campaign: Campaign) -> dict[str, int]:
@@ -67,7 +68,8 @@ def refresh_status(session: Session, campaign: Campaign) -> dict[str, int]:
     values: dict[str, Any] = {}
     if status != campaign.status:
         values["status"] = status
-    if counts_["queued"] + counts_["running"] == 0 and campaign.finished_at is None:
+    active = counts_[SimulationStatus.queued.value] + counts_[SimulationStatus.running.value]
+    if active == 0 and campaign.finished_at is None:
         values["finished_at"] = timing(session, campaign.id)["last_finished_at"] or utcnow()
     if values:
         session.execute(

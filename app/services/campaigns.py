@@ -21,9 +21,9 @@ from app.core import broker
 from app.core.config import Settings
 from app.core.errors import Problem
 from app.core.tasks import RUN_CAMPAIGN_CHUNK
-from app.db.campaign_models import Campaign
 from app.db.campaign_status import MEMBER_STATUSES, counts, refresh_status, status_from, timing  # noqa: F401
-from app.db.models import Simulation, Status, new_id, utcnow
+from app.db.models import Campaign, Simulation, new_id, utcnow
+from app.db.statuses import CampaignStatus, SimulationStatus
 from app.services import idempotency, queue
 from app.services.limits import check_work_limits
 from app.services.submission import simulation_row
@@ -148,7 +148,7 @@ def submit_campaign(session: Session, settings: Settings, spec: CampaignSpec,
         name=spec.name,
         description=spec.description,
         kind=spec.design.kind,
-        status="queued",
+        status=CampaignStatus.queued.value,
         spec=spec.model_dump(mode="json"),
         varied_paths=spec.varied_paths(),
         member_count=len(members),
@@ -234,9 +234,9 @@ def _fail_unsent(session: Session, ids: Sequence[str], error: Exception) -> None
     for start in range(0, len(ids), 500):
         session.execute(
             update(Simulation)
-            .where(Simulation.id.in_(ids[start : start + 500]), Simulation.status == Status.queued.value)
+            .where(Simulation.id.in_(ids[start : start + 500]), Simulation.status == SimulationStatus.queued.value)
             .values(
-                status=Status.failed.value,
+                status=SimulationStatus.failed.value,
                 finished_at=utcnow(),
                 error=f"could not be queued: the broker is unreachable ({type(error).__name__})",
             )
@@ -253,17 +253,19 @@ def cancel_campaign(session: Session, campaign: Campaign) -> int:
     now = utcnow()
     result = session.execute(
         update(Simulation)
-        .where(Simulation.campaign_id == campaign.id, Simulation.status == Status.queued.value)
-        .values(status=Status.cancelled.value, finished_at=now, lease_expires_at=None,
+        .where(Simulation.campaign_id == campaign.id, Simulation.status == SimulationStatus.queued.value)
+        .values(status=SimulationStatus.cancelled.value, finished_at=now, lease_expires_at=None,
                 error="cancelled with its campaign")
         .execution_options(synchronize_session=False)
     )
     if campaign.cancelled_at is None:
         session.execute(
-            update(Campaign).where(Campaign.id == campaign.id).values(cancelled_at=now, status="cancelled")
+            update(Campaign)
+            .where(Campaign.id == campaign.id)
+            .values(cancelled_at=now, status=CampaignStatus.cancelled.value)
             .execution_options(synchronize_session=False)
         )
-        campaign.cancelled_at, campaign.status = now, "cancelled"
+        campaign.cancelled_at, campaign.status = now, CampaignStatus.cancelled.value
     session.commit()
     return int(result.rowcount or 0)
 

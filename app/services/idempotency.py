@@ -14,8 +14,7 @@ from pydantic import BaseModel
 from sqlalchemy.orm import Session
 
 from app.core.errors import Problem
-from app.db.delivery_models import IdempotencyKey
-from app.db.models import utcnow
+from app.db.models import IdempotencyKey, utcnow
 
 HEADER = "Idempotency-Key"
 HELP = (

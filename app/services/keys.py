@@ -17,8 +17,7 @@ from dataclasses import dataclass
 from sqlalchemy import select, update
 from sqlalchemy.orm import Session
 
-from app.db.key_models import ApiKey
-from app.db.models import utcnow
+from app.db.models import ApiKey, utcnow
 
 TOKEN_PREFIX = "tn_"
 PREFIX_SHOWN = 10

@@ -7,14 +7,14 @@ from sqlalchemy import delete, func, select
 from sqlalchemy.orm import Session
 
 from app.core.errors import Problem
-from app.db.campaign_models import Campaign
-from app.db.models import FINISHED, Simulation, SimulationOutput, Status
+from app.db.models import Campaign, Simulation, SimulationOutput
+from app.db.statuses import SIMULATION_FINISHED, SimulationStatus
 
-ACTIVE = (Status.queued.value, Status.running.value)
+ACTIVE = (SimulationStatus.queued.value, SimulationStatus.running.value)
 
 
 def purge_simulation(session: Session, row: Simulation) -> None:
-    if row.status not in {s.value for s in FINISHED}:
+    if row.status not in {s.value for s in SIMULATION_FINISHED}:
         raise Problem(409, "Not finished", f"simulation {row.id} is {row.status}; cancel it first "
                       f"(DELETE /v1/simulations/{row.id}), then purge it", kind="not-finished")
     if row.campaign_id is not None:

@@ -2,14 +2,13 @@
 
 from __future__ import annotations
 
-from typing import Literal
-
 from pydantic import BaseModel, ConfigDict, Field, create_model
 from sqlalchemy import Select, func, select
 from sqlalchemy.orm import Session
 
 from app.core.errors import Problem
 from app.db.models import Simulation
+from app.db.statuses import SimulationStatusName
 
 RANGE_COLUMNS: dict[str, str] = {
     # inputs
@@ -50,7 +49,7 @@ class _BaseQuery(BaseModel):
     include_members: bool = Field(
         False, description="Also list campaign members (hidden by default; `campaign_id` selects one campaign's)"
     )
-    status: Literal["queued", "running", "succeeded", "failed", "cancelled"] | None = None
+    status: SimulationStatusName | None = None
     cable_broken: bool | None = Field(None, description="Whether a cable passed its elongation at break")
     capture_in_window: bool | None = Field(None, description="Whether the capture fell in the effective period")
     converged: bool | None = Field(None, description="Whether the accuracy guarantee held (metrics.converged)")

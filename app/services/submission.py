@@ -14,8 +14,9 @@ from sqlalchemy.orm import Session
 
 from app.core.config import Settings
 from app.core.errors import Problem
-from app.db.models import Simulation, Status, new_id, utcnow
+from app.db.models import Simulation, new_id, utcnow
 from app.db.session import write_lock
+from app.db.statuses import SimulationStatus
 from app.services import idempotency, queue
 from app.services.limits import check_work_limits, preflight
 from sim import Scenario
@@ -27,7 +28,7 @@ def simulation_row(scenario: Scenario, **extra) -> Simulation:
     """A new ``queued`` row with the filter columns copied from the scenario."""
     net, bullets = scenario.net, scenario.bullets
     return Simulation(
-        status=Status.queued.value,
+        status=SimulationStatus.queued.value,
         progress=0.0,
         attempts=0,
         created_at=utcnow(),
@@ -78,7 +79,7 @@ def submit(session: Session, settings: Settings, scenario: Scenario, idempotency
     preflight(scenario)
     now = utcnow()
     row = simulation_row(scenario, id=new_id(), sent_at=now, send_count=1, team=team)
-    answer = Submitted(row.id, Status.queued.value, f"/v1/simulations/{row.id}")
+    answer = Submitted(row.id, SimulationStatus.queued.value, f"/v1/simulations/{row.id}")
     with write_lock(settings.resolved_database_url):
         session.add(row)
         if idempotency_key is not None:
@@ -98,9 +99,9 @@ def submit(session: Session, settings: Settings, scenario: Scenario, idempotency
         log.exception("could not queue simulation %s", row.id)
         session.execute(
             update(Simulation)
-            .where(Simulation.id == row.id, Simulation.status == Status.queued.value)
+            .where(Simulation.id == row.id, Simulation.status == SimulationStatus.queued.value)
             .values(
-                status=Status.failed.value,
+                status=SimulationStatus.failed.value,
                 finished_at=utcnow(),
                 error=f"could not be queued: the broker is unreachable ({type(error).__name__})",
             )
@@ -123,10 +124,10 @@ def cancel(session: Session, simulation_id: str) -> bool:
         update(Simulation)
         .where(
             Simulation.id == simulation_id,
-            Simulation.status.in_([Status.queued.value, Status.running.value]),
+            Simulation.status.in_([SimulationStatus.queued.value, SimulationStatus.running.value]),
         )
         .values(
-            status=Status.cancelled.value,
+            status=SimulationStatus.cancelled.value,
             finished_at=utcnow(),
             lease_expires_at=None,
             error="cancelled by request",

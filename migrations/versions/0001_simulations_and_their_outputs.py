@@ -1,6 +1,6 @@
 """simulations and their outputs: the first schema
 
-See app/db/models.py for what each column means (SI units).
+See app/db/models/simulations.py for what each column means (SI units).
 
 Revision ID: 0001
 Revises:

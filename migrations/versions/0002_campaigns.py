@@ -4,7 +4,7 @@ A ``campaigns`` table (one row per batch study) and four nullable columns on ``s
 ``campaign_id`` (foreign key, cascade on delete), ``campaign_member`` (index in the design's order),
 ``campaign_sweep`` (swept path of a one-at-a-time member) and ``campaign_inputs`` (JSON: the member's
 varied inputs by dotted path), with a unique index on (campaign_id, campaign_member). See
-app/db/campaign_models.py.
+app/db/models/campaigns.py.
 
 Revision ID: 0002
 Revises: 0001

@@ -3,7 +3,7 @@
 ``simulations.sent_at`` and ``simulations.send_count`` record each message sent for a job (the
 reconciler re-sends a ``queued`` row nobody holds only once its last message can no longer be in the
 broker); ``workers`` holds one row per worker process with its heartbeat; ``idempotency_keys`` the first
-answer to a POST with an ``Idempotency-Key`` header. See app/db/delivery_models.py.
+answer to a POST with an ``Idempotency-Key`` header. See app/db/models/delivery.py.
 
 Revision ID: 0004
 Revises: 0002

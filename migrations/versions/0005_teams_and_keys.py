@@ -1,6 +1,6 @@
 """API keys, and the owning team of simulations and campaigns
 
-An ``api_keys`` table (hashed tokens, each for a team; see app/db/key_models.py) and a nullable, indexed
+An ``api_keys`` table (hashed tokens, each for a team; see app/db/models/keys.py) and a nullable, indexed
 ``team`` column on ``simulations`` and ``campaigns`` (NULL for work submitted to an open service, and for
 every row stored before this revision).
 

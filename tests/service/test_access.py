@@ -20,8 +20,9 @@ from app.api.auth import RefuseToStart, startup_mode
 from app.api.main import create_app
 from app.core.config import Settings
 from app.db import arrays, migrate
-from app.db.models import Simulation, SimulationOutput, Status, utcnow
+from app.db.models import Simulation, SimulationOutput, utcnow
 from app.db.session import session_scope
+from app.db.statuses import SimulationStatus
 from app.services import keys
 from tests.service.conftest import postgres_database
 from tests.service.stack import ROOT, free_port
@@ -70,7 +71,7 @@ def succeeded_with_outputs(settings: Settings, simulation_id: str) -> None:
     """Mark a run succeeded with small stored outputs (no worker in these tests)."""
     with session_scope(settings.resolved_database_url) as session:
         row = session.get(Simulation, simulation_id)
-        row.status, row.finished_at, row.progress, row.metrics = Status.succeeded.value, utcnow(), 1.0, {}
+        row.status, row.finished_at, row.progress, row.metrics = SimulationStatus.succeeded.value, utcnow(), 1.0, {}
         time = np.linspace(0.0, 1.0, 5)
         session.add(SimulationOutput(
             simulation_id=simulation_id, sample_count=5, snapshot_count=1,

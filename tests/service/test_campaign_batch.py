@@ -11,8 +11,7 @@ import pytest
 
 from app.core.config import Settings
 from app.db import migrate
-from app.db.campaign_models import Campaign
-from app.db.models import Simulation, new_id, utcnow
+from app.db.models import Campaign, Simulation, new_id, utcnow
 from app.db.session import session_factory
 from app.services.submission import cancel, simulation_row
 from sim import Scenario, simulate

@@ -15,9 +15,7 @@ from app.api.main import create_app
 from app.core import broker
 from app.core.config import Settings
 from app.db import migrate
-from app.db.campaign_models import Campaign
-from app.db.delivery_models import WorkerRow
-from app.db.models import Simulation, utcnow
+from app.db.models import Campaign, Simulation, WorkerRow, utcnow
 from app.db.session import session_factory
 from app.services import queue
 from app.services.submission import simulation_row

@@ -11,8 +11,7 @@ from sqlalchemy import func, select
 from app.api.main import create_app
 from app.core.config import Settings
 from app.db import migrate
-from app.db.campaign_models import Campaign
-from app.db.models import Simulation, SimulationOutput
+from app.db.models import Campaign, Simulation, SimulationOutput
 from app.db.session import session_scope
 from tests.service.test_access import CAMPAIGN, succeeded_with_outputs
 

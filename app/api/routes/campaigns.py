@@ -16,7 +16,8 @@ from app.api.auth import AUTH_RESPONSES, Access, AccessDep
 from app.api.deps import SessionDep, SettingsDep
 from app.api.schemas import CampaignPage, CampaignStatus, CampaignSubmitted, Counts, ResultsPage, Sensitivity, Timing
 from app.core.errors import Problem
-from app.db.campaign_models import Campaign
+from app.db.models import Campaign
+from app.db.statuses import SimulationStatusName
 from app.services import campaigns as service
 from app.services import idempotency, purge
 from app.services.queries import MAX_OFFSET, check_page_size
@@ -215,7 +216,7 @@ def results(
     request: Request,
     access: AccessDep,
     format: Format = None,
-    status: Annotated[Literal["queued", "running", "succeeded", "failed", "cancelled"] | None,
+    status: Annotated[SimulationStatusName | None,
                       Query(description="Only members with this status")] = None,
     limit: Annotated[int | None, Query(ge=1, description="JSON page size, 1 to TETHERNET_MAX_PAGE_SIZE (CSV and "
                                                          "Parquet: all)")] = None,

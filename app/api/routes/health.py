@@ -13,9 +13,9 @@ from sqlalchemy import func, select, text
 from app.api.deps import SettingsDep
 from app.api.schemas import HealthPart, HealthQueue, HealthResponse, HealthWorkers
 from app.core.config import Settings
-from app.db.delivery_models import WorkerRow
-from app.db.models import Simulation, Status, utcnow
+from app.db.models import Simulation, WorkerRow, utcnow
 from app.db.session import engine_for, session_factory
+from app.db.statuses import SimulationStatus
 from app.services import queue
 
 router = APIRouter(prefix="/health", tags=["health"])
@@ -40,7 +40,8 @@ def _work(settings: Settings) -> tuple[HealthWorkers, HealthQueue]:
             )
         ).scalar_one()
         queued, oldest = session.execute(
-            select(func.count(), func.min(Simulation.created_at)).where(Simulation.status == Status.queued.value)
+            select(func.count(), func.min(Simulation.created_at))
+            .where(Simulation.status == SimulationStatus.queued.value)
         ).one()
     finally:
         session.close()

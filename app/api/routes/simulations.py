@@ -20,7 +20,8 @@ from app.api.schemas import (
     summary,
 )
 from app.core.errors import Problem
-from app.db.models import Simulation, SimulationOutput, Status
+from app.db.models import Simulation, SimulationOutput
+from app.db.statuses import SimulationStatus
 from app.services import idempotency, outputs, purge, submission
 from app.services.queries import ListQuery, list_simulations
 from sim import Scenario
@@ -110,7 +111,7 @@ def cancel(
     if purge_:
         purge.purge_simulation(session, row)
         return Response(status_code=204)
-    if row.status != Status.cancelled and not submission.cancel(session, simulation_id):
+    if row.status != SimulationStatus.cancelled and not submission.cancel(session, simulation_id):
         session.refresh(row)
         raise Problem(
             409,
@@ -124,7 +125,7 @@ def cancel(
 
 def _outputs(session, simulation_id: str, access: Access, *columns) -> SimulationOutput:
     row = _row(session, simulation_id, access)
-    if row.status != Status.succeeded:
+    if row.status != SimulationStatus.succeeded:
         raise Problem(
             409,
             "No outputs yet",

@@ -1,7 +1,7 @@
 """The ``campaigns`` table: one row per submitted batch study. Its members are ``simulations`` rows with
 ``campaign_id`` set (and ``campaign_member``, the member's index in the design's order,
 ``campaign_sweep``, the swept path of a one-at-a-time member, ``campaign_inputs``, the member's value of
-every varied input by dotted path; see :mod:`app.db.models`).
+every varied input by dotted path; see :mod:`app.db.models.simulations`).
 
 A campaign is complete when its rows are; ``status`` is kept up to date by the workers after each chunk
 and by the API when it is read:
@@ -25,10 +25,9 @@ from sqlalchemy import JSON, Float, Index, Integer, String, Text
 from sqlalchemy.orm import Mapped, mapped_column
 
 from app.db.base import Base
-from app.db.models import Simulation, UTCDateTime, new_id, utcnow
-
-CAMPAIGN_STATUSES = ("queued", "running", "succeeded", "completed", "failed", "cancelled")
-CAMPAIGN_FINISHED = ("succeeded", "completed", "failed", "cancelled")
+from app.db.models.columns import UTCDateTime, new_id, utcnow
+from app.db.models.simulations import Simulation
+from app.db.statuses import CampaignStatus
 
 
 class Campaign(Base):
@@ -40,7 +39,7 @@ class Campaign(Base):
     kind: Mapped[str] = mapped_column(
         String(32), index=True, doc="Design kind: grid, one_at_a_time, monte_carlo, latin_hypercube"
     )
-    status: Mapped[str] = mapped_column(String(16), index=True, default="queued")
+    status: Mapped[str] = mapped_column(String(16), index=True, default=CampaignStatus.queued.value)
     spec: Mapped[dict[str, Any]] = mapped_column(JSON, doc="The request {name, base, design}, as validated")
     varied_paths: Mapped[list[str]] = mapped_column(JSON, doc="Dotted paths the design varies, in column order")
     member_count: Mapped[int] = mapped_column(Integer, doc="Members (simulations rows) [-]")

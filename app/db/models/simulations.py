@@ -1,6 +1,4 @@
-"""The schema, a supported interface: dashboards may read these tables directly.
-
-``simulations``: one row per submitted scenario. The scenario is stored whole (``scenario``, JSON) and the
+"""``simulations``: one row per submitted scenario. The scenario is stored whole (``scenario``, JSON) and the
 inputs people filter on are copied to indexed columns; once the run succeeds, the metrics are stored whole
 (``metrics``, JSON, the names of ``tethernet run --json``) and as indexed scalar columns. Units are SI.
 
@@ -10,69 +8,31 @@ compressed numpy archive (see :mod:`app.db.arrays`), served by the API as JSON o
 
 from __future__ import annotations
 
-import enum
-import uuid
-from datetime import UTC, datetime
+from datetime import datetime
 from typing import Any
 
 from sqlalchemy import (
     JSON,
     Boolean,
-    DateTime,
     Float,
     ForeignKey,
     Integer,
     LargeBinary,
     String,
     Text,
-    TypeDecorator,
 )
 from sqlalchemy.orm import Mapped, mapped_column, relationship
 
 from app.db.base import Base
-
-
-class Status(enum.StrEnum):
-    queued = "queued"
-    running = "running"
-    succeeded = "succeeded"
-    failed = "failed"
-    cancelled = "cancelled"
-
-
-FINISHED = (Status.succeeded, Status.failed, Status.cancelled)
-
-
-def utcnow() -> datetime:
-    return datetime.now(UTC)
-
-
-def new_id() -> str:
-    return str(uuid.uuid4())
-
-
-class UTCDateTime(TypeDecorator):
-    """Timezone-aware UTC timestamps on every backend (SQLite stores them naive; read back as UTC)."""
-
-    impl = DateTime(timezone=True)
-    cache_ok = True
-
-    def process_bind_param(self, value, dialect):
-        if value is not None and dialect.name == "sqlite":
-            value = value.astimezone(UTC).replace(tzinfo=None)
-        return value
-
-    def process_result_value(self, value, dialect):
-        if value is not None and value.tzinfo is None:
-            value = value.replace(tzinfo=UTC)
-        return value
+from app.db.models.columns import UTCDateTime, new_id, utcnow
+from app.db.statuses import SimulationStatus
 
 
 class Simulation(Base):
     __tablename__ = "simulations"
 
     id: Mapped[str] = mapped_column(String(36), primary_key=True, default=new_id)
-    status: Mapped[str] = mapped_column(String(16), index=True, default=Status.queued.value)
+    status: Mapped[str] = mapped_column(String(16), index=True, default=SimulationStatus.queued.value)
     progress: Mapped[float] = mapped_column(Float, default=0.0, doc="Fraction of numerics.t_end simulated [-]")
     created_at: Mapped[datetime] = mapped_column(UTCDateTime(), index=True, default=utcnow)
     started_at: Mapped[datetime | None] = mapped_column(UTCDateTime())
@@ -131,7 +91,7 @@ class Simulation(Base):
         String(100), index=True, doc="Team of the API key that submitted it (NULL: submitted to an open service)"
     )
 
-    # Campaign membership (app.db.campaign_models); all None for a simulation submitted on its own.
+    # Campaign membership (app.db.models.campaigns); all None for a simulation submitted on its own.
     campaign_id: Mapped[str | None] = mapped_column(
         String(36), ForeignKey("campaigns.id", ondelete="CASCADE"), doc="The campaign this run is a member of"
     )
@@ -182,9 +142,3 @@ class SimulationOutput(Base):
 
     simulation: Mapped[Simulation] = relationship(back_populates="outputs")
 
-
-# The campaigns table, referenced by simulations.campaign_id, on the same metadata; workers and
-# idempotency keys (app.db.delivery_models); the API keys (app.db.key_models).
-import app.db.campaign_models  # noqa: E402,F401
-import app.db.delivery_models  # noqa: E402,F401
-import app.db.key_models  # noqa: E402,F401

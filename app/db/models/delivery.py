@@ -14,7 +14,7 @@ from sqlalchemy import JSON, Integer, String
 from sqlalchemy.orm import Mapped, mapped_column
 
 from app.db.base import Base
-from app.db.models import UTCDateTime, utcnow
+from app.db.models.columns import UTCDateTime, utcnow
 
 
 class WorkerRow(Base):
