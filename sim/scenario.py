@@ -368,14 +368,7 @@ class Scenario(_Section):
         scenario = handler(data)
         engine = scenario.engine_object()
         try:
-            work = engine.work(scenario)
-            if work.core_seconds > limits.MAX_CORE_SECONDS:
-                raise ScenarioError(
-                    engine.work_fields[0],
-                    f"the run needs an estimated {work.core_seconds:.3g} core-seconds ({scenario.engine} engine, "
-                    f"up to numerics.t_end), above the limit of {limits.MAX_CORE_SECONDS:.3g}: "
-                    f"{engine.work_advice()}",
-                )
+            engine.check_work(scenario, limits.MAX_CORE_SECONDS)
             engine.check(scenario)
         except ScenarioError as error:
             detail = InitErrorDetails(

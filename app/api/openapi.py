@@ -59,15 +59,21 @@ def operation_id(route: APIRoute) -> str:
     return f"{resource}-{route.name.replace('_', '-')}"
 
 
-def _problem_schema(openapi: dict[str, Any]) -> dict[str, str]:
+def _component(openapi: dict[str, Any], model: type) -> dict[str, str]:
+    """Add a pydantic model (and the models it nests) to the document's schemas; returns its reference."""
     schemas = openapi.setdefault("components", {}).setdefault("schemas", {})
-    definition = ProblemDocument.model_json_schema(ref_template="#/components/schemas/{model}")
+    definition = model.model_json_schema(ref_template="#/components/schemas/{model}")
     for name, nested in definition.pop("$defs", {}).items():
         schemas.setdefault(name, nested)
-    schemas["ProblemDocument"] = definition
+    schemas[model.__name__] = definition
+    return {"$ref": f"#/components/schemas/{model.__name__}"}
+
+
+def _problem_schema(openapi: dict[str, Any]) -> dict[str, str]:
+    reference = _component(openapi, ProblemDocument)
     for unused in ("HTTPValidationError", "ValidationError"):
-        schemas.pop(unused, None)
-    return {"$ref": "#/components/schemas/ProblemDocument"}
+        openapi["components"]["schemas"].pop(unused, None)
+    return reference
 
 
 def _declares_own_schema(response: dict[str, Any]) -> bool:
@@ -147,17 +153,14 @@ def _metrics(openapi: dict[str, Any]) -> None:
     for the client, so they carry it as an object)."""
     from sim.result import Metrics
 
-    schemas = openapi.setdefault("components", {}).setdefault("schemas", {})
-    definition = Metrics.model_json_schema(ref_template="#/components/schemas/{model}")
-    for name, nested in definition.pop("$defs", {}).items():
-        schemas.setdefault(name, nested)
-    schemas["Metrics"] = definition
+    reference = _component(openapi, Metrics)
+    schemas = openapi["components"]["schemas"]
     for name in ("SimulationSummary", "SimulationDetail"):
         field = schemas.get(name, {}).get("properties", {}).get("metrics")
         if field is not None:
             description = field.get("description")
             field.clear()
-            field.update({"anyOf": [{"$ref": "#/components/schemas/Metrics"}, {"type": "null"}],
+            field.update({"anyOf": [reference, {"type": "null"}],
                           "description": description})
 
 

@@ -77,15 +77,10 @@ def check_work_limits(scenario: Scenario, settings: Settings) -> None:
         if value > getattr(settings, NARROWED[path][0]):
             raise _beyond(path, _bound_message(path, value, settings))
     check_output_limits(scenario, settings)
-    engine = scenario.engine_object()
-    work = engine.work(scenario)
-    if work.core_seconds > settings.max_run_core_seconds:
-        raise _beyond(
-            engine.work_fields[0],
-            f"the run needs an estimated {work.core_seconds:.3g} core-seconds ({scenario.engine} engine, up to "
-            f"numerics.t_end), above this service's limit of {settings.max_run_core_seconds:.3g}: "
-            f"{engine.work_advice()}",
-        )
+    try:
+        scenario.engine_object().check_work(scenario, settings.max_run_core_seconds, "this service's limit")
+    except ScenarioError as error:
+        raise _beyond(error.field, error.message) from None
 
 
 TIMESERIES_COLUMNS = 27

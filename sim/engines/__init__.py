@@ -98,6 +98,20 @@ class Engine:
         """What to change to reduce the work, for limit messages."""
         return "reduce " + ", ".join(self.work_fields)
 
+    def check_work(self, scenario: Scenario, limit: float, whose: str = "the limit") -> None:
+        """Raise :class:`sim.ScenarioError` at this engine's most effective work field if a run of
+        ``scenario`` is estimated above ``limit`` core-seconds (``whose``: the library's or a service's limit,
+        for the message)."""
+        from sim.errors import ScenarioError
+
+        work = self.work(scenario)
+        if work.core_seconds > limit:
+            raise ScenarioError(
+                self.work_fields[0],
+                f"the run needs an estimated {work.core_seconds:.3g} core-seconds ({self.name} engine, up to "
+                f"numerics.t_end), above {whose} of {limit:.3g}: {self.work_advice()}",
+            )
+
     # -- running ----------------------------------------------------------------------------------------
     def stepper(self, scenario: Scenario, environment: RunEnvironment) -> Stepper:
         """A :class:`sim.driver.Stepper` for one run."""
