@@ -51,7 +51,11 @@ class GuardedBlockingPool(BlockingPool):
         busy = any(worker.pid in (job.worker_pids() or ()) for job in list(self._cache.values()))
         if busy:
             return  # it was running a job: it held no lock, the pool replaces it
-        restart_worker(self, worker.pid, -exitcode)
+        log.critical(
+            "pool process %d was killed by signal %d while waiting for a job; it may hold the pool's shared job "
+            "queue lock for good, so this worker restarts itself with a fresh pool", worker.pid, -exitcode,
+        )
+        restart_worker(self, worker.pid)
 
 
 _STOPPING = threading.Event()
@@ -68,12 +72,23 @@ def _shutting_down() -> bool:
     return _STOPPING.is_set() or bool(state.should_stop or state.should_terminate)
 
 
-def restart_worker(pool: BlockingPool, dead_pid: int, signum: int) -> None:
-    log.critical(
-        "pool process %d was killed by signal %d while waiting for a job; it may hold the pool's shared job "
-        "queue lock for good, so this worker restarts itself with a fresh pool", dead_pid, signum,
-    )
-    for other in list(pool._pool):
+_POOLS: list = []
+"""The pools of this process (one), for :func:`restart_this_worker`."""
+
+
+def restart_this_worker() -> None:
+    """Restart this worker with a fresh pool and broker connection (called by the sweeper's consumer
+    watch); nothing if it is stopping anyway."""
+    if _shutting_down():
+        return
+    if _POOLS:
+        restart_worker(_POOLS[-1], None)
+    else:
+        restart_worker(None, None)
+
+
+def restart_worker(pool, dead_pid: int | None) -> None:
+    for other in list(getattr(pool, "_pool", ())):
         if other.pid and other.pid != dead_pid:
             try:
                 os.kill(other.pid, signal.SIGKILL)
@@ -98,3 +113,8 @@ class TaskPool(PreforkTaskPool):
     """``worker_pool = "worker.pool:TaskPool"``: Celery's prefork pool with the guard above."""
 
     BlockingPool = GuardedBlockingPool
+
+    def on_start(self):
+        super().on_start()
+        if self._pool not in _POOLS:
+            _POOLS.append(self._pool)

@@ -14,7 +14,11 @@ its main process that, every ``TETHERNET_SWEEP_INTERVAL``:
    re-sent. Each send is recorded (``sent_at``, ``send_count``), and a conditional update lets only one
    worker's sweeper send it;
 4. finishes campaigns whose members have all ended, and prunes the broker's delivered messages and old
-   idempotency keys.
+   idempotency keys;
+5. watches its own consumer (:class:`ConsumerWatch`): a worker with free pool slots that takes nothing
+   while messages wait in the broker for longer than ``TETHERNET_RESEND_DELAY`` is wedged (seen: a failed
+   acknowledgement, Redis frozen mid-ack, leaves kombu counting a message in flight for ever, and with
+   prefetch 1 the consumer never fetches again); it restarts itself like :mod:`worker.pool` does.
 
 Duplicate messages stay harmless: only one delivery can claim a row.
 """
@@ -196,6 +200,47 @@ def prune(settings: Settings) -> None:
     broker.prune_delivered(settings)
 
 
+class ConsumerWatch:
+    """Step 5 of the module docstring."""
+
+    def __init__(self, settings: Settings, concurrency: int, on_wedged: Callable[[], None],
+                 active: Callable[[], int] | None = None, waiting: Callable[[Settings], int] = broker.waiting_count):
+        self.settings = settings
+        self.concurrency = concurrency
+        self.on_wedged = on_wedged
+        self.active = active or _active_requests
+        self.waiting = waiting
+        self.since: float | None = None
+
+    def check(self, now: float | None = None) -> bool:
+        """True (and ``on_wedged`` called) when the consumer has been idle with messages waiting too long."""
+        import time
+
+        now = time.monotonic() if now is None else now
+        try:
+            starving = self.active() < self.concurrency and self.waiting(self.settings) > 0
+        except broker.Unavailable:
+            starving = False  # the broker is down, not this worker
+        if not starving:
+            self.since = None
+            return False
+        if self.since is None:
+            self.since = now
+            return False
+        if now - self.since < max(self.settings.resend_delay, 3.0):
+            return False
+        log.critical("this worker has taken no job for %.0f s while jobs wait in the broker: its consumer is "
+                     "wedged; restarting it", now - self.since)
+        self.on_wedged()
+        return True
+
+
+def _active_requests() -> int:
+    from celery.worker import state
+
+    return len(state.active_requests) + len(state.reserved_requests)
+
+
 class Heartbeat:
     """The worker's row in ``workers``."""
 
@@ -238,11 +283,13 @@ class Sweeper(threading.Thread):
     """Daemon thread: heartbeat, lease sweep, reconciliation, campaigns, pruning, every
     ``settings.sweep_interval`` (with jitter); a failing step is logged and tried again next time."""
 
-    def __init__(self, settings: Settings, send: Callable[[str], None], heartbeat: Heartbeat | None = None):
+    def __init__(self, settings: Settings, send: Callable[[str], None], heartbeat: Heartbeat | None = None,
+                 watch: ConsumerWatch | None = None):
         super().__init__(name="tethernet-sweeper", daemon=True)
         self.settings = settings
         self.send = send
         self.heartbeat = heartbeat
+        self.watch = watch
         self.reconciler = Reconciler(settings, send)
         self.stopped = threading.Event()
         self.passes = 0
@@ -252,6 +299,8 @@ class Sweeper(threading.Thread):
             steps = [sweep_once, lambda _s, _send: self.reconciler.run_once(), lambda s, _send: finish_campaigns(s)]
             if self.heartbeat is not None:
                 steps.insert(0, lambda _s, _send: self.heartbeat.beat())
+            if self.watch is not None:
+                steps.append(lambda _s, _send: self.watch.check())
             if self.passes % 30 == 0:
                 steps.append(lambda s, _send: prune(s))
             for step in steps:

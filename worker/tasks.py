@@ -13,8 +13,9 @@ from app.db.session import forget_engines_after_fork
 from app.services import queue
 from worker import names
 from worker.celery_app import celery_app
+from worker.pool import restart_this_worker
 from worker.runner import execute
-from worker.sweeper import Heartbeat, Sweeper, worker_name
+from worker.sweeper import ConsumerWatch, Heartbeat, Sweeper, worker_name
 
 log = logging.getLogger(__name__)
 
@@ -56,7 +57,8 @@ def _start_sweeper(sender=None, **_kwargs) -> None:
     pool = getattr(getattr(sender, "pool", None), "__class__", type(None)).__module__
     concurrency = getattr(getattr(sender, "pool", None), "limit", None) or settings.worker_concurrency
     heartbeat = Heartbeat(settings, worker_name(node), "prefork" if "pool" in pool else pool, int(concurrency))
-    _sweeper = Sweeper(settings, send_run, heartbeat)
+    watch = ConsumerWatch(settings, int(concurrency), restart_this_worker)
+    _sweeper = Sweeper(settings, send_run, heartbeat, watch)
     _sweeper.start()
 
 

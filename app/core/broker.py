@@ -174,6 +174,30 @@ def waiting_rows(settings: Settings) -> set[str]:
     raise Unavailable(f"cannot inspect a {url.split(':', 1)[0]} broker")
 
 
+def waiting_count(settings: Settings) -> int:
+    """How many messages wait in the job queue."""
+    url = settings.resolved_broker_url
+    try:
+        if url.startswith(("redis://", "rediss://")):
+            client = _redis(settings)
+            try:
+                return int(client.llen(settings.queue))
+            finally:
+                client.close()
+        if url.startswith(("sqla+", "sqlalchemy+")):
+            with _sql_engine(settings).connect() as connection:
+                return int(connection.exec_driver_sql(
+                    "SELECT COUNT(*) FROM kombu_message m JOIN kombu_queue q ON m.queue_id = q.id "
+                    + ("WHERE q.name = ? AND m.visible = 1" if "sqlite" in url.split("://")[0]
+                       else "WHERE q.name = %s AND m.visible"), (settings.queue,)
+                ).scalar_one())
+    except Exception as error:  # noqa: BLE001
+        if "no such table" in str(error):
+            return 0
+        raise Unavailable(type(error).__name__) from error
+    raise Unavailable(f"cannot inspect a {url.split(':', 1)[0]} broker")
+
+
 def forget_taken(settings: Settings, rows: Iterable[str]) -> int:
     """Redis: drop the unacknowledged copies of messages that name only ``rows`` (taken by a worker that
     died before claiming them), so that they are not restored after the visibility timeout once the rows

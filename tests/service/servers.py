@@ -130,12 +130,20 @@ class PostgresServer:
         time.sleep(0.5)
         self.start()
 
+    def _family(self) -> list[int]:
+        """The postmaster and its children (each backend calls setsid(): it is not in the postmaster's
+        process group, so ``killpg`` would miss it)."""
+        children = subprocess.run(["pgrep", "-P", str(self.process.pid)], capture_output=True, text=True).stdout
+        return [self.process.pid, *(int(pid) for pid in children.split())]
+
     def freeze(self) -> None:
-        """SIGSTOP the postmaster and every backend (its process group)."""
-        os.killpg(self.process.pid, signal.SIGSTOP)
+        """SIGSTOP the postmaster (first: no new backend) and every backend."""
+        for pid in self._family():
+            os.kill(pid, signal.SIGSTOP)
 
     def thaw(self) -> None:
-        os.killpg(self.process.pid, signal.SIGCONT)
+        for pid in reversed(self._family()):
+            os.kill(pid, signal.SIGCONT)
 
     def close(self) -> None:
         if _alive(self.process):
@@ -144,6 +152,7 @@ class PostgresServer:
             try:
                 self.process.wait(timeout=15)
             except subprocess.TimeoutExpired:
-                os.killpg(self.process.pid, signal.SIGKILL)
+                for pid in self._family():
+                    os.kill(pid, signal.SIGKILL)
                 self.process.wait(timeout=10)
         shutil.rmtree(self.directory, ignore_errors=True)

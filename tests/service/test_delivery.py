@@ -212,3 +212,19 @@ def test_an_over_limit_campaign_is_refused_before_its_members_are_validated(clie
     response = client.post("/v1/campaigns", json=oversized)
     assert response.status_code == 422 and response.json()["field"] == "base.numerics.output_interval"
     assert _count(settings) == 0
+
+
+def test_a_consumer_idle_while_jobs_wait_is_restarted(settings):
+    """A worker with a free pool slot that takes nothing while messages wait (kombu counting a failed
+    acknowledgement as in flight for ever, with prefetch 1) restarts itself; a busy one does not."""
+    from worker.sweeper import ConsumerWatch
+
+    restarted = []
+    active = {"n": 0}
+    watch = ConsumerWatch(settings, 1, lambda: restarted.append(1), active=lambda: active["n"], waiting=lambda s: 2)
+    assert not watch.check(now=0.0) and not watch.check(now=4.0)  # settings.resend_delay is 5 s
+    assert watch.check(now=5.5) and restarted == [1]
+    busy = ConsumerWatch(settings, 1, lambda: restarted.append(2), active=lambda: 1, waiting=lambda s: 2)
+    assert not any(busy.check(now=t) for t in (0.0, 10.0, 20.0)) and restarted == [1]
+    empty = ConsumerWatch(settings, 1, lambda: restarted.append(3), active=lambda: 0, waiting=lambda s: 0)
+    assert not any(empty.check(now=t) for t in (0.0, 10.0, 20.0)) and restarted == [1]
