@@ -5,7 +5,7 @@ from __future__ import annotations
 from typing import Annotated, Literal
 
 from fastapi import APIRouter, Header, Query, Request, Response
-from fastapi.responses import JSONResponse, PlainTextResponse
+from fastapi.responses import JSONResponse, StreamingResponse
 from sqlalchemy.orm import defer
 
 from app.api.deps import SessionDep, SettingsDep
@@ -115,18 +115,22 @@ def timeseries(
     session: SessionDep,
     request: Request,
     format: Annotated[Literal["json", "csv"] | None, Query(description="json or csv; default from Accept")] = None,
+    offset: Annotated[int, Query(ge=0, description="First sample to return [-]")] = 0,
+    limit: Annotated[int | None, Query(ge=1, description="Most samples to return; default all [-]")] = None,
 ):
     """Every output sample (``numerics.output_interval`` apart): area, centre of mass, bullets, largest
-    tension and strain, energies. LVLH frame, SI units (listed under ``units``)."""
+    tension and strain, energies. LVLH frame, SI units (listed under ``units``). Streamed; ``offset`` and
+    ``limit`` page through a long series (``sample_count`` is the total)."""
     output = _outputs(session, simulation_id, "snapshots")
     wants_csv = format == "csv" or (format is None and "text/csv" in request.headers.get("accept", ""))
     if wants_csv:
-        return PlainTextResponse(
-            outputs.timeseries_csv(output.timeseries),
+        return StreamingResponse(
+            outputs.timeseries_csv(output.timeseries, offset, limit),
             media_type="text/csv",
             headers={"Content-Disposition": f'attachment; filename="{simulation_id}-timeseries.csv"'},
         )
-    return JSONResponse(outputs.timeseries_json(simulation_id, output.timeseries))
+    return StreamingResponse(outputs.timeseries_json(simulation_id, output.timeseries, offset, limit),
+                             media_type="application/json")
 
 
 @router.get("/{simulation_id}/snapshots", summary="Net snapshots for 3D views")
