@@ -1,6 +1,8 @@
 # Distributed tethernet: PostgreSQL for results, Redis as the Celery broker, a one-shot migration step,
 # the API, and workers you can scale:  docker compose up --scale worker=4
-# Only settings differ from the embedded mode (README, "Settings").
+# Only settings differ from the embedded mode (README, "Settings"). Redis keeps its queue on a volume with
+# append-only persistence (README, "What each mode guarantees"); every long-running service restarts
+# after a crash, and a worker that stops beating its heartbeat into the database is reported unhealthy.
 x-tethernet-env: &tethernet-env
   TETHERNET_DATABASE_URL: postgresql+psycopg://tethernet:tethernet@postgres:5432/tethernet
   TETHERNET_BROKER_URL: redis://redis:6379/0
@@ -15,6 +17,7 @@ services:
       POSTGRES_DB: tethernet
     volumes:
       - pgdata:/var/lib/postgresql/data
+    restart: unless-stopped
     healthcheck:
       test: ["CMD-SHELL", "pg_isready -U tethernet -d tethernet"]
       interval: 2s
@@ -23,7 +26,10 @@ services:
 
   redis:
     image: redis:7
-    command: ["redis-server", "--appendonly", "yes"]
+    command: ["redis-server", "--appendonly", "yes", "--appendfsync", "everysec", "--dir", "/data"]
+    volumes:
+      - redisdata:/data
+    restart: unless-stopped
     healthcheck:
       test: ["CMD", "redis-cli", "ping"]
       interval: 2s
@@ -46,6 +52,7 @@ services:
     environment: *tethernet-env
     ports:
       - "8000:8000"
+    restart: unless-stopped
     depends_on:
       migrate:
         condition: service_completed_successfully
@@ -66,7 +73,15 @@ services:
         condition: service_completed_successfully
       redis:
         condition: service_healthy
+    restart: unless-stopped
+    healthcheck:
+      test: ["CMD", "tethernet", "worker", "--healthcheck"]
+      interval: 15s
+      timeout: 10s
+      start_period: 60s
+      retries: 3
     stop_grace_period: 60s
 
 volumes:
   pgdata:
+  redisdata:

@@ -12,11 +12,47 @@ def register(subparsers) -> None:
     )
     parser.add_argument("--name", default=None, help="Celery node name (default tethernet-<pid>@<host>)")
     parser.add_argument("--loglevel", default="INFO")
+    parser.add_argument(
+        "--healthcheck",
+        action="store_true",
+        help="Do not start a worker: exit 0 if a worker on this host has beaten its heartbeat within "
+        "TETHERNET_LEASE_SECONDS, 1 otherwise (a container healthcheck)",
+    )
     parser.set_defaults(handler=_handle)
+
+
+def healthcheck() -> int:
+    import socket
+    from datetime import timedelta
+
+    from sqlalchemy import select
+
+    from app.core.config import get_settings
+    from app.db.delivery_models import WorkerRow
+    from app.db.models import utcnow
+    from app.db.session import session_factory
+
+    settings = get_settings()
+    session = session_factory(settings.resolved_database_url)()
+    try:
+        fresh = utcnow() - timedelta(seconds=settings.lease_seconds)
+        names = session.execute(select(WorkerRow.name).where(WorkerRow.heartbeat_at > fresh)).scalars().all()
+    except Exception as error:  # noqa: BLE001 - unhealthy, with the reason
+        print(f"unhealthy: the database cannot be read ({type(error).__name__})")
+        return 1
+    finally:
+        session.close()
+    host = socket.gethostname()
+    mine = [name for name in names if f"({host}:" in name]
+    print(f"healthy: {', '.join(mine)}" if mine else f"unhealthy: no worker on {host} beat its heartbeat")
+    return 0 if mine else 1
 
 
 def _handle(args: argparse.Namespace) -> int:
     import os
+
+    if args.healthcheck:
+        return healthcheck()
 
     from app.core.config import get_settings
     from worker.tasks import celery_app

@@ -53,3 +53,25 @@ def test_environment_is_valid_settings_for_postgres_and_redis():
         user_password = f"{postgres_env['POSTGRES_USER']}:{postgres_env['POSTGRES_PASSWORD']}@postgres"
         assert user_password in settings.resolved_database_url
         assert settings.resolved_database_url.endswith("/" + postgres_env["POSTGRES_DB"])
+
+
+def test_redis_persists_and_services_restart():
+    """Redis loses accepted jobs' messages on a restart without persistence (the reconciler resends
+    them, after a delay): compose keeps them on a volume with append-only persistence."""
+    spec = compose()
+    redis = spec["services"]["redis"]
+    command = redis["command"]
+    assert command[command.index("--appendonly") + 1] == "yes"
+    data_dir = command[command.index("--dir") + 1]
+    volume = next(v for v in redis["volumes"] if v.endswith(":" + data_dir))
+    assert volume.split(":")[0] in spec["volumes"]
+    for name in ("postgres", "redis", "api", "worker"):
+        assert spec["services"][name]["restart"] in ("always", "unless-stopped", "on-failure"), name
+
+
+def test_the_worker_healthcheck_is_a_tethernet_command():
+    check = compose()["services"]["worker"]["healthcheck"]
+    test = check["test"]
+    assert test[0] == "CMD" and test[1] == "tethernet"
+    args = build_parser().parse_args(test[2:])
+    assert args.healthcheck and callable(args.handler)

@@ -228,3 +228,23 @@ def test_a_consumer_idle_while_jobs_wait_is_restarted(settings):
     assert not any(busy.check(now=t) for t in (0.0, 10.0, 20.0)) and restarted == [1]
     empty = ConsumerWatch(settings, 1, lambda: restarted.append(3), active=lambda: 0, waiting=lambda s: 0)
     assert not any(empty.check(now=t) for t in (0.0, 10.0, 20.0)) and restarted == [1]
+
+
+def test_the_worker_healthcheck_reads_the_heartbeat(settings, session, tmp_path):
+    import os
+    import socket
+    import subprocess
+    import sys
+
+    env = {k: v for k, v in os.environ.items() if not k.startswith("TETHERNET_")}
+    env.update(TETHERNET_DATA_DIR=str(settings.data_dir), TETHERNET_LEASE_SECONDS="5")
+
+    def check() -> int:
+        return subprocess.run([sys.executable, "-m", "app.cli", "worker", "--healthcheck"], env=env,
+                              capture_output=True).returncode
+
+    assert check() == 1
+    session.add(WorkerRow(name=f"w@x ({socket.gethostname()}:1)", pid=1, pool="prefork", concurrency=1,
+                          started_at=utcnow(), heartbeat_at=utcnow()))
+    session.commit()
+    assert check() == 0
