@@ -92,12 +92,22 @@ def sweep_once(settings: Settings, send: Callable[[str], None]) -> list[str]:
             )
             session.commit()
             if result.rowcount == 1:
+                _forget_taken(settings, [simulation_id])
                 send(simulation_id)
                 sent.append(simulation_id)
                 log.warning("simulation %s: running past its lease, sent again", simulation_id)
     finally:
         session.close()
     return sent
+
+
+def _forget_taken(settings: Settings, rows: list[str]) -> None:
+    """Drop the broker's unacknowledged copies of the lost messages of ``rows`` (Redis would restore them
+    after its visibility timeout), so that the new send is the only message in flight."""
+    try:
+        broker.forget_taken(settings, rows)
+    except Exception:  # noqa: BLE001 - a later duplicate delivery is skipped by the claim anyway
+        log.warning("could not drop the unacknowledged messages of %d re-sent job(s)", len(rows))
 
 
 class Reconciler:
@@ -159,7 +169,7 @@ class Reconciler:
                 if result.rowcount == 1:
                     sent.append(simulation_id)
             if sent:
-                broker.forget_taken(self.settings, sent)
+                _forget_taken(self.settings, sent)
                 for simulation_id in sent:
                     self.send(simulation_id)
                 log.warning("%d queued job(s) had no message in the broker: sent again", len(sent))
