@@ -289,6 +289,33 @@ def test_idle_pool_process_killed(service: Service, request):
     assert time.monotonic() - started < 14, "the worker did not stop on SIGTERM"
 
 
+def test_worker_killed_while_idle(service: Service, request):
+    service.ensure_up()
+    stack = service.stack
+    fault_at = time.time()
+    stack.kill("w1")
+    ids = [stack.submit(TINY) for _ in range(2)]
+    stack.start_worker("w1")
+    service.settle(request.node.name, ids, fault_at, faults=1)
+
+
+def test_pool_process_killed_after_taking_a_message(service: Service, request):
+    """The pool process (frozen, so that it never claims the row) is SIGKILLed after its worker handed it
+    the message; its worker stays up."""
+    service.ensure_up()
+    stack = service.stack
+    children = _pool_children(stack, "w1")
+    for pid in children:
+        os.kill(pid, signal.SIGSTOP)
+    simulation_id = stack.submit(TINY)
+    wait_until(lambda: "received" in stack.log("w1").split("ready.")[-1], timeout=20,
+               what="the worker to take the message")
+    fault_at = time.time()
+    for pid in children:
+        os.kill(pid, signal.SIGKILL)
+    service.settle(request.node.name, [simulation_id], fault_at, faults=1)
+
+
 def test_worker_killed_after_taking_a_message(service: Service, request):
     """Reproduction 3: the worker took the message (its pool process, frozen, never claims the row) and
     is SIGKILLed; another worker runs the job once the message is known lost."""
