@@ -153,7 +153,7 @@ def waiting_rows(settings: Settings) -> set[str]:
     url = settings.resolved_broker_url
     try:
         if url.startswith(("redis://", "rediss://")):
-            client = _redis(settings)
+            client = redis_client(settings)
             try:
                 return {row for raw in client.lrange(settings.queue, 0, -1) for row in _rows_of(json.loads(raw))}
             finally:
@@ -179,7 +179,7 @@ def waiting_count(settings: Settings) -> int:
     url = settings.resolved_broker_url
     try:
         if url.startswith(("redis://", "rediss://")):
-            client = _redis(settings)
+            client = redis_client(settings)
             try:
                 return int(client.llen(settings.queue))
             finally:
@@ -205,7 +205,7 @@ def forget_taken(settings: Settings, rows: Iterable[str]) -> int:
     if not settings.resolved_broker_url.startswith(("redis://", "rediss://")):
         return 0
     rows = set(rows)
-    client = _redis(settings)
+    client = redis_client(settings)
     dropped = 0
     try:
         for tag, raw in client.hgetall("unacked").items():
@@ -241,7 +241,7 @@ def prune_delivered(settings: Settings) -> int:
         raise Unavailable(type(error).__name__) from error
 
 
-def _redis(settings: Settings):
+def redis_client(settings: Settings):
     import redis
 
     return redis.Redis.from_url(

@@ -60,7 +60,7 @@ def broker_reachable(settings: Settings) -> tuple[bool, str]:
     """Open a connection to the broker (for the health check), within ``TETHERNET_BROKER_TIMEOUT``."""
     if settings.resolved_broker_url.startswith(("redis://", "rediss://")):
         try:
-            connection = broker._redis(settings)
+            connection = broker.redis_client(settings)
             try:
                 connection.ping()
             finally:
