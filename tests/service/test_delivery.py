@@ -248,3 +248,14 @@ def test_the_worker_healthcheck_reads_the_heartbeat(settings, session, tmp_path)
                           started_at=utcnow(), heartbeat_at=utcnow()))
     session.commit()
     assert check() == 0
+
+
+def test_the_members_of_a_waiting_campaign_chunk_are_seen_waiting(session, settings):
+    """Members queued behind a backlog in a chunk message are not taken for lost (nor re-sent)."""
+    from app.services.campaigns import send_chunk
+
+    ids = [_row(session, sent_ago=60) for _ in range(3)]
+    send_chunk(settings, "campaign-id", ids)
+    assert _broker_rows(settings) == sorted(ids)
+    reconciler = Reconciler(settings, lambda i: pytest.fail(f"{i} was sent"))
+    assert reconciler.run_once() == [] and reconciler.run_once() == []
