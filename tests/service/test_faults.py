@@ -175,6 +175,16 @@ def _pool_children(stack: Stack, name: str) -> list[int]:
     return [int(pid) for pid in out.split()]
 
 
+def _submit_and_wait_taken(stack: Stack, worker: str) -> str:
+    """Submit a tiny run and wait until ``worker`` has taken its message from the broker (its log says
+    one more task ``received``)."""
+    before = stack.log(worker).count("] received")
+    simulation_id = stack.submit(TINY)
+    wait_until(lambda: stack.log(worker).count("] received") > before, timeout=20,
+               what="the worker to take the message")
+    return simulation_id
+
+
 def _post(stack: Stack, path: str, body: dict, key: str | None = None, timeout: float = 30.0) -> httpx.Response:
     headers = {"Idempotency-Key": key} if key else {}
     return httpx.post(stack.base_url + path, json=body, headers=headers, timeout=timeout)
@@ -307,9 +317,7 @@ def test_pool_process_killed_after_taking_a_message(service: Service, request):
     children = _pool_children(stack, "w1")
     for pid in children:
         os.kill(pid, signal.SIGSTOP)
-    simulation_id = stack.submit(TINY)
-    wait_until(lambda: "received" in stack.log("w1").split("ready.")[-1], timeout=20,
-               what="the worker to take the message")
+    simulation_id = _submit_and_wait_taken(stack, "w1")
     fault_at = time.time()
     for pid in children:
         os.kill(pid, signal.SIGKILL)
@@ -323,9 +331,7 @@ def test_worker_killed_after_taking_a_message(service: Service, request):
     stack = service.stack
     for pid in _pool_children(stack, "w1"):
         os.kill(pid, signal.SIGSTOP)
-    simulation_id = stack.submit(TINY)
-    wait_until(lambda: simulation_id in stack.log("w1") or "received" in stack.log("w1").split("ready.")[-1],
-               timeout=20, what="the worker to take the message")
+    simulation_id = _submit_and_wait_taken(stack, "w1")
     assert stack.get(simulation_id)["status"] == "queued"
     fault_at = time.time()
     stack.kill("w1")
