@@ -352,6 +352,23 @@ def test_worker_killed_mid_run(service: Service, request):
     assert stack.get(simulation_id)["stats"]["attempts"] == 2
 
 
+def test_a_backlog_is_not_sent_again(service: Service, request):
+    """Reproduction 7: jobs waiting behind a long run for longer than the resend delay keep their one
+    message (the old sweeper re-sent such jobs up to 10 times each)."""
+    service.ensure_up()
+    stack = service.stack
+    long_run = stack.submit({"numerics": {"t_end": 15.0, "stop_after_first_expansion": False, "snapshot_count": 2}})
+    wait_until(lambda: stack.get(long_run)["status"] == "running", timeout=30, what="the long run to start")
+    backlog = [stack.submit(TINY) for _ in range(10)]
+    fault_at = time.time()
+    figures = service.settle(request.node.name, [long_run, *backlog], fault_at, faults=0)
+    rows = service.rows(backlog)
+    waited = max(_epoch(r["sent_at"]) for r in rows.values()) - fault_at
+    assert figures["resent"] == 0, {i: r["send_count"] for i, r in rows.items()}
+    FIGURES[request.node.name]["backlog_wait_s"] = round(time.time() - fault_at, 1)
+    assert waited < 1.0
+
+
 # ----------------------------------------------------------------------------- Redis and PostgreSQL
 
 
