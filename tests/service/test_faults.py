@@ -411,12 +411,14 @@ def _frozen(distributed: Service, server, name: str):
     before = stack.submit(TINY)
     server.freeze()
     fault_at = time.time()
+    answers = []
     try:
         for call in (lambda: _post(stack, "/v1/simulations", TINY, timeout=30),
                      lambda: httpx.get(stack.base_url + "/v1/health", timeout=30)):
             started = time.monotonic()
             response = call()
             elapsed = time.monotonic() - started
+            answers.append(elapsed)
             assert response.status_code == 503, response.text
             assert elapsed < ANSWER_WITHIN, f"answered after {elapsed:.1f} s"
             assert response.headers["content-type"].startswith("application/") and "127.0.0.1" not in response.text
@@ -425,7 +427,9 @@ def _frozen(distributed: Service, server, name: str):
         server.thaw()
     after = wait_until(lambda: (r := _post(stack, "/v1/simulations", TINY, timeout=15)).status_code == 202
                        and r.json()["id"], timeout=30, interval=0.5, what="a submission after the thaw")
-    return distributed.settle(name, [before, after], fault_at, faults=1)
+    figures = distributed.settle(name, [before, after], fault_at, faults=1)
+    figures["slowest_503_s"] = round(max(answers), 2)
+    return figures
 
 
 def test_redis_frozen(distributed: Service, request):
