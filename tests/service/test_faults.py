@@ -299,6 +299,31 @@ def test_idle_pool_process_killed(service: Service, request):
     assert time.monotonic() - started < 14, "the worker did not stop on SIGTERM"
 
 
+def test_health_is_503_while_the_only_worker_is_frozen(service: Service, request):
+    """A wedged worker (SIGSTOP, all its processes): /v1/health answers 503 naming the workers once its
+    heartbeat is older than the lease; thawed, it runs the queued job."""
+    service.ensure_up()
+    stack = service.stack
+    group = stack.processes["w1"].pid
+    os.killpg(group, signal.SIGSTOP)
+    fault_at = time.time()
+    try:
+        simulation_id = stack.submit(TINY)
+
+        def degraded():
+            response = httpx.get(stack.base_url + "/v1/health", timeout=15)
+            return response.status_code == 503 and response.json()
+
+        body = wait_until(degraded, timeout=20, interval=0.5, what="/v1/health to answer 503")
+        assert body["workers"]["live"] == 0 and not body["workers"]["ok"] and body["database"]["ok"]
+        assert body["queue"]["queued"] >= 1 and body["queue"]["oldest_queued_age"] > 0
+    finally:
+        os.killpg(group, signal.SIGCONT)
+    service.settle(request.node.name, [simulation_id], fault_at, faults=1)
+    wait_until(lambda: httpx.get(stack.base_url + "/v1/health", timeout=15).status_code == 200, timeout=20,
+               what="/v1/health to answer 200 again")
+
+
 def test_worker_killed_while_idle(service: Service, request):
     service.ensure_up()
     stack = service.stack
