@@ -153,7 +153,7 @@ def waiting_rows(settings: Settings) -> set[str]:
     url = settings.resolved_broker_url
     try:
         if url.startswith(("redis://", "rediss://")):
-            client = _redis(settings)
+            client = redis_client(settings)
             try:
                 return {row for raw in client.lrange(settings.queue, 0, -1) for row in _rows_of(json.loads(raw))}
             finally:
@@ -174,6 +174,30 @@ def waiting_rows(settings: Settings) -> set[str]:
     raise Unavailable(f"cannot inspect a {url.split(':', 1)[0]} broker")
 
 
+def waiting_count(settings: Settings) -> int:
+    """How many messages wait in the job queue."""
+    url = settings.resolved_broker_url
+    try:
+        if url.startswith(("redis://", "rediss://")):
+            client = redis_client(settings)
+            try:
+                return int(client.llen(settings.queue))
+            finally:
+                client.close()
+        if url.startswith(("sqla+", "sqlalchemy+")):
+            with _sql_engine(settings).connect() as connection:
+                return int(connection.exec_driver_sql(
+                    "SELECT COUNT(*) FROM kombu_message m JOIN kombu_queue q ON m.queue_id = q.id "
+                    + ("WHERE q.name = ? AND m.visible = 1" if "sqlite" in url.split("://")[0]
+                       else "WHERE q.name = %s AND m.visible"), (settings.queue,)
+                ).scalar_one())
+    except Exception as error:  # noqa: BLE001
+        if "no such table" in str(error):
+            return 0
+        raise Unavailable(type(error).__name__) from error
+    raise Unavailable(f"cannot inspect a {url.split(':', 1)[0]} broker")
+
+
 def forget_taken(settings: Settings, rows: Iterable[str]) -> int:
     """Redis: drop the unacknowledged copies of messages that name only ``rows`` (taken by a worker that
     died before claiming them), so that they are not restored after the visibility timeout once the rows
@@ -181,7 +205,7 @@ def forget_taken(settings: Settings, rows: Iterable[str]) -> int:
     if not settings.resolved_broker_url.startswith(("redis://", "rediss://")):
         return 0
     rows = set(rows)
-    client = _redis(settings)
+    client = redis_client(settings)
     dropped = 0
     try:
         for tag, raw in client.hgetall("unacked").items():
@@ -217,7 +241,7 @@ def prune_delivered(settings: Settings) -> int:
         raise Unavailable(type(error).__name__) from error
 
 
-def _redis(settings: Settings):
+def redis_client(settings: Settings):
     import redis
 
     return redis.Redis.from_url(

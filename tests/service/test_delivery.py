@@ -210,3 +210,50 @@ def test_an_over_limit_campaign_is_refused_before_its_members_are_validated(clie
     response = client.post("/v1/campaigns", json=oversized)
     assert response.status_code == 422 and response.json()["field"] == "base.numerics.output_interval"
     assert _count(settings) == 0
+
+
+def test_a_consumer_idle_while_jobs_wait_is_restarted(settings):
+    """A worker with a free pool slot that takes nothing while messages wait (kombu counting a failed
+    acknowledgement as in flight for ever, with prefetch 1) restarts itself; a busy one does not."""
+    from worker.sweeper import ConsumerWatch
+
+    restarted = []
+    active = {"n": 0}
+    watch = ConsumerWatch(settings, 1, lambda: restarted.append(1), active=lambda: active["n"], waiting=lambda s: 2)
+    assert not watch.check(now=0.0) and not watch.check(now=4.0)  # settings.resend_delay is 5 s
+    assert watch.check(now=5.5) and restarted == [1]
+    busy = ConsumerWatch(settings, 1, lambda: restarted.append(2), active=lambda: 1, waiting=lambda s: 2)
+    assert not any(busy.check(now=t) for t in (0.0, 10.0, 20.0)) and restarted == [1]
+    empty = ConsumerWatch(settings, 1, lambda: restarted.append(3), active=lambda: 0, waiting=lambda s: 0)
+    assert not any(empty.check(now=t) for t in (0.0, 10.0, 20.0)) and restarted == [1]
+
+
+def test_the_worker_healthcheck_reads_the_heartbeat(settings, session, tmp_path):
+    import os
+    import socket
+    import subprocess
+    import sys
+
+    env = {k: v for k, v in os.environ.items() if not k.startswith("TETHERNET_")}
+    env.update(TETHERNET_DATA_DIR=str(settings.data_dir), TETHERNET_LEASE_SECONDS="5")
+
+    def check() -> int:
+        return subprocess.run([sys.executable, "-m", "app.cli", "worker", "--healthcheck"], env=env,
+                              capture_output=True).returncode
+
+    assert check() == 1
+    session.add(WorkerRow(name=f"w@x ({socket.gethostname()}:1)", pid=1, pool="prefork", concurrency=1,
+                          started_at=utcnow(), heartbeat_at=utcnow()))
+    session.commit()
+    assert check() == 0
+
+
+def test_the_members_of_a_waiting_campaign_chunk_are_seen_waiting(session, settings):
+    """Members queued behind a backlog in a chunk message are not taken for lost (nor re-sent)."""
+    from app.services.campaigns import send_chunk
+
+    ids = [_row(session, sent_ago=60) for _ in range(3)]
+    send_chunk(settings, "campaign-id", ids)
+    assert _broker_rows(settings) == sorted(ids)
+    reconciler = Reconciler(settings, lambda i: pytest.fail(f"{i} was sent"))
+    assert reconciler.run_once() == [] and reconciler.run_once() == []

@@ -175,6 +175,16 @@ def _pool_children(stack: Stack, name: str) -> list[int]:
     return [int(pid) for pid in out.split()]
 
 
+def _submit_and_wait_taken(stack: Stack, worker: str) -> str:
+    """Submit a tiny run and wait until ``worker`` has taken its message from the broker (its log says
+    one more task ``received``)."""
+    before = stack.log(worker).count("] received")
+    simulation_id = stack.submit(TINY)
+    wait_until(lambda: stack.log(worker).count("] received") > before, timeout=20,
+               what="the worker to take the message")
+    return simulation_id
+
+
 def _post(stack: Stack, path: str, body: dict, key: str | None = None, timeout: float = 30.0) -> httpx.Response:
     headers = {"Idempotency-Key": key} if key else {}
     return httpx.post(stack.base_url + path, json=body, headers=headers, timeout=timeout)
@@ -289,6 +299,56 @@ def test_idle_pool_process_killed(service: Service, request):
     assert time.monotonic() - started < 14, "the worker did not stop on SIGTERM"
 
 
+def test_health_is_503_while_the_only_worker_is_frozen(service: Service, request):
+    """A wedged worker (SIGSTOP, all its processes): /v1/health answers 503 naming the workers once its
+    heartbeat is older than the lease; thawed, it runs the queued job."""
+    service.ensure_up()
+    stack = service.stack
+    group = stack.processes["w1"].pid
+    os.killpg(group, signal.SIGSTOP)
+    fault_at = time.time()
+    try:
+        simulation_id = stack.submit(TINY)
+
+        def degraded():
+            response = httpx.get(stack.base_url + "/v1/health", timeout=15)
+            return response.status_code == 503 and response.json()
+
+        body = wait_until(degraded, timeout=20, interval=0.5, what="/v1/health to answer 503")
+        assert body["workers"]["live"] == 0 and not body["workers"]["ok"] and body["database"]["ok"]
+        assert body["queue"]["queued"] >= 1 and body["queue"]["oldest_queued_age"] > 0
+    finally:
+        os.killpg(group, signal.SIGCONT)
+    service.settle(request.node.name, [simulation_id], fault_at, faults=1)
+    wait_until(lambda: httpx.get(stack.base_url + "/v1/health", timeout=15).status_code == 200, timeout=20,
+               what="/v1/health to answer 200 again")
+
+
+def test_worker_killed_while_idle(service: Service, request):
+    service.ensure_up()
+    stack = service.stack
+    fault_at = time.time()
+    stack.kill("w1")
+    ids = [stack.submit(TINY) for _ in range(2)]
+    stack.start_worker("w1")
+    service.settle(request.node.name, ids, fault_at, faults=1)
+
+
+def test_pool_process_killed_after_taking_a_message(service: Service, request):
+    """The pool process (frozen, so that it never claims the row) is SIGKILLed after its worker handed it
+    the message; its worker stays up."""
+    service.ensure_up()
+    stack = service.stack
+    children = _pool_children(stack, "w1")
+    for pid in children:
+        os.kill(pid, signal.SIGSTOP)
+    simulation_id = _submit_and_wait_taken(stack, "w1")
+    fault_at = time.time()
+    for pid in children:
+        os.kill(pid, signal.SIGKILL)
+    service.settle(request.node.name, [simulation_id], fault_at, faults=1)
+
+
 def test_worker_killed_after_taking_a_message(service: Service, request):
     """Reproduction 3: the worker took the message (its pool process, frozen, never claims the row) and
     is SIGKILLed; another worker runs the job once the message is known lost."""
@@ -296,9 +356,7 @@ def test_worker_killed_after_taking_a_message(service: Service, request):
     stack = service.stack
     for pid in _pool_children(stack, "w1"):
         os.kill(pid, signal.SIGSTOP)
-    simulation_id = stack.submit(TINY)
-    wait_until(lambda: simulation_id in stack.log("w1") or "received" in stack.log("w1").split("ready.")[-1],
-               timeout=20, what="the worker to take the message")
+    simulation_id = _submit_and_wait_taken(stack, "w1")
     assert stack.get(simulation_id)["status"] == "queued"
     fault_at = time.time()
     stack.kill("w1")
@@ -317,6 +375,23 @@ def test_worker_killed_mid_run(service: Service, request):
     stack.start_worker("w1")
     service.settle(request.node.name, [simulation_id], fault_at, faults=1)
     assert stack.get(simulation_id)["stats"]["attempts"] == 2
+
+
+def test_a_backlog_is_not_sent_again(service: Service, request):
+    """Reproduction 7: jobs waiting behind a long run for longer than the resend delay keep their one
+    message (the old sweeper re-sent such jobs up to 10 times each)."""
+    service.ensure_up()
+    stack = service.stack
+    long_run = stack.submit({"numerics": {"t_end": 15.0, "stop_after_first_expansion": False, "snapshot_count": 2}})
+    wait_until(lambda: stack.get(long_run)["status"] == "running", timeout=30, what="the long run to start")
+    backlog = [stack.submit(TINY) for _ in range(10)]
+    fault_at = time.time()
+    figures = service.settle(request.node.name, [long_run, *backlog], fault_at, faults=0)
+    rows = service.rows(backlog)
+    waited = max(_epoch(r["sent_at"]) for r in rows.values()) - fault_at
+    assert figures["resent"] == 0, {i: r["send_count"] for i, r in rows.items()}
+    FIGURES[request.node.name]["backlog_wait_s"] = round(time.time() - fault_at, 1)
+    assert waited < 1.0
 
 
 # ----------------------------------------------------------------------------- Redis and PostgreSQL
@@ -361,12 +436,14 @@ def _frozen(distributed: Service, server, name: str):
     before = stack.submit(TINY)
     server.freeze()
     fault_at = time.time()
+    answers = []
     try:
         for call in (lambda: _post(stack, "/v1/simulations", TINY, timeout=30),
                      lambda: httpx.get(stack.base_url + "/v1/health", timeout=30)):
             started = time.monotonic()
             response = call()
             elapsed = time.monotonic() - started
+            answers.append(elapsed)
             assert response.status_code == 503, response.text
             assert elapsed < ANSWER_WITHIN, f"answered after {elapsed:.1f} s"
             assert response.headers["content-type"].startswith("application/") and "127.0.0.1" not in response.text
@@ -375,7 +452,9 @@ def _frozen(distributed: Service, server, name: str):
         server.thaw()
     after = wait_until(lambda: (r := _post(stack, "/v1/simulations", TINY, timeout=15)).status_code == 202
                        and r.json()["id"], timeout=30, interval=0.5, what="a submission after the thaw")
-    return distributed.settle(name, [before, after], fault_at, faults=1)
+    figures = distributed.settle(name, [before, after], fault_at, faults=1)
+    figures["slowest_503_s"] = round(max(answers), 2)
+    return figures
 
 
 def test_redis_frozen(distributed: Service, request):
