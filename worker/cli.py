@@ -42,8 +42,7 @@ def healthcheck() -> int:
     from sqlalchemy import select
 
     from app.core.config import get_settings
-    from app.db.models import WorkerRow
-    from app.db.models import utcnow
+    from app.db.models import WorkerRow, utcnow
     from app.db.session import session_factory
 
     settings = get_settings()
