@@ -47,7 +47,7 @@ def test_swagger_ui_renders_every_operation_offline(offline_page, stack, artifac
     operations = page.locator(".opblock").count()
     assert operations >= 14
     text = page.inner_text("#swagger-ui")
-    for summary in ("Submit a scenario", "List simulations", "Submit a campaign", "Database and broker reachability"):
+    for summary in ("Submit a scenario", "List simulations", "Submit a campaign", "Database, broker and workers"):
         assert summary in text
     # Open one operation: its problem+json error responses and the baseline example are shown.
     page.locator(".opblock-summary", has_text="Submit a scenario").first.click()
