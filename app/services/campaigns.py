@@ -25,7 +25,7 @@ from app.db.campaign_status import MEMBER_STATUSES, counts, refresh_status, stat
 from app.db.models import Campaign, Simulation, new_id, utcnow
 from app.db.statuses import CampaignStatus, SimulationStatus
 from app.services import idempotency, queue
-from app.services.limits import check_work_limits
+from app.services.limits import check_work_limits, explain_bounds
 from app.services.submission import simulation_row
 from sim.campaign.designs import (
     MAX_CAMPAIGN_MEMBERS,
@@ -107,9 +107,14 @@ def checked_members(settings: Settings, spec: CampaignSpec) -> list[Member]:
         check_total_before_expanding(spec, settings, limits)
         members = spec.expand(limits)
     except CampaignError as error:
-        title = "Beyond the work limits" if "limit" in error.message else "Invalid input"
-        kind = "work-limit" if "limit" in error.message else "invalid-input"
-        raise _invalid(error.field, error.message, error.member, kind=kind, title=title) from error
+        message = error.message
+        if error.cause is not None:  # a bound this service narrows is told as this service's range
+            explained = explain_bounds([error.cause], settings)[0]
+            if explained["message"] != error.cause["message"]:
+                message = f"{error.cause['field']}: {explained['message']}"
+        title = "Beyond the work limits" if "limit" in message else "Invalid input"
+        kind = "work-limit" if "limit" in message else "invalid-input"
+        raise _invalid(error.field, message, error.member, kind=kind, title=title) from error
     checked: set[str] = set()
     for member in members:
         # The service's per-run limits depend on the net, the numerics and the knot masses, not on how

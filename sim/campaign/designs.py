@@ -55,12 +55,14 @@ class CampaignError(ValueError):
     ``message`` says what is wrong and what is allowed.
     """
 
-    def __init__(self, field: str, message: str, member: int | None = None):
+    def __init__(self, field: str, message: str, member: int | None = None, cause: dict | None = None):
         where = field if member is None else f"{field} (member {member})"
         super().__init__(f"{where}: {message}")
         self.field = field
         self.message = message
         self.member = member
+        self.cause = cause
+        """The member scenario's first validation error ``{field, message, type, input}``, if that is why."""
 
 
 @dataclass(frozen=True)
@@ -538,6 +540,7 @@ class CampaignSpec(_Strict):
             raise CampaignError(
                 where, f"member with {shown} is not a valid scenario: {loc or 'scenario'}: {first['msg']}",
                 member=member.index,
+                cause={"field": loc, "message": first["msg"], "type": first["type"], "input": first.get("input")},
             ) from None
         except ValueError as error:
             raise CampaignError("design", str(error), member=member.index) from None

@@ -244,6 +244,14 @@ def test_the_model_and_the_service_answer_one_range(client, scenario, field, wor
     assert words in body["detail"]
 
 
+@pytest.mark.parametrize("knots", [1000, 22])
+def test_a_campaign_member_beyond_a_narrowed_bound_answers_the_same_range(client, knots):
+    spec = {"name": "too-big", "design": {"kind": "grid", "parameters": {"net.knots_per_side": [5, knots]}}}
+    body = problem(client.post("/v1/campaigns", json=spec), 422)
+    assert body["field"] == "design.parameters.net.knots_per_side[1]"
+    assert "allowed: 2 to 21" in body["detail"] and "(member 1)" in body["detail"]
+
+
 @pytest.mark.parametrize("path", ["/v1/simulations", "/v1/campaigns"])
 @pytest.mark.parametrize("limit", [100_000, 5000, 10**30])
 def test_page_sizes_answer_one_range(client, path, limit):
