@@ -4,18 +4,18 @@ and the optional error bar (``numerics.verify``).
 The limits are those of the metrics against the same scenario at a 4x smaller step: 0.5 % for the area and
 the effective period, 1 % for the deployment time and the travelling distance (``METRIC_LIMITS``).
 
-An engine judges its own result (:meth:`sim.engines.Engine.judge`): the mass-spring engine by its energy
-balance, scaled by how strongly the effective period amplifies an error of the area (``period_condition``);
-the ANCF engine, whose generalised-alpha scheme dissipates energy on purpose, cannot judge from the balance
-and says so (``None``) unless the run is verified. ``numerics.verify`` reruns at half the step and stores the
-relative change of each metric; a verified result is converged if every change is within its limit.
+A result is converged when a companion run at another step (coarser where the stability limit allows)
+changes no metric by more than its limit, scaled to the finer run's error by the integrator's order
+(:func:`sim.simulate.estimated_errors`); the engine pre-checks its result (:meth:`sim.engines.Engine.judge`:
+the mass-spring energy balance, light damping, incomplete metrics). The ANCF engine, whose generalised-alpha
+scheme dissipates energy on purpose, has no companion rule and says not converged unless verified.
+``numerics.verify`` reruns at half the step and stores the relative change of each metric; a verified result
+is converged if every change is within its limit.
 """
 
 from __future__ import annotations
 
 import math
-
-import numpy as np
 
 METRIC_LIMITS = {
     "max_area": 0.005,
@@ -26,30 +26,12 @@ METRIC_LIMITS = {
 """Largest relative difference of each metric from the same run at a 4x smaller step that counts as
 converged [-]."""
 
-ENERGY_TOLERANCE = 0.005
-"""Mass-spring engine: largest energy-balance error, over the initial kinetic energy, of a converged run,
-divided by the effective period's condition number (:func:`period_condition`) [-]. Calibrated on converged
-runs (docs/simulation.md): at 0.005 the baseline and the damping, diameter and mesh reproductions agree with a
-4x smaller step within ``METRIC_LIMITS``."""
+ENERGY_TOLERANCE = 0.01
+"""Mass-spring engine: energy-balance error, over the initial kinetic energy, above which a run is refined
+before it is compared with a companion run (no step with a larger error was found converged) [-]."""
 
 MAX_REFINEMENTS = 2
 """Halvings of the step the automatic step takes at most to meet the engine's accuracy criterion [-]."""
-
-
-def period_condition(time: np.ndarray, area: np.ndarray, area_rate: np.ndarray, threshold: float,
-                     start: float | None, end: float | None, period: float) -> float:
-    """How much the effective period amplifies a relative error of the area [-]: a crossing of the threshold
-    at rate dA/dt moves by (A_th / |dA/dt|) eps for an area error A_th eps, so
-    cond = A_th (1/|dA/dt|_start + 1/|dA/dt|_end) / T. 1 for an absent window."""
-    if start is None or period <= 0.0:
-        return 1.0
-    total = 0.0
-    for crossing in (start, end):
-        if crossing is None or crossing <= time[0]:
-            continue
-        rate = abs(float(np.interp(crossing, time, area_rate)))
-        total += threshold / max(rate, 1e-12)
-    return max(1.0, total / period)
 
 
 def relative_changes(coarse: dict, fine: dict) -> dict[str, float]:

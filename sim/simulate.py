@@ -53,19 +53,41 @@ def _at_step(scenario: Scenario, time_step: float) -> Scenario:
 
 def assure_accuracy(scenario: Scenario, result: SimulationResult,
                     progress: ProgressCallback | None = None) -> SimulationResult:
-    """Apply the accuracy guarantee (:mod:`sim.accuracy`) to the first run of ``scenario``: with
-    ``numerics.auto_step``, halve the step and run again while the engine judges the result not converged
-    (at most ``MAX_REFINEMENTS`` times, within the library's work limit); with ``numerics.verify``, rerun at
-    half the step and store each metric's relative change. Sets ``metrics.converged``,
-    ``metrics.step_refinements`` and ``metrics.numerical_error``."""
+    """Apply the accuracy guarantee (:mod:`sim.accuracy`) to the first run of ``scenario``.
+
+    With ``numerics.auto_step``: the engine's pre-check (:meth:`sim.engines.Engine.judge`) either declines
+    (None: not converged, no rerun), asks for a finer step (False), or lets the run be compared with a
+    companion run at another step (:meth:`sim.engines.Engine.companion_step`, coarser if the stability limit
+    allows, else half the step, which then becomes the result): the change of each metric between the two,
+    scaled to the error of the finer one by the integrator's order (``estimated_errors``), must be within
+    ``METRIC_LIMITS``; else the step is halved (at most ``MAX_REFINEMENTS`` times, within the library's
+    work limit) and the previous run is the next companion. With ``numerics.verify``: a rerun at half the
+    step, each metric's relative change stored. Sets ``metrics.converged``, ``metrics.step_refinements`` and
+    ``metrics.numerical_error``."""
     engine = get_engine(scenario.engine)
-    verdict = engine.judge(result)
+    verdict = engine.judge(result) if scenario.numerics.auto_step else None
     refinements = 0
-    while verdict is False and scenario.numerics.auto_step and refinements < MAX_REFINEMENTS:
+    companion = None
+    while verdict is not None:
+        if verdict is True:
+            if companion is None:
+                step = engine.companion_step(scenario, result.stats.time_step)
+                if step is None:
+                    verdict = None
+                    break
+                companion = run(_at_step(scenario, step), engine.stepper)
+                if companion.stats.time_step < result.stats.time_step:  # the finer run becomes the result
+                    result, companion = companion, result
+            errors = estimated_errors(result, companion, engine.order(scenario))
+            if within_limits(errors):
+                break
+            verdict = False
+        if refinements >= MAX_REFINEMENTS:
+            break
         finer = _at_step(scenario, result.stats.time_step / 2.0)
         if engine.work(finer).core_seconds > limits.MAX_CORE_SECONDS:
             break
-        result = run(finer, engine.stepper, progress)
+        companion, result = result, run(finer, engine.stepper, progress)
         refinements += 1
         verdict = engine.judge(result)
     if scenario.numerics.verify:
@@ -77,6 +99,16 @@ def assure_accuracy(scenario: Scenario, result: SimulationResult,
     result.metrics.step_refinements = refinements
     result.scenario = scenario
     return result
+
+
+def estimated_errors(fine: SimulationResult, coarse: SimulationResult, order: int) -> dict[str, float]:
+    """Each metric's error at the finer of two steps, from their change: |m_c - m_f| / (r^p - 1) with
+    r = h_c / h_f and p the integrator's order (Richardson); a change that does not come from the step
+    (a sensitive, lightly damped net) is over-estimated by it, never hidden [-]."""
+    ratio = coarse.stats.time_step / fine.stats.time_step
+    scale = 1.0 / max(ratio**order - 1.0, 1e-12)
+    changes = relative_changes(coarse.metrics.model_dump(), fine.metrics.model_dump())
+    return {name: value * scale for name, value in changes.items()}
 
 
 def simulate_batch(scenarios, progress=None) -> list:

@@ -41,14 +41,16 @@ def test_heavy_damping_runs_at_the_automatic_step_and_agrees(zeta):
 
 
 @pytest.mark.slow
-def test_undamped_net_runs_at_a_resolved_step_and_says_it_is_not_guaranteed():
-    """Reported 96.2 m^2 (converged ~90) at the default step before, flagged by nothing."""
+def test_undamped_net_gets_a_shorter_step_and_is_flagged():
+    """Reported 96.2 m^2 (converged ~90.5) at the default step before, with nothing but a 40 % energy error
+    to show for it. Now the accuracy rule shortens the step (to 3.6e-5 s) and, zeta = 0 being below
+    LIGHT_DAMPING, the result does not claim convergence: against a 4x smaller step its area is 0.7 % and
+    its effective period 2 % off."""
     result, changes = agreement(Scenario().with_overrides({**QUIET, "net.damping_ratio": 0.0}))
-    assert 89.0 < result.metrics.max_area < 91.5
+    assert 89.5 < result.metrics.max_area < 91.5
     assert result.metrics.energy_balance_error < 0.01
-    assert within_limits(changes), changes
-    # zeta = 0 is below LIGHT_DAMPING: the engine does not promise it without a verification rerun.
     assert result.metrics.converged is False
+    assert not within_limits(changes)  # the flag is needed: the metrics are not within the limits
 
 
 @pytest.mark.slow

@@ -104,9 +104,19 @@ class Engine:
         raise NotImplementedError
 
     def judge(self, result: SimulationResult) -> bool | None:
-        """Whether ``result`` meets the accuracy guarantee (:mod:`sim.accuracy`) without a rerun: True, False
-        (the automatic step then halves the step and runs again), or None when this engine cannot tell."""
+        """Pre-check of the accuracy guarantee (:func:`sim.simulate.assure_accuracy`): True (worth comparing
+        with a companion run), False (halve the step first), None (this engine cannot establish it; the
+        result says not converged unless ``numerics.verify`` does)."""
         return None
+
+    def companion_step(self, scenario: Scenario, time_step: float) -> float | None:
+        """The step [s] of the run a result at ``time_step`` is compared with: coarser when that is stable
+        (cheaper), else finer; None if this engine has no such comparison."""
+        return None
+
+    def order(self, scenario: Scenario) -> int:
+        """Order of accuracy of the integrator the scenario uses [-]."""
+        return 2
 
     def diagnostics(self, stepper: Stepper) -> dict[str, Any]:
         """Engine-specific figures of a finished run (``SimulationResult.diagnostics``)."""

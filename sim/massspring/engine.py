@@ -8,7 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sim.accuracy import ENERGY_TOLERANCE, period_condition
+from sim.accuracy import ENERGY_TOLERANCE
 from sim.driver import Samples
 from sim.engines import Engine
 from sim.environment import RunEnvironment
@@ -254,22 +254,32 @@ class MassSpringEngine(Engine):
         )
 
     def judge(self, result) -> bool | None:
-        """The energy balance within ``ENERGY_TOLERANCE`` over the effective period's condition number.
-
-        Not judged (None) if a metric is incomplete (no peak, or the window still open at the end) or the
-        cables are lightly damped (``LIGHT_DAMPING``): there the metrics wander by more than the limits from
-        one step to the next, however small (measured: zeta = 0.02, effective period 0.326 to 0.330 s for
-        steps from 4.8e-5 to 6e-6 s, with energy errors below 1e-4), which no step rule can promise."""
+        """None (not established) if a metric is incomplete (no peak, or the window still open at the end) or
+        the cables are lightly damped (``LIGHT_DAMPING``): there the metrics wander by more than the limits
+        from one step to the next, however small (measured: zeta = 0.02, effective period 0.326 to 0.330 s
+        for steps from 4.8e-5 to 6e-6 s, with energy errors below 1e-4). False (refine first) if the energy
+        balance misses ``ENERGY_TOLERANCE``; else True (the companion comparison decides)."""
         m = result.metrics
         net = result.scenario.net
         zeta = net.cable_damping / (2.0 * math.sqrt(net.cable_stiffness * net.cable_mass))
         if not m.peak_found or not m.effective_period_complete or zeta < LIGHT_DAMPING:
             return None
-        condition = period_condition(
-            result.time, result.area, result.area_rate, m.effective_threshold, m.effective_start, m.effective_end,
-            m.effective_period,
-        )
-        return m.energy_balance_error <= ENERGY_TOLERANCE / condition
+        return m.energy_balance_error <= ENERGY_TOLERANCE
+
+    def companion_step(self, scenario: Scenario, time_step: float) -> float:
+        """The longest step dividing the output interval within 80 % of the stability limit and at most twice
+        ``time_step``, if at least 1.1 times it (the cheap check); else half of ``time_step``."""
+        interval = scenario.numerics.output_interval
+        limit = min(2.0 * time_step, AUTO_STEP_MARGIN * step_limits(scenario).stable)
+        coarse = interval / _steps_per_interval(interval, limit)
+        return coarse if coarse >= 1.1 * time_step else time_step / 2.0
+
+    def order(self, scenario: Scenario) -> int:
+        """2 for both integrators: RK4 is fourth order on smooth forces, but the tension-only kinks of slack
+        cables and the near-chaotic sensitivity of the folded net make the metrics move more than h^4 (at
+        70 deg, 1e-4 s: 0.47 % on halving, 0.79 % against a 4x smaller step), so the error of the finer run is
+        estimated conservatively from its companion as change / (r^2 - 1)."""
+        return 2
 
     def run_batch(self, members: list, results: list, report) -> list:
         from sim.massspring.batch import run_lanes

@@ -81,9 +81,9 @@ def stable_step_factor(integrator: str, zeta_top: float) -> float:
     return limit
 
 
-ACCURACY_ENERGY_TARGET = 0.004
-"""Energy-balance error the a-priori step aims at, below ``sim.driver.ENERGY_TOLERANCE`` (0.01) so that the
-first run is usually accepted [-]."""
+ACCURACY_ENERGY_TARGET = 0.015
+"""Energy-balance error the a-priori step aims at [-]: the baseline's (zeta = 0.1) keeps today's 1e-4 s, whose
+metrics are within 0.16 % of a 4x smaller step; lightly damped nets get shorter steps."""
 
 ACCURACY_RULE = {"rk4": (2.0e-4, 4.0, 0.0043), "verlet": (4.0e-3, 2.0, 0.0043)}
 """Calibration of the a-priori step: the energy-balance error of a run grows as E = K y^p / (zeta_top + z0)
