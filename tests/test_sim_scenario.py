@@ -93,8 +93,8 @@ def test_auto_step_shortens_an_unstable_step():
     from sim.massspring.model import build_mass_spring, max_stable_step
 
     default = Scenario()
-    # The baseline's step is shortened by the accuracy rule only (7.1e-5 s), well inside the stability limit.
-    assert 5e-5 <= effective_time_step(default) < default.numerics.time_step
+    # The baseline keeps its 1e-4 s (the accuracy rule allows it), inside 80 % of the stability limit.
+    assert effective_time_step(default) == default.numerics.time_step
     assert effective_time_step(default) < 0.8 * max_stable_step(build_mass_spring(default))
     fine = Scenario.model_validate({"net": {"segments_per_cable": 3}})
     step = effective_time_step(fine)
