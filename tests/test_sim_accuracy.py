@@ -166,7 +166,7 @@ def test_sampled_scenarios_run_or_are_refused_and_mostly_converge(sampled, capsy
 @pytest.mark.slow
 @pytest.mark.xfail(
     strict=True,
-    reason="known gap (issue 9): 1 of 14 converged claims is false, zeta = 0.1, 0.5 mm cable, 2 m mesh, "
+    reason="known gap (issue 9): of 15 converged claims at least one is false, zeta = 0.1, 0.5 mm cable, 2 m mesh, "
     "0.2 kg bullets: its effective period is 2.7 % off a 4x smaller step although the companion run at 2x "
     "the step agreed (the net's sensitivity after the peak, not a step error)",
 )
