@@ -42,7 +42,8 @@ def steps_per_sample(scenario: Scenario) -> int:
 class AncfStepper:
     engine = "ancf"
 
-    def __init__(self, scenario: Scenario, environment: RunEnvironment):
+    def __init__(self, scenario: Scenario, environment: RunEnvironment, rank_updates: int = kernel.MAX_RANK_UPDATES):
+        """``rank_updates``: :data:`sim.ancf.kernel.MAX_RANK_UPDATES` (0 is the path before issue 13)."""
         model = build_ancf(scenario)
         self.model = model
         self.steps_per_sample = steps_per_sample(scenario)
@@ -79,7 +80,8 @@ class AncfStepper:
         diag, off = pattern.empty()
         self.newton = (
             base_diag, base_off, diag, off, pattern.col_ptr, pattern.row_index, pattern.rank, pattern.update_ptr,
-            pattern.update_a, pattern.update_b, pattern.update_target, pattern.slots,
+            pattern.update_a, pattern.update_b, pattern.update_target, pattern.slots, rank_updates,
+            linalg.low_rank_storage(pattern.size, rank_updates),
         )
         self.carry = np.zeros(kernel.CARRY_SIZE)
         self.carry[kernel.CARRY_FACTOR_AGE] = -1.0
@@ -98,13 +100,14 @@ class AncfStepper:
 
     @property
     def statistics(self) -> dict[str, float]:
-        """Counters of the run so far: steps, Newton iterations, factorisations, unconverged steps and the
-        largest last update [m] of those."""
+        """Counters of the run so far: steps, Newton iterations, factorisations, rank-one updates of the
+        factor, unconverged steps and the largest last update [m] of those."""
         c = self.carry
         return {
             "steps": c[kernel.CARRY_STEPS],
             "newton_iterations": c[kernel.CARRY_ITERATIONS],
             "factorisations": c[kernel.CARRY_FACTORISATIONS],
+            "rank_updates": c[kernel.CARRY_RANK_UPDATES],
             "unconverged_steps": c[kernel.CARRY_UNCONVERGED],
             "largest_unconverged_update": c[kernel.CARRY_RESIDUAL_CHANGE],
         }

@@ -251,11 +251,8 @@ def factor(diag, off, col_ptr, update_ptr, update_a, update_b, update_target):
 
 
 @njit(cache=True)
-def solve(diag, off, col_ptr, row_index, rank, rhs, out, work):
-    """Solve ``L L^T x = rhs`` for the vectors ``rhs`` (V, 3) in natural order into ``out`` (V, 3).
-
-    ``work`` (V, 3) is scratch space.
-    """
+def forward(diag, off, col_ptr, row_index, rank, rhs, work):
+    """First half of :func:`solve`: ``work = L^-1 rhs`` in elimination-rank order (``rhs`` in natural order)."""
     n = diag.shape[0]
     for i in range(n):
         r = rank[i]
@@ -273,6 +270,13 @@ def solve(diag, off, col_ptr, row_index, rank, rhs, out, work):
             j = row_index[p]
             for r in range(3):
                 work[j, r] -= off[p, r, 0] * y0 + off[p, r, 1] * y1 + off[p, r, 2] * y2
+
+
+@njit(cache=True)
+def backward(diag, off, col_ptr, row_index, rank, work, out):
+    """Second half of :func:`solve`: ``out = L^-T work`` (``work`` in rank order, overwritten; ``out`` in
+    natural order)."""
+    n = diag.shape[0]
     for k in range(n - 1, -1, -1):
         x0 = work[k, 0]
         x1 = work[k, 1]
@@ -296,3 +300,132 @@ def solve(diag, off, col_ptr, row_index, rank, rhs, out, work):
         out[i, 0] = work[r, 0]
         out[i, 1] = work[r, 1]
         out[i, 2] = work[r, 2]
+
+
+@njit(cache=True)
+def solve(diag, off, col_ptr, row_index, rank, rhs, out, work):
+    """Solve ``L L^T x = rhs`` for the vectors ``rhs`` (V, 3) in natural order into ``out`` (V, 3).
+
+    ``work`` (V, 3) is scratch space.
+    """
+    forward(diag, off, col_ptr, row_index, rank, rhs, work)
+    backward(diag, off, col_ptr, row_index, rank, work, out)
+
+
+# Low-rank updates of a factored matrix
+# -------------------------------------
+# ``A = L L^T + U U^T`` with ``U`` a few columns ``u_j`` that each touch the four vectors of one element
+# (one quadrature point's stiffness, see sim.ancf.kernel). With ``W = L^-1 U`` (each column nonzero only on
+# the elimination-tree paths from its vectors to the root: about 30 of the 1,221 vectors of the default
+# net), ``A^-1 = L^-T (I - W C^-1 W^T) L^-1`` with the capacitance ``C = I + W^T W`` (Woodbury). The
+# columns of W are stored sparse (their ranks and values), C by its Cholesky factor, grown a row at a time.
+
+
+def low_rank_storage(size: int, capacity: int) -> tuple:
+    """Buffers for up to ``capacity`` rank-one updates of a factor over ``size`` vectors: (ranks (R, V) of
+    each column's nonzeros, their count (R,), values (R, V, 3), Cholesky factor of C (R, R), dense scratch
+    (V, 3), marks (V,), path scratch (V,), small vector (R,))."""
+    r = max(capacity, 1)
+    return (
+        np.zeros((r, size), dtype=np.int64), np.zeros(r, dtype=np.int64), np.zeros((r, size, 3)),
+        np.zeros((r, r)), np.zeros((size, 3)), np.zeros(size, dtype=np.int64), np.zeros(size, dtype=np.int64),
+        np.zeros(r),
+    )
+
+
+@njit(cache=True)
+def add_rank_one(diag, off, col_ptr, row_index, rank, vectors, values, count, low_rank):
+    """Append the column ``u`` (``values`` (4, 3) on the vectors ``vectors`` (4,), natural order) as update
+    number ``count`` (``count < capacity``): its sparse ``w = L^-1 u`` and the new row of C's factor. The
+    columns ``count`` before it must be stored. Returns False if C lost positive definiteness."""
+    ranks, counts, columns, chol, dense, mark, path, _ = low_rank
+    # The nonzeros of L^-1 u: the union of the elimination-tree paths from the four vectors (the parent of a
+    # column is its first row below the diagonal), eliminated in rank order.
+    m = 0
+    for a in range(4):
+        k = rank[vectors[a]]
+        while k >= 0 and mark[k] == 0:
+            mark[k] = 1
+            path[m] = k
+            m += 1
+            k = row_index[col_ptr[k]] if col_ptr[k + 1] > col_ptr[k] else -1
+    for i in range(1, m):  # insertion sort: m is a few tens
+        key = path[i]
+        j = i - 1
+        while j >= 0 and path[j] > key:
+            path[j + 1] = path[j]
+            j -= 1
+        path[j + 1] = key
+    for a in range(4):
+        k = rank[vectors[a]]
+        for r in range(3):
+            dense[k, r] += values[a, r]
+    norm = 0.0
+    for i in range(m):
+        k = path[i]
+        y0 = dense[k, 0] / diag[k, 0, 0]
+        y1 = (dense[k, 1] - diag[k, 1, 0] * y0) / diag[k, 1, 1]
+        y2 = (dense[k, 2] - diag[k, 2, 0] * y0 - diag[k, 2, 1] * y1) / diag[k, 2, 2]
+        dense[k, 0] = y0
+        dense[k, 1] = y1
+        dense[k, 2] = y2
+        for p in range(col_ptr[k], col_ptr[k + 1]):
+            j = row_index[p]
+            for r in range(3):
+                dense[j, r] -= off[p, r, 0] * y0 + off[p, r, 1] * y1 + off[p, r, 2] * y2
+        ranks[count, i] = k
+        columns[count, i, 0] = y0
+        columns[count, i, 1] = y1
+        columns[count, i, 2] = y2
+        norm += y0 * y0 + y1 * y1 + y2 * y2
+    counts[count] = m
+    # Row ``count`` of C = I + W^T W and of its Cholesky factor.
+    for c in range(count):
+        s = 0.0
+        for i in range(counts[c]):
+            k = ranks[c, i]
+            s += columns[c, i, 0] * dense[k, 0] + columns[c, i, 1] * dense[k, 1] + columns[c, i, 2] * dense[k, 2]
+        for j in range(c):
+            s -= chol[count, j] * chol[c, j]
+        chol[count, c] = s / chol[c, c]
+    d = 1.0 + norm
+    for j in range(count):
+        d -= chol[count, j] * chol[count, j]
+    for i in range(m):
+        k = path[i]
+        mark[k] = 0
+        dense[k, 0] = 0.0
+        dense[k, 1] = 0.0
+        dense[k, 2] = 0.0
+    if not d > 0.0:
+        return False
+    chol[count, count] = np.sqrt(d)
+    return True
+
+
+@njit(cache=True)
+def solve_updated(diag, off, col_ptr, row_index, rank, count, low_rank, rhs, out, work):
+    """:func:`solve` for ``L L^T + U U^T`` with the ``count`` updates stored by :func:`add_rank_one`."""
+    ranks, counts, columns, chol, _, _, _, z = low_rank
+    forward(diag, off, col_ptr, row_index, rank, rhs, work)
+    for c in range(count):
+        s = 0.0
+        for i in range(counts[c]):
+            k = ranks[c, i]
+            s += columns[c, i, 0] * work[k, 0] + columns[c, i, 1] * work[k, 1] + columns[c, i, 2] * work[k, 2]
+        for j in range(c):
+            s -= chol[c, j] * z[j]
+        z[c] = s / chol[c, c]
+    for c in range(count - 1, -1, -1):
+        s = z[c]
+        for j in range(c + 1, count):
+            s -= chol[j, c] * z[j]
+        z[c] = s / chol[c, c]
+    for c in range(count):
+        zc = z[c]
+        for i in range(counts[c]):
+            k = ranks[c, i]
+            work[k, 0] -= zc * columns[c, i, 0]
+            work[k, 1] -= zc * columns[c, i, 1]
+            work[k, 2] -= zc * columns[c, i, 2]
+    backward(diag, off, col_ptr, row_index, rank, work, out)
