@@ -169,8 +169,7 @@ def test_block_cholesky_solves_the_mass_matrix_of_the_default_net():
     model = build_ancf(Scenario(engine="ancf"))
     pattern = model.pattern
     diag, off = mass_blocks(model)
-    assert linalg.factor(diag, off, pattern.col_ptr, pattern.update_ptr, pattern.update_a, pattern.update_b,
-                         pattern.update_target)
+    assert linalg.factor(diag, off, pattern.col_ptr, pattern.update_ptr, pattern.update_target)
     rhs = np.random.default_rng(0).standard_normal((pattern.size, 3))
     out, work = np.empty_like(rhs), np.empty_like(rhs)
     linalg.solve(diag, off, pattern.col_ptr, pattern.row_index, pattern.rank, rhs, out, work)
@@ -227,8 +226,7 @@ def test_newton_matrix_assembly_and_factor_match_the_dense_jacobian():
     assert np.all(in_matrix == 1)
     assembled = _dense(pattern, diag, off)
     np.testing.assert_allclose(assembled, dense, rtol=0.0, atol=1e-8 * np.abs(dense).max())
-    assert linalg.factor(diag, off, pattern.col_ptr, pattern.update_ptr, pattern.update_a, pattern.update_b,
-                         pattern.update_target)
+    assert linalg.factor(diag, off, pattern.col_ptr, pattern.update_ptr, pattern.update_target)
     rhs = rng.standard_normal((n, 3))
     out, work = np.empty_like(rhs), np.empty_like(rhs)
     linalg.solve(diag, off, pattern.col_ptr, pattern.row_index, pattern.rank, rhs, out, work)

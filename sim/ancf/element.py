@@ -297,64 +297,6 @@ def strain_energy(q, elements, weight, ds, dds, axial_rigidity, bending_stiffnes
 
 
 @njit(cache=True)
-def point_tangent(
-    eps, rate, active, w, axial_rigidity, strain_rate_coefficient, tension_only, width, stiffness_factor,
-    damping_factor,
-):
-    """The Newton-matrix weight of one quadrature point (of weight ``w`` [m]) in :func:`add_tangent`:
-    returns (``w max(stiffness_factor d sigma/d eps + damping_factor d sigma/d eps', 0)`` [N m], the point
-    carrying ``stiffness_factor K + damping_factor C`` as that times ``r_x r_x^T``; sigma [N])."""
-    sigma, _, stiffness, viscosity = axial_law(eps, rate, axial_rigidity, strain_rate_coefficient, tension_only, width)
-    if active == 0 or (stiffness == 0.0 and viscosity == 0.0):
-        # Slack but kept within the margin, or held on the linear law: as if taut.
-        stiffness = axial_rigidity
-        viscosity = strain_rate_coefficient
-    # Inside the rounded kink a fast-shortening point has d sigma / d eps < 0 (the damping gate closes); the
-    # matrix keeps only the positive part, to stay positive definite.
-    return w * max(stiffness_factor * stiffness + damping_factor * viscosity, 0.0), sigma
-
-
-@njit(cache=True)
-def stiff_point_update(
-    q, v, elements, weight, ds, e, g, axial_rigidity, strain_rate_coefficient, tension_only, width,
-    stiffness_factor, damping_factor, active, held, values,
-):
-    """The rank-one part ``u u^T`` that point ``g`` of element ``e`` adds to the Newton matrix in
-    :func:`add_tangent` (its material and damping term; the geometric term ``sigma S_k' S_l' I``, a strain's
-    fraction of it, is left out): ``values`` (4, 3) gets ``u`` on the element's four vectors. Returns
-    ``d sigma / d eps`` [N] as :func:`internal_forces` computes it to count the point as missing from the
-    matrix."""
-    i0 = elements[e, 0]
-    i1 = elements[e, 1]
-    i2 = elements[e, 2]
-    i3 = elements[e, 3]
-    d0 = ds[g, 0]
-    d1 = ds[g, 1]
-    d2 = ds[g, 2]
-    d3 = ds[g, 3]
-    rx0 = d0 * q[i0, 0] + d1 * q[i1, 0] + d2 * q[i2, 0] + d3 * q[i3, 0]
-    rx1 = d0 * q[i0, 1] + d1 * q[i1, 1] + d2 * q[i2, 1] + d3 * q[i3, 1]
-    rx2 = d0 * q[i0, 2] + d1 * q[i1, 2] + d2 * q[i2, 2] + d3 * q[i3, 2]
-    vx0 = d0 * v[i0, 0] + d1 * v[i1, 0] + d2 * v[i2, 0] + d3 * v[i3, 0]
-    vx1 = d0 * v[i0, 1] + d1 * v[i1, 1] + d2 * v[i2, 1] + d3 * v[i3, 1]
-    vx2 = d0 * v[i0, 2] + d1 * v[i1, 2] + d2 * v[i2, 2] + d3 * v[i3, 2]
-    eps = 0.5 * (rx0 * rx0 + rx1 * rx1 + rx2 * rx2 - 1.0)
-    rate = rx0 * vx0 + rx1 * vx1 + rx2 * vx2
-    material, _ = point_tangent(
-        eps, rate, active[e, g], weight[g], axial_rigidity, strain_rate_coefficient, tension_only, width,
-        stiffness_factor, damping_factor,
-    )
-    root = np.sqrt(material)
-    for a in range(4):
-        d = root * ds[g, a]
-        values[a, 0] = d * rx0
-        values[a, 1] = d * rx1
-        values[a, 2] = d * rx2
-    # The stiffness :func:`internal_forces` judges the point by (its law as held or not this step).
-    return axial_law(eps, rate, axial_rigidity, strain_rate_coefficient, tension_only and held[e, g] == 0, width)[2]
-
-
-@njit(cache=True)
 def add_tangent(
     q, v, elements, weight, ds, axial_rigidity, strain_rate_coefficient, tension_only, width, stiffness_factor,
     damping_factor, active, slots, diag, off, in_matrix, margin,
@@ -407,11 +349,17 @@ def add_tangent(
             vx1 = d0 * v[i0, 1] + d1 * v[i1, 1] + d2 * v[i2, 1] + d3 * v[i3, 1]
             vx2 = d0 * v[i0, 2] + d1 * v[i1, 2] + d2 * v[i2, 2] + d3 * v[i3, 2]
             rate = rx0 * vx0 + rx1 * vx1 + rx2 * vx2
-            w = weight[g]
-            material, sigma = point_tangent(
-                eps, rate, active[e, g], w, axial_rigidity, strain_rate_coefficient, tension_only, width,
-                stiffness_factor, damping_factor,
+            sigma, _, stiffness, viscosity = axial_law(
+                eps, rate, axial_rigidity, strain_rate_coefficient, tension_only, width
             )
+            if active[e, g] == 0 or (stiffness == 0.0 and viscosity == 0.0):
+                # Slack but kept within the margin, or held on the linear law: as if taut.
+                stiffness = axial_rigidity
+                viscosity = strain_rate_coefficient
+            # Inside the rounded kink a fast-shortening point has d sigma / d eps < 0 (the damping gate
+            # closes); the matrix keeps only the positive part, to stay positive definite.
+            w = weight[g]
+            material = w * max(stiffness_factor * stiffness + damping_factor * viscosity, 0.0)
             point[g, 0] = material * rx0 * rx0
             point[g, 1] = material * rx1 * rx1
             point[g, 2] = material * rx2 * rx2

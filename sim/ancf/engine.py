@@ -42,8 +42,7 @@ def steps_per_sample(scenario: Scenario) -> int:
 class AncfStepper:
     engine = "ancf"
 
-    def __init__(self, scenario: Scenario, environment: RunEnvironment, rank_updates: int = kernel.MAX_RANK_UPDATES):
-        """``rank_updates``: :data:`sim.ancf.kernel.MAX_RANK_UPDATES` (0 is the path before issue 13)."""
+    def __init__(self, scenario: Scenario, environment: RunEnvironment):
         model = build_ancf(scenario)
         self.model = model
         self.steps_per_sample = steps_per_sample(scenario)
@@ -72,16 +71,12 @@ class AncfStepper:
         if model.bending_stiffness > 0.0:
             add_scalar_element_matrix(pattern, stiffness_factor * model.bending_matrix, base_diag, base_off)
         # The mass matrix, factored once, gives the initial acceleration.
-        if not linalg.factor(
-            mass_diag, mass_off, pattern.col_ptr, pattern.update_ptr, pattern.update_a, pattern.update_b,
-            pattern.update_target,
-        ):
+        if not linalg.factor(mass_diag, mass_off, pattern.col_ptr, pattern.update_ptr, pattern.update_target):
             raise SimulationError("the ANCF mass matrix is not positive definite", time=0.0)
         diag, off = pattern.empty()
         self.newton = (
             base_diag, base_off, diag, off, pattern.col_ptr, pattern.row_index, pattern.rank, pattern.update_ptr,
-            pattern.update_a, pattern.update_b, pattern.update_target, pattern.slots, rank_updates,
-            linalg.low_rank_storage(pattern.size, rank_updates),
+            pattern.update_a, pattern.update_b, pattern.update_target, pattern.slots,
         )
         self.carry = np.zeros(kernel.CARRY_SIZE)
         self.carry[kernel.CARRY_FACTOR_AGE] = -1.0
@@ -100,14 +95,13 @@ class AncfStepper:
 
     @property
     def statistics(self) -> dict[str, float]:
-        """Counters of the run so far: steps, Newton iterations, factorisations, rank-one updates of the
-        factor, unconverged steps and the largest last update [m] of those."""
+        """Counters of the run so far: steps, Newton iterations, factorisations, unconverged steps and the
+        largest last update [m] of those."""
         c = self.carry
         return {
             "steps": c[kernel.CARRY_STEPS],
             "newton_iterations": c[kernel.CARRY_ITERATIONS],
             "factorisations": c[kernel.CARRY_FACTORISATIONS],
-            "rank_updates": c[kernel.CARRY_RANK_UPDATES],
             "unconverged_steps": c[kernel.CARRY_UNCONVERGED],
             "largest_unconverged_update": c[kernel.CARRY_RESIDUAL_CHANGE],
         }

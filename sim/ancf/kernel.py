@@ -58,7 +58,7 @@ import numpy as np
 from numba import njit
 
 from sim.ancf import linalg
-from sim.ancf.element import add_tangent, internal_forces, stiff_point_update, strain_energy
+from sim.ancf.element import add_tangent, internal_forces, strain_energy
 from sim.orbit.interpolation import hermite_state
 from sim.orbit.node_forces import environment
 from sim.sample_rows import write_sample
@@ -71,9 +71,7 @@ CARRY_POWER_D, CARRY_POWER_W = 2, 3  # powers at the current time [W]
 CARRY_FACTOR_AGE = 4  # steps since the Newton matrix was factored; < 0: no valid factor
 CARRY_ITERATIONS, CARRY_FACTORISATIONS, CARRY_UNCONVERGED, CARRY_STEPS = 5, 6, 7, 8  # counters
 CARRY_RESIDUAL_CHANGE = 9  # largest last Newton update of an unconverged step [m]
-CARRY_RANK = 10  # rank-one updates held on top of the current factor
-CARRY_RANK_UPDATES = 11  # counter: rank-one updates made
-CARRY_SIZE = 12
+CARRY_SIZE = 10
 
 NEWTON_TOLERANCE = 1e-7
 """Convergence: largest change of a coordinate in the last Newton update [m for positions, - for slopes].
@@ -105,11 +103,6 @@ POOR_CONTRACTION = 0.8
 """Ratio of successive Newton updates above which the matrix is refactored [-]. A refactorisation costs
 about two iterations, so a contraction of 0.5-0.8 is cheaper to iterate through (0.5 refactored 10 % more
 often for the same iteration count; 0.9 left more steps unconverged)."""
-
-MAX_RANK_UPDATES = 32
-"""Points turned stiff that are added to the factored Newton matrix as rank-one updates (Woodbury, see
-:mod:`sim.ancf.linalg`) before it is refactored [-]; 0: refactor whenever one is missing (the path before
-issue 13)."""
 
 MAX_HALVINGS = 0
 """Line search: halvings of a Newton update that raised the residual norm, before it is taken anyway
@@ -185,43 +178,12 @@ def initial_acceleration(q, v, cr, cv, model, matrix, accel, work):
 
 
 @njit(cache=True)
-def add_stiff_points(q, v, model, dq, dv, newton, carry, values):
-    """Add every point stiffer than ``E A / 2`` that the Newton matrix lacks as a rank-one update of its
-    factor (``values`` (>= 4, 3) scratch). Returns False (refactor) if the updates would exceed the
-    capacity or the update is not positive definite."""
-    (elements, weight, ds, dds, axial, damping, bending, tension_only, indptr, indices, data, lumped,
-     ballistic, reflective, env, active, held, flip_count, in_matrix) = model
-    (base_diag, base_off, diag, off, col_ptr, row_index, rank, update_ptr, update_a, update_b, update_target,
-     slots, capacity, low_rank) = newton
-    count = int(carry[CARRY_RANK])
-    for e in range(elements.shape[0]):
-        for g in range(weight.shape[0]):
-            if active[e, g] == 0 or in_matrix[e, g] == 1:
-                continue
-            stiffness = stiff_point_update(
-                q, v, elements, weight, ds, e, g, axial, damping, tension_only, KINK_WIDTH, dq, dv, active, held,
-                values,
-            )
-            if not stiffness > 0.5 * axial:
-                continue
-            if count >= capacity:
-                return False
-            if not linalg.add_rank_one(diag, off, col_ptr, row_index, rank, elements[e], values, count, low_rank):
-                return False
-            in_matrix[e, g] = 1
-            count += 1
-            carry[CARRY_RANK] = count
-            carry[CARRY_RANK_UPDATES] += 1.0
-    return True
-
-
-@njit(cache=True)
 def step(q, v, accel, pseudo, carry, dt, cr, cv, model, newton, coefficients, work):
     """One generalised-alpha step in place. Returns (largest tension [N], largest strain [-]) at its end."""
     (elements, weight, ds, dds, axial, damping, bending, tension_only, indptr, indices, data, lumped,
      ballistic, reflective, env, active, held, flip_count, in_matrix) = model
     (base_diag, base_off, diag, off, col_ptr, row_index, rank, update_ptr, update_a, update_b, update_target,
-     slots, capacity, low_rank) = newton
+     slots) = newton
     force, external, res, delta, scratch, q_hat, v_hat, x = work
     alpha_m, alpha_f, beta, gamma = coefficients[0], coefficients[1], coefficients[2], coefficients[3]
     ratio = (1.0 - alpha_f) / (1.0 - alpha_m)
@@ -268,12 +230,7 @@ def step(q, v, accel, pseudo, carry, dt, cr, cv, model, newton, coefficients, wo
         accepted_norm = norm
         halvings = 0
         scale = 1.0
-        stale = carry[CARRY_FACTOR_AGE] < 0.0 or carry[CARRY_FACTOR_AGE] >= MAX_FACTOR_AGE or (
-            flips > 0 and carry[CARRY_RANK] + flips > capacity
-        )
-        if not stale and flips > 0:
-            # The points turned stiff join the factored matrix as rank-one updates instead of a refactorisation.
-            stale = not add_stiff_points(q_new, v_new, model, dq, dv, newton, carry, scratch)
+        stale = carry[CARRY_FACTOR_AGE] < 0.0 or carry[CARRY_FACTOR_AGE] >= MAX_FACTOR_AGE or flips > 0
         if stale:
             diag[:, :, :] = base_diag
             off[:, :, :] = base_off
@@ -282,22 +239,16 @@ def step(q, v, accel, pseudo, carry, dt, cr, cv, model, newton, coefficients, wo
                 diag, off, in_matrix,
                 TANGENT_MARGIN,
             )
-            if not linalg.factor(diag, off, col_ptr, update_ptr, update_a, update_b, update_target):
+            if not linalg.factor(diag, off, col_ptr, update_ptr, update_target):
                 carry[CARRY_FACTOR_AGE] = -1.0
                 q_new[0, 0] = np.nan
                 return np.nan, np.nan
             carry[CARRY_FACTOR_AGE] = 0.0
             carry[CARRY_FACTORISATIONS] += 1.0
-            carry[CARRY_RANK] = 0.0
         for i in range(n):
             for k in range(3):
                 res[i, k] = -res[i, k]
-        if carry[CARRY_RANK] > 0.0:
-            linalg.solve_updated(
-                diag, off, col_ptr, row_index, rank, int(carry[CARRY_RANK]), low_rank, res, delta, scratch
-            )
-        else:
-            linalg.solve(diag, off, col_ptr, row_index, rank, res, delta, scratch)
+        linalg.solve(diag, off, col_ptr, row_index, rank, res, delta, scratch)
         largest = 0.0
         for i in range(n):
             for k in range(3):

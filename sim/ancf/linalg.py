@@ -195,13 +195,20 @@ def _cholesky3(a):
 
 
 @njit(cache=True)
-def factor(diag, off, col_ptr, update_ptr, update_a, update_b, update_target):
+def factor(diag, off, col_ptr, update_ptr, update_target):
     """Right-looking block Cholesky in place: on return ``diag`` holds the lower factors of the diagonal
     blocks and ``off`` the blocks of L below them. Returns False if a pivot block is not positive
-    definite (the matrix is not SPD). Blocks are indexed element by element (no temporaries). Updates of a
-    diagonal block (``L_a L_a^T``) are symmetric and write its lower triangle only, the part
-    :func:`_cholesky3` and :func:`solve` read."""
+    definite (the matrix is not SPD).
+
+    Column ``k``'s blocks, once divided by its pivot, are copied to a small local buffer and every pair
+    ``(a, b >= a)`` of them updates its target in the order :func:`symbolic` lists them (``update_a``,
+    ``update_b`` of the pattern are those pairs; the loop walks them without reading the two index arrays).
+    Updates of a diagonal block (``L_a L_a^T``) are symmetric and write its lower triangle only, the part
+    :func:`_cholesky3` and :func:`solve` read. Measured on the default net's Newton matrix (every point
+    taut): 73 us against 84 us for the loop that gathered both factors of each update from ``off`` through
+    ``update_a``/``update_b``, bit-identical results (bench/README.md)."""
     n = diag.shape[0]
+    column = np.empty((max(1, _longest_column(col_ptr)), 9))
     for k in range(n):
         if not _cholesky3(diag[k]):
             return False
@@ -210,7 +217,10 @@ def factor(diag, off, col_ptr, update_ptr, update_a, update_b, update_target):
         i00 = 1.0 / l00
         i11 = 1.0 / l11
         i22 = 1.0 / l22
-        for p in range(col_ptr[k], col_ptr[k + 1]):
+        base = col_ptr[k]
+        m = col_ptr[k + 1] - base
+        for i in range(m):
+            p = base + i
             for r in range(3):
                 x0 = off[p, r, 0] * i00
                 x1 = (off[p, r, 1] - l10 * x0) * i11
@@ -218,17 +228,29 @@ def factor(diag, off, col_ptr, update_ptr, update_a, update_b, update_target):
                 off[p, r, 0] = x0
                 off[p, r, 1] = x1
                 off[p, r, 2] = x2
-        for u in range(update_ptr[k], update_ptr[k + 1]):
-            a = update_a[u]
-            b = update_b[u]
-            a00, a01, a02 = off[a, 0, 0], off[a, 0, 1], off[a, 0, 2]
-            a10, a11, a12 = off[a, 1, 0], off[a, 1, 1], off[a, 1, 2]
-            a20, a21, a22 = off[a, 2, 0], off[a, 2, 1], off[a, 2, 2]
-            t = update_target[u]
-            if t >= 0:
-                b00, b01, b02 = off[b, 0, 0], off[b, 0, 1], off[b, 0, 2]
-                b10, b11, b12 = off[b, 1, 0], off[b, 1, 1], off[b, 1, 2]
-                b20, b21, b22 = off[b, 2, 0], off[b, 2, 1], off[b, 2, 2]
+                column[i, 3 * r] = x0
+                column[i, 3 * r + 1] = x1
+                column[i, 3 * r + 2] = x2
+        u = update_ptr[k]
+        for first in range(m):
+            b00, b01, b02 = column[first, 0], column[first, 1], column[first, 2]
+            b10, b11, b12 = column[first, 3], column[first, 4], column[first, 5]
+            b20, b21, b22 = column[first, 6], column[first, 7], column[first, 8]
+            # The pair (first, first) lands on a diagonal block and is symmetric.
+            d = -update_target[u] - 1
+            u += 1
+            diag[d, 0, 0] -= b00 * b00 + b01 * b01 + b02 * b02
+            diag[d, 1, 0] -= b10 * b00 + b11 * b01 + b12 * b02
+            diag[d, 1, 1] -= b10 * b10 + b11 * b11 + b12 * b12
+            diag[d, 2, 0] -= b20 * b00 + b21 * b01 + b22 * b02
+            diag[d, 2, 1] -= b20 * b10 + b21 * b11 + b22 * b12
+            diag[d, 2, 2] -= b20 * b20 + b21 * b21 + b22 * b22
+            for second in range(first + 1, m):
+                a00, a01, a02 = column[second, 0], column[second, 1], column[second, 2]
+                a10, a11, a12 = column[second, 3], column[second, 4], column[second, 5]
+                a20, a21, a22 = column[second, 6], column[second, 7], column[second, 8]
+                t = update_target[u]
+                u += 1
                 off[t, 0, 0] -= a00 * b00 + a01 * b01 + a02 * b02
                 off[t, 0, 1] -= a00 * b10 + a01 * b11 + a02 * b12
                 off[t, 0, 2] -= a00 * b20 + a01 * b21 + a02 * b22
@@ -238,21 +260,23 @@ def factor(diag, off, col_ptr, update_ptr, update_a, update_b, update_target):
                 off[t, 2, 0] -= a20 * b00 + a21 * b01 + a22 * b02
                 off[t, 2, 1] -= a20 * b10 + a21 * b11 + a22 * b12
                 off[t, 2, 2] -= a20 * b20 + a21 * b21 + a22 * b22
-            else:
-                d = -t - 1
-                # a == b: the update is symmetric; only the lower triangle is read by _cholesky3.
-                diag[d, 0, 0] -= a00 * a00 + a01 * a01 + a02 * a02
-                diag[d, 1, 0] -= a10 * a00 + a11 * a01 + a12 * a02
-                diag[d, 1, 1] -= a10 * a10 + a11 * a11 + a12 * a12
-                diag[d, 2, 0] -= a20 * a00 + a21 * a01 + a22 * a02
-                diag[d, 2, 1] -= a20 * a10 + a21 * a11 + a22 * a12
-                diag[d, 2, 2] -= a20 * a20 + a21 * a21 + a22 * a22
     return True
 
 
 @njit(cache=True)
-def forward(diag, off, col_ptr, row_index, rank, rhs, work):
-    """First half of :func:`solve`: ``work = L^-1 rhs`` in elimination-rank order (``rhs`` in natural order)."""
+def _longest_column(col_ptr):
+    longest = 0
+    for k in range(col_ptr.size - 1):
+        longest = max(longest, col_ptr[k + 1] - col_ptr[k])
+    return longest
+
+
+@njit(cache=True)
+def solve(diag, off, col_ptr, row_index, rank, rhs, out, work):
+    """Solve ``L L^T x = rhs`` for the vectors ``rhs`` (V, 3) in natural order into ``out`` (V, 3).
+
+    ``work`` (V, 3) is scratch space.
+    """
     n = diag.shape[0]
     for i in range(n):
         r = rank[i]
@@ -270,13 +294,6 @@ def forward(diag, off, col_ptr, row_index, rank, rhs, work):
             j = row_index[p]
             for r in range(3):
                 work[j, r] -= off[p, r, 0] * y0 + off[p, r, 1] * y1 + off[p, r, 2] * y2
-
-
-@njit(cache=True)
-def backward(diag, off, col_ptr, row_index, rank, work, out):
-    """Second half of :func:`solve`: ``out = L^-T work`` (``work`` in rank order, overwritten; ``out`` in
-    natural order)."""
-    n = diag.shape[0]
     for k in range(n - 1, -1, -1):
         x0 = work[k, 0]
         x1 = work[k, 1]
@@ -300,132 +317,3 @@ def backward(diag, off, col_ptr, row_index, rank, work, out):
         out[i, 0] = work[r, 0]
         out[i, 1] = work[r, 1]
         out[i, 2] = work[r, 2]
-
-
-@njit(cache=True)
-def solve(diag, off, col_ptr, row_index, rank, rhs, out, work):
-    """Solve ``L L^T x = rhs`` for the vectors ``rhs`` (V, 3) in natural order into ``out`` (V, 3).
-
-    ``work`` (V, 3) is scratch space.
-    """
-    forward(diag, off, col_ptr, row_index, rank, rhs, work)
-    backward(diag, off, col_ptr, row_index, rank, work, out)
-
-
-# Low-rank updates of a factored matrix
-# -------------------------------------
-# ``A = L L^T + U U^T`` with ``U`` a few columns ``u_j`` that each touch the four vectors of one element
-# (one quadrature point's stiffness, see sim.ancf.kernel). With ``W = L^-1 U`` (each column nonzero only on
-# the elimination-tree paths from its vectors to the root: about 30 of the 1,221 vectors of the default
-# net), ``A^-1 = L^-T (I - W C^-1 W^T) L^-1`` with the capacitance ``C = I + W^T W`` (Woodbury). The
-# columns of W are stored sparse (their ranks and values), C by its Cholesky factor, grown a row at a time.
-
-
-def low_rank_storage(size: int, capacity: int) -> tuple:
-    """Buffers for up to ``capacity`` rank-one updates of a factor over ``size`` vectors: (ranks (R, V) of
-    each column's nonzeros, their count (R,), values (R, V, 3), Cholesky factor of C (R, R), dense scratch
-    (V, 3), marks (V,), path scratch (V,), small vector (R,))."""
-    r = max(capacity, 1)
-    return (
-        np.zeros((r, size), dtype=np.int64), np.zeros(r, dtype=np.int64), np.zeros((r, size, 3)),
-        np.zeros((r, r)), np.zeros((size, 3)), np.zeros(size, dtype=np.int64), np.zeros(size, dtype=np.int64),
-        np.zeros(r),
-    )
-
-
-@njit(cache=True)
-def add_rank_one(diag, off, col_ptr, row_index, rank, vectors, values, count, low_rank):
-    """Append the column ``u`` (``values`` (4, 3) on the vectors ``vectors`` (4,), natural order) as update
-    number ``count`` (``count < capacity``): its sparse ``w = L^-1 u`` and the new row of C's factor. The
-    columns ``count`` before it must be stored. Returns False if C lost positive definiteness."""
-    ranks, counts, columns, chol, dense, mark, path, _ = low_rank
-    # The nonzeros of L^-1 u: the union of the elimination-tree paths from the four vectors (the parent of a
-    # column is its first row below the diagonal), eliminated in rank order.
-    m = 0
-    for a in range(4):
-        k = rank[vectors[a]]
-        while k >= 0 and mark[k] == 0:
-            mark[k] = 1
-            path[m] = k
-            m += 1
-            k = row_index[col_ptr[k]] if col_ptr[k + 1] > col_ptr[k] else -1
-    for i in range(1, m):  # insertion sort: m is a few tens
-        key = path[i]
-        j = i - 1
-        while j >= 0 and path[j] > key:
-            path[j + 1] = path[j]
-            j -= 1
-        path[j + 1] = key
-    for a in range(4):
-        k = rank[vectors[a]]
-        for r in range(3):
-            dense[k, r] += values[a, r]
-    norm = 0.0
-    for i in range(m):
-        k = path[i]
-        y0 = dense[k, 0] / diag[k, 0, 0]
-        y1 = (dense[k, 1] - diag[k, 1, 0] * y0) / diag[k, 1, 1]
-        y2 = (dense[k, 2] - diag[k, 2, 0] * y0 - diag[k, 2, 1] * y1) / diag[k, 2, 2]
-        dense[k, 0] = y0
-        dense[k, 1] = y1
-        dense[k, 2] = y2
-        for p in range(col_ptr[k], col_ptr[k + 1]):
-            j = row_index[p]
-            for r in range(3):
-                dense[j, r] -= off[p, r, 0] * y0 + off[p, r, 1] * y1 + off[p, r, 2] * y2
-        ranks[count, i] = k
-        columns[count, i, 0] = y0
-        columns[count, i, 1] = y1
-        columns[count, i, 2] = y2
-        norm += y0 * y0 + y1 * y1 + y2 * y2
-    counts[count] = m
-    # Row ``count`` of C = I + W^T W and of its Cholesky factor.
-    for c in range(count):
-        s = 0.0
-        for i in range(counts[c]):
-            k = ranks[c, i]
-            s += columns[c, i, 0] * dense[k, 0] + columns[c, i, 1] * dense[k, 1] + columns[c, i, 2] * dense[k, 2]
-        for j in range(c):
-            s -= chol[count, j] * chol[c, j]
-        chol[count, c] = s / chol[c, c]
-    d = 1.0 + norm
-    for j in range(count):
-        d -= chol[count, j] * chol[count, j]
-    for i in range(m):
-        k = path[i]
-        mark[k] = 0
-        dense[k, 0] = 0.0
-        dense[k, 1] = 0.0
-        dense[k, 2] = 0.0
-    if not d > 0.0:
-        return False
-    chol[count, count] = np.sqrt(d)
-    return True
-
-
-@njit(cache=True)
-def solve_updated(diag, off, col_ptr, row_index, rank, count, low_rank, rhs, out, work):
-    """:func:`solve` for ``L L^T + U U^T`` with the ``count`` updates stored by :func:`add_rank_one`."""
-    ranks, counts, columns, chol, _, _, _, z = low_rank
-    forward(diag, off, col_ptr, row_index, rank, rhs, work)
-    for c in range(count):
-        s = 0.0
-        for i in range(counts[c]):
-            k = ranks[c, i]
-            s += columns[c, i, 0] * work[k, 0] + columns[c, i, 1] * work[k, 1] + columns[c, i, 2] * work[k, 2]
-        for j in range(c):
-            s -= chol[c, j] * z[j]
-        z[c] = s / chol[c, c]
-    for c in range(count - 1, -1, -1):
-        s = z[c]
-        for j in range(c + 1, count):
-            s -= chol[j, c] * z[j]
-        z[c] = s / chol[c, c]
-    for c in range(count):
-        zc = z[c]
-        for i in range(counts[c]):
-            k = ranks[c, i]
-            work[k, 0] -= zc * columns[c, i, 0]
-            work[k, 1] -= zc * columns[c, i, 1]
-            work[k, 2] -= zc * columns[c, i, 2]
-    backward(diag, off, col_ptr, row_index, rank, work, out)
