@@ -7,17 +7,31 @@ factorisations per step) and the ratio ANCF / mass-spring. Targets (issue 3): un
 under 10 s per deployment on one core; the paper reports 0.114 s per step for its ANCF net against
 7.9 ms for its mass-spring net.
 
+The ANCF engine is also compared with an older revision of ``sim/`` (``--baseline REV``, default
+:data:`BASELINE_REVISION`, the code before issue 13's ANCF work), exported with ``git archive`` and run
+in a fresh process alternately with the current tree (``_ancf_run.py``), so that both see the same
+machine load: ``ancf_against_baseline`` holds the medians of both, their ratios (new / old: wall and CPU
+time per step, Newton iterations and factorisations per step), the metrics' relative differences and the
+machine's 1-minute load average before and after. Issue 13's aim: at most 0.7 ms per step and 15 s per
+deployment, the metrics within 0.1 %.
+
     python -m bench.ancf              # JSON of the timings
     python -m bench.ancf --repeats 1  # one deployment per engine (the ANCF one takes tens of seconds)
+    python -m bench.ancf --t-end 0.2  # the ANCF comparison on a shortened run (no early stop), seconds each
+    python -m bench.ancf --baseline REV  # compare with another revision (--baseline none: skip)
     python -m bench.ancf --sweep      # also the agreement table over the paper's sweeps
 """
 
 from __future__ import annotations
 
 import json
+import os
 import statistics
+import subprocess
 import sys
+import tempfile
 import time
+from pathlib import Path
 
 from sim.ancf.engine import AncfStepper
 from sim.driver import run
@@ -90,6 +104,73 @@ def timings(repeats: int = 3) -> dict:
     return report
 
 
+BASELINE_REVISION = "445faf9"
+"""The revision of ``sim/`` the ANCF engine is compared with: main before issue 13's ANCF work."""
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def _ancf_process(tree: Path, overrides: dict) -> dict:
+    """One deployment by ``_ancf_run.py`` in a fresh process importing ``sim`` from ``tree``."""
+    environment = dict(os.environ, PYTHONPATH=str(tree))
+    output = subprocess.run(
+        [sys.executable, str(ROOT / "bench" / "_ancf_run.py"), json.dumps(overrides)], env=environment,
+        capture_output=True, text=True, check=True, cwd=tree,
+    ).stdout
+    return json.loads(output.strip().splitlines()[-1])
+
+
+def _summary(runs: list[dict]) -> dict:
+    steps = runs[-1]["steps"]
+    newton = runs[-1]["newton"]
+    wall = statistics.median(r["wall_time_s"] for r in runs)
+    cpu = statistics.median(r["cpu_time_s"] for r in runs)
+    return {
+        "wall_time_s": wall,
+        "wall_times_s": [r["wall_time_s"] for r in runs],
+        "cpu_time_s": cpu,
+        "steps": steps,
+        "time_per_step_s": wall / steps,
+        "cpu_time_per_step_s": cpu / steps,
+        "newton_iterations_per_step": newton["newton_iterations"] / newton["steps"],
+        "factorisations_per_step": newton["factorisations"] / newton["steps"],
+        "unconverged_steps": newton["unconverged_steps"],
+        "metrics": runs[-1]["metrics"],
+        "energy_balance_error": runs[-1]["energy_balance_error"],
+    }
+
+
+def against_baseline(revision: str, repeats: int, t_end: float | None = None) -> dict:
+    """The current tree's ANCF deployment against ``revision``'s, alternately in fresh processes."""
+    overrides = {} if t_end is None else {"numerics.t_end": t_end, "numerics.stop_after_first_expansion": False}
+    report: dict = {"baseline_revision": revision, "overrides": overrides, "load_average_before": os.getloadavg()[0]}
+    with tempfile.TemporaryDirectory() as folder:
+        archive = subprocess.run(["git", "-C", str(ROOT), "archive", revision, "sim"], capture_output=True, check=True)
+        subprocess.run(["tar", "-x", "-C", folder], input=archive.stdout, check=True)
+        runs: dict[str, list] = {"baseline": [], "current": []}
+        for _ in range(repeats):
+            runs["baseline"].append(_ancf_process(Path(folder), overrides))
+            runs["current"].append(_ancf_process(ROOT, overrides))
+    report["load_average_after"] = os.getloadavg()[0]
+    old, new = _summary(runs["baseline"]), _summary(runs["current"])
+    report["baseline"], report["current"] = old, new
+    report["ratio_current_to_baseline"] = {
+        name: new[name] / old[name]
+        for name in ("time_per_step_s", "cpu_time_per_step_s", "newton_iterations_per_step", "factorisations_per_step")
+    }
+    report["metric_relative_difference"] = {
+        name: new["metrics"][name] / old["metrics"][name] - 1.0 if old["metrics"][name] else None for name in METRICS
+    }
+    report["targets"] = {
+        "time_per_step_at_most_0.7ms": new["time_per_step_s"] <= 0.7e-3,
+        "deployment_at_most_15s": t_end is None and new["wall_time_s"] <= 15.0,
+        "metrics_within_0.1_percent": all(
+            abs(d) <= 1e-3 for d in report["metric_relative_difference"].values() if d is not None
+        ),
+    }
+    return report
+
+
 def sweep() -> list[dict]:
     """The four metrics of both engines over :data:`SWEEPS`, with ANCF's relative differences [%]."""
     rows = []
@@ -109,7 +190,11 @@ def sweep() -> list[dict]:
 def main(argv: list[str] | None = None) -> dict:
     argv = [] if argv is None else argv
     repeats = int(argv[argv.index("--repeats") + 1]) if "--repeats" in argv else 3
-    report = timings(repeats)
+    t_end = float(argv[argv.index("--t-end") + 1]) if "--t-end" in argv else None
+    baseline = argv[argv.index("--baseline") + 1] if "--baseline" in argv else BASELINE_REVISION
+    report = {} if t_end is not None else timings(repeats)
+    if baseline != "none":
+        report["ancf_against_baseline"] = against_baseline(baseline, repeats, t_end)
     if "--sweep" in argv:
         report["sweep"] = sweep()
     return report

@@ -257,3 +257,35 @@ def test_minimum_degree_order_is_a_permutation_with_less_fill_than_chains_then_k
     private = list(range(model.knot_count, model.pattern.size))
     chain = linalg.symbolic(model.pattern.size, model.elements, np.array(private + list(range(model.knot_count))))
     assert model.pattern.update_a.size < 0.5 * chain.update_a.size
+
+
+def test_block_factor_is_the_dense_cholesky_factor_of_a_newton_matrix():
+    """The block Cholesky of a Newton matrix of the default net (every point taut, so every element block is
+    filled) equals numpy's dense Cholesky factor of the same matrix in elimination order, block by block."""
+    model = build_ancf(Scenario(engine="ancf"))
+    pattern = model.pattern
+    rng = np.random.default_rng(5)
+    q = model.position * 1.001 + 1e-4 * rng.standard_normal(model.position.shape)
+    v = 1e-2 * rng.standard_normal(q.shape)
+    active = np.ones((model.elements.shape[0], model.weight.size), dtype=np.int64)
+    in_matrix = np.zeros_like(active)
+    diag, off = mass_blocks(model)
+    add_tangent(q, v, model.elements, model.weight, model.ds, model.axial_rigidity, model.strain_rate_coefficient,
+                True, 2e-6, 1.25e-9, 7.5e-5, active, pattern.slots, diag, off, in_matrix, 0.0)
+    matrix = _dense(pattern, diag, off)
+    permutation = (3 * pattern.order[:, None] + np.arange(3)).ravel()
+    dense = np.linalg.cholesky(matrix[np.ix_(permutation, permutation)])
+    assert linalg.factor(diag, off, pattern.col_ptr, pattern.update_ptr, pattern.update_target)
+    tolerance = 1e-12 * np.abs(dense).max()
+    for k in range(pattern.size):
+        np.testing.assert_allclose(np.tril(diag[k]), dense[3 * k:3 * k + 3, 3 * k:3 * k + 3], rtol=0, atol=tolerance)
+        for p in range(pattern.col_ptr[k], pattern.col_ptr[k + 1]):
+            j = pattern.row_index[p]
+            np.testing.assert_allclose(off[p], dense[3 * j:3 * j + 3, 3 * k:3 * k + 3], rtol=0, atol=tolerance)
+    # The factor's pattern holds every nonzero of the dense factor (no fill is missed).
+    stored = np.zeros((pattern.size, pattern.size), dtype=bool)
+    stored[np.arange(pattern.size), np.arange(pattern.size)] = True
+    for k in range(pattern.size):
+        stored[pattern.row_index[pattern.col_ptr[k]:pattern.col_ptr[k + 1]], k] = True
+    block_norm = np.abs(dense.reshape(pattern.size, 3, pattern.size, 3)).max(axis=(1, 3))
+    assert block_norm[~stored].max() == 0.0
