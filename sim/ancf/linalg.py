@@ -206,7 +206,7 @@ def factor(diag, off, col_ptr, update_ptr, update_target):
     Updates of a diagonal block (``L_a L_a^T``) are symmetric and write its lower triangle only, the part
     :func:`_cholesky3` and :func:`solve` read. Measured on the default net's Newton matrix (every point
     taut): 73 us against 84 us for the loop that gathered both factors of each update from ``off`` through
-    ``update_a``/``update_b``, bit-identical results (bench/README.md)."""
+    ``update_a``/``update_b``, bit-identical results (docs/simulation.md, ANCF speed)."""
     n = diag.shape[0]
     column = np.empty((max(1, _longest_column(col_ptr)), 9))
     for k in range(n):
