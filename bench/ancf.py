@@ -145,7 +145,10 @@ def against_baseline(revision: str, repeats: int, t_end: float | None = None) ->
     overrides = {} if t_end is None else {"numerics.t_end": t_end, "numerics.stop_after_first_expansion": False}
     report: dict = {"baseline_revision": revision, "overrides": overrides, "load_average_before": os.getloadavg()[0]}
     with tempfile.TemporaryDirectory() as folder:
-        archive = subprocess.run(["git", "-C", str(ROOT), "archive", revision, "sim"], capture_output=True, check=True)
+        archive = subprocess.run(["git", "-C", str(ROOT), "archive", revision, "sim"], capture_output=True)
+        if archive.returncode != 0:  # no git history here (an exported tree, a shallow clone)
+            report["skipped"] = f"git archive {revision} failed: {archive.stderr.decode(errors='replace').strip()}"
+            return report
         subprocess.run(["tar", "-x", "-C", folder], input=archive.stdout, check=True)
         runs: dict[str, list] = {"baseline": [], "current": []}
         for _ in range(repeats):
