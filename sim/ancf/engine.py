@@ -71,10 +71,7 @@ class AncfStepper:
         if model.bending_stiffness > 0.0:
             add_scalar_element_matrix(pattern, stiffness_factor * model.bending_matrix, base_diag, base_off)
         # The mass matrix, factored once, gives the initial acceleration.
-        if not linalg.factor(
-            mass_diag, mass_off, pattern.col_ptr, pattern.update_ptr, pattern.update_a, pattern.update_b,
-            pattern.update_target,
-        ):
+        if not linalg.factor(mass_diag, mass_off, pattern.col_ptr, pattern.update_ptr, pattern.update_target):
             raise SimulationError("the ANCF mass matrix is not positive definite", time=0.0)
         diag, off = pattern.empty()
         self.newton = (

@@ -239,7 +239,7 @@ def step(q, v, accel, pseudo, carry, dt, cr, cv, model, newton, coefficients, wo
                 diag, off, in_matrix,
                 TANGENT_MARGIN,
             )
-            if not linalg.factor(diag, off, col_ptr, update_ptr, update_a, update_b, update_target):
+            if not linalg.factor(diag, off, col_ptr, update_ptr, update_target):
                 carry[CARRY_FACTOR_AGE] = -1.0
                 q_new[0, 0] = np.nan
                 return np.nan, np.nan

@@ -195,13 +195,20 @@ def _cholesky3(a):
 
 
 @njit(cache=True)
-def factor(diag, off, col_ptr, update_ptr, update_a, update_b, update_target):
+def factor(diag, off, col_ptr, update_ptr, update_target):
     """Right-looking block Cholesky in place: on return ``diag`` holds the lower factors of the diagonal
     blocks and ``off`` the blocks of L below them. Returns False if a pivot block is not positive
-    definite (the matrix is not SPD). Blocks are indexed element by element (no temporaries). Updates of a
-    diagonal block (``L_a L_a^T``) are symmetric and write its lower triangle only, the part
-    :func:`_cholesky3` and :func:`solve` read."""
+    definite (the matrix is not SPD).
+
+    Column ``k``'s blocks, once divided by its pivot, are copied to a small local buffer and every pair
+    ``(a, b >= a)`` of them updates its target in the order :func:`symbolic` lists them (``update_a``,
+    ``update_b`` of the pattern are those pairs; the loop walks them without reading the two index arrays).
+    Updates of a diagonal block (``L_a L_a^T``) are symmetric and write its lower triangle only, the part
+    :func:`_cholesky3` and :func:`solve` read. Measured on the default net's Newton matrix (every point
+    taut): 73 us against 84 us for the loop that gathered both factors of each update from ``off`` through
+    ``update_a``/``update_b``, bit-identical results (docs/simulation.md, ANCF speed)."""
     n = diag.shape[0]
+    column = np.empty((max(1, _longest_column(col_ptr)), 9))
     for k in range(n):
         if not _cholesky3(diag[k]):
             return False
@@ -210,7 +217,10 @@ def factor(diag, off, col_ptr, update_ptr, update_a, update_b, update_target):
         i00 = 1.0 / l00
         i11 = 1.0 / l11
         i22 = 1.0 / l22
-        for p in range(col_ptr[k], col_ptr[k + 1]):
+        base = col_ptr[k]
+        m = col_ptr[k + 1] - base
+        for i in range(m):
+            p = base + i
             for r in range(3):
                 x0 = off[p, r, 0] * i00
                 x1 = (off[p, r, 1] - l10 * x0) * i11
@@ -218,17 +228,29 @@ def factor(diag, off, col_ptr, update_ptr, update_a, update_b, update_target):
                 off[p, r, 0] = x0
                 off[p, r, 1] = x1
                 off[p, r, 2] = x2
-        for u in range(update_ptr[k], update_ptr[k + 1]):
-            a = update_a[u]
-            b = update_b[u]
-            a00, a01, a02 = off[a, 0, 0], off[a, 0, 1], off[a, 0, 2]
-            a10, a11, a12 = off[a, 1, 0], off[a, 1, 1], off[a, 1, 2]
-            a20, a21, a22 = off[a, 2, 0], off[a, 2, 1], off[a, 2, 2]
-            t = update_target[u]
-            if t >= 0:
-                b00, b01, b02 = off[b, 0, 0], off[b, 0, 1], off[b, 0, 2]
-                b10, b11, b12 = off[b, 1, 0], off[b, 1, 1], off[b, 1, 2]
-                b20, b21, b22 = off[b, 2, 0], off[b, 2, 1], off[b, 2, 2]
+                column[i, 3 * r] = x0
+                column[i, 3 * r + 1] = x1
+                column[i, 3 * r + 2] = x2
+        u = update_ptr[k]
+        for first in range(m):
+            b00, b01, b02 = column[first, 0], column[first, 1], column[first, 2]
+            b10, b11, b12 = column[first, 3], column[first, 4], column[first, 5]
+            b20, b21, b22 = column[first, 6], column[first, 7], column[first, 8]
+            # The pair (first, first) lands on a diagonal block and is symmetric.
+            d = -update_target[u] - 1
+            u += 1
+            diag[d, 0, 0] -= b00 * b00 + b01 * b01 + b02 * b02
+            diag[d, 1, 0] -= b10 * b00 + b11 * b01 + b12 * b02
+            diag[d, 1, 1] -= b10 * b10 + b11 * b11 + b12 * b12
+            diag[d, 2, 0] -= b20 * b00 + b21 * b01 + b22 * b02
+            diag[d, 2, 1] -= b20 * b10 + b21 * b11 + b22 * b12
+            diag[d, 2, 2] -= b20 * b20 + b21 * b21 + b22 * b22
+            for second in range(first + 1, m):
+                a00, a01, a02 = column[second, 0], column[second, 1], column[second, 2]
+                a10, a11, a12 = column[second, 3], column[second, 4], column[second, 5]
+                a20, a21, a22 = column[second, 6], column[second, 7], column[second, 8]
+                t = update_target[u]
+                u += 1
                 off[t, 0, 0] -= a00 * b00 + a01 * b01 + a02 * b02
                 off[t, 0, 1] -= a00 * b10 + a01 * b11 + a02 * b12
                 off[t, 0, 2] -= a00 * b20 + a01 * b21 + a02 * b22
@@ -238,16 +260,15 @@ def factor(diag, off, col_ptr, update_ptr, update_a, update_b, update_target):
                 off[t, 2, 0] -= a20 * b00 + a21 * b01 + a22 * b02
                 off[t, 2, 1] -= a20 * b10 + a21 * b11 + a22 * b12
                 off[t, 2, 2] -= a20 * b20 + a21 * b21 + a22 * b22
-            else:
-                d = -t - 1
-                # a == b: the update is symmetric; only the lower triangle is read by _cholesky3.
-                diag[d, 0, 0] -= a00 * a00 + a01 * a01 + a02 * a02
-                diag[d, 1, 0] -= a10 * a00 + a11 * a01 + a12 * a02
-                diag[d, 1, 1] -= a10 * a10 + a11 * a11 + a12 * a12
-                diag[d, 2, 0] -= a20 * a00 + a21 * a01 + a22 * a02
-                diag[d, 2, 1] -= a20 * a10 + a21 * a11 + a22 * a12
-                diag[d, 2, 2] -= a20 * a20 + a21 * a21 + a22 * a22
     return True
+
+
+@njit(cache=True)
+def _longest_column(col_ptr):
+    longest = 0
+    for k in range(col_ptr.size - 1):
+        longest = max(longest, col_ptr[k + 1] - col_ptr[k])
+    return longest
 
 
 @njit(cache=True)
