@@ -5,6 +5,7 @@ arrays, a campaign's results as an Arrow table; the sync and async clients; prob
 from __future__ import annotations
 
 import asyncio
+import concurrent.futures
 import subprocess
 import sys
 
@@ -125,7 +126,9 @@ def test_async_client_end_to_end(stack: Stack):
             assert table.num_rows == 2
         return seen
 
-    seen = asyncio.run(scenario())
+    # A thread of its own: the browser tests' Playwright may leave an event loop running in this one.
+    with concurrent.futures.ThreadPoolExecutor(1) as thread:
+        seen = thread.submit(asyncio.run, scenario()).result()
     assert seen.count("succeeded") == 2
 
 

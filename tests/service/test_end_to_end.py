@@ -49,7 +49,10 @@ def test_baseline_end_to_end(stack: Stack, baseline_metrics):
     assert body["scenario"] == Scenario.model_validate(scenario).model_dump(mode="json")
     assert set(body["metrics"]) == set(baseline_metrics)
     for name, expected in baseline_metrics.items():
-        assert body["metrics"][name] == pytest.approx(expected, rel=1e-12, abs=0), name
+        if isinstance(expected, float):
+            assert body["metrics"][name] == pytest.approx(expected, rel=1e-12, abs=0), name
+        else:  # flags, vectors, and None where a metric does not apply
+            assert body["metrics"][name] == expected, name
 
     series = stack.client.get(f"/v1/simulations/{simulation_id}/timeseries").json()
     assert series["units"]["area"] == "m^2"

@@ -19,7 +19,12 @@ def test_default_limit_admits_the_ancf_baseline():
 
 
 def test_ancf_baseline_succeeds_through_the_service_with_default_settings(tmp_path):
-    stack = start_stack(tmp_path, ("w1",))
+    def default_lease(stack):  # the service's own lease (30 s), not the test stack's 4 s: an ANCF chunk of
+        # progress (50 ms simulated, 1,000 implicit steps) can take longer than 4 s on a loaded machine
+        stack.env.pop("TETHERNET_LEASE_SECONDS")
+        stack.env.pop("TETHERNET_SWEEP_INTERVAL")
+
+    stack = start_stack(tmp_path, ("w1",), before_api=default_lease)
     try:
         refused = stack.client.post(
             "/v1/simulations", json={"engine": "ancf", "ancf": {"elements_per_cable": 8}, "numerics": {"t_end": 30}}

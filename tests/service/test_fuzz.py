@@ -20,6 +20,7 @@ from __future__ import annotations
 import json
 import os
 import re
+import secrets
 import subprocess
 import sys
 from pathlib import Path
@@ -38,6 +39,10 @@ ACCESS_LINE = re.compile(r'"[A-Z]+ [^"]* HTTP/1\.1" (\d{3})')
 
 def test_the_fuzzer_finds_no_5xx_and_no_schema_violation(tmp_path, capsys):
     stack = Stack(tmp_path)
+    # As a shared service runs: keys required, the fuzzer holding an admin key (so /v1/keys is fuzzed too, and
+    # schemathesis checks that a request without the key is refused).
+    key = "tn_fuzz_" + secrets.token_hex(16)
+    stack.env.update(TETHERNET_AUTH="required", TETHERNET_ADMIN_KEY=key)
     try:
         stack.cli("db", "upgrade")
         stack._start("api", "serve", "--host", "127.0.0.1", "--port", str(stack.port), "--log-level", "info")
@@ -47,7 +52,7 @@ def test_the_fuzzer_finds_no_5xx_and_no_schema_violation(tmp_path, capsys):
             old.unlink()
         command = [
             str(Path(sys.executable).parent / "schemathesis"), "run", f"{stack.base_url}/openapi.json",
-            "--checks", "all", "--exclude-checks", EXCLUDED_CHECKS,
+            "--checks", "all", "--exclude-checks", EXCLUDED_CHECKS, "--header", f"Authorization: Bearer {key}",
             "--phases", "examples,coverage,fuzzing,stateful",
             "--max-examples", str(FUZZ_EXAMPLES), "--seed", "20261215", "--workers", "1",
             "--report", "json,junit", "--report-dir", str(ARTIFACTS), "--no-color",
