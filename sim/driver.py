@@ -68,6 +68,8 @@ class Samples:
     tension: np.ndarray  # (S,) largest over the interval before the sample [N]
     strain: np.ndarray  # (S,) largest over the interval before the sample [-]
     points: np.ndarray  # (S, P, 3) snapshot points [m]
+    target: np.ndarray | None = None  # (S, 16) body state of a target (sim.capture.rigid_body.BODY_*)
+    contact: np.ndarray | None = None  # (S, 4) contact rows of a target (sim.capture.coupling.C_*)
 
     @classmethod
     def allocate(cls, count: int, point_count: int) -> Samples:
@@ -153,6 +155,11 @@ class RunLoop:
         self.done = 0
         self.finished = False
         self.final_points = None
+        self.capture = None
+        if initial.target is not None:  # a target: the run goes on until capture is decided (sim.capture)
+            from sim.capture.outcome import CaptureTracker
+
+            self.capture = CaptureTracker(scenario, initial)
 
     def chunk_count(self) -> int:
         """Samples in the next chunk."""
@@ -180,6 +187,8 @@ class RunLoop:
                 f"({abs(balance[k]) / scale:.0%} of the initial kinetic energy); reduce numerics.time_step",
                 time=(done + k + 1) * interval,
             )
+        if self.capture is not None:
+            self.capture.accept(samples, done)
         # Keep every snapshot_stride-th frame, and the latest one (the run may stop after any chunk).
         self.final_points = samples.points[-1].copy()
         keep = ((done + 1 + np.arange(count)) % self.snapshot_stride) == 0
@@ -192,6 +201,8 @@ class RunLoop:
             self.progress(min(1.0, done * interval / numerics.t_end))
         if done >= self.total_samples:
             self.finished = True
+        elif self.capture is not None:
+            self.finished = self.capture.decided
         elif numerics.stop_after_first_expansion:
             area = np.concatenate(self.areas)
             if first_expansion_end(area, self.threshold, numerics.stop_fraction) is not None:
@@ -202,9 +213,10 @@ class RunLoop:
         chunks, done = self.chunks, self.done
         if done % self.snapshot_stride:
             chunks[-1].points = np.concatenate([chunks[-1].points, self.final_points[None]])
-        return _assemble(
+        result = _assemble(
             self.scenario, self.environment, stepper, chunks, self.interval, self.snapshot_stride, wall_time, done
         )
+        return result if self.capture is None else self.capture.finish(result, self.environment)
 
 
 def _concat(chunks: list[Samples], name: str) -> np.ndarray:

@@ -45,6 +45,24 @@ class Metrics(BaseModel):
         None, description="Whether the capture time falls inside the effective period (if a target is given)"
     )
     simulated_time: float = Field(..., description="Simulated time at which the run stopped [s]")
+    # The capture outcome (sim.capture.outcome; docs/simulation.md): None without a target.
+    capture_outcome: str | None = Field(
+        None, description="Capture decision with a target: captured, passed, bounced or undecided (t_end first)"
+    )
+    captured: bool | None = Field(None, description="Whether the capture rule was met (with a target)")
+    captured_time: float | None = Field(
+        None, description="Start of the hold window that met the capture rule [s]"
+    )
+    first_contact_time: float | None = Field(None, description="First contact between net and target [s]")
+    area_at_first_contact: float | None = Field(None, description="Bullet area at the first contact [m^2]")
+    contact_points_max: int | None = Field(None, description="Most simultaneous contacts (nodes and segments) [-]")
+    peak_contact_force: float | None = Field(
+        None, description="Largest total normal contact force on the target [N]"
+    )
+    target_delta_v: float | None = Field(
+        None, description="Velocity change of the target's centre from the contact forces [m/s]"
+    )
+    target_spin_final: float | None = Field(None, description="Target's angular speed at the end [rad/s]")
 
 
 @dataclass
@@ -93,6 +111,10 @@ class SimulationResult:
     polylines: np.ndarray
     stats: RunStats
     extras: dict[str, Any] = field(default_factory=dict)
+    target: dict[str, np.ndarray] | None = None
+    """With a target (T, ...) series: position, velocity (LVLH, [m], [m/s]), attitude (body-to-LVLH quaternion
+    w, x, y, z), angular_velocity (body axes, [rad/s]), contact_force (largest total normal force over each
+    interval, [N]) and contact_count [-]."""
 
     def timeseries(self) -> dict[str, np.ndarray]:
         """Flat columns, one array per name, for tables and CSV."""
@@ -114,6 +136,13 @@ class SimulationResult:
         columns["strain"] = self.strain
         for name, values in self.energy.items():
             columns[f"energy_{name}"] = values
+        if self.target is not None:
+            columns["contact_force"] = self.target["contact_force"]
+            columns["contact_count"] = self.target["contact_count"]
+            for k, axis in enumerate("xyz"):
+                columns[f"target_{axis}"] = self.target["position"][:, k]
+            for k, axis in enumerate("wxyz"):
+                columns[f"target_q{axis}"] = self.target["attitude"][:, k]
         return columns
 
     def to_dict(self, include_series: bool = True, include_snapshots: bool = True) -> dict[str, Any]:

@@ -17,6 +17,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 from pydantic_core import InitErrorDetails, PydanticCustomError
 
 from sim import limits
+from sim.capture.target import ContactConfig, TargetConfig
 from sim.materials import Material, lookup_material
 
 Vector3 = tuple[float, float, float]
@@ -328,12 +329,17 @@ class Scenario(_Section):
     numerics: NumericsConfig = Field(default_factory=NumericsConfig)
     metrics: MetricsConfig = Field(default_factory=MetricsConfig)
     ancf: AncfConfig = Field(default_factory=AncfConfig)
+    target: TargetConfig | None = Field(
+        None, description="A rigid target body to capture (sim.capture); absent: a deployment-only run"
+    )
+    contact: ContactConfig = Field(default_factory=ContactConfig)
 
     @model_validator(mode="wrap")
     @classmethod
     def _engine_can_start(cls, data: Any, handler: Any) -> Scenario:
         """The engine's start-up checks (the step's stability), reported at the field they name."""
         scenario = handler(data)
+        _target_runnable(cls.__name__, scenario)
         if scenario.engine == "mass_spring":
             from sim.errors import ScenarioError
             from sim.massspring.engine import check_step
@@ -405,6 +411,25 @@ class Scenario(_Section):
     def from_file(cls, path: str) -> Scenario:
         with open(path, encoding="utf-8") as handle:
             return cls.model_validate(json.load(handle))
+
+
+def _target_runnable(title: str, scenario: Scenario) -> None:
+    """A target needs its distance, the mass-spring engine and RK4; each refusal names its field."""
+    if scenario.target is None:
+        return
+    problem = None
+    if scenario.approach.target_distance is None:
+        problem = ("approach", "target_distance"), "a target needs approach.target_distance (0, 1000] m"
+    elif scenario.engine != "mass_spring":
+        problem = ("target",), "the ancf engine has no contact model yet: a target needs engine mass_spring"
+    elif scenario.numerics.integrator != "rk4":
+        problem = ("numerics", "integrator"), "a target's body is integrated with rk4 only: set integrator rk4"
+    if problem is not None:
+        loc, message = problem
+        detail = InitErrorDetails(
+            type=PydanticCustomError("value_error", "{message}", {"message": message}), loc=loc, input=None
+        )
+        raise ValidationError.from_exception_data(title, [detail])
 
 
 def set_path(data: dict[str, Any], path: str, value: Any) -> None:

@@ -711,7 +711,7 @@ def group_key(scenario) -> tuple | None:
     """
     from sim.massspring.engine import check_step
 
-    if scenario.engine != "mass_spring":
+    if scenario.engine != "mass_spring" or scenario.target is not None:  # a target runs alone (sim.capture)
         return None
     numerics, p = scenario.numerics, scenario.perturbations
     try:

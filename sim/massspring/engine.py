@@ -7,6 +7,8 @@ import math
 
 import numpy as np
 
+from sim.capture import coupling
+from sim.capture.contact import contact_step_limit
 from sim.driver import SAMPLE_SIZE, Samples
 from sim.environment import RunEnvironment
 from sim.errors import ScenarioError
@@ -33,6 +35,7 @@ def check_step(scenario: Scenario, model: MassSpringModel | None = None) -> int:
     numerics = scenario.numerics
     steps = _steps_per_interval(numerics.output_interval, numerics.time_step)
     limit = max_stable_step(model, numerics.integrator) if model is not None else _stable_step(scenario)
+    limit = min(limit, contact_step_limit(scenario))  # a target's contact is stiffer than the cables
     if numerics.output_interval / steps <= limit:
         return steps
     if numerics.auto_step:
@@ -88,6 +91,7 @@ class MassSpringStepper:
         self.time_step = scenario.numerics.output_interval / self.steps_per_sample
         self.model = model
         self.env = environment.env
+        self._chaser0 = (environment.chaser_position, environment.chaser_velocity)
         self.polylines = model.polylines
         self.position, self.velocity = environment.to_relative_eci(model.position, model.velocity)
         self.position = np.ascontiguousarray(self.position)
@@ -99,6 +103,9 @@ class MassSpringStepper:
             model.mass, model.springs, model.rest_length, model.stiffness, model.damping, model.ballistic,
             model.reflective, self.env,
         )
+        has_target = getattr(scenario, "target", None) is not None
+        self.target = coupling.target_arrays(scenario, model, environment) if has_target else None
+        self._target_arrays = self.target if has_target else coupling.inactive_target()
 
     def initial(self) -> Samples:
         m = self.model
@@ -111,6 +118,15 @@ class MassSpringStepper:
         out.dissipated[0] = out.external_work[0] = 0.0
         out.tension[0] = out.strain[0] = 0.0
         out.points[0] = self.position
+        if self.target is not None:
+            chaser_r, chaser_v = self._chaser0
+            body_kinetic, contact_energy = coupling.measure_target(
+                self.position, self.velocity, chaser_r, chaser_v, m.springs, self.env, self.target
+            )
+            out.kinetic[0] += body_kinetic
+            out.elastic[0] += contact_energy
+            out.target = self.target[coupling.T_BODY].copy()[None]
+            out.contact = np.array([[0.0, 0.0, -1.0, 0.0]])
         return out
 
     def advance(self, chaser_r: np.ndarray, chaser_v: np.ndarray, interval: float) -> tuple[Samples, int]:
@@ -121,7 +137,15 @@ class MassSpringStepper:
         completed = kernel.advance(
             self.method, self.position, self.velocity, self.acceleration, self.carry, chaser_r, chaser_v,
             interval, self.steps_per_sample, self.arrays, m.bullets, out.bullet_position, out.bullet_velocity,
-            out.com, out.com_velocity, scalars, out.points,
+            out.com, out.com_velocity, scalars, out.points, self._target_arrays, *self._target_rows(count),
         )
         out.take_scalars(scalars)
+        if self.target is not None:
+            out.target, out.contact = self._rows
         return out, completed
+
+    def _target_rows(self, count: int) -> tuple[np.ndarray, np.ndarray]:
+        """Output rows of the target's state (S, 16) and contact (S, CONTACT_ROW) for the next ``count`` samples."""
+        size = count if self.target is not None else 1
+        self._rows = (np.zeros((size, coupling.BODY_SIZE)), np.zeros((size, coupling.CONTACT_ROW)))
+        return self._rows

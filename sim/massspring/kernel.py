@@ -14,6 +14,7 @@ relative dynamics only through the gravity gradient.
 import numpy as np
 from numba import njit
 
+from sim.capture import coupling
 from sim.driver import write_sample
 from sim.orbit.interpolation import hermite_state
 from sim.orbit.node_forces import environment
@@ -61,19 +62,30 @@ def cable_forces(pos, vel, springs, rest, stiffness, damping, force):
 
 @njit(cache=True, error_model="numpy")
 def derivative(
-    pos, vel, chaser_r, chaser_v, mass, springs, rest, stiffness, damping, ballistic, reflective, env, acc
+    pos, vel, chaser_r, chaser_v, mass, springs, rest, stiffness, damping, ballistic, reflective, env, acc,
+    target, stage, update,
 ):
     """Accelerations (into ``acc``) and the rates of the two energy accumulators.
 
+    ``target`` (``sim.capture.coupling``): with a target, the contact forces join the cable forces and the
+    body's rate goes to its RK4 ``stage`` (``update``: the state is a step's start).
     Returns (dissipated power [W], external power [W], largest tension [N], largest strain [-]).
     """
     dissipated, tension, strain = cable_forces(pos, vel, springs, rest, stiffness, damping, acc)
+    target_power = 0.0
+    if coupling.active(target):
+        contact_loss, target_power, _, _, _ = coupling.target_derivative(
+            pos, vel, chaser_r, chaser_v, springs, env, target, stage, update, acc
+        )
+        dissipated += contact_loss
     for i in range(pos.shape[0]):
         inv_m = 1.0 / mass[i]
         acc[i, 0] *= inv_m
         acc[i, 1] *= inv_m
         acc[i, 2] *= inv_m
     external = environment(pos, vel, chaser_r, chaser_v, mass, ballistic, reflective, env, acc)
+    if coupling.active(target):
+        external += target_power
     return dissipated, external, tension, strain
 
 
@@ -121,32 +133,42 @@ CARRY_SIZE = 5
 
 
 @njit(cache=True, error_model="numpy")
-def _rk4_step(pos, vel, carry, dt, r0, v0, r1, v1, h, tau, dtau, model, work):
-    """One classical Runge-Kutta step; returns (largest tension, largest strain) at its start."""
+def _rk4_step(pos, vel, carry, dt, r0, v0, r1, v1, h, tau, dtau, model, work, target):
+    """One classical Runge-Kutta step of the nodes (and of the target's body, if any); returns (largest
+    tension, largest strain) at its start."""
     mass, springs, rest, stiffness, damping, ballistic, reflective, env = model
     k1a, k2a, k3a, k4a, k2v, k3v, stage_pos, stage_vel, cr, cv = work
     n = pos.shape[0]
     half = 0.5 * dt
     hermite_state(r0, v0, r1, v1, h, tau, cr, cv)
     d1, w1, tension, strain = derivative(
-        pos, vel, cr, cv, mass, springs, rest, stiffness, damping, ballistic, reflective, env, k1a
+        pos, vel, cr, cv, mass, springs, rest, stiffness, damping, ballistic, reflective, env, k1a, target, 0, True
     )
+    with_target = coupling.active(target)
+    if with_target:
+        coupling.stage_body(target, 0, half)
     for i in range(n):
         for k in range(3):
             stage_pos[i, k] = pos[i, k] + half * vel[i, k]
             stage_vel[i, k] = vel[i, k] + half * k1a[i, k]
     hermite_state(r0, v0, r1, v1, h, tau + 0.5 * dtau, cr, cv)
     d2, w2, _, _ = derivative(
-        stage_pos, stage_vel, cr, cv, mass, springs, rest, stiffness, damping, ballistic, reflective, env, k2a
+        stage_pos, stage_vel, cr, cv, mass, springs, rest, stiffness, damping, ballistic, reflective, env, k2a,
+        target, 1, False,
     )
+    if with_target:
+        coupling.stage_body(target, 1, half)
     for i in range(n):
         for k in range(3):
             k2v[i, k] = stage_vel[i, k]
             stage_pos[i, k] = pos[i, k] + half * k2v[i, k]
             stage_vel[i, k] = vel[i, k] + half * k2a[i, k]
     d3, w3, _, _ = derivative(
-        stage_pos, stage_vel, cr, cv, mass, springs, rest, stiffness, damping, ballistic, reflective, env, k3a
+        stage_pos, stage_vel, cr, cv, mass, springs, rest, stiffness, damping, ballistic, reflective, env, k3a,
+        target, 2, False,
     )
+    if with_target:
+        coupling.stage_body(target, 2, dt)
     for i in range(n):
         for k in range(3):
             k3v[i, k] = stage_vel[i, k]
@@ -154,8 +176,11 @@ def _rk4_step(pos, vel, carry, dt, r0, v0, r1, v1, h, tau, dtau, model, work):
             stage_vel[i, k] = vel[i, k] + dt * k3a[i, k]
     hermite_state(r0, v0, r1, v1, h, tau + dtau, cr, cv)
     d4, w4, _, _ = derivative(
-        stage_pos, stage_vel, cr, cv, mass, springs, rest, stiffness, damping, ballistic, reflective, env, k4a
+        stage_pos, stage_vel, cr, cv, mass, springs, rest, stiffness, damping, ballistic, reflective, env, k4a,
+        target, 3, False,
     )
+    if with_target:
+        coupling.finish_body(target, dt)
     sixth = dt / 6.0
     for i in range(n):
         for k in range(3):
@@ -167,11 +192,12 @@ def _rk4_step(pos, vel, carry, dt, r0, v0, r1, v1, h, tau, dtau, model, work):
 
 
 @njit(cache=True, error_model="numpy")
-def _verlet_step(pos, vel, acc, carry, dt, r0, v0, r1, v1, h, tau, dtau, model, work):
+def _verlet_step(pos, vel, acc, carry, dt, r0, v0, r1, v1, h, tau, dtau, model, work, target):
     """One velocity-Verlet step with the velocity-dependent (damping) forces evaluated at the predicted
     velocity ``v + dt a`` (Groot & Warren 1997, lambda = 1/2). Symplectic, and energy-conserving to O(dt^2),
     without damping; one force evaluation per step. ``acc`` carries the accelerations between steps.
-    Returns (largest tension, largest strain) at the step's end."""
+    Returns (largest tension, largest strain) at the step's end. (A target is refused with Verlet:
+    ``target`` is the inactive placeholder here.)"""
     mass, springs, rest, stiffness, damping, ballistic, reflective, env = model
     k1a, _, _, _, _, _, _, stage_vel, cr, cv = work
     n = pos.shape[0]
@@ -180,7 +206,8 @@ def _verlet_step(pos, vel, acc, carry, dt, r0, v0, r1, v1, h, tau, dtau, model, 
     if carry[CARRY_READY] == 0.0:
         hermite_state(r0, v0, r1, v1, h, tau, cr, cv)
         d0, w0, tension, strain = derivative(
-            pos, vel, cr, cv, mass, springs, rest, stiffness, damping, ballistic, reflective, env, acc
+            pos, vel, cr, cv, mass, springs, rest, stiffness, damping, ballistic, reflective, env, acc, target, 0,
+            False,
         )
         carry[CARRY_POWER_D] = d0
         carry[CARRY_POWER_W] = w0
@@ -192,7 +219,8 @@ def _verlet_step(pos, vel, acc, carry, dt, r0, v0, r1, v1, h, tau, dtau, model, 
             stage_vel[i, k] = vel[i, k] + half * acc[i, k]
     hermite_state(r0, v0, r1, v1, h, tau + dtau, cr, cv)
     d1, w1, tension, strain = derivative(
-        pos, stage_vel, cr, cv, mass, springs, rest, stiffness, damping, ballistic, reflective, env, k1a
+        pos, stage_vel, cr, cv, mass, springs, rest, stiffness, damping, ballistic, reflective, env, k1a, target, 0,
+        False,
     )
     for i in range(n):
         for k in range(3):
@@ -208,7 +236,8 @@ def _verlet_step(pos, vel, acc, carry, dt, r0, v0, r1, v1, h, tau, dtau, model, 
 @njit(cache=True, error_model="numpy")
 def advance(
     method, pos, vel, acc, carry, ephemeris_r, ephemeris_v, sample_interval, steps_per_sample, model, bullets,
-    out_bullet_pos, out_bullet_vel, out_com, out_com_vel, out_scalars, out_positions,
+    out_bullet_pos, out_bullet_vel, out_com, out_com_vel, out_scalars, out_positions, target, out_body,
+    out_contact,
 ):
     """Advance ``len(ephemeris_r) - 1`` output samples in place with ``method`` (``METHOD_*``).
 
@@ -217,7 +246,9 @@ def advance(
     (S+1, 3) the chaser's exact state at the chunk's sample times. Sample s (1-based within the chunk) is
     written to row s-1 of the ``out_*`` arrays; scalar rows hold E_kin, E_el, dissipated, work, and the
     largest tension and strain over the interval. Returns the number of samples completed: fewer than asked
-    only if the state stopped being finite.
+    only if the state stopped being finite. With a target (``sim.capture.coupling``) its body state goes to
+    ``out_body`` (S, 16), the largest total normal force [N] and contact count over each interval to
+    ``out_contact`` (S, 2), and its kinetic and contact energy join the sample's energies.
     """
     n = pos.shape[0]
     dt = sample_interval / steps_per_sample
@@ -239,11 +270,11 @@ def advance(
             tau = step * dtau
             if method == METHOD_RK4:
                 tension, strain = _rk4_step(
-                    pos, vel, carry, dt, r0, v0, r1, v1, sample_interval, tau, dtau, model, work
+                    pos, vel, carry, dt, r0, v0, r1, v1, sample_interval, tau, dtau, model, work, target
                 )
             else:
                 tension, strain = _verlet_step(
-                    pos, vel, acc, carry, dt, r0, v0, r1, v1, sample_interval, tau, dtau, model, work
+                    pos, vel, acc, carry, dt, r0, v0, r1, v1, sample_interval, tau, dtau, model, work, target
                 )
             largest_tension = max(largest_tension, tension)
             largest_strain = max(largest_strain, strain)
@@ -251,6 +282,11 @@ def advance(
             pos, vel, mass, springs, rest, stiffness, bullets, out_bullet_pos[s], out_bullet_vel[s], out_com[s],
             out_com_vel[s],
         )
+        if coupling.active(target):
+            body_kinetic, contact_energy = coupling.measure_target(pos, vel, r1, v1, springs, model[7], target)
+            kinetic += body_kinetic
+            elastic += contact_energy
+            coupling.record_sample(target, s, out_body, out_contact)
         write_sample(
             out_scalars, s, kinetic, elastic, carry[CARRY_DISSIPATED], carry[CARRY_WORK], largest_tension,
             largest_strain,

@@ -1,0 +1,195 @@
+"""The target's part of the mass-spring engine's force evaluation and Runge-Kutta step (compiled), and the
+packing of the target's arrays for the kernels.
+
+The engine carries a tuple ``target`` (layout ``T_*``) through its kernels. With ``params[P_ACTIVE] == 0``
+(no target in the scenario) none of it is touched and the net's arithmetic is exactly the deployment-only
+run's. The body is integrated with the same classical RK4 stages as the nodes, from the same force
+evaluations, so that the contact's action and reaction enter both at the same instants.
+"""
+
+import numpy as np
+from numba import njit
+
+from sim.capture.contact import (
+    P_ACTIVE,
+    P_BALLISTIC,
+    P_INERTIA,
+    P_MASS,
+    P_REFLECTIVE,
+    P_SIZE,
+    contact_forces,
+)
+from sim.capture.rigid_body import BODY_SIZE, body_rate, kinetic_energy, normalise_attitude
+from sim.orbit.node_forces import environment
+
+(T_PARAMS, T_RADIUS, T_NODE_MEMORY, T_SPRING_MEMORY, T_BODY, T_STAGE, T_RATES, T_FORCE, T_TORQUE, T_BPOS,
+ T_BVEL, T_BMASS, T_BBALLISTIC, T_BREFLECTIVE, T_BACC, T_STATS, T_SCRATCH, T_NODE_STIFFNESS) = range(18)
+
+# Layout of the statistics vector ``target[T_STATS]``, kept by the start-of-step force evaluations.
+S_FORCE_MAX, S_COUNT_MAX = 0, 1  # largest total normal force [N] and contact count over the current sample
+S_STEPS, S_FIRST_STEP = 2, 3  # steps taken; index of the first step that started in contact (-1: none yet)
+S_PEAK = 4  # largest total normal force over the run [N]
+STATS_SIZE = 5
+
+
+@njit(cache=True)
+def active(target):
+    return target[T_PARAMS][P_ACTIVE] != 0.0
+
+
+@njit(cache=True, error_model="numpy")
+def target_derivative(pos, vel, chaser_r, chaser_v, springs, env, target, stage, update, force):
+    """Contact forces on the nodes (added to ``force`` [N]) and the body's rate into ``target[T_RATES][stage]``
+    (state: the body at the step's start for stage 0, else the stage state). Returns (dissipated power [W],
+    external power on the body [W], contact energy [J], total normal force [N], contacts)."""
+    params = target[T_PARAMS]
+    body = target[T_BODY] if stage == 0 else target[T_STAGE]
+    body_force = target[T_FORCE]
+    body_torque = target[T_TORQUE]
+    dissipated, energy, total, count = contact_forces(
+        pos, vel, springs, target[T_RADIUS], target[T_NODE_STIFFNESS], params, body, target[T_NODE_MEMORY],
+        target[T_SPRING_MEMORY], update, force, body_force, body_torque,
+    )
+    bpos = target[T_BPOS]
+    bvel = target[T_BVEL]
+    bacc = target[T_BACC]
+    for k in range(3):
+        bpos[0, k] = body[k]
+        bvel[0, k] = body[3 + k]
+        bacc[0, k] = 0.0
+    external = environment(
+        bpos, bvel, chaser_r, chaser_v, target[T_BMASS], target[T_BBALLISTIC], target[T_BREFLECTIVE], env, bacc
+    )
+    body_rate(body, body_force, body_torque, params[P_MASS], params[P_INERTIA:P_INERTIA + 3], bacc[0],
+              target[T_RATES][stage])
+    if update:
+        stats = target[T_STATS]
+        stats[S_FORCE_MAX] = max(stats[S_FORCE_MAX], total)
+        stats[S_COUNT_MAX] = max(stats[S_COUNT_MAX], float(count))
+        stats[S_PEAK] = max(stats[S_PEAK], total)
+        if count > 0 and stats[S_FIRST_STEP] < 0.0:
+            stats[S_FIRST_STEP] = stats[S_STEPS]
+        stats[S_STEPS] += 1.0
+    return dissipated, external, energy, total, count
+
+
+@njit(cache=True, error_model="numpy")
+def stage_body(target, stage, h):
+    """Stage state: body at the step's start plus ``h`` times the rate of ``stage``."""
+    body = target[T_BODY]
+    rate = target[T_RATES][stage]
+    out = target[T_STAGE]
+    for k in range(BODY_SIZE):
+        out[k] = body[k] + h * rate[k]
+
+
+@njit(cache=True, error_model="numpy")
+def finish_body(target, dt):
+    """The RK4 update of the body from its four stage rates, then the quaternion normalised."""
+    body = target[T_BODY]
+    r = target[T_RATES]
+    sixth = dt / 6.0
+    for k in range(BODY_SIZE):
+        body[k] += sixth * (r[0, k] + 2.0 * r[1, k] + 2.0 * r[2, k] + r[3, k])
+    normalise_attitude(body)
+
+
+@njit(cache=True, error_model="numpy")
+def measure_target(pos, vel, chaser_r, chaser_v, springs, env, target):
+    """At a sample: (kinetic energy of the body [J], contact energy [J]), without touching the memory."""
+    scratch = target[T_SCRATCH]
+    _, _, energy, _, _ = target_derivative(pos, vel, chaser_r, chaser_v, springs, env, target, 0, False, scratch)
+    params = target[T_PARAMS]
+    return kinetic_energy(target[T_BODY], params[P_MASS], params[P_INERTIA:P_INERTIA + 3]), energy
+
+
+def inactive_target():
+    """The placeholder tuple of a run without a target (never read by the kernels)."""
+    return pack(np.zeros(P_SIZE), np.zeros(1), np.zeros(1), np.zeros(1), np.zeros(BODY_SIZE), 1)
+
+
+def pack(params, node_radius, node_stiffness, spring_memory, body, node_count):
+    """The kernels' target tuple (``T_*``) from its parameters and initial body state; work arrays allocated."""
+    return (
+        params, node_radius, np.zeros(node_count), spring_memory, body, np.zeros(BODY_SIZE),
+        np.zeros((4, BODY_SIZE)), np.zeros(3), np.zeros(3), np.zeros((1, 3)), np.zeros((1, 3)),
+        np.array([params[P_MASS] if params[P_MASS] > 0 else 1.0]), np.array([params[P_BALLISTIC]]),
+        np.array([params[P_REFLECTIVE]]), np.zeros((1, 3)), np.array([0.0, 0.0, 0.0, -1.0, 0.0]),
+        np.zeros((node_count, 3)), node_stiffness,
+    )
+
+
+def target_arrays(scenario, model, environment):
+    """The kernels' target tuple for ``scenario`` (with a target) and the engine's ``model``: the body's state
+    at the shot in the nodes' frame (relative ECI), its parameters and the contact law's."""
+    from scipy.spatial.transform import Rotation
+
+    from sim.capture.contact import (
+        P_BOUND,
+        P_CABLE_RADIUS,
+        P_DAMPING,
+        P_DIMS,
+        P_EXPONENT,
+        P_FRICTION,
+        P_FRICTION_SPEED,
+        P_MIN_SPEED,
+        P_SHAPE,
+        P_STIFFNESS,
+        damping_constant,
+        node_contacts,
+    )
+    from sim.capture.geometry import SHAPES
+    from sim.capture.rigid_body import BODY_OMEGA, BODY_POS, BODY_QUAT, BODY_VEL
+    from sim.net import travelling_direction
+
+    target, contact = scenario.target, scenario.contact
+    params = np.zeros(P_SIZE)
+    params[P_ACTIVE] = 1.0
+    params[P_SHAPE] = SHAPES[target.shape]
+    params[P_DIMS:P_DIMS + 3] = target.dimensions()
+    params[P_MASS] = target.mass
+    params[P_INERTIA:P_INERTIA + 3] = target.principal_inertia()
+    area = target.mean_projected_area()
+    params[P_BALLISTIC] = target.drag_coefficient * area / target.mass
+    params[P_REFLECTIVE] = target.reflectivity * area / target.mass
+    params[P_STIFFNESS] = contact.stiffness
+    params[P_EXPONENT] = contact.exponent
+    params[P_DAMPING] = damping_constant(contact.damping_law, contact.restitution)
+    params[P_MIN_SPEED] = contact.min_impact_speed
+    params[P_FRICTION] = contact.friction
+    params[P_FRICTION_SPEED] = contact.friction_speed
+    params[P_CABLE_RADIUS] = 0.5 * scenario.net.cable_diameter
+    params[P_BOUND] = target.bounding_radius()
+
+    centre = scenario.approach.target_distance * travelling_direction(scenario) + np.asarray(target.offset)
+    position, velocity = environment.to_relative_eci(centre[None], np.asarray(target.velocity, dtype=float)[None])
+    _, _, rotation, _ = environment.frames(np.zeros(1))
+    w, x, y, z = target.quaternion()
+    body_to_eci = Rotation.from_matrix(rotation[0]) * Rotation.from_quat([x, y, z, w])
+    qx, qy, qz, qw = body_to_eci.as_quat()
+    body = np.zeros(BODY_SIZE)
+    body[BODY_POS:BODY_POS + 3] = position[0]
+    body[BODY_VEL:BODY_VEL + 3] = velocity[0]
+    body[BODY_QUAT:BODY_QUAT + 4] = (qw, qx, qy, qz)
+    body[BODY_OMEGA:BODY_OMEGA + 3] = target.angular_velocity
+    radius, stiffness = node_contacts(model, 0.5 * scenario.net.cable_diameter, contact)
+    return pack(params, radius, stiffness, np.zeros(model.springs.shape[0]), body, model.mass.size)
+
+
+# Layout of the per-sample contact rows.
+C_FORCE, C_COUNT = 0, 1  # largest total normal force [N] and contact count over the interval
+C_FIRST_STEP, C_STEPS = 2, 3  # the first step that started in contact (-1: none yet), steps taken so far
+CONTACT_ROW = 4
+
+
+@njit(cache=True)
+def record_sample(target, s, out_body, out_contact):
+    """Write sample ``s``: the body's state and the contact row (``C_*``); start the next interval."""
+    stats = target[T_STATS]
+    out_body[s, :] = target[T_BODY]
+    out_contact[s, C_FORCE] = stats[S_FORCE_MAX]
+    out_contact[s, C_COUNT] = stats[S_COUNT_MAX]
+    out_contact[s, C_FIRST_STEP] = stats[S_FIRST_STEP]
+    out_contact[s, C_STEPS] = stats[S_STEPS]
+    stats[S_FORCE_MAX] = 0.0
+    stats[S_COUNT_MAX] = 0.0
