@@ -159,7 +159,8 @@ class RunLoop:
         if initial.target is not None:  # a target: the run goes on until capture is decided (sim.capture)
             from sim.capture.outcome import CaptureTracker
 
-            self.capture = CaptureTracker(scenario, initial)
+            forward = environment.frames(np.zeros(1))[2][0] @ travelling_direction(scenario)
+            self.capture = CaptureTracker(scenario, initial, forward)
 
     def chunk_count(self) -> int:
         """Samples in the next chunk."""

@@ -212,7 +212,8 @@ class PerturbationConfig(_Section):
     srp: bool = Field(True, description="Solar radiation pressure (cannonball model)")
     eclipse: bool = Field(True, description="Switch SRP off inside the Earth's cylindrical shadow")
     constant_acceleration: Vector3 = Field(
-        (0.0, 0.0, 0.0), description="Extra acceleration on every node, ECI axes [m/s^2] (for tests)"
+        (0.0, 0.0, 0.0),
+        description="Extra acceleration on every node of the net (not a target), ECI axes [m/s^2] (for tests)",
     )
 
     @field_validator("constant_acceleration")

@@ -20,7 +20,7 @@ from sim.capture.contact import (
     contact_forces,
 )
 from sim.capture.rigid_body import BODY_SIZE, body_rate, kinetic_energy, normalise_attitude
-from sim.orbit.node_forces import environment
+from sim.orbit.node_forces import ENV_CONST, environment
 
 (T_PARAMS, T_RADIUS, T_NODE_MEMORY, T_SPRING_MEMORY, T_BODY, T_STAGE, T_RATES, T_FORCE, T_TORQUE, T_BPOS,
  T_BVEL, T_BMASS, T_BBALLISTIC, T_BREFLECTIVE, T_BACC, T_STATS, T_SCRATCH, T_NODE_STIFFNESS) = range(18)
@@ -60,6 +60,10 @@ def target_derivative(pos, vel, chaser_r, chaser_v, springs, env, target, stage,
     external = environment(
         bpos, bvel, chaser_r, chaser_v, target[T_BMASS], target[T_BBALLISTIC], target[T_BREFLECTIVE], env, bacc
     )
+    # perturbations.constant_acceleration is a test force on the net's nodes only: take it off the body.
+    for k in range(3):
+        bacc[0, k] -= env[ENV_CONST + k]
+        external -= params[P_MASS] * env[ENV_CONST + k] * bvel[0, k]
     body_rate(body, body_force, body_torque, params[P_MASS], params[P_INERTIA:P_INERTIA + 3], bacc[0],
               target[T_RATES][stage])
     if update:

@@ -46,7 +46,8 @@ class CaptureTracker:
     """Applies the rule to the chunks of a run as they come (full-resolution samples), and keeps the target's
     series. Frames: everything here is relative ECI, the integration frame; the rule is frame-invariant."""
 
-    def __init__(self, scenario, initial):
+    def __init__(self, scenario, initial, forward):
+        """``forward``: the travelling direction (unit vector, relative ECI axes at the shot)."""
         target = scenario.target
         self.hold_time = target.hold_time
         self.hold_speed = target.hold_speed
@@ -55,9 +56,7 @@ class CaptureTracker:
         self.pass_margin = self.bound + 0.5 * (scenario.net.knots_per_side - 1) * scenario.net.mesh_length
         self.interval = scenario.numerics.output_interval
         self.stride = max(1, round(CHECK_INTERVAL / self.interval))
-        centre0 = initial.target[0, BODY_POS:BODY_POS + 3]
-        forward = centre0 - initial.com[0]
-        self.forward = forward / max(np.linalg.norm(forward), 1e-300)
+        self.forward = np.asarray(forward, dtype=float)
         self.bodies = [initial.target]
         self.contacts = [initial.contact]
         self.checks: deque = deque()

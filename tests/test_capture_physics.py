@@ -1,0 +1,232 @@
+"""Capture physics against analytic solutions and conservation laws (SPEC section 9), tolerances stated."""
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from sim import Scenario, simulate
+from sim.capture import coupling
+from sim.capture.contact import damping_constant
+from sim.capture.rigid_body import BODY_OMEGA, BODY_POS, BODY_QUAT, BODY_VEL
+from tests.capture_points import lvlh_to_eci, point_model, run_points, scenario
+
+FAR = [[100.0, 0.0, 0.0]]
+
+
+def _rotation(q):
+    w, x, y, z = q / np.linalg.norm(q)
+    return np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+    ])
+
+
+def test_free_tumbling_axisymmetric_cylinder_follows_the_torque_free_solution():
+    """Torque-free axisymmetric body: omega_3 constant, (omega_1, omega_2) turning at
+    lambda = omega_3 (J3 - J1) / J1 in body axes; energy and |h| constant. Tolerances: 1e-9 relative on the
+    components after 2 s (RK4 error at the contact-limited step), 1e-12 on energy and |h|, |q| = 1 to 1e-14."""
+    w0 = np.array([0.4, 0.0, 2.0])
+    s = scenario({"shape": "cylinder", "radius": 0.5, "length": 2.0, "mass": 500.0, "angular_velocity": tuple(w0)},
+                 numerics={"t_end": 2.0})
+    result, stepper = run_points(s, point_model([1.0], FAR, [[0.0, 0.0, 0.0]]))
+    j1, _, j3 = s.target.principal_inertia()
+    rate = w0[2] * (j3 - j1) / j1
+    t = result.time
+    omega = result.target["angular_velocity"]
+    expected = np.stack([w0[0] * np.cos(rate * t), w0[0] * np.sin(rate * t), np.full_like(t, w0[2])], axis=1)
+    assert np.max(np.abs(omega - expected)) < 1e-9 * np.linalg.norm(w0)
+    inertia = np.array(s.target.principal_inertia())
+    energy = 0.5 * np.sum(inertia * omega**2, axis=1)
+    assert np.max(np.abs(energy / energy[0] - 1)) < 1e-12
+    body = stepper.target[coupling.T_BODY]
+    h_world = _rotation(body[BODY_QUAT:BODY_QUAT + 4]) @ (inertia * body[BODY_OMEGA:BODY_OMEGA + 3])
+    h0 = _rotation(np.array(s.target.quaternion())) @ (inertia * w0)  # body = LVLH = ECI rotation aside
+    assert abs(np.linalg.norm(h_world) / np.linalg.norm(h0) - 1) < 1e-12
+    assert abs(np.linalg.norm(body[BODY_QUAT:BODY_QUAT + 4]) - 1) < 1e-14
+    assert result.metrics.first_contact_time is None and result.metrics.capture_outcome == "undecided"
+
+
+def _momenta(stepper):
+    m = stepper.model.mass
+    pos, vel = stepper.position, stepper.velocity
+    body = stepper.target[coupling.T_BODY]
+    mass_t = stepper.target[coupling.T_PARAMS][5]
+    inertia = stepper.target[coupling.T_PARAMS][6:9]
+    p = (m[:, None] * vel).sum(axis=0) + mass_t * body[BODY_VEL:BODY_VEL + 3]
+    r_t = body[BODY_POS:BODY_POS + 3]
+    spin = _rotation(body[BODY_QUAT:BODY_QUAT + 4]) @ (inertia * body[BODY_OMEGA:BODY_OMEGA + 3])
+    h = np.cross(pos, m[:, None] * vel).sum(axis=0) + np.cross(r_t, mass_t * body[BODY_VEL:BODY_VEL + 3]) + spin
+    p_scale = (m * np.linalg.norm(vel, axis=1)).sum() + mass_t * np.linalg.norm(body[BODY_VEL:BODY_VEL + 3])
+    h_scale = np.linalg.norm(np.cross(pos, m[:, None] * vel), axis=1).sum() + np.linalg.norm(spin) + np.linalg.norm(
+        np.cross(r_t, mass_t * body[BODY_VEL:BODY_VEL + 3]))
+    return p, h, p_scale, h_scale
+
+
+@pytest.mark.parametrize("shape", [{"shape": "sphere", "radius": 0.5}, {"shape": "box", "edges": (1.0, 0.6, 0.8)}])
+def test_net_and_target_in_free_space_conserve_momentum_and_angular_momentum(shape):
+    """The baseline net shot at a spinning, drifting target 2 m away, in free space, through several contacts.
+
+    - Each force evaluation: the contact forces on the nodes and the body's reaction sum to zero, and so do
+      their moments (the node's force at its point, the body's force and torque about its centre), to 1e-9
+      of the sum of their magnitudes (round-off: ~1e-16 seen).
+    - Integrated: total linear momentum of net + target is kept to 1e-12 relative (RK4 keeps linear
+      invariants); the angular momentum, a quadratic invariant that RK4 does not keep, to 1e-7 relative at
+      the default step (the stiff, barely resolved knot contacts: ~7e-8 seen), shrinking with the step.
+    """
+    s = Scenario.model_validate({
+        "approach": {"target_distance": 2.0},
+        "target": {**shape, "mass": 50.0, "angular_velocity": (0.3, -0.2, 0.5), "velocity": (0.1, -0.2, 0.05),
+                   "offset": (0.3, 0.0, -0.2)},
+        "perturbations": {"gravity": False, "drag": False, "srp": False},
+        "numerics": {"t_end": 1.0},
+    })
+    from sim.massspring.model import build_mass_spring
+
+    result, stepper = run_points(s, build_mass_spring(s))
+    assert result.metrics.contact_points_max > 3
+    p1, h1, p_scale, h_scale = _momenta(stepper)
+    fresh = run_points(s.model_copy(update={"numerics": s.numerics.model_copy(update={"t_end": 1e-3})}),
+                       build_mass_spring(s))[1]
+    p0, h0, _, _ = _momenta(fresh)  # one output interval after the shot, long before any contact
+    assert np.linalg.norm(p1 - p0) < 1e-12 * p_scale
+    assert np.linalg.norm(h1 - h0) < 1e-7 * h_scale
+
+    # One force evaluation in a contact state of the run (0.85 s: the net's centre on the target).
+    s_mid = s.model_copy(update={"numerics": s.numerics.model_copy(update={"t_end": 0.85})})
+    _, mid = run_points(s_mid, build_mass_spring(s))
+    force = np.zeros_like(mid.position)
+    target = mid.target
+    chaser_r, chaser_v = mid._chaser0
+    _, _, _, total, count = coupling.target_derivative(
+        mid.position, mid.velocity, chaser_r, chaser_v, mid.model.springs, mid.env, target, 0, False, force
+    )
+    assert count > 0 and total > 0
+    body = target[coupling.T_BODY]
+    body_force, body_torque = target[coupling.T_FORCE], target[coupling.T_TORQUE]
+    centre = body[BODY_POS:BODY_POS + 3]
+    moments = np.cross(mid.position, force)
+    net_force = force.sum(axis=0) + body_force
+    net_moment = moments.sum(axis=0) + np.cross(centre, body_force) + body_torque
+    assert np.linalg.norm(net_force) < 1e-9 * (np.abs(force).sum() + np.abs(body_force).sum())
+    assert np.linalg.norm(net_moment) < 1e-9 * (np.abs(moments).sum() + np.abs(np.cross(centre, body_force)).sum())
+
+
+def _predicted_restitution(e, law, v0, stiffness, mass, exponent=1.5):
+    """Rebound ratio of the 1-DOF contact law mu x'' = -K x^n (1 + D x'), D = c / v0, integrated to 1e-12."""
+    d = damping_constant(law, e) / v0
+
+    def rhs(_, y):
+        x, v = y
+        return [v, -stiffness * max(x, 0.0) ** exponent * max(1 + d * v, 0.0) / mass] if x > 0 else [v, 0.0]
+
+    def out(_, y):
+        return y[0]
+
+    out.terminal, out.direction = True, -1
+    sol = solve_ivp(rhs, (1e-12, 1.0), [1e-12, v0], events=out, rtol=1e-12, atol=1e-16)
+    return -sol.y_events[0][0][1] / v0
+
+
+@pytest.mark.parametrize("e,law", [(0.9, "lankarani_nikravesh"), (0.6, "lankarani_nikravesh"),
+                                   (0.8, "hunt_crossley")])
+def test_bullet_rebounds_from_heavy_sphere_as_the_contact_law_predicts(e, law):
+    """A 1 kg bullet at 5 m/s head-on on a 1e5 kg sphere: its rebound ratio equals the law's own prediction
+    (the 1-DOF contact integrated to 1e-12) within 2e-3; the prediction itself lies between e and e + 0.2:
+    both laws are derived for e near 1 and damp less than configured further from it (Lankarani-Nikravesh:
+    0.6 gives 0.756; see docs/simulation.md)."""
+    v0 = 5.0
+    s = scenario({"shape": "sphere", "radius": 0.5, "mass": 1e5}, {"restitution": e, "damping_law": law, "friction": 0},
+                 {"t_end": 0.05, "time_step": 5e-6})
+    result, stepper = run_points(s, point_model([1.0], [[0.0, 0.4, 0.0]], [[0.0, v0, 0.0]]))
+    body = stepper.target[coupling.T_BODY]
+    relative_after = stepper.velocity[0] - body[BODY_VEL:BODY_VEL + 3]
+    rotation = lvlh_to_eci(s)
+    ratio = -(rotation.T @ relative_after)[1] / v0
+    reduced = 1.0 / (1.0 + 1.0 / 1e5)
+    predicted = _predicted_restitution(e, law, v0, s.contact.bullet_stiffness, reduced)
+    assert abs(ratio - predicted) < 2e-3
+    assert e <= predicted < e + 0.2
+    assert result.metrics.first_contact_time is not None
+
+
+def test_frictionless_contact_with_restitution_one_conserves_energy():
+    """e = 1, mu = 0: kinetic energy of bullet + sphere after the impact equals the initial one to 1e-4
+    relative (RK4 at 5e-6 s over a contact of ~0.1 ms; the error is that of the step: halving it divides the
+    error by more than 4), and the stored contact energy is back to zero."""
+    errors = []
+    for step in (5e-6, 2.5e-6):
+        s = scenario({"shape": "sphere", "radius": 0.5, "mass": 20.0}, {"restitution": 1.0, "friction": 0.0},
+                     {"t_end": 0.05, "time_step": step})
+        result, _ = run_points(s, point_model([1.0], [[0.0, 0.4, 0.1]], [[0.0, 4.0, 0.0]]))
+        kinetic = result.energy["kinetic"]
+        assert result.metrics.contact_points_max == 1
+        assert result.energy["elastic"][-1] == 0.0
+        assert result.metrics.target_delta_v > 0.1
+        errors.append(abs(kinetic[-1] / kinetic[0] - 1))
+    assert errors[0] < 1e-4
+    assert errors[1] < errors[0] / 4
+
+
+def test_node_sliding_on_a_box_face_decelerates_at_the_coulomb_rate():
+    """A point pressed on the top face of a heavy box by a constant 10 m/s^2 and sliding at 1 m/s along it
+    decelerates at mu g (mu = 0.3): the speed after 0.2 s is 1 - 0.06 m/s within 1e-3 m/s."""
+    g, mu, v0 = 10.0, 0.3, 1.0
+    probe = scenario({"shape": "box", "edges": (4.0, 4.0, 1.0), "mass": 1e5}, {"friction": mu})
+    rotation = lvlh_to_eci(probe)
+    s = scenario({"shape": "box", "edges": (4.0, 4.0, 1.0), "mass": 1e5}, {"friction": mu},
+                 {"t_end": 0.2, "time_step": 2e-5},
+                 perturbations={"constant_acceleration": tuple(rotation @ np.array([0.0, 0.0, -g]))})
+    radius, stiffness = s.contact.bullet_radius, s.contact.bullet_stiffness
+    settled = (1.0 * g / stiffness) ** (2 / 3)
+    start = [[-0.5, 1.0, 0.5 + radius - settled]]
+    result, _ = run_points(s, point_model([1.0], start, [[v0, 0.0, 0.0]]))
+    speed = result.com_velocity[:, 0]
+    assert abs(speed[-1] - (v0 - mu * g * result.time[-1])) < 1e-3
+    slope = np.polyfit(result.time[50:], speed[50:], 1)[0]
+    assert abs(slope + mu * g) < 1e-2 * mu * g
+
+
+def test_cable_segment_is_stopped_by_a_sphere_smaller_than_the_mesh():
+    """Two knots 1 m apart, joined by a cable, fly at 2 m/s past both sides of a 0.1 m sphere: neither knot
+    touches it, the cable between them does, and the pair is stopped before the sphere's centre (without the
+    target it flies 0.6 m past it)."""
+    cable_mass = 0.01
+    model = point_model(
+        [cable_mass, cable_mass, 1.0], [[-0.5, 0.5, 0.0], [0.5, 0.5, 0.0], FAR[0]],
+        [[0.0, 2.0, 0.0], [0.0, 2.0, 0.0], [0.0, 0.0, 0.0]], springs=[(0, 1)], rest=[1.0], stiffness=[1e5],
+        bullets=[2, 2, 2, 2],
+    )
+    s = scenario({"shape": "sphere", "radius": 0.1, "mass": 100.0}, {"friction": 0.0}, {"t_end": 0.5})
+    result, stepper = run_points(s, model)
+    rotation = lvlh_to_eci(s)
+    knots = stepper.position[:2] @ rotation  # ECI-relative -> LVLH rows
+    centre = rotation.T @ stepper.target[coupling.T_BODY][BODY_POS:BODY_POS + 3]
+    assert result.metrics.first_contact_time == pytest.approx(0.2, abs=0.002)
+    assert np.all(knots[:, 1] < centre[1])
+    assert np.all((stepper.velocity[:2] @ rotation)[:, 1] < 0.5)
+
+
+def test_target_scenario_refusals_name_the_field():
+    from pydantic import ValidationError
+
+    base = {"approach": {"target_distance": 5.0}, "target": {"shape": "sphere", "radius": 0.5}}
+    for extra, field in (
+        ({"engine": "ancf"}, "target"),
+        ({"numerics": {"integrator": "verlet", "time_step": 2e-5}}, "numerics.integrator"),
+        ({"approach": {}}, "approach.target_distance"),
+    ):
+        with pytest.raises(ValidationError) as error:
+            Scenario.model_validate({**base, **extra})
+        assert field in str(error.value).replace("\n", ".").replace(" ", "")[:400] or field.split(".")[-1] in str(
+            error.value)
+    with pytest.raises(ValidationError, match="target.length is required"):
+        Scenario.model_validate({**base, "target": {"shape": "cylinder", "radius": 0.5}})
+
+
+def test_a_target_run_goes_on_past_the_first_expansion():
+    s = Scenario.model_validate({"approach": {"target_distance": 30.0}, "target": {"shape": "sphere", "radius": 0.5},
+                                 "numerics": {"t_end": 1.5, "snapshot_count": 0}})
+    result = simulate(s)
+    assert result.metrics.simulated_time == pytest.approx(1.5)
+    assert result.metrics.capture_outcome == "undecided" and result.metrics.first_contact_time is None
