@@ -7,10 +7,18 @@ family is reviewed by Gilardi & Sharf 2002): ``F_n = max(K delta^n (1 + D delta'
 contact radius (half the cable diameter; ``contact.bullet_radius`` for bullets). ``D = 3 (1 - e^2) / (4 v0)``
 (Lankarani-Nikravesh) or ``3 (1 - e) / (2 v0)`` (Hunt-Crossley), with ``v0`` the penetration rate when the
 contact began (remembered per node and per segment at the start of each step; not below
-``contact.min_impact_speed``). The force never pulls.
+``contact.min_impact_speed``, and not below the current ``|delta'|``, so that a contact struck again harder
+is damped as that impact and the damping force stays within ``D v0`` of the elastic force). The force never
+pulls.
 
 **Friction**: regularised Coulomb, ``F_t = -mu F_n v_t / max(|v_t|, v_eps)``, ``v_t`` the tangential velocity
 of the contact point relative to the body's surface point; viscous below ``v_eps`` (no stick state).
+
+**What the explicit step can integrate**: the viscous coefficients (normal damping ``K delta^n D`` and the
+friction's ``mu F_n / v_eps``) are capped at ``m / dt`` for the contact's mass ``m`` (the node's; for a
+segment ``1 / ((1-t)^2/m_a + t^2/m_b)``) and the step ``dt``: above it RK4 would amplify, not damp. The cap
+raises the friction's regularisation speed to ``mu F_n dt / m`` on a light node pressed hard (a knot with
+1000 N at dt = 2e-5 s: 9 m/s), i.e. slip that one step cannot stop is not stopped within that step.
 
 **Where**: every cable segment at its point closest to the surface (the minimum of the signed distance
 over the closed segment; convex bodies have one), with the cable's radius, so that a target smaller than a
@@ -52,7 +60,9 @@ P_MIN_SPEED = 14  # [m/s]
 P_FRICTION, P_FRICTION_SPEED = 15, 16  # mu [-], v_eps [m/s]
 P_CABLE_RADIUS = 17  # contact radius of cable segments [m]
 P_BOUND = 18  # bounding radius of the body [m]
-P_SIZE = 19
+P_STEP = 19  # the integration step in use [s] (set by the step loop)
+P_REFINE = 20  # steps per base step in output intervals where the net is near the body [-]
+P_SIZE = 21
 
 
 @njit(cache=True, error_model="numpy")
@@ -63,7 +73,7 @@ def normal_force(stiffness, exponent, damping, depth, depth_rate):
 
 
 @njit(cache=True, error_model="numpy")
-def _contact(params, stiffness, body, wwx, wwy, wwz, px, py, pz, vx, vy, vz, radius, memory, update):
+def _contact(params, stiffness, body, wwx, wwy, wwz, px, py, pz, vx, vy, vz, radius, memory, update, mass):
     """One contact of a point of the net at ECI-relative position p with velocity v against the body.
 
     Returns (force on the net point (3), lever arm p - centre (3), dissipated power [W], stored energy [J],
@@ -89,12 +99,19 @@ def _contact(params, stiffness, body, wwx, wwy, wwz, px, py, pz, vx, vy, vz, rad
     if update and memory <= 0.0:
         memory = v0
     exponent = params[P_EXPONENT]
-    fn, elastic = normal_force(stiffness, exponent, params[P_DAMPING] / v0, depth, depth_rate)
+    # A contact hit again faster than it began is damped as that faster impact: |D delta'| stays below D v0,
+    # so the damping force never exceeds (D v0) times the elastic one (and stays within the explicit step).
+    v0 = max(v0, abs(depth_rate))
+    # Viscous coefficients the explicit step can integrate: c dt / m <= 1 for the contact's mass ``mass``.
+    reach = mass / params[P_STEP]
+    elastic = stiffness * depth**exponent
+    damping = min(params[P_DAMPING] / v0, reach / max(elastic, 1e-300))
+    fn, elastic = normal_force(stiffness, exponent, damping, depth, depth_rate)
     tx = ux - normal_speed * nx
     ty = uy - normal_speed * ny
     tz = uz - normal_speed * nz
     slip = math.sqrt(tx * tx + ty * ty + tz * tz)
-    ft = -params[P_FRICTION] * fn / max(slip, params[P_FRICTION_SPEED])
+    ft = -params[P_FRICTION] * fn / max(slip, params[P_FRICTION_SPEED], params[P_FRICTION] * fn / reach)
     fx = fn * nx + ft * tx
     fy = fn * ny + ft * ty
     fz = fn * nz + ft * tz
@@ -105,7 +122,7 @@ def _contact(params, stiffness, body, wwx, wwy, wwz, px, py, pz, vx, vy, vz, rad
 
 
 @njit(cache=True, error_model="numpy")
-def contact_forces(pos, vel, springs, node_radius, node_stiffness, params, body, node_memory, spring_memory,
+def contact_forces(pos, vel, mass, springs, node_radius, node_stiffness, params, body, node_memory, spring_memory,
                    update, force, body_force, body_torque):
     """Add the contact forces on the net's nodes to ``force`` (n, 3) [N]; write the reaction on the body
     (``body_force`` [N], ``body_torque`` about its centre [N m], ECI axes).
@@ -141,7 +158,7 @@ def contact_forces(pos, vel, springs, node_radius, node_stiffness, params, body,
             continue
         touching, fx, fy, fz, rx, ry, rz, d, e, fn, memory = _contact(
             params, stiffness, body, wwx, wwy, wwz, pos[i, 0], pos[i, 1], pos[i, 2], vel[i, 0], vel[i, 1],
-            vel[i, 2], node_radius[i], node_memory[i], update,
+            vel[i, 2], node_radius[i], node_memory[i], update, mass[i],
         )
         if update:
             node_memory[i] = memory if touching else 0.0
@@ -192,7 +209,7 @@ def contact_forces(pos, vel, springs, node_radius, node_stiffness, params, body,
             pos[a, 0] + t * ex, pos[a, 1] + t * ey, pos[a, 2] + t * ez,
             vel[a, 0] + t * (vel[b, 0] - vel[a, 0]), vel[a, 1] + t * (vel[b, 1] - vel[a, 1]),
             vel[a, 2] + t * (vel[b, 2] - vel[a, 2]),
-            radius, spring_memory[s], update,
+            radius, spring_memory[s], update, 1.0 / ((1.0 - t) ** 2 / mass[a] + t * t / mass[b]),
         )
         if update:
             spring_memory[s] = memory if touching else 0.0
@@ -237,35 +254,41 @@ def peak_penetration(stiffness: float, exponent: float, mass: float, speed: floa
     return ((exponent + 1.0) * mass * speed * speed / (2.0 * stiffness)) ** (1.0 / (exponent + 1.0))
 
 
-CONTACT_STEP_MARGIN = 0.9
-"""Fraction of RK4's stability interval allowed for the contact's linearised frequency [-] (as for the cables)."""
+CONTACT_OMEGA_DT = 1.0
+"""Largest ``omega dt`` of the stiffest contact in the steps where the net is near the body [-]: RK4 is stable
+to 2.83, but an impact lasting ~pi / omega must take several steps for its restitution and energy to be
+right (at 1.0 the default net's energy balance closes to ~1e-3 through a capture)."""
+
+WHIP_FACTOR = 5.0
+"""Impact speed of the net's light inner knots over the shooting speed [-]: they are whipped ahead of the
+bullets at the peak (about 50 m/s for a 10 m/s shot of the default net)."""
 
 
 def contact_step_limit(scenario) -> float:
-    """Largest explicit RK4 step [s] for the scenario's contact, ``inf`` without a target.
+    """The integration step [s] near the target, ``inf`` without a target.
 
-    A contact is a spring of stiffness ``dF/d delta = n K delta^(n-1)``; at the deepest penetration of the
-    lightest node hitting at the approach speed ``v`` (the bullets' speed plus the target's speed and its
-    surface speed from spin) its frequency is ``omega = sqrt(n K delta^(n-1) / m)``, and the step must keep
-    ``omega dt`` within ``CONTACT_STEP_MARGIN`` of RK4's interval 2 sqrt(2), exactly as a stiff cable does.
-    The cable's mass per segment contact is ``m_c / (2 n)`` (see the module's docstring); the bullets have
-    their mass and ``contact.bullet_stiffness``. ``omega`` grows as ``v^((n-1)/(n+1))`` (v^0.2 for n = 3/2),
-    so a node whipped at twice the speed needs a step 13 % shorter: the auto-step margin covers it.
+    A contact is a spring of stiffness ``dF/d delta = n K delta^(n-1)``; at the deepest penetration of a
+    node hitting at ``v`` its frequency is ``omega = sqrt(n K delta^(n-1) / m)`` (``omega ~ v^0.2`` for
+    n = 3/2). The step keeps ``omega dt <= CONTACT_OMEGA_DT`` for the cable's mass per segment contact
+    ``m_c / (2 n)`` (see the module's docstring) with ``K``, and the bullets with their mass and
+    ``contact.bullet_stiffness``, at ``v = WHIP_FACTOR`` times the approach speed (the bullets' speed plus
+    the target's speed and its surface speed from spin). The engine takes this step only in the output
+    intervals where some point of the net can reach the target (``sim.capture.coupling.steps_in_interval``):
+    the net's flight before contact keeps the deployment's step.
     """
     target = getattr(scenario, "target", None)
     if target is None:
         return math.inf
     contact = scenario.contact
     net = scenario.net
-    segments = net.segments_per_cable
-    per_contact = 0.5 * net.cable_mass / segments
+    per_contact = 0.5 * net.cable_mass / net.segments_per_cable
     spin = math.sqrt(sum(w * w for w in target.angular_velocity)) * target.bounding_radius()
-    speed = scenario.bullets.speed + math.sqrt(sum(v * v for v in target.velocity)) + spin
+    speed = WHIP_FACTOR * (scenario.bullets.speed + math.sqrt(sum(v * v for v in target.velocity)) + spin)
     limit = math.inf
     for mass, stiffness in ((per_contact, contact.stiffness), (scenario.bullets.mass, contact.bullet_stiffness)):
         depth = peak_penetration(stiffness, contact.exponent, mass, speed)
         omega = math.sqrt(contact.exponent * stiffness * depth ** (contact.exponent - 1.0) / mass)
-        limit = min(limit, CONTACT_STEP_MARGIN * 2.0 * math.sqrt(2.0) / omega)
+        limit = min(limit, CONTACT_OMEGA_DT / omega)
     return limit
 
 

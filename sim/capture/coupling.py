@@ -7,16 +7,22 @@ run's. The body is integrated with the same classical RK4 stages as the nodes, f
 evaluations, so that the contact's action and reaction enter both at the same instants.
 """
 
+import math
+
 import numpy as np
 from numba import njit
 
 from sim.capture.contact import (
     P_ACTIVE,
     P_BALLISTIC,
+    P_BOUND,
+    P_CABLE_RADIUS,
     P_INERTIA,
     P_MASS,
+    P_REFINE,
     P_REFLECTIVE,
     P_SIZE,
+    P_STEP,
     contact_forces,
 )
 from sim.capture.rigid_body import BODY_SIZE, body_rate, kinetic_energy, normalise_attitude
@@ -27,9 +33,16 @@ from sim.orbit.node_forces import ENV_CONST, environment
 
 # Layout of the statistics vector ``target[T_STATS]``, kept by the start-of-step force evaluations.
 S_FORCE_MAX, S_COUNT_MAX = 0, 1  # largest total normal force [N] and contact count over the current sample
-S_STEPS, S_FIRST_STEP = 2, 3  # steps taken; index of the first step that started in contact (-1: none yet)
+S_TIME, S_FIRST_TIME = 2, 3  # time of the current step's start [s]; of the first one in contact (-1: none)
 S_PEAK = 4  # largest total normal force over the run [N]
 STATS_SIZE = 5
+
+NEAR_SPEED_FACTOR = 3.0
+"""An output interval takes the contact step if a point of the net, at this many times its speed relative to
+the body, could reach the body's bounding sphere within the interval [-]."""
+
+NEAR_MARGIN = 0.01
+"""... or is within this distance of it [m]."""
 
 
 @njit(cache=True)
@@ -38,7 +51,7 @@ def active(target):
 
 
 @njit(cache=True, error_model="numpy")
-def target_derivative(pos, vel, chaser_r, chaser_v, springs, env, target, stage, update, force):
+def target_derivative(pos, vel, mass, chaser_r, chaser_v, springs, env, target, stage, update, force):
     """Contact forces on the nodes (added to ``force`` [N]) and the body's rate into ``target[T_RATES][stage]``
     (state: the body at the step's start for stage 0, else the stage state). Returns (dissipated power [W],
     external power on the body [W], contact energy [J], total normal force [N], contacts)."""
@@ -47,7 +60,7 @@ def target_derivative(pos, vel, chaser_r, chaser_v, springs, env, target, stage,
     body_force = target[T_FORCE]
     body_torque = target[T_TORQUE]
     dissipated, energy, total, count = contact_forces(
-        pos, vel, springs, target[T_RADIUS], target[T_NODE_STIFFNESS], params, body, target[T_NODE_MEMORY],
+        pos, vel, mass, springs, target[T_RADIUS], target[T_NODE_STIFFNESS], params, body, target[T_NODE_MEMORY],
         target[T_SPRING_MEMORY], update, force, body_force, body_torque,
     )
     bpos = target[T_BPOS]
@@ -71,9 +84,8 @@ def target_derivative(pos, vel, chaser_r, chaser_v, springs, env, target, stage,
         stats[S_FORCE_MAX] = max(stats[S_FORCE_MAX], total)
         stats[S_COUNT_MAX] = max(stats[S_COUNT_MAX], float(count))
         stats[S_PEAK] = max(stats[S_PEAK], total)
-        if count > 0 and stats[S_FIRST_STEP] < 0.0:
-            stats[S_FIRST_STEP] = stats[S_STEPS]
-        stats[S_STEPS] += 1.0
+        if count > 0 and stats[S_FIRST_TIME] < 0.0:
+            stats[S_FIRST_TIME] = stats[S_TIME]
     return dissipated, external, energy, total, count
 
 
@@ -96,13 +108,57 @@ def finish_body(target, dt):
     for k in range(BODY_SIZE):
         body[k] += sixth * (r[0, k] + 2.0 * r[1, k] + 2.0 * r[2, k] + r[3, k])
     normalise_attitude(body)
+    target[T_STATS][S_TIME] += dt
 
 
 @njit(cache=True, error_model="numpy")
-def measure_target(pos, vel, chaser_r, chaser_v, springs, env, target):
+def steps_in_interval(pos, vel, springs, target, interval, steps):
+    """Steps for the next output interval of ``interval`` [s]: ``steps``, or ``steps * params[P_REFINE]`` if a
+    node or a cable segment of the net could reach the body's bounding sphere within it (``NEAR_*``). Sets
+    ``params[P_STEP]``, the step the contact's viscous caps use."""
+    params = target[T_PARAMS]
+    body = target[T_BODY]
+    cx, cy, cz = body[0], body[1], body[2]
+    spin = np.sqrt(body[10] ** 2 + body[11] ** 2 + body[12] ** 2) * params[P_BOUND]
+    reach = params[P_BOUND] + NEAR_MARGIN
+    speed = target[T_SCRATCH][:, 0]
+    near = False
+    for i in range(pos.shape[0]):
+        u = np.sqrt((vel[i, 0] - body[3]) ** 2 + (vel[i, 1] - body[4]) ** 2 + (vel[i, 2] - body[5]) ** 2) + spin
+        speed[i] = u
+        gap = np.sqrt((pos[i, 0] - cx) ** 2 + (pos[i, 1] - cy) ** 2 + (pos[i, 2] - cz) ** 2)
+        if gap - target[T_RADIUS][i] < reach + NEAR_SPEED_FACTOR * u * interval:
+            near = True
+            break
+    if not near:
+        for s in range(springs.shape[0]):
+            a = springs[s, 0]
+            b = springs[s, 1]
+            ex = pos[b, 0] - pos[a, 0]
+            ey = pos[b, 1] - pos[a, 1]
+            ez = pos[b, 2] - pos[a, 2]
+            ax = pos[a, 0] - cx
+            ay = pos[a, 1] - cy
+            az = pos[a, 2] - cz
+            length2 = ex * ex + ey * ey + ez * ez
+            t = 0.0 if length2 < 1e-300 else min(max(-(ax * ex + ay * ey + az * ez) / length2, 0.0), 1.0)
+            gap = np.sqrt((ax + t * ex) ** 2 + (ay + t * ey) ** 2 + (az + t * ez) ** 2)
+            u = max(speed[a], speed[b])
+            if gap - params[P_CABLE_RADIUS] < reach + NEAR_SPEED_FACTOR * u * interval:
+                near = True
+                break
+    if near:
+        steps = steps * int(params[P_REFINE])
+    params[P_STEP] = interval / steps
+    return steps
+
+
+@njit(cache=True, error_model="numpy")
+def measure_target(pos, vel, mass, chaser_r, chaser_v, springs, env, target):
     """At a sample: (kinetic energy of the body [J], contact energy [J]), without touching the memory."""
     scratch = target[T_SCRATCH]
-    _, _, energy, _, _ = target_derivative(pos, vel, chaser_r, chaser_v, springs, env, target, 0, False, scratch)
+    _, _, energy, _, _ = target_derivative(pos, vel, mass, chaser_r, chaser_v, springs, env, target, 0, False,
+                                           scratch)
     params = target[T_PARAMS]
     return kinetic_energy(target[T_BODY], params[P_MASS], params[P_INERTIA:P_INERTIA + 3]), energy
 
@@ -123,7 +179,7 @@ def pack(params, node_radius, node_stiffness, spring_memory, body, node_count):
     )
 
 
-def target_arrays(scenario, model, environment):
+def target_arrays(scenario, model, environment, time_step):
     """The kernels' target tuple for ``scenario`` (with a target) and the engine's ``model``: the body's state
     at the shot in the nodes' frame (relative ECI), its parameters and the contact law's."""
     from scipy.spatial.transform import Rotation
@@ -139,6 +195,7 @@ def target_arrays(scenario, model, environment):
         P_MIN_SPEED,
         P_SHAPE,
         P_STIFFNESS,
+        contact_step_limit,
         damping_constant,
         node_contacts,
     )
@@ -164,6 +221,8 @@ def target_arrays(scenario, model, environment):
     params[P_FRICTION_SPEED] = contact.friction_speed
     params[P_CABLE_RADIUS] = 0.5 * scenario.net.cable_diameter
     params[P_BOUND] = target.bounding_radius()
+    params[P_STEP] = time_step
+    params[P_REFINE] = max(1, math.ceil(time_step / contact_step_limit(scenario) - 1e-9))
 
     centre = scenario.approach.target_distance * travelling_direction(scenario) + np.asarray(target.offset)
     position, velocity = environment.to_relative_eci(centre[None], np.asarray(target.velocity, dtype=float)[None])
@@ -182,18 +241,18 @@ def target_arrays(scenario, model, environment):
 
 # Layout of the per-sample contact rows.
 C_FORCE, C_COUNT = 0, 1  # largest total normal force [N] and contact count over the interval
-C_FIRST_STEP, C_STEPS = 2, 3  # the first step that started in contact (-1: none yet), steps taken so far
+C_FIRST_TIME, C_STEPS = 2, 3  # start of the first step in contact [s] (-1: none yet); steps in the interval
 CONTACT_ROW = 4
 
 
 @njit(cache=True)
-def record_sample(target, s, out_body, out_contact):
+def record_sample(target, s, out_body, out_contact, steps):
     """Write sample ``s``: the body's state and the contact row (``C_*``); start the next interval."""
     stats = target[T_STATS]
     out_body[s, :] = target[T_BODY]
     out_contact[s, C_FORCE] = stats[S_FORCE_MAX]
     out_contact[s, C_COUNT] = stats[S_COUNT_MAX]
-    out_contact[s, C_FIRST_STEP] = stats[S_FIRST_STEP]
-    out_contact[s, C_STEPS] = stats[S_STEPS]
+    out_contact[s, C_FIRST_TIME] = stats[S_FIRST_TIME]
+    out_contact[s, C_STEPS] = steps
     stats[S_FORCE_MAX] = 0.0
     stats[S_COUNT_MAX] = 0.0

@@ -4,8 +4,9 @@
 ``c_T`` the target's centre, ``c_N`` the centre of mass of the net and bullets and ``sep = |c_N - c_T|``:
 
 - *captured*: ``c_T`` lies inside the convex hull of the net's points (knots, interior points, bullets) at
-  every check of a window of ``target.hold_time``, and over that window the net did not move away:
-  ``sep(end) - sep(start) <= target.hold_speed * hold_time``. ``captured_time`` is the window's start.
+  every check of a window of ``target.hold_time``, and over that window the net moved with the target,
+  neither away from it nor still flying onto it: ``|sep(end) - sep(start)| <= target.hold_speed * hold_time``.
+  ``captured_time`` is the window's start.
 - *passed*: ``c_T`` is not inside the hull and the net's centre of mass is beyond the target's centre along
   the shot by more than the target's bounding radius plus half the net's designed side (the net went past
   or beside it).
@@ -23,7 +24,7 @@ from collections import deque
 import numpy as np
 from scipy.spatial import ConvexHull, QhullError
 
-from sim.capture.coupling import C_COUNT, C_FIRST_STEP, C_FORCE, C_STEPS
+from sim.capture.coupling import C_COUNT, C_FIRST_TIME, C_FORCE
 from sim.capture.rigid_body import BODY_DV, BODY_OMEGA, BODY_POS, BODY_QUAT
 
 CHECK_INTERVAL = 0.01
@@ -88,7 +89,7 @@ class CaptureTracker:
         start = self.checks[0]
         if (
             enclosed and time - start[0] >= self.hold_time - 1e-9 and all(c[1] for c in self.checks)
-            and sep - start[2] <= self.hold_speed * self.hold_time
+            and abs(sep - start[2]) <= self.hold_speed * self.hold_time
         ):
             self._decide("captured", start[0])
             return
@@ -116,11 +117,9 @@ class CaptureTracker:
         time = result.time
         count = time.size
         bodies, contacts = bodies[:count], contacts[:count]
-        first_step = contacts[-1, C_FIRST_STEP]
         first_time = area = None
-        if first_step >= 0:
-            # Steps are uniform: the first step's start time is its share of the steps taken by the end.
-            first_time = float(time[-1] * first_step / contacts[-1, C_STEPS])
+        if contacts[-1, C_FIRST_TIME] >= 0:
+            first_time = float(contacts[-1, C_FIRST_TIME])
             area = float(np.interp(first_time, time, result.area))
         metrics = result.metrics.model_copy(update={
             "capture_outcome": self.outcome,

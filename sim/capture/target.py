@@ -74,8 +74,8 @@ class TargetConfig(_Section):
     )
     hold_speed: float = Field(
         0.5, gt=0.0, le=10.0,
-        description="Capture rule: largest mean rate at which the net's centre of mass may move away from the "
-        "target's centre over the hold [m/s]",
+        description="Capture rule: largest mean rate at which the distance between the net's centre of mass and "
+        "the target's centre may change over the hold (the net moves with the target) [m/s]",
     )
     release_distance: float = Field(
         1.0, gt=0.0, le=100.0,
@@ -191,9 +191,9 @@ class ContactConfig(_Section):
     by default), never pulling, and regularised Coulomb friction ``F_t = -mu F_n v_t / max(|v_t|, v_eps)``.
 
     The default stiffnesses keep the penetration of a cable or a bullet hitting at 10 m/s below half the
-    1 mm cable's diameter (about 0.42 mm), and the contact's explicit step limit, 7.7e-5 s for the default
-    net, shortens the default step to 5.9e-5 s (see ``sim.capture.contact.contact_step_limit``): stiffer
-    contacts cost proportionally more steps (``dt ~ K^-0.4``).
+    1 mm cable's diameter (about 0.42 mm; a knot whipped at 50 m/s: 1.6 mm). Where the net is near the
+    target the engine steps at ``sim.capture.contact.contact_step_limit`` (2e-5 s for the default net; it
+    scales as ``K^-0.4``), elsewhere at the deployment's step.
     """
 
     stiffness: float = Field(

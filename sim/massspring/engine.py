@@ -8,7 +8,6 @@ import math
 import numpy as np
 
 from sim.capture import coupling
-from sim.capture.contact import contact_step_limit
 from sim.driver import SAMPLE_SIZE, Samples
 from sim.environment import RunEnvironment
 from sim.errors import ScenarioError
@@ -35,7 +34,6 @@ def check_step(scenario: Scenario, model: MassSpringModel | None = None) -> int:
     numerics = scenario.numerics
     steps = _steps_per_interval(numerics.output_interval, numerics.time_step)
     limit = max_stable_step(model, numerics.integrator) if model is not None else _stable_step(scenario)
-    limit = min(limit, contact_step_limit(scenario))  # a target's contact is stiffer than the cables
     if numerics.output_interval / steps <= limit:
         return steps
     if numerics.auto_step:
@@ -104,7 +102,7 @@ class MassSpringStepper:
             model.reflective, self.env,
         )
         has_target = getattr(scenario, "target", None) is not None
-        self.target = coupling.target_arrays(scenario, model, environment) if has_target else None
+        self.target = coupling.target_arrays(scenario, model, environment, self.time_step) if has_target else None
         self._target_arrays = self.target if has_target else coupling.inactive_target()
 
     def initial(self) -> Samples:
@@ -121,7 +119,7 @@ class MassSpringStepper:
         if self.target is not None:
             chaser_r, chaser_v = self._chaser0
             body_kinetic, contact_energy = coupling.measure_target(
-                self.position, self.velocity, chaser_r, chaser_v, m.springs, self.env, self.target
+                self.position, self.velocity, m.mass, chaser_r, chaser_v, m.springs, self.env, self.target
             )
             out.kinetic[0] += body_kinetic
             out.elastic[0] += contact_energy

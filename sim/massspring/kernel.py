@@ -75,7 +75,7 @@ def derivative(
     target_power = 0.0
     if coupling.active(target):
         contact_loss, target_power, _, _, _ = coupling.target_derivative(
-            pos, vel, chaser_r, chaser_v, springs, env, target, stage, update, acc
+            pos, vel, mass, chaser_r, chaser_v, springs, env, target, stage, update, acc
         )
         dissipated += contact_loss
     for i in range(pos.shape[0]):
@@ -251,8 +251,6 @@ def advance(
     ``out_contact`` (S, 2), and its kinetic and contact energy join the sample's energies.
     """
     n = pos.shape[0]
-    dt = sample_interval / steps_per_sample
-    dtau = 1.0 / steps_per_sample
     work = (
         np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)),
         np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty(3), np.empty(3),
@@ -266,7 +264,12 @@ def advance(
         v1 = ephemeris_v[s + 1]
         largest_tension = 0.0
         largest_strain = 0.0
-        for step in range(steps_per_sample):
+        steps = steps_per_sample
+        if coupling.active(target):  # the contact's step where the net is near the target
+            steps = coupling.steps_in_interval(pos, vel, springs, target, sample_interval, steps_per_sample)
+        dt = sample_interval / steps
+        dtau = 1.0 / steps
+        for step in range(steps):
             tau = step * dtau
             if method == METHOD_RK4:
                 tension, strain = _rk4_step(
@@ -283,10 +286,10 @@ def advance(
             out_com_vel[s],
         )
         if coupling.active(target):
-            body_kinetic, contact_energy = coupling.measure_target(pos, vel, r1, v1, springs, model[7], target)
+            body_kinetic, contact_energy = coupling.measure_target(pos, vel, mass, r1, v1, springs, model[7], target)
             kinetic += body_kinetic
             elastic += contact_energy
-            coupling.record_sample(target, s, out_body, out_contact)
+            coupling.record_sample(target, s, out_body, out_contact, steps)
         write_sample(
             out_scalars, s, kinetic, elastic, carry[CARRY_DISSIPATED], carry[CARRY_WORK], largest_tension,
             largest_strain,
