@@ -126,6 +126,8 @@ def metrics_table(result: SimulationResult) -> str:
         window = "inside" if m.capture_in_window else "outside"
         when = "not reached" if m.capture_time is None else f"{m.capture_time:.4f} s ({window} the effective period)"
         rows.append(("reaches the target", when, ""))
+    if m.capture_outcome is not None:
+        rows += capture_rows(m)
     if not m.peak_found:
         rows.append(("warning", "the run ended before the area peaked: raise numerics.t_end", ""))
     width = max(len(r[0]) for r in rows)
@@ -135,6 +137,25 @@ def metrics_table(result: SimulationResult) -> str:
         f"{result.stats.wall_time:.2f} s wall)"
     )
     return "\n".join(lines)
+
+
+def capture_rows(m) -> list[tuple[str, str, str]]:
+    """The capture outcome of a run with a target (sim.capture.outcome), as table rows."""
+    def number(value, form):
+        return "-" if value is None else format(value, form)
+
+    rows = [("capture", m.capture_outcome, "")]
+    if m.captured:
+        rows.append(("captured at", number(m.captured_time, ".3f"), "s"))
+    rows += [
+        ("first contact", number(m.first_contact_time, ".4f"), "s" if m.first_contact_time is not None else ""),
+        ("area at first contact", number(m.area_at_first_contact, ".3f"), "m^2"),
+        ("contact points (max)", str(m.contact_points_max), ""),
+        ("peak contact force", number(m.peak_contact_force, ".1f"), "N"),
+        ("target delta-v", number(m.target_delta_v, ".4f"), "m/s"),
+        ("target final spin", number(m.target_spin_final, ".4f"), "rad/s"),
+    ]
+    return rows
 
 
 def run_command(args: argparse.Namespace) -> int:

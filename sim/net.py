@@ -76,4 +76,17 @@ def bullet_velocities(scenario: Scenario, topology: NetTopology, knot_positions:
     outward = knot_positions[topology.corners] - centre
     outward -= np.outer(outward @ forward, forward)
     outward /= np.linalg.norm(outward, axis=1, keepdims=True)
-    return scenario.bullets.speed * (np.cos(theta) * forward + np.sin(theta) * outward)
+    velocities = scenario.bullets.speed * (np.cos(theta) * forward + np.sin(theta) * outward)
+    in_plane, out_of_plane = scenario.approach.pointing_error
+    if in_plane or out_of_plane:  # (skipped at zero so that the default path is unchanged to the bit)
+        velocities = velocities @ pointing_rotation(in_plane, out_of_plane).T
+    return velocities
+
+
+def pointing_rotation(in_plane: float, out_of_plane: float) -> np.ndarray:
+    """LVLH rotation of the net gun's pointing error: about z by ``in_plane`` then about x by
+    ``out_of_plane`` [deg]."""
+    a, b = np.radians(in_plane), np.radians(out_of_plane)
+    about_z = np.array([[np.cos(a), -np.sin(a), 0.0], [np.sin(a), np.cos(a), 0.0], [0.0, 0.0, 1.0]])
+    about_x = np.array([[1.0, 0.0, 0.0], [0.0, np.cos(b), -np.sin(b)], [0.0, np.sin(b), np.cos(b)]])
+    return about_x @ about_z

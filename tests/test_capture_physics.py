@@ -99,8 +99,7 @@ def test_net_and_target_in_free_space_conserve_momentum_and_angular_momentum(sha
     target = mid.target
     chaser_r, chaser_v = mid._chaser0
     _, _, _, total, count = coupling.target_derivative(
-        mid.position, mid.velocity, mid.model.mass, chaser_r, chaser_v, mid.model.springs, mid.env, target, 0, False,
-        force,
+        mid.position, mid.velocity, chaser_r, chaser_v, mid.model.springs, mid.env, target, 0, False, force,
     )
     assert count > 0 and total > 0
     body = target[coupling.T_BODY]

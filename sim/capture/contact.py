@@ -15,22 +15,24 @@ pulls.
 of the contact point relative to the body's surface point; viscous below ``v_eps`` (no stick state).
 
 **What the explicit step can integrate**: the viscous coefficients (normal damping ``K delta^n D`` and the
-friction's ``mu F_n / v_eps``) are capped at ``m / dt`` for the contact's mass ``m`` (the node's; for a
-segment ``1 / ((1-t)^2/m_a + t^2/m_b)``) and the step ``dt``: above it RK4 would amplify, not damp. The cap
+friction's ``mu F_n / v_eps``) are capped at ``m / dt`` for the contact's mass ``m`` and the step ``dt``:
+above it RK4 would amplify, not damp. ``m`` is a node's mass shared among the contacts it can take part in
+(its cables, and its own contact if it has one): ``m_i / k_i``; for a segment ``1 / ((1-t)^2/m_a + t^2/m_b)``
+of those shares, so that a knot pressed through its four cables is not damped four times over. The cap
 raises the friction's regularisation speed to ``mu F_n dt / m`` on a light node pressed hard (a knot with
 1000 N at dt = 2e-5 s: 9 m/s), i.e. slip that one step cannot stop is not stopped within that step.
 
-**Where**: every cable segment at its point closest to the surface (the minimum of the signed distance
-over the closed segment; convex bodies have one), with the cable's radius, so that a target smaller than a
-mesh cannot pass between knots; and every bullet as a sphere of ``contact.bullet_radius`` with its own
-stiffness (a node without cables, as in tests, is a point with the cable's radius and stiffness). A
-segment's force acts at its closest point ``s = a + t (b - a)`` and is shared ``(1 - t)`` to a and ``t`` to b,
-so that the force and moment on the net equal those of the single force at ``s``. Knots have no contact of
-their own: a knot pressed on the body is the closest point of each of its cables, so it gets up to four
-segment contacts; per unit of node mass that is the stiffness ``K / (m_c / 2 n)`` for every knot and
-interior point (each carries half of each attached segment), which is what the step limit uses. Each
-segment's penetration is a continuous function of the node positions, so contacts switch on and off without
-jumps in force or stored energy.
+**Where**: every node (knots, interior points with the cable's radius and ``K``; bullets as spheres of
+``contact.bullet_radius`` with ``contact.bullet_stiffness``), and every cable segment where it bulges into the
+body beyond its ends: a segment a-b takes the penetration in excess of the chord of its ends' own,
+``delta_s = max_t [r_c - f(a + t (b - a))] - ((1 - t) delta_a + t delta_b)`` (``delta_a, delta_b`` clipped at
+0; the maximum over t of a concave function, found by bisection), so that a target smaller than a mesh
+cannot pass between knots, a cable lying on a face adds nothing to its knots' contacts, and a contact moving
+from the middle of a segment to its end fades out instead of jumping. Its force ``F`` acts at the segment's
+point ``s`` (shared ``(1 - t)`` to a and ``t`` to b) and, as the gradient of ``-(1-t) delta_a - t delta_b``,
+``-F_n (1 - t) n_a`` at a and ``-F_n t n_b`` at b: the excess is what the bulge adds to the ends' support.
+Every penetration is a continuous function of the node positions: contacts switch on and off without jumps
+in force or stored energy.
 
 **Balance**: the body receives ``-F`` at the contact point of the net (node position, or ``s``); with the
 moment taken about its centre from that point, the net + target total linear and angular momentum are
@@ -45,7 +47,7 @@ import math
 import numpy as np
 from numba import njit
 
-from sim.capture.geometry import SHAPE_SPHERE, point_distance, segment_minimum
+from sim.capture.geometry import point_distance, segment_excess
 from sim.capture.rigid_body import BODY_OMEGA, BODY_POS, BODY_QUAT, BODY_VEL, to_body, to_world
 
 # Layout of the target's parameter vector ``params``.
@@ -73,57 +75,75 @@ def normal_force(stiffness, exponent, damping, depth, depth_rate):
 
 
 @njit(cache=True, error_model="numpy")
+def _law(params, stiffness, depth, depth_rate, nx, ny, nz, ux, uy, uz, memory, update, mass):
+    """The force law of one contact of penetration ``depth`` [m] growing at ``depth_rate`` [m/s], outward
+    normal n, velocity u of the net's contact point relative to the body's material point there [m/s],
+    impact-speed ``memory`` [m/s] and contact mass ``mass`` [kg].
+
+    Returns (normal force [N], friction force (3) [N], dissipated power [W], stored energy [J], memory).
+    """
+    v0 = memory if memory > 0.0 else max(depth_rate, params[P_MIN_SPEED])
+    if update and memory <= 0.0:
+        memory = v0
+    exponent = params[P_EXPONENT]
+    # A contact hit again faster than it began is damped as that faster impact: |D delta'| stays below D v0,
+    # so the damping force never exceeds (D v0) times the elastic one.
+    v0 = max(v0, abs(depth_rate))
+    # Viscous coefficients the explicit step can integrate: c dt / m <= 1 for the contact's mass.
+    reach = mass / params[P_STEP]
+    elastic = stiffness * depth**exponent
+    damping = min(params[P_DAMPING] / v0, reach / max(elastic, 1e-300))
+    fn, elastic = normal_force(stiffness, exponent, damping, depth, depth_rate)
+    # Tangential slip about the unit normal (n may be shorter than 1 at an edge, see contact_forces).
+    inv = 1.0 / max(math.sqrt(nx * nx + ny * ny + nz * nz), 1e-300)
+    normal_speed = (ux * nx + uy * ny + uz * nz) * inv
+    tx = ux - normal_speed * nx * inv
+    ty = uy - normal_speed * ny * inv
+    tz = uz - normal_speed * nz * inv
+    slip = math.sqrt(tx * tx + ty * ty + tz * tz)
+    ft = -params[P_FRICTION] * fn / max(slip, params[P_FRICTION_SPEED], params[P_FRICTION] * fn / reach)
+    dissipated = (fn - elastic) * depth_rate - ft * slip * slip
+    energy = stiffness * depth ** (exponent + 1.0) / (exponent + 1.0)
+    return fn, ft * tx, ft * ty, ft * tz, dissipated, energy, memory
+
+
+@njit(cache=True, error_model="numpy")
+def _relative_velocity(body, wwx, wwy, wwz, rx, ry, rz, vx, vy, vz):
+    """Velocity of a net point at lever arm r from the body's centre relative to the body's material point."""
+    return (
+        vx - (body[BODY_VEL] + wwy * rz - wwz * ry),
+        vy - (body[BODY_VEL + 1] + wwz * rx - wwx * rz),
+        vz - (body[BODY_VEL + 2] + wwx * ry - wwy * rx),
+    )
+
+
+@njit(cache=True, error_model="numpy")
 def _contact(params, stiffness, body, wwx, wwy, wwz, px, py, pz, vx, vy, vz, radius, memory, update, mass):
     """One contact of a point of the net at ECI-relative position p with velocity v against the body.
 
-    Returns (force on the net point (3), lever arm p - centre (3), dissipated power [W], stored energy [J],
-    normal force [N], new memory); a zero force and ``touching = False`` when there is no penetration.
+    Returns (touching, force on the net point (3), lever arm p - centre (3), dissipated power [W], stored
+    energy [J], normal force [N], new memory).
     """
     q = body[BODY_QUAT:BODY_QUAT + 4]
     rx = px - body[BODY_POS]
     ry = py - body[BODY_POS + 1]
     rz = pz - body[BODY_POS + 2]
     bx, by, bz = to_body(q, rx, ry, rz)
-    f, nbx, nby, nbz = point_distance(int(params[1]), params[P_DIMS:P_DIMS + 3], bx, by, bz)
+    f, nbx, nby, nbz = point_distance(int(params[P_SHAPE]), params[P_DIMS:P_DIMS + 3], bx, by, bz)
     depth = radius - f
     if depth <= 0.0:
         return False, 0.0, 0.0, 0.0, rx, ry, rz, 0.0, 0.0, 0.0, 0.0
     nx, ny, nz = to_world(q, nbx, nby, nbz)
-    # Velocity of the net point relative to the body's material point at the same place.
-    ux = vx - (body[BODY_VEL] + wwy * rz - wwz * ry)
-    uy = vy - (body[BODY_VEL + 1] + wwz * rx - wwx * rz)
-    uz = vz - (body[BODY_VEL + 2] + wwx * ry - wwy * rx)
-    normal_speed = ux * nx + uy * ny + uz * nz
-    depth_rate = -normal_speed
-    v0 = memory if memory > 0.0 else max(depth_rate, params[P_MIN_SPEED])
-    if update and memory <= 0.0:
-        memory = v0
-    exponent = params[P_EXPONENT]
-    # A contact hit again faster than it began is damped as that faster impact: |D delta'| stays below D v0,
-    # so the damping force never exceeds (D v0) times the elastic one (and stays within the explicit step).
-    v0 = max(v0, abs(depth_rate))
-    # Viscous coefficients the explicit step can integrate: c dt / m <= 1 for the contact's mass ``mass``.
-    reach = mass / params[P_STEP]
-    elastic = stiffness * depth**exponent
-    damping = min(params[P_DAMPING] / v0, reach / max(elastic, 1e-300))
-    fn, elastic = normal_force(stiffness, exponent, damping, depth, depth_rate)
-    tx = ux - normal_speed * nx
-    ty = uy - normal_speed * ny
-    tz = uz - normal_speed * nz
-    slip = math.sqrt(tx * tx + ty * ty + tz * tz)
-    ft = -params[P_FRICTION] * fn / max(slip, params[P_FRICTION_SPEED], params[P_FRICTION] * fn / reach)
-    fx = fn * nx + ft * tx
-    fy = fn * ny + ft * ty
-    fz = fn * nz + ft * tz
-    power = fx * ux + fy * uy + fz * uz
-    dissipated = -(power + elastic * depth_rate)
-    energy = stiffness * depth ** (exponent + 1.0) / (exponent + 1.0)
-    return True, fx, fy, fz, rx, ry, rz, dissipated, energy, fn, memory
+    ux, uy, uz = _relative_velocity(body, wwx, wwy, wwz, rx, ry, rz, vx, vy, vz)
+    fn, ftx, fty, ftz, dissipated, energy, memory = _law(
+        params, stiffness, depth, -(ux * nx + uy * ny + uz * nz), nx, ny, nz, ux, uy, uz, memory, update, mass
+    )
+    return True, fn * nx + ftx, fn * ny + fty, fn * nz + ftz, rx, ry, rz, dissipated, energy, fn, memory
 
 
 @njit(cache=True, error_model="numpy")
-def contact_forces(pos, vel, mass, springs, node_radius, node_stiffness, params, body, node_memory, spring_memory,
-                   update, force, body_force, body_torque):
+def contact_forces(pos, vel, contact_mass, springs, node_radius, node_stiffness, params, body, node_memory,
+                   spring_memory, update, force, body_force, body_torque):
     """Add the contact forces on the net's nodes to ``force`` (n, 3) [N]; write the reaction on the body
     (``body_force`` [N], ``body_torque`` about its centre [N m], ECI axes).
 
@@ -158,7 +178,7 @@ def contact_forces(pos, vel, mass, springs, node_radius, node_stiffness, params,
             continue
         touching, fx, fy, fz, rx, ry, rz, d, e, fn, memory = _contact(
             params, stiffness, body, wwx, wwy, wwz, pos[i, 0], pos[i, 1], pos[i, 2], vel[i, 0], vel[i, 1],
-            vel[i, 2], node_radius[i], node_memory[i], update, mass[i],
+            vel[i, 2], node_radius[i], node_memory[i], update, contact_mass[i],
         )
         if update:
             node_memory[i] = memory if touching else 0.0
@@ -196,33 +216,77 @@ def contact_forces(pos, vel, mass, springs, node_radius, node_stiffness, params,
             if update:
                 spring_memory[s] = 0.0
             continue
-        if shape != SHAPE_SPHERE:
-            pax, pay, paz = to_body(q, ax, ay, az)
-            sbx, sby, sbz = to_body(q, ex, ey, ez)
-            t = segment_minimum(shape, dims, pax, pay, paz, pax + sbx, pay + sby, paz + sbz, radius)
-            if t < 0.0:
-                if update:
-                    spring_memory[s] = 0.0
-                continue
-        touching, fx, fy, fz, rx, ry, rz, d, e, fn, memory = _contact(
-            params, stiffness, body, wwx, wwy, wwz,
-            pos[a, 0] + t * ex, pos[a, 1] + t * ey, pos[a, 2] + t * ez,
-            vel[a, 0] + t * (vel[b, 0] - vel[a, 0]), vel[a, 1] + t * (vel[b, 1] - vel[a, 1]),
-            vel[a, 2] + t * (vel[b, 2] - vel[a, 2]),
-            radius, spring_memory[s], update, 1.0 / ((1.0 - t) ** 2 / mass[a] + t * t / mass[b]),
+        pax, pay, paz = to_body(q, ax, ay, az)
+        sbx, sby, sbz = to_body(q, ex, ey, ez)
+        fa, nax, nay, naz = point_distance(shape, dims, pax, pay, paz)
+        fb, nbx, nby, nbz = point_distance(shape, dims, pax + sbx, pay + sby, paz + sbz)
+        da = max(radius - fa, 0.0)
+        db = max(radius - fb, 0.0)
+        slope = db - da
+        t, lo, hi = segment_excess(shape, dims, pax, pay, paz, sbx, sby, sbz, fa, nax, nay, naz, fb, nbx, nby, nbz,
+                                   slope, radius - da)
+        if t < 0.0:
+            if update:
+                spring_memory[s] = 0.0
+            continue
+        fs, _, _, _ = point_distance(shape, dims, pax + t * sbx, pay + t * sby, paz + t * sbz)
+        depth = radius - fs - ((1.0 - t) * da + t * db)
+        if depth <= 0.0:
+            if update:
+                spring_memory[s] = 0.0
+            continue
+        # The gradient of the penetration (Danskin): the normals on both sides of the minimum, combined so
+        # that the derivative along the segment vanishes. Smooth surfaces: both are n(t); an edge: a blend,
+        # shorter than 1, without which a cable pressed over an edge would not conserve energy.
+        _, lx, ly, lz = point_distance(shape, dims, pax + lo * sbx, pay + lo * sby, paz + lo * sbz)
+        _, hx, hy, hz = point_distance(shape, dims, pax + hi * sbx, pay + hi * sby, paz + hi * sbz)
+        g_lo = lx * sbx + ly * sby + lz * sbz + slope
+        g_hi = hx * sbx + hy * sby + hz * sbz + slope
+        alpha = g_hi / (g_hi - g_lo) if g_hi - g_lo > 0.0 else 0.5
+        nsx = alpha * lx + (1.0 - alpha) * hx
+        nsy = alpha * ly + (1.0 - alpha) * hy
+        nsz = alpha * lz + (1.0 - alpha) * hz
+        # The segment's point s, and its end nodes, in ECI axes with velocities relative to the body.
+        nx, ny, nz = to_world(q, nsx, nsy, nsz)
+        rx = ax + t * ex
+        ry = ay + t * ey
+        rz = az + t * ez
+        wa = 1.0 - t
+        ux, uy, uz = _relative_velocity(
+            body, wwx, wwy, wwz, rx, ry, rz, wa * vel[a, 0] + t * vel[b, 0], wa * vel[a, 1] + t * vel[b, 1],
+            wa * vel[a, 2] + t * vel[b, 2],
+        )
+        rate = -(ux * nx + uy * ny + uz * nz)
+        # The chord's share: the ends' own penetration is not this contact's (the rate of the excess).
+        n1x = n1y = n1z = n2x = n2y = n2z = 0.0
+        if da > 0.0:
+            n1x, n1y, n1z = to_world(q, nax, nay, naz)
+            u1x, u1y, u1z = _relative_velocity(body, wwx, wwy, wwz, ax, ay, az, vel[a, 0], vel[a, 1], vel[a, 2])
+            rate += wa * (u1x * n1x + u1y * n1y + u1z * n1z)
+        if db > 0.0:
+            n2x, n2y, n2z = to_world(q, nbx, nby, nbz)
+            u2x, u2y, u2z = _relative_velocity(
+                body, wwx, wwy, wwz, ax + ex, ay + ey, az + ez, vel[b, 0], vel[b, 1], vel[b, 2]
+            )
+            rate += t * (u2x * n2x + u2y * n2y + u2z * n2z)
+        fn, ftx, fty, ftz, d, e, memory = _law(
+            params, stiffness, depth, rate, nx, ny, nz, ux, uy, uz, spring_memory[s], update,
+            1.0 / (wa * wa / contact_mass[a] + t * t / contact_mass[b]),
         )
         if update:
-            spring_memory[s] = memory if touching else 0.0
-        if not touching:
-            continue
-        wa = 1.0 - t
-        force[a, 0] += wa * fx
-        force[a, 1] += wa * fy
-        force[a, 2] += wa * fz
-        force[b, 0] += t * fx
-        force[b, 1] += t * fy
-        force[b, 2] += t * fz
+            spring_memory[s] = memory
+        fx = fn * nx + ftx
+        fy = fn * ny + fty
+        fz = fn * nz + ftz
+        force[a, 0] += wa * (fx - fn * n1x)
+        force[a, 1] += wa * (fy - fn * n1y)
+        force[a, 2] += wa * (fz - fn * n1z)
+        force[b, 0] += t * (fx - fn * n2x)
+        force[b, 1] += t * (fy - fn * n2y)
+        force[b, 2] += t * (fz - fn * n2z)
         _react(body_force, body_torque, fx, fy, fz, rx, ry, rz)
+        _react(body_force, body_torque, -wa * fn * n1x, -wa * fn * n1y, -wa * fn * n1z, ax, ay, az)
+        _react(body_force, body_torque, -t * fn * n2x, -t * fn * n2y, -t * fn * n2z, ax + ex, ay + ey, az + ez)
         dissipated += d
         energy += e
         total += fn
@@ -293,12 +357,11 @@ def contact_step_limit(scenario) -> float:
 
 
 def node_contacts(model, cable_radius: float, contact) -> tuple[np.ndarray, np.ndarray]:
-    """(n,) contact radius [m] and stiffness [N/m^n] of each node's own contact: the bullets; nodes without
-    cables (points, in tests) with the cable's; 0 stiffness (no contact of its own) for the other nodes."""
+    """(n,) contact radius [m] and stiffness [N/m^n] of each node's own contact: the cable's (half its
+    diameter, ``contact.stiffness``), the bullets' their own."""
     n = model.mass.size
     radius = np.full(n, cable_radius)
-    stiffness = np.zeros(n)
-    stiffness[np.bincount(model.springs.ravel(), minlength=n) == 0] = contact.stiffness
+    stiffness = np.full(n, contact.stiffness)
     radius[model.bullets] = contact.bullet_radius
     stiffness[model.bullets] = contact.bullet_stiffness
     return radius, stiffness

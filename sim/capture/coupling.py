@@ -29,7 +29,7 @@ from sim.capture.rigid_body import BODY_SIZE, body_rate, kinetic_energy, normali
 from sim.orbit.node_forces import ENV_CONST, environment
 
 (T_PARAMS, T_RADIUS, T_NODE_MEMORY, T_SPRING_MEMORY, T_BODY, T_STAGE, T_RATES, T_FORCE, T_TORQUE, T_BPOS,
- T_BVEL, T_BMASS, T_BBALLISTIC, T_BREFLECTIVE, T_BACC, T_STATS, T_SCRATCH, T_NODE_STIFFNESS) = range(18)
+ T_BVEL, T_BMASS, T_BBALLISTIC, T_BREFLECTIVE, T_BACC, T_STATS, T_SCRATCH, T_NODE_STIFFNESS, T_CONTACT_MASS) = range(19)
 
 # Layout of the statistics vector ``target[T_STATS]``, kept by the start-of-step force evaluations.
 S_FORCE_MAX, S_COUNT_MAX = 0, 1  # largest total normal force [N] and contact count over the current sample
@@ -51,7 +51,7 @@ def active(target):
 
 
 @njit(cache=True, error_model="numpy")
-def target_derivative(pos, vel, mass, chaser_r, chaser_v, springs, env, target, stage, update, force):
+def target_derivative(pos, vel, chaser_r, chaser_v, springs, env, target, stage, update, force):
     """Contact forces on the nodes (added to ``force`` [N]) and the body's rate into ``target[T_RATES][stage]``
     (state: the body at the step's start for stage 0, else the stage state). Returns (dissipated power [W],
     external power on the body [W], contact energy [J], total normal force [N], contacts)."""
@@ -60,8 +60,8 @@ def target_derivative(pos, vel, mass, chaser_r, chaser_v, springs, env, target, 
     body_force = target[T_FORCE]
     body_torque = target[T_TORQUE]
     dissipated, energy, total, count = contact_forces(
-        pos, vel, mass, springs, target[T_RADIUS], target[T_NODE_STIFFNESS], params, body, target[T_NODE_MEMORY],
-        target[T_SPRING_MEMORY], update, force, body_force, body_torque,
+        pos, vel, target[T_CONTACT_MASS], springs, target[T_RADIUS], target[T_NODE_STIFFNESS], params, body,
+        target[T_NODE_MEMORY], target[T_SPRING_MEMORY], update, force, body_force, body_torque,
     )
     bpos = target[T_BPOS]
     bvel = target[T_BVEL]
@@ -154,28 +154,29 @@ def steps_in_interval(pos, vel, springs, target, interval, steps):
 
 
 @njit(cache=True, error_model="numpy")
-def measure_target(pos, vel, mass, chaser_r, chaser_v, springs, env, target):
+def measure_target(pos, vel, chaser_r, chaser_v, springs, env, target):
     """At a sample: (kinetic energy of the body [J], contact energy [J]), without touching the memory."""
     scratch = target[T_SCRATCH]
-    _, _, energy, _, _ = target_derivative(pos, vel, mass, chaser_r, chaser_v, springs, env, target, 0, False,
-                                           scratch)
+    _, _, energy, _, _ = target_derivative(pos, vel, chaser_r, chaser_v, springs, env, target, 0, False, scratch)
     params = target[T_PARAMS]
     return kinetic_energy(target[T_BODY], params[P_MASS], params[P_INERTIA:P_INERTIA + 3]), energy
 
 
 def inactive_target():
     """The placeholder tuple of a run without a target (never read by the kernels)."""
-    return pack(np.zeros(P_SIZE), np.zeros(1), np.zeros(1), np.zeros(1), np.zeros(BODY_SIZE), 1)
+    return pack(np.zeros(P_SIZE), np.zeros(1), np.zeros(1), np.zeros(1), np.zeros(BODY_SIZE), np.ones(1))
 
 
-def pack(params, node_radius, node_stiffness, spring_memory, body, node_count):
-    """The kernels' target tuple (``T_*``) from its parameters and initial body state; work arrays allocated."""
+def pack(params, node_radius, node_stiffness, spring_memory, body, contact_mass):
+    """The kernels' target tuple (``T_*``) from its parameters and initial body state; work arrays allocated.
+    ``contact_mass`` (n,): each node's mass per contact it can take part in [kg] (``node_contact_mass``)."""
+    node_count = contact_mass.size
     return (
         params, node_radius, np.zeros(node_count), spring_memory, body, np.zeros(BODY_SIZE),
         np.zeros((4, BODY_SIZE)), np.zeros(3), np.zeros(3), np.zeros((1, 3)), np.zeros((1, 3)),
         np.array([params[P_MASS] if params[P_MASS] > 0 else 1.0]), np.array([params[P_BALLISTIC]]),
         np.array([params[P_REFLECTIVE]]), np.zeros((1, 3)), np.array([0.0, 0.0, 0.0, -1.0, 0.0]),
-        np.zeros((node_count, 3)), node_stiffness,
+        np.zeros((node_count, 3)), node_stiffness, contact_mass,
     )
 
 
@@ -236,7 +237,9 @@ def target_arrays(scenario, model, environment, time_step):
     body[BODY_QUAT:BODY_QUAT + 4] = (qw, qx, qy, qz)
     body[BODY_OMEGA:BODY_OMEGA + 3] = target.angular_velocity
     radius, stiffness = node_contacts(model, 0.5 * scenario.net.cable_diameter, contact)
-    return pack(params, radius, stiffness, np.zeros(model.springs.shape[0]), body, model.mass.size)
+    contacts_per_node = np.bincount(model.springs.ravel(), minlength=model.mass.size) + (stiffness > 0)
+    contact_mass = model.mass / np.maximum(contacts_per_node, 1)
+    return pack(params, radius, stiffness, np.zeros(model.springs.shape[0]), body, contact_mass)
 
 
 # Layout of the per-sample contact rows.

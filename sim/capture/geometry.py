@@ -67,43 +67,31 @@ def point_distance(shape, dims, x, y, z):
 
 
 @njit(cache=True, error_model="numpy")
-def segment_minimum(shape, dims, ax, ay, az, bx, by, bz, reach):
-    """Parameter t in [0, 1] of the point of segment a-b (body axes) closest to the surface (smallest signed
-    distance), or -1 when no point of the segment comes within ``reach`` [m] of the surface.
+def segment_excess(shape, dims, ax, ay, az, dx, dy, dz, fa, nax, nay, naz, fb, nbx, nby, nbz, slope, reach):
+    """Parameter t in (0, 1) of segment a -> a + d (body axes) minimising ``h(t) = f(t) + slope t``, or -1 if
+    the minimum is at an end or ``h`` stays above ``reach`` [m] (no contact possible); and the final bracket
+    (lo, hi) of t, across which ``h'`` changes sign (at an edge of a box or cylinder, ``f``'s gradient jumps
+    there, and the contact's normal is the combination of both sides that makes ``h'`` vanish).
 
-    Sphere: the projection of the centre, clamped. Cylinder and box: the end points' directional derivatives
-    ``g = n . (b - a)`` first (convexity: g(0) >= 0 puts the minimum at a, g(1) <= 0 at b; otherwise the
-    tangents at both ends, crossing, bound it from below), then bisection on the sign of g, which increases
-    with t.
+    ``f`` is the signed distance (convex for a convex body, so ``h`` is too); ``fa, na`` and ``fb, nb`` its
+    values and normals at the ends. Convexity decides from the ends alone: ``h'(0) >= 0`` or ``h'(1) <= 0``
+    puts the minimum at an end, and the end tangents, crossing, bound it from below; otherwise bisection on
+    the sign of ``h'(t) = n(t) . d + slope`` (increasing in t), ``SEGMENT_BISECTIONS`` times.
     """
-    dx = bx - ax
-    dy = by - ay
-    dz = bz - az
-    if shape == SHAPE_SPHERE:
-        length2 = dx * dx + dy * dy + dz * dz
-        t = 0.0 if length2 < 1e-300 else min(max(-(ax * dx + ay * dy + az * dz) / length2, 0.0), 1.0)
-        px = ax + t * dx
-        py = ay + t * dy
-        pz = az + t * dz
-        return t if math.sqrt(px * px + py * py + pz * pz) - dims[0] < reach else -1.0
-    fa, nax, nay, naz = point_distance(shape, dims, ax, ay, az)
-    ga = nax * dx + nay * dy + naz * dz
-    if ga >= 0.0:
-        return 0.0 if fa < reach else -1.0
-    fb, nbx, nby, nbz = point_distance(shape, dims, bx, by, bz)
-    gb = nbx * dx + nby * dy + nbz * dz
-    if gb <= 0.0:
-        return 1.0 if fb < reach else -1.0
-    crossing = (fb - gb - fa) / (ga - gb)
+    ga = nax * dx + nay * dy + naz * dz + slope
+    gb = nbx * dx + nby * dy + nbz * dz + slope
+    if ga >= 0.0 or gb <= 0.0:
+        return -1.0, 0.0, 0.0
+    crossing = (fb + slope - gb - fa) / (ga - gb)
     if fa + crossing * ga >= reach:
-        return -1.0
+        return -1.0, 0.0, 0.0
     lo = 0.0
     hi = 1.0
     for _ in range(SEGMENT_BISECTIONS):
         t = 0.5 * (lo + hi)
         _, nx, ny, nz = point_distance(shape, dims, ax + t * dx, ay + t * dy, az + t * dz)
-        if nx * dx + ny * dy + nz * dz > 0.0:
+        if nx * dx + ny * dy + nz * dz + slope > 0.0:
             hi = t
         else:
             lo = t
-    return 0.5 * (lo + hi)
+    return 0.5 * (lo + hi), lo, hi

@@ -24,7 +24,7 @@ from collections import deque
 import numpy as np
 from scipy.spatial import ConvexHull, QhullError
 
-from sim.capture.coupling import C_COUNT, C_FIRST_TIME, C_FORCE
+from sim.capture.coupling import C_COUNT, C_FIRST_TIME, C_FORCE, C_STEPS
 from sim.capture.rigid_body import BODY_DV, BODY_OMEGA, BODY_POS, BODY_QUAT
 
 CHECK_INTERVAL = 0.01
@@ -137,6 +137,7 @@ class CaptureTracker:
             rotation, omega, bodies[:, BODY_POS:BODY_POS + 3], bodies[:, BODY_POS + 3:BODY_POS + 6]
         )
         result.metrics = metrics
+        result.stats.steps = int(contacts[1:, C_STEPS].sum())  # the steps vary: finer near the target
         result.target = {
             "position": position,
             "velocity": velocity,
@@ -144,6 +145,7 @@ class CaptureTracker:
             "angular_velocity": bodies[:, BODY_OMEGA:BODY_OMEGA + 3].copy(),
             "contact_force": contacts[:, C_FORCE].copy(),
             "contact_count": contacts[:, C_COUNT].copy(),
+            "steps": contacts[:, C_STEPS].copy(),
         }
         return result
 

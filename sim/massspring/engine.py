@@ -119,7 +119,7 @@ class MassSpringStepper:
         if self.target is not None:
             chaser_r, chaser_v = self._chaser0
             body_kinetic, contact_energy = coupling.measure_target(
-                self.position, self.velocity, m.mass, chaser_r, chaser_v, m.springs, self.env, self.target
+                self.position, self.velocity, chaser_r, chaser_v, m.springs, self.env, self.target
             )
             out.kinetic[0] += body_kinetic
             out.elastic[0] += contact_energy

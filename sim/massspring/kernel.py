@@ -75,7 +75,7 @@ def derivative(
     target_power = 0.0
     if coupling.active(target):
         contact_loss, target_power, _, _, _ = coupling.target_derivative(
-            pos, vel, mass, chaser_r, chaser_v, springs, env, target, stage, update, acc
+            pos, vel, chaser_r, chaser_v, springs, env, target, stage, update, acc
         )
         dissipated += contact_loss
     for i in range(pos.shape[0]):
@@ -286,7 +286,7 @@ def advance(
             out_com_vel[s],
         )
         if coupling.active(target):
-            body_kinetic, contact_energy = coupling.measure_target(pos, vel, mass, r1, v1, springs, model[7], target)
+            body_kinetic, contact_energy = coupling.measure_target(pos, vel, r1, v1, springs, model[7], target)
             kinetic += body_kinetic
             elastic += contact_energy
             coupling.record_sample(target, s, out_body, out_contact, steps)
