@@ -77,7 +77,7 @@ def bullet_velocities(scenario: Scenario, topology: NetTopology, knot_positions:
     outward -= np.outer(outward @ forward, forward)
     outward /= np.linalg.norm(outward, axis=1, keepdims=True)
     velocities = scenario.bullets.speed * (np.cos(theta) * forward + np.sin(theta) * outward)
-    in_plane, out_of_plane = scenario.approach.pointing_error
+    in_plane, out_of_plane = scenario.approach.pointing_in_plane, scenario.approach.pointing_out_of_plane
     if in_plane or out_of_plane:  # (skipped at zero so that the default path is unchanged to the bit)
         velocities = velocities @ pointing_rotation(in_plane, out_of_plane).T
     return velocities

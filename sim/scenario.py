@@ -194,18 +194,16 @@ class ApproachConfig(_Section):
     net_gun_offset: Vector3 = Field(
         (0.0, 0.0, 0.0), description="LVLH position of the net-gun exit relative to the chaser's centre of mass [m]"
     )
-    pointing_error: tuple[float, float] = Field(
-        (0.0, 0.0),
-        description="Pointing error of the net gun [deg], each in [-10, 10]: the bullets' velocities turned "
-        "about LVLH z (in the orbit plane) by the first angle, then about LVLH x (out of plane) by the second",
+    pointing_in_plane: float = Field(
+        0.0, ge=-10.0, le=10.0,
+        description="Pointing error of the net gun in the orbit plane [deg]: the bullets' velocities turned about "
+        "LVLH z by this angle",
     )
-
-    @field_validator("pointing_error")
-    @classmethod
-    def _pointing_small(cls, value: tuple[float, float]) -> tuple[float, float]:
-        if max(abs(c) for c in value) > 10.0:
-            raise ValueError("each angle must lie within [-10, 10] deg")
-        return value
+    pointing_out_of_plane: float = Field(
+        0.0, ge=-10.0, le=10.0,
+        description="Pointing error of the net gun out of the orbit plane [deg]: the bullets' velocities then "
+        "turned about LVLH x by this angle",
+    )
 
     @field_validator("net_gun_offset")
     @classmethod

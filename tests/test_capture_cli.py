@@ -1,0 +1,41 @@
+"""The capture outcome in ``tethernet run``'s table, the pointing error of the net gun, and the example study."""
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from sim import Scenario, simulate
+from sim.campaign.designs import CampaignSpec
+from sim.cli import metrics_table
+from sim.net import bullet_velocities, folded_knot_positions, net_topology
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_run_table_prints_the_capture_outcome_with_a_target():
+    s = Scenario.model_validate({"approach": {"target_distance": 20.0}, "target": {"shape": "sphere", "radius": 0.5},
+                                 "numerics": {"t_end": 0.05, "snapshot_count": 0}})
+    table = metrics_table(simulate(s))
+    assert "capture" in table and "undecided" in table and "first contact" in table
+    assert "capture " not in metrics_table(simulate(Scenario().with_overrides({"numerics.t_end": 0.05})))
+
+
+def test_pointing_error_turns_the_bullets_velocities():
+    """1 deg in the orbit plane turns every bullet's velocity by 1 deg about LVLH z; speeds unchanged."""
+    base = Scenario()
+    turned = base.with_overrides({"approach.pointing_in_plane": 1.0})
+    topology = net_topology(base.net.knots_per_side)
+    v0 = bullet_velocities(base, topology, folded_knot_positions(base))
+    v1 = bullet_velocities(turned, topology, folded_knot_positions(turned))
+    c, s = np.cos(np.radians(1.0)), np.sin(np.radians(1.0))
+    assert np.allclose(v1, v0 @ np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]]).T, atol=1e-12)
+    assert np.allclose(np.linalg.norm(v1, axis=1), 10.0)
+
+
+def test_capture_study_example_expands_to_the_stated_members():
+    spec = CampaignSpec.model_validate(json.loads((ROOT / "examples" / "capture-study.json").read_text()))
+    members = spec.expand()
+    assert len(members) == 4 * 385
+    speeds = [m.overrides["bullets.speed"] for m in members]
+    assert 9.5 <= min(speeds) and max(speeds) <= 10.5
