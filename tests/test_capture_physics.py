@@ -129,7 +129,7 @@ def _predicted_restitution(e, law, v0, stiffness, mass, exponent=1.5):
 
 
 @pytest.mark.parametrize("e,law", [(0.9, "lankarani_nikravesh"), (0.6, "lankarani_nikravesh"),
-                                   (0.8, "hunt_crossley")])
+                                   (0.8, "hunt_crossley"), (0.3, "flores")])
 def test_bullet_rebounds_from_heavy_sphere_as_the_contact_law_predicts(e, law):
     """A 1 kg bullet at 5 m/s head-on on a 1e5 kg sphere: its rebound ratio equals the law's own prediction
     (the 1-DOF contact integrated to 1e-12) within 2e-3; the prediction itself lies between e and e + 0.2:
@@ -146,7 +146,10 @@ def test_bullet_rebounds_from_heavy_sphere_as_the_contact_law_predicts(e, law):
     reduced = 1.0 / (1.0 + 1.0 / 1e5)
     predicted = _predicted_restitution(e, law, v0, s.contact.bullet_stiffness, reduced)
     assert abs(ratio - predicted) < 2e-3
-    assert e <= predicted < e + 0.2
+    if law == "flores":  # Flores et al. 2011: derived for any e
+        assert abs(predicted - e) < 0.05
+    else:
+        assert e <= predicted < e + 0.2
     assert result.metrics.first_contact_time is not None
 
 

@@ -306,9 +306,12 @@ def _react(body_force, body_torque, fx, fy, fz, rx, ry, rz):
 
 
 def damping_constant(law: str, restitution: float) -> float:
-    """``D v0`` [-] of the damping law: Lankarani-Nikravesh ``3 (1 - e^2) / 4``, Hunt-Crossley ``3 (1 - e) / 2``."""
+    """``D v0`` [-] of the damping law: Lankarani-Nikravesh ``3 (1 - e^2) / 4``, Hunt-Crossley ``3 (1 - e) / 2``,
+    Flores et al. (2011) ``8 (1 - e) / (5 e)`` (e not below 1e-3)."""
     if law == "hunt_crossley":
         return 1.5 * (1.0 - restitution)
+    if law == "flores":
+        return 1.6 * (1.0 - restitution) / max(restitution, 1e-3)
     return 0.75 * (1.0 - restitution**2)
 
 

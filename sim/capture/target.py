@@ -207,10 +207,11 @@ class ContactConfig(_Section):
     restitution: float = Field(
         0.5, ge=0.0, le=1.0, description="Coefficient of restitution e of an impact, sets the damping D [-]"
     )
-    damping_law: Literal["lankarani_nikravesh", "hunt_crossley"] = Field(
+    damping_law: Literal["lankarani_nikravesh", "hunt_crossley", "flores"] = Field(
         "lankarani_nikravesh",
-        description="D from e and the impact speed v0: lankarani_nikravesh D = 3 (1 - e^2) / (4 v0); "
-        "hunt_crossley D = 3 (1 - e) / (2 v0)",
+        description="D from e and the impact speed v0: lankarani_nikravesh D = 3 (1 - e^2) / (4 v0) and "
+        "hunt_crossley D = 3 (1 - e) / (2 v0) (both derived for e near 1: e = 0.5 rebounds at 0.73 and 0.66); "
+        "flores D = 8 (1 - e) / (5 e v0), which rebounds within 0.04 of e for any e",
     )
     min_impact_speed: float = Field(
         0.5, gt=0.0, le=100.0,
