@@ -111,6 +111,18 @@ class Simulation(Base):
     com_speed: Mapped[float | None] = mapped_column(Float, index=True, doc="[m/s]")
     capture_time: Mapped[float | None] = mapped_column(Float, index=True, doc="[s]")
     capture_in_window: Mapped[bool | None] = mapped_column(Boolean, index=True)
+    # The capture outcome of a run with a target (sim.capture); None without one. Migration 0006.
+    capture_outcome: Mapped[str | None] = mapped_column(
+        String(16), index=True, doc="captured, passed, bounced or undecided"
+    )
+    captured: Mapped[bool | None] = mapped_column(Boolean, index=True)
+    captured_time: Mapped[float | None] = mapped_column(Float, doc="Start of the capture hold [s]")
+    first_contact_time: Mapped[float | None] = mapped_column(Float, index=True, doc="[s]")
+    area_at_first_contact: Mapped[float | None] = mapped_column(Float, index=True, doc="[m^2]")
+    contact_points_max: Mapped[int | None] = mapped_column(Integer, doc="[-]")
+    peak_contact_force: Mapped[float | None] = mapped_column(Float, index=True, doc="[N]")
+    target_delta_v: Mapped[float | None] = mapped_column(Float, index=True, doc="[m/s]")
+    target_spin_final: Mapped[float | None] = mapped_column(Float, doc="[rad/s]")
     net_mass: Mapped[float | None] = mapped_column(Float, doc="[kg]")
     simulated_time: Mapped[float | None] = mapped_column(Float, doc="[s]")
     wall_time: Mapped[float | None] = mapped_column(Float, doc="Integration wall time [s]")
@@ -146,6 +158,15 @@ METRIC_COLUMNS = (
     "capture_in_window",
     "net_mass",
     "simulated_time",
+    "capture_outcome",
+    "captured",
+    "captured_time",
+    "first_contact_time",
+    "area_at_first_contact",
+    "contact_points_max",
+    "peak_contact_force",
+    "target_delta_v",
+    "target_spin_final",
 )
 """Scalar metrics copied from ``sim.Metrics`` to columns of the same name."""
 

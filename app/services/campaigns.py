@@ -375,3 +375,12 @@ def to_parquet(rows: Sequence[dict[str, Any]], columns: Sequence[str]) -> bytes:
     sink = io.BytesIO()
     pq.write_table(table, sink)
     return sink.getvalue()
+
+
+def capture_probability(session: Session, campaign: Campaign) -> list[dict[str, Any]]:
+    """Capture probability per ``for_each`` group with its 95 % Wilson interval (sim.campaign.capture), from
+    the members that succeeded so far."""
+    from sim.campaign.capture import capture_summary
+
+    members = spec_of(campaign).expand(validate=False)
+    return capture_summary(members, results_rows(session, campaign))

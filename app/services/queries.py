@@ -31,6 +31,10 @@ RANGE_COLUMNS: dict[str, str] = {
     "energy_balance_error": "energy balance error [-]",
     "com_speed": "centre-of-mass speed at the deployment time [m/s]",
     "capture_time": "capture time [s]",
+    "first_contact_time": "first net-target contact [s]",
+    "area_at_first_contact": "bullet area at the first contact [m^2]",
+    "peak_contact_force": "largest total contact force on the target [N]",
+    "target_delta_v": "velocity change of the target from the contact [m/s]",
     "wall_time": "integration wall time [s]",
 }
 """Columns with ``<name>_min`` / ``<name>_max`` filters (inclusive)."""
@@ -47,6 +51,10 @@ class _BaseQuery(BaseModel):
     status: Literal["queued", "running", "succeeded", "failed", "cancelled"] | None = None
     cable_broken: bool | None = Field(None, description="Whether a cable passed its elongation at break")
     capture_in_window: bool | None = Field(None, description="Whether the capture fell in the effective period")
+    captured: bool | None = Field(None, description="Whether the net captured the target (runs with a target)")
+    capture_outcome: Literal["captured", "passed", "bounced", "undecided"] | None = Field(
+        None, description="The capture decision (runs with a target)"
+    )
     sort: str = Field(
         "-created_at",
         max_length=500,
@@ -94,7 +102,8 @@ def _ordering(sort: str):
 
 def filtered(query) -> Select:
     statement = select(Simulation)
-    for name in ("engine", "material", "campaign_id", "status", "cable_broken", "capture_in_window"):
+    for name in ("engine", "material", "campaign_id", "status", "cable_broken", "capture_in_window", "captured",
+                 "capture_outcome"):
         value = getattr(query, name)
         if value is not None:
             statement = statement.where(getattr(Simulation, name) == value)

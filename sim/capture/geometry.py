@@ -14,8 +14,9 @@ from numba import njit
 SHAPE_SPHERE, SHAPE_CYLINDER, SHAPE_BOX = 0, 1, 2
 SHAPES = {"sphere": SHAPE_SPHERE, "cylinder": SHAPE_CYLINDER, "box": SHAPE_BOX}
 
-SEGMENT_BISECTIONS = 40
-"""Bisections of the closest-point parameter on a cylinder or box (1e-12 of the segment) [-]."""
+SEGMENT_BISECTIONS = 24
+"""Bisections of a segment's contact parameter (6e-8 of the segment: 60 nm on a 1 m cable, against
+penetrations of ~0.1 mm; the normal is blended across the final bracket, see sim.capture.contact) [-]."""
 
 
 @njit(cache=True, error_model="numpy")

@@ -283,3 +283,12 @@ def sensitivity(campaign_id: str, session: SessionDep, request: Request,
             "members_succeeded": counts["succeeded"], "items": rows}
 
 
+@router.get("/{campaign_id}/capture", summary="Capture probability per group")
+def capture(campaign_id: str, session: SessionDep):
+    """Campaigns of runs with a target: per ``for_each`` group (one group without), ``members``, ``counted``
+    (n: members that succeeded with a capture outcome), ``captured`` (k), ``probability`` k/n and its 95 %
+    Wilson score ``interval`` (SPEC section 9), ``not_counted`` (failed, or no target). Computed from the
+    members that succeeded so far."""
+    campaign = _campaign(session, campaign_id)
+    items = service.capture_probability(session, campaign)
+    return {"campaign_id": campaign_id, "complete": campaign.finished_at is not None, "items": items}

@@ -1,0 +1,83 @@
+"""Capture outcomes through the API and a real worker (embedded mode): a small Monte Carlo campaign of a
+3 x 3 net against a sphere at two distances; its capture summary (probability and 95 % Wilson interval per
+group) agrees with its results table; the simulations list filters on ``captured`` and sorts by
+``area_at_first_contact`` in SQL."""
+
+from __future__ import annotations
+
+import csv
+import io
+
+import pytest
+
+from sim.campaign.capture import wilson_interval
+from tests.service.stack import Stack, wait_until
+
+pytestmark = [pytest.mark.integration, pytest.mark.timeout(300)]
+
+STUDY = {
+    "name": "tiny capture study",
+    "base": {
+        "net": {"knots_per_side": 3},
+        "approach": {"target_distance": 1.2},
+        "target": {"shape": "sphere", "radius": 0.5, "mass": 100.0},
+        "numerics": {"t_end": 1.5, "output_interval": 0.01, "snapshot_count": 0},
+    },
+    "design": {
+        "kind": "monte_carlo", "samples": 3, "seed": 3,
+        "for_each": {"approach.target_distance": [1.2, 2.0]},
+        "distributions": {"bullets.speed": {"uniform": {"low": 9.5, "high": 10.5}}},
+    },
+}
+"""At 1.2 m this net closes around the sphere, at 2.0 m it bounces off (checked with sim.simulate)."""
+
+
+@pytest.fixture(scope="module")
+def stack(tmp_path_factory):
+    running = Stack(tmp_path_factory.mktemp("capture"))
+    try:
+        running.cli("db", "upgrade")
+        running.start_api()
+        running.start_worker("w1")
+    except BaseException:
+        running.close()
+        raise
+    yield running
+    running.close()
+
+
+def test_capture_summary_filter_and_sort(stack: Stack):
+    response = stack.client.post("/v1/campaigns", json=STUDY)
+    assert response.status_code == 202, response.text
+    campaign_id = response.json()["id"]
+
+    def finished():
+        body = stack.client.get(f"/v1/campaigns/{campaign_id}").json()
+        return body if body["counts"]["queued"] + body["counts"]["running"] == 0 else None
+
+    wait_until(finished, timeout=240, interval=0.5, what="the capture campaign")
+    rows = list(csv.DictReader(io.StringIO(
+        stack.client.get(f"/v1/campaigns/{campaign_id}/results", params={"format": "csv"}).text)))
+    assert len(rows) == 6 and all(r["status"] == "succeeded" for r in rows)
+    assert {"captured", "capture_outcome", "area_at_first_contact", "first_contact_time"} <= set(rows[0])
+
+    summary = stack.client.get(f"/v1/campaigns/{campaign_id}/capture").json()
+    assert summary["complete"] is True
+    groups = {item["group"]["approach.target_distance"]: item for item in summary["items"]}
+    for distance, item in groups.items():
+        members = [r for r in rows if float(r["approach.target_distance"]) == distance]
+        k = sum(r["captured"] == "True" for r in members)
+        assert (item["members"], item["counted"], item["captured"]) == (3, 3, k)
+        assert item["probability"] == pytest.approx(k / 3)
+        assert item["interval"] == pytest.approx(list(wilson_interval(k, 3)))
+    assert groups[1.2]["captured"] == 3 and groups[2.0]["captured"] == 0
+
+    listed = stack.client.get("/v1/simulations", params={
+        "campaign_id": campaign_id, "captured": "true", "sort": "-area_at_first_contact"}).json()
+    assert listed["total"] == 3
+    areas = [item["metrics"]["area_at_first_contact"] for item in listed["items"]]
+    assert all(item["metrics"]["captured"] for item in listed["items"])
+    assert areas == sorted(areas, reverse=True)
+    bounced = stack.client.get("/v1/simulations", params={"campaign_id": campaign_id,
+                                                          "capture_outcome": "bounced"}).json()
+    assert bounced["total"] == 3
