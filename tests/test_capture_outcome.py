@@ -55,24 +55,27 @@ def test_inside_hull():
 
 
 def test_net_wrapped_around_the_sphere_is_captured_after_the_hold_time():
-    """A net closed around the target (points on a 0.52 m sphere about its centre), touching it, still:
-    captured, with the hold window starting at the first check after contact (0.01 s)."""
-    steps = 600
+    """A net closed around the target (points on a 0.52 m sphere about its centre), touching it, its centre of
+    mass bouncing on it (+-0.03 m at 25 Hz, up to 4.7 m/s): captured, with the hold window starting at the first
+    check after contact (0.01 s)."""
+    steps = 900
+    t = np.arange(steps + 1) * INTERVAL
     points = np.repeat((CENTRE + _sphere_points(0.52))[None], steps + 1, axis=0)
-    com = np.repeat(CENTRE[None] + 0.01, steps + 1, axis=0)
+    # Bouncing on the target: +-5 m/s at 25 Hz, little net displacement over the hold.
+    com = CENTRE[None] + np.outer(0.03 * np.sin(2 * np.pi * 25 * t), [0.0, 1.0, 0.0])
     tracker, stopped = _track(points, com, np.full(steps + 1, 6))
     assert tracker.outcome == "captured"
     assert tracker.captured_time == pytest.approx(0.01)
     assert stopped == pytest.approx(0.01 + _scenario().target.hold_time, abs=0.05)
 
 
-def test_net_closing_but_moving_away_is_not_captured():
-    """The same enclosing net, but its centre of mass drifting off at 3 m/s (above target.hold_speed): the
-    hold is not met."""
-    steps = 300
+def test_net_flowing_through_the_target_is_not_captured():
+    """An enclosing net whose centre of mass flies on at 3 m/s, passing the target's centre (the distance
+    between the centres is the same before and after): the net has kept its momentum, not captured."""
+    steps = 800
     t = np.arange(steps + 1) * INTERVAL
     points = np.repeat((CENTRE + _sphere_points(0.52))[None], steps + 1, axis=0)
-    com = CENTRE[None] + np.outer(t * 3.0, [1.0, 0.0, 0.0])
+    com = CENTRE[None] + np.outer((t - t[-1] / 2) * 3.0, [0.0, 1.0, 0.0])
     tracker, _ = _track(points, com, np.full(steps + 1, 6))
     assert tracker.outcome != "captured"
 

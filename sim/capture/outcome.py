@@ -4,9 +4,12 @@
 ``c_T`` the target's centre, ``c_N`` the centre of mass of the net and bullets and ``sep = |c_N - c_T|``:
 
 - *captured*: ``c_T`` lies inside the convex hull of the net's points (knots, interior points, bullets) at
-  every check of a window of ``target.hold_time``, and over that window the net moved with the target,
-  neither away from it nor still flying onto it: ``|sep(end) - sep(start)| <= target.hold_speed * hold_time``.
-  ``captured_time`` is the window's start.
+  every check of a window of ``target.hold_time``, and over the window the net moved with the target: the
+  displacement of its centre of mass relative to the target's, ``|d(c_N - c_T)|``, is at most
+  ``target.hold_speed * hold_time``. The net's centre of mass moves only by the contact forces, so this says
+  the target has taken up the net's momentum (a held net may bounce on the target, its mean relative velocity
+  over the window is small); a net that flows around the target and on keeps its speed. ``captured_time`` is
+  the window's start.
 - *passed*: ``c_T`` is not inside the hull and the net's centre of mass is beyond the target's centre along
   the shot by more than the target's bounding radius plus half the net's designed side (the net went past
   or beside it).
@@ -83,13 +86,14 @@ class CaptureTracker:
         centre = body[BODY_POS:BODY_POS + 3]
         sep = float(np.linalg.norm(com - centre))
         enclosed = self.touched and inside_hull(points, centre)
-        self.checks.append((time, enclosed, sep))
+        self.checks.append((time, enclosed, sep, com - centre))
         while self.checks and self.checks[0][0] < time - self.hold_time - 1e-9:
             self.checks.popleft()
         start = self.checks[0]
+        drift = float(np.linalg.norm(com - centre - start[3]))
         if (
             enclosed and time - start[0] >= self.hold_time - 1e-9 and all(c[1] for c in self.checks)
-            and abs(sep - start[2]) <= self.hold_speed * self.hold_time
+            and drift <= self.hold_speed * self.hold_time
         ):
             self._decide("captured", start[0])
             return

@@ -69,13 +69,13 @@ class TargetConfig(_Section):
     drag_coefficient: float = Field(2.2, ge=0.0, le=5.0, description="Drag coefficient Cd of the target [-]")
     reflectivity: float = Field(1.3, ge=0.0, le=2.0, description="Radiation-pressure coefficient Cr of the target [-]")
     hold_time: float = Field(
-        0.2, gt=0.0, le=10.0,
+        0.5, gt=0.0, le=10.0,
         description="Capture rule: how long the target's centre must stay inside the net's convex hull [s]",
     )
     hold_speed: float = Field(
         0.5, gt=0.0, le=10.0,
-        description="Capture rule: largest mean rate at which the distance between the net's centre of mass and "
-        "the target's centre may change over the hold (the net moves with the target) [m/s]",
+        description="Capture rule: largest mean speed of the net's centre of mass relative to the target's over "
+        "the hold, its relative displacement over hold_time (the target has taken up the net's momentum) [m/s]",
     )
     release_distance: float = Field(
         1.0, gt=0.0, le=100.0,
