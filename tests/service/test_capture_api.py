@@ -19,17 +19,17 @@ STUDY = {
     "name": "tiny capture study",
     "base": {
         "net": {"knots_per_side": 3},
-        "approach": {"target_distance": 1.2},
+        "approach": {"target_distance": 0.8},
         "target": {"shape": "sphere", "radius": 0.5, "mass": 100.0},
         "numerics": {"t_end": 1.5, "output_interval": 0.01, "snapshot_count": 0},
     },
     "design": {
         "kind": "monte_carlo", "samples": 3, "seed": 3,
-        "for_each": {"approach.target_distance": [1.2, 2.0]},
+        "for_each": {"approach.target_distance": [0.8, 2.0]},
         "distributions": {"bullets.speed": {"uniform": {"low": 9.5, "high": 10.5}}},
     },
 }
-"""At 1.2 m this net closes around the sphere, at 2.0 m it bounces off (checked with sim.simulate)."""
+"""At 0.8 m this net closes around the sphere, at 2.0 m it bounces off (checked with sim.simulate)."""
 
 
 @pytest.fixture(scope="module")
@@ -70,7 +70,7 @@ def test_capture_summary_filter_and_sort(stack: Stack):
         assert (item["members"], item["counted"], item["captured"]) == (3, 3, k)
         assert item["probability"] == pytest.approx(k / 3)
         assert item["interval"] == pytest.approx(list(wilson_interval(k, 3)))
-    assert groups[1.2]["captured"] == 3 and groups[2.0]["captured"] == 0
+    assert groups[0.8]["captured"] == 3 and groups[2.0]["captured"] == 0
 
     listed = stack.client.get("/v1/simulations", params={
         "campaign_id": campaign_id, "captured": "true", "sort": "-area_at_first_contact"}).json()
