@@ -31,3 +31,24 @@ def test_capture_summary_counts_per_group_and_leaves_out_failures():
     assert first["probability"] == 0.5 and first["interval"] == wilson_interval(1, 2)
     assert (second["members"], second["counted"], second["captured"]) == (3, 2, 2)
     assert second["probability"] == 1.0
+
+
+def test_sensitivity_table_gains_captured_for_runs_with_a_target():
+    """Capture that happens above 10 m/s only: the rank correlation of captured with the speed is positive
+    and large, and nothing about capture appears for runs without a target."""
+    from sim.campaign.designs import CampaignSpec
+    from sim.campaign.sensitivity import SENSITIVITY_OUTPUTS, sensitivity_table
+
+    spec = CampaignSpec.model_validate({"name": "s", "base": {}, "design": {
+        "kind": "monte_carlo", "samples": 20, "distributions": {"bullets.speed": {"uniform": {"low": 9, "high": 11}},
+                                                              "bullets.mass": {"uniform": {"low": 0.9, "high": 1.1}}}}})
+    members = spec.expand(validate=False)
+    outputs = {o: 1.0 for o in SENSITIVITY_OUTPUTS}
+    rows = [{"member": m.index, "status": "succeeded", **m.inputs, **outputs,
+             "captured": m.inputs["bullets.speed"] > 10} for m in members]
+    table = [r for r in sensitivity_table(spec, rows) if r["output"] == "captured"]
+    by_input = {r["input"]: r for r in table}
+    assert by_input["bullets.speed"]["spearman"] > 0.7
+    assert abs(by_input["bullets.mass"]["spearman"]) < by_input["bullets.speed"]["spearman"]
+    without = [{**r, "captured": None} for r in rows]
+    assert not [r for r in sensitivity_table(spec, without) if r["output"] == "captured"]

@@ -220,7 +220,15 @@ def sensitivity_table(
     rows: Sequence[dict[str, Any]],
     outputs: Sequence[str] = SENSITIVITY_OUTPUTS,
 ) -> list[dict[str, Any]]:
-    """The campaign's sensitivity table: ``D`` for one-at-a-time designs, SRC and Spearman otherwise."""
+    """The campaign's sensitivity table: ``D`` for one-at-a-time designs, SRC and Spearman otherwise.
+
+    Campaigns of runs with a target also get the output ``captured`` as 0/1: its SRC is the standardised
+    coefficient of a linear probability model and its Spearman correlation the rank (point-biserial)
+    correlation of capture with each input.
+    """
+    if outputs is SENSITIVITY_OUTPUTS and any(isinstance(r.get("captured"), bool) for r in rows):
+        rows = [{**r, "captured": float(r["captured"])} if isinstance(r.get("captured"), bool) else r for r in rows]
+        outputs = (*outputs, "captured")
     if isinstance(spec.design, OneAtATimeDesign):
         return one_at_a_time_sensitivity(spec, rows, outputs)
     return sampled_sensitivity(spec, rows, outputs)
