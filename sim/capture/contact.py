@@ -47,7 +47,7 @@ import math
 import numpy as np
 from numba import njit
 
-from sim.capture.geometry import point_distance, segment_excess
+from sim.capture.geometry import point_distance, segment_excess, segment_to_point
 from sim.capture.rigid_body import BODY_OMEGA, BODY_POS, BODY_QUAT, BODY_VEL, to_body, to_world
 
 # Layout of the target's parameter vector ``params``.
@@ -201,21 +201,16 @@ def contact_forces(pos, vel, contact_mass, springs, node_radius, node_stiffness,
         a = springs[s, 0]
         b = springs[s, 1]
         # Distance of the body's centre to the segment: a cheap test that rejects nearly every segment.
+        if segment_to_point(pos, a, b, cx, cy, cz) >= reach * reach:
+            if update:
+                spring_memory[s] = 0.0
+            continue
         ex = pos[b, 0] - pos[a, 0]
         ey = pos[b, 1] - pos[a, 1]
         ez = pos[b, 2] - pos[a, 2]
         ax = pos[a, 0] - cx
         ay = pos[a, 1] - cy
         az = pos[a, 2] - cz
-        length2 = ex * ex + ey * ey + ez * ez
-        t = 0.0 if length2 < 1e-300 else min(max(-(ax * ex + ay * ey + az * ez) / length2, 0.0), 1.0)
-        gx = ax + t * ex
-        gy = ay + t * ey
-        gz = az + t * ez
-        if gx * gx + gy * gy + gz * gz >= reach * reach:
-            if update:
-                spring_memory[s] = 0.0
-            continue
         pax, pay, paz = to_body(q, ax, ay, az)
         sbx, sby, sbz = to_body(q, ex, ey, ez)
         fa, nax, nay, naz = point_distance(shape, dims, pax, pay, paz)

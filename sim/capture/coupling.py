@@ -25,6 +25,7 @@ from sim.capture.contact import (
     P_STEP,
     contact_forces,
 )
+from sim.capture.geometry import segment_to_point
 from sim.capture.rigid_body import BODY_SIZE, body_rate, kinetic_energy, normalise_attitude
 from sim.orbit.node_forces import ENV_CONST, environment
 
@@ -134,15 +135,7 @@ def steps_in_interval(pos, vel, springs, target, interval, steps):
         for s in range(springs.shape[0]):
             a = springs[s, 0]
             b = springs[s, 1]
-            ex = pos[b, 0] - pos[a, 0]
-            ey = pos[b, 1] - pos[a, 1]
-            ez = pos[b, 2] - pos[a, 2]
-            ax = pos[a, 0] - cx
-            ay = pos[a, 1] - cy
-            az = pos[a, 2] - cz
-            length2 = ex * ex + ey * ey + ez * ez
-            t = 0.0 if length2 < 1e-300 else min(max(-(ax * ex + ay * ey + az * ez) / length2, 0.0), 1.0)
-            gap = np.sqrt((ax + t * ex) ** 2 + (ay + t * ey) ** 2 + (az + t * ez) ** 2)
+            gap = np.sqrt(segment_to_point(pos, a, b, cx, cy, cz))
             u = max(speed[a], speed[b])
             if gap - params[P_CABLE_RADIUS] < reach + NEAR_SPEED_FACTOR * u * interval:
                 near = True

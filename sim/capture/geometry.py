@@ -68,6 +68,20 @@ def point_distance(shape, dims, x, y, z):
 
 
 @njit(cache=True, error_model="numpy")
+def segment_to_point(pos, a, b, cx, cy, cz):
+    """Squared distance [m^2] from point c to the segment between rows ``a`` and ``b`` of ``pos`` (any axes)."""
+    ex = pos[b, 0] - pos[a, 0]
+    ey = pos[b, 1] - pos[a, 1]
+    ez = pos[b, 2] - pos[a, 2]
+    ax = pos[a, 0] - cx
+    ay = pos[a, 1] - cy
+    az = pos[a, 2] - cz
+    length2 = ex * ex + ey * ey + ez * ez
+    t = 0.0 if length2 < 1e-300 else min(max(-(ax * ex + ay * ey + az * ez) / length2, 0.0), 1.0)
+    return (ax + t * ex) ** 2 + (ay + t * ey) ** 2 + (az + t * ez) ** 2
+
+
+@njit(cache=True, error_model="numpy")
 def segment_excess(shape, dims, ax, ay, az, dx, dy, dz, fa, nax, nay, naz, fb, nbx, nby, nbz, slope, reach):
     """Parameter t in (0, 1) of segment a -> a + d (body axes) minimising ``h(t) = f(t) + slope t``, or -1 if
     the minimum is at an end or ``h`` stays above ``reach`` [m] (no contact possible); and the final bracket
