@@ -17,6 +17,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 from pydantic_core import InitErrorDetails, PydanticCustomError
 
 from sim import limits
+from sim.capture.target import ContactConfig, TargetConfig
 from sim.materials import Material, lookup_material
 
 
@@ -217,6 +218,16 @@ class ApproachConfig(_Section):
         description="LVLH position of the net-gun exit relative to the chaser's centre of mass [m]; each "
         "component within [-100, 100] m",
     )
+    pointing_in_plane: float = Field(
+        0.0, ge=-10.0, le=10.0,
+        description="Pointing error of the net gun in the orbit plane [deg]: the bullets' velocities turned about "
+        "LVLH z by this angle",
+    )
+    pointing_out_of_plane: float = Field(
+        0.0, ge=-10.0, le=10.0,
+        description="Pointing error of the net gun out of the orbit plane [deg]: the bullets' velocities then "
+        "turned about LVLH x by this angle",
+    )
 
 
 class PerturbationConfig(_Section):
@@ -229,7 +240,8 @@ class PerturbationConfig(_Section):
     eclipse: bool = Field(True, description="Switch SRP off inside the Earth's cylindrical shadow")
     constant_acceleration: bounded_vector(1e3) = Field(
         (0.0, 0.0, 0.0),
-        description="Extra acceleration on every node, ECI axes [m/s^2] (for tests); each component within "
+        description="Extra acceleration on every node of the net (not a target), ECI axes [m/s^2] (for tests); "
+        "each component within "
         "[-1000, 1000] m/s^2",
     )
 
@@ -348,6 +360,10 @@ class Scenario(_Section):
     numerics: NumericsConfig = Field(default_factory=NumericsConfig)
     metrics: MetricsConfig = Field(default_factory=MetricsConfig)
     ancf: AncfConfig = Field(default_factory=AncfConfig)
+    target: TargetConfig | None = Field(
+        None, description="A rigid target body to capture (sim.capture); absent: a deployment-only run"
+    )
+    contact: ContactConfig = Field(default_factory=ContactConfig)
 
     @field_validator("engine")
     @classmethod
@@ -366,6 +382,7 @@ class Scenario(_Section):
         from sim.errors import ScenarioError
 
         scenario = handler(data)
+        _target_runnable(cls.__name__, scenario)
         engine = scenario.engine_object()
         try:
             engine.check_work(scenario, limits.MAX_CORE_SECONDS)
@@ -417,6 +434,28 @@ class Scenario(_Section):
     def from_file(cls, path: str) -> Scenario:
         with open(path, encoding="utf-8") as handle:
             return cls.model_validate(json.load(handle))
+
+
+def _target_runnable(title: str, scenario: Scenario) -> None:
+    """A target needs its distance, the mass-spring engine and RK4; each refusal names its field."""
+    if scenario.target is None:
+        return
+    problem = None
+    if scenario.approach.target_distance is None:
+        problem = ("approach", "target_distance"), "a target needs approach.target_distance (0, 1000] m"
+    elif not scenario.engine_object().has_contact:
+        from sim.engines import ENGINES
+
+        able = ", ".join(name for name in ENGINES if ENGINES[name].has_contact)
+        problem = ("target",), f"the {scenario.engine} engine has no contact model yet: a target needs engine {able}"
+    elif scenario.numerics.integrator != "rk4":
+        problem = ("numerics", "integrator"), "a target's body is integrated with rk4 only: set integrator rk4"
+    if problem is not None:
+        loc, message = problem
+        detail = InitErrorDetails(
+            type=PydanticCustomError("value_error", "{message}", {"message": message}), loc=loc, input=None
+        )
+        raise ValidationError.from_exception_data(title, [detail])
 
 
 def set_path(data: dict[str, Any], path: str, value: Any) -> None:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Literal
+
 from pydantic import BaseModel, ConfigDict, Field, create_model
 from sqlalchemy import Select, func, select
 from sqlalchemy.orm import Session
@@ -30,6 +32,10 @@ RANGE_COLUMNS: dict[str, str] = {
     "energy_balance_error": "energy balance error [-]",
     "com_speed": "centre-of-mass speed at the deployment time [m/s]",
     "capture_time": "capture time [s]",
+    "first_contact_time": "first net-target contact [s]",
+    "area_at_first_contact": "bullet area at the first contact [m^2]",
+    "peak_contact_force": "largest total contact force on the target [N]",
+    "target_delta_v": "velocity change of the target from the contact [m/s]",
     "wall_time": "integration wall time [s]",
 }
 """Columns with ``<name>_min`` / ``<name>_max`` filters (inclusive)."""
@@ -57,6 +63,10 @@ class _BaseQuery(BaseModel):
         None, description="Whether the effective window closed before the run ended"
     )
     peak_found: bool | None = Field(None, description="Whether the area peaked within the run")
+    captured: bool | None = Field(None, description="Whether the net captured the target (runs with a target)")
+    capture_outcome: Literal["captured", "passed", "bounced", "undecided"] | None = Field(
+        None, description="The capture decision (runs with a target)"
+    )
     sort: str = Field(
         "-created_at",
         max_length=500,
@@ -107,7 +117,7 @@ def _ordering(sort: str):
 def filtered(query) -> Select:
     statement = select(Simulation)
     for name in ("engine", "material", "campaign_id", "status", "cable_broken", "capture_in_window", "converged",
-                 "effective_period_complete", "peak_found"):
+                 "effective_period_complete", "peak_found", "captured", "capture_outcome"):
         value = getattr(query, name)
         if value is not None:
             statement = statement.where(getattr(Simulation, name) == value)

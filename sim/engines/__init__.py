@@ -136,6 +136,9 @@ class Engine:
         """Engine-specific figures of a finished run (``SimulationResult.diagnostics``)."""
         return {}
 
+    has_contact: bool = False
+    """Whether the engine models net-target contact (``target`` in the scenario, :mod:`sim.capture`)."""
+
     # -- batches ----------------------------------------------------------------------------------------
     min_batch: int = 0
     """Smallest group worth running together; 0: this engine has no batch capability."""

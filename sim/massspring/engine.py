@@ -9,6 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from sim.accuracy import ENERGY_TOLERANCE
+from sim.capture import coupling
 from sim.driver import Samples
 from sim.engines import Engine
 from sim.environment import RunEnvironment
@@ -166,6 +167,7 @@ class MassSpringStepper:
         self.time_step = scenario.numerics.output_interval / self.steps_per_sample
         self.model = model
         self.env = environment.env
+        self._chaser0 = (environment.chaser_position, environment.chaser_velocity)
         self.polylines = model.polylines
         self.position, self.velocity = environment.to_relative_eci(model.position, model.velocity)
         self.position = np.ascontiguousarray(self.position)
@@ -177,6 +179,9 @@ class MassSpringStepper:
             model.mass, model.springs, model.rest_length, model.stiffness, model.damping, model.ballistic,
             model.reflective, self.env,
         )
+        has_target = getattr(scenario, "target", None) is not None
+        self.target = coupling.target_arrays(scenario, model, environment, self.time_step) if has_target else None
+        self._target_arrays = self.target if has_target else coupling.inactive_target()
 
     def initial(self) -> Samples:
         m = self.model
@@ -189,6 +194,15 @@ class MassSpringStepper:
         out.dissipated[0] = out.external_work[0] = 0.0
         out.tension[0] = out.strain[0] = 0.0
         out.points[0] = self.position
+        if self.target is not None:
+            chaser_r, chaser_v = self._chaser0
+            body_kinetic, contact_energy = coupling.measure_target(
+                self.position, self.velocity, chaser_r, chaser_v, m.springs, self.env, self.target
+            )
+            out.kinetic[0] += body_kinetic
+            out.elastic[0] += contact_energy
+            out.target = self.target[coupling.T_BODY].copy()[None]
+            out.contact = np.array([[0.0, 0.0, -1.0, 0.0]])
         return out
 
     def advance(self, chaser_r: np.ndarray, chaser_v: np.ndarray, interval: float) -> tuple[Samples, int]:
@@ -199,11 +213,18 @@ class MassSpringStepper:
         completed = kernel.advance(
             self.method, self.position, self.velocity, self.acceleration, self.carry, chaser_r, chaser_v,
             interval, self.steps_per_sample, self.arrays, m.bullets, out.bullet_position, out.bullet_velocity,
-            out.com, out.com_velocity, scalars, out.points,
+            out.com, out.com_velocity, scalars, out.points, self._target_arrays, *self._target_rows(count),
         )
         out.take_scalars(scalars)
+        if self.target is not None:
+            out.target, out.contact = self._rows
         return out, completed
 
+    def _target_rows(self, count: int) -> tuple[np.ndarray, np.ndarray]:
+        """Output rows of the target's state (S, 16) and contact (S, CONTACT_ROW) for the next ``count`` samples."""
+        size = count if self.target is not None else 1
+        self._rows = (np.zeros((size, coupling.BODY_SIZE)), np.zeros((size, coupling.CONTACT_ROW)))
+        return self._rows
 
 LIGHT_DAMPING = 0.08
 """Cable damping ratio below which the mass-spring engine does not call a run converged without a
@@ -222,6 +243,7 @@ class MassSpringEngine(Engine):
     work_fields = ("net.knots_per_side", "net.segments_per_cable", "numerics.t_end")
     min_batch = 4
     """``sim.massspring.batch.MIN_GROUP``: an 8-lane step costs about three scalar steps."""
+    has_contact = True
 
     def check(self, scenario: Scenario) -> None:
         check_step(scenario)
@@ -242,7 +264,10 @@ class MassSpringEngine(Engine):
     def batch_key(self, scenario: Scenario) -> tuple | None:
         """Equal keys mean the same net topology (knots, segments per cable), integrator, steps per output
         interval and output interval, and the same perturbation switches; everything else (materials,
-        bullets, orbits, durations, stop settings) may differ per lane."""
+        bullets, orbits, durations, stop settings) may differ per lane. A scenario with a target runs alone
+        (its contact step changes from one output interval to the next, :mod:`sim.capture`)."""
+        if scenario.target is not None:
+            return None
         numerics, p = scenario.numerics, scenario.perturbations
         try:
             steps = check_step(scenario)

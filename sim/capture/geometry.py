@@ -1,0 +1,112 @@
+"""Closest points between the target's surface and a point or a segment, in body axes (compiled kernels).
+
+Shapes (``SHAPE_*``) with their parameters ``dims`` [m]: sphere (R, -, -); cylinder of radius R and
+half-length H along body z (R, H, -); box of half edges (a, b, c). Every function works with the signed
+distance ``f`` of the surface (negative inside), whose gradient is the outward unit normal. ``f`` is
+convex for a convex body, so along a segment it has one minimum: this is what makes the segment test cheap
+(the end points' normals decide whether the minimum is inside the segment at all).
+"""
+
+import math
+
+from numba import njit
+
+SHAPE_SPHERE, SHAPE_CYLINDER, SHAPE_BOX = 0, 1, 2
+SHAPES = {"sphere": SHAPE_SPHERE, "cylinder": SHAPE_CYLINDER, "box": SHAPE_BOX}
+
+SEGMENT_BISECTIONS = 24
+"""Bisections of a segment's contact parameter (6e-8 of the segment: 60 nm on a 1 m cable, against
+penetrations of ~0.1 mm; the normal is blended across the final bracket, see sim.capture.contact) [-]."""
+
+
+@njit(cache=True, error_model="numpy")
+def point_distance(shape, dims, x, y, z):
+    """Signed distance [m] of body point (x, y, z) to the surface and the outward unit normal there
+    (body axes): (f, nx, ny, nz)."""
+    if shape == SHAPE_SPHERE:
+        r = math.sqrt(x * x + y * y + z * z)
+        if r < 1e-300:
+            return -dims[0], 1.0, 0.0, 0.0
+        return r - dims[0], x / r, y / r, z / r
+    if shape == SHAPE_CYLINDER:
+        r = math.sqrt(x * x + y * y)
+        if r > 1e-300:
+            ux = x / r
+            uy = y / r
+        else:
+            ux = 1.0
+            uy = 0.0
+        sz = 1.0 if z >= 0.0 else -1.0
+        qr = r - dims[0]
+        qz = abs(z) - dims[1]
+        if qr > 0.0 or qz > 0.0:
+            orr = max(qr, 0.0)
+            oz = max(qz, 0.0)
+            f = math.sqrt(orr * orr + oz * oz)
+            return f, orr * ux / f, orr * uy / f, oz * sz / f
+        if qr > qz:
+            return qr, ux, uy, 0.0
+        return qz, 0.0, 0.0, sz
+    # box
+    sx = 1.0 if x >= 0.0 else -1.0
+    sy = 1.0 if y >= 0.0 else -1.0
+    sz = 1.0 if z >= 0.0 else -1.0
+    qx = abs(x) - dims[0]
+    qy = abs(y) - dims[1]
+    qz = abs(z) - dims[2]
+    if qx > 0.0 or qy > 0.0 or qz > 0.0:
+        ox = max(qx, 0.0)
+        oy = max(qy, 0.0)
+        oz = max(qz, 0.0)
+        f = math.sqrt(ox * ox + oy * oy + oz * oz)
+        return f, sx * ox / f, sy * oy / f, sz * oz / f
+    if qx >= qy and qx >= qz:
+        return qx, sx, 0.0, 0.0
+    if qy >= qz:
+        return qy, 0.0, sy, 0.0
+    return qz, 0.0, 0.0, sz
+
+
+@njit(cache=True, error_model="numpy")
+def segment_to_point(pos, a, b, cx, cy, cz):
+    """Squared distance [m^2] from point c to the segment between rows ``a`` and ``b`` of ``pos`` (any axes)."""
+    ex = pos[b, 0] - pos[a, 0]
+    ey = pos[b, 1] - pos[a, 1]
+    ez = pos[b, 2] - pos[a, 2]
+    ax = pos[a, 0] - cx
+    ay = pos[a, 1] - cy
+    az = pos[a, 2] - cz
+    length2 = ex * ex + ey * ey + ez * ez
+    t = 0.0 if length2 < 1e-300 else min(max(-(ax * ex + ay * ey + az * ez) / length2, 0.0), 1.0)
+    return (ax + t * ex) ** 2 + (ay + t * ey) ** 2 + (az + t * ez) ** 2
+
+
+@njit(cache=True, error_model="numpy")
+def segment_excess(shape, dims, ax, ay, az, dx, dy, dz, fa, nax, nay, naz, fb, nbx, nby, nbz, slope, reach):
+    """Parameter t in (0, 1) of segment a -> a + d (body axes) minimising ``h(t) = f(t) + slope t``, or -1 if
+    the minimum is at an end or ``h`` stays above ``reach`` [m] (no contact possible); and the final bracket
+    (lo, hi) of t, across which ``h'`` changes sign (at an edge of a box or cylinder, ``f``'s gradient jumps
+    there, and the contact's normal is the combination of both sides that makes ``h'`` vanish).
+
+    ``f`` is the signed distance (convex for a convex body, so ``h`` is too); ``fa, na`` and ``fb, nb`` its
+    values and normals at the ends. Convexity decides from the ends alone: ``h'(0) >= 0`` or ``h'(1) <= 0``
+    puts the minimum at an end, and the end tangents, crossing, bound it from below; otherwise bisection on
+    the sign of ``h'(t) = n(t) . d + slope`` (increasing in t), ``SEGMENT_BISECTIONS`` times.
+    """
+    ga = nax * dx + nay * dy + naz * dz + slope
+    gb = nbx * dx + nby * dy + nbz * dz + slope
+    if ga >= 0.0 or gb <= 0.0:
+        return -1.0, 0.0, 0.0
+    crossing = (fb + slope - gb - fa) / (ga - gb)
+    if fa + crossing * ga >= reach:
+        return -1.0, 0.0, 0.0
+    lo = 0.0
+    hi = 1.0
+    for _ in range(SEGMENT_BISECTIONS):
+        t = 0.5 * (lo + hi)
+        _, nx, ny, nz = point_distance(shape, dims, ax + t * dx, ay + t * dy, az + t * dz)
+        if nx * dx + ny * dy + nz * dz + slope > 0.0:
+            hi = t
+        else:
+            lo = t
+    return 0.5 * (lo + hi), lo, hi
