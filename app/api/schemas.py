@@ -326,3 +326,23 @@ class Sensitivity(BaseModel):
     complete: bool = Field(..., description="Whether every member has finished")
     members_succeeded: int
     items: list[SensitivityRow]
+
+
+class CaptureGroup(BaseModel):
+    """The capture probability of one ``for_each`` group of a campaign (one group without ``for_each``)."""
+
+    group: dict[str, Any] = Field(..., description="The group's values by dotted path (empty without for_each)")
+    members: int = Field(..., description="Members of the group [-]")
+    counted: int = Field(..., description="n: members that succeeded with a capture outcome [-]")
+    captured: int = Field(..., description="k: members whose net captured the target [-]")
+    not_counted: int = Field(..., description="Members failed, not run yet, or without a target [-]")
+    probability: float | None = Field(None, description="k / n, null while n = 0 [-]")
+    interval: tuple[float, float] | None = Field(None, description="95 % Wilson score interval of the probability [-]")
+
+
+class CaptureSummary(BaseModel):
+    """Capture probability per group, from the members that succeeded so far."""
+
+    campaign_id: str
+    complete: bool = Field(..., description="Whether every member has finished")
+    items: list[CaptureGroup]

@@ -111,7 +111,7 @@ def test_a_call_without_a_key_is_401_once_keys_exist(client, work):
 
 
 SIMULATION_READS = ("", "/timeseries", "/snapshots", "/timeseries?format=csv")
-CAMPAIGN_READS = ("", "/results", "/results?format=csv", "/results?format=parquet", "/sensitivity")
+CAMPAIGN_READS = ("", "/results", "/results?format=csv", "/results?format=parquet", "/sensitivity", "/capture")
 
 
 def test_a_team_sees_its_own_work(client, tokens, work):

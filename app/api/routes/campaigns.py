@@ -14,7 +14,16 @@ from sqlalchemy import func, select
 
 from app.api.auth import AUTH_RESPONSES, Access, AccessDep
 from app.api.deps import SessionDep, SettingsDep
-from app.api.schemas import CampaignPage, CampaignStatus, CampaignSubmitted, Counts, ResultsPage, Sensitivity, Timing
+from app.api.schemas import (
+    CampaignPage,
+    CampaignStatus,
+    CampaignSubmitted,
+    CaptureSummary,
+    Counts,
+    ResultsPage,
+    Sensitivity,
+    Timing,
+)
 from app.core.errors import Problem
 from app.db.models import Campaign
 from app.db.statuses import SimulationStatusName
@@ -273,12 +282,13 @@ def sensitivity(campaign_id: str, session: SessionDep, request: Request, access:
             "members_succeeded": counts["succeeded"], "items": rows}
 
 
-@router.get("/{campaign_id}/capture", summary="Capture probability per group")
-def capture(campaign_id: str, session: SessionDep):
+@router.get("/{campaign_id}/capture", response_model=CaptureSummary, operation_id="campaigns-capture",
+            summary="Capture probability per group")
+def capture(campaign_id: str, session: SessionDep, access: AccessDep):
     """Campaigns of runs with a target: per ``for_each`` group (one group without), ``members``, ``counted``
     (n: members that succeeded with a capture outcome), ``captured`` (k), ``probability`` k/n and its 95 %
     Wilson score ``interval`` (SPEC section 9), ``not_counted`` (failed, or no target). Computed from the
     members that succeeded so far."""
-    campaign = _campaign(session, campaign_id)
+    campaign = _campaign(session, campaign_id, access)
     items = service.capture_probability(session, campaign)
     return {"campaign_id": campaign_id, "complete": campaign.finished_at is not None, "items": items}
