@@ -82,8 +82,9 @@ class Service:
         self.processes[name] = (process, log)
         return started
 
-    def start_api(self) -> None:
-        self.start("api", "serve", "--host", "127.0.0.1", "--port", str(self.port), "--log-level", "warning")
+    def start_api(self, workers: int = 1) -> None:
+        self.start("api", "serve", "--host", "127.0.0.1", "--port", str(self.port), "--log-level", "warning",
+                   *(["--workers", str(workers)] if workers != 1 else []))
         self.wait(lambda: self._healthy(), 90, "the API")
 
     def _healthy(self) -> bool:

@@ -1,0 +1,274 @@
+"""The API under an open-loop load (locust, headless): ``tethernet serve --workers 2`` on PostgreSQL + Redis
+and on the embedded default (SQLite files), today's code path (``BEFORE``, exported with ``git archive``)
+beside this checkout's, in one command.
+
+For ``POST /v1/simulations`` (the paper's baseline scenario) and for ``GET /v1/simulations/{id}`` of one run:
+
+- the sustained rate: the offered rate is stepped up by ``FACTOR`` (one window each) until the rate achieved
+  stops following it (below ``FOLLOW`` of it) or errors appear; the highest window that followed is the
+  sustained rate, the next one's achieved rate is reported as ``saturated``;
+- then ``REPEATS`` windows at the sustained rate (its median achieved rate is reported) interleaved with
+  ``REPEATS`` windows at half of it, whose latency p50/p99 (medians over the windows) are reported.
+
+No worker runs: POSTs only queue. The check ``queued_messages == rows`` shows that every submission put one
+message in the broker and nothing re-sent it (the reconciler runs in the workers; none runs here). The API
+processes' CPU seconds per request and the load generator's are reported, to see which one saturated first.
+
+PostgreSQL: a database of its own on the shared server (``TETHERNET_BENCH_PG_ADMIN``), created and dropped
+here. Redis: a ``redis-server`` of its own on a free port, stopped at the end.
+
+Size: ``TETHERNET_BENCH_API_SIZE`` = ``small`` (about 1.5 min per mode), ``default`` (about 2.5 min per mode)
+or ``full``; ``TETHERNET_BENCH_API_MODES`` = ``pg``, ``embedded`` or ``pg,embedded`` (default both).
+``TETHERNET_BENCH_API_BEFORE`` names the revision compared against.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import signal
+import sqlite3
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+import uuid
+from pathlib import Path
+
+from bench._stack import ROOT, Service, export_tree, free_port, http
+
+BEFORE = os.environ.get("TETHERNET_BENCH_API_BEFORE", "445faf9")
+"""main when the API's hot path was worked on (issue 13): access control, guard, idempotency and outbox in."""
+API_WORKERS = 2
+FOLLOW = 0.9
+"""A window follows its offered rate when it achieves at least this fraction of it, without errors [-]."""
+SIZES = {
+    #          first rate, factor, step window, warm-up, repeat window, repeats
+    "small": (40.0, 1.6, 2.5, 0.5, 3.0, 3),
+    "default": (40.0, 1.4, 3.0, 0.7, 4.0, 3),
+    "full": (40.0, 1.25, 5.0, 1.0, 8.0, 5),
+}
+MAX_RATE = 6000.0
+PG_ADMIN_URL = os.environ.get("TETHERNET_BENCH_PG_ADMIN", "postgresql://postgres@127.0.0.1:5432/test")
+LOCUSTFILE = Path(__file__).with_name("_locustfile.py")
+
+
+def _cpu_seconds(group: int) -> float:
+    """User + system CPU time of every live process in process group ``group`` [s]."""
+    tick = os.sysconf("SC_CLK_TCK")
+    total = 0.0
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[2]) == group:  # pgrp
+            total += (int(fields[11]) + int(fields[12])) / tick
+    return total
+
+
+def _locust(base: str, kind: str, target: str, rates: list[float], window: float, warmup: float,
+            api_group: int, adaptive: bool) -> tuple[list[dict], dict]:
+    """One locust run of ``len(rates)`` windows; the windows' figures and the CPU used on both sides."""
+    with tempfile.TemporaryDirectory(prefix="tethernet-load-") as tmp:
+        out = Path(tmp) / "load.json"
+        env = dict(os.environ, TETHERNET_LOAD_KIND=kind, TETHERNET_LOAD_TARGET=target,
+                   TETHERNET_LOAD_RATES=",".join(f"{r:.1f}" for r in rates), TETHERNET_LOAD_WINDOW=str(window),
+                   TETHERNET_LOAD_WARMUP=str(warmup), TETHERNET_LOAD_ADAPTIVE="1" if adaptive else "0",
+                   TETHERNET_LOAD_OUT=str(out), PYTHONUNBUFFERED="1")
+        api_before = _cpu_seconds(api_group)
+        started = time.perf_counter()
+        before = os.times()
+        subprocess.run([sys.executable, "-m", "locust", "-f", str(LOCUSTFILE), "--headless", "--host", base,
+                        "--only-summary", "--loglevel", "ERROR", "--exit-code-on-error", "0"],
+                       env=env, cwd=tmp, check=True, capture_output=True, timeout=window * len(rates) + 60)
+        after = os.times()
+        wall = time.perf_counter() - started
+        windows = json.loads(out.read_text())
+    requests = sum(w["ok"] + w["errors"] for w in windows) or 1
+    cpu = {
+        "api_cpu_ms_per_request": (_cpu_seconds(api_group) - api_before) * 1e3 / requests,
+        "load_cpu_ms_per_request": (after.children_user + after.children_system - before.children_user
+                                    - before.children_system) * 1e3 / requests,
+        "wall_s": wall,
+    }
+    return windows, cpu
+
+
+def _follows(window: dict) -> bool:
+    return window["errors"] == 0 and window["achieved"] >= FOLLOW * window["rate"]
+
+
+def measure(service: Service, kind: str, target: str, size: str) -> dict:
+    first, factor, window, warmup, repeat_window, repeats = SIZES[size]
+    rates = []
+    rate = first
+    while rate <= MAX_RATE:
+        rates.append(rate)
+        rate *= factor
+    group = service.processes["api"][0].pid
+    steps, step_cpu = _locust(service.base, kind, target, rates, window, warmup, group, adaptive=True)
+    ran = [w for w in steps if w["ok"] + w["errors"] > 0]
+    followed = [w for w in ran if _follows(w)]
+    top = followed[-1] if followed else ran[0]
+    sustained = top["achieved"]
+    beyond = ran[len(followed)] if len(followed) < len(ran) else None
+    half = sustained / 2
+    plan = [sustained, half] * repeats
+    repeated, repeat_cpu = _locust(service.base, kind, target, plan, repeat_window, warmup, group, adaptive=False)
+    at_rate = [w for w in repeated[0::2]]
+    at_half = [w for w in repeated[1::2]]
+    return {
+        "sustained_per_s": sustained,
+        "saturated_window": None if beyond is None else {k: beyond[k] for k in ("rate", "achieved", "errors",
+                                                                                  "p50_ms", "p99_ms")},
+        "steps": [{k: w[k] for k in ("rate", "achieved", "errors", "p50_ms", "p99_ms")} for w in ran],
+        "step_cpu": step_cpu,
+        "repeat_at_sustained_achieved_per_s": statistics.median(w["achieved"] for w in at_rate),
+        "repeat_at_sustained_errors": sum(w["errors"] for w in at_rate),
+        "half_rate_per_s": half,
+        "half_p50_ms": statistics.median(w["p50_ms"] for w in at_half if w["p50_ms"] is not None),
+        "half_p99_ms": statistics.median(w["p99_ms"] for w in at_half if w["p99_ms"] is not None),
+        "half_p99_ms_each": [w["p99_ms"] for w in at_half],
+        "half_errors": sum(w["errors"] for w in at_half),
+        "repeats": repeats,
+        "repeat_cpu": repeat_cpu,
+    }
+
+
+def _rows(database_url: str) -> int:
+    from sqlalchemy import create_engine, text
+
+    engine = create_engine(database_url)
+    try:
+        with engine.connect() as connection:
+            return connection.execute(text("SELECT count(*) FROM simulations")).scalar_one()
+    finally:
+        engine.dispose()
+
+
+def _queued_messages(broker_url: str, queue: str) -> int:
+    if broker_url.startswith("redis://"):
+        import redis
+
+        client = redis.Redis.from_url(broker_url)
+        try:
+            return client.llen(queue)
+        finally:
+            client.close()
+    path = broker_url.split(":///", 1)[1]
+    with sqlite3.connect(path) as connection:
+        return connection.execute(
+            "SELECT count(*) FROM kombu_message m JOIN kombu_queue q ON m.queue_id = q.id WHERE q.name = ?",
+            (queue,)).fetchone()[0]
+
+
+def bench_tree(tree: Path, mode: str, size: str, redis_url: str | None) -> dict:
+    queue = f"bench-api-{uuid.uuid4().hex[:8]}"
+    env = {"TETHERNET_QUEUE": queue}
+    database = None
+    if mode == "postgres_redis":
+        database, url = _create_database()
+        env.update(TETHERNET_DATABASE_URL=url, TETHERNET_BROKER_URL=redis_url)
+    try:
+        with Service(tree, env=env) as service:
+            service.migrate()
+            service.start_api(workers=API_WORKERS)
+            scenario = json.loads((ROOT / "examples" / "paper-baseline.json").read_text())
+            target = http("POST", f"{service.base}/v1/simulations", scenario)["id"]
+            result = {"post": measure(service, "post", "", size)}
+            result["get"] = measure(service, "get", target, size)
+            database_url = env.get("TETHERNET_DATABASE_URL") or f"sqlite:///{service.data_dir / 'tethernet.sqlite'}"
+            broker_url = env.get("TETHERNET_BROKER_URL") or f"sqla+sqlite:///{service.data_dir / 'broker.sqlite'}"
+            rows = _rows(database_url)
+            result["rows"] = rows
+            result["queued_messages"] = _queued_messages(broker_url, queue)
+            result["one_message_per_row"] = result["queued_messages"] == rows
+        return result
+    finally:
+        if database:
+            _drop_database(database)
+
+
+def _create_database() -> tuple[str, str]:
+    import psycopg
+
+    name = f"tethernet_bench_{os.getpid()}_{uuid.uuid4().hex[:6]}"
+    with psycopg.connect(PG_ADMIN_URL, autocommit=True) as admin:
+        admin.execute(f'CREATE DATABASE "{name}"')
+    base = PG_ADMIN_URL.rsplit("/", 1)[0].replace("postgresql://", "postgresql+psycopg://", 1)
+    return name, f"{base}/{name}"
+
+
+def _drop_database(name: str) -> None:
+    import psycopg
+
+    with psycopg.connect(PG_ADMIN_URL, autocommit=True) as admin:
+        admin.execute(f'DROP DATABASE IF EXISTS "{name}" WITH (FORCE)')
+
+
+class _Redis:
+    """A redis-server of the benchmark's own (no persistence) on a free port."""
+
+    def __init__(self):
+        self.port = free_port()
+        self.url = f"redis://127.0.0.1:{self.port}/0"
+        self.process = subprocess.Popen(
+            ["redis-server", "--port", str(self.port), "--bind", "127.0.0.1", "--save", "", "--appendonly", "no"],
+            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+        import redis
+
+        deadline = time.monotonic() + 20
+        while True:
+            try:
+                redis.Redis(port=self.port).ping()
+                return
+            except redis.ConnectionError:
+                if time.monotonic() > deadline:
+                    self.close()
+                    raise
+                time.sleep(0.05)
+
+    def close(self) -> None:
+        if self.process.poll() is None:
+            os.kill(self.process.pid, signal.SIGTERM)
+            try:
+                self.process.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                os.kill(self.process.pid, signal.SIGKILL)
+                self.process.wait()
+
+
+def main() -> dict:
+    size = os.environ.get("TETHERNET_BENCH_API_SIZE", "default")
+    modes = [m.strip() for m in os.environ.get("TETHERNET_BENCH_API_MODES", "pg,embedded").split(",") if m.strip()]
+    report: dict = {"size": size, "api_workers": API_WORKERS, "before": BEFORE, "cpu_count": os.cpu_count(),
+                    "load_average_start": os.getloadavg(), "aims": {"post_per_s": 400, "get_per_s": 1500,
+                                                                    "p99_ms_at_half_rate": 50}}
+    before = export_tree(BEFORE)
+    redis_server = _Redis() if "pg" in modes else None
+    try:
+        for mode in modes:
+            name = "postgres_redis" if mode == "pg" else "embedded"
+            url = redis_server.url if redis_server else None
+            today = bench_tree(before, name, size, url)
+            new = bench_tree(ROOT, name, size, url)
+            ratios = {}
+            for kind in ("post", "get"):
+                ratios[f"{kind}_sustained"] = new[kind]["sustained_per_s"] / today[kind]["sustained_per_s"]
+                ratios[f"{kind}_half_p99"] = new[kind]["half_p99_ms"] / today[kind]["half_p99_ms"]
+            report[name] = {"today": today, "new": new, "ratio_new_over_today": ratios}
+    finally:
+        if redis_server:
+            redis_server.close()
+        shutil.rmtree(before, ignore_errors=True)
+    report["load_average_end"] = os.getloadavg()
+    return report
+
+
+if __name__ == "__main__":
+    print(json.dumps(main(), indent=2, default=str))
