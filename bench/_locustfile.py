@@ -102,7 +102,7 @@ class Steps(LoadTestShape):
         index = int(elapsed // WINDOW)
         if index >= len(RATES):
             return None
-        if ADAPTIVE and index > 0:
+        if ADAPTIVE and index > 1:  # window 0 warms the server up (connections, first imports)
             previous = _windows[index - 1]
             if previous["errors"] or previous["sent"] < FOLLOW * previous["rate"] * (WINDOW - WARMUP):
                 return None

@@ -4,7 +4,8 @@ beside this checkout's, in one command.
 
 For ``POST /v1/simulations`` (the paper's baseline scenario) and for ``GET /v1/simulations/{id}`` of one run:
 
-- the sustained rate: the offered rate is stepped up by ``FACTOR`` (one window each) until the rate achieved
+- the sustained rate: after one window of warm-up at the first rate, the offered rate is stepped up by a
+  factor (one window each) until the rate achieved
   stops following it (below ``FOLLOW`` of it) or errors appear; the highest window that followed is the
   sustained rate, the next one's achieved rate is reported as ``saturated``;
 - then ``REPEATS`` windows at the sustained rate (its median achieved rate is reported) interleaved with
@@ -51,6 +52,9 @@ SIZES = {
     "full": (40.0, 1.25, 5.0, 1.0, 8.0, 5),
 }
 MAX_RATE = 6000.0
+NEW_DEPENDENCIES = ("uvloop", "httptools")
+"""Modules this checkout's service extra adds (uvicorn picks them up when installed): hidden from today's
+tree, which was installed without them."""
 PG_ADMIN_URL = os.environ.get("TETHERNET_BENCH_PG_ADMIN", "postgresql://postgres@127.0.0.1:5432/test")
 LOCUSTFILE = Path(__file__).with_name("_locustfile.py")
 
@@ -111,8 +115,8 @@ def measure(service: Service, kind: str, target: str, size: str) -> dict:
         rates.append(rate)
         rate *= factor
     group = service.processes["api"][0].pid
-    steps, step_cpu = _locust(service.base, kind, target, rates, window, warmup, group, adaptive=True)
-    ran = [w for w in steps if w["ok"] + w["errors"] > 0]
+    steps, step_cpu = _locust(service.base, kind, target, [first, *rates], window, warmup, group, adaptive=True)
+    ran = [w for w in steps[1:] if w["ok"] + w["errors"] > 0]  # the first window warms the server up
     followed = [w for w in ran if _follows(w)]
     top = followed[-1] if followed else ran[0]
     sustained = top["achieved"]
@@ -167,9 +171,19 @@ def _queued_messages(broker_url: str, queue: str) -> int:
             (queue,)).fetchone()[0]
 
 
-def bench_tree(tree: Path, mode: str, size: str, redis_url: str | None) -> dict:
+def _hide(modules: tuple[str, ...]) -> Path:
+    """A directory to put first on PYTHONPATH in which importing each of ``modules`` fails."""
+    folder = Path(tempfile.mkdtemp(prefix="tethernet-hide-"))
+    for name in modules:
+        (folder / f"{name}.py").write_text(f"raise ImportError('{name} is not in this installation')\n")
+    return folder
+
+
+def bench_tree(tree: Path, mode: str, size: str, redis_url: str | None, hidden: Path | None = None) -> dict:
     queue = f"bench-api-{uuid.uuid4().hex[:8]}"
     env = {"TETHERNET_QUEUE": queue}
+    if hidden is not None:
+        env["PYTHONPATH"] = str(hidden)
     database = None
     if mode == "postgres_redis":
         database, url = _create_database()
@@ -250,12 +264,13 @@ def main() -> dict:
                     "load_average_start": os.getloadavg(), "aims": {"post_per_s": 400, "get_per_s": 1500,
                                                                     "p99_ms_at_half_rate": 50}}
     before = export_tree(BEFORE)
+    hidden = _hide(NEW_DEPENDENCIES)
     redis_server = _Redis() if "pg" in modes else None
     try:
         for mode in modes:
             name = "postgres_redis" if mode == "pg" else "embedded"
             url = redis_server.url if redis_server else None
-            today = bench_tree(before, name, size, url)
+            today = bench_tree(before, name, size, url, hidden)
             new = bench_tree(ROOT, name, size, url)
             ratios = {}
             for kind in ("post", "get"):
@@ -266,6 +281,7 @@ def main() -> dict:
         if redis_server:
             redis_server.close()
         shutil.rmtree(before, ignore_errors=True)
+        shutil.rmtree(hidden, ignore_errors=True)
     report["load_average_end"] = os.getloadavg()
     return report
 

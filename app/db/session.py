@@ -24,12 +24,22 @@ def _timeout() -> float:
     return get_settings().database_timeout
 
 
+SQLITE_POOL = 15
+SERVER_POOL = 30
+"""Connections an engine keeps open (SQLite file, database server). Each API request thread holds one; a
+pool smaller than the number of threads busy at once opened a connection (with its round trips and, for
+SQLite, its PRAGMAs) for every request beyond it and closed it after (measured in bench/api_load.py: about a
+sixth of a GET's time on SQLite). The largest number is the same as SQLAlchemy's default overflow gave."""
+
+
 def make_engine(url: str, timeout: float | None = None) -> Engine:
     """An engine whose waits are bounded by ``timeout`` seconds (default ``TETHERNET_DATABASE_TIMEOUT``)."""
     timeout = timeout if timeout is not None else _timeout()
     if url.startswith("sqlite"):
         busy_ms = int(timeout * 1000)
-        engine = create_engine(url, connect_args={"timeout": timeout, "check_same_thread": False})
+        pool = {} if ":memory:" in url or url.rstrip("/") in ("sqlite:", "sqlite+pysqlite:") else {
+            "pool_size": SQLITE_POOL, "max_overflow": 0}
+        engine = create_engine(url, connect_args={"timeout": timeout, "check_same_thread": False}, **pool)
 
         @event.listens_for(engine, "connect")
         def _sqlite_pragmas(dbapi_connection, _record):  # pragma: no cover - trivial
@@ -45,8 +55,8 @@ def make_engine(url: str, timeout: float | None = None) -> Engine:
         engine = create_engine(
             url,
             pool_pre_ping=True,
-            pool_size=10,
-            max_overflow=20,
+            pool_size=SERVER_POOL,
+            max_overflow=0,
             pool_timeout=timeout,
             connect_args={
                 "connect_timeout": max(2, int(round(timeout))),
@@ -66,7 +76,7 @@ def make_engine(url: str, timeout: float | None = None) -> Engine:
             return connection
 
         return engine
-    return create_engine(url, pool_pre_ping=True, pool_size=10, max_overflow=20, pool_timeout=timeout)
+    return create_engine(url, pool_pre_ping=True, pool_size=SERVER_POOL, max_overflow=0, pool_timeout=timeout)
 
 
 def _bounded_connection_class():
