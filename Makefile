@@ -41,10 +41,11 @@ test-fast: $(STAMP)
 # after make test passes with it).
 lock: $(STAMP)
 	$(PY) -m pip install --quiet uv
-	$(VENV)/bin/uv pip compile pyproject.toml --extra service --extra plot --extra dev --python-version 3.11 \
+	$(VENV)/bin/uv pip compile pyproject.toml --extra service --extra plot --extra dev --extra bench --python-version 3.11 \
 		--upgrade --annotation-style line --custom-compile-command "make lock" -o constraints.txt
 
 bench: $(STAMP)
+	$(PY) -m pip install --quiet -c constraints.txt -e ".[bench]"
 	$(PY) -m bench
 
 clean:

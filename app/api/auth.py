@@ -16,6 +16,7 @@ from typing import Annotated
 from fastapi import Depends
 from fastapi.security import APIKeyHeader, HTTPAuthorizationCredentials, HTTPBearer
 from sqlalchemy import Select
+from starlette.concurrency import run_in_threadpool
 
 from app.api.deps import SessionDep, SettingsDep
 from app.core.config import Settings
@@ -56,27 +57,35 @@ def _unauthorized(detail: str) -> Problem:
     return Problem(401, "Unauthorized", detail, kind="unauthorized", headers={"WWW-Authenticate": "Bearer"})
 
 
-def authenticate(
+async def authenticate(
     session: SessionDep,
     settings: SettingsDep,
     bearer: Annotated[HTTPAuthorizationCredentials | None, Depends(_bearer)] = None,
     header: Annotated[str | None, Depends(_header)] = None,
 ) -> Access:
+    """On the event loop when no database look-up is needed (an open service): a plain function would
+    cost every request a trip through the thread pool (measured in bench/api_load.py); the look-ups of a
+    key, or of whether one exists, go to the thread pool."""
     token = (bearer.credentials if bearer is not None else None) or header
     if token:
-        token = token.strip()
-        secret = settings.admin_key.get_secret_value() if settings.admin_key is not None else None
-        if secret is not None and keys.matches(token, secret):
-            return Access(team=keys.ENV_ADMIN_TEAM, admin=True, key_id=keys.ENV_ADMIN_ID)
-        row = keys.find(session, token)
-        if row is None:
-            raise _unauthorized("the API key is unknown or revoked")
-        return Access(team=row.team, admin=row.admin, key_id=row.id)
+        return await run_in_threadpool(_access_of, session, settings, token.strip())
     if settings.auth == "open":
         return OPEN
-    if settings.auth == "auto" and settings.admin_key is None and not keys.active_exists(session):
+    if settings.auth == "auto" and settings.admin_key is None and not await run_in_threadpool(
+        keys.active_exists, session
+    ):
         return OPEN
     raise _unauthorized("an API key is required: send `Authorization: Bearer <key>` or `X-API-Key: <key>`")
+
+
+def _access_of(session, settings: Settings, token: str) -> Access:
+    secret = settings.admin_key.get_secret_value() if settings.admin_key is not None else None
+    if secret is not None and keys.matches(token, secret):
+        return Access(team=keys.ENV_ADMIN_TEAM, admin=True, key_id=keys.ENV_ADMIN_ID)
+    row = keys.find(session, token)
+    if row is None:
+        raise _unauthorized("the API key is unknown or revoked")
+    return Access(team=row.team, admin=row.admin, key_id=row.id)
 
 
 AccessDep = Annotated[Access, Depends(authenticate)]
