@@ -13,7 +13,10 @@ For ``POST /v1/simulations`` (the paper's baseline scenario) and for ``GET /v1/s
 
 No worker runs: POSTs only queue. The check ``queued_messages == rows`` shows that every submission put one
 message in the broker and nothing re-sent it (the reconciler runs in the workers; none runs here). The API
-processes' CPU seconds per request and the load generator's are reported, to see which one saturated first.
+processes' CPU seconds per request and the load generator's are reported, to see which one saturated first;
+``cpu_bound_estimate_per_s`` is the rate the API's CPU per request would allow on all of the machine's cores
+(a figure that depends less than the others on what else the shared machine is running). Both APIs are started
+together and measured in turn for each endpoint, so that a change in the machine's load weighs on both.
 
 PostgreSQL: a database of its own on the shared server (``TETHERNET_BENCH_PG_ADMIN``), created and dropped
 here. Redis: a ``redis-server`` of its own on a free port, stopped at the end.
@@ -36,6 +39,8 @@ import sys
 import tempfile
 import time
 import uuid
+from collections.abc import Iterator
+from contextlib import ExitStack, contextmanager
 from pathlib import Path
 
 from bench._stack import ROOT, Service, export_tree, free_port, http
@@ -141,6 +146,7 @@ def measure(service: Service, kind: str, target: str, size: str) -> dict:
         "half_errors": sum(w["errors"] for w in at_half),
         "repeats": repeats,
         "repeat_cpu": repeat_cpu,
+        "cpu_bound_estimate_per_s": (os.cpu_count() or 1) * 1e3 / repeat_cpu["api_cpu_ms_per_request"],
     }
 
 
@@ -179,7 +185,10 @@ def _hide(modules: tuple[str, ...]) -> Path:
     return folder
 
 
-def bench_tree(tree: Path, mode: str, size: str, redis_url: str | None, hidden: Path | None = None) -> dict:
+@contextmanager
+def installation(tree: Path, mode: str, redis_url: str | None, hidden: Path | None = None) -> Iterator[dict]:
+    """The API of ``tree`` (``API_WORKERS`` processes) on a fresh installation, idle until measured: its
+    service, the id of one stored run, its database and broker URLs and its queue."""
     queue = f"bench-api-{uuid.uuid4().hex[:8]}"
     env = {"TETHERNET_QUEUE": queue}
     if hidden is not None:
@@ -193,19 +202,42 @@ def bench_tree(tree: Path, mode: str, size: str, redis_url: str | None, hidden: 
             service.migrate()
             service.start_api(workers=API_WORKERS)
             scenario = json.loads((ROOT / "examples" / "paper-baseline.json").read_text())
-            target = http("POST", f"{service.base}/v1/simulations", scenario)["id"]
-            result = {"post": measure(service, "post", "", size)}
-            result["get"] = measure(service, "get", target, size)
-            database_url = env.get("TETHERNET_DATABASE_URL") or f"sqlite:///{service.data_dir / 'tethernet.sqlite'}"
-            broker_url = env.get("TETHERNET_BROKER_URL") or f"sqla+sqlite:///{service.data_dir / 'broker.sqlite'}"
-            rows = _rows(database_url)
-            result["rows"] = rows
-            result["queued_messages"] = _queued_messages(broker_url, queue)
-            result["one_message_per_row"] = result["queued_messages"] == rows
-        return result
+            files = service.data_dir
+            yield {
+                "service": service,
+                "target": http("POST", f"{service.base}/v1/simulations", scenario)["id"],
+                "database_url": env.get("TETHERNET_DATABASE_URL") or f"sqlite:///{files / 'tethernet.sqlite'}",
+                "broker_url": env.get("TETHERNET_BROKER_URL") or f"sqla+sqlite:///{files / 'broker.sqlite'}",
+                "queue": queue,
+            }
     finally:
         if database:
             _drop_database(database)
+
+
+def bench_mode(mode: str, before: Path, hidden: Path, size: str, redis_url: str | None) -> dict:
+    """Today's API and this checkout's, both started (idle when not measured), measured in turn for each
+    endpoint, so that a change of the machine's load between them weighs on both alike."""
+    with ExitStack() as stack:
+        trees = {"today": stack.enter_context(installation(before, mode, redis_url, hidden)),
+                 "new": stack.enter_context(installation(ROOT, mode, redis_url))}
+        results: dict = {name: {} for name in trees}
+        for kind in ("post", "get"):
+            for name, it in trees.items():
+                results[name][kind] = measure(it["service"], kind, it["target"] if kind == "get" else "", size)
+        for name, it in trees.items():
+            rows = _rows(it["database_url"])
+            results[name]["rows"] = rows
+            results[name]["queued_messages"] = _queued_messages(it["broker_url"], it["queue"])
+            results[name]["one_message_per_row"] = results[name]["queued_messages"] == rows
+    today, new = results["today"], results["new"]
+    ratios = {}
+    for kind in ("post", "get"):
+        ratios[f"{kind}_sustained"] = new[kind]["sustained_per_s"] / today[kind]["sustained_per_s"]
+        ratios[f"{kind}_half_p99"] = new[kind]["half_p99_ms"] / today[kind]["half_p99_ms"]
+        ratios[f"{kind}_api_cpu_per_request"] = (new[kind]["repeat_cpu"]["api_cpu_ms_per_request"]
+                                                 / today[kind]["repeat_cpu"]["api_cpu_ms_per_request"])
+    return {"today": today, "new": new, "ratio_new_over_today": ratios}
 
 
 def _create_database() -> tuple[str, str]:
@@ -270,13 +302,7 @@ def main() -> dict:
         for mode in modes:
             name = "postgres_redis" if mode == "pg" else "embedded"
             url = redis_server.url if redis_server else None
-            today = bench_tree(before, name, size, url, hidden)
-            new = bench_tree(ROOT, name, size, url)
-            ratios = {}
-            for kind in ("post", "get"):
-                ratios[f"{kind}_sustained"] = new[kind]["sustained_per_s"] / today[kind]["sustained_per_s"]
-                ratios[f"{kind}_half_p99"] = new[kind]["half_p99_ms"] / today[kind]["half_p99_ms"]
-            report[name] = {"today": today, "new": new, "ratio_new_over_today": ratios}
+            report[name] = bench_mode(name, before, hidden, size, url)
     finally:
         if redis_server:
             redis_server.close()
