@@ -23,7 +23,7 @@ here. Redis: a ``redis-server`` of its own on a free port, stopped at the end.
 
 Size: ``TETHERNET_BENCH_API_SIZE`` = ``small`` (about 1.5 min per mode), ``default`` (about 2.5 min per mode)
 or ``full``; ``TETHERNET_BENCH_API_MODES`` = ``pg``, ``embedded`` or ``pg,embedded`` (default both).
-``TETHERNET_BENCH_API_BEFORE`` names the revision compared against.
+``TETHERNET_BENCH_API_BEFORE`` names the revision compared against, ``TETHERNET_BENCH_API_WORKERS`` the API processes.
 """
 
 from __future__ import annotations
@@ -47,7 +47,7 @@ from bench._stack import ROOT, Service, export_tree, free_port, http
 
 BEFORE = os.environ.get("TETHERNET_BENCH_API_BEFORE", "445faf9")
 """main when the API's hot path was worked on (issue 13): access control, guard, idempotency and outbox in."""
-API_WORKERS = 2
+API_WORKERS = int(os.environ.get("TETHERNET_BENCH_API_WORKERS", "2"))
 FOLLOW = 0.9
 """A window follows its offered rate when it achieves at least this fraction of it, without errors [-]."""
 SIZES = {
@@ -66,22 +66,39 @@ LOCUSTFILE = Path(__file__).with_name("_locustfile.py")
 
 def _cpu_seconds(group: int) -> float:
     """User + system CPU time of every live process in process group ``group`` [s]."""
+    return sum(cpu for pgrp, cpu in _processes().values() if pgrp == group)
+
+
+def _processes(pids: set[int] | None = None) -> dict[int, tuple[int, float]]:
+    """``pid: (process group, user + system CPU time [s])`` of the live processes (of ``pids``)."""
     tick = os.sysconf("SC_CLK_TCK")
-    total = 0.0
+    found = {}
     for entry in Path("/proc").iterdir():
-        if not entry.name.isdigit():
+        if not entry.name.isdigit() or (pids is not None and int(entry.name) not in pids):
             continue
         try:
             fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
         except OSError:
             continue
-        if int(fields[2]) == group:  # pgrp
-            total += (int(fields[11]) + int(fields[12])) / tick
-    return total
+        found[int(entry.name)] = (int(fields[2]), (int(fields[11]) + int(fields[12])) / tick)
+    return found
+
+
+def _server_cpu(database_url: str | None, redis_pid: int | None) -> dict[int, float]:
+    """CPU time [s] of the PostgreSQL backends serving ``database_url`` and of our redis-server, by pid."""
+    pids = {redis_pid} if redis_pid else set()
+    if database_url and database_url.startswith("postgresql"):
+        import psycopg
+
+        name = database_url.rsplit("/", 1)[1]
+        with psycopg.connect(PG_ADMIN_URL, autocommit=True) as admin:
+            pids |= {row[0] for row in admin.execute("SELECT pid FROM pg_stat_activity WHERE datname = %s",
+                                                     (name,))}
+    return {pid: cpu for pid, (_group, cpu) in _processes(pids).items()}
 
 
 def _locust(base: str, kind: str, target: str, rates: list[float], window: float, warmup: float,
-            api_group: int, adaptive: bool) -> tuple[list[dict], dict]:
+            api_group: int, adaptive: bool, servers=lambda: {}) -> tuple[list[dict], dict]:
     """One locust run of ``len(rates)`` windows; the windows' figures and the CPU used on both sides."""
     with tempfile.TemporaryDirectory(prefix="tethernet-load-") as tmp:
         out = Path(tmp) / "load.json"
@@ -90,6 +107,7 @@ def _locust(base: str, kind: str, target: str, rates: list[float], window: float
                    TETHERNET_LOAD_WARMUP=str(warmup), TETHERNET_LOAD_ADAPTIVE="1" if adaptive else "0",
                    TETHERNET_LOAD_OUT=str(out), PYTHONUNBUFFERED="1")
         api_before = _cpu_seconds(api_group)
+        servers_before = servers()
         started = time.perf_counter()
         before = os.times()
         subprocess.run([sys.executable, "-m", "locust", "-f", str(LOCUSTFILE), "--headless", "--host", base,
@@ -99,8 +117,11 @@ def _locust(base: str, kind: str, target: str, rates: list[float], window: float
         wall = time.perf_counter() - started
         windows = json.loads(out.read_text())
     requests = sum(w["ok"] + w["errors"] for w in windows) or 1
+    servers_after = servers()
     cpu = {
         "api_cpu_ms_per_request": (_cpu_seconds(api_group) - api_before) * 1e3 / requests,
+        "database_and_broker_cpu_ms_per_request": sum(  # backends that came and went are not counted
+            cpu - servers_before.get(pid, 0.0) for pid, cpu in servers_after.items()) * 1e3 / requests,
         "load_cpu_ms_per_request": (after.children_user + after.children_system - before.children_user
                                     - before.children_system) * 1e3 / requests,
         "wall_s": wall,
@@ -112,7 +133,7 @@ def _follows(window: dict) -> bool:
     return window["errors"] == 0 and window["achieved"] >= FOLLOW * window["rate"]
 
 
-def measure(service: Service, kind: str, target: str, size: str) -> dict:
+def measure(service: Service, kind: str, target: str, size: str, servers=lambda: {}) -> dict:
     first, factor, window, warmup, repeat_window, repeats = SIZES[size]
     rates = []
     rate = first
@@ -120,7 +141,8 @@ def measure(service: Service, kind: str, target: str, size: str) -> dict:
         rates.append(rate)
         rate *= factor
     group = service.processes["api"][0].pid
-    steps, step_cpu = _locust(service.base, kind, target, [first, *rates], window, warmup, group, adaptive=True)
+    steps, step_cpu = _locust(service.base, kind, target, [first, *rates], window, warmup, group, adaptive=True,
+                               servers=servers)
     ran = [w for w in steps[1:] if w["ok"] + w["errors"] > 0]  # the first window warms the server up
     followed = [w for w in ran if _follows(w)]
     top = followed[-1] if followed else ran[0]
@@ -128,7 +150,8 @@ def measure(service: Service, kind: str, target: str, size: str) -> dict:
     beyond = ran[len(followed)] if len(followed) < len(ran) else None
     half = sustained / 2
     plan = [sustained, half] * repeats
-    repeated, repeat_cpu = _locust(service.base, kind, target, plan, repeat_window, warmup, group, adaptive=False)
+    repeated, repeat_cpu = _locust(service.base, kind, target, plan, repeat_window, warmup, group, adaptive=False,
+                                     servers=servers)
     at_rate = [w for w in repeated[0::2]]
     at_half = [w for w in repeated[1::2]]
     return {
@@ -186,7 +209,7 @@ def _hide(modules: tuple[str, ...]) -> Path:
 
 
 @contextmanager
-def installation(tree: Path, mode: str, redis_url: str | None, hidden: Path | None = None) -> Iterator[dict]:
+def installation(tree: Path, mode: str, redis: _Redis | None, hidden: Path | None = None) -> Iterator[dict]:
     """The API of ``tree`` (``API_WORKERS`` processes) on a fresh installation, idle until measured: its
     service, the id of one stored run, its database and broker URLs and its queue."""
     queue = f"bench-api-{uuid.uuid4().hex[:8]}"
@@ -196,7 +219,7 @@ def installation(tree: Path, mode: str, redis_url: str | None, hidden: Path | No
     database = None
     if mode == "postgres_redis":
         database, url = _create_database()
-        env.update(TETHERNET_DATABASE_URL=url, TETHERNET_BROKER_URL=redis_url)
+        env.update(TETHERNET_DATABASE_URL=url, TETHERNET_BROKER_URL=redis.url)
     try:
         with Service(tree, env=env) as service:
             service.migrate()
@@ -209,22 +232,24 @@ def installation(tree: Path, mode: str, redis_url: str | None, hidden: Path | No
                 "database_url": env.get("TETHERNET_DATABASE_URL") or f"sqlite:///{files / 'tethernet.sqlite'}",
                 "broker_url": env.get("TETHERNET_BROKER_URL") or f"sqla+sqlite:///{files / 'broker.sqlite'}",
                 "queue": queue,
+                "servers": (lambda: _server_cpu(url, redis.process.pid)) if database else (lambda: {}),
             }
     finally:
         if database:
             _drop_database(database)
 
 
-def bench_mode(mode: str, before: Path, hidden: Path, size: str, redis_url: str | None) -> dict:
+def bench_mode(mode: str, before: Path, hidden: Path, size: str, redis: _Redis | None) -> dict:
     """Today's API and this checkout's, both started (idle when not measured), measured in turn for each
     endpoint, so that a change of the machine's load between them weighs on both alike."""
     with ExitStack() as stack:
-        trees = {"today": stack.enter_context(installation(before, mode, redis_url, hidden)),
-                 "new": stack.enter_context(installation(ROOT, mode, redis_url))}
+        trees = {"today": stack.enter_context(installation(before, mode, redis, hidden)),
+                 "new": stack.enter_context(installation(ROOT, mode, redis))}
         results: dict = {name: {} for name in trees}
         for kind in ("post", "get"):
             for name, it in trees.items():
-                results[name][kind] = measure(it["service"], kind, it["target"] if kind == "get" else "", size)
+                results[name][kind] = measure(it["service"], kind, it["target"] if kind == "get" else "", size,
+                                              it["servers"])
         for name, it in trees.items():
             rows = _rows(it["database_url"])
             results[name]["rows"] = rows
@@ -301,8 +326,7 @@ def main() -> dict:
     try:
         for mode in modes:
             name = "postgres_redis" if mode == "pg" else "embedded"
-            url = redis_server.url if redis_server else None
-            report[name] = bench_mode(name, before, hidden, size, url)
+            report[name] = bench_mode(name, before, hidden, size, redis_server)
     finally:
         if redis_server:
             redis_server.close()
