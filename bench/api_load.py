@@ -129,6 +129,15 @@ def _locust(base: str, kind: str, target: str, rates: list[float], window: float
     return windows, cpu
 
 
+def _median(values: list) -> float | None:
+    present = [v for v in values if v is not None]
+    return statistics.median(present) if present else None
+
+
+def _ratio(new, today) -> float | None:
+    return new / today if new is not None and today else None
+
+
 def _follows(window: dict) -> bool:
     return window["errors"] == 0 and window["achieved"] >= FOLLOW * window["rate"]
 
@@ -161,10 +170,11 @@ def measure(service: Service, kind: str, target: str, size: str, servers=lambda:
         "steps": [{k: w[k] for k in ("rate", "achieved", "errors", "p50_ms", "p99_ms")} for w in ran],
         "step_cpu": step_cpu,
         "repeat_at_sustained_achieved_per_s": statistics.median(w["achieved"] for w in at_rate),
+        "errors_sample": [e for w in [*ran, *repeated] for e in w["errors_sample"]][:5],
         "repeat_at_sustained_errors": sum(w["errors"] for w in at_rate),
         "half_rate_per_s": half,
-        "half_p50_ms": statistics.median(w["p50_ms"] for w in at_half if w["p50_ms"] is not None),
-        "half_p99_ms": statistics.median(w["p99_ms"] for w in at_half if w["p99_ms"] is not None),
+        "half_p50_ms": _median([w["p50_ms"] for w in at_half]),
+        "half_p99_ms": _median([w["p99_ms"] for w in at_half]),
         "half_p99_ms_each": [w["p99_ms"] for w in at_half],
         "half_errors": sum(w["errors"] for w in at_half),
         "repeats": repeats,
@@ -258,10 +268,10 @@ def bench_mode(mode: str, before: Path, hidden: Path, size: str, redis: _Redis |
     today, new = results["today"], results["new"]
     ratios = {}
     for kind in ("post", "get"):
-        ratios[f"{kind}_sustained"] = new[kind]["sustained_per_s"] / today[kind]["sustained_per_s"]
-        ratios[f"{kind}_half_p99"] = new[kind]["half_p99_ms"] / today[kind]["half_p99_ms"]
-        ratios[f"{kind}_api_cpu_per_request"] = (new[kind]["repeat_cpu"]["api_cpu_ms_per_request"]
-                                                 / today[kind]["repeat_cpu"]["api_cpu_ms_per_request"])
+        ratios[f"{kind}_sustained"] = _ratio(new[kind]["sustained_per_s"], today[kind]["sustained_per_s"])
+        ratios[f"{kind}_half_p99"] = _ratio(new[kind]["half_p99_ms"], today[kind]["half_p99_ms"])
+        ratios[f"{kind}_api_cpu_per_request"] = _ratio(new[kind]["repeat_cpu"]["api_cpu_ms_per_request"],
+                                                       today[kind]["repeat_cpu"]["api_cpu_ms_per_request"])
     return {"today": today, "new": new, "ratio_new_over_today": ratios}
 
 
@@ -326,7 +336,11 @@ def main() -> dict:
     try:
         for mode in modes:
             name = "postgres_redis" if mode == "pg" else "embedded"
-            report[name] = bench_mode(name, before, hidden, size, redis_server)
+            try:
+                report[name] = bench_mode(name, before, hidden, size, redis_server)
+            except Exception as error:  # the other mode's figures are still reported
+                report[name] = {"error": f"{type(error).__name__}: {error}"}
+            print(json.dumps({name: report[name]}, default=str), file=sys.stderr, flush=True)
     finally:
         if redis_server:
             redis_server.close()
