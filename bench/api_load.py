@@ -129,6 +129,17 @@ def _locust(base: str, kind: str, target: str, rates: list[float], window: float
     return windows, cpu
 
 
+def _wait_idle(group: int, timeout: float = 90.0) -> None:
+    """Until the API's processes use less than a tenth of a core (requests queued beyond the saturated
+    window are answered, or time out, after the load generator has stopped)."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        before = _cpu_seconds(group)
+        time.sleep(0.5)
+        if _cpu_seconds(group) - before < 0.05:
+            return
+
+
 def _median(values: list) -> float | None:
     present = [v for v in values if v is not None]
     return statistics.median(present) if present else None
@@ -157,6 +168,7 @@ def measure(service: Service, kind: str, target: str, size: str, servers=lambda:
     top = followed[-1] if followed else ran[0]
     sustained = top["achieved"]
     beyond = ran[len(followed)] if len(followed) < len(ran) else None
+    _wait_idle(group)  # the backlog of the saturated window is still being answered
     half = sustained / 2
     plan = [sustained, half] * repeats
     repeated, repeat_cpu = _locust(service.base, kind, target, plan, repeat_window, warmup, group, adaptive=False,
