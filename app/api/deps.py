@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import asyncio
+import weakref
 from collections.abc import AsyncIterator
 from typing import Annotated
 
+import anyio
 from fastapi import Depends, Request
 from sqlalchemy.orm import Session
-from starlette.concurrency import run_in_threadpool
 
 from app.core.config import Settings
 from app.db.session import session_factory
@@ -17,17 +19,32 @@ def get_settings_dep(request: Request) -> Settings:
     return request.app.state.settings
 
 
+CLOSING_THREADS = 8
+_CLOSERS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def _closers() -> anyio.CapacityLimiter:
+    """The closing threads' limiter of the running event loop (a limiter belongs to one loop)."""
+    loop = asyncio.get_running_loop()
+    limiter = _CLOSERS.get(loop)
+    if limiter is None:
+        limiter = _CLOSERS[loop] = anyio.CapacityLimiter(CLOSING_THREADS)
+    return limiter
+
+
 async def get_session(request: Request) -> AsyncIterator[Session]:
     """A session for one request. Making one does no I/O, so it is made on the event loop; a plain
     generator would cost a trip through the thread pool to enter and another to leave (measured in
-    bench/api_load.py). Closing goes to the thread pool only when the session still holds a connection
-    (its rollback is a round trip that must not block the loop)."""
+    bench/api_load.py). Closing goes to a thread only when the session still holds a connection (its
+    rollback is a round trip that must not block the loop), with threads of its own: in the request
+    threads' line it waited behind every queued request while holding its connection, and under overload
+    the requests then waited for the pool's connections until they failed."""
     session = session_factory(request.app.state.settings.resolved_database_url)()
     try:
         yield session
     finally:
         if session.in_transaction():
-            await run_in_threadpool(session.close)
+            await anyio.to_thread.run_sync(session.close, limiter=_closers())
         else:
             session.close()
 
