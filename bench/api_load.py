@@ -21,6 +21,19 @@ together and measured in turn for each endpoint, so that a change in the machine
 PostgreSQL: a database of its own on the shared server (``TETHERNET_BENCH_PG_ADMIN``), created and dropped
 here. Redis: a ``redis-server`` of its own on a free port, stopped at the end.
 
+What limits it (py-spy on one API process under load, cProfile of ``submission.submit``; issue 13): the API's
+own CPU, in Python: about 4.5 ms per POST and 3.2 ms per GET on the 2-core machine, of which FastAPI, Starlette
+and uvicorn about 2 ms (an endpoint that touches nothing costs that), the scenario's validation with the
+engine's checks about 0.4 ms, the ORM insert and commit about 1 ms, Celery's send_task about 0.7 ms (with the
+embedded broker kombu's SQL transport looks its queue up and inserts with the ORM on every publish: about half
+of a submission there). With the database server, the broker and the load generator on the same two cores,
+that caps the machine near 350 POST/s and 450 GET/s. What paid (measured here, today's path beside): the pool
+kept its connections (a connect, and SQLite's PRAGMAs, for every request beyond 5 or 10 at once); the
+request's session and an open service's access check on the event loop, not through the thread pool; the
+session's closing rollback in threads of its own (behind the queued requests it held its connection, and
+beyond the saturated rate requests starved for the pool until they failed); uvloop and httptools (their
+share not measured apart).
+
 Size: ``TETHERNET_BENCH_API_SIZE`` = ``small`` (about 1.5 min per mode), ``default`` (about 2.5 min per mode)
 or ``full``; ``TETHERNET_BENCH_API_MODES`` = ``pg``, ``embedded`` or ``pg,embedded`` (default both).
 ``TETHERNET_BENCH_API_BEFORE`` names the revision compared against, ``TETHERNET_BENCH_API_WORKERS`` the API processes.
