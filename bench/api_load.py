@@ -29,10 +29,10 @@ embedded broker kombu's SQL transport looks its queue up and inserts with the OR
 of a submission there). With the database server, the broker and the load generator on the same two cores,
 that caps the machine near 350 POST/s and 450 GET/s. What paid (measured here, today's path beside): the pool
 kept its connections (a connect, and SQLite's PRAGMAs, for every request beyond 5 or 10 at once); the
-request's session and an open service's access check on the event loop, not through the thread pool; the
-session's closing rollback in threads of its own (behind the queued requests it held its connection, and
-beyond the saturated rate requests starved for the pool until they failed); uvloop and httptools (their
-share not measured apart).
+request's session and an open service's access check on the event loop, not through the thread pool; uvloop
+and httptools (their share not measured apart). Beyond the saturated rate, today's path and this one alike:
+some requests wait 30 s for a pooled connection and fail (SQLAlchemy's QueuePool timeout; on SQLite even with
+as many connections as request threads), and the API needs seconds to drain its backlog after the load stops.
 
 Size: ``TETHERNET_BENCH_API_SIZE`` = ``small`` (about 1.5 min per mode), ``default`` (about 2.5 min per mode)
 or ``full``; ``TETHERNET_BENCH_API_MODES`` = ``pg``, ``embedded`` or ``pg,embedded`` (default both).
@@ -142,14 +142,21 @@ def _locust(base: str, kind: str, target: str, rates: list[float], window: float
     return windows, cpu
 
 
-def _wait_idle(group: int, timeout: float = 90.0) -> None:
-    """Until the API's processes use less than a tenth of a core (requests queued beyond the saturated
-    window are answered, or time out, after the load generator has stopped)."""
+def _wait_idle(group: int, base: str, timeout: float = 120.0) -> None:
+    """Until the API's processes use less than a tenth of a core and answer a request within 0.2 s
+    (requests queued beyond the saturated window are answered, or fail, after the load generator stopped)."""
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         before = _cpu_seconds(group)
         time.sleep(0.5)
-        if _cpu_seconds(group) - before < 0.05:
+        if _cpu_seconds(group) - before >= 0.05:
+            continue
+        started = time.monotonic()
+        try:
+            http("GET", f"{base}/v1/materials")
+        except OSError:
+            continue
+        if time.monotonic() - started < 0.2:
             return
 
 
@@ -181,7 +188,7 @@ def measure(service: Service, kind: str, target: str, size: str, servers=lambda:
     top = followed[-1] if followed else ran[0]
     sustained = top["achieved"]
     beyond = ran[len(followed)] if len(followed) < len(ran) else None
-    _wait_idle(group)  # the backlog of the saturated window is still being answered
+    _wait_idle(group, service.base)  # the backlog of the saturated window is still being answered
     half = sustained / 2
     plan = [sustained, half] * repeats
     repeated, repeat_cpu = _locust(service.base, kind, target, plan, repeat_window, warmup, group, adaptive=False,

@@ -37,8 +37,7 @@ async def get_session(request: Request) -> AsyncIterator[Session]:
     generator would cost a trip through the thread pool to enter and another to leave (measured in
     bench/api_load.py). Closing goes to a thread only when the session still holds a connection (its
     rollback is a round trip that must not block the loop), with threads of its own: in the request
-    threads' line it waited behind every queued request while holding its connection, and under overload
-    the requests then waited for the pool's connections until they failed."""
+    threads' line it would wait behind every queued request while holding its connection."""
     session = session_factory(request.app.state.settings.resolved_database_url)()
     try:
         yield session
