@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+import asyncio
+import weakref
+from collections.abc import AsyncIterator
 from typing import Annotated
 
+import anyio
 from fastapi import Depends, Request
 from sqlalchemy.orm import Session
 
@@ -16,12 +19,33 @@ def get_settings_dep(request: Request) -> Settings:
     return request.app.state.settings
 
 
-def get_session(request: Request) -> Iterator[Session]:
+CLOSING_THREADS = 8
+_CLOSERS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def _closers() -> anyio.CapacityLimiter:
+    """The closing threads' limiter of the running event loop (a limiter belongs to one loop)."""
+    loop = asyncio.get_running_loop()
+    limiter = _CLOSERS.get(loop)
+    if limiter is None:
+        limiter = _CLOSERS[loop] = anyio.CapacityLimiter(CLOSING_THREADS)
+    return limiter
+
+
+async def get_session(request: Request) -> AsyncIterator[Session]:
+    """A session for one request. Making one does no I/O, so it is made on the event loop; a plain
+    generator would cost a trip through the thread pool to enter and another to leave (measured in
+    bench/api_load.py). Closing goes to a thread only when the session still holds a connection (its
+    rollback is a round trip that must not block the loop), with threads of its own: in the request
+    threads' line it would wait behind every queued request while holding its connection."""
     session = session_factory(request.app.state.settings.resolved_database_url)()
     try:
         yield session
     finally:
-        session.close()
+        if session.in_transaction():
+            await anyio.to_thread.run_sync(session.close, limiter=_closers())
+        else:
+            session.close()
 
 
 SettingsDep = Annotated[Settings, Depends(get_settings_dep)]

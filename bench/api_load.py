@@ -1,0 +1,386 @@
+"""The API under an open-loop load (locust, headless): ``tethernet serve --workers 2`` on PostgreSQL + Redis
+and on the embedded default (SQLite files), today's code path (``BEFORE``, exported with ``git archive``)
+beside this checkout's, in one command.
+
+For ``POST /v1/simulations`` (the paper's baseline scenario) and for ``GET /v1/simulations/{id}`` of one run:
+
+- the sustained rate: after one window of warm-up at the first rate, the offered rate is stepped up by a
+  factor (one window each) until the rate achieved
+  stops following it (below ``FOLLOW`` of it) or errors appear; the highest window that followed is the
+  sustained rate, the next one's achieved rate is reported as ``saturated``;
+- then ``REPEATS`` windows at the sustained rate (its median achieved rate is reported) interleaved with
+  ``REPEATS`` windows at half of it, whose latency p50/p99 (medians over the windows) are reported.
+
+No worker runs: POSTs only queue. The check ``queued_messages == rows`` shows that every submission put one
+message in the broker and nothing re-sent it (the reconciler runs in the workers; none runs here). The API
+processes' CPU seconds per request and the load generator's are reported, to see which one saturated first;
+``cpu_bound_estimate_per_s`` is the rate the API's CPU per request would allow on all of the machine's cores
+(a figure that depends less than the others on what else the shared machine is running). Both APIs are started
+together and measured in turn for each endpoint, so that a change in the machine's load weighs on both.
+
+PostgreSQL: a database of its own on the shared server (``TETHERNET_BENCH_PG_ADMIN``), created and dropped
+here. Redis: a ``redis-server`` of its own on a free port, stopped at the end.
+
+What limits it (py-spy on one API process under load, cProfile of ``submission.submit``; issue 13): the API's
+own CPU, in Python: about 4.5 ms per POST and 3.2 ms per GET on the 2-core machine, of which FastAPI, Starlette
+and uvicorn about 2 ms (an endpoint that touches nothing costs that), the scenario's validation with the
+engine's checks about 0.4 ms, the ORM insert and commit about 1 ms, Celery's send_task about 0.7 ms (with the
+embedded broker kombu's SQL transport looks its queue up and inserts with the ORM on every publish: about half
+of a submission there). With the database server, the broker and the load generator on the same two cores,
+that caps the machine near 350 POST/s and 450 GET/s. What paid (measured here, today's path beside): the pool
+kept its connections (a connect, and SQLite's PRAGMAs, for every request beyond 5 or 10 at once); the
+request's session and an open service's access check on the event loop, not through the thread pool; uvloop
+and httptools (their share not measured apart). Beyond the saturated rate, today's path and this one alike:
+some requests wait 30 s for a pooled connection and fail (SQLAlchemy's QueuePool timeout; on SQLite even with
+as many connections as request threads), and the API needs seconds to drain its backlog after the load stops.
+
+Size: ``TETHERNET_BENCH_API_SIZE`` = ``small`` (about 1.5 min per mode), ``default`` (about 2.5 min per mode)
+or ``full``; ``TETHERNET_BENCH_API_MODES`` = ``pg``, ``embedded`` or ``pg,embedded`` (default both).
+``TETHERNET_BENCH_API_BEFORE`` names the revision compared against, ``TETHERNET_BENCH_API_WORKERS`` the API processes.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import signal
+import sqlite3
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+import uuid
+from collections.abc import Iterator
+from contextlib import ExitStack, contextmanager
+from pathlib import Path
+
+from bench._stack import ROOT, Service, export_tree, free_port, http
+
+BEFORE = os.environ.get("TETHERNET_BENCH_API_BEFORE", "445faf9")
+"""main when the API's hot path was worked on (issue 13): access control, guard, idempotency and outbox in."""
+API_WORKERS = int(os.environ.get("TETHERNET_BENCH_API_WORKERS", "2"))
+FOLLOW = 0.9
+"""A window follows its offered rate when it achieves at least this fraction of it, without errors [-]."""
+SIZES = {
+    #          first rate, factor, step window, warm-up, repeat window, repeats
+    "small": (40.0, 1.6, 2.5, 0.5, 3.0, 3),
+    "default": (40.0, 1.4, 3.0, 0.7, 4.0, 3),
+    "full": (40.0, 1.25, 5.0, 1.0, 8.0, 5),
+}
+MAX_RATE = 6000.0
+NEW_DEPENDENCIES = ("uvloop", "httptools")
+"""Modules this checkout's service extra adds (uvicorn picks them up when installed): hidden from today's
+tree, which was installed without them."""
+PG_ADMIN_URL = os.environ.get("TETHERNET_BENCH_PG_ADMIN", "postgresql://postgres@127.0.0.1:5432/test")
+LOCUSTFILE = Path(__file__).with_name("_locustfile.py")
+
+
+def _cpu_seconds(group: int) -> float:
+    """User + system CPU time of every live process in process group ``group`` [s]."""
+    return sum(cpu for pgrp, cpu in _processes().values() if pgrp == group)
+
+
+def _processes(pids: set[int] | None = None) -> dict[int, tuple[int, float]]:
+    """``pid: (process group, user + system CPU time [s])`` of the live processes (of ``pids``)."""
+    tick = os.sysconf("SC_CLK_TCK")
+    found = {}
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit() or (pids is not None and int(entry.name) not in pids):
+            continue
+        try:
+            fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        found[int(entry.name)] = (int(fields[2]), (int(fields[11]) + int(fields[12])) / tick)
+    return found
+
+
+def _server_cpu(database_url: str | None, redis_pid: int | None) -> dict[int, float]:
+    """CPU time [s] of the PostgreSQL backends serving ``database_url`` and of our redis-server, by pid."""
+    pids = {redis_pid} if redis_pid else set()
+    if database_url and database_url.startswith("postgresql"):
+        import psycopg
+
+        name = database_url.rsplit("/", 1)[1]
+        with psycopg.connect(PG_ADMIN_URL, autocommit=True) as admin:
+            pids |= {row[0] for row in admin.execute("SELECT pid FROM pg_stat_activity WHERE datname = %s",
+                                                     (name,))}
+    return {pid: cpu for pid, (_group, cpu) in _processes(pids).items()}
+
+
+def _locust(base: str, kind: str, target: str, rates: list[float], window: float, warmup: float,
+            api_group: int, adaptive: bool, servers=lambda: {}) -> tuple[list[dict], dict]:
+    """One locust run of ``len(rates)`` windows; the windows' figures and the CPU used on both sides."""
+    with tempfile.TemporaryDirectory(prefix="tethernet-load-") as tmp:
+        out = Path(tmp) / "load.json"
+        env = dict(os.environ, TETHERNET_LOAD_KIND=kind, TETHERNET_LOAD_TARGET=target,
+                   TETHERNET_LOAD_RATES=",".join(f"{r:.1f}" for r in rates), TETHERNET_LOAD_WINDOW=str(window),
+                   TETHERNET_LOAD_WARMUP=str(warmup), TETHERNET_LOAD_ADAPTIVE="1" if adaptive else "0",
+                   TETHERNET_LOAD_OUT=str(out), PYTHONUNBUFFERED="1")
+        api_before = _cpu_seconds(api_group)
+        servers_before = servers()
+        started = time.perf_counter()
+        before = os.times()
+        subprocess.run([sys.executable, "-m", "locust", "-f", str(LOCUSTFILE), "--headless", "--host", base,
+                        "--only-summary", "--loglevel", "ERROR", "--exit-code-on-error", "0"],
+                       env=env, cwd=tmp, check=True, capture_output=True, timeout=window * len(rates) + 60)
+        after = os.times()
+        wall = time.perf_counter() - started
+        windows = json.loads(out.read_text())
+    requests = sum(w["ok"] + w["errors"] for w in windows) or 1
+    servers_after = servers()
+    cpu = {
+        "api_cpu_ms_per_request": (_cpu_seconds(api_group) - api_before) * 1e3 / requests,
+        "database_and_broker_cpu_ms_per_request": sum(  # backends that came and went are not counted
+            cpu - servers_before.get(pid, 0.0) for pid, cpu in servers_after.items()) * 1e3 / requests,
+        "load_cpu_ms_per_request": (after.children_user + after.children_system - before.children_user
+                                    - before.children_system) * 1e3 / requests,
+        "wall_s": wall,
+    }
+    return windows, cpu
+
+
+def _wait_idle(group: int, base: str, timeout: float = 120.0) -> None:
+    """Until the API's processes use less than a tenth of a core and answer a request within 0.2 s
+    (requests queued beyond the saturated window are answered, or fail, after the load generator stopped)."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        before = _cpu_seconds(group)
+        time.sleep(0.5)
+        if _cpu_seconds(group) - before >= 0.05:
+            continue
+        started = time.monotonic()
+        try:
+            http("GET", f"{base}/v1/materials")
+        except OSError:
+            continue
+        if time.monotonic() - started < 0.2:
+            return
+
+
+def _median(values: list) -> float | None:
+    present = [v for v in values if v is not None]
+    return statistics.median(present) if present else None
+
+
+def _ratio(new, today) -> float | None:
+    return new / today if new is not None and today else None
+
+
+def _follows(window: dict) -> bool:
+    return window["errors"] == 0 and window["achieved"] >= FOLLOW * window["rate"]
+
+
+def measure(service: Service, kind: str, target: str, size: str, servers=lambda: {}) -> dict:
+    first, factor, window, warmup, repeat_window, repeats = SIZES[size]
+    rates = []
+    rate = first
+    while rate <= MAX_RATE:
+        rates.append(rate)
+        rate *= factor
+    group = service.processes["api"][0].pid
+    steps, step_cpu = _locust(service.base, kind, target, [first, *rates], window, warmup, group, adaptive=True,
+                               servers=servers)
+    ran = [w for w in steps[1:] if w["ok"] + w["errors"] > 0]  # the first window warms the server up
+    followed = [w for w in ran if _follows(w)]
+    top = followed[-1] if followed else ran[0]
+    sustained = top["achieved"]
+    beyond = ran[len(followed)] if len(followed) < len(ran) else None
+    _wait_idle(group, service.base)  # the backlog of the saturated window is still being answered
+    half = sustained / 2
+    plan = [sustained, half] * repeats
+    repeated, repeat_cpu = _locust(service.base, kind, target, plan, repeat_window, warmup, group, adaptive=False,
+                                     servers=servers)
+    at_rate = [w for w in repeated[0::2]]
+    at_half = [w for w in repeated[1::2]]
+    return {
+        "sustained_per_s": sustained,
+        "saturated_window": None if beyond is None else {k: beyond[k] for k in ("rate", "achieved", "errors",
+                                                                                  "p50_ms", "p99_ms")},
+        "steps": [{k: w[k] for k in ("rate", "achieved", "errors", "p50_ms", "p99_ms")} for w in ran],
+        "step_cpu": step_cpu,
+        "repeat_at_sustained_achieved_per_s": statistics.median(w["achieved"] for w in at_rate),
+        "errors_sample": [e for w in [*ran, *repeated] for e in w["errors_sample"]][:5],
+        "repeat_at_sustained_errors": sum(w["errors"] for w in at_rate),
+        "half_rate_per_s": half,
+        "half_p50_ms": _median([w["p50_ms"] for w in at_half]),
+        "half_p99_ms": _median([w["p99_ms"] for w in at_half]),
+        "half_p99_ms_each": [w["p99_ms"] for w in at_half],
+        "half_errors": sum(w["errors"] for w in at_half),
+        "repeats": repeats,
+        "repeat_cpu": repeat_cpu,
+        "cpu_bound_estimate_per_s": (os.cpu_count() or 1) * 1e3 / repeat_cpu["api_cpu_ms_per_request"],
+    }
+
+
+def _rows(database_url: str) -> int:
+    from sqlalchemy import create_engine, text
+
+    engine = create_engine(database_url)
+    try:
+        with engine.connect() as connection:
+            return connection.execute(text("SELECT count(*) FROM simulations")).scalar_one()
+    finally:
+        engine.dispose()
+
+
+def _queued_messages(broker_url: str, queue: str) -> int:
+    if broker_url.startswith("redis://"):
+        import redis
+
+        client = redis.Redis.from_url(broker_url)
+        try:
+            return client.llen(queue)
+        finally:
+            client.close()
+    path = broker_url.split(":///", 1)[1]
+    with sqlite3.connect(path) as connection:
+        return connection.execute(
+            "SELECT count(*) FROM kombu_message m JOIN kombu_queue q ON m.queue_id = q.id WHERE q.name = ?",
+            (queue,)).fetchone()[0]
+
+
+def _hide(modules: tuple[str, ...]) -> Path:
+    """A directory to put first on PYTHONPATH in which importing each of ``modules`` fails."""
+    folder = Path(tempfile.mkdtemp(prefix="tethernet-hide-"))
+    for name in modules:
+        (folder / f"{name}.py").write_text(f"raise ImportError('{name} is not in this installation')\n")
+    return folder
+
+
+@contextmanager
+def installation(tree: Path, mode: str, redis: _Redis | None, hidden: Path | None = None) -> Iterator[dict]:
+    """The API of ``tree`` (``API_WORKERS`` processes) on a fresh installation, idle until measured: its
+    service, the id of one stored run, its database and broker URLs and its queue."""
+    queue = f"bench-api-{uuid.uuid4().hex[:8]}"
+    env = {"TETHERNET_QUEUE": queue}
+    if hidden is not None:
+        env["PYTHONPATH"] = str(hidden)
+    database = None
+    if mode == "postgres_redis":
+        database, url = _create_database()
+        env.update(TETHERNET_DATABASE_URL=url, TETHERNET_BROKER_URL=redis.url)
+    try:
+        with Service(tree, env=env) as service:
+            service.migrate()
+            service.start_api(workers=API_WORKERS)
+            scenario = json.loads((ROOT / "examples" / "paper-baseline.json").read_text())
+            files = service.data_dir
+            yield {
+                "service": service,
+                "target": http("POST", f"{service.base}/v1/simulations", scenario)["id"],
+                "database_url": env.get("TETHERNET_DATABASE_URL") or f"sqlite:///{files / 'tethernet.sqlite'}",
+                "broker_url": env.get("TETHERNET_BROKER_URL") or f"sqla+sqlite:///{files / 'broker.sqlite'}",
+                "queue": queue,
+                "servers": (lambda: _server_cpu(url, redis.process.pid)) if database else (lambda: {}),
+            }
+    finally:
+        if database:
+            _drop_database(database)
+
+
+def bench_mode(mode: str, before: Path, hidden: Path, size: str, redis: _Redis | None) -> dict:
+    """Today's API and this checkout's, both started (idle when not measured), measured in turn for each
+    endpoint, so that a change of the machine's load between them weighs on both alike."""
+    with ExitStack() as stack:
+        trees = {"today": stack.enter_context(installation(before, mode, redis, hidden)),
+                 "new": stack.enter_context(installation(ROOT, mode, redis))}
+        results: dict = {name: {} for name in trees}
+        for kind in ("post", "get"):
+            for name, it in trees.items():
+                results[name][kind] = measure(it["service"], kind, it["target"] if kind == "get" else "", size,
+                                              it["servers"])
+        for name, it in trees.items():
+            rows = _rows(it["database_url"])
+            results[name]["rows"] = rows
+            results[name]["queued_messages"] = _queued_messages(it["broker_url"], it["queue"])
+            results[name]["one_message_per_row"] = results[name]["queued_messages"] == rows
+    today, new = results["today"], results["new"]
+    ratios = {}
+    for kind in ("post", "get"):
+        ratios[f"{kind}_sustained"] = _ratio(new[kind]["sustained_per_s"], today[kind]["sustained_per_s"])
+        ratios[f"{kind}_half_p99"] = _ratio(new[kind]["half_p99_ms"], today[kind]["half_p99_ms"])
+        ratios[f"{kind}_api_cpu_per_request"] = _ratio(new[kind]["repeat_cpu"]["api_cpu_ms_per_request"],
+                                                       today[kind]["repeat_cpu"]["api_cpu_ms_per_request"])
+    return {"today": today, "new": new, "ratio_new_over_today": ratios}
+
+
+def _create_database() -> tuple[str, str]:
+    import psycopg
+
+    name = f"tethernet_bench_{os.getpid()}_{uuid.uuid4().hex[:6]}"
+    with psycopg.connect(PG_ADMIN_URL, autocommit=True) as admin:
+        admin.execute(f'CREATE DATABASE "{name}"')
+    base = PG_ADMIN_URL.rsplit("/", 1)[0].replace("postgresql://", "postgresql+psycopg://", 1)
+    return name, f"{base}/{name}"
+
+
+def _drop_database(name: str) -> None:
+    import psycopg
+
+    with psycopg.connect(PG_ADMIN_URL, autocommit=True) as admin:
+        admin.execute(f'DROP DATABASE IF EXISTS "{name}" WITH (FORCE)')
+
+
+class _Redis:
+    """A redis-server of the benchmark's own (no persistence) on a free port."""
+
+    def __init__(self):
+        self.port = free_port()
+        self.url = f"redis://127.0.0.1:{self.port}/0"
+        self.process = subprocess.Popen(
+            ["redis-server", "--port", str(self.port), "--bind", "127.0.0.1", "--save", "", "--appendonly", "no"],
+            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+        import redis
+
+        deadline = time.monotonic() + 20
+        while True:
+            try:
+                redis.Redis(port=self.port).ping()
+                return
+            except redis.ConnectionError:
+                if time.monotonic() > deadline:
+                    self.close()
+                    raise
+                time.sleep(0.05)
+
+    def close(self) -> None:
+        if self.process.poll() is None:
+            os.kill(self.process.pid, signal.SIGTERM)
+            try:
+                self.process.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                os.kill(self.process.pid, signal.SIGKILL)
+                self.process.wait()
+
+
+def main() -> dict:
+    size = os.environ.get("TETHERNET_BENCH_API_SIZE", "default")
+    modes = [m.strip() for m in os.environ.get("TETHERNET_BENCH_API_MODES", "pg,embedded").split(",") if m.strip()]
+    report: dict = {"size": size, "api_workers": API_WORKERS, "before": BEFORE, "cpu_count": os.cpu_count(),
+                    "load_average_start": os.getloadavg(), "aims": {"post_per_s": 400, "get_per_s": 1500,
+                                                                    "p99_ms_at_half_rate": 50}}
+    before = export_tree(BEFORE)
+    hidden = _hide(NEW_DEPENDENCIES)
+    redis_server = _Redis() if "pg" in modes else None
+    try:
+        for mode in modes:
+            name = "postgres_redis" if mode == "pg" else "embedded"
+            try:
+                report[name] = bench_mode(name, before, hidden, size, redis_server)
+            except Exception as error:  # the other mode's figures are still reported
+                report[name] = {"error": f"{type(error).__name__}: {error}"}
+            print(json.dumps({name: report[name]}, default=str), file=sys.stderr, flush=True)
+    finally:
+        if redis_server:
+            redis_server.close()
+        shutil.rmtree(before, ignore_errors=True)
+        shutil.rmtree(hidden, ignore_errors=True)
+    report["load_average_end"] = os.getloadavg()
+    return report
+
+
+if __name__ == "__main__":
+    print(json.dumps(main(), indent=2, default=str))
