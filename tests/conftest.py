@@ -1,5 +1,7 @@
 """Shared fixtures. Scenarios are built from the public dotted-path contract."""
 
+import asyncio
+import concurrent.futures
 import os
 
 import pytest
@@ -30,3 +32,10 @@ def damping_blind_step(monkeypatch):
 
     undamped = engine.stable_step_factor
     monkeypatch.setattr(engine, "stable_step_factor", lambda integrator, zeta_top: undamped(integrator, 0.0))
+
+
+def run_coroutine(coroutine):
+    """``asyncio.run`` in a thread of its own: the browser tests' Playwright leaves an event loop running in
+    the main thread, where ``asyncio.run`` refuses to start."""
+    with concurrent.futures.ThreadPoolExecutor(1) as thread:
+        return thread.submit(asyncio.run, coroutine).result()

@@ -179,7 +179,7 @@ class KeyRequest(BaseModel):
 
     team: str = Field(..., min_length=1, max_length=100, pattern=r"^[A-Za-z0-9][A-Za-z0-9_.-]*$",
                       description="The team whose work the key sees and submits")
-    admin: bool = Field(False, description="May create, list and revoke keys")
+    admin: bool = Field(False, strict=True, description="May create, list and revoke keys (true or false)")
     note: str | None = Field(None, max_length=200, description="Who holds the key, what for")
 
 

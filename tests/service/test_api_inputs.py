@@ -11,6 +11,7 @@ import pytest
 from fastapi.testclient import TestClient
 
 from app.api.main import create_app
+from tests.conftest import run_coroutine
 from tests.service.conftest import migrated_settings
 
 PROBLEM = "application/problem+json"
@@ -199,7 +200,6 @@ def test_chunked_bodies_are_held_to_the_size_limit(client):
 def test_the_guard_stops_reading_a_chunked_body_at_the_limit():
     """At the ASGI level (the test client reads a body whole before the app sees it): the guard asks for no
     chunk after the one that passes the limit, and the app behind it is never called."""
-    import asyncio
 
     from app.api.guard import RequestGuard
 
@@ -217,7 +217,7 @@ def test_the_guard_stops_reading_a_chunked_body_at_the_limit():
 
     scope = {"type": "http", "method": "POST", "path": "/v1/simulations", "query_string": b"",
              "headers": [(b"content-type", b"application/json"), (b"transfer-encoding", b"chunked")]}
-    asyncio.run(RequestGuard(app, max_bytes=1_000_000)(scope, receive, send))
+    run_coroutine(RequestGuard(app, max_bytes=1_000_000)(scope, receive, send))
     assert sent[0]["status"] == 413 and not called
     assert len(received) == 1_000_000 // 65_536 + 1
 

@@ -5,7 +5,6 @@ arrays, a campaign's results as an Arrow table; the sync and async clients; prob
 from __future__ import annotations
 
 import asyncio
-import concurrent.futures
 import subprocess
 import sys
 
@@ -13,6 +12,7 @@ import numpy as np
 import pyarrow as pa
 import pytest
 
+from tests.conftest import run_coroutine
 from tests.service.stack import ROOT, Stack, start_stack
 from tethernet_client import ApiError, AsyncClient, Client, NotSucceeded
 
@@ -126,9 +126,7 @@ def test_async_client_end_to_end(stack: Stack):
             assert table.num_rows == 2
         return seen
 
-    # A thread of its own: the browser tests' Playwright may leave an event loop running in this one.
-    with concurrent.futures.ThreadPoolExecutor(1) as thread:
-        seen = thread.submit(asyncio.run, scenario()).result()
+    seen = run_coroutine(scenario())
     assert seen.count("succeeded") == 2
 
 

@@ -238,7 +238,7 @@ def test_the_worker_healthcheck_reads_the_heartbeat(settings, session, tmp_path)
     env.update(TETHERNET_DATA_DIR=str(settings.data_dir), TETHERNET_LEASE_SECONDS="5")
 
     def check() -> int:
-        return subprocess.run([sys.executable, "-m", "app.cli", "worker", "--healthcheck"], env=env,
+        return subprocess.run([sys.executable, "-m", "tethernet", "worker", "--healthcheck"], env=env,
                               capture_output=True).returncode
 
     assert check() == 1

@@ -29,8 +29,9 @@ from tests.service.stack import ROOT, Stack, wait_until
 pytestmark = [pytest.mark.integration, pytest.mark.timeout(180)]
 
 TINY = {"net": {"knots_per_side": 3}, "numerics": {"t_end": 0.05, "snapshot_count": 2}}
-MID_RUN = {"numerics": {"t_end": 4.0, "stop_after_first_expansion": False, "snapshot_count": 2}}
-"""A default net for 4 s without the early stop: a few seconds of work, to kill mid-run."""
+MID_RUN = {"numerics": {"t_end": 12.0, "stop_after_first_expansion": False, "snapshot_count": 2}}
+"""A default net for 12 s without the early stop: a few seconds of work on a quiet machine (its progress is
+written once a second), to kill mid-run."""
 
 SETTINGS = {
     "TETHERNET_LEASE_SECONDS": "6",

@@ -1,6 +1,6 @@
 """The OpenAPI document checked against the running app by a schema-driven fuzzer (schemathesis), on the
-embedded default (SQLite files, no worker: submissions only queue): zero 5xx, zero responses that break
-their documented status, content type, headers or schema, on every operation.
+embedded default (SQLite files, keys required, one worker whose runs are cut at 5 s): zero 5xx, zero
+responses that break their documented status, content type, headers or schema, on every operation.
 
 The report (operations covered, test cases run, failures, requests the API answered) is printed and
 written to ``artifacts/schemathesis/`` (summary.json, schemathesis' JSON and JUnit reports). Bounded by
@@ -42,11 +42,15 @@ def test_the_fuzzer_finds_no_5xx_and_no_schema_violation(tmp_path, capsys):
     # As a shared service runs: keys required, the fuzzer holding an admin key (so /v1/keys is fuzzed too, and
     # schemathesis checks that a request without the key is refused).
     key = "tn_fuzz_" + secrets.token_hex(16)
-    stack.env.update(TETHERNET_AUTH="required", TETHERNET_ADMIN_KEY=key)
+    # A live worker, as deployed: without one, health rightly answers 503 once fuzzed jobs are queued. Its
+    # runs are cut at 5 s each, so that the fuzzer's valid scenarios cost little.
+    stack.env.update(TETHERNET_AUTH="required", TETHERNET_ADMIN_KEY=key, TETHERNET_TASK_SOFT_TIME_LIMIT="5",
+                     TETHERNET_TASK_TIME_LIMIT="10")
     try:
         stack.cli("db", "upgrade")
         stack._start("api", "serve", "--host", "127.0.0.1", "--port", str(stack.port), "--log-level", "info")
         wait_until(stack._healthy, timeout=60, what="the API's /v1/health")
+        stack.start_worker("w1")
         ARTIFACTS.mkdir(parents=True, exist_ok=True)
         for old in ARTIFACTS.glob("*"):
             old.unlink()
