@@ -5,6 +5,8 @@ error bar per metric."""
 
 from __future__ import annotations
 
+import concurrent.futures
+import multiprocessing
 import random
 
 import pydantic
@@ -132,21 +134,27 @@ def _draw(rng: random.Random) -> dict:
     }
 
 
+def _sampled_outcome(data: dict) -> tuple[str, dict, object]:
+    """(kind, draw, changes or the refusal's message) of one draw."""
+    try:
+        scenario = Scenario.model_validate(data)
+        result, changes = agreement(scenario)
+    except (pydantic.ValidationError, ScenarioError) as error:  # refused before integrating, naming the field
+        return "refused", data, str(error)
+    return ("converged" if result.metrics.converged else "not converged"), data, changes
+
+
 @pytest.fixture(scope="module")
 def sampled():
     """32 seeded draws across the documented bounds on a 5 x 5 net, each run at the default and at a 4x
-    smaller step: {"converged": [...], "not converged": [...], "refused": [...]}, entries (draw, changes)."""
+    smaller step: {"converged": [...], "not converged": [...], "refused": [...]}, entries (draw, changes).
+    The draws run on two processes (the machine's two cores; the same runs as one after the other)."""
     rng = random.Random(9)
+    draws = [_draw(rng) for _ in range(32)]
     outcomes = {"converged": [], "not converged": [], "refused": []}
-    for _ in range(32):
-        data = _draw(rng)
-        try:
-            scenario = Scenario.model_validate(data)
-            result, changes = agreement(scenario)
-        except (pydantic.ValidationError, ScenarioError) as error:  # refused before integrating, naming the field
-            outcomes["refused"].append((data, str(error)))
-            continue
-        outcomes["converged" if result.metrics.converged else "not converged"].append((data, changes))
+    with concurrent.futures.ProcessPoolExecutor(2, mp_context=multiprocessing.get_context("fork")) as pool:
+        for kind, data, detail in pool.map(_sampled_outcome, draws):
+            outcomes[kind].append((data, detail))
     return outcomes
 
 

@@ -68,17 +68,7 @@ def claim_many(session: Session, simulation_ids: Sequence[str], lease_seconds: f
                     ),
                 ),
             )
-            .values(
-                status=SimulationStatus.running.value,
-                attempts=Simulation.attempts + 1,
-                worker=me,
-                progress=0.0,
-                started_at=now,
-                heartbeat_at=now,
-                lease_expires_at=now + timedelta(seconds=lease_seconds),
-                error=None,
-                error_field=None,
-            )
+            .values(**jobs.claimed_values(me, now, lease_seconds, Simulation.attempts + 1))
             .returning(Simulation.id, Simulation.attempts, Simulation.scenario)
             .execution_options(synchronize_session=False)
         )

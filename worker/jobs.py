@@ -55,6 +55,22 @@ class Skip:
     reason: str
 
 
+def claimed_values(worker: str, now, lease_seconds: float, attempts) -> dict:
+    """The columns of a row as ``worker`` claims it at ``now`` (``attempts``: the new count, a number or a
+    column expression)."""
+    return dict(
+        status=SimulationStatus.running.value,
+        attempts=attempts,
+        worker=worker,
+        progress=0.0,
+        started_at=now,
+        heartbeat_at=now,
+        lease_expires_at=now + timedelta(seconds=lease_seconds),
+        error=None,
+        error_field=None,
+    )
+
+
 def claim(session: Session, simulation_id: str, lease_seconds: float, max_attempts: int) -> Claim | Skip:
     """Take the job for this process, or say why not (finished, running elsewhere, missing, given up)."""
     row = session.get(Simulation, simulation_id)
@@ -78,17 +94,7 @@ def claim(session: Session, simulation_id: str, lease_seconds: float, max_attemp
             Simulation.status == row.status,
             Simulation.attempts == row.attempts,
         )
-        .values(
-            status=SimulationStatus.running.value,
-            attempts=row.attempts + 1,
-            worker=me,
-            progress=0.0,
-            started_at=now,
-            heartbeat_at=now,
-            lease_expires_at=now + timedelta(seconds=lease_seconds),
-            error=None,
-            error_field=None,
-        )
+        .values(**claimed_values(me, now, lease_seconds, row.attempts + 1))
         .execution_options(synchronize_session=False)
     )
     session.commit()

@@ -14,7 +14,6 @@ from collections.abc import Sequence
 from typing import Any
 
 from sqlalchemy import select, update
-from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session, load_only
 
 from app.core import broker
@@ -182,13 +181,8 @@ def submit_campaign(session: Session, settings: Settings, spec: CampaignSpec,
         )
         ids.append(row.id)
         session.add(row)
-    try:
-        session.commit()
-    except IntegrityError:
-        session.rollback()  # the same key, committed by a concurrent request a moment ago
-        prior = idempotency.replay(session, scope, idempotency_key, request_hash) if idempotency_key else None
-        if prior is None:
-            raise
+    prior = idempotency.commit_or_replay(session, scope, idempotency_key, request_hash)
+    if prior is not None:
         return session.get(Campaign, prior.response["id"])
 
     chunks = [ids[start : start + chunk_size] for start in range(0, len(ids), chunk_size)]

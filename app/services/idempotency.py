@@ -11,6 +11,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from pydantic import BaseModel
+from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
 from app.core.errors import Problem
@@ -70,6 +71,21 @@ def remember(session: Session, scope: str, key: str, request_hash: str, status_c
     """Add the answer to the session (committed with the resource it describes)."""
     session.add(IdempotencyKey(scope=scope, key=key, request_hash=request_hash, status_code=status_code,
                                response=response, created_at=utcnow()))
+
+
+def commit_or_replay(session: Session, scope: str, key: str | None, request_hash: str | None) -> Replay | None:
+    """Commit what the request created with its key; None once committed. If a concurrent request committed
+    the same key a moment ago (the key's unique row), roll back and return that request's first answer; any
+    other integrity error is raised."""
+    try:
+        session.commit()
+        return None
+    except IntegrityError:
+        session.rollback()
+        prior = replay(session, scope, key, request_hash) if key is not None else None
+        if prior is None:
+            raise
+        return prior
 
 
 def forget(session: Session, scope: str, key: str) -> None:

@@ -9,7 +9,6 @@ import logging
 from dataclasses import dataclass
 
 from sqlalchemy import update
-from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
 from app.core.config import Settings
@@ -84,13 +83,8 @@ def submit(session: Session, settings: Settings, scenario: Scenario, idempotency
         session.add(row)
         if idempotency_key is not None:
             idempotency.remember(session, scope, idempotency_key, request_hash, 202, answer.body())
-        try:
-            session.commit()
-        except IntegrityError:
-            session.rollback()  # the same key, committed by a concurrent request a moment ago
-            prior = idempotency.replay(session, scope, idempotency_key, request_hash) if idempotency_key else None
-            if prior is None:
-                raise
+        prior = idempotency.commit_or_replay(session, scope, idempotency_key, request_hash)
+        if prior is not None:
             return Submitted(**prior.response, replayed=True)
     try:
         with write_lock(settings.resolved_broker_url.removeprefix("sqla+")):
