@@ -85,3 +85,13 @@ def migrated_settings(data_dir, **overrides):
     settings.ensure_data_dir()
     migrate.upgrade(settings.resolved_database_url)
     return settings
+
+
+@pytest.fixture
+def session(settings):
+    """A session on the database of the module's ``settings`` fixture, closed after the test."""
+    from app.db.session import session_factory
+
+    session = session_factory(settings.resolved_database_url)()
+    yield session
+    session.close()

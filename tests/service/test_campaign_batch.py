@@ -10,11 +10,10 @@ from datetime import timedelta
 import pytest
 
 from app.core.config import Settings
-from app.db import migrate
 from app.db.models import Campaign, Simulation, new_id, utcnow
-from app.db.session import session_factory
 from app.services.submission import cancel, simulation_row
 from sim import Scenario, simulate
+from tests.service.conftest import migrated_settings
 from worker import batch_claims, campaign_tasks, jobs
 
 TINY = {"net.knots_per_side": 3, "numerics.t_end": 0.2, "numerics.output_interval": 0.01,
@@ -23,16 +22,7 @@ TINY = {"net.knots_per_side": 3, "numerics.t_end": 0.2, "numerics.output_interva
 
 @pytest.fixture
 def settings(tmp_path) -> Settings:
-    settings = Settings(data_dir=tmp_path, lease_seconds=5, max_attempts=2)
-    migrate.upgrade(settings.resolved_database_url)
-    return settings
-
-
-@pytest.fixture
-def session(settings):
-    session = session_factory(settings.resolved_database_url)()
-    yield session
-    session.close()
+    return migrated_settings(tmp_path, lease_seconds=5, max_attempts=2)
 
 
 def campaign_rows(session, scenarios: list[Scenario]) -> tuple[str, list[str]]:

@@ -20,6 +20,7 @@ from app.db.session import session_factory
 from app.services import queue
 from app.services.submission import simulation_row
 from sim import Scenario
+from tests.service.conftest import migrated_settings
 from worker.sweeper import Reconciler, finish_campaigns
 
 TINY = {"net": {"knots_per_side": 3}, "numerics": {"t_end": 0.05, "snapshot_count": 2}}
@@ -27,16 +28,7 @@ TINY = {"net": {"knots_per_side": 3}, "numerics": {"t_end": 0.05, "snapshot_coun
 
 @pytest.fixture
 def settings(tmp_path) -> Settings:
-    settings = Settings(data_dir=tmp_path, queue=f"q-{tmp_path.name}", resend_delay=5, lease_seconds=5)
-    migrate.upgrade(settings.resolved_database_url)
-    return settings
-
-
-@pytest.fixture
-def session(settings):
-    session = session_factory(settings.resolved_database_url)()
-    yield session
-    session.close()
+    return migrated_settings(tmp_path, queue=f"q-{tmp_path.name}", resend_delay=5, lease_seconds=5)
 
 
 def _row(session, sent_ago: float | None, **extra) -> str:

@@ -9,27 +9,17 @@ from datetime import timedelta
 import pytest
 
 from app.core.config import Settings
-from app.db import migrate
 from app.db.models import Simulation, utcnow
-from app.db.session import session_factory
 from app.services.submission import cancel, simulation_row
 from sim import Scenario
+from tests.service.conftest import migrated_settings
 from worker import jobs
 from worker.sweeper import sweep_once
 
 
 @pytest.fixture
 def settings(tmp_path) -> Settings:
-    settings = Settings(data_dir=tmp_path, lease_seconds=5, max_attempts=2)
-    migrate.upgrade(settings.resolved_database_url)
-    return settings
-
-
-@pytest.fixture
-def session(settings):
-    session = session_factory(settings.resolved_database_url)()
-    yield session
-    session.close()
+    return migrated_settings(tmp_path, lease_seconds=5, max_attempts=2)
 
 
 def new_row(session) -> str:
