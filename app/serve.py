@@ -75,6 +75,10 @@ def _up(args: argparse.Namespace) -> int:
     if not _check_access(args.host):
         return EXIT_REFUSED
     worker = subprocess.Popen([sys.executable, "-m", "tethernet", "worker"])
+    # uvicorn re-raises the SIGTERM it caught once it has shut down, with the handler it found installed: the
+    # default one would end this process before `finally` stops the worker (found: `kill <up>` left the worker
+    # running). This handler turns it into SystemExit, so the worker is stopped on SIGTERM as on Ctrl-C.
+    signal.signal(signal.SIGTERM, _exit_on_sigterm)
     print(
         f"tethernet: API on http://{args.host}:{args.port} (docs at /docs), worker pid {worker.pid}; Ctrl-C stops both",
         flush=True,
@@ -86,6 +90,10 @@ def _up(args: argparse.Namespace) -> int:
     finally:
         _stop(worker)
     return 0
+
+
+def _exit_on_sigterm(signum, frame) -> None:
+    raise SystemExit(128 + signum)
 
 
 def _stop(process: subprocess.Popen, timeout: float = 20.0) -> None:

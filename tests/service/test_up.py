@@ -1,0 +1,63 @@
+"""``tethernet up`` (what ``make run`` starts): stopping it stops its worker, on SIGTERM as on Ctrl-C."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import httpx
+import pytest
+
+from tests.service.stack import ROOT, free_port, wait_until
+
+pytestmark = pytest.mark.integration
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    with open(f"/proc/{pid}/stat") as stat:  # a zombie has ended; only its parent has not reaped it yet
+        return stat.read().rsplit(")", 1)[1].split()[0] != "Z"
+
+
+@pytest.mark.parametrize("stop_signal", [signal.SIGTERM, signal.SIGINT], ids=["SIGTERM", "SIGINT"])
+def test_stopping_up_stops_its_worker(tmp_path, stop_signal):
+    port = free_port()
+    env = {k: v for k, v in os.environ.items() if not k.startswith("TETHERNET_")}
+    env.update(TETHERNET_DATA_DIR=str(tmp_path), TETHERNET_QUEUE=f"up-{port}")
+    up = subprocess.Popen(
+        [sys.executable, "-m", "tethernet", "up", "--port", str(port), "--log-level", "warning"],
+        cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True, start_new_session=True,
+    )
+    worker_pid = None
+    try:
+        for line in up.stdout:
+            if "worker pid" in line:
+                worker_pid = int(line.split("worker pid", 1)[1].split(";")[0])
+                break
+        assert worker_pid is not None, "tethernet up never said its worker's pid"
+
+        def answers():
+            try:
+                return httpx.get(f"http://127.0.0.1:{port}/v1/health", timeout=2).status_code
+            except httpx.HTTPError:
+                return None
+
+        wait_until(answers, 60, what="the API to answer")
+        assert _alive(worker_pid)
+        up.send_signal(stop_signal)
+        up.wait(timeout=40)
+        deadline = time.monotonic() + 10
+        while _alive(worker_pid) and time.monotonic() < deadline:
+            time.sleep(0.1)
+        assert not _alive(worker_pid), f"the worker (pid {worker_pid}) outlived tethernet up"
+    finally:
+        for pid in (up.pid, worker_pid):
+            if pid is not None and _alive(pid):
+                os.kill(pid, signal.SIGKILL)
+        up.wait(timeout=10)
