@@ -3,12 +3,12 @@
 from __future__ import annotations
 
 from fastapi import APIRouter, FastAPI
-from starlette.middleware.trustedhost import TrustedHostMiddleware
 
 from app import dashboard
 from app.api import docs, openapi
 from app.api.guard import RequestGuard
 from app.api.headers import SecurityHeaders
+from app.api.hosts import HostCheck
 from app.api.routes import campaigns, estimates, health, keys, materials, simulations
 from app.core import errors
 from app.core.config import Settings, get_settings
@@ -29,9 +29,19 @@ def api_router() -> APIRouter:
     return router
 
 
+class _Service(FastAPI):
+    """The app with the security headers and the Host check outside Starlette's server-error layer, so
+    that a 500 and a refused Host carry the headers too (middleware added with ``add_middleware`` sits
+    inside that layer). Outermost first: headers, Host check, server errors, request guard, routes."""
+
+    def build_middleware_stack(self):
+        stack = super().build_middleware_stack()
+        return SecurityHeaders(HostCheck(stack, self.state.settings.allowed_hosts))
+
+
 def create_app(settings: Settings | None = None) -> FastAPI:
     settings = settings or get_settings()
-    app = FastAPI(
+    app = _Service(
         title="tethernet",
         version="1",
         summary="Deployment dynamics of a space tethered net: submit scenarios, read metrics",
@@ -45,11 +55,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.settings = settings
     errors.install(app, explain=lambda items: limits.explain_bounds(items, settings))
 
-    # Outermost last: the Host check, then the security headers (on every answer, errors included), then the
-    # request guard in front of the routes.
     app.add_middleware(RequestGuard, max_bytes=settings.max_request_bytes)
-    app.add_middleware(SecurityHeaders)
-    app.add_middleware(TrustedHostMiddleware, allowed_hosts=settings.allowed_hosts)
 
     app.include_router(api_router())
     app.include_router(docs.router)

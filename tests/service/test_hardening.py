@@ -107,3 +107,28 @@ def test_errors_never_carry_a_drivers_message(settings):
             assert response.status_code == 503
             assert "127.0.0.1" not in response.text and "secret-user" not in response.text
             assert ":1" not in response.json()["detail"]
+
+
+def test_a_refused_host_gets_a_problem_document_with_the_security_headers(settings):
+    strict = settings.model_copy(update={"allowed_hosts": ["localhost", "*.example.org"]})
+    with TestClient(create_app(strict), base_url="http://api.example.org") as client:
+        assert client.get("/v1/materials").status_code == 200
+        refused = client.get("/v1/materials", headers={"host": "evil.example:8000"})
+        assert refused.status_code == 400
+        assert refused.headers["content-type"] == "application/problem+json"
+        assert refused.json()["type"].endswith("invalid-host") and "evil.example" in refused.json()["detail"]
+        assert refused.headers["x-content-type-options"] == "nosniff"
+
+
+def test_an_unexpected_error_answers_500_with_the_security_headers(settings):
+    app = create_app(settings)
+
+    @app.get("/v1/boom")
+    def boom():
+        raise RuntimeError("a bug")
+
+    with TestClient(app, raise_server_exceptions=False) as client:
+        response = client.get("/v1/boom")
+    assert response.status_code == 500
+    assert response.headers["content-type"] == "application/problem+json"
+    assert response.headers["x-frame-options"] == "DENY" and response.headers["x-content-type-options"] == "nosniff"
