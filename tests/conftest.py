@@ -39,3 +39,15 @@ def run_coroutine(coroutine):
     the main thread, where ``asyncio.run`` refuses to start."""
     with concurrent.futures.ThreadPoolExecutor(1) as thread:
         return thread.submit(asyncio.run, coroutine).result()
+
+
+def pytest_collection_modifyitems(config, items):
+    """Under pytest-xdist (``--dist loadgroup``): the tests that start servers, workers or a browser run one
+    after the other on one process, as they were written to (shared ports, fault timings); every other module
+    runs whole on whichever process is free, so that its module fixtures are computed once."""
+    for item in items:
+        if item.get_closest_marker("integration") or item.get_closest_marker("browser"):
+            group = "services"
+        else:
+            group = item.module.__name__
+        item.add_marker(pytest.mark.xdist_group(group))
