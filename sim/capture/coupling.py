@@ -7,8 +7,6 @@ run's. The body is integrated with the same classical RK4 stages as the nodes, f
 evaluations, so that the contact's action and reaction enter both at the same instants.
 """
 
-import math
-
 import numpy as np
 from numba import njit
 
@@ -189,12 +187,12 @@ def target_arrays(scenario, model, environment, time_step):
         P_MIN_SPEED,
         P_SHAPE,
         P_STIFFNESS,
-        contact_step_limit,
         damping_constant,
         node_contacts,
     )
     from sim.capture.geometry import SHAPES
     from sim.capture.rigid_body import BODY_OMEGA, BODY_POS, BODY_QUAT, BODY_VEL
+    from sim.capture.work import contact_refinement
     from sim.net import travelling_direction
 
     target, contact = scenario.target, scenario.contact
@@ -216,7 +214,7 @@ def target_arrays(scenario, model, environment, time_step):
     params[P_CABLE_RADIUS] = 0.5 * scenario.net.cable_diameter
     params[P_BOUND] = target.bounding_radius()
     params[P_STEP] = time_step
-    params[P_REFINE] = max(1, math.ceil(time_step / contact_step_limit(scenario) - 1e-9))
+    params[P_REFINE] = contact_refinement(scenario, time_step)
 
     centre = scenario.approach.target_distance * travelling_direction(scenario) + np.asarray(target.offset)
     position, velocity = environment.to_relative_eci(centre[None], np.asarray(target.velocity, dtype=float)[None])

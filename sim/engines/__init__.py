@@ -31,15 +31,19 @@ class WorkEstimate:
     """How much a run of a scenario costs, before it runs.
 
     ``node_steps`` is the engine's own count (integrated nodes or coordinate vectors x steps up to
-    ``numerics.t_end``) weighted to mass-spring node-step equivalents; ``core_seconds`` the wall time it is
-    expected to take on one core, from the engine's measured cost per node-step [s]. Both are upper bounds:
-    a run that stops after the first expansion takes less.
+    ``numerics.t_end``) weighted to mass-spring node-step equivalents (a run with a target counts the
+    contact's finer step from the earliest time the net can near it, :mod:`sim.capture.work`);
+    ``core_seconds`` the wall time it is expected to take on one core, from the engine's measured cost per
+    node-step [s]. Both are upper bounds: a run that stops after the first expansion, or once capture is
+    decided, takes less.
     """
 
     node_steps: float
     core_seconds: float
     time_step: float
     """The integration step the engine will take [s]."""
+    contact_time_step: float | None = None
+    """With a target: the finer step taken where the net is near it [s] (:mod:`sim.capture.work`)."""
 
 
 class Engine:
@@ -87,11 +91,18 @@ class Engine:
             step = self.time_step(scenario)
         except ScenarioError:  # an unrunnable step is reported by check(); count the requested one
             step = scenario.numerics.time_step
-        unit_steps = self.node_count(scenario) * scenario.numerics.t_end / step
+        steps, contact_step = scenario.numerics.t_end / step, None
+        if self.has_contact and getattr(scenario, "target", None) is not None:
+            from sim.capture.work import capture_step_count, contact_refinement
+
+            steps = capture_step_count(scenario, step)
+            contact_step = step / contact_refinement(scenario, step)
+        unit_steps = self.node_count(scenario) * steps
         return WorkEstimate(
             node_steps=unit_steps * self.node_step_weight,
             core_seconds=unit_steps * self.seconds_per_node_step(scenario),
             time_step=step,
+            contact_time_step=contact_step,
         )
 
     def work_advice(self) -> str:

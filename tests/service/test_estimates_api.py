@@ -63,3 +63,13 @@ def test_a_campaign_estimate_counts_for_each_and_sums_the_members(client):
     problem = client.post("/v1/estimates/campaign", json=bad).json()
     assert problem["field"] == "design.parameters" and "bullets.sped" in problem["detail"]
     assert client.get("/v1/campaigns").json()["total"] == 0
+
+
+def test_a_capture_scenario_estimate_counts_the_contact_step(client):
+    from tests.test_capture_work import SMALL_CAPTURE
+
+    work = Scenario.model_validate(SMALL_CAPTURE).work()
+    body = client.post("/v1/estimates/simulation", json=SMALL_CAPTURE).json()
+    assert body["node_steps"] == work.node_steps and body["contact_time_step"] == work.contact_time_step
+    deployment_only = Scenario.model_validate({k: v for k, v in SMALL_CAPTURE.items() if k != "target"}).work()
+    assert body["node_steps"] > deployment_only.node_steps and deployment_only.contact_time_step is None

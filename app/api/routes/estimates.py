@@ -31,6 +31,9 @@ class Estimate(BaseModel):
         "[s]; an upper bound (early stops and SIMD lanes take less); null if the members cannot be expanded"
     )
     time_step: float | None = Field(..., description="Integration step the engine will take (a simulation) [s]")
+    contact_time_step: float | None = Field(
+        None, description="The finer step taken where the net is near the target (a simulation with a target) [s]"
+    )
     within_limits: bool = Field(..., description="Whether submitting it would be accepted")
     problems: list[dict[str, Any]] = Field(
         ..., description="Why not: what the submission would answer (field, message, type, member)"

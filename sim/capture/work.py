@@ -1,0 +1,60 @@
+"""The work of a run with a target: how many steps it takes at the contact's finer step.
+
+The mass-spring engine steps an output interval at ``contact_refinement`` times its deployment step when some
+point of the net could reach the target within the interval (``sim.capture.coupling.steps_in_interval``).
+Before the run, where that starts is bounded by the net's flight: no point of the folded net closes on the
+target faster than ``approach_speed`` (a margin on the bullets' speed plus the target's speed and its surface speed from
+spin), so no interval before ``(gap - reach) / approach_speed`` (less the look-ahead) can be refined; every
+interval after it is counted refined, since a net held on the target stays near it to ``numerics.t_end``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+
+def contact_refinement(scenario, time_step: float) -> int:
+    """Steps per deployment step of ``time_step`` [s] in the intervals near the target [-] (1 without one)."""
+    from sim.capture.contact import contact_step_limit
+
+    return max(1, math.ceil(time_step / contact_step_limit(scenario) - 1e-9))
+
+
+APPROACH_MARGIN = 1.25
+"""Factor on the bullets' speed for the net's fastest points before contact [-]: the knots whipped ahead of
+the bullets come close to it (a 5 x 5 net shot at 10 m/s first takes the contact step at 0.556 s for a
+sphere 6 m away, 5.5 m from the folded net: 9.9 m/s)."""
+
+
+def approach_speed(scenario) -> float:
+    """Fastest closing speed of the net on the target before contact [m/s]: ``APPROACH_MARGIN`` times the
+    bullets' shooting speed, plus the target's speed relative to the chaser and the surface speed of its spin
+    at its bounding radius."""
+    target = scenario.target
+    spin = math.sqrt(sum(w * w for w in target.angular_velocity)) * target.bounding_radius()
+    return APPROACH_MARGIN * scenario.bullets.speed + math.sqrt(sum(v * v for v in target.velocity)) + spin
+
+
+def earliest_near_time(scenario) -> float:
+    """Start of the first output interval that can take the contact step [s] (0: from the shot on)."""
+    from sim.capture.coupling import NEAR_MARGIN, NEAR_SPEED_FACTOR
+    from sim.net import folded_knot_positions, travelling_direction
+
+    target = scenario.target
+    centre = scenario.approach.target_distance * travelling_direction(scenario) + np.asarray(target.offset)
+    gap = float(np.min(np.linalg.norm(folded_knot_positions(scenario) - centre, axis=1)))
+    reach = target.bounding_radius() + NEAR_MARGIN + max(scenario.contact.bullet_radius, scenario.net.cable_diameter)
+    interval = scenario.numerics.output_interval
+    speed = approach_speed(scenario)
+    intervals = math.floor((gap - reach) / (speed * interval) - NEAR_SPEED_FACTOR)
+    return max(0, intervals) * interval
+
+
+def capture_step_count(scenario, time_step: float) -> float:
+    """Steps [-] of a run of ``scenario`` (with a target) up to ``numerics.t_end`` at the deployment step
+    ``time_step`` [s]: the deployment's step up to :func:`earliest_near_time`, the contact's after it."""
+    t_end = scenario.numerics.t_end
+    near = min(earliest_near_time(scenario), t_end)
+    return (near + contact_refinement(scenario, time_step) * (t_end - near)) / time_step

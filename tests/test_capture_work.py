@@ -1,0 +1,51 @@
+"""The work estimate of a run with a target counts the contact's finer step (sim.capture.work): it bounds the
+steps the run takes, where the deployment-only count (t_end / step) fell short; a target the net cannot
+reach before t_end adds nothing (tests/service/test_estimates_api.py: the endpoint)."""
+
+from __future__ import annotations
+
+import pytest
+
+from sim import Scenario, simulate
+from sim.capture.contact import contact_step_limit
+from sim.capture.work import capture_step_count, contact_refinement, earliest_near_time
+from sim.engines import get_engine
+
+SMALL_CAPTURE = {
+    "net": {"knots_per_side": 5},
+    "approach": {"target_distance": 6.0},
+    "target": {"shape": "sphere", "radius": 0.5, "mass": 100.0},
+    "numerics": {"t_end": 0.8, "snapshot_count": 0},
+}
+"""A 5 x 5 net reaching a sphere 6 m away at 0.56 s: about half the run at the contact step (1.5 s of wall)."""
+
+
+def test_the_estimate_bounds_the_steps_of_a_capture_run():
+    scenario = Scenario.model_validate(SMALL_CAPTURE)
+    result = simulate(scenario)
+    assert result.metrics.first_contact_time is not None, "the case must reach the contact step"
+    step = result.stats.time_step  # the accuracy guarantee may have halved the engine's first step
+    deployment_only = scenario.numerics.t_end / step
+    assert result.stats.steps > deployment_only, "the case must take the contact step for part of the run"
+    estimated = capture_step_count(scenario, step)
+    assert result.stats.steps <= estimated, (result.stats.steps, estimated)
+    # Not the crude bound of the whole run at the contact step: the flight before contact at the deployment's.
+    assert estimated < contact_refinement(scenario, step) * deployment_only
+    assert 0.0 < earliest_near_time(scenario) < result.metrics.first_contact_time
+
+    engine = get_engine(scenario.engine)
+    work = engine.work(scenario)
+    assert work.time_step == step
+    assert engine.node_count(scenario) * result.stats.steps <= work.node_steps
+    assert work.node_steps == pytest.approx(engine.node_count(scenario) * capture_step_count(scenario, work.time_step))
+    assert work.contact_time_step == pytest.approx(work.time_step / contact_refinement(scenario, work.time_step))
+    assert work.contact_time_step <= contact_step_limit(scenario)
+
+
+def test_a_target_out_of_reach_before_t_end_adds_no_work():
+    far = Scenario.model_validate({**SMALL_CAPTURE, "approach": {"target_distance": 30.0}})
+    without = Scenario.model_validate({key: value for key, value in SMALL_CAPTURE.items() if key != "target"})
+    assert earliest_near_time(far) >= far.numerics.t_end
+    assert far.work().node_steps == pytest.approx(without.work().node_steps)
+    assert without.work().contact_time_step is None
+
