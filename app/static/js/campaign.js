@@ -1,6 +1,7 @@
 // One campaign: progress (polled), each output against each swept input with one line per material (the
-// paper's figures 7-9), the sensitivity table and the results table with downloads.
-// Data: GET /v1/campaigns/{id}, /results (JSON pages; CSV/Parquet downloads), /sensitivity.
+// paper's figures 7-9), the sensitivity table and the results table with downloads; for runs with a target,
+// the capture probability per for_each group with its 95 % Wilson interval.
+// Data: GET /v1/campaigns/{id}, /results (JSON pages; CSV/Parquet downloads), /sensitivity, /capture.
 
 import {
   ACTIVE, api, colourOf, el, initChrome, labelOf, num, poll, showError, statusBadge, when,
@@ -15,7 +16,7 @@ document.getElementById("campaign-id").textContent = id;
 const message = document.getElementById("campaign-message");
 
 const FIGURE_OUTPUTS = ["max_area", "deployment_time", "travelling_distance", "effective_period"];
-const TABLE_OUTPUTS = [...FIGURE_OUTPUTS, "peak_tension", "energy_balance_error"];
+const TABLE_OUTPUTS = [...FIGURE_OUTPUTS, "peak_tension", "energy_balance_error", "capture_outcome", "first_contact_time"];
 const MATERIAL_PATH = "net.material";
 
 let campaign = null;
@@ -172,8 +173,42 @@ function renderResults(c, data) {
   document.getElementById("results-summary").textContent = `${data.items.length} member${data.items.length === 1 ? "" : "s"}`;
 }
 
+const percentOf = (p) => `${(100 * p).toFixed(1)} %`;
+
+/** Capture probability per group (GET /capture): hidden for campaigns whose members ran without a target. */
+function renderCapture(summary) {
+  const panel = document.getElementById("capture-panel");
+  const items = summary.items || [];
+  if (!items.some((g) => g.counted > 0)) { panel.hidden = true; return; }
+  panel.hidden = false;
+  document.getElementById("capture-method").textContent =
+    `k captured of n counted, 95 % Wilson score interval${summary.complete ? "" : " (so far)"}`;
+  const head = el("thead", {}, el("tr", {}, el("th", { class: "text" }, "group"), el("th", {}, "members"),
+    el("th", {}, "n counted"), el("th", {}, "k captured"), el("th", {}, "probability"), el("th", {}, "95 % interval"),
+    el("th", { class: "text" }, ""), el("th", {}, "not counted")));
+  const body = el("tbody");
+  for (const [index, g] of items.entries()) {
+    const label = Object.entries(g.group).map(([k, v]) => `${labelOf(k)} = ${v}`).join(", ") || "all members";
+    const [low, high] = g.interval || [null, null];
+    // The bar: the probability, with the interval as a whisker over 0-100 %.
+    const bar = g.probability == null ? "" : el("span", { class: "capture-bar" },
+      el("span", { class: "fill", style: { width: `${100 * g.probability}%` } }),
+      el("span", { class: "whisker", style: { left: `${100 * low}%`, width: `${100 * (high - low)}%` } }));
+    body.append(el("tr", { dataset: { index: String(index) } },
+      el("td", { class: "text" }, label), el("td", { dataset: { key: "members" } }, g.members),
+      el("td", { dataset: { key: "counted" } }, g.counted), el("td", { dataset: { key: "captured" } }, g.captured),
+      el("td", { dataset: { key: "probability" } }, g.probability == null ? "–" : percentOf(g.probability)),
+      el("td", { dataset: { key: "interval" } }, low == null ? "–" : `${percentOf(low)} – ${percentOf(high)}`),
+      el("td", { class: "text" }, bar), el("td", { dataset: { key: "not_counted" } }, g.not_counted)));
+  }
+  document.getElementById("capture-table").replaceChildren(head, body);
+}
+
 async function refreshTables(c) {
-  const [results, sensitivity] = await Promise.all([allResults(), api(`${base}/sensitivity`).then((r) => r.data)]);
+  const [results, sensitivity, capture] = await Promise.all([
+    allResults(), api(`${base}/sensitivity`).then((r) => r.data), api(`${base}/capture`).then((r) => r.data),
+  ]);
+  renderCapture(capture);
   renderFigures(c, results.items);
   renderSensitivity(sensitivity);
   renderResults(c, results);

@@ -240,6 +240,10 @@ export const METRIC_LABELS = {
   net_mass: ["net mass", "kg"],
   simulated_time: ["simulated time", "s"],
   capture_time: ["capture time", "s"],
+  capture_outcome: ["capture outcome", ""],
+  first_contact_time: ["first contact", "s"],
+  peak_contact_force: ["peak contact force", "N"],
+  target_delta_v: ["target delta-v", "m/s"],
 };
 
 export const INPUT_LABELS = {
@@ -252,6 +256,7 @@ export const INPUT_LABELS = {
   "net.cable_diameter": ["cable diameter", "m"],
   "net.damping_ratio": ["damping ratio", "–"],
   "numerics.t_end": ["t_end", "s"],
+  "approach.target_distance": ["target distance", "m"],
   engine: ["engine", ""],
 };
 

@@ -5,12 +5,16 @@
 
 import * as THREE from "../vendor/three/three.subset.min.js";
 import { OrbitControls } from "../vendor/three/three.subset.min.js";
+import { targetState, toLvlh } from "./target3d.js";
 
 const CABLE = 0x7dd3fc;
 const KNOT = 0xe2e8f0;
 const BULLET = 0xf97316;
 const COM_PATH = 0xfacc15;
 const TARGET = 0x22d3ee;
+const BODY = "#f472b6";
+const BODY_EDGE = "#9d174d";
+const DOUBLE_SIDE = 2; // THREE.DoubleSide: the body's faces are drawn whichever way they are wound
 
 /** Flatten snapshots to one Float32Array per instant, the segment index list and the knot indices. */
 function prepare(snapshots) {
@@ -36,6 +40,9 @@ function prepare(snapshots) {
   }
   return { frames, segments, knots: [...knots], box };
 }
+
+const times0 = (snapshots) => snapshots.time[0] || 0;
+const timesEnd = (snapshots) => snapshots.time[snapshots.time.length - 1] || 0;
 
 function include(box, point) {
   if (!point) return;
@@ -80,11 +87,21 @@ function webglAvailable() {
 
 /**
  * Mount the view in `container`. `series` is the time-series columns (for bullets and the CoM path).
+ * Options: `target`, an LVLH point marked (the approach's target distance without a target body); `body`,
+ * the target body of a capture run {shape, mesh (target3d.targetMesh)}, placed from the series at each time.
  * Returns {setTime(t), times, start, end, renderer: "webgl"|"canvas2d"}.
  */
-export function netView(container, snapshots, series, { onFrame, target } = {}) {
+export function netView(container, snapshots, series, { onFrame, target, body } = {}) {
   const prepared = prepare(snapshots);
   include(prepared.box, target);
+  if (body) {
+    for (const t of [times0(snapshots), timesEnd(snapshots)]) {
+      const { position } = targetState(series, t);
+      include(prepared.box, position.map((v) => v - body.mesh.radius));
+      include(prepared.box, position.map((v) => v + body.mesh.radius));
+    }
+    container.dataset.targetShape = body.shape;
+  }
   const times = snapshots.time;
   const pointCount = snapshots.points[0]?.length || 0;
   const current = new Float32Array(pointCount * 3);
@@ -94,7 +111,8 @@ export function netView(container, snapshots, series, { onFrame, target } = {}) 
   key.className = "axes-key";
   key.innerHTML = '<span style="color:#f87171">x radial (up)</span><br><span style="color:#4ade80">y along-track</span><br>' +
     '<span style="color:#60a5fa">z orbit normal</span><br><span style="color:#f97316">● bullets</span> <span style="color:#facc15">— CoM path</span>' +
-    (target ? '<br><span style="color:#22d3ee">● target</span>' : "");
+    (target ? '<br><span style="color:#22d3ee">● target</span>' : "") +
+    (body ? `<br><span style="color:${BODY}">■ target (${body.shape})</span>` : "");
   container.dataset.points = String(pointCount);
   container.dataset.polylines = String(snapshots.polylines.length);
   container.dataset.maxPolylineLength = String(Math.max(0, ...snapshots.polylines.map((l) => l.length)));
@@ -105,6 +123,14 @@ export function netView(container, snapshots, series, { onFrame, target } = {}) 
   const view = webglAvailable() ? webglView() : canvasView();
   container.append(overlay, key);
   container.dataset.renderer = view.renderer;
+
+  /** The body's LVLH state at t, also written on the container (for tests: what was drawn). */
+  const bodyAt = (t) => {
+    const state = targetState(series, t);
+    container.dataset.targetPosition = state.position.map((v) => v.toFixed(6)).join(",");
+    container.dataset.targetQuaternion = state.quaternion.map((v) => v.toFixed(6)).join(",");
+    return state;
+  };
 
   function describe(t, index) {
     overlay.textContent = `t = ${t.toFixed(3)} s · snapshot ${index + 1}/${times.length} · ${pointCount} points, ${snapshots.polylines.length} cables`;
@@ -157,6 +183,20 @@ export function netView(container, snapshots, series, { onFrame, target } = {}) 
       marker.position.set(target[0], target[1], target[2]);
       scene.add(marker);
     }
+    let bodyGroup = null;
+    if (body) {
+      const vertices = new THREE.BufferAttribute(body.mesh.positions, 3);
+      const faces = new THREE.BufferGeometry();
+      faces.setAttribute("position", vertices);
+      faces.setIndex(body.mesh.triangles);
+      const edges = new THREE.BufferGeometry();
+      edges.setAttribute("position", vertices);
+      edges.setIndex(body.mesh.lines);
+      bodyGroup = new THREE.Group();
+      bodyGroup.add(new THREE.Mesh(faces, new THREE.MeshBasicMaterial({ color: BODY, side: DOUBLE_SIDE })));
+      bodyGroup.add(new THREE.LineSegments(edges, new THREE.LineBasicMaterial({ color: BODY_EDGE })));
+      scene.add(bodyGroup);
+    }
 
     const centre = new THREE.Vector3(...prepared.box.min.map((v, a) => (v + prepared.box.max[a]) / 2));
     const fov = 40;
@@ -193,6 +233,11 @@ export function netView(container, snapshots, series, { onFrame, target } = {}) 
         const index = interpolate(prepared, times, t, current);
         position.needsUpdate = true;
         bulletsAt(t).forEach((p, b) => bulletMeshes[b].position.set(p[0], p[1], p[2]));
+        if (bodyGroup) {
+          const { position: p, quaternion: q } = bodyAt(t);
+          bodyGroup.position.set(p[0], p[1], p[2]);
+          bodyGroup.quaternion.set(q[1], q[2], q[3], q[0]); // three.js orders (x, y, z, w)
+        }
         dirty = true;
         return index;
       },
@@ -233,6 +278,24 @@ export function netView(container, snapshots, series, { onFrame, target } = {}) 
         ctx.moveTo(a[0], a[1]); ctx.lineTo(b[0], b[1]);
       }
       ctx.stroke();
+      if (body) {
+        const { position, quaternion } = bodyAt(t);
+        const v = body.mesh.positions;
+        const screen = [];
+        for (let i = 0; i < v.length; i += 3) screen.push(project(...toLvlh(quaternion, position, v[i], v[i + 1], v[i + 2]), w, h));
+        ctx.fillStyle = BODY;
+        const tri = body.mesh.triangles;
+        for (let k = 0; k < tri.length; k += 3) { // one path each: mixed windings would cancel in one path
+          ctx.beginPath();
+          ctx.moveTo(...screen[tri[k]]); ctx.lineTo(...screen[tri[k + 1]]); ctx.lineTo(...screen[tri[k + 2]]);
+          ctx.fill();
+        }
+        ctx.strokeStyle = BODY_EDGE;
+        ctx.beginPath();
+        const lines = body.mesh.lines;
+        for (let k = 0; k < lines.length; k += 2) { ctx.moveTo(...screen[lines[k]]); ctx.lineTo(...screen[lines[k + 1]]); }
+        ctx.stroke();
+      }
       if (target) {
         const q = project(target[0], target[1], target[2], w, h);
         ctx.fillStyle = "#22d3ee";

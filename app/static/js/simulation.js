@@ -1,5 +1,7 @@
 // One run: status and progress (polled), inputs and metrics, the area curve with the four metrics marked,
 // the centre of mass and the bullets in LVLH, the net in 3D, tension and energy, the scenario, downloads.
+// A capture run (a target in the scenario) also gets its capture outcome, the target body in the 3D view
+// and the contact timeline (contact force and contact points against time).
 // Data: GET /v1/simulations/{id}, /timeseries, /snapshots.
 
 import {
@@ -7,6 +9,7 @@ import {
 } from "./common.js";
 import { netView } from "./net3d.js";
 import { timePlot, xyPlot } from "./plots.js";
+import { hasTargetSeries, targetMesh } from "./target3d.js";
 
 initChrome("simulations");
 
@@ -30,6 +33,20 @@ function targetOf(scenario) {
   const sign = approach.direction === "-v_bar" ? -1 : 1;
   const offset = approach.net_gun_offset || [0, 0, 0];
   return { distance: approach.target_distance, position: [0, sign * approach.target_distance, 0], offset };
+}
+
+/** The capture outcome of a run with a target (sim.capture.outcome) as metric cards. */
+function captureCards(m, card) {
+  const outcome = m.captured ? "captured" : m.capture_outcome;
+  return [
+    card("capture_outcome", outcome, "", m.captured ? `held from ${num(m.captured_time)} s` : {
+      passed: "the net went past the target", bounced: "the net bounced off", undecided: "not decided before t_end",
+    }[m.capture_outcome] || ""),
+    card("first_contact_time", num(m.first_contact_time), m.first_contact_time != null ? "s" : "",
+      m.first_contact_time == null ? "no contact" : `net area then ${num(m.area_at_first_contact)} m²`),
+    card("peak_contact_force", num(m.peak_contact_force), "N", `up to ${m.contact_points_max ?? "–"} contact points at once`),
+    card("target_delta_v", num(m.target_delta_v), "m/s", `final spin ${num(m.target_spin_final)} rad/s`),
+  ];
 }
 
 function renderHeader(sim) {
@@ -84,6 +101,7 @@ function renderHeader(sim) {
       card("peak_tension", num(m.peak_tension), "N", m.cable_broken ? "a cable passed its elongation at break" : `peak strain ${num(m.peak_strain)}`),
       card("energy_balance_error", percent(m.energy_balance_error, 3), "", "relative energy balance error"),
     );
+    if (m.capture_outcome != null) cards.append(...captureCards(m, card));
     const target = targetOf(sim.scenario);
     if (target) {
       cards.append(card("capture_time", num(m.capture_time), m.capture_time != null ? "s" : "",
@@ -149,7 +167,7 @@ function areaPlot(columns, m) {
   });
 }
 
-function pathPlots(columns, m, target) {
+function pathPlots(columns, m, target, hasBody) {
   const bullets = [0, 1, 2, 3].filter((b) => columns[`bullet${b}_x`]);
   const axis = { x: 0, y: 1, z: 2 };
   for (const [box, vertical, label] of [["path-yx", "x", "x (radial) [m]"], ["path-yz", "z", "z (orbit normal) [m]"]]) {
@@ -162,10 +180,35 @@ function pathPlots(columns, m, target) {
       series: [
         ...bullets.map((b) => ({ label: `bullet ${b}`, x: columns[`bullet${b}_y`], y: columns[`bullet${b}_${vertical}`], color: COLOURS.bullets[b], width: 1.3, endMarker: true })),
         { label: "centre of mass", x: columns.com_y, y: columns[`com_${vertical}`], color: COLOURS.com, width: 2.6, endMarker: true },
-        ...(target ? [{ label: `target (${num(target.distance)} m)`, x: [target.position[1]], y: [target.position[axis[vertical]]], color: "#0891b2", line: false, markers: true }] : []),
+        ...(hasBody ? [{ label: "target centre", x: columns.target_y, y: columns[`target_${vertical}`], color: "#db2777", width: 2, endMarker: true }]
+          : target ? [{ label: `target (${num(target.distance)} m)`, x: [target.position[1]], y: [target.position[axis[vertical]]], color: "#0891b2", line: false, markers: true }] : []),
       ],
     });
   }
+}
+
+/** Contact force and number of contact points against time (a capture run), first contact and hold marked. */
+function contactPlot(columns, m) {
+  const marks = { vlines: [] };
+  if (m.first_contact_time != null) {
+    marks.vlines.push({ id: "first-contact", x: m.first_contact_time, color: "#0891b2", dash: true, label: `first contact ${num(m.first_contact_time)} s` });
+  }
+  if (m.captured_time != null) {
+    marks.vlines.push({ id: "captured-time", x: m.captured_time, color: "#16a34a", label: `held from ${num(m.captured_time)} s (captured)` });
+  }
+  const { plot, root } = timePlot(document.getElementById("contact-plot"), {
+    x: columns.time,
+    yLabel: "contact force [N]",
+    y2Label: "contact points [–]",
+    height: 260,
+    series: [
+      { label: "largest total normal force [N]", values: columns.contact_force, color: "#db2777", width: 1.6 },
+      { label: "contact points [–]", values: columns.contact_count, color: "#4b5563", width: 1.2, scale: "y2" },
+    ],
+    marks,
+  });
+  root.dataset.points = String(plot.data[0].length);
+  root.dataset.peakForce = String(Math.max(...plot.data[1]));
 }
 
 function tensionPlot(columns) {
@@ -239,6 +282,8 @@ async function renderResults(sim) {
   const columns = ts.columns;
   const m = sim.metrics || {};
   const target = targetOf(sim.scenario);
+  const body = sim.scenario?.target && hasTargetSeries(columns)
+    ? { shape: sim.scenario.target.shape, mesh: targetMesh(sim.scenario.target) } : null;
   // Each panel on its own: a failure in one shows in that panel and leaves the others drawn.
   const section = (boxId, draw) => {
     try {
@@ -250,7 +295,11 @@ async function renderResults(sim) {
     }
   };
   section("area-plot", () => areaPlot(columns, m));
-  section("paths-panel", () => pathPlots(columns, m, target));
+  section("paths-panel", () => pathPlots(columns, m, target, Boolean(body)));
+  if (columns.contact_force && columns.contact_count) {
+    document.getElementById("contact-panel").hidden = false;
+    section("contact-plot", () => contactPlot(columns, m));
+  }
   section("tension-plot", () => tensionPlot(columns));
   section("energy-plot", () => energyPlot(columns));
   const container = document.getElementById("net3d");
@@ -259,7 +308,7 @@ async function renderResults(sim) {
     container.dataset.renderer = "none";
     for (const id of ["play", "scrub"]) document.getElementById(id).disabled = true;
   } else {
-    section("net3d-panel", () => player(netView(container, snapshots, columns, { target: target?.position }), m));
+    section("net3d-panel", () => player(netView(container, snapshots, columns, { target: body ? null : target?.position, body }), m));
   }
   document.body.dataset.ready = "true";
 }
