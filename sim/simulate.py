@@ -62,8 +62,9 @@ def assure_accuracy(scenario: Scenario, result: SimulationResult,
     scaled to the error of the finer one by the integrator's order (``estimated_errors``), must be within
     ``METRIC_LIMITS``; else the step is halved (at most ``MAX_REFINEMENTS`` times, within the library's
     work limit) and the previous run is the next companion. With ``numerics.verify``: a rerun at half the
-    step, each metric's relative change stored. Sets ``metrics.converged``, ``metrics.step_refinements`` and
-    ``metrics.numerical_error``."""
+    step, each metric's relative change stored. Every run reports to ``progress`` (each from 0 again): a
+    worker renews its job's lease there, and a companion of a capture run takes as long as the first run.
+    Sets ``metrics.converged``, ``metrics.step_refinements`` and ``metrics.numerical_error``."""
     engine = get_engine(scenario.engine)
     verdict = engine.judge(result) if scenario.numerics.auto_step else None
     refinements = 0
@@ -75,7 +76,7 @@ def assure_accuracy(scenario: Scenario, result: SimulationResult,
                 if step is None:
                     verdict = None
                     break
-                companion = run(_at_step(scenario, step), engine.stepper)
+                companion = run(_at_step(scenario, step), engine.stepper, progress)
                 if companion.stats.time_step < result.stats.time_step:  # the finer run becomes the result
                     result, companion = companion, result
             errors = estimated_errors(result, companion, engine.order(scenario))
@@ -91,7 +92,7 @@ def assure_accuracy(scenario: Scenario, result: SimulationResult,
         refinements += 1
         verdict = engine.judge(result)
     if scenario.numerics.verify:
-        half = run(_at_step(scenario, result.stats.time_step / 2.0), engine.stepper)
+        half = run(_at_step(scenario, result.stats.time_step / 2.0), engine.stepper, progress)
         changes = relative_changes(result.metrics.model_dump(), half.metrics.model_dump())
         result.metrics.numerical_error = changes
         verdict = within_limits(changes) and verdict is not False
