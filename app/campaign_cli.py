@@ -7,8 +7,11 @@
 Writes ``results.csv`` (one row per member: varied inputs, every scalar output, status and error) and
 ``sensitivity.csv`` (SPEC section 8 dependency per material for one-at-a-time designs; standardised
 regression coefficients and Spearman rank correlations for sampled designs) into ``--out`` and prints a
-summary. The server mode uses the package's client (:mod:`tethernet_client`), so this module, not ``sim``,
-owns it; its API key comes from ``--api-key`` or the environment variable ``TETHERNET_API_KEY``.
+summary. A campaign of runs with a target also gets ``capture.json``: the capture probability per
+``for_each`` group with its 95 % Wilson interval and member counts, the items of
+``GET /v1/campaigns/{id}/capture`` (both modes write the same). The server mode uses the package's client
+(:mod:`tethernet_client`), so this module, not ``sim``, owns it; its API key comes from ``--api-key`` or the
+environment variable ``TETHERNET_API_KEY``.
 """
 
 from __future__ import annotations
@@ -110,7 +113,16 @@ def _progress_bar(quiet: bool):
     )
 
 
+def _write_capture(out: Path, items: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """``capture.json`` if some member ran with a target; the items to print (none without a target)."""
+    if not any(item["counted"] for item in items):
+        return []
+    (out / "capture.json").write_text(json.dumps({"items": items}, indent=2) + "\n", encoding="utf-8")
+    return items
+
+
 def _run_here(spec, out: Path, workers: int | None, chunk_size: int | None, quiet: bool) -> dict[str, Any]:
+    from sim.campaign.capture import capture_summary
     from sim.campaign.local import default_workers, run_local
     from sim.campaign.results import write_csv
     from sim.campaign.sensitivity import sensitivity_table
@@ -128,6 +140,7 @@ def _run_here(spec, out: Path, workers: int | None, chunk_size: int | None, quie
     write_csv(str(out / "results.csv"), run.rows, run.columns)
     table = sensitivity_table(spec, run.rows)
     write_csv(str(out / "sensitivity.csv"), table)
+    capture = _write_capture(out, capture_summary(members, run.rows))
     return {
         "name": spec.name,
         "kind": spec.design.kind,
@@ -138,6 +151,7 @@ def _run_here(spec, out: Path, workers: int | None, chunk_size: int | None, quie
         "wall_time": run.wall_time,
         "out": out,
         "sensitivity": table,
+        "capture": capture,
         "errors": [(r["member"], r["error"]) for r in run.rows if r["status"] == "failed"],
     }
 
@@ -173,6 +187,7 @@ def _run_remote(server: str, raw: dict[str, Any], out: Path, quiet: bool, api_ke
             (out / "results.csv").write_bytes(tn.campaign_results_csv(submitted.id))
             (out / "sensitivity.csv").write_bytes(tn.sensitivity_csv(submitted.id))
             sensitivity = tn.sensitivity(submitted.id)
+            capture = _write_capture(out, tn.campaign_capture(submitted.id)["items"])
             rows = tn.campaign_rows(submitted.id)
     except ApiError as error:
         raise RemoteError(str(error), status=error.status) from None
@@ -188,6 +203,7 @@ def _run_remote(server: str, raw: dict[str, Any], out: Path, quiet: bool, api_ke
         "wall_time": time.perf_counter() - started,
         "out": out,
         "sensitivity": sensitivity.get("items", []),
+        "capture": capture,
         "errors": [(r.get("member"), r.get("error")) for r in rows if r.get("status") == "failed"],
     }
 
@@ -242,4 +258,17 @@ def _print_summary(summary: dict[str, Any]) -> None:
         for (material, path), values in cells.items():
             table.add_row(material, path, *(values.get(o, "") for o in SUMMARY_OUTPUTS))
         console.print(table)
-    console.print(f"wrote {summary['out'] / 'results.csv'} and {summary['out'] / 'sensitivity.csv'}")
+    if summary["capture"]:
+        table = Table(title="capture probability per group (k of n, 95 % Wilson interval)")
+        for name in ("group", "members", "n", "k", "probability", "95 % interval", "not counted"):
+            table.add_column(name, justify="left" if name == "group" else "right", no_wrap=name == "group")
+        for item in summary["capture"]:
+            group = ", ".join(f"{k} = {v}" for k, v in item["group"].items()) or "all members"
+            p, interval = item["probability"], item["interval"]
+            table.add_row(group, str(item["members"]), str(item["counted"]), str(item["captured"]),
+                          "-" if p is None else f"{100 * p:.1f} %",
+                          "-" if interval is None else f"{100 * interval[0]:.1f} - {100 * interval[1]:.1f} %",
+                          str(item["not_counted"]))
+        console.print(table)
+    written = ["results.csv", "sensitivity.csv", *(["capture.json"] if summary["capture"] else [])]
+    console.print(f"wrote {', '.join(str(summary['out'] / name) for name in written)}")

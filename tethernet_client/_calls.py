@@ -204,6 +204,10 @@ def sensitivity(campaign_id: str) -> Call:
     return Call("GET", f"/v1/campaigns/{campaign_id}/sensitivity", _json, params={"format": "json"})
 
 
+def campaign_capture(campaign_id: str) -> Call:
+    return Call("GET", f"/v1/campaigns/{campaign_id}/capture", _json)
+
+
 def sensitivity_csv(campaign_id: str) -> Call:
     return Call("GET", f"/v1/campaigns/{campaign_id}/sensitivity", _bytes, params={"format": "csv"})
 

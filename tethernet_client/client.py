@@ -102,6 +102,10 @@ class _Operations:
     def sensitivity_csv(self, campaign_id: str):
         return self._send(calls.sensitivity_csv(campaign_id))
 
+    def campaign_capture(self, campaign_id: str):
+        """``{campaign_id, complete, items}``: capture probability per group with its 95 % Wilson interval."""
+        return self._send(calls.campaign_capture(campaign_id))
+
     # keys (admin keys) and health
     def create_key(self, team: str, admin: bool = False, note: str | None = None):
         return self._send(calls.create_key(team, admin, note))

@@ -1,17 +1,19 @@
 """Capture outcomes through the API and a real worker (embedded mode): a small Monte Carlo campaign of a
 3 x 3 net against a sphere at two distances; its capture summary (probability and 95 % Wilson interval per
 group) agrees with its results table; the simulations list filters on ``captured`` and sorts by
-``area_at_first_contact`` in SQL."""
+``area_at_first_contact`` in SQL. A reduced copy of examples/capture-study.json gives the same capture
+summary through the API and through ``tethernet campaign`` here."""
 
 from __future__ import annotations
 
 import csv
 import io
+import json
 
 import pytest
 
 from sim.campaign.capture import wilson_interval
-from tests.service.stack import Stack, wait_until
+from tests.service.stack import ROOT, Stack, wait_until
 
 pytestmark = [pytest.mark.integration, pytest.mark.timeout(300)]
 
@@ -81,3 +83,42 @@ def test_capture_summary_filter_and_sort(stack: Stack):
     bounced = stack.client.get("/v1/simulations", params={"campaign_id": campaign_id,
                                                           "capture_outcome": "bounced"}).json()
     assert bounced["total"] == 3
+
+
+def reduced_capture_study() -> dict:
+    """``examples/capture-study.json`` made small: a 5 x 5 net, 1.5 s, two distances (1.5 and 3 m, where the
+    small net captures the tumbling cylinder in some members), two members each; same target, dispersions
+    and seed."""
+    raw = json.loads((ROOT / "examples" / "capture-study.json").read_text(encoding="utf-8"))
+    raw["name"] = "capture-study (reduced)"
+    raw["base"]["net"] = {"knots_per_side": 5}
+    raw["base"]["numerics"]["t_end"] = 1.5
+    raw["design"]["samples"] = 2
+    raw["design"]["for_each"] = {"approach.target_distance": [1.5, 3.0]}
+    return raw
+
+
+def test_the_capture_study_gives_the_same_probabilities_through_the_api_and_locally(stack: Stack, tmp_path):
+    """``tethernet campaign --server`` (the API on the embedded default and its worker) and ``tethernet
+    campaign`` here: the same members, counts, probabilities and Wilson intervals per group, in capture.json
+    and in ``GET /v1/campaigns/{id}/capture``."""
+    from tethernet.cli import main
+
+    spec = tmp_path / "capture-study-reduced.json"
+    spec.write_text(json.dumps(reduced_capture_study()), encoding="utf-8")
+    remote, local = tmp_path / "remote", tmp_path / "local"
+    assert main(["campaign", str(spec), "--server", stack.base_url, "--out", str(remote), "--quiet"]) == 0
+    assert main(["campaign", str(spec), "--out", str(local), "--workers", "1", "--quiet"]) == 0
+    through_api = json.loads((remote / "capture.json").read_text())["items"]
+    here = json.loads((local / "capture.json").read_text())["items"]
+
+    campaigns = stack.client.get("/v1/campaigns", params={"limit": 100}).json()["items"]
+    campaign_id = next(c["id"] for c in campaigns if c["name"] == "capture-study (reduced)")
+    summary = stack.client.get(f"/v1/campaigns/{campaign_id}/capture").json()
+    assert summary["complete"] is True and summary["items"] == through_api
+    assert [item["group"] for item in here] == [{"approach.target_distance": d} for d in (1.5, 3.0)]
+    for api_item, local_item in zip(through_api, here, strict=True):
+        assert api_item == local_item
+        assert api_item["members"] == api_item["counted"] == 2 and api_item["not_counted"] == 0
+        k = api_item["captured"]
+        assert api_item["probability"] == k / 2 and api_item["interval"] == list(wilson_interval(k, 2))
