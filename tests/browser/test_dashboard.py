@@ -302,8 +302,11 @@ def test_campaign_page_plots_each_output_per_material(page, stack, small_campaig
         cells = row.locator("td").all_text_contents()
         assert f"{100 * expected['dependency']:+.2f} %".replace("+-", "-") in cells, (cells, expected)
 
-    # Results: one row per member, with the CSV download giving the same.
+    # Results: one row per member, with the CSV download giving the same; no capture columns or panel
+    # for members without a target.
     assert page.locator("#results-table tbody tr").count() == 4
+    assert page.locator("#results-table th[title='capture_outcome']").count() == 0
+    assert page.locator("#capture-panel").is_hidden()
     csv_text = page.request.get(page.get_attribute("#results-csv", "href")).text()
     rows = list(csv.DictReader(io.StringIO(csv_text)))
     assert len(rows) == 4 and {r["net.material"] for r in rows} == {"kevlar", "zylon"}

@@ -128,4 +128,8 @@ def test_campaign_page_shows_the_capture_probability_per_group(page, stack, arti
         assert cell["probability"] == f"{100 * item['probability']:.1f} %"
         low, high = item["interval"]
         assert cell["interval"] == f"{100 * low:.1f} % – {100 * high:.1f} %"
+    outcomes = page.locator("#results-table tbody td:nth-child({})".format(
+        1 + page.locator("#results-table th").all_text_contents().index("capture outcome"))).all_text_contents()
+    rows = stack.client.get(f"/v1/campaigns/{campaign['id']}/results").json()["items"]
+    assert outcomes == [row["capture_outcome"] for row in rows]
     page.locator("#capture-panel").screenshot(path=str(artifacts / "14-campaign-capture.png"))

@@ -16,7 +16,8 @@ document.getElementById("campaign-id").textContent = id;
 const message = document.getElementById("campaign-message");
 
 const FIGURE_OUTPUTS = ["max_area", "deployment_time", "travelling_distance", "effective_period"];
-const TABLE_OUTPUTS = [...FIGURE_OUTPUTS, "peak_tension", "energy_balance_error", "capture_outcome", "first_contact_time"];
+const TABLE_OUTPUTS = [...FIGURE_OUTPUTS, "peak_tension", "energy_balance_error"];
+const CAPTURE_OUTPUTS = ["capture_outcome", "first_contact_time", "area_at_first_contact"];
 const MATERIAL_PATH = "net.material";
 
 let campaign = null;
@@ -154,9 +155,11 @@ function renderResults(c, data) {
   const tableEl = document.getElementById("results-table");
   const varied = c.varied_paths;
   const has = (name) => data.columns?.includes(name) || data.items.some((r) => name in r);
+  // The capture columns are in every table; shown for members that ran with a target only.
+  const outputs = [...TABLE_OUTPUTS, ...(data.items.some((r) => r.capture_outcome != null) ? CAPTURE_OUTPUTS : [])];
   const cols = [
     ["member", "member"], ["status", "status"], ...(has("sweep") && c.kind === "one_at_a_time" ? [["sweep", "swept"]] : []),
-    ...varied.map((p) => [p, labelOf(p)]), ...TABLE_OUTPUTS.filter(has).map((o) => [o, labelOf(o)]),
+    ...varied.map((p) => [p, labelOf(p)]), ...outputs.filter(has).map((o) => [o, labelOf(o)]),
     ...(has("wall_time") ? [["wall_time", "wall time [s]"]] : []), ...(has("simulation_id") ? [["simulation_id", "run"]] : []),
   ];
   const text = new Set(["status", "sweep", MATERIAL_PATH, "simulation_id"]);

@@ -244,6 +244,7 @@ export const METRIC_LABELS = {
   first_contact_time: ["first contact", "s"],
   peak_contact_force: ["peak contact force", "N"],
   target_delta_v: ["target delta-v", "m/s"],
+  area_at_first_contact: ["area at first contact", "m²"],
 };
 
 export const INPUT_LABELS = {
