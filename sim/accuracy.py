@@ -30,6 +30,11 @@ ENERGY_TOLERANCE = 0.01
 """Mass-spring engine: energy-balance error, over the initial kinetic energy, above which a run is refined
 before it is compared with a companion run (no step with a larger error was found converged) [-]."""
 
+SENSITIVITY_PROBE = 1e-6
+"""Relative perturbation of the bullets' speed in a companion run [-]: far below the precision of any input
+(20 m/s to 20 um/s), so a well-conditioned metric moves by ~1e-6 under it, while a metric that the folded
+net's sensitivity moves by more than its limit shows it (see the module docstring)."""
+
 MAX_REFINEMENTS = 2
 """Halvings of the step the automatic step takes at most to meet the engine's accuracy criterion [-]."""
 

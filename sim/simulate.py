@@ -3,9 +3,10 @@
 from __future__ import annotations
 
 from sim import limits
-from sim.accuracy import MAX_REFINEMENTS, relative_changes, within_limits
+from sim.accuracy import MAX_REFINEMENTS, SENSITIVITY_PROBE, relative_changes, within_limits
 from sim.driver import ProgressCallback, run
 from sim.engines import get_engine
+from sim.errors import SimulationError
 from sim.result import SimulationResult
 from sim.scenario import Scenario
 
@@ -51,35 +52,60 @@ def _at_step(scenario: Scenario, time_step: float) -> Scenario:
     return scenario.model_copy(update={"numerics": numerics})
 
 
+def companion_scenario(scenario: Scenario, time_step: float) -> Scenario:
+    """The companion run of ``scenario``: exactly ``time_step`` (the automatic step would move it back to the
+    result's), no verification, and the bullets' speed perturbed by ``SENSITIVITY_PROBE`` (see
+    :mod:`sim.accuracy`)."""
+    numerics = scenario.numerics.model_copy(update={"time_step": time_step, "auto_step": False, "verify": False})
+    bullets = scenario.bullets.model_copy(update={"speed": scenario.bullets.speed * (1.0 + SENSITIVITY_PROBE)})
+    return scenario.model_copy(update={"numerics": numerics, "bullets": bullets})
+
+
+def _companion(scenario: Scenario, engine, time_step: float) -> SimulationResult | None:
+    """The companion run of a result at ``time_step`` (:meth:`sim.engines.Engine.companion_step`), or None if
+    the engine has none or it blew up. A coarse companion that blows up (it may run close to the stability
+    limit) is replaced by one at half the step."""
+    step = engine.companion_step(scenario, time_step)
+    if step is None:
+        return None
+    try:
+        return run(companion_scenario(scenario, step), engine.stepper)
+    except SimulationError:
+        if step < time_step:
+            return None
+    try:
+        return run(companion_scenario(scenario, time_step / 2.0), engine.stepper)
+    except SimulationError:
+        return None
+
+
 def assure_accuracy(scenario: Scenario, result: SimulationResult,
                     progress: ProgressCallback | None = None) -> SimulationResult:
     """Apply the accuracy guarantee (:mod:`sim.accuracy`) to the first run of ``scenario``.
 
     With ``numerics.auto_step``: the engine's pre-check (:meth:`sim.engines.Engine.judge`) either declines
     (None: not converged, no rerun), asks for a finer step (False), or lets the run be compared with a
-    companion run at another step (:meth:`sim.engines.Engine.companion_step`, coarser if the stability limit
-    allows, else half the step, which then becomes the result): the change of each metric between the two,
-    scaled to the error of the finer one by the integrator's order (``estimated_errors``), must be within
-    ``METRIC_LIMITS``; else the step is halved (at most ``MAX_REFINEMENTS`` times, within the library's
-    work limit) and the previous run is the next companion. With ``numerics.verify``: a rerun at half the
-    step, each metric's relative change stored. Sets ``metrics.converged``, ``metrics.step_refinements`` and
-    ``metrics.numerical_error``."""
+    companion run (:func:`companion_scenario`) at another step (:meth:`sim.engines.Engine.companion_step`,
+    coarser if the stability limit allows, else half the step): each metric's
+    estimated error (``estimated_errors``) must be within ``METRIC_LIMITS``; else the step is halved (at most
+    ``MAX_REFINEMENTS`` times, within the library's work limit) and the new result gets a companion of its
+    own, and must be within the limits of the run it refines too (a second sample of the net's sensitivity,
+    at no cost). With ``numerics.verify``: a rerun at half the step, each metric's relative change stored. Sets
+    ``metrics.converged``, ``metrics.step_refinements`` and ``metrics.numerical_error``."""
     engine = get_engine(scenario.engine)
     verdict = engine.judge(result) if scenario.numerics.auto_step else None
     refinements = 0
-    companion = None
+    previous = None
     while verdict is not None:
         if verdict is True:
+            companion = _companion(scenario, engine, result.stats.time_step)
             if companion is None:
-                step = engine.companion_step(scenario, result.stats.time_step)
-                if step is None:
-                    verdict = None
-                    break
-                companion = run(_at_step(scenario, step), engine.stepper)
-                if companion.stats.time_step < result.stats.time_step:  # the finer run becomes the result
-                    result, companion = companion, result
-            errors = estimated_errors(result, companion, engine.order(scenario))
-            if within_limits(errors):
+                verdict = None
+                break
+            order = engine.order(scenario)
+            if within_limits(estimated_errors(result, companion, order)) and (
+                previous is None or within_limits(estimated_errors(result, previous, order))
+            ):
                 break
             verdict = False
         if refinements >= MAX_REFINEMENTS:
@@ -87,7 +113,7 @@ def assure_accuracy(scenario: Scenario, result: SimulationResult,
         finer = _at_step(scenario, result.stats.time_step / 2.0)
         if engine.work(finer).core_seconds > limits.MAX_CORE_SECONDS:
             break
-        companion, result = result, run(finer, engine.stepper, progress)
+        previous, result = result, run(finer, engine.stepper, progress)
         refinements += 1
         verdict = engine.judge(result)
     if scenario.numerics.verify:
@@ -101,14 +127,21 @@ def assure_accuracy(scenario: Scenario, result: SimulationResult,
     return result
 
 
-def estimated_errors(fine: SimulationResult, coarse: SimulationResult, order: int) -> dict[str, float]:
-    """Each metric's error at the finer of two steps, from their change: |m_c - m_f| / (r^p - 1) with
-    r = h_c / h_f and p the integrator's order (Richardson); a change that does not come from the step
-    (a sensitive, lightly damped net) is over-estimated by it, never hidden [-]."""
-    ratio = coarse.stats.time_step / fine.stats.time_step
-    scale = 1.0 / max(ratio**order - 1.0, 1e-12)
-    changes = relative_changes(coarse.metrics.model_dump(), fine.metrics.model_dump())
-    return {name: value * scale for name, value in changes.items()}
+def estimated_errors(result: SimulationResult, companion: SimulationResult, order: int) -> dict[str, float]:
+    """Each metric's relative error in ``result`` [-], from its relative change to ``companion`` at another
+    step (Richardson, p the integrator's order): the change over ``r^p - 1`` with ``r`` = companion step /
+    result step for a coarser companion, times ``R^p / (R^p - 1)`` with ``R`` = result step / companion step
+    for a finer one; but never below the change itself. The companion differs from the result also by the
+    sensitivity probe (:mod:`sim.accuracy`), and a change that does not come from the step is not reduced
+    by the ratio of the steps."""
+    ratio = companion.stats.time_step / result.stats.time_step
+    if ratio > 1.0:
+        scale = 1.0 / max(ratio**order - 1.0, 1e-12)
+    else:
+        power = (1.0 / ratio) ** order
+        scale = power / max(power - 1.0, 1e-12)
+    changes = relative_changes(companion.metrics.model_dump(), result.metrics.model_dump())
+    return {name: value * max(1.0, scale) for name, value in changes.items()}
 
 
 class BatchOutcomes:

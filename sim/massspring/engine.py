@@ -226,6 +226,12 @@ class MassSpringStepper:
         self._rows = (np.zeros((size, coupling.BODY_SIZE)), np.zeros((size, coupling.CONTACT_ROW)))
         return self._rows
 
+COMPANION_STABILITY_MARGIN = 0.97
+"""Fraction of the damped stability limit a coarse companion run may use [-]. The limit is that of the
+Gershgorin bound of the highest frequency, which lies above the net's true highest frequency (baseline net,
+all cables taut: 19,780 against 15,320 rad/s, 1.29x), so 0.97 of it is 0.75 of the true limit; a companion
+that blows up all the same is replaced by one at half the step (:func:`sim.simulate.assure_accuracy`)."""
+
 LIGHT_DAMPING = 0.08
 """Cable damping ratio below which the mass-spring engine does not call a run converged without a
 verification rerun (see :meth:`MassSpringEngine.judge`) [-]."""
@@ -292,19 +298,29 @@ class MassSpringEngine(Engine):
         return m.energy_balance_error <= ENERGY_TOLERANCE
 
     def companion_step(self, scenario: Scenario, time_step: float) -> float:
-        """The longest step dividing the output interval within 80 % of the stability limit and at most twice
-        ``time_step``, if at least 1.1 times it (the cheap check); else half of ``time_step``."""
+        """The step of the companion run: the shortest step dividing the output interval at least
+        ``2^(1/p)`` times ``time_step`` (p the order), if it is within ``COMPANION_STABILITY_MARGIN`` of the
+        damped stability limit and at most twice ``time_step``; else half of ``time_step``. At the ratio
+        ``r = 2^(1/p)`` the Richardson scale ``1 / (r^p - 1)`` is 1: the change to the companion is then the
+        estimated error of a pure step error, and the floor of :func:`sim.simulate.estimated_errors` (the
+        change itself, for changes that do not come from the step) costs nothing; a longer step would add its
+        own error to the change (baseline, period: -0.7 % at 1.43e-4 s against -0.15 % at 1e-4 s)."""
         interval = scenario.numerics.output_interval
-        limit = min(2.0 * time_step, AUTO_STEP_MARGIN * step_limits(scenario).stable)
-        coarse = interval / _steps_per_interval(interval, limit)
-        return coarse if coarse >= 1.1 * time_step else time_step / 2.0
+        steps = round(interval / time_step)
+        coarse_steps = math.floor(steps / 2.0 ** (1.0 / self.order(scenario)) + 1e-9)
+        if coarse_steps >= 1:
+            coarse = interval / coarse_steps
+            if coarse <= 2.0 * time_step * (1.0 + 1e-9) and coarse <= COMPANION_STABILITY_MARGIN * step_limits(
+                    scenario).stable:
+                return coarse
+        return time_step / 2.0
 
     def order(self, scenario: Scenario) -> int:
-        """2 for both integrators: RK4 is fourth order on smooth forces, but the tension-only kinks of slack
-        cables and the near-chaotic sensitivity of the folded net make the metrics move more than h^4 (at
-        70 deg, 1e-4 s: 0.47 % on halving, 0.79 % against a 4x smaller step), so the error of the finer run is
-        estimated conservatively from its companion as change / (r^2 - 1)."""
-        return 2
+        """4 for RK4, 2 for Verlet: the integrators' orders. The metrics also move by the folded net's
+        sensitivity, by more than any power of the step (baseline: the effective period within 0.8 % under
+        1e-7 to 1e-6 perturbations of the bullets' speed); the companion's sensitivity probe and the floor of
+        :func:`sim.simulate.estimated_errors` account for that, not a lower order."""
+        return 4 if scenario.numerics.integrator == "rk4" else 2
 
     def run_batch(self, members: list, outcomes) -> list:
         from sim.massspring.batch import run_lanes
