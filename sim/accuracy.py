@@ -48,6 +48,14 @@ def relative_changes(coarse: dict, fine: dict) -> dict[str, float]:
     return out
 
 
+def same_capture(result_metrics, companion_metrics) -> bool:
+    """A run with a target (:mod:`sim.capture`): whether its companion reached the same capture outcome
+    (captured, passed, bounced or undecided); always true without a target. The captured time is decided on
+    the rule's ``CHECK_INTERVAL`` grid (10 ms), too coarse for a relative limit, so only the outcome is
+    compared."""
+    return result_metrics.capture_outcome == companion_metrics.capture_outcome
+
+
 def within_limits(changes: dict[str, float]) -> bool:
     """Whether every change is finite and within its limit of ``METRIC_LIMITS``."""
     return all(math.isfinite(changes[name]) and changes[name] <= limit for name, limit in METRIC_LIMITS.items())

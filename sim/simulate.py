@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from sim import limits
-from sim.accuracy import MAX_REFINEMENTS, SENSITIVITY_PROBE, relative_changes, within_limits
+from sim.accuracy import MAX_REFINEMENTS, SENSITIVITY_PROBE, relative_changes, same_capture, within_limits
 from sim.driver import ProgressCallback, run
 from sim.engines import get_engine
 from sim.errors import SimulationError
@@ -102,10 +102,7 @@ def assure_accuracy(scenario: Scenario, result: SimulationResult,
             if companion is None:
                 verdict = None
                 break
-            order = engine.order(scenario)
-            if within_limits(estimated_errors(result, companion, order)) and (
-                previous is None or within_limits(estimated_errors(result, previous, order))
-            ):
+            if all(_agrees(result, other, engine.order(scenario)) for other in (companion, previous) if other):
                 break
             verdict = False
         if refinements >= MAX_REFINEMENTS:
@@ -120,11 +117,17 @@ def assure_accuracy(scenario: Scenario, result: SimulationResult,
         half = run(_at_step(scenario, result.stats.time_step / 2.0), engine.stepper)
         changes = relative_changes(result.metrics.model_dump(), half.metrics.model_dump())
         result.metrics.numerical_error = changes
-        verdict = within_limits(changes) and verdict is not False
+        verdict = within_limits(changes) and same_capture(result.metrics, half.metrics) and verdict is not False
     result.metrics.converged = verdict is True
     result.metrics.step_refinements = refinements
     result.scenario = scenario
     return result
+
+
+def _agrees(result: SimulationResult, other: SimulationResult, order: int) -> bool:
+    """Whether ``result``'s estimated errors from ``other`` are within the limits and, with a target, both
+    reached the same capture outcome."""
+    return within_limits(estimated_errors(result, other, order)) and same_capture(result.metrics, other.metrics)
 
 
 def estimated_errors(result: SimulationResult, companion: SimulationResult, order: int) -> dict[str, float]:

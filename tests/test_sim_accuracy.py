@@ -13,7 +13,7 @@ import pydantic
 import pytest
 
 from sim import Scenario, ScenarioError, simulate
-from sim.accuracy import METRIC_LIMITS, relative_changes, within_limits
+from sim.accuracy import METRIC_LIMITS, SENSITIVITY_PROBE, relative_changes, within_limits
 
 
 def finer(scenario: Scenario, step: float) -> Scenario:
@@ -87,6 +87,71 @@ def test_ancf_at_light_bullets_is_not_called_converged():
     result = simulate(scenario)
     assert result.metrics.converged is False
     assert result.metrics.step_refinements == 0
+
+
+def test_companion_runs_at_its_own_step_with_the_sensitivity_probe(monkeypatch):
+    """The companion ran at the result's step before (the automatic step moved it back): the check compared
+    a run with itself. Now it runs exactly at its step, 2^(1/4) or more times the result's for RK4, with the
+    bullets' speed perturbed by SENSITIVITY_PROBE."""
+    import importlib
+
+    module = importlib.import_module("sim.simulate")
+    runs = []
+    original = module.run
+
+    def recording(scenario, make_stepper, progress=None):
+        result = original(scenario, make_stepper, progress)
+        runs.append((result.stats.time_step, scenario.bullets.speed))
+        return result
+
+    monkeypatch.setattr(module, "run", recording)
+    scenario = Scenario.model_validate({"net": {"knots_per_side": 5}, "numerics": {"snapshot_count": 0}})
+    result = module.simulate(scenario)
+    assert result.metrics.step_refinements == 0 and len(runs) == 2
+    (step, speed), (companion_step, companion_speed) = runs
+    assert companion_step >= 2.0 ** 0.25 * step
+    assert companion_speed == pytest.approx(speed * (1.0 + SENSITIVITY_PROBE), rel=1e-12) != speed
+
+
+def test_estimated_error_is_never_below_the_change():
+    """Richardson's 1 / (r^p - 1) would shrink a change that comes from the net's sensitivity, not the step."""
+    from types import SimpleNamespace
+
+    from sim.simulate import estimated_errors
+
+    def fake(step, period):
+        metrics = SimpleNamespace(model_dump=lambda: {"max_area": 1.0, "effective_period": period,
+                                                      "deployment_time": 1.0, "travelling_distance": 1.0})
+        return SimpleNamespace(stats=SimpleNamespace(time_step=step), metrics=metrics)
+
+    coarse = estimated_errors(fake(1.0, 1.0), fake(2.0, 1.01), order=4)
+    assert coarse["effective_period"] == pytest.approx(0.01)  # not 0.01 / 15
+    close = estimated_errors(fake(1.0, 1.0), fake(1.1, 1.01), order=2)
+    assert close["effective_period"] == pytest.approx(0.01 / (1.1**2 - 1.0))
+    finer = estimated_errors(fake(2.0, 1.0), fake(1.0, 1.01), order=2)
+    assert finer["effective_period"] == pytest.approx(0.01 * 4.0 / 3.0)  # the coarser result: R^p / (R^p - 1)
+
+
+def test_sensitive_light_net_does_not_claim_convergence():
+    """Draw 26 of the sampled test, alone: it claimed convergence with its effective period 2.7 % off a 4x
+    smaller step. Now the sensitivity probe shows the change (a 5 x 5 net: seconds)."""
+    scenario = Scenario.model_validate({
+        "net": {"knots_per_side": 5, "damping_ratio": 0.1, "cable_diameter": 0.5e-3, "mesh_length": 2.0,
+                "segments_per_cable": 1, "material": "kevlar"},
+        "bullets": {"speed": 21.307510719177014, "shooting_angle": 42.36720615901507, "mass": 0.2},
+        "numerics": {"snapshot_count": 0},
+    })
+    result, changes = agreement(scenario)
+    assert result.metrics.converged is False
+    assert not within_limits(changes)  # the flag is needed
+
+
+@pytest.mark.slow
+def test_shooting_angle_70_does_not_claim_convergence_falsely():
+    """The paper's 70 deg case claimed convergence at 5e-5 s with its effective period 0.96 % off a 4x
+    smaller step (the companion at 1e-4 s agreed within 0.19 % after Richardson's 1/3)."""
+    result, changes = agreement(Scenario().with_overrides({**QUIET, "bullets.shooting_angle": 70.0}))
+    assert result.metrics.converged is False or within_limits(changes), changes
 
 
 def test_baseline_is_converged_without_refinement():
@@ -172,12 +237,33 @@ def test_sampled_scenarios_run_or_are_refused_and_mostly_converge(sampled, capsy
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(
-    strict=True,
-    reason="known gap (issue 9): of 15 converged claims at least one is false, zeta = 0.1, 0.5 mm cable, 2 m mesh, "
-    "0.2 kg bullets: its effective period is 2.7 % off a 4x smaller step although the companion run at 2x "
-    "the step agreed (the net's sensitivity after the peak, not a step error)",
-)
 def test_no_sampled_run_claims_convergence_falsely(sampled):
+    """Failed before (a strict xfail): draw 26 (zeta = 0.1, 0.5 mm cable, 2 m mesh, 0.2 kg bullets) claimed
+    convergence with its effective period 2.7 % off a 4x smaller step (its companion had run at the result's
+    own step); 1e-7 perturbations of its bullets' speed move that period by 2.3 %."""
     false_claims = [(d, c) for d, c in sampled["converged"] if not within_limits(c)]
     assert not false_claims, false_claims
+
+
+def test_run_whose_companion_reaches_another_capture_outcome_is_not_converged(monkeypatch):
+    """Capture runs were judged on the four deployment metrics only: a companion that passed the target while
+    the result captured it did not stop the claim. The outcomes are set here on a 5 x 5 net's runs (a real
+    capture run takes minutes), the companion being the run with the probed speed."""
+    import importlib
+
+    module = importlib.import_module("sim.simulate")
+    original = module.run
+    scenario = Scenario.model_validate({"net": {"knots_per_side": 5}, "numerics": {"snapshot_count": 0}})
+
+    def with_outcomes(companion_outcome):
+        def run(scenario_run, make_stepper, progress=None):
+            result = original(scenario_run, make_stepper, progress)
+            probed = scenario_run.bullets.speed != scenario.bullets.speed
+            result.metrics.capture_outcome = companion_outcome if probed else "captured"
+            return result
+        return run
+
+    monkeypatch.setattr(module, "run", with_outcomes("captured"))
+    assert module.simulate(scenario).metrics.converged is True
+    monkeypatch.setattr(module, "run", with_outcomes("passed"))
+    assert module.simulate(scenario).metrics.converged is False
