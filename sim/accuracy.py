@@ -4,13 +4,33 @@ and the optional error bar (``numerics.verify``).
 The limits are those of the metrics against the same scenario at a 4x smaller step: 0.5 % for the area and
 the effective period, 1 % for the deployment time and the travelling distance (``METRIC_LIMITS``).
 
-A result is converged when a companion run at another step (coarser where the stability limit allows)
-changes no metric by more than its limit, scaled to the finer run's error by the integrator's order
-(:func:`sim.simulate.estimated_errors`); the engine pre-checks its result (:meth:`sim.engines.Engine.judge`:
-the mass-spring energy balance, light damping, incomplete metrics). The ANCF engine, whose generalised-alpha
-scheme dissipates energy on purpose, has no companion rule and says not converged unless verified.
+A result is converged when a **companion run** agrees with it: each metric's estimated error
+(:func:`sim.simulate.estimated_errors`) within its limit. The engine pre-checks its result
+(:meth:`sim.engines.Engine.judge`: the mass-spring energy balance, light damping, incomplete metrics). The
+companion differs from the result in two ways (:func:`sim.simulate.companion_scenario`):
+
+- **its step**, exactly (:meth:`sim.engines.Engine.companion_step`): for the mass-spring engine the shortest
+  step at least ``2^(1/p)`` times the result's (p the integrator's order, 4 for RK4), where the Richardson
+  scale ``1 / (r^p - 1)`` is 1, else half the step;
+- **the sensitivity probe**: the bullets' speed times ``1 + SENSITIVITY_PROBE``. The folded net is
+  sensitive after the peak: the effective period, a duration above an area threshold, moves with the whole
+  falling branch of the area curve, and tiny input changes move it by more than its limit (measured on a
+  5 x 5 net with a 0.5 mm cable and 0.2 kg bullets: 1e-7 relative changes of the speed move it by 2.3 %;
+  the baseline: up to 0.8 % for 1e-7 to 1e-6). Steps of 2x, 1x and 0.5x can all stay on the same branch of
+  that motion (the same net: within 0.6 % of each other, 2.7 % off a 4x smaller step), so a step change
+  alone does not show it; the probe does.
+
+Each metric's estimated error is its change to the companion scaled by Richardson's factor, **but never
+below the change itself** (a change from the probe does not shrink with the step); a refined result must
+agree with the run it refines as well (a second sample, free). A run with a target must also reach the same
+capture outcome as its companion (:func:`same_capture`). The ANCF engine, whose generalised-alpha scheme
+dissipates energy on purpose, has no companion rule and says not converged unless verified.
 ``numerics.verify`` reruns at half the step and stores the relative change of each metric; a verified result
-is converged if every change is within its limit.
+is converged if every change is within its limit (and, with a target, the outcome is the same).
+
+The guarantee is statistical where the net is sensitive: a metric that the net's sensitivity moves by about
+its limit can agree with the companion by chance and still differ from a 4x finer run (measured in
+docs/simulation.md: no false claim among the 32 sampled draws and the paper's cases).
 """
 
 from __future__ import annotations

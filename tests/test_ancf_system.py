@@ -100,3 +100,17 @@ def test_snapshots_hold_points_along_each_cable():
     lengths = np.linalg.norm(np.diff(first, axis=0), axis=1).sum()
     # The folded cable is two straight halves of l0 / 2: its polyline is as long as the cable.
     assert lengths == pytest.approx(scenario.net.mesh_length, rel=1e-9)
+
+
+def test_long_step_newton_failures_are_retried_as_substeps_not_a_blow_up():
+    """ancf.max_time_step = 1e-3 s is allowed by validation; before, the folded 3 x 3 net blew up at 0.02 s
+    ("the energy balance drifted by 3560 %") once the cables snapped taut: unconverged Newton iterates were
+    accepted. Now such a step is rejected and retried as substeps: the run completes, and its area at 0.1 s
+    is that of the default 5e-5 s step within 0.1 % (measured: 2e-5)."""
+    overrides = dict(net__knots_per_side=3, numerics__t_end=0.1, numerics__output_interval=0.01,
+                     numerics__snapshot_count=0)
+    long = simulate(ancf(**overrides, ancf__max_time_step=1e-3, numerics__time_step=1e-3))
+    default = simulate(ancf(**overrides))
+    assert long.stats.time_step == pytest.approx(1e-3)
+    assert long.diagnostics["newton"]["rejected_steps"] > 0
+    assert long.area[-1] == pytest.approx(default.area[-1], rel=1e-3)

@@ -96,7 +96,7 @@ class AncfStepper:
     @property
     def statistics(self) -> dict[str, float]:
         """Counters of the run so far: steps, Newton iterations, factorisations, unconverged steps and the
-        largest last update [m] of those."""
+        largest last update [m] of those, steps rejected by the step control (``kernel.MAX_SPLITS``)."""
         c = self.carry
         return {
             "steps": c[kernel.CARRY_STEPS],
@@ -104,6 +104,7 @@ class AncfStepper:
             "factorisations": c[kernel.CARRY_FACTORISATIONS],
             "unconverged_steps": c[kernel.CARRY_UNCONVERGED],
             "largest_unconverged_update": c[kernel.CARRY_RESIDUAL_CHANGE],
+            "rejected_steps": c[kernel.CARRY_REJECTED],
         }
 
     def initial(self) -> Samples:

@@ -71,7 +71,14 @@ CARRY_POWER_D, CARRY_POWER_W = 2, 3  # powers at the current time [W]
 CARRY_FACTOR_AGE = 4  # steps since the Newton matrix was factored; < 0: no valid factor
 CARRY_ITERATIONS, CARRY_FACTORISATIONS, CARRY_UNCONVERGED, CARRY_STEPS = 5, 6, 7, 8  # counters
 CARRY_RESIDUAL_CHANGE = 9  # largest last Newton update of an unconverged step [m]
-CARRY_SIZE = 10
+CARRY_REJECTED = 10  # steps rejected (Newton did not converge) and retried as substeps
+CARRY_SIZE = 11
+
+MAX_SPLITS = 5
+"""Step control: a step whose Newton iteration does not converge within ``MAX_NEWTON_ITERATIONS`` is rejected
+and retried as 2, 4, ... ``2^MAX_SPLITS`` substeps from the state before it; at the last level the substeps
+are taken as they are (counted unconverged) [-]. Without it a long step (``ancf.max_time_step`` up to 1e-3 s)
+accepted unconverged iterates when the folded cables snapped taut and the run blew up a few steps later."""
 
 NEWTON_TOLERANCE = 1e-7
 """Convergence: largest change of a coordinate in the last Newton update [m for positions, - for slopes].
@@ -289,6 +296,52 @@ def step(q, v, accel, pseudo, carry, dt, cr, cv, model, newton, coefficients, wo
 
 
 @njit(cache=True)
+def controlled_step(
+    q, v, accel, pseudo, carry, dt, r0, v0, r1, v1, sample_interval, tau, dtau, cr, cv, model, newton,
+    coefficients, work, saved,
+):
+    """One step of ``dt`` from the fraction ``tau`` of the sample interval (``dtau`` per step), under the step
+    control of ``MAX_SPLITS``. Returns (largest tension [N], largest strain [-]) over the step.
+
+    The Newton matrix's constant part (mass, bending at the full step) stays that of ``dt``: for a substep it is
+    an approximation, which the exact residual makes a matter of iterations only."""
+    saved_q, saved_v, saved_accel, saved_pseudo, saved_carry = saved
+    saved_q[:, :] = q
+    saved_v[:, :] = v
+    saved_accel[:, :] = accel
+    saved_pseudo[:, :] = pseudo
+    saved_carry[:] = carry
+    tension = strain = 0.0
+    for level in range(MAX_SPLITS + 1):
+        parts = 1 << level
+        if level > 0:
+            q[:, :] = saved_q
+            v[:, :] = saved_v
+            accel[:, :] = saved_accel
+            pseudo[:, :] = saved_pseudo
+            for k in (CARRY_DISSIPATED, CARRY_WORK, CARRY_POWER_D, CARRY_POWER_W, CARRY_UNCONVERGED, CARRY_STEPS):
+                carry[k] = saved_carry[k]
+            carry[CARRY_REJECTED] += 1.0
+            carry[CARRY_FACTOR_AGE] = -1.0  # the iteration matrix depends on the step
+        tension = strain = 0.0
+        failed = False
+        for part in range(parts):
+            hermite_state(r0, v0, r1, v1, sample_interval, tau + (part + 1) * dtau / parts, cr, cv)
+            before = carry[CARRY_UNCONVERGED]
+            t, e = step(q, v, accel, pseudo, carry, dt / parts, cr, cv, model, newton, coefficients, work)
+            tension = max(tension, t)
+            strain = max(strain, e)
+            if (carry[CARRY_UNCONVERGED] > before or not np.isfinite(t)) and level < MAX_SPLITS:
+                failed = True
+                break
+        if not failed:
+            if level > 0:
+                carry[CARRY_FACTOR_AGE] = -1.0
+            return tension, strain
+    return tension, strain
+
+
+@njit(cache=True)
 def measure(q, v, model, translation_weight, bullets, bullet_pos, bullet_vel, com, com_vel, momentum_work):
     """Fill one sample: bullet states (4, 3), centre of mass and its velocity (3,); return (E_kin, E_el) [J].
 
@@ -354,6 +407,7 @@ def advance(
     )
     cr = np.empty(3)
     cv = np.empty(3)
+    saved = (np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty(CARRY_SIZE))
     samples = ephemeris_r.shape[0] - 1
     for s in range(samples):
         r0 = ephemeris_r[s]
@@ -363,8 +417,10 @@ def advance(
         largest_tension = 0.0
         largest_strain = 0.0
         for j in range(steps_per_sample):
-            hermite_state(r0, v0, r1, v1, sample_interval, (j + 1) * dtau, cr, cv)
-            tension, strain = step(q, v, accel, pseudo, carry, dt, cr, cv, model, newton, coefficients, work)
+            tension, strain = controlled_step(
+                q, v, accel, pseudo, carry, dt, r0, v0, r1, v1, sample_interval, j * dtau, dtau, cr, cv, model,
+                newton, coefficients, work, saved,
+            )
             largest_tension = max(largest_tension, tension)
             largest_strain = max(largest_strain, strain)
         kinetic, elastic = measure(

@@ -337,11 +337,12 @@ def test_campaign_submitted_from_the_campaigns_page(page, stack, artifacts):
 
 
 def test_failed_run_shows_its_reason(page, stack, artifacts):
-    # The ANCF engine at 1e-3 s steps (ancf.max_time_step raised to 1e-3) on a small net: the folded net's
-    # integration blows up within a tenth of a simulated second. (The mass-spring engine no longer blows up
-    # inside its bounds: its step accounts for damping.)
+    # The ANCF engine at 1e-3 s steps (ancf.max_time_step raised to 1e-3) with rho_inf = 0.5 on a small net:
+    # the folded net's energy balance runs away within a tenth of a simulated second. (The mass-spring engine
+    # no longer blows up inside its bounds: its step accounts for damping; at rho_inf = 0 the ANCF step
+    # control retries the steps whose Newton iteration fails.)
     scenario = Scenario.model_validate({
-        "engine": "ancf", "net": {"knots_per_side": 3}, "ancf": {"max_time_step": 1e-3},
+        "engine": "ancf", "net": {"knots_per_side": 3}, "ancf": {"max_time_step": 1e-3, "spectral_radius": 0.5},
         "numerics": {"time_step": 1e-3, "output_interval": 0.01, "snapshot_count": 0},
     })
     simulation_id = stack.submit(scenario.model_dump(mode="json"))

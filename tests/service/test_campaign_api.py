@@ -28,10 +28,12 @@ TINY_BASE = {
 
 STUDY = {
     "name": "tiny study",
-    # The ANCF engine (the mass-spring engine no longer blows up inside its bounds): with steps of 1e-3 s
-    # (ancf.max_time_step raised to 1e-3) the folded net's integration blows up, so members 4 and 9 fail
-    # at run time; at its default 5e-5 s it runs.
-    "base": {**TINY_BASE, "engine": "ancf", "numerics": {**TINY_BASE["numerics"], "time_step": 1e-3}},
+    # The ANCF engine (the mass-spring engine no longer blows up inside its bounds) with rho_inf = 0.5: with
+    # steps of 1e-3 s (ancf.max_time_step raised to 1e-3) the folded net's energy balance runs away (the step
+    # control retries unconverged Newton steps, but these converge), so members 4 and 9 fail at run time; at
+    # its default 5e-5 s it runs.
+    "base": {**TINY_BASE, "engine": "ancf", "ancf": {"spectral_radius": 0.5},
+             "numerics": {**TINY_BASE["numerics"], "time_step": 1e-3}},
     "design": {
         "kind": "one_at_a_time",
         "for_each": {"net.material": ["kevlar", "zylon"]},
