@@ -45,9 +45,10 @@ SMALL_NET = {"net.knots_per_side": 5}
      pytest.param(
          {"bullets.mass": 0.4},
          marks=pytest.mark.xfail(
-             strict=True,
-             reason="effective period: ANCF 0.0992 s against the converged mass-spring 0.1112-0.1119 s (11 %); it "
-             "agreed within 10 % only while the mass-spring step (1e-4 s) put its period 1.4 % low (issue 9)",
+             strict=False,
+             reason="effective period at the band's edge: ANCF 0.0992 s against the mass-spring 0.1101-0.1119 s "
+             "(9.9-11 %), which moves by 1 % with the step (the net's sensitivity, issue 9: at 2.5e-5 s, refined "
+             "and not converged, 0.1101 s, inside the band by 0.05 %)",
          ),
      ),
      {"bullets.mass": 2.2}],
