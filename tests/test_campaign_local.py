@@ -21,14 +21,15 @@ TINY_BASE = {
 
 def tiny_spec() -> CampaignSpec:
     # Member 1 is a valid scenario whose run fails: the ANCF engine with the energy-conserving trapezoidal
-    # rule (ancf.spectral_radius = 1) at 1e-3 s steps blows up on the folded net (a SimulationError at run
-    # time). (The mass-spring engine no longer blows up inside its bounds: its step accounts for damping.)
+    # rule (ancf.spectral_radius = 1) at 1e-4 s steps runs away on the folded net within 0.2 s (a
+    # SimulationError at run time: the step control rejects steps that create more than 0.1 % of the energy,
+    # but the drift here comes in smaller steps). (The mass-spring engine no longer blows up inside its
+    # bounds: its step accounts for damping.)
     return CampaignSpec.model_validate({
         "name": "tiny",
-        "base": {**TINY_BASE, "ancf": {"spectral_radius": 1.0, "max_time_step": 1e-3},
-                 "numerics": {**TINY_BASE["numerics"], "time_step": 1e-3}},
-        "design": {"kind": "grid", "parameters": {"engine": ["mass_spring", "ancf"],
-                                                  "net.damping_coefficient": [None, 0.01]}},
+        "base": {**TINY_BASE, "ancf": {"spectral_radius": 1.0, "max_time_step": 1e-4},
+                 "numerics": {**TINY_BASE["numerics"], "time_step": 1e-3, "t_end": 0.2}},
+        "design": {"kind": "grid", "parameters": {"engine": ["mass_spring", "ancf"], "bullets.speed": [8.0, 12.0]}},
     })
 
 
@@ -48,10 +49,10 @@ def test_pool_records_a_failing_member_and_runs_the_others():
     for row in ok:
         assert row["error"] is None
         assert row["max_area"] > 0 and row["com_speed"] > 0
-    assert {row["net.damping_coefficient"] for row in ok} == {None, 0.01}
+    assert {row["bullets.speed"] for row in ok} == {8.0, 12.0}
     # The pool's results are the library's.
     first = run.rows[engines.index("mass_spring")]
-    direct = simulate(spec.base.with_overrides({"net.damping_coefficient": first["net.damping_coefficient"]})).metrics
+    direct = simulate(spec.base.with_overrides({"bullets.speed": first["bullets.speed"]})).metrics
     assert first["max_area"] == direct.max_area
     assert first["deployment_time"] == direct.deployment_time
     # Progress: a start call, then one per chunk, ending at (4 done, 4 members, 2 failed).

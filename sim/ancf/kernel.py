@@ -71,8 +71,16 @@ CARRY_POWER_D, CARRY_POWER_W = 2, 3  # powers at the current time [W]
 CARRY_FACTOR_AGE = 4  # steps since the Newton matrix was factored; < 0: no valid factor
 CARRY_ITERATIONS, CARRY_FACTORISATIONS, CARRY_UNCONVERGED, CARRY_STEPS = 5, 6, 7, 8  # counters
 CARRY_RESIDUAL_CHANGE = 9  # largest last Newton update of an unconverged step [m]
-CARRY_REJECTED = 10  # steps rejected (Newton did not converge) and retried as substeps
-CARRY_SIZE = 11
+CARRY_REJECTED = 10  # steps rejected (Newton did not converge, or energy created) and retried as substeps
+CARRY_BALANCE = 11  # energy balance E_kin + E_el + dissipated - work after the last accepted step [J]
+CARRY_ENERGY_SCALE = 12  # initial energy (E_kin + E_el at the first step) [J]; 0: not measured yet
+CARRY_SIZE = 13
+
+ENERGY_STEP_GROWTH = 1e-3
+"""Step control: a step whose energy balance grows by more than this fraction of the initial energy is
+rejected like one whose Newton iteration failed [-]. The generalised-alpha scheme does not create energy
+(rho_inf < 1 dissipates, rho_inf = 1 conserves it on linear systems); growth comes from cables snapping taut
+within the step, which shorter steps resolve."""
 
 MAX_SPLITS = 5
 """Step control: a step whose Newton iteration does not converge within ``MAX_NEWTON_ITERATIONS`` is rejected
@@ -306,6 +314,11 @@ def controlled_step(
     The Newton matrix's constant part (mass, bending at the full step) stays that of ``dt``: for a substep it is
     an approximation, which the exact residual makes a matter of iterations only."""
     saved_q, saved_v, saved_accel, saved_pseudo, saved_carry = saved
+    momentum_work = work[0]
+    if carry[CARRY_ENERGY_SCALE] <= 0.0:
+        carry[CARRY_BALANCE] = _energy(q, v, model, momentum_work) + carry[CARRY_DISSIPATED] - carry[CARRY_WORK]
+        carry[CARRY_ENERGY_SCALE] = max(carry[CARRY_BALANCE], 1e-300)
+    growth = ENERGY_STEP_GROWTH * carry[CARRY_ENERGY_SCALE]
     saved_q[:, :] = q
     saved_v[:, :] = v
     saved_accel[:, :] = accel
@@ -319,7 +332,8 @@ def controlled_step(
             v[:, :] = saved_v
             accel[:, :] = saved_accel
             pseudo[:, :] = saved_pseudo
-            for k in (CARRY_DISSIPATED, CARRY_WORK, CARRY_POWER_D, CARRY_POWER_W, CARRY_UNCONVERGED, CARRY_STEPS):
+            for k in (CARRY_DISSIPATED, CARRY_WORK, CARRY_POWER_D, CARRY_POWER_W, CARRY_UNCONVERGED, CARRY_STEPS,
+                      CARRY_BALANCE):
                 carry[k] = saved_carry[k]
             carry[CARRY_REJECTED] += 1.0
             carry[CARRY_FACTOR_AGE] = -1.0  # the iteration matrix depends on the step
@@ -331,7 +345,10 @@ def controlled_step(
             t, e = step(q, v, accel, pseudo, carry, dt / parts, cr, cv, model, newton, coefficients, work)
             tension = max(tension, t)
             strain = max(strain, e)
-            if (carry[CARRY_UNCONVERGED] > before or not np.isfinite(t)) and level < MAX_SPLITS:
+            balance = _energy(q, v, model, momentum_work) + carry[CARRY_DISSIPATED] - carry[CARRY_WORK]
+            created = balance - carry[CARRY_BALANCE] > growth
+            carry[CARRY_BALANCE] = balance
+            if (carry[CARRY_UNCONVERGED] > before or not np.isfinite(t) or created) and level < MAX_SPLITS:
                 failed = True
                 break
         if not failed:
@@ -339,6 +356,18 @@ def controlled_step(
                 carry[CARRY_FACTOR_AGE] = -1.0
             return tension, strain
     return tension, strain
+
+
+@njit(cache=True)
+def _energy(q, v, model, momentum_work):
+    """E_kin + E_el of the state [J] (as :func:`measure`, without the sample's other figures)."""
+    (elements, weight, ds, dds, axial, damping, bending, tension_only, indptr, indices, data, lumped,
+     ballistic, reflective, env, active, held, flip_count, in_matrix) = model
+    mass_product(indptr, indices, data, v, momentum_work)
+    kinetic = 0.0
+    for i in range(q.shape[0]):
+        kinetic += 0.5 * (v[i, 0] * momentum_work[i, 0] + v[i, 1] * momentum_work[i, 1] + v[i, 2] * momentum_work[i, 2])
+    return kinetic + strain_energy(q, elements, weight, ds, dds, axial, bending, tension_only, KINK_WIDTH)
 
 
 @njit(cache=True)

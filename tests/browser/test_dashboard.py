@@ -337,13 +337,13 @@ def test_campaign_submitted_from_the_campaigns_page(page, stack, artifacts):
 
 
 def test_failed_run_shows_its_reason(page, stack, artifacts):
-    # The ANCF engine at 1e-3 s steps (ancf.max_time_step raised to 1e-3) with rho_inf = 0.5 on a small net:
-    # the folded net's energy balance runs away within a tenth of a simulated second. (The mass-spring engine
-    # no longer blows up inside its bounds: its step accounts for damping; at rho_inf = 0 the ANCF step
-    # control retries the steps whose Newton iteration fails.)
+    # The ANCF engine at 1e-4 s steps (ancf.max_time_step raised to 1e-4) with rho_inf = 1 on a small net:
+    # the folded net's energy balance runs away within a fifth of a simulated second. (The mass-spring engine
+    # no longer blows up inside its bounds: its step accounts for damping; the ANCF step control retries the
+    # steps whose Newton iteration fails or that create energy, but this drift comes in smaller steps.)
     scenario = Scenario.model_validate({
-        "engine": "ancf", "net": {"knots_per_side": 3}, "ancf": {"max_time_step": 1e-3, "spectral_radius": 0.5},
-        "numerics": {"time_step": 1e-3, "output_interval": 0.01, "snapshot_count": 0},
+        "engine": "ancf", "net": {"knots_per_side": 3}, "ancf": {"max_time_step": 1e-4, "spectral_radius": 1.0},
+        "numerics": {"time_step": 1e-4, "output_interval": 0.01, "snapshot_count": 0},
     })
     simulation_id = stack.submit(scenario.model_dump(mode="json"))
     page.goto(f"/dashboard/simulations/{simulation_id}")

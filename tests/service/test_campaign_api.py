@@ -28,16 +28,16 @@ TINY_BASE = {
 
 STUDY = {
     "name": "tiny study",
-    # The ANCF engine (the mass-spring engine no longer blows up inside its bounds) with rho_inf = 0.5: with
-    # steps of 1e-3 s (ancf.max_time_step raised to 1e-3) the folded net's energy balance runs away (the step
-    # control retries unconverged Newton steps, but these converge), so members 4 and 9 fail at run time; at
-    # its default 5e-5 s it runs.
-    "base": {**TINY_BASE, "engine": "ancf", "ancf": {"spectral_radius": 0.5},
+    # The ANCF engine (the mass-spring engine no longer blows up inside its bounds) with the energy-conserving
+    # rho_inf = 1: with steps of 1e-4 s (ancf.max_time_step raised to 1e-4) the folded net's energy balance
+    # runs away in steps below the step control's threshold, so members 4 and 9 fail at run time; at 5e-5 s
+    # it runs.
+    "base": {**TINY_BASE, "engine": "ancf", "ancf": {"spectral_radius": 1.0},
              "numerics": {**TINY_BASE["numerics"], "time_step": 1e-3}},
     "design": {
         "kind": "one_at_a_time",
         "for_each": {"net.material": ["kevlar", "zylon"]},
-        "sweeps": {"bullets.speed": [10, 15, 20], "ancf.max_time_step": [5e-5, 1e-3]},
+        "sweeps": {"bullets.speed": [10, 15, 20], "ancf.max_time_step": [5e-5, 1e-4]},
     },
 }
 FINISHED = ("succeeded", "completed", "failed", "cancelled")
