@@ -102,7 +102,8 @@ def assure_accuracy(scenario: Scenario, result: SimulationResult,
             if companion is None:
                 verdict = None
                 break
-            if all(_agrees(result, other, engine.order(scenario)) for other in (companion, previous) if other):
+            others = [run for run in (companion, previous) if run is not None]
+            if all(_agrees(result, other, engine.order(scenario)) for other in others):
                 break
             verdict = False
         if refinements >= MAX_REFINEMENTS:
