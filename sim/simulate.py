@@ -102,7 +102,7 @@ def assure_accuracy(scenario: Scenario, result: SimulationResult,
             if companion is None:
                 verdict = None
                 break
-            others = [run for run in (companion, previous) if run is not None]
+            others = [other for other in (companion, previous) if other is not None]
             if all(_agrees(result, other, engine.order(scenario)) for other in others):
                 break
             verdict = False
