@@ -71,7 +71,22 @@ CARRY_POWER_D, CARRY_POWER_W = 2, 3  # powers at the current time [W]
 CARRY_FACTOR_AGE = 4  # steps since the Newton matrix was factored; < 0: no valid factor
 CARRY_ITERATIONS, CARRY_FACTORISATIONS, CARRY_UNCONVERGED, CARRY_STEPS = 5, 6, 7, 8  # counters
 CARRY_RESIDUAL_CHANGE = 9  # largest last Newton update of an unconverged step [m]
-CARRY_SIZE = 10
+CARRY_REJECTED = 10  # steps rejected (Newton did not converge, or energy created) and retried as substeps
+CARRY_BALANCE = 11  # energy balance E_kin + E_el + dissipated - work after the last accepted step [J]
+CARRY_ENERGY_SCALE = 12  # initial energy (E_kin + E_el at the first step) [J]; 0: not measured yet
+CARRY_SIZE = 13
+
+ENERGY_STEP_GROWTH = 1e-3
+"""Step control: a step whose energy balance grows by more than this fraction of the initial energy is
+rejected like one whose Newton iteration failed [-]. The generalised-alpha scheme does not create energy
+(rho_inf < 1 dissipates, rho_inf = 1 conserves it on linear systems); growth comes from cables snapping taut
+within the step, which shorter steps resolve."""
+
+MAX_SPLITS = 5
+"""Step control: a step whose Newton iteration does not converge within ``MAX_NEWTON_ITERATIONS`` is rejected
+and retried as 2, 4, ... ``2^MAX_SPLITS`` substeps from the state before it; at the last level the substeps
+are taken as they are (counted unconverged) [-]. Without it a long step (``ancf.max_time_step`` up to 1e-3 s)
+accepted unconverged iterates when the folded cables snapped taut and the run blew up a few steps later."""
 
 NEWTON_TOLERANCE = 1e-7
 """Convergence: largest change of a coordinate in the last Newton update [m for positions, - for slopes].
@@ -289,6 +304,73 @@ def step(q, v, accel, pseudo, carry, dt, cr, cv, model, newton, coefficients, wo
 
 
 @njit(cache=True)
+def controlled_step(
+    q, v, accel, pseudo, carry, dt, r0, v0, r1, v1, sample_interval, tau, dtau, cr, cv, model, newton,
+    coefficients, work, saved,
+):
+    """One step of ``dt`` from the fraction ``tau`` of the sample interval (``dtau`` per step), under the step
+    control of ``MAX_SPLITS``. Returns (largest tension [N], largest strain [-]) over the step.
+
+    The Newton matrix's constant part (mass, bending at the full step) stays that of ``dt``: for a substep it is
+    an approximation, which the exact residual makes a matter of iterations only."""
+    saved_q, saved_v, saved_accel, saved_pseudo, saved_carry = saved
+    momentum_work = work[0]
+    if carry[CARRY_ENERGY_SCALE] <= 0.0:
+        carry[CARRY_BALANCE] = _energy(q, v, model, momentum_work) + carry[CARRY_DISSIPATED] - carry[CARRY_WORK]
+        carry[CARRY_ENERGY_SCALE] = max(carry[CARRY_BALANCE], 1e-300)
+    growth = ENERGY_STEP_GROWTH * carry[CARRY_ENERGY_SCALE]
+    saved_q[:, :] = q
+    saved_v[:, :] = v
+    saved_accel[:, :] = accel
+    saved_pseudo[:, :] = pseudo
+    saved_carry[:] = carry
+    tension = strain = 0.0
+    for level in range(MAX_SPLITS + 1):
+        parts = 1 << level
+        if level > 0:
+            q[:, :] = saved_q
+            v[:, :] = saved_v
+            accel[:, :] = saved_accel
+            pseudo[:, :] = saved_pseudo
+            for k in (CARRY_DISSIPATED, CARRY_WORK, CARRY_POWER_D, CARRY_POWER_W, CARRY_UNCONVERGED, CARRY_STEPS,
+                      CARRY_BALANCE):
+                carry[k] = saved_carry[k]
+            carry[CARRY_REJECTED] += 1.0
+            carry[CARRY_FACTOR_AGE] = -1.0  # the iteration matrix depends on the step
+        tension = strain = 0.0
+        failed = False
+        for part in range(parts):
+            hermite_state(r0, v0, r1, v1, sample_interval, tau + (part + 1) * dtau / parts, cr, cv)
+            before = carry[CARRY_UNCONVERGED]
+            t, e = step(q, v, accel, pseudo, carry, dt / parts, cr, cv, model, newton, coefficients, work)
+            tension = max(tension, t)
+            strain = max(strain, e)
+            balance = _energy(q, v, model, momentum_work) + carry[CARRY_DISSIPATED] - carry[CARRY_WORK]
+            created = balance - carry[CARRY_BALANCE] > growth
+            carry[CARRY_BALANCE] = balance
+            if (carry[CARRY_UNCONVERGED] > before or not np.isfinite(t) or created) and level < MAX_SPLITS:
+                failed = True
+                break
+        if not failed:
+            if level > 0:
+                carry[CARRY_FACTOR_AGE] = -1.0
+            return tension, strain
+    return tension, strain
+
+
+@njit(cache=True)
+def _energy(q, v, model, momentum_work):
+    """E_kin + E_el of the state [J] (as :func:`measure`, without the sample's other figures)."""
+    (elements, weight, ds, dds, axial, damping, bending, tension_only, indptr, indices, data, lumped,
+     ballistic, reflective, env, active, held, flip_count, in_matrix) = model
+    mass_product(indptr, indices, data, v, momentum_work)
+    kinetic = 0.0
+    for i in range(q.shape[0]):
+        kinetic += 0.5 * (v[i, 0] * momentum_work[i, 0] + v[i, 1] * momentum_work[i, 1] + v[i, 2] * momentum_work[i, 2])
+    return kinetic + strain_energy(q, elements, weight, ds, dds, axial, bending, tension_only, KINK_WIDTH)
+
+
+@njit(cache=True)
 def measure(q, v, model, translation_weight, bullets, bullet_pos, bullet_vel, com, com_vel, momentum_work):
     """Fill one sample: bullet states (4, 3), centre of mass and its velocity (3,); return (E_kin, E_el) [J].
 
@@ -354,6 +436,7 @@ def advance(
     )
     cr = np.empty(3)
     cv = np.empty(3)
+    saved = (np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty(CARRY_SIZE))
     samples = ephemeris_r.shape[0] - 1
     for s in range(samples):
         r0 = ephemeris_r[s]
@@ -363,8 +446,10 @@ def advance(
         largest_tension = 0.0
         largest_strain = 0.0
         for j in range(steps_per_sample):
-            hermite_state(r0, v0, r1, v1, sample_interval, (j + 1) * dtau, cr, cv)
-            tension, strain = step(q, v, accel, pseudo, carry, dt, cr, cv, model, newton, coefficients, work)
+            tension, strain = controlled_step(
+                q, v, accel, pseudo, carry, dt, r0, v0, r1, v1, sample_interval, j * dtau, dtau, cr, cv, model,
+                newton, coefficients, work, saved,
+            )
             largest_tension = max(largest_tension, tension)
             largest_strain = max(largest_strain, strain)
         kinetic, elastic = measure(
