@@ -42,17 +42,12 @@ SMALL_NET = {"net.knots_per_side": 5}
 @pytest.mark.parametrize(
     "overrides",
     [{}, {"bullets.speed": 28.0}, {"bullets.shooting_angle": 35.0}, {"bullets.shooting_angle": 70.0},
-     pytest.param(
-         {"bullets.mass": 0.4},
-         marks=pytest.mark.xfail(
-             strict=False,
-             reason="effective period at the band's edge: ANCF 0.0992 s against the mass-spring 0.1101-0.1119 s "
-             "(9.9-11 %), which moves by 1 % with the step (the net's sensitivity, issue 9: at 2.5e-5 s, refined "
-             "and not converged, 0.1101 s, inside the band by 0.05 %)",
-         ),
-     ),
+     {"bullets.mass": 0.4},
      {"bullets.mass": 2.2}],
     ids=["baseline", "speed-28", "angle-35", "angle-70", "mass-0.4", "mass-2.2"],
 )
 def test_sweep_ends_on_a_small_net(overrides):
+    # mass-0.4 sits at the band's edge: ANCF's effective period 0.0992 s against the mass-spring 0.1101 s at its
+    # refined step (9.9 %); the mass-spring period moves by 1 % with the step there (the net's sensitivity),
+    # and its result says not converged.
     _compare(SMALL_NET | overrides)
