@@ -27,12 +27,12 @@ from __future__ import annotations
 import json
 import os
 import statistics
-import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
 
+from bench._revision import ROOT, export_sim, run_json
 from sim.ancf.engine import AncfStepper
 from sim.driver import run
 from sim.massspring.engine import MassSpringStepper
@@ -107,17 +107,11 @@ def timings(repeats: int = 3) -> dict:
 BASELINE_REVISION = "445faf9"
 """The revision of ``sim/`` the ANCF engine is compared with: main before issue 13's ANCF work."""
 
-ROOT = Path(__file__).resolve().parent.parent
 
 
 def _ancf_process(tree: Path, overrides: dict) -> dict:
     """One deployment by ``_ancf_run.py`` in a fresh process importing ``sim`` from ``tree``."""
-    environment = dict(os.environ, PYTHONPATH=str(tree))
-    output = subprocess.run(
-        [sys.executable, str(ROOT / "bench" / "_ancf_run.py"), json.dumps(overrides)], env=environment,
-        capture_output=True, text=True, check=True, cwd=tree,
-    ).stdout
-    return json.loads(output.strip().splitlines()[-1])
+    return run_json(tree, "_ancf_run.py", json.dumps(overrides))
 
 
 def _summary(runs: list[dict]) -> dict:
@@ -145,11 +139,10 @@ def against_baseline(revision: str, repeats: int, t_end: float | None = None) ->
     overrides = {} if t_end is None else {"numerics.t_end": t_end, "numerics.stop_after_first_expansion": False}
     report: dict = {"baseline_revision": revision, "overrides": overrides, "load_average_before": os.getloadavg()[0]}
     with tempfile.TemporaryDirectory() as folder:
-        archive = subprocess.run(["git", "-C", str(ROOT), "archive", revision, "sim"], capture_output=True)
-        if archive.returncode != 0:  # no git history here (an exported tree, a shallow clone)
-            report["skipped"] = f"git archive {revision} failed: {archive.stderr.decode(errors='replace').strip()}"
+        skipped = export_sim(revision, folder)
+        if skipped:
+            report["skipped"] = skipped
             return report
-        subprocess.run(["tar", "-x", "-C", folder], input=archive.stdout, check=True)
         runs: dict[str, list] = {"baseline": [], "current": []}
         for _ in range(repeats):
             runs["baseline"].append(_ancf_process(Path(folder), overrides))

@@ -98,6 +98,33 @@ def test_lanes_refill_with_ragged_durations_and_verlet(monkeypatch):
         assert_same_run(result, simulate(scenario))
 
 
+@pytest.mark.parametrize("switches", [
+    {"perturbations.drag": False, "perturbations.eclipse": False},
+    {"perturbations.j2": False, "perturbations.srp": False},
+])
+def test_lanes_of_four_materials_reproduce_simulate_with_other_perturbation_switches(monkeypatch, switches):
+    """The lane kernel has branch-free copies of its node loop for all perturbations on and for free space;
+    other switch settings take the general one. Four materials (each its own stiffness, damping, cable
+    masses), speeds, bullet masses and constant accelerations share one group at a common step."""
+    common = {**TINY, **switches, "numerics.time_step": 2.5e-5}
+    scenarios = [
+        Scenario().with_overrides({**common, **overrides}) for overrides in (
+            {"net.material": "kevlar"},
+            {"net.material": "zylon", "bullets.speed": 20.0},
+            {"net.material": "carbon_fibre", "perturbations.constant_acceleration": (0.0, 0.3, -0.1)},
+            {"net.material": "spectra", "bullets.mass": 2.0, "bullets.shooting_angle": 60.0},
+            {"net.material": "zylon", "bullets.speed": 13.0, "perturbations.constant_acceleration": (0.2, 0, 0)},
+        )
+    ]
+    assert len({batch.group_key(s) for s in scenarios}) == 1
+    groups = spy_groups(monkeypatch)
+    results = simulate_batch(scenarios)
+    assert groups == [len(scenarios)]
+    for scenario, result in zip(scenarios, results, strict=True):
+        assert np.max(result.tension) > 0.0  # the cables were stretched: the spring forces took part
+        assert_same_run(result, simulate(scenario))
+
+
 def test_momentum_is_conserved_in_every_free_space_lane():
     scenarios = [
         Scenario().with_overrides({**FREE_SPACE, "bullets.speed": speed, "bullets.mass": mass})

@@ -20,12 +20,35 @@ from sim.orbit.node_forces import environment
 from sim.sample_rows import write_sample
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def spring_force(dx, dy, dz, dvx, dvy, dvz, rest, stiffness, damping):
+    """One tension-only Kelvin-Voigt cable: ``T = k (r - l) + c r'`` when ``r > l``, clipped at 0.
+
+    ``d``, ``dv``: the far end's position [m] and velocity [m/s] relative to the near end; ``rest`` [m],
+    ``stiffness`` [N/m], ``damping`` [N s/m]. Returns (force on the near end [N] (3; the far end takes its
+    opposite), power dissipated beyond the elastic store [W], tension [N], strain [-]). The scalar kernel
+    calls this per spring, the batched engine per spring and lane (``sim.massspring.lane_kernel``).
+    """
+    length = np.sqrt(dx * dx + dy * dy + dz * dz)
+    inv = 1.0 / max(length, 1e-300)
+    ux = dx * inv
+    uy = dy * inv
+    uz = dz * inv
+    rate = dvx * ux + dvy * uy + dvz * uz
+    # Written without branches: in a half-open net slack and taut cables alternate unpredictably.
+    stretch = max(length - rest, 0.0)
+    elastic = stiffness * stretch
+    tension = max(elastic + damping * rate, 0.0) if stretch > 0.0 else 0.0
+    # Power into the spring beyond the elastic store: c r'^2 while damped, -k stretch r' when slack.
+    return tension * ux, tension * uy, tension * uz, (tension - elastic) * rate, tension, stretch / rest
+
+
 @njit(cache=True, error_model="numpy")
 def cable_forces(pos, vel, springs, rest, stiffness, damping, force):
-    """Tension-only Kelvin-Voigt springs: ``T = k (r - l) + c r'`` when ``r > l``, clipped at 0.
+    """Every cable's :func:`spring_force`, applied pairwise (they sum to zero to round-off).
 
     Overwrites ``force`` (n, 3) [N]; returns (power dissipated by the springs [W], largest tension [N],
-    largest strain [-]). Forces are applied pairwise, so they sum to zero to round-off.
+    largest strain [-]).
     """
     force[:, :] = 0.0
     dissipated = 0.0
@@ -34,29 +57,19 @@ def cable_forces(pos, vel, springs, rest, stiffness, damping, force):
     for s in range(springs.shape[0]):
         a = springs[s, 0]
         b = springs[s, 1]
-        dx = pos[b, 0] - pos[a, 0]
-        dy = pos[b, 1] - pos[a, 1]
-        dz = pos[b, 2] - pos[a, 2]
-        length = np.sqrt(dx * dx + dy * dy + dz * dz)
-        inv = 1.0 / max(length, 1e-300)
-        ux = dx * inv
-        uy = dy * inv
-        uz = dz * inv
-        rate = (vel[b, 0] - vel[a, 0]) * ux + (vel[b, 1] - vel[a, 1]) * uy + (vel[b, 2] - vel[a, 2]) * uz
-        # Written without branches: in a half-open net slack and taut cables alternate unpredictably.
-        stretch = max(length - rest[s], 0.0)
-        elastic = stiffness[s] * stretch
-        tension = max(elastic + damping[s] * rate, 0.0) if stretch > 0.0 else 0.0
-        # Power into the springs beyond the elastic store: c r'^2 while damped, -k stretch r' when slack.
-        dissipated += (tension - elastic) * rate
+        fx, fy, fz, power, tension, strain = spring_force(
+            pos[b, 0] - pos[a, 0], pos[b, 1] - pos[a, 1], pos[b, 2] - pos[a, 2],
+            vel[b, 0] - vel[a, 0], vel[b, 1] - vel[a, 1], vel[b, 2] - vel[a, 2], rest[s], stiffness[s], damping[s],
+        )
+        dissipated += power
         largest_tension = max(largest_tension, tension)
-        largest_strain = max(largest_strain, stretch / rest[s])
-        force[a, 0] += tension * ux
-        force[a, 1] += tension * uy
-        force[a, 2] += tension * uz
-        force[b, 0] -= tension * ux
-        force[b, 1] -= tension * uy
-        force[b, 2] -= tension * uz
+        largest_strain = max(largest_strain, strain)
+        force[a, 0] += fx
+        force[a, 1] += fy
+        force[a, 2] += fz
+        force[b, 0] -= fx
+        force[b, 1] -= fy
+        force[b, 2] -= fz
     return dissipated, largest_tension, largest_strain
 
 

@@ -52,12 +52,11 @@ def in_shadow(x: float, y: float, z: float, sx: float, sy: float, sz: float, rad
     """Cylindrical Earth shadow: behind the Earth and within R_E of the Earth-Sun line (``s`` a unit vector
     towards the Sun)."""
     along = x * sx + y * sy + z * sz
-    if along >= 0.0:
-        return False
     px = x - along * sx
     py = y - along * sy
     pz = z - along * sz
-    return px * px + py * py + pz * pz < radius * radius
+    # Both tests, without an early return: the batched engine evaluates this for 8 lanes side by side.
+    return (along < 0.0) & (px * px + py * py + pz * pz < radius * radius)
 
 
 @njit(cache=True, error_model="numpy")

@@ -20,65 +20,103 @@ ENV_SRP_PRESSURE = 11  # radiation pressure at the Sun's distance [N/m^2]
 ENV_SIZE = 12
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def gravity_at(x, y, z, use_j2):
+    """Central gravity, plus J2 with ``use_j2``, at the ECI position ``x, y, z`` [m] [m/s^2]."""
+    gx, gy, gz = forces.two_body(x, y, z)
+    if use_j2:
+        jx, jy, jz = forces.j2(x, y, z)
+        gx += jx
+        gy += jy
+        gz += jz
+    return gx, gy, gz
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def chaser_gravity(cx, cy, cz, gravity, use_j2):
+    """:func:`gravity_at` the chaser's position ``c`` [m] (zero without ``gravity``) [m/s^2]: what the
+    relative motion subtracts from each node's."""
+    if not gravity:
+        return 0.0, 0.0, 0.0
+    return gravity_at(cx, cy, cz, use_j2)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def node_acceleration(px, py, pz, vx, vy, vz, mass, ballistic, reflective, chaser, field, switches):
+    """The environment's relative acceleration of one node [m/s^2] and its power on the relative motion [W].
+
+    ``p``, ``v``: the node's position [m] and velocity [m/s] relative to the chaser; ``mass`` [kg],
+    ``ballistic`` (Cd A / m [m^2/kg]) and ``reflective`` (Cr A / m [m^2/kg]) the node's; ``chaser`` the tuple
+    (position [m] (3), velocity [m/s] (3), :func:`chaser_gravity` [m/s^2] (3), air density [kg/m^3]);
+    ``field`` (constant acceleration [m/s^2] (3), unit vector to the Sun (3), radiation pressure [N/m^2]);
+    ``switches`` (gravity, J2, drag, SRP, eclipse). The scalar kernels call this per node, the batched engine
+    per node and lane (``sim.massspring.lane_kernel``): one definition of the environment's physics. The
+    per-node conditions (no ballistic coefficient, not reflective, in shadow) select a computed value rather
+    than branch, so that 8 lanes' copies stay side by side for the vectoriser.
+    """
+    gravity, use_j2, use_drag, use_srp, use_eclipse = switches
+    cx, cy, cz, vcx, vcy, vcz, gcx, gcy, gcz, rho_atm = chaser
+    ax, ay, az, sx, sy, sz, pressure = field
+    x = cx + px
+    y = cy + py
+    z = cz + pz
+    if gravity:
+        gx, gy, gz = gravity_at(x, y, z, use_j2)
+        ax += gx - gcx
+        ay += gy - gcy
+        az += gz - gcz
+    if use_drag:
+        dx, dy, dz = forces.drag(x, y, z, vcx + vx, vcy + vy, vcz + vz, ballistic, rho_atm)
+        on = ballistic > 0.0
+        ax = ax + dx if on else ax
+        ay = ay + dy if on else ay
+        az = az + dz if on else az
+    if use_srp:
+        shadow = use_eclipse & forces.in_shadow(x, y, z, sx, sy, sz)
+        on = (reflective > 0.0) & (shadow ^ True)
+        rx, ry, rz = forces.solar_radiation(sx, sy, sz, pressure, reflective)
+        ax = ax + rx if on else ax
+        ay = ay + ry if on else ay
+        az = az + rz if on else az
+    return ax, ay, az, mass * (ax * vx + ay * vy + az * vz)
+
+
+@njit(cache=True, error_model="numpy")
+def switches_of(env):
+    """The switches (gravity, J2, drag, SRP, eclipse) of an environment vector, as :func:`node_acceleration`
+    takes them."""
+    return env[ENV_GRAVITY] != 0.0, env[ENV_J2] != 0.0, env[ENV_DRAG] != 0.0, env[ENV_SRP] != 0.0, (
+        env[ENV_ECLIPSE] != 0.0
+    )
+
+
 @njit(cache=True, error_model="numpy")
 def environment(pos, vel, chaser_r, chaser_v, mass, ballistic, reflective, env, acc):
     """Add the environment's relative acceleration of every node to ``acc`` (n, 3) [m/s^2].
 
     Returns the power of these forces on the relative motion [W].
     """
-    gravity = env[ENV_GRAVITY] != 0.0
-    use_j2 = env[ENV_J2] != 0.0
-    use_drag = env[ENV_DRAG] != 0.0
-    use_srp = env[ENV_SRP] != 0.0
-    use_eclipse = env[ENV_ECLIPSE] != 0.0
+    switches = switches_of(env)
+    gravity, use_j2, use_drag = switches[0], switches[1], switches[2]
     cx, cy, cz = chaser_r[0], chaser_r[1], chaser_r[2]
-    gcx = gcy = gcz = 0.0
-    if gravity:
-        gcx, gcy, gcz = forces.two_body(cx, cy, cz)
-        if use_j2:
-            jx, jy, jz = forces.j2(cx, cy, cz)
-            gcx += jx
-            gcy += jy
-            gcz += jz
+    gcx, gcy, gcz = chaser_gravity(cx, cy, cz, gravity, use_j2)
     rho_atm = 0.0
     if use_drag:
         # One density for the whole net: across 10 m the scale height (> 50 km) changes it by < 2e-4.
         rho_atm = density(math.sqrt(cx * cx + cy * cy + cz * cz) - R_EARTH)
-    sx, sy, sz = env[ENV_SUN], env[ENV_SUN + 1], env[ENV_SUN + 2]
-    pressure = env[ENV_SRP_PRESSURE]
+    chaser = (cx, cy, cz, chaser_v[0], chaser_v[1], chaser_v[2], gcx, gcy, gcz, rho_atm)
+    field = (
+        env[ENV_CONST], env[ENV_CONST + 1], env[ENV_CONST + 2], env[ENV_SUN], env[ENV_SUN + 1], env[ENV_SUN + 2],
+        env[ENV_SRP_PRESSURE],
+    )
     power = 0.0
     for i in range(pos.shape[0]):
-        ax = env[ENV_CONST]
-        ay = env[ENV_CONST + 1]
-        az = env[ENV_CONST + 2]
-        x = cx + pos[i, 0]
-        y = cy + pos[i, 1]
-        z = cz + pos[i, 2]
-        if gravity:
-            gx, gy, gz = forces.two_body(x, y, z)
-            if use_j2:
-                jx, jy, jz = forces.j2(x, y, z)
-                gx += jx
-                gy += jy
-                gz += jz
-            ax += gx - gcx
-            ay += gy - gcy
-            az += gz - gcz
-        if use_drag and ballistic[i] > 0.0:
-            dx, dy, dz = forces.drag(
-                x, y, z, chaser_v[0] + vel[i, 0], chaser_v[1] + vel[i, 1], chaser_v[2] + vel[i, 2],
-                ballistic[i], rho_atm,
-            )
-            ax += dx
-            ay += dy
-            az += dz
-        if use_srp and reflective[i] > 0.0 and not (use_eclipse and forces.in_shadow(x, y, z, sx, sy, sz)):
-            px, py, pz = forces.solar_radiation(sx, sy, sz, pressure, reflective[i])
-            ax += px
-            ay += py
-            az += pz
+        ax, ay, az, node_power = node_acceleration(
+            pos[i, 0], pos[i, 1], pos[i, 2], vel[i, 0], vel[i, 1], vel[i, 2], mass[i], ballistic[i], reflective[i],
+            chaser, field, switches,
+        )
         acc[i, 0] += ax
         acc[i, 1] += ay
         acc[i, 2] += az
-        power += mass[i] * (ax * vel[i, 0] + ay * vel[i, 1] + az * vel[i, 2])
+        power += node_power
     return power
