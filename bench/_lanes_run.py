@@ -6,8 +6,9 @@ tree.
 imports ``sim`` from TREE (the current checkout or an exported older revision), compiles the lane kernels on
 a short group, then times :func:`sim.massspring.batch.run_lanes` on ``MEMBERS`` varied scenarios (two
 materials that share a step, speeds, angles, bullet masses; RK4 and the automatic step, without the
-accuracy guarantee's companion runs, which are scalar) and prints JSON: wall and CPU time [s], lane steps,
-and a digest of every member's samples, to check that both trees compute the same numbers.
+accuracy guarantee's companion runs, which are scalar), and the scalar kernel on two of them; prints JSON:
+wall and CPU time [s], lane steps, the scalar CPU time per step [s], and a digest of every member's samples,
+to check that both trees compute the same numbers.
 """
 
 from __future__ import annotations
@@ -20,6 +21,8 @@ import time
 import numpy as np
 
 import sim
+from sim.driver import run
+from sim.engines import get_engine
 from sim.massspring import batch
 from sim.scenario import Scenario
 from sim.simulate import BatchOutcomes
@@ -40,7 +43,7 @@ def members(count: int, t_end: float) -> list[Scenario]:
     ]
 
 
-def run(scenarios: list[Scenario]) -> list:
+def run_group(scenarios: list[Scenario]) -> list:
     keys = {batch.group_key(s) for s in scenarios}
     assert len(keys) == 1, keys  # one lane group: the timing is the lanes'
     outcomes = BatchOutcomes(len(scenarios))
@@ -49,12 +52,21 @@ def run(scenarios: list[Scenario]) -> list:
     return outcomes.results
 
 
+def run_scalar(scenario: Scenario):
+    return run(scenario, get_engine(scenario.engine).stepper)
+
+
 def main(count: int, t_end: float) -> dict:
-    run(members(8, 0.01))  # compile, or load the numba cache
+    run_group(members(8, 0.01))  # compile, or load the numba cache
+    run_scalar(members(1, 0.01)[0])
     scenarios = members(count, t_end)
     wall, cpu = time.perf_counter(), time.process_time()
-    results = run(scenarios)
+    results = run_group(scenarios)
     wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
+    # The scalar kernel, which shares the force functions: two of the members run alone.
+    scalar_cpu = time.process_time()
+    scalar_steps = sum(run_scalar(s).stats.steps for s in scenarios[:2])
+    scalar_cpu = time.process_time() - scalar_cpu
     digest = hashlib.sha256()
     for result in results:
         digest.update(np.ascontiguousarray(result.bullets).tobytes())
@@ -64,6 +76,7 @@ def main(count: int, t_end: float) -> dict:
         "wall_time_s": wall,
         "cpu_time_s": cpu,
         "lane_steps": sum(r.stats.steps for r in results),
+        "scalar_cpu_time_per_step_s": scalar_cpu / scalar_steps,
         "digest": digest.hexdigest(),
         "sim_imported_from": str(sim.__file__),
     }

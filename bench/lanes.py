@@ -49,10 +49,10 @@ def against_baseline(revision: str, repeats: int, members: int, t_end: float) ->
             "wall_times_s": [round(r["wall_time_s"], 4) for r in values],
             "cpu_times_s": [round(r["cpu_time_s"], 4) for r in values],
             "lane_steps": values[-1]["lane_steps"],
+            "scalar_cpu_time_per_step_median_s": statistics.median(r["scalar_cpu_time_per_step_s"] for r in values),
         }
-    report["ratio_current_to_baseline"] = {
-        name: report["current"][name] / report["baseline"][name] for name in ("wall_time_median_s", "cpu_time_median_s")
-    }
+    ratios = ("wall_time_median_s", "cpu_time_median_s", "scalar_cpu_time_per_step_median_s")
+    report["ratio_current_to_baseline"] = {name: report["current"][name] / report["baseline"][name] for name in ratios}
     report["same_numbers"] = len({r["digest"] for group in runs.values() for r in group}) == 1
     return report
 
