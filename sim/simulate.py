@@ -116,9 +116,10 @@ class BatchOutcomes:
     outcome, the progress fraction; and the ``check`` hook, asked between chunks of steps which scenarios
     to stop (an engine's ``run_batch`` calls :meth:`record` and :meth:`stops`)."""
 
-    def __init__(self, total: int, progress=None, on_result=None, check=None, finish=None):
+    def __init__(self, total: int, progress=None, on_result=None, check=None, finish=None, member_progress=None):
         self.results: list = [None] * total
         self.progress = progress
+        self.member_progress = member_progress
         self.on_result = on_result
         self.check = check
         self.finish = finish
@@ -146,6 +147,11 @@ class BatchOutcomes:
         if self.progress is not None:
             self.progress(self.finished / max(len(self.results), 1))
 
+    def advanced(self, index: int, fraction: float) -> None:
+        """Scenario ``index`` has simulated ``fraction`` of its ``numerics.t_end`` (in a lane or alone)."""
+        if self.member_progress is not None:
+            self.member_progress(index, fraction)
+
     def take_stopped(self, index: int) -> bool:
         """If scenario ``index`` was asked to stop before it started, record that outcome now (True)."""
         if index not in self.stopped:
@@ -165,7 +171,7 @@ class BatchOutcomes:
         return {index: error for index, error in stops.items() if index in running}
 
 
-def simulate_batch(scenarios, progress=None, on_result=None, check=None) -> list:
+def simulate_batch(scenarios, progress=None, on_result=None, check=None, member_progress=None) -> list:
     """Simulate many scenarios, integrating together those an engine can batch (the mass-spring SIMD lanes).
 
     Returns one entry per scenario, in order: its :class:`sim.SimulationResult`, or the exception that
@@ -183,13 +189,16 @@ def simulate_batch(scenarios, progress=None, on_result=None, check=None) -> list
     - ``progress(fraction)``: the fraction of scenarios finished (0 to 1);
     - ``on_result(index, outcome)``: called once per scenario as soon as it has its outcome (the result or
       the exception), while the others are still running;
+    - ``member_progress(index, fraction)``: the fraction of scenario ``index``'s ``numerics.t_end`` simulated
+      so far, after each chunk of steps (what ``simulate``'s ``progress`` gets for a single run);
     - ``check(running) -> {index: exception}``: called between chunks of steps with the scenarios running
       now (index -> wall time charged to each so far [s], its ``stats.wall_time`` to be); every scenario it
       names is stopped (or, not started yet, skipped) with that exception as its outcome.
     """
     validated: dict[int, Scenario] = {}
     outcomes = BatchOutcomes(len(scenarios), progress, on_result, check,
-                             finish=lambda index, result: assure_accuracy(validated[index], result))
+                             finish=lambda index, result: assure_accuracy(validated[index], result),
+                             member_progress=member_progress)
     groups: dict = {}
     alone = []
     for index, scenario in enumerate(scenarios):
@@ -219,17 +228,20 @@ def simulate_batch(scenarios, progress=None, on_result=None, check=None) -> list
 
 
 def _run_alone(index: int, scenario: Scenario, outcomes: BatchOutcomes):
-    """:func:`simulate` of one scenario of a batch, with ``check`` asked after each chunk of steps."""
+    """:func:`simulate` of one scenario of a batch, with ``check`` asked and the progress reported after each
+    chunk of steps."""
     import time as wallclock
 
     started = wallclock.perf_counter()
 
-    def between_chunks(_fraction: float) -> None:
+    def between_chunks(fraction: float) -> None:
+        outcomes.advanced(index, fraction)
         stops = outcomes.stops({index: wallclock.perf_counter() - started})
         if index in stops:
             raise stops[index]
 
+    hooked = outcomes.check is not None or outcomes.member_progress is not None
     try:
-        return simulate(scenario, progress=between_chunks if outcomes.check is not None else None)
+        return simulate(scenario, progress=between_chunks if hooked else None)
     except Exception as error:  # noqa: BLE001 - reported for this scenario
         return error

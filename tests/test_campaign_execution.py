@@ -71,6 +71,30 @@ def test_check_stops_a_lane_a_waiting_member_and_a_member_run_alone():
         assert results[k].metrics == simulate(scenarios[k]).metrics  # bit for bit, as run alone
 
 
+def test_each_member_reports_its_own_progress_in_a_lane_and_alone():
+    """Members in lanes reported no progress of their own (the worker showed 0 % until they finished): each
+    member's fraction of its t_end now comes after each chunk of steps, rising, before its outcome."""
+    durations = [0.3, 0.1, 0.2, 0.15, 0.25]
+    scenarios = [tiny(t, speed=10.0 + t * 10.0) for t in durations]
+    scenarios.append(tiny(0.2, **{"net.knots_per_side": 4}))  # a group of one: run alone
+    events: list[tuple[str, str, float]] = []
+    run_members(
+        [(f"m{k}", s) for k, s in enumerate(scenarios)],
+        on_result=lambda key, result: events.append(("result", key, result.metrics.simulated_time)),
+        on_progress=lambda key, fraction: events.append(("progress", key, fraction)),
+    )
+    for k, scenario in enumerate(scenarios):
+        mine = [(kind, value) for kind, key, value in events if key == f"m{k}"]
+        fractions = [value for kind, value in mine if kind == "progress"]
+        assert mine[-1][0] == "result" and len(fractions) == len(mine) - 1  # all progress before the result
+        assert len(fractions) >= 2 and 0.0 < fractions[0] < 1.0
+        assert fractions == sorted(fractions) and len(set(fractions)) == len(fractions)
+        assert fractions[-1] == pytest.approx(mine[-1][1] / scenario.numerics.t_end, rel=1e-12) == 1.0
+    # The longest lane still reported while the shorter ones had finished.
+    first_result = next(n for n, event in enumerate(events) if event[0] == "result")
+    assert any(event[:2] == ("progress", "m0") for event in events[first_result:])
+
+
 def test_run_members_reports_invalid_overrides_and_keys_outcomes():
     base = Scenario().with_overrides({**TINY, "numerics.t_end": 0.1}).model_dump(mode="json")
     overrides = [("a", {"bullets.speed": 11.0}), ("b", {"bullets.speed": -1.0})]

@@ -10,10 +10,10 @@ still ``running`` for this process at the attempt it claimed. A claimed row's ou
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from datetime import timedelta
 
-from sqlalchemy import and_, or_, select, tuple_, update
+from sqlalchemy import and_, case, or_, select, tuple_, update
 from sqlalchemy.orm import Session
 
 from app.db.models import Simulation, utcnow
@@ -78,14 +78,21 @@ def claim_many(session: Session, simulation_ids: Sequence[str], lease_seconds: f
     return [claimed[i] for i in ids if i in claimed]
 
 
-def heartbeat_many(session: Session, claims: Sequence[jobs.Claim], lease_seconds: float) -> set[str]:
-    """Extend the lease of the batch's rows that are still ours; returns their ids (a claim missing from
-    the answer was cancelled, or swept and taken over)."""
+def heartbeat_many(session: Session, claims: Sequence[jobs.Claim], lease_seconds: float,
+                   progress: Mapping[str, float] | None = None) -> set[str]:
+    """Extend the lease of the batch's rows that are still ours, and write the ``progress`` given for some
+    of them (id -> fraction of ``numerics.t_end``); returns their ids (a claim missing from the answer was
+    cancelled, or swept and taken over)."""
     now = utcnow()
     mine: set[str] = set()
     for part in _slices(list(claims)):
         if not part:
             continue
+        values = {"heartbeat_at": now, "lease_expires_at": now + timedelta(seconds=lease_seconds)}
+        fractions = {c.simulation_id: float(progress[c.simulation_id]) for c in part
+                     if progress and c.simulation_id in progress}
+        if fractions:
+            values["progress"] = case(fractions, value=Simulation.id, else_=Simulation.progress)
         statement = (
             update(Simulation)
             .where(
@@ -93,7 +100,7 @@ def heartbeat_many(session: Session, claims: Sequence[jobs.Claim], lease_seconds
                 Simulation.status == SimulationStatus.running.value,
                 Simulation.worker == part[0].worker,
             )
-            .values(heartbeat_at=now, lease_expires_at=now + timedelta(seconds=lease_seconds))
+            .values(**values)
             .returning(Simulation.id)
             .execution_options(synchronize_session=False)
         )

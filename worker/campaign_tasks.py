@@ -11,6 +11,8 @@ The rows' life is that of single simulations (:mod:`worker.jobs`), for many at o
   was cancelled (or swept and taken over) and its lane is stopped there;
 - **time limit**: a member whose charged wall time (its share of the lanes' time, the ``wall_time`` stored
   for it) passes ``TETHERNET_TASK_SOFT_TIME_LIMIT`` is stopped and failed; the others go on;
+- **progress**: each running member's fraction of ``numerics.t_end`` is written with the lease renewal (one
+  statement), as a single run's is with its heartbeat;
 - **outcome**: each member's outcome is stored as soon as its lane finishes, so a worker killed mid-batch
   loses only what was in flight: those rows' leases run out and the sweeper of any live worker re-sends
   each one alone, as it does for a lost single simulation.
@@ -52,12 +54,19 @@ class Batch:
         self.claims = {claim.simulation_id: claim for claim in claims}
         self.open = dict(self.claims)
         """Claimed rows without a stored outcome yet."""
+        self.progress: dict[str, float] = {}
+        """Fraction of ``numerics.t_end`` each running member has simulated, written with the next renewal."""
         self.interval = min(1.0, settings.lease_seconds / 5.0)
         self.last_beat = time.monotonic()
         self.tally: dict[str, int] = {}
 
     def count(self, what: str) -> None:
         self.tally[what] = self.tally.get(what, 0) + 1
+
+    def advanced(self, simulation_id: str, fraction: float) -> None:
+        """A member's progress, as a single run's (:class:`worker.runner.ProgressReporter`) but written with the
+        batch's lease renewal."""
+        self.progress[simulation_id] = fraction
 
     def check(self, running: dict[str, float]) -> dict[str, Exception]:
         """Between chunks of steps: renew the leases (throttled), stop the lost and the overdue members."""
@@ -69,7 +78,8 @@ class Batch:
         now = time.monotonic()
         if now - self.last_beat >= self.interval and self.open:
             self.last_beat = now
-            mine = batch_claims.heartbeat_many(self.session, list(self.open.values()), self.settings.lease_seconds)
+            mine = batch_claims.heartbeat_many(self.session, list(self.open.values()), self.settings.lease_seconds,
+                                               self.progress)
             for simulation_id in self.open:
                 if simulation_id not in mine:
                     stops[simulation_id] = MemberLost(simulation_id)
@@ -78,6 +88,7 @@ class Batch:
     def store(self, simulation_id: str, outcome) -> None:
         """Store one member's outcome (a result, or the exception it stopped with) on its row."""
         claim = self.open.pop(simulation_id)
+        self.progress.pop(simulation_id, None)
         session = self.session
         if isinstance(outcome, MemberLost):
             log.info("simulation %s stopped: now %s", simulation_id, jobs.status_of(session, simulation_id))
@@ -115,7 +126,8 @@ def run_chunk(campaign_id: str, simulation_ids: list[str]) -> dict[str, int]:
             batch.tally["skipped"] = skipped
         if claims:
             try:
-                run_members([(c.simulation_id, c.scenario) for c in claims], batch.store, batch.check)
+                run_members([(c.simulation_id, c.scenario) for c in claims], batch.store, batch.check,
+                            batch.advanced)
             finally:
                 # Rows still open here were not run (e.g. the whole task hit Celery's limits): their leases
                 # run out and the sweeper sends them again, one by one.

@@ -22,6 +22,9 @@ Key = TypeVar("Key", bound=Hashable)
 ResultHook = Callable[[Any, Any], None]
 """``on_result(key, outcome)``: the member's :class:`sim.SimulationResult`, or the exception it failed with."""
 
+ProgressHook = Callable[[Any, float], None]
+"""``on_progress(key, fraction)``: the fraction of the member's ``numerics.t_end`` simulated so far [-]."""
+
 StopCheck = Callable[[dict[Any, float]], Mapping[Any, Exception]]
 """``check(running) -> {key: exception}``: ``running`` maps the members integrating now to the wall time
 charged to each so far [s]; the members returned (running or not started yet) are stopped with that
@@ -48,10 +51,12 @@ def run_members(
     members: Sequence[tuple[Key, Scenario | dict | Exception]],
     on_result: ResultHook,
     check: StopCheck | None = None,
+    on_progress: ProgressHook | None = None,
 ) -> None:
     """Run ``members`` (key, scenario) and hand each outcome to ``on_result(key, outcome)`` as soon as it is
-    known; a member given as an exception (e.g. its overrides did not validate) is reported as failed at
-    once. Never raises for a failing member."""
+    known, and each running member's progress to ``on_progress(key, fraction)`` after its chunks of steps;
+    a member given as an exception (e.g. its overrides did not validate) is reported as failed at once.
+    Never raises for a failing member."""
     runnable: list[tuple[Key, Scenario | dict]] = []
     for key, scenario in members:
         if isinstance(scenario, Exception):
@@ -70,8 +75,12 @@ def run_members(
         asked = check({keys[position]: seconds for position, seconds in running.items()})
         return {positions[key]: error for key, error in (asked or {}).items() if key in positions}
 
+    def advanced(position: int, fraction: float) -> None:
+        on_progress(keys[position], fraction)
+
     simulate_batch([scenario for _, scenario in runnable], on_result=delivered,
-                   check=stops if check is not None else None)
+                   check=stops if check is not None else None,
+                   member_progress=advanced if on_progress is not None else None)
 
 
 def member_scenarios(base: Scenario | dict, overrides: Sequence[tuple[Key, dict[str, Any]]]) -> list:

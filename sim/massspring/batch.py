@@ -120,7 +120,9 @@ def run_lanes(members, outcomes) -> list:
             if not lanes.compatible(stepper):
                 alone.append((index, scenario))
                 continue
-            return _LaneRun(index, stepper, environment, RunLoop(scenario, environment, stepper.initial()))
+            loop = RunLoop(scenario, environment, stepper.initial(),
+                           progress=lambda fraction, index=index: outcomes.advanced(index, fraction))
+            return _LaneRun(index, stepper, environment, loop)
         return None
 
     def release(q: int) -> None:

@@ -128,3 +128,36 @@ def test_cancel_and_the_soft_limit_stop_members_mid_batch(session, settings, mon
         row = session.get(Simulation, simulation_id)
         assert row.status == "failed" and "soft time limit" in row.error
     assert len(checks) < 20  # stopped early, not run to the end
+
+
+def test_members_in_lanes_show_their_progress_while_the_batch_runs(session, settings, monkeypatch):
+    """Before, a member's row stayed at progress 0 until its lane finished: only the lease was renewed."""
+    durations = [0.4, 0.2, 0.3, 0.25]
+    scenarios = [Scenario().with_overrides({**TINY, "numerics.t_end": t, "bullets.speed": 10.0 + 20 * t})
+                 for t in durations]
+    campaign_id, ids = campaign_rows(session, scenarios)
+    monkeypatch.setattr(campaign_tasks, "get_settings", lambda: settings)
+    seen: dict[str, list[float]] = {simulation_id: [] for simulation_id in ids}
+    check = campaign_tasks.Batch.check
+
+    def spy(batch, running):
+        batch.last_beat = 0.0  # renew (and write progress) at every check
+        stops = check(batch, running)
+        batch.session.expire_all()
+        for simulation_id in ids:
+            row = batch.session.get(Simulation, simulation_id)
+            if row.status == "running":
+                seen[simulation_id].append(row.progress)
+        return stops
+
+    monkeypatch.setattr(campaign_tasks.Batch, "check", spy)
+    assert campaign_tasks.run_chunk(campaign_id, ids) == {"succeeded": 4}
+    for simulation_id, t_end in zip(ids, durations, strict=True):
+        fractions = seen[simulation_id]
+        assert fractions == sorted(fractions)
+        # 50 ms of simulated time per chunk of steps: each chunk's fraction was written while it ran.
+        assert [f for f in fractions if 0.0 < f < 1.0] == pytest.approx(
+            [k * 0.05 / t_end for k in range(1, round(t_end / 0.05))], rel=1e-9
+        )
+    session.expire_all()
+    assert {session.get(Simulation, i).progress for i in ids} == {1.0}
