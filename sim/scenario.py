@@ -18,6 +18,9 @@ from pydantic_core import InitErrorDetails, PydanticCustomError
 
 from sim import limits
 from sim.capture.target import ContactConfig, TargetConfig
+from sim.constants import R_EARTH
+from sim.engines import ENGINES, get_engine  # the registry: it imports an engine's module when first asked
+from sim.errors import ScenarioError
 from sim.materials import Material, lookup_material
 
 
@@ -153,8 +156,6 @@ class StateVector(_Section):
 
     @model_validator(mode="after")
     def _above_ground(self) -> StateVector:
-        from sim.constants import R_EARTH
-
         if math.dist(self.position, (0.0, 0.0, 0.0)) < R_EARTH:
             raise ValueError("position is inside the Earth (|r| < 6378137 m)")
         return self
@@ -186,8 +187,6 @@ class OrbitConfig(_Section):
     @model_validator(mode="after")
     def _perigee_above_ground(self) -> OrbitConfig:
         if self.state_vector is None:
-            from sim.constants import R_EARTH
-
             perigee_radius = self.semi_major() * (1.0 - self.eccentricity)
             if perigee_radius < R_EARTH + 100e3:
                 raise ValueError(
@@ -197,8 +196,6 @@ class OrbitConfig(_Section):
 
     def semi_major(self) -> float:
         """Semi-major axis [m] from ``semi_major_axis`` or ``altitude``."""
-        from sim.constants import R_EARTH
-
         if self.semi_major_axis is not None:
             return self.semi_major_axis
         return R_EARTH + (self.altitude if self.altitude is not None else 770e3)
@@ -368,8 +365,6 @@ class Scenario(_Section):
     @field_validator("engine")
     @classmethod
     def _engine_registered(cls, value: str) -> str:
-        from sim.engines import ENGINES
-
         if value not in ENGINES:
             raise ValueError(f"unknown engine {value!r}; allowed: {', '.join(ENGINES)}")
         return value
@@ -379,8 +374,6 @@ class Scenario(_Section):
     def _engine_can_start(cls, data: Any, handler: Any) -> Scenario:
         """The engine's start-up checks (the step's stability) and the work limit, reported at the field they
         name."""
-        from sim.errors import ScenarioError
-
         scenario = handler(data)
         _target_runnable(cls.__name__, scenario)
         engine = scenario.engine_object()
@@ -398,8 +391,6 @@ class Scenario(_Section):
 
     def engine_object(self):
         """The :class:`sim.engines.Engine` that runs this scenario."""
-        from sim.engines import get_engine
-
         return get_engine(self.engine)
 
     def work(self):
@@ -444,8 +435,6 @@ def _target_runnable(title: str, scenario: Scenario) -> None:
     if scenario.approach.target_distance is None:
         problem = ("approach", "target_distance"), "a target needs approach.target_distance (0, 1000] m"
     elif not scenario.engine_object().has_contact:
-        from sim.engines import ENGINES
-
         able = ", ".join(name for name in ENGINES if ENGINES[name].has_contact)
         problem = ("target",), f"the {scenario.engine} engine has no contact model yet: a target needs engine {able}"
     elif scenario.numerics.integrator != "rk4":

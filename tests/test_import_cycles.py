@@ -1,7 +1,9 @@
-"""No import cycles in the service's packages (issue 12, "the layers as drawn"): each module's imports, read
-from its source (module level and inside functions alike: a deferred import still ties two modules), form
-a graph without cycles. Before the ORM models became one package, ``app.db.models`` and
-``app.db.campaign_models`` (and the delivery and key models) imported each other."""
+"""No import cycles in the library and the service's packages (issue 12, "the layers as drawn"): each
+module's imports, read from its source (module level and inside functions alike: a deferred import still
+ties two modules; not those under ``if TYPE_CHECKING:``, which never run), form a graph without cycles.
+Before the ORM models became one package, ``app.db.models`` and ``app.db.campaign_models`` (and the delivery
+and key models) imported each other; in ``sim``, the scenario, the engine registry and the driver did
+(through imports inside functions), and the lanes' scheduler and the mass-spring engine."""
 
 from __future__ import annotations
 
@@ -11,7 +13,7 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-PACKAGES = ("app", "worker", "tethernet", "tethernet_client")
+PACKAGES = ("sim", "app", "worker", "tethernet", "tethernet_client")
 
 
 def module_names(package: str) -> dict[str, Path]:
@@ -25,10 +27,24 @@ def module_names(package: str) -> dict[str, Path]:
 MODULES = {name: path for package in PACKAGES for name, path in module_names(package).items()}
 
 
+def _runtime_nodes(node: ast.AST):
+    """Every node under ``node`` except the bodies of ``if TYPE_CHECKING:`` (imports for annotations only,
+    never run)."""
+    for child in ast.iter_child_nodes(node):
+        if isinstance(child, ast.If) and "TYPE_CHECKING" in ast.unparse(child.test):
+            for other in child.orelse:
+                yield other
+                yield from _runtime_nodes(other)
+            continue
+        yield child
+        yield from _runtime_nodes(child)
+
+
 def imported(name: str, path: Path) -> set[str]:
-    """First-party modules that ``name`` imports (``from package import submodule`` names the submodule)."""
+    """First-party modules that ``name`` imports (``from package import submodule`` names the submodule),
+    at module level or inside functions."""
     targets = set()
-    for node in ast.walk(ast.parse(path.read_text(), str(path))):
+    for node in _runtime_nodes(ast.parse(path.read_text(), str(path))):
         if isinstance(node, ast.Import):
             targets.update(alias.name for alias in node.names)
         elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
@@ -67,5 +83,7 @@ def test_the_checker_finds_a_cycle():
 def test_no_import_cycles(package):
     graph = {name: imported(name, path) for name, path in MODULES.items()}
     assert "app.db.campaign_status" in graph and "app.db.models" in graph["app.db.campaign_status"]
+    assert "sim.net" in graph["sim.capture.coupling"]  # imported inside a function only: still an edge
+    assert graph["sim.engines"] == {"sim.errors"}  # its imports for annotations (TYPE_CHECKING) never run
     within = [cycle for cycle in cycles(graph) if cycle[0].split(".")[0] == package]
     assert within == [], f"modules that import each other: {within}"

@@ -4,13 +4,17 @@ one :class:`sim.driver.RunLoop` per lane, so that each lane stops, samples and r
 :func:`sim.simulate` of its scenario; a finished lane takes the group's next scenario.
 """
 
+import time as wallclock
+
 import numpy as np
 
+from sim.driver import RunLoop, Samples
+from sim.engines import get_engine
+from sim.environment import run_environment
 from sim.massspring.kernel import CARRY_SIZE, METHOD_RK4, METHOD_VERLET
 from sim.massspring.lane_kernel import advance
 from sim.massspring.lane_ops import LANES, slp_vectorize
 from sim.sample_rows import SAMPLE_SIZE
-from sim.simulate import simulate_batch  # noqa: F401 - its former home; callers import it from here
 
 __all__ = ["LANES", "MIN_GROUP", "group_key", "run_lanes"]
 
@@ -22,8 +26,6 @@ about three scalar steps, so fewer than 4 members would not gain."""
 def group_key(scenario) -> tuple | None:
     """What scenarios must share to run in the same lanes (the engine's ``batch_key``), or None if this one
     cannot run in lanes."""
-    from sim.engines import get_engine
-
     return get_engine(scenario.engine).batch_key(scenario)
 
 
@@ -92,12 +94,6 @@ def run_lanes(members, outcomes) -> list:
     """Run ``members`` [(index, scenario)] of one group in lanes; record each outcome in ``outcomes`` (a
     :class:`sim.simulate.BatchOutcomes`) as soon as its lane has it, and ask it between chunks of steps which
     runs to stop. Returns the members that turned out incompatible with the group (to be run alone)."""
-    import time as wallclock
-
-    from sim.driver import RunLoop, Samples
-    from sim.environment import run_environment
-    from sim.massspring.engine import MassSpringStepper
-
     pending = list(reversed(members))
     alone = []
     lanes = None
@@ -109,7 +105,7 @@ def run_lanes(members, outcomes) -> list:
                 continue
             try:
                 environment = run_environment(scenario)
-                stepper = MassSpringStepper(scenario, environment)
+                stepper = get_engine(scenario.engine).stepper(scenario, environment)
             except Exception as error:  # noqa: BLE001 - reported for this scenario, as simulate() would raise it
                 outcomes.record(index, error)
                 continue

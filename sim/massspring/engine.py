@@ -14,7 +14,7 @@ from sim.driver import Samples
 from sim.engines import Engine
 from sim.environment import RunEnvironment
 from sim.errors import ScenarioError
-from sim.massspring import kernel
+from sim.massspring import batch, kernel
 from sim.massspring.model import MassSpringModel, build_mass_spring
 from sim.massspring.stability import accurate_step_factor, highest_mode, stable_step_factor
 from sim.materials import lookup_material
@@ -241,8 +241,7 @@ class MassSpringEngine(Engine):
     name = "mass_spring"
     description = "lumped-mass net (point masses and Kelvin-Voigt springs), explicit RK4 or Verlet"
     work_fields = ("net.knots_per_side", "net.segments_per_cable", "numerics.t_end")
-    min_batch = 4
-    """``sim.massspring.batch.MIN_GROUP``: an 8-lane step costs about three scalar steps."""
+    min_batch = batch.MIN_GROUP
     has_contact = True
 
     def check(self, scenario: Scenario) -> None:
@@ -307,9 +306,7 @@ class MassSpringEngine(Engine):
         return 2
 
     def run_batch(self, members: list, outcomes) -> list:
-        from sim.massspring.batch import run_lanes
-
-        return run_lanes(members, outcomes)
+        return batch.run_lanes(members, outcomes)
 
 
 ENGINE = MassSpringEngine()
