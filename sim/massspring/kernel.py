@@ -20,8 +20,7 @@ from sim.orbit.node_forces import environment
 from sim.sample_rows import write_sample
 
 
-@njit(cache=True, error_model="numpy", inline="always")
-def spring_force(dx, dy, dz, dvx, dvy, dvz, rest, stiffness, damping):
+def _spring_force(dx, dy, dz, dvx, dvy, dvz, rest, stiffness, damping):
     """One tension-only Kelvin-Voigt cable: ``T = k (r - l) + c r'`` when ``r > l``, clipped at 0.
 
     ``d``, ``dv``: the far end's position [m] and velocity [m/s] relative to the near end; ``rest`` [m],
@@ -43,6 +42,12 @@ def spring_force(dx, dy, dz, dvx, dvy, dvz, rest, stiffness, damping):
     return tension * ux, tension * uy, tension * uz, (tension - elastic) * rate, tension, stretch / rest
 
 
+spring_force = njit(cache=True, error_model="numpy")(_spring_force)
+# The scalar loop's copy, inlined by numba (measured: 8 % faster per step than leaving it to LLVM); the lanes
+# call spring_force, which LLVM inlines there, as numba inlining 8 copies would triple their compile time.
+_spring_force_inlined = njit(error_model="numpy", inline="always")(_spring_force)
+
+
 @njit(cache=True, error_model="numpy")
 def cable_forces(pos, vel, springs, rest, stiffness, damping, force):
     """Every cable's :func:`spring_force`, applied pairwise (they sum to zero to round-off).
@@ -57,7 +62,7 @@ def cable_forces(pos, vel, springs, rest, stiffness, damping, force):
     for s in range(springs.shape[0]):
         a = springs[s, 0]
         b = springs[s, 1]
-        fx, fy, fz, power, tension, strain = spring_force(
+        fx, fy, fz, power, tension, strain = _spring_force_inlined(
             pos[b, 0] - pos[a, 0], pos[b, 1] - pos[a, 1], pos[b, 2] - pos[a, 2],
             vel[b, 0] - vel[a, 0], vel[b, 1] - vel[a, 1], vel[b, 2] - vel[a, 2], rest[s], stiffness[s], damping[s],
         )

@@ -66,7 +66,7 @@ from sim.orbit.node_forces import (
 from sim.sample_rows import write_sample
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def _springs(dx, dy, dz, dvx, dvy, dvz, r, k, c):
     """:func:`spring_force` of one spring in each lane."""
     return transpose6(
@@ -111,7 +111,7 @@ def cable_forces(p, v, springs, rest, stiffness, damping, f):
     return dissipated, largest_tension, largest_strain
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def _lane_chaser(cr, cv, gravity, rho, q):
     """Lane ``q``'s ``chaser`` tuple of :func:`node_acceleration`."""
     return (
@@ -120,7 +120,7 @@ def _lane_chaser(cr, cv, gravity, rho, q):
     )
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def _lane_field(env, q):
     """Lane ``q``'s ``field`` tuple of :func:`node_acceleration` (``env`` (ENV_SIZE, LANES) flat)."""
     return (

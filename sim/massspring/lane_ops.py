@@ -138,7 +138,7 @@ def rk4_sum(a, b, c, d):
     )
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def transpose3(r0, r1, r2, r3, r4, r5, r6, r7):
     """Eight lanes' 3-value results -> three lane tuples."""
     return (
@@ -148,7 +148,7 @@ def transpose3(r0, r1, r2, r3, r4, r5, r6, r7):
     )
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def transpose4(r0, r1, r2, r3, r4, r5, r6, r7):
     """Eight lanes' 4-value results -> four lane tuples."""
     return (
@@ -159,7 +159,7 @@ def transpose4(r0, r1, r2, r3, r4, r5, r6, r7):
     )
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def transpose6(r0, r1, r2, r3, r4, r5, r6, r7):
     """Eight lanes' 6-value results -> six lane tuples."""
     return (

@@ -20,7 +20,7 @@ ENV_SRP_PRESSURE = 11  # radiation pressure at the Sun's distance [N/m^2]
 ENV_SIZE = 12
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def gravity_at(x, y, z, use_j2):
     """Central gravity, plus J2 with ``use_j2``, at the ECI position ``x, y, z`` [m] [m/s^2]."""
     gx, gy, gz = forces.two_body(x, y, z)
@@ -32,7 +32,7 @@ def gravity_at(x, y, z, use_j2):
     return gx, gy, gz
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def chaser_gravity(cx, cy, cz, gravity, use_j2):
     """:func:`gravity_at` the chaser's position ``c`` [m] (zero without ``gravity``) [m/s^2]: what the
     relative motion subtracts from each node's."""
@@ -41,8 +41,7 @@ def chaser_gravity(cx, cy, cz, gravity, use_j2):
     return gravity_at(cx, cy, cz, use_j2)
 
 
-@njit(cache=True, error_model="numpy", inline="always")
-def node_acceleration(px, py, pz, vx, vy, vz, mass, ballistic, reflective, chaser, field, switches):
+def _node_acceleration(px, py, pz, vx, vy, vz, mass, ballistic, reflective, chaser, field, switches):
     """The environment's relative acceleration of one node [m/s^2] and its power on the relative motion [W].
 
     ``p``, ``v``: the node's position [m] and velocity [m/s] relative to the chaser; ``mass`` [kg],
@@ -81,6 +80,12 @@ def node_acceleration(px, py, pz, vx, vy, vz, mass, ballistic, reflective, chase
     return ax, ay, az, mass * (ax * vx + ay * vy + az * vz)
 
 
+node_acceleration = njit(cache=True, error_model="numpy")(_node_acceleration)
+# The scalar loop's copy, inlined by numba; the lanes call node_acceleration, which LLVM inlines there (as
+# for sim.massspring.kernel.spring_force).
+_node_acceleration_inlined = njit(error_model="numpy", inline="always")(_node_acceleration)
+
+
 @njit(cache=True, error_model="numpy")
 def switches_of(env):
     """The switches (gravity, J2, drag, SRP, eclipse) of an environment vector, as :func:`node_acceleration`
@@ -111,7 +116,7 @@ def environment(pos, vel, chaser_r, chaser_v, mass, ballistic, reflective, env, 
     )
     power = 0.0
     for i in range(pos.shape[0]):
-        ax, ay, az, node_power = node_acceleration(
+        ax, ay, az, node_power = _node_acceleration_inlined(
             pos[i, 0], pos[i, 1], pos[i, 2], vel[i, 0], vel[i, 1], vel[i, 2], mass[i], ballistic[i], reflective[i],
             chaser, field, switches,
         )
