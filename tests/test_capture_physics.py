@@ -63,36 +63,69 @@ def _momenta(stepper):
     return p, h, p_scale, h_scale
 
 
-@pytest.mark.parametrize("shape", [{"shape": "sphere", "radius": 0.5}, {"shape": "box", "edges": (1.0, 0.6, 0.8)}])
-def test_net_and_target_in_free_space_conserve_momentum_and_angular_momentum(shape):
-    """The baseline net shot at a spinning, drifting target 2 m away, in free space, through several contacts.
+def _momentum_errors(s, step_divisor=1, monkeypatch=None):
+    """(|dp| / p_scale, |dh| / h_scale, stepper) of ``s``'s net against its target from one output interval after
+    the shot (long before any contact) to ``numerics.t_end``, with every step (the deployment's and the
+    contact's) divided by ``step_divisor``."""
+    from sim.capture import contact
+    from sim.massspring.model import build_mass_spring
 
-    - Each force evaluation: the contact forces on the nodes and the body's reaction sum to zero, and so do
-      their moments (the node's force at its point, the body's force and torque about its centre), to 1e-9
-      of the sum of their magnitudes (round-off: ~1e-16 seen).
-    - Integrated: total linear momentum of net + target is kept to 1e-12 relative (RK4 keeps linear
-      invariants); the angular momentum, a quadratic invariant that RK4 does not keep, to 1e-7 relative at
-      the default step (the stiff, barely resolved knot contacts: ~7e-8 seen), shrinking with the step.
-    """
-    s = Scenario.model_validate({
+    if step_divisor != 1:
+        monkeypatch.setattr(contact, "CONTACT_OMEGA_DT", contact.CONTACT_OMEGA_DT / step_divisor)
+        s = s.model_copy(update={"numerics": s.numerics.model_copy(
+            update={"time_step": s.numerics.time_step / step_divisor})})
+    result, stepper = run_points(s, build_mass_spring(s))
+    assert result.metrics.contact_points_max > 3
+    assert stepper.time_step == pytest.approx(s.numerics.time_step)
+    p1, h1, p_scale, h_scale = _momenta(stepper)
+    fresh = run_points(s.model_copy(update={"numerics": s.numerics.model_copy(update={"t_end": 1e-3})}),
+                       build_mass_spring(s))[1]
+    p0, h0, _, _ = _momenta(fresh)
+    return np.linalg.norm(p1 - p0) / p_scale, np.linalg.norm(h1 - h0) / h_scale, stepper
+
+
+def _free_space_shot(shape):
+    return Scenario.model_validate({
         "approach": {"target_distance": 2.0},
         "target": {**shape, "mass": 50.0, "angular_velocity": (0.3, -0.2, 0.5), "velocity": (0.1, -0.2, 0.05),
                    "offset": (0.3, 0.0, -0.2)},
         "perturbations": {"gravity": False, "drag": False, "srp": False},
         "numerics": {"t_end": 1.0},
     })
-    from sim.massspring.model import build_mass_spring
 
-    result, stepper = run_points(s, build_mass_spring(s))
-    assert result.metrics.contact_points_max > 3
-    p1, h1, p_scale, h_scale = _momenta(stepper)
-    fresh = run_points(s.model_copy(update={"numerics": s.numerics.model_copy(update={"t_end": 1e-3})}),
-                       build_mass_spring(s))[1]
-    p0, h0, _, _ = _momenta(fresh)  # one output interval after the shot, long before any contact
-    assert np.linalg.norm(p1 - p0) < 1e-12 * p_scale
-    assert np.linalg.norm(h1 - h0) < 1e-7 * h_scale
+
+@pytest.mark.parametrize("shape", [{"shape": "sphere", "radius": 0.5}, {"shape": "box", "edges": (1.0, 0.6, 0.8)}])
+def test_net_and_target_in_free_space_conserve_momentum_and_angular_momentum(shape, monkeypatch):
+    """The baseline net shot at a spinning, drifting target 2 m away, in free space, through several contacts
+    (0.79 s to 1 s). "Relative": to the sum of the magnitudes of the parts' momenta (each node's ``m v``,
+    the body's ``m v``) and angular momenta about the origin (each node's ``r x m v``, the body's
+    ``r x m v`` and its spin ``R J omega``) at the end.
+
+    - Integrated at the default steps (1e-4 s, 2.2e-5 s near the target): linear momentum kept to 1e-12
+      (RK4 keeps linear invariants exactly: ~2e-15 seen) and angular momentum to 1e-9 (seen: 2.8e-10 on the
+      sphere, 5.9e-10 on the box).
+    - What is left of it is RK4's truncation error of a quadratic invariant, not an imbalance of the
+      contact: with every step divided by 4 the angular-momentum error falls by more than 4^3 = 64 (RK4's
+      h^4 would give 256; seen 900 and 140: slack/taut switches of the cables and contact onsets are not
+      smooth). Most of it is the net's own, whipped at its peak near 0.8 s: the same shot with the target
+      60 m aside and no contact leaves 2.8e-7 kg m^2/s by 1 s at 1e-4 s, more than with the target, whose
+      intervals take the contact's finer step.
+    - Each force evaluation: the contact forces on the nodes and the body's reaction sum to zero, and so do
+      their moments (the node's force at its point, the body's force and torque about its centre), to 1e-13
+      of the sum of their magnitudes (round-off).
+    """
+    s = _free_space_shot(shape)
+    dp, dh, _ = _momentum_errors(s)
+    assert dp < 1e-12
+    assert dh < 1e-9
+    dp_fine, dh_fine, _ = _momentum_errors(s, 4, monkeypatch)
+    assert dp_fine < 1e-12
+    assert dh_fine < dh / 4**3
+    monkeypatch.undo()
 
     # One force evaluation in a contact state of the run (0.85 s: the net's centre on the target).
+    from sim.massspring.model import build_mass_spring
+
     s_mid = s.model_copy(update={"numerics": s.numerics.model_copy(update={"t_end": 0.85})})
     _, mid = run_points(s_mid, build_mass_spring(s))
     force = np.zeros_like(mid.position)
@@ -108,8 +141,8 @@ def test_net_and_target_in_free_space_conserve_momentum_and_angular_momentum(sha
     moments = np.cross(mid.position, force)
     net_force = force.sum(axis=0) + body_force
     net_moment = moments.sum(axis=0) + np.cross(centre, body_force) + body_torque
-    assert np.linalg.norm(net_force) < 1e-9 * (np.abs(force).sum() + np.abs(body_force).sum())
-    assert np.linalg.norm(net_moment) < 1e-9 * (np.abs(moments).sum() + np.abs(np.cross(centre, body_force)).sum())
+    assert np.linalg.norm(net_force) < 1e-13 * (np.abs(force).sum() + np.abs(body_force).sum())
+    assert np.linalg.norm(net_moment) < 1e-13 * (np.abs(moments).sum() + np.abs(np.cross(centre, body_force)).sum())
 
 
 def _predicted_restitution(e, law, v0, stiffness, mass, exponent=1.5):
