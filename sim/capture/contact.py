@@ -143,7 +143,7 @@ def _contact(params, stiffness, body, wwx, wwy, wwz, px, py, pz, vx, vy, vz, rad
 
 @njit(cache=True, error_model="numpy")
 def contact_forces(pos, vel, contact_mass, springs, node_radius, node_stiffness, params, body, node_memory,
-                   spring_memory, update, force, body_force, body_torque):
+                   spring_memory, update, force, body_force, body_torque, outcode):
     """Add the contact forces on the net's nodes to ``force`` (n, 3) [N]; write the reaction on the body
     (``body_force`` [N], ``body_torque`` about its centre [N m], ECI axes).
 
@@ -151,7 +151,7 @@ def contact_forces(pos, vel, contact_mass, springs, node_radius, node_stiffness,
     and ``params[P_STIFFNESS]``; and the nodes with ``node_stiffness > 0`` (the bullets; isolated points) with
     their own radius and stiffness. ``update``: the state is the start of a step: remember the impact speed
     of new contacts and forget ended ones. Returns (dissipated power [W], stored contact energy [J], total
-    normal force [N], number of contacts).
+    normal force [N], number of contacts). ``outcode`` (n,) int: work array (``_outcode``).
     """
     q = body[BODY_QUAT:BODY_QUAT + 4]
     cx, cy, cz = body[BODY_POS], body[BODY_POS + 1], body[BODY_POS + 2]
@@ -164,14 +164,17 @@ def contact_forces(pos, vel, contact_mass, springs, node_radius, node_stiffness,
     energy = 0.0
     total = 0.0
     count = 0
+    radius = params[P_CABLE_RADIUS]
+    slab = bound + radius + PREFILTER_MARGIN
     for i in range(pos.shape[0]):
+        dx = pos[i, 0] - cx
+        dy = pos[i, 1] - cy
+        dz = pos[i, 2] - cz
+        outcode[i] = _outcode(dx, dy, dz, slab)
         stiffness = node_stiffness[i]
         if stiffness <= 0.0:
             continue
         reach = bound + node_radius[i]
-        dx = pos[i, 0] - cx
-        dy = pos[i, 1] - cy
-        dz = pos[i, 2] - cz
         if dx * dx + dy * dy + dz * dz >= reach * reach:
             if update:
                 node_memory[i] = 0.0
@@ -192,7 +195,6 @@ def contact_forces(pos, vel, contact_mass, springs, node_radius, node_stiffness,
         energy += e
         total += fn
         count += 1
-    radius = params[P_CABLE_RADIUS]
     stiffness = params[P_STIFFNESS]
     reach = bound + radius
     shape = int(params[P_SHAPE])
@@ -200,8 +202,9 @@ def contact_forces(pos, vel, contact_mass, springs, node_radius, node_stiffness,
     for s in range(springs.shape[0]):
         a = springs[s, 0]
         b = springs[s, 1]
-        # Distance of the body's centre to the segment: a cheap test that rejects nearly every segment.
-        if segment_to_point(pos, a, b, cx, cy, cz) >= reach * reach:
+        # Both ends beyond one face of the box around the bounding sphere: the cheapest rejection (most of
+        # the net); then the distance of the body's centre to the segment.
+        if outcode[a] & outcode[b] != 0 or segment_to_point(pos, a, b, cx, cy, cz) >= reach * reach:
             if update:
                 spring_memory[s] = 0.0
             continue
@@ -287,6 +290,31 @@ def contact_forces(pos, vel, contact_mass, springs, node_radius, node_stiffness,
         total += fn
         count += 1
     return dissipated, energy, total, count
+
+
+PREFILTER_MARGIN = 1e-12
+"""Added to the reach of the cheap rejections [m]: a point they reject is farther than the exact tests' reach by
+far more than round-off, so that they never reject what the exact tests would keep."""
+
+
+@njit(cache=True)
+def _outcode(dx, dy, dz, slab):
+    """Bits of the faces of the cube of half-side ``slab`` [m] that offset (dx, dy, dz) lies beyond (Cohen-
+    Sutherland): a segment whose ends share a bit lies wholly outside the cube, so farther than ``slab``."""
+    code = 0
+    if dx > slab:
+        code |= 1
+    elif dx < -slab:
+        code |= 2
+    if dy > slab:
+        code |= 4
+    elif dy < -slab:
+        code |= 8
+    if dz > slab:
+        code |= 16
+    elif dz < -slab:
+        code |= 32
+    return code
 
 
 @njit(cache=True, error_model="numpy")

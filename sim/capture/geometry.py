@@ -19,6 +19,11 @@ SEGMENT_BISECTIONS = 24
 penetrations of ~0.1 mm; the normal is blended across the final bracket, see sim.capture.contact) [-]."""
 
 
+NO_CONTACT_MARGIN = 1e-12
+"""How far above ``reach`` [m] the lower bound of a segment's distance must be for the bisection to stop early: far
+more than the round-off of the bound, so that a segment it drops is one the full bisection finds out of contact."""
+
+
 @njit(cache=True, error_model="numpy")
 def point_distance(shape, dims, x, y, z):
     """Signed distance [m] of body point (x, y, z) to the surface and the outward unit normal there
@@ -91,7 +96,8 @@ def segment_excess(shape, dims, ax, ay, az, dx, dy, dz, fa, nax, nay, naz, fb, n
     ``f`` is the signed distance (convex for a convex body, so ``h`` is too); ``fa, na`` and ``fb, nb`` its
     values and normals at the ends. Convexity decides from the ends alone: ``h'(0) >= 0`` or ``h'(1) <= 0``
     puts the minimum at an end, and the end tangents, crossing, bound it from below; otherwise bisection on
-    the sign of ``h'(t) = n(t) . d + slope`` (increasing in t), ``SEGMENT_BISECTIONS`` times.
+    the sign of ``h'(t) = n(t) . d + slope`` (increasing in t), ``SEGMENT_BISECTIONS`` times, stopped early
+    (-1) once the tangents at the bracket's ends put ``h`` above ``reach`` (most segments near a body miss it).
     """
     ga = nax * dx + nay * dy + naz * dz + slope
     gb = nbx * dx + nby * dy + nbz * dz + slope
@@ -102,11 +108,18 @@ def segment_excess(shape, dims, ax, ay, az, dx, dy, dz, fa, nax, nay, naz, fb, n
         return -1.0, 0.0, 0.0
     lo = 0.0
     hi = 1.0
+    h_lo, g_lo = fa, ga
+    h_hi, g_hi = fb + slope, gb
     for _ in range(SEGMENT_BISECTIONS):
         t = 0.5 * (lo + hi)
-        _, nx, ny, nz = point_distance(shape, dims, ax + t * dx, ay + t * dy, az + t * dz)
-        if nx * dx + ny * dy + nz * dz + slope > 0.0:
-            hi = t
+        f, nx, ny, nz = point_distance(shape, dims, ax + t * dx, ay + t * dy, az + t * dz)
+        g = nx * dx + ny * dy + nz * dz + slope
+        if g > 0.0:
+            hi, h_hi, g_hi = t, f + slope * t, g
         else:
-            lo = t
+            lo, h_lo, g_lo = t, f + slope * t, g
+        # The bracket's end tangents bound h from below (convexity): stop as soon as no contact is possible.
+        crossing = (h_hi - g_hi * hi - h_lo + g_lo * lo) / (g_lo - g_hi)
+        if h_lo + g_lo * (crossing - lo) >= reach + NO_CONTACT_MARGIN:
+            return -1.0, 0.0, 0.0
     return 0.5 * (lo + hi), lo, hi
