@@ -3,9 +3,10 @@ first-contact time and area at first contact at each distance), and the speed of
 
     python -m bench capture                       # both, JSON on stdout
     python -m bench.capture --distances 2 4.5 8   # a shorter table
+    python -m bench.capture --distances           # the speed alone
 
 Speed: wall time per simulated second of a 3 s capture run (sphere; tumbling cylinder) over that of the
-deployment-only run of the same net for 3 s, medians of ``repeats`` runs in the same process.
+deployment-only run of the same net for 3 s, medians of ``repeats`` (5) runs in the same process.
 """
 
 from __future__ import annotations
@@ -51,35 +52,44 @@ def distance_table(distances=DISTANCES) -> list[dict]:
     return rows
 
 
-def _per_simulated_second(scenario: Scenario, repeats: int) -> tuple[float, float]:
-    walls, simulated = [], 0.0
-    for _ in range(repeats):
-        start = time.perf_counter()
-        result = simulate(scenario)
-        walls.append(time.perf_counter() - start)
-        simulated = result.metrics.simulated_time
-    return statistics.median(walls) / simulated, simulated
-
-
-def speed(repeats: int = 3) -> dict:
-    deployment = Scenario().with_overrides({"numerics.t_end": 3.0, "numerics.stop_after_first_expansion": False,
-                                            "numerics.snapshot_count": 0})
+def speed(repeats: int = 5) -> dict:
+    """Wall time per simulated second of ``simulate`` (each with its accuracy guarantee's companion run, as the
+    deployment-only run has one too), medians of ``repeats``, the three runs taken in turn in each round so
+    that the machine's load weighs on them alike."""
+    runs = {
+        "deployment_only": Scenario().with_overrides({"numerics.t_end": 3.0,
+                                                      "numerics.stop_after_first_expansion": False,
+                                                      "numerics.snapshot_count": 0}),
+        "sphere": capture_scenario(4.5, SPHERE, t_end=3.0),
+        "cylinder": capture_scenario(4.5, CYLINDER, t_end=3.0),
+    }
     simulate(capture_scenario(4.5, t_end=0.01))  # compile outside the timings
-    base, _ = _per_simulated_second(deployment, repeats)
-    out = {"deployment_only_wall_per_simulated_s": base}
-    for name, target in (("sphere", SPHERE), ("cylinder", CYLINDER)):
-        wall, simulated = _per_simulated_second(capture_scenario(4.5, target, t_end=3.0), repeats)
-        out[name] = {"wall_per_simulated_s": wall, "simulated_s": simulated, "ratio_to_deployment": wall / base}
+    walls = {name: [] for name in runs}
+    simulated, decided = {}, {}
+    for _ in range(repeats):
+        for name, scenario in runs.items():
+            start = time.perf_counter()
+            result = simulate(scenario)
+            walls[name].append(time.perf_counter() - start)
+            simulated[name] = result.metrics.simulated_time
+            decided[name] = (result.metrics.capture_outcome, result.metrics.captured_time)
+    per_second = {name: statistics.median(walls[name]) / simulated[name] for name in runs}
+    base = per_second["deployment_only"]
+    out = {"repeats": repeats, "deployment_only_wall_per_simulated_s": base}
+    for name in ("sphere", "cylinder"):
+        out[name] = {"wall_per_simulated_s": per_second[name], "simulated_s": simulated[name],
+                     "ratio_to_deployment": per_second[name] / base, "outcome": decided[name][0],
+                     "captured_time": decided[name][1]}
     return out
 
 
-def main(repeats: int = 3, distances=DISTANCES) -> dict:
+def main(repeats: int = 5, distances=DISTANCES) -> dict:
     return {"speed": speed(repeats), "distance_table": distance_table(distances)}
 
 
 if __name__ == "__main__":
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--distances", type=float, nargs="*", default=list(DISTANCES))
-    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--repeats", type=int, default=5)
     args = parser.parse_args()
     print(json.dumps(main(args.repeats, args.distances), indent=2))

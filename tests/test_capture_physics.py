@@ -101,12 +101,12 @@ def test_net_and_target_in_free_space_conserve_momentum_and_angular_momentum(sha
     the body's ``m v``) and angular momenta about the origin (each node's ``r x m v``, the body's
     ``r x m v`` and its spin ``R J omega``) at the end.
 
-    - Integrated at the default steps (1e-4 s, 2.2e-5 s near the target): linear momentum kept to 1e-12
-      (RK4 keeps linear invariants exactly: ~2e-15 seen) and angular momentum to 1e-9 (seen: 2.8e-10 on the
-      sphere, 5.9e-10 on the box).
+    - Integrated at the default steps (1e-4 s; near the target each output interval's contact step, down to
+      ~1.5e-5 s): linear momentum kept to 1e-12 (RK4 keeps linear invariants exactly: ~2e-15 seen) and
+      angular momentum to 1e-9 (seen: 3.7e-10 on the sphere, 6.1e-10 on the box).
     - What is left of it is RK4's truncation error of a quadratic invariant, not an imbalance of the
       contact: with every step divided by 4 the angular-momentum error falls by more than 4^3 = 64 (RK4's
-      h^4 would give 256; seen 900 and 140: slack/taut switches of the cables and contact onsets are not
+      h^4 would give 256; seen 440 and 160: slack/taut switches of the cables and contact onsets are not
       smooth). Most of it is the net's own, whipped at its peak near 0.8 s: the same shot with the target
       60 m aside and no contact leaves 2.8e-7 kg m^2/s by 1 s at 1e-4 s, more than with the target, whose
       intervals take the contact's finer step.

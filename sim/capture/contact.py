@@ -63,7 +63,7 @@ P_FRICTION, P_FRICTION_SPEED = 15, 16  # mu [-], v_eps [m/s]
 P_CABLE_RADIUS = 17  # contact radius of cable segments [m]
 P_BOUND = 18  # bounding radius of the body [m]
 P_STEP = 19  # the integration step in use [s] (set by the step loop)
-P_REFINE = 20  # steps per base step in output intervals where the net is near the body [-]
+P_OMEGA_DT = 20  # largest omega dt of a contact (CONTACT_OMEGA_DT) [-]
 P_SIZE = 21
 
 
@@ -143,7 +143,7 @@ def _contact(params, stiffness, body, wwx, wwy, wwz, px, py, pz, vx, vy, vz, rad
 
 @njit(cache=True, error_model="numpy")
 def contact_forces(pos, vel, contact_mass, springs, node_radius, node_stiffness, params, body, node_memory,
-                   spring_memory, update, force, body_force, body_torque, outcode):
+                   spring_memory, update, force, body_force, body_torque, outcode, node_energy, spring_energy):
     """Add the contact forces on the net's nodes to ``force`` (n, 3) [N]; write the reaction on the body
     (``body_force`` [N], ``body_torque`` about its centre [N m], ECI axes).
 
@@ -151,7 +151,9 @@ def contact_forces(pos, vel, contact_mass, springs, node_radius, node_stiffness,
     and ``params[P_STIFFNESS]``; and the nodes with ``node_stiffness > 0`` (the bullets; isolated points) with
     their own radius and stiffness. ``update``: the state is the start of a step: remember the impact speed
     of new contacts and forget ended ones. Returns (dissipated power [W], stored contact energy [J], total
-    normal force [N], number of contacts). ``outcode`` (n,) int: work array (``_outcode``).
+    normal force [N], number of contacts). ``outcode`` (n,) int: work array (``_outcode``). With ``update``,
+    each node's and segment's stored elastic energy [J] goes to ``node_energy`` (n,) and ``spring_energy``
+    (springs,) (0 out of contact): the contact step of the next output interval starts from it.
     """
     q = body[BODY_QUAT:BODY_QUAT + 4]
     cx, cy, cz = body[BODY_POS], body[BODY_POS + 1], body[BODY_POS + 2]
@@ -178,6 +180,7 @@ def contact_forces(pos, vel, contact_mass, springs, node_radius, node_stiffness,
         if dx * dx + dy * dy + dz * dz >= reach * reach:
             if update:
                 node_memory[i] = 0.0
+                node_energy[i] = 0.0
             continue
         touching, fx, fy, fz, rx, ry, rz, d, e, fn, memory = _contact(
             params, stiffness, body, wwx, wwy, wwz, pos[i, 0], pos[i, 1], pos[i, 2], vel[i, 0], vel[i, 1],
@@ -185,6 +188,7 @@ def contact_forces(pos, vel, contact_mass, springs, node_radius, node_stiffness,
         )
         if update:
             node_memory[i] = memory if touching else 0.0
+            node_energy[i] = e if touching else 0.0
         if not touching:
             continue
         force[i, 0] += fx
@@ -207,6 +211,7 @@ def contact_forces(pos, vel, contact_mass, springs, node_radius, node_stiffness,
         if outcode[a] & outcode[b] != 0 or segment_to_point(pos, a, b, cx, cy, cz) >= reach * reach:
             if update:
                 spring_memory[s] = 0.0
+                spring_energy[s] = 0.0
             continue
         ex = pos[b, 0] - pos[a, 0]
         ey = pos[b, 1] - pos[a, 1]
@@ -226,12 +231,14 @@ def contact_forces(pos, vel, contact_mass, springs, node_radius, node_stiffness,
         if t < 0.0:
             if update:
                 spring_memory[s] = 0.0
+                spring_energy[s] = 0.0
             continue
         fs, _, _, _ = point_distance(shape, dims, pax + t * sbx, pay + t * sby, paz + t * sbz)
         depth = radius - fs - ((1.0 - t) * da + t * db)
         if depth <= 0.0:
             if update:
                 spring_memory[s] = 0.0
+                spring_energy[s] = 0.0
             continue
         # The gradient of the penetration (Danskin): the normals on both sides of the minimum, combined so
         # that the derivative along the segment vanishes. Smooth surfaces: both are n(t); an edge: a blend,
@@ -273,6 +280,7 @@ def contact_forces(pos, vel, contact_mass, springs, node_radius, node_stiffness,
         )
         if update:
             spring_memory[s] = memory
+            spring_energy[s] = e
         fx = fn * nx + ftx
         fy = fn * ny + fty
         fz = fn * nz + ftz
@@ -338,10 +346,13 @@ def damping_constant(law: str, restitution: float) -> float:
     return 0.75 * (1.0 - restitution**2)
 
 
-def peak_penetration(stiffness: float, exponent: float, mass: float, speed: float) -> float:
-    """Largest penetration [m] of an undamped impact of a point of ``mass`` [kg] at ``speed`` [m/s] on a fixed
-    body: ``m v^2 / 2 = K delta^(n+1) / (n+1)``."""
-    return ((exponent + 1.0) * mass * speed * speed / (2.0 * stiffness)) ** (1.0 / (exponent + 1.0))
+@njit(cache=True, error_model="numpy")
+def contact_frequency(stiffness, exponent, mass, energy):
+    """Linearised angular frequency [rad/s] ``sqrt(n K delta^(n-1) / m)`` of a contact of ``mass`` [kg] at the
+    deepest penetration ``energy`` [J] (stored elastic energy plus the kinetic energy of the approach) can
+    reach: ``K delta^(n+1) / (n+1) = energy`` (an undamped impact on a fixed body; damping only shortens it)."""
+    depth = ((exponent + 1.0) * energy / stiffness) ** (1.0 / (exponent + 1.0))
+    return math.sqrt(exponent * stiffness * depth ** (exponent - 1.0) / mass)
 
 
 CONTACT_OMEGA_DT = 1.0
@@ -362,9 +373,10 @@ def contact_step_limit(scenario) -> float:
     n = 3/2). The step keeps ``omega dt <= CONTACT_OMEGA_DT`` for the cable's mass per segment contact
     ``m_c / (2 n)`` (see the module's docstring) with ``K``, and the bullets with their mass and
     ``contact.bullet_stiffness``, at ``v = WHIP_FACTOR`` times the approach speed (the bullets' speed plus
-    the target's speed and its surface speed from spin). The engine takes this step only in the output
-    intervals where some point of the net can reach the target (``sim.capture.coupling.steps_in_interval``):
-    the net's flight before contact keeps the deployment's step.
+    the target's speed and its surface speed from spin). This is the a-priori step of the hardest impact;
+    the engine sets its step in each output interval from the contacts the net can make in it
+    (``sim.capture.coupling.steps_in_interval``, the same rule with each point's own speed and contact
+    energy), and keeps the deployment's step in the flight before contact.
     """
     target = getattr(scenario, "target", None)
     if target is None:
@@ -376,8 +388,7 @@ def contact_step_limit(scenario) -> float:
     speed = WHIP_FACTOR * (scenario.bullets.speed + math.sqrt(sum(v * v for v in target.velocity)) + spin)
     limit = math.inf
     for mass, stiffness in ((per_contact, contact.stiffness), (scenario.bullets.mass, contact.bullet_stiffness)):
-        depth = peak_penetration(stiffness, contact.exponent, mass, speed)
-        omega = math.sqrt(contact.exponent * stiffness * depth ** (contact.exponent - 1.0) / mass)
+        omega = contact_frequency(stiffness, contact.exponent, mass, 0.5 * mass * speed * speed)
         limit = min(limit, CONTACT_OMEGA_DT / omega)
     return limit
 

@@ -17,13 +17,16 @@ from sim.capture.contact import (
     P_BALLISTIC,
     P_BOUND,
     P_CABLE_RADIUS,
+    P_EXPONENT,
     P_INERTIA,
     P_MASS,
-    P_REFINE,
+    P_OMEGA_DT,
     P_REFLECTIVE,
     P_SIZE,
     P_STEP,
+    P_STIFFNESS,
     contact_forces,
+    contact_frequency,
 )
 from sim.capture.geometry import segment_to_point
 from sim.capture.rigid_body import BODY_SIZE, body_rate, kinetic_energy, normalise_attitude
@@ -31,7 +34,7 @@ from sim.orbit.node_forces import ENV_CONST, environment
 
 (T_PARAMS, T_RADIUS, T_NODE_MEMORY, T_SPRING_MEMORY, T_BODY, T_STAGE, T_RATES, T_FORCE, T_TORQUE, T_BPOS,
  T_BVEL, T_BMASS, T_BBALLISTIC, T_BREFLECTIVE, T_BACC, T_STATS, T_SCRATCH, T_NODE_STIFFNESS, T_CONTACT_MASS,
- T_OUTCODE) = range(20)
+ T_OUTCODE, T_NODE_ENERGY, T_SPRING_ENERGY) = range(22)
 
 # Layout of the statistics vector ``target[T_STATS]``, kept by the start-of-step force evaluations.
 S_FORCE_MAX, S_COUNT_MAX = 0, 1  # largest total normal force [N] and contact count over the current sample
@@ -64,6 +67,7 @@ def target_derivative(pos, vel, chaser_r, chaser_v, springs, env, target, stage,
     dissipated, energy, total, count = contact_forces(
         pos, vel, target[T_CONTACT_MASS], springs, target[T_RADIUS], target[T_NODE_STIFFNESS], params, body,
         target[T_NODE_MEMORY], target[T_SPRING_MEMORY], update, force, body_force, body_torque, target[T_OUTCODE],
+        target[T_NODE_ENERGY], target[T_SPRING_ENERGY],
     )
     bpos = target[T_BPOS]
     bvel = target[T_BVEL]
@@ -114,35 +118,47 @@ def finish_body(target, dt):
 
 
 @njit(cache=True, error_model="numpy")
-def steps_in_interval(pos, vel, springs, target, interval, steps):
-    """Steps for the next output interval of ``interval`` [s]: ``steps``, or ``steps * params[P_REFINE]`` if a
-    node or a cable segment of the net could reach the body's bounding sphere within it (``NEAR_*``). Sets
-    ``params[P_STEP]``, the step the contact's viscous caps use."""
+def steps_in_interval(pos, vel, mass, springs, target, interval, steps):
+    """Steps for the next output interval of ``interval`` [s]: at least ``steps``, and enough that
+    ``omega dt <= params[P_OMEGA_DT]`` (``CONTACT_OMEGA_DT``) for every contact the net could make within it.
+    A node or a cable segment can if it could reach the body's bounding sphere within the interval at
+    ``NEAR_SPEED_FACTOR`` times its speed relative to the body (``NEAR_*``); its contact's frequency is
+    ``contact_frequency`` at the deepest penetration its contact energy at the last step's start plus the
+    kinetic energy of its contact mass at that speed could reach. Contact mass: a node's share ``m_i / k_i``
+    (``node_contact_mass``), a bullet's whole mass (its own contact is stiffer than its cables' by
+    ``contact.bullet_stiffness / K``), a segment the lighter share of its ends (its effective mass is at
+    least that). Sets ``params[P_STEP]``, the step the contact's viscous caps use."""
     params = target[T_PARAMS]
     body = target[T_BODY]
     cx, cy, cz = body[0], body[1], body[2]
     spin = np.sqrt(body[10] ** 2 + body[11] ** 2 + body[12] ** 2) * params[P_BOUND]
     reach = params[P_BOUND] + NEAR_MARGIN
     speed = target[T_SCRATCH][:, 0]
-    near = False
+    share = target[T_CONTACT_MASS]
+    node_stiffness = target[T_NODE_STIFFNESS]
+    node_energy = target[T_NODE_ENERGY]
+    spring_energy = target[T_SPRING_ENERGY]
+    cable_stiffness = params[P_STIFFNESS]
+    exponent = params[P_EXPONENT]
+    omega = 0.0
     for i in range(pos.shape[0]):
         u = np.sqrt((vel[i, 0] - body[3]) ** 2 + (vel[i, 1] - body[4]) ** 2 + (vel[i, 2] - body[5]) ** 2) + spin
         speed[i] = u
         gap = np.sqrt((pos[i, 0] - cx) ** 2 + (pos[i, 1] - cy) ** 2 + (pos[i, 2] - cz) ** 2)
-        if gap - target[T_RADIUS][i] < reach + NEAR_SPEED_FACTOR * u * interval:
-            near = True
-            break
-    if not near:
-        for s in range(springs.shape[0]):
-            a = springs[s, 0]
-            b = springs[s, 1]
-            gap = np.sqrt(segment_to_point(pos, a, b, cx, cy, cz))
-            u = max(speed[a], speed[b])
-            if gap - params[P_CABLE_RADIUS] < reach + NEAR_SPEED_FACTOR * u * interval:
-                near = True
-                break
-    if near:
-        steps = steps * int(params[P_REFINE])
+        if node_stiffness[i] > 0.0 and gap - target[T_RADIUS][i] < reach + NEAR_SPEED_FACTOR * u * interval:
+            m = share[i] if node_stiffness[i] <= cable_stiffness else mass[i]
+            v = NEAR_SPEED_FACTOR * u
+            omega = max(omega, contact_frequency(node_stiffness[i], exponent, m, node_energy[i] + 0.5 * m * v * v))
+    for s in range(springs.shape[0]):
+        a = springs[s, 0]
+        b = springs[s, 1]
+        gap = np.sqrt(segment_to_point(pos, a, b, cx, cy, cz))
+        u = max(speed[a], speed[b])
+        if gap - params[P_CABLE_RADIUS] < reach + NEAR_SPEED_FACTOR * u * interval:
+            m = min(share[a], share[b])
+            v = NEAR_SPEED_FACTOR * u
+            omega = max(omega, contact_frequency(cable_stiffness, exponent, m, spring_energy[s] + 0.5 * m * v * v))
+    steps = max(steps, int(math.ceil(interval * omega / params[P_OMEGA_DT] - 1e-9)))
     params[P_STEP] = interval / steps
     return steps
 
@@ -171,6 +187,7 @@ def pack(params, node_radius, node_stiffness, spring_memory, body, contact_mass)
         np.array([params[P_MASS] if params[P_MASS] > 0 else 1.0]), np.array([params[P_BALLISTIC]]),
         np.array([params[P_REFLECTIVE]]), np.zeros((1, 3)), np.array([0.0, 0.0, 0.0, -1.0, 0.0]),
         np.zeros((node_count, 3)), node_stiffness, contact_mass, np.zeros(node_count, dtype=np.int64),
+        np.zeros(node_count), np.zeros(spring_memory.size),
     )
 
 
@@ -180,6 +197,7 @@ def target_arrays(scenario, model, environment, time_step):
     from scipy.spatial.transform import Rotation
 
     from sim.capture.contact import (
+        CONTACT_OMEGA_DT,
         P_BOUND,
         P_CABLE_RADIUS,
         P_DAMPING,
@@ -190,7 +208,6 @@ def target_arrays(scenario, model, environment, time_step):
         P_MIN_SPEED,
         P_SHAPE,
         P_STIFFNESS,
-        contact_step_limit,
         damping_constant,
         node_contacts,
     )
@@ -217,7 +234,7 @@ def target_arrays(scenario, model, environment, time_step):
     params[P_CABLE_RADIUS] = 0.5 * scenario.net.cable_diameter
     params[P_BOUND] = target.bounding_radius()
     params[P_STEP] = time_step
-    params[P_REFINE] = max(1, math.ceil(time_step / contact_step_limit(scenario) - 1e-9))
+    params[P_OMEGA_DT] = CONTACT_OMEGA_DT
 
     centre = scenario.approach.target_distance * travelling_direction(scenario) + np.asarray(target.offset)
     position, velocity = environment.to_relative_eci(centre[None], np.asarray(target.velocity, dtype=float)[None])

@@ -192,8 +192,10 @@ class ContactConfig(_Section):
 
     The default stiffnesses keep the penetration of a cable or a bullet hitting at 10 m/s below half the
     1 mm cable's diameter (about 0.42 mm; a knot whipped at 50 m/s: 1.6 mm). Where the net is near the
-    target the engine steps at ``sim.capture.contact.contact_step_limit`` (2e-5 s for the default net; it
-    scales as ``K^-0.4``), elsewhere at the deployment's step.
+    target the engine's step keeps ``omega dt <= 1`` for the contacts it can make
+    (``sim.capture.coupling.steps_in_interval``; the hardest impact, a knot whipped at 50 m/s, needs
+    ``sim.capture.contact.contact_step_limit``, 2.2e-5 s for the default net, scaling as ``K^-0.4``),
+    elsewhere it keeps the deployment's step.
     """
 
     stiffness: float = Field(

@@ -266,7 +266,7 @@ def advance(
         largest_strain = 0.0
         steps = steps_per_sample
         if coupling.active(target):  # the contact's step where the net is near the target
-            steps = coupling.steps_in_interval(pos, vel, springs, target, sample_interval, steps_per_sample)
+            steps = coupling.steps_in_interval(pos, vel, mass, springs, target, sample_interval, steps_per_sample)
         dt = sample_interval / steps
         dtau = 1.0 / steps
         for step in range(steps):
