@@ -143,7 +143,8 @@ def _contact(params, stiffness, body, wwx, wwy, wwz, px, py, pz, vx, vy, vz, rad
 
 @njit(cache=True, error_model="numpy")
 def contact_forces(pos, vel, contact_mass, springs, node_radius, node_stiffness, params, body, node_memory,
-                   spring_memory, update, force, body_force, body_torque, outcode, node_energy, spring_energy):
+                   spring_memory, update, force, body_force, body_torque, outcode, node_energy, spring_energy,
+                   scan, candidates, spring_candidates, candidate_count):
     """Add the contact forces on the net's nodes to ``force`` (n, 3) [N]; write the reaction on the body
     (``body_force`` [N], ``body_torque`` about its centre [N m], ECI axes).
 
@@ -154,6 +155,12 @@ def contact_forces(pos, vel, contact_mass, springs, node_radius, node_stiffness,
     normal force [N], number of contacts). ``outcode`` (n,) int: work array (``_outcode``). With ``update``,
     each node's and segment's stored elastic energy [J] goes to ``node_energy`` (n,) and ``spring_energy``
     (springs,) (0 out of contact): the contact step of the next output interval starts from it.
+
+    ``scan`` (a step's first evaluation): every node and segment is tested, and those within
+    ``CANDIDATE_MARGIN`` plus twice the step's travel at the fastest node's speed of the body's reach are
+    listed (``candidates`` (n,), ``spring_candidates`` (springs,) int, their numbers in ``candidate_count``
+    (2,)); the step's later evaluations test only those: the others cannot reach the body within the step.
+    The contacts found, and their order, are the same either way.
     """
     q = body[BODY_QUAT:BODY_QUAT + 4]
     cx, cy, cz = body[BODY_POS], body[BODY_POS + 1], body[BODY_POS + 2]
@@ -167,17 +174,32 @@ def contact_forces(pos, vel, contact_mass, springs, node_radius, node_stiffness,
     total = 0.0
     count = 0
     radius = params[P_CABLE_RADIUS]
-    slab = bound + radius + PREFILTER_MARGIN
-    for i in range(pos.shape[0]):
+    margin = 0.0
+    if scan:
+        fastest = 0.0
+        for i in range(pos.shape[0]):
+            fastest = max(fastest, (vel[i, 0] - body[BODY_VEL]) ** 2 + (vel[i, 1] - body[BODY_VEL + 1]) ** 2
+                          + (vel[i, 2] - body[BODY_VEL + 2]) ** 2)
+        spin = math.sqrt(wwx * wwx + wwy * wwy + wwz * wwz) * bound
+        margin = CANDIDATE_MARGIN + 2.0 * params[P_STEP] * (math.sqrt(fastest) + spin)
+    slab = bound + radius + margin + PREFILTER_MARGIN
+    listed = 0
+    for j in range(pos.shape[0] if scan else candidate_count[0]):
+        i = j if scan else candidates[j]
         dx = pos[i, 0] - cx
         dy = pos[i, 1] - cy
         dz = pos[i, 2] - cz
-        outcode[i] = _outcode(dx, dy, dz, slab)
+        if scan:
+            outcode[i] = _outcode(dx, dy, dz, slab)
         stiffness = node_stiffness[i]
         if stiffness <= 0.0:
             continue
         reach = bound + node_radius[i]
-        if dx * dx + dy * dy + dz * dz >= reach * reach:
+        gap2 = dx * dx + dy * dy + dz * dz
+        if scan and gap2 < (reach + margin) ** 2:
+            candidates[listed] = i
+            listed += 1
+        if gap2 >= reach * reach:
             if update:
                 node_memory[i] = 0.0
                 node_energy[i] = 0.0
@@ -199,16 +221,27 @@ def contact_forces(pos, vel, contact_mass, springs, node_radius, node_stiffness,
         energy += e
         total += fn
         count += 1
+    if scan:
+        candidate_count[0] = listed
     stiffness = params[P_STIFFNESS]
     reach = bound + radius
     shape = int(params[P_SHAPE])
     dims = params[P_DIMS:P_DIMS + 3]
-    for s in range(springs.shape[0]):
+    listed = 0
+    for j in range(springs.shape[0] if scan else candidate_count[1]):
+        s = j if scan else spring_candidates[j]
         a = springs[s, 0]
         b = springs[s, 1]
-        # Both ends beyond one face of the box around the bounding sphere: the cheapest rejection (most of
-        # the net); then the distance of the body's centre to the segment.
-        if outcode[a] & outcode[b] != 0 or segment_to_point(pos, a, b, cx, cy, cz) >= reach * reach:
+        # Both ends beyond one face of the box around the bounding sphere (with the margin): the cheapest
+        # rejection (most of the net); then the distance of the body's centre to the segment.
+        if scan and outcode[a] & outcode[b] != 0:
+            gap2 = math.inf
+        else:
+            gap2 = segment_to_point(pos, a, b, cx, cy, cz)
+            if scan and gap2 < (reach + margin) ** 2:
+                spring_candidates[listed] = s
+                listed += 1
+        if gap2 >= reach * reach:
             if update:
                 spring_memory[s] = 0.0
                 spring_energy[s] = 0.0
@@ -297,8 +330,14 @@ def contact_forces(pos, vel, contact_mass, springs, node_radius, node_stiffness,
         energy += e
         total += fn
         count += 1
+    if scan:
+        candidate_count[1] = listed
     return dissipated, energy, total, count
 
+
+CANDIDATE_MARGIN = 0.01
+"""Distance beyond the body's reach, in addition to twice a step's travel, within which a step's first force
+evaluation lists a node or segment for the step's later ones [m]: a point moves far less within a step."""
 
 PREFILTER_MARGIN = 1e-12
 """Added to the reach of the cheap rejections [m]: a point they reject is farther than the exact tests' reach by

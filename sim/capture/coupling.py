@@ -34,7 +34,7 @@ from sim.orbit.node_forces import ENV_CONST, environment
 
 (T_PARAMS, T_RADIUS, T_NODE_MEMORY, T_SPRING_MEMORY, T_BODY, T_STAGE, T_RATES, T_FORCE, T_TORQUE, T_BPOS,
  T_BVEL, T_BMASS, T_BBALLISTIC, T_BREFLECTIVE, T_BACC, T_STATS, T_SCRATCH, T_NODE_STIFFNESS, T_CONTACT_MASS,
- T_OUTCODE, T_NODE_ENERGY, T_SPRING_ENERGY) = range(22)
+ T_OUTCODE, T_NODE_ENERGY, T_SPRING_ENERGY, T_CANDIDATES, T_SPRING_CANDIDATES, T_CANDIDATE_COUNT) = range(25)
 
 # Layout of the statistics vector ``target[T_STATS]``, kept by the start-of-step force evaluations.
 S_FORCE_MAX, S_COUNT_MAX = 0, 1  # largest total normal force [N] and contact count over the current sample
@@ -67,7 +67,8 @@ def target_derivative(pos, vel, chaser_r, chaser_v, springs, env, target, stage,
     dissipated, energy, total, count = contact_forces(
         pos, vel, target[T_CONTACT_MASS], springs, target[T_RADIUS], target[T_NODE_STIFFNESS], params, body,
         target[T_NODE_MEMORY], target[T_SPRING_MEMORY], update, force, body_force, body_torque, target[T_OUTCODE],
-        target[T_NODE_ENERGY], target[T_SPRING_ENERGY],
+        target[T_NODE_ENERGY], target[T_SPRING_ENERGY], stage == 0, target[T_CANDIDATES],
+        target[T_SPRING_CANDIDATES], target[T_CANDIDATE_COUNT],
     )
     bpos = target[T_BPOS]
     bvel = target[T_BVEL]
@@ -187,7 +188,8 @@ def pack(params, node_radius, node_stiffness, spring_memory, body, contact_mass)
         np.array([params[P_MASS] if params[P_MASS] > 0 else 1.0]), np.array([params[P_BALLISTIC]]),
         np.array([params[P_REFLECTIVE]]), np.zeros((1, 3)), np.array([0.0, 0.0, 0.0, -1.0, 0.0]),
         np.zeros((node_count, 3)), node_stiffness, contact_mass, np.zeros(node_count, dtype=np.int64),
-        np.zeros(node_count), np.zeros(spring_memory.size),
+        np.zeros(node_count), np.zeros(spring_memory.size), np.zeros(node_count, dtype=np.int64),
+        np.zeros(spring_memory.size, dtype=np.int64), np.zeros(2, dtype=np.int64),
     )
 
 
