@@ -53,9 +53,10 @@ def distance_table(distances=DISTANCES) -> list[dict]:
 
 
 def speed(repeats: int = 5) -> dict:
-    """Wall time per simulated second of ``simulate`` (each with its accuracy guarantee's companion run, as the
-    deployment-only run has one too), medians of ``repeats``, the three runs taken in turn in each round so
-    that the machine's load weighs on them alike."""
+    """Wall (and process CPU) time per simulated second of ``simulate`` (each with its accuracy guarantee's
+    companion run, as the deployment-only run has one too), medians of ``repeats``, the three runs taken in
+    turn in each round so that the machine's load weighs on them alike (the CPU time is the steadier figure
+    on a shared machine)."""
     runs = {
         "deployment_only": Scenario().with_overrides({"numerics.t_end": 3.0,
                                                       "numerics.stop_after_first_expansion": False,
@@ -65,20 +66,27 @@ def speed(repeats: int = 5) -> dict:
     }
     simulate(capture_scenario(4.5, t_end=0.01))  # compile outside the timings
     walls = {name: [] for name in runs}
+    cpus = {name: [] for name in runs}
     simulated, decided = {}, {}
     for _ in range(repeats):
         for name, scenario in runs.items():
-            start = time.perf_counter()
+            start, cpu = time.perf_counter(), time.process_time()
             result = simulate(scenario)
             walls[name].append(time.perf_counter() - start)
+            cpus[name].append(time.process_time() - cpu)
             simulated[name] = result.metrics.simulated_time
             decided[name] = (result.metrics.capture_outcome, result.metrics.captured_time)
     per_second = {name: statistics.median(walls[name]) / simulated[name] for name in runs}
-    base = per_second["deployment_only"]
-    out = {"repeats": repeats, "deployment_only_wall_per_simulated_s": base}
+    cpu_per_second = {name: statistics.median(cpus[name]) / simulated[name] for name in runs}
+    base, cpu_base = per_second["deployment_only"], cpu_per_second["deployment_only"]
+    out = {"repeats": repeats, "deployment_only_wall_per_simulated_s": base,
+           "deployment_only_cpu_per_simulated_s": cpu_base}
     for name in ("sphere", "cylinder"):
         out[name] = {"wall_per_simulated_s": per_second[name], "simulated_s": simulated[name],
-                     "ratio_to_deployment": per_second[name] / base, "outcome": decided[name][0],
+                     "ratio_to_deployment": per_second[name] / base,
+                     "cpu_per_simulated_s": cpu_per_second[name],
+                     "cpu_ratio_to_deployment": cpu_per_second[name] / cpu_base,
+                     "outcome": decided[name][0],
                      "captured_time": decided[name][1]}
     return out
 
