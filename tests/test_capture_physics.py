@@ -266,3 +266,45 @@ def test_a_target_run_goes_on_past_the_first_expansion():
     result = simulate(s)
     assert result.metrics.simulated_time == pytest.approx(1.5)
     assert result.metrics.capture_outcome == "undecided" and result.metrics.first_contact_time is None
+
+
+def _interval_steps(speed, gap, mass=2.26e-3, bullet=False):
+    """Steps the engine takes for a 1 ms output interval (base: 10) with one free point of ``mass`` [kg] (a knot,
+    or a bullet) at ``gap`` [m] from a fixed sphere's surface, approaching it at ``speed`` [m/s]."""
+    from sim.environment import run_environment
+
+    s = scenario({"shape": "sphere", "radius": 0.5, "mass": 1e5}, numerics={"time_step": 1e-4})
+    env = run_environment(s)
+    model = point_model([mass, 1.0], [[0.0, 0.0, 0.0], FAR[0]], [[0.0, 0.0, 0.0], [0.0, 0.0, 0.0]],
+                        bullets=[0 if bullet else 1] * 4)
+    target = coupling.target_arrays(s, model, env, 1e-4)
+    centre = target[coupling.T_BODY][BODY_POS:BODY_POS + 3]
+    outward = np.array([0.6, 0.0, 0.8])
+    pos, vel = env.to_relative_eci(model.position, model.velocity)
+    pos[0] = centre + (0.5 + gap) * outward
+    vel[0] = -speed * outward
+    steps = coupling.steps_in_interval(np.ascontiguousarray(pos), np.ascontiguousarray(vel), model.mass,
+                                       model.springs, target, 1e-3, 10)
+    return steps, s
+
+
+def test_contact_step_of_an_interval_resolves_the_impact_its_points_can_make():
+    """The step near the target keeps omega dt <= 1 (CONTACT_OMEGA_DT) for the hardest impact a point can make
+    within the output interval: at three times its speed, omega = sqrt(n K delta^(n-1) / m) at the deepest
+    penetration K delta^(n+1) / (n+1) = m (3 v)^2 / 2 (computed here independently), for a knot with the
+    cable's K and for a bullet with its own K and whole mass. A slow point takes fewer steps than a whipped
+    one; a point that cannot reach the target keeps the deployment's step."""
+    from sim.capture.contact import CONTACT_OMEGA_DT
+
+    for speed, mass, bullet in ((0.5, 2.26e-3, False), (5.0, 2.26e-3, False), (50.0, 2.26e-3, False),
+                                (10.0, 1.0, True)):
+        steps, s = _interval_steps(speed, 0.01, mass, bullet)
+        k = s.contact.bullet_stiffness if bullet else s.contact.stiffness
+        n = s.contact.exponent
+        v = 3.0 * speed
+        depth = ((n + 1) * 0.5 * mass * v * v / k) ** (1 / (n + 1))
+        omega = np.sqrt(n * k * depth ** (n - 1) / mass)
+        assert steps == max(10, int(np.ceil(1e-3 * omega / CONTACT_OMEGA_DT - 1e-9)))
+        assert 1e-3 / steps * omega <= CONTACT_OMEGA_DT
+    assert _interval_steps(0.5, 0.01)[0] < _interval_steps(50.0, 0.01)[0]
+    assert _interval_steps(1.0, 0.5)[0] == 10  # 0.5 m away at 1 m/s: out of reach within 1 ms
