@@ -268,9 +268,10 @@ def test_a_target_run_goes_on_past_the_first_expansion():
     assert result.metrics.capture_outcome == "undecided" and result.metrics.first_contact_time is None
 
 
-def _interval_steps(speed, gap, mass=2.26e-3, bullet=False):
-    """Steps the engine takes for a 1 ms output interval (base: 10) with one free point of ``mass`` [kg] (a knot,
-    or a bullet) at ``gap`` [m] from a fixed sphere's surface, approaching it at ``speed`` [m/s]."""
+def _interval_steps(speed, gap, mass=2.26e-3, bullet=False, interval=1e-3):
+    """Steps the engine takes for an output ``interval`` [s] (base steps of 1e-4 s) with one free point of
+    ``mass`` [kg] (a knot, or a bullet) at ``gap`` [m] from a fixed sphere's surface, approaching it at
+    ``speed`` [m/s]."""
     from sim.environment import run_environment
 
     s = scenario({"shape": "sphere", "radius": 0.5, "mass": 1e5}, numerics={"time_step": 1e-4})
@@ -284,7 +285,7 @@ def _interval_steps(speed, gap, mass=2.26e-3, bullet=False):
     pos[0] = centre + (0.5 + gap) * outward
     vel[0] = -speed * outward
     steps = coupling.steps_in_interval(np.ascontiguousarray(pos), np.ascontiguousarray(vel), model.mass,
-                                       model.springs, target, 1e-3, 10)
+                                       model.springs, target, interval, round(interval / 1e-4))
     return steps, s
 
 
@@ -293,7 +294,8 @@ def test_contact_step_of_an_interval_resolves_the_impact_its_points_can_make():
     within the output interval: at three times its speed, omega = sqrt(n K delta^(n-1) / m) at the deepest
     penetration K delta^(n+1) / (n+1) = m (3 v)^2 / 2 (computed here independently), for a knot with the
     cable's K and for a bullet with its own K and whole mass. A slow point takes fewer steps than a whipped
-    one; a point that cannot reach the target keeps the deployment's step."""
+    one; a point that cannot reach the target keeps the deployment's step; an output interval longer than
+    CONTACT_HORIZON (1 ms) near the target takes the a-priori step of the hardest impact."""
     from sim.capture.contact import CONTACT_OMEGA_DT
 
     for speed, mass, bullet in ((0.5, 2.26e-3, False), (5.0, 2.26e-3, False), (50.0, 2.26e-3, False),
@@ -308,3 +310,8 @@ def test_contact_step_of_an_interval_resolves_the_impact_its_points_can_make():
         assert 1e-3 / steps * omega <= CONTACT_OMEGA_DT
     assert _interval_steps(0.5, 0.01)[0] < _interval_steps(50.0, 0.01)[0]
     assert _interval_steps(1.0, 0.5)[0] == 10  # 0.5 m away at 1 m/s: out of reach within 1 ms
+    # A 10 ms interval is too long for speeds at its start to bound its impacts: the a-priori step.
+    from sim.capture.contact import contact_step_limit
+
+    steps, s = _interval_steps(0.5, 0.01, interval=1e-2)
+    assert steps == 100 * int(np.ceil(1e-4 / contact_step_limit(s) - 1e-9))

@@ -64,7 +64,8 @@ P_CABLE_RADIUS = 17  # contact radius of cable segments [m]
 P_BOUND = 18  # bounding radius of the body [m]
 P_STEP = 19  # the integration step in use [s] (set by the step loop)
 P_OMEGA_DT = 20  # largest omega dt of a contact (CONTACT_OMEGA_DT) [-]
-P_SIZE = 21
+P_REFINE = 21  # steps per base step near the body in output intervals beyond CONTACT_HORIZON [-]
+P_SIZE = 22
 
 
 @njit(cache=True, error_model="numpy")
@@ -398,6 +399,11 @@ CONTACT_OMEGA_DT = 1.0
 """Largest ``omega dt`` of the stiffest contact in the steps where the net is near the body [-]: RK4 is stable
 to 2.83, but an impact lasting ~pi / omega must take several steps for its restitution and energy to be
 right (at 1.0 the default net's energy balance closes to ~1e-3 through a capture)."""
+
+CONTACT_HORIZON = 1e-3
+"""Longest output interval [s] whose step is set from its own contacts (``sim.capture.coupling.
+steps_in_interval``): the estimate starts from the speeds at the interval's start, and a knot is whipped from
+a few to 50 m/s within a few milliseconds. Longer intervals near the body take ``contact_step_limit``."""
 
 WHIP_FACTOR = 5.0
 """Impact speed of the net's light inner knots over the shooting speed [-]: they are whipped ahead of the

@@ -13,6 +13,7 @@ import numpy as np
 from numba import njit
 
 from sim.capture.contact import (
+    CONTACT_HORIZON,
     P_ACTIVE,
     P_BALLISTIC,
     P_BOUND,
@@ -21,6 +22,7 @@ from sim.capture.contact import (
     P_INERTIA,
     P_MASS,
     P_OMEGA_DT,
+    P_REFINE,
     P_REFLECTIVE,
     P_SIZE,
     P_STEP,
@@ -128,7 +130,9 @@ def steps_in_interval(pos, vel, mass, springs, target, interval, steps):
     kinetic energy of its contact mass at that speed could reach. Contact mass: a node's share ``m_i / k_i``
     (``node_contact_mass``), a bullet's whole mass (its own contact is stiffer than its cables' by
     ``contact.bullet_stiffness / K``), a segment the lighter share of its ends (its effective mass is at
-    least that). Sets ``params[P_STEP]``, the step the contact's viscous caps use."""
+    least that). An interval longer than ``CONTACT_HORIZON`` in which some point is near takes the a-priori
+    step instead, ``steps * params[P_REFINE]`` (``contact_step_limit``). Sets ``params[P_STEP]``, the step the
+    contact's viscous caps use."""
     params = target[T_PARAMS]
     body = target[T_BODY]
     cx, cy, cz = body[0], body[1], body[2]
@@ -159,7 +163,10 @@ def steps_in_interval(pos, vel, mass, springs, target, interval, steps):
             m = min(share[a], share[b])
             v = NEAR_SPEED_FACTOR * u
             omega = max(omega, contact_frequency(cable_stiffness, exponent, m, spring_energy[s] + 0.5 * m * v * v))
-    steps = max(steps, int(math.ceil(interval * omega / params[P_OMEGA_DT] - 1e-9)))
+    if omega > 0.0 and interval > CONTACT_HORIZON * (1.0 + 1e-9):
+        steps = steps * int(params[P_REFINE])
+    else:
+        steps = max(steps, int(math.ceil(interval * omega / params[P_OMEGA_DT] - 1e-9)))
     params[P_STEP] = interval / steps
     return steps
 
@@ -210,6 +217,7 @@ def target_arrays(scenario, model, environment, time_step):
         P_MIN_SPEED,
         P_SHAPE,
         P_STIFFNESS,
+        contact_step_limit,
         damping_constant,
         node_contacts,
     )
@@ -237,6 +245,7 @@ def target_arrays(scenario, model, environment, time_step):
     params[P_BOUND] = target.bounding_radius()
     params[P_STEP] = time_step
     params[P_OMEGA_DT] = CONTACT_OMEGA_DT
+    params[P_REFINE] = max(1, math.ceil(time_step / contact_step_limit(scenario) - 1e-9))
 
     centre = scenario.approach.target_distance * travelling_direction(scenario) + np.asarray(target.offset)
     position, velocity = environment.to_relative_eci(centre[None], np.asarray(target.velocity, dtype=float)[None])
