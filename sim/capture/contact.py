@@ -63,8 +63,9 @@ P_FRICTION, P_FRICTION_SPEED = 15, 16  # mu [-], v_eps [m/s]
 P_CABLE_RADIUS = 17  # contact radius of cable segments [m]
 P_BOUND = 18  # bounding radius of the body [m]
 P_STEP = 19  # the integration step in use [s] (set by the step loop)
-P_REFINE = 20  # steps per base step in output intervals where the net is near the body [-]
-P_SIZE = 21
+P_OMEGA_DT = 20  # largest omega dt of a contact (CONTACT_OMEGA_DT) [-]
+P_REFINE = 21  # steps per base step near the body in output intervals beyond CONTACT_HORIZON [-]
+P_SIZE = 22
 
 
 @njit(cache=True, error_model="numpy")
@@ -143,7 +144,8 @@ def _contact(params, stiffness, body, wwx, wwy, wwz, px, py, pz, vx, vy, vz, rad
 
 @njit(cache=True, error_model="numpy")
 def contact_forces(pos, vel, contact_mass, springs, node_radius, node_stiffness, params, body, node_memory,
-                   spring_memory, update, force, body_force, body_torque):
+                   spring_memory, update, force, body_force, body_torque, outcode, node_energy, spring_energy,
+                   scan, candidates, spring_candidates, candidate_count):
     """Add the contact forces on the net's nodes to ``force`` (n, 3) [N]; write the reaction on the body
     (``body_force`` [N], ``body_torque`` about its centre [N m], ECI axes).
 
@@ -151,7 +153,15 @@ def contact_forces(pos, vel, contact_mass, springs, node_radius, node_stiffness,
     and ``params[P_STIFFNESS]``; and the nodes with ``node_stiffness > 0`` (the bullets; isolated points) with
     their own radius and stiffness. ``update``: the state is the start of a step: remember the impact speed
     of new contacts and forget ended ones. Returns (dissipated power [W], stored contact energy [J], total
-    normal force [N], number of contacts).
+    normal force [N], number of contacts). ``outcode`` (n,) int: work array (``_outcode``). With ``update``,
+    each node's and segment's stored elastic energy [J] goes to ``node_energy`` (n,) and ``spring_energy``
+    (springs,) (0 out of contact): the contact step of the next output interval starts from it.
+
+    ``scan`` (a step's first evaluation): every node and segment is tested, and those within
+    ``CANDIDATE_MARGIN`` plus twice the step's travel at the fastest node's speed of the body's reach are
+    listed (``candidates`` (n,), ``spring_candidates`` (springs,) int, their numbers in ``candidate_count``
+    (2,)); the step's later evaluations test only those: the others cannot reach the body within the step.
+    The contacts found, and their order, are the same either way.
     """
     q = body[BODY_QUAT:BODY_QUAT + 4]
     cx, cy, cz = body[BODY_POS], body[BODY_POS + 1], body[BODY_POS + 2]
@@ -164,17 +174,36 @@ def contact_forces(pos, vel, contact_mass, springs, node_radius, node_stiffness,
     energy = 0.0
     total = 0.0
     count = 0
-    for i in range(pos.shape[0]):
+    radius = params[P_CABLE_RADIUS]
+    margin = 0.0
+    if scan:
+        fastest = 0.0
+        for i in range(pos.shape[0]):
+            fastest = max(fastest, (vel[i, 0] - body[BODY_VEL]) ** 2 + (vel[i, 1] - body[BODY_VEL + 1]) ** 2
+                          + (vel[i, 2] - body[BODY_VEL + 2]) ** 2)
+        spin = math.sqrt(wwx * wwx + wwy * wwy + wwz * wwz) * bound
+        margin = CANDIDATE_MARGIN + 2.0 * params[P_STEP] * (math.sqrt(fastest) + spin)
+    slab = bound + radius + margin + PREFILTER_MARGIN
+    listed = 0
+    for j in range(pos.shape[0] if scan else candidate_count[0]):
+        i = j if scan else candidates[j]
+        dx = pos[i, 0] - cx
+        dy = pos[i, 1] - cy
+        dz = pos[i, 2] - cz
+        if scan:
+            outcode[i] = _outcode(dx, dy, dz, slab)
         stiffness = node_stiffness[i]
         if stiffness <= 0.0:
             continue
         reach = bound + node_radius[i]
-        dx = pos[i, 0] - cx
-        dy = pos[i, 1] - cy
-        dz = pos[i, 2] - cz
-        if dx * dx + dy * dy + dz * dz >= reach * reach:
+        gap2 = dx * dx + dy * dy + dz * dz
+        if scan and gap2 < (reach + margin) ** 2:
+            candidates[listed] = i
+            listed += 1
+        if gap2 >= reach * reach:
             if update:
                 node_memory[i] = 0.0
+                node_energy[i] = 0.0
             continue
         touching, fx, fy, fz, rx, ry, rz, d, e, fn, memory = _contact(
             params, stiffness, body, wwx, wwy, wwz, pos[i, 0], pos[i, 1], pos[i, 2], vel[i, 0], vel[i, 1],
@@ -182,6 +211,7 @@ def contact_forces(pos, vel, contact_mass, springs, node_radius, node_stiffness,
         )
         if update:
             node_memory[i] = memory if touching else 0.0
+            node_energy[i] = e if touching else 0.0
         if not touching:
             continue
         force[i, 0] += fx
@@ -192,18 +222,30 @@ def contact_forces(pos, vel, contact_mass, springs, node_radius, node_stiffness,
         energy += e
         total += fn
         count += 1
-    radius = params[P_CABLE_RADIUS]
+    if scan:
+        candidate_count[0] = listed
     stiffness = params[P_STIFFNESS]
     reach = bound + radius
     shape = int(params[P_SHAPE])
     dims = params[P_DIMS:P_DIMS + 3]
-    for s in range(springs.shape[0]):
+    listed = 0
+    for j in range(springs.shape[0] if scan else candidate_count[1]):
+        s = j if scan else spring_candidates[j]
         a = springs[s, 0]
         b = springs[s, 1]
-        # Distance of the body's centre to the segment: a cheap test that rejects nearly every segment.
-        if segment_to_point(pos, a, b, cx, cy, cz) >= reach * reach:
+        # Both ends beyond one face of the box around the bounding sphere (with the margin): the cheapest
+        # rejection (most of the net); then the distance of the body's centre to the segment.
+        if scan and outcode[a] & outcode[b] != 0:
+            gap2 = math.inf
+        else:
+            gap2 = segment_to_point(pos, a, b, cx, cy, cz)
+            if scan and gap2 < (reach + margin) ** 2:
+                spring_candidates[listed] = s
+                listed += 1
+        if gap2 >= reach * reach:
             if update:
                 spring_memory[s] = 0.0
+                spring_energy[s] = 0.0
             continue
         ex = pos[b, 0] - pos[a, 0]
         ey = pos[b, 1] - pos[a, 1]
@@ -223,12 +265,14 @@ def contact_forces(pos, vel, contact_mass, springs, node_radius, node_stiffness,
         if t < 0.0:
             if update:
                 spring_memory[s] = 0.0
+                spring_energy[s] = 0.0
             continue
         fs, _, _, _ = point_distance(shape, dims, pax + t * sbx, pay + t * sby, paz + t * sbz)
         depth = radius - fs - ((1.0 - t) * da + t * db)
         if depth <= 0.0:
             if update:
                 spring_memory[s] = 0.0
+                spring_energy[s] = 0.0
             continue
         # The gradient of the penetration (Danskin): the normals on both sides of the minimum, combined so
         # that the derivative along the segment vanishes. Smooth surfaces: both are n(t); an edge: a blend,
@@ -270,6 +314,7 @@ def contact_forces(pos, vel, contact_mass, springs, node_radius, node_stiffness,
         )
         if update:
             spring_memory[s] = memory
+            spring_energy[s] = e
         fx = fn * nx + ftx
         fy = fn * ny + fty
         fz = fn * nz + ftz
@@ -286,7 +331,38 @@ def contact_forces(pos, vel, contact_mass, springs, node_radius, node_stiffness,
         energy += e
         total += fn
         count += 1
+    if scan:
+        candidate_count[1] = listed
     return dissipated, energy, total, count
+
+
+CANDIDATE_MARGIN = 0.01
+"""Distance beyond the body's reach, in addition to twice a step's travel, within which a step's first force
+evaluation lists a node or segment for the step's later ones [m]: a point moves far less within a step."""
+
+PREFILTER_MARGIN = 1e-12
+"""Added to the reach of the cheap rejections [m]: a point they reject is farther than the exact tests' reach by
+far more than round-off, so that they never reject what the exact tests would keep."""
+
+
+@njit(cache=True)
+def _outcode(dx, dy, dz, slab):
+    """Bits of the faces of the cube of half-side ``slab`` [m] that offset (dx, dy, dz) lies beyond (Cohen-
+    Sutherland): a segment whose ends share a bit lies wholly outside the cube, so farther than ``slab``."""
+    code = 0
+    if dx > slab:
+        code |= 1
+    elif dx < -slab:
+        code |= 2
+    if dy > slab:
+        code |= 4
+    elif dy < -slab:
+        code |= 8
+    if dz > slab:
+        code |= 16
+    elif dz < -slab:
+        code |= 32
+    return code
 
 
 @njit(cache=True, error_model="numpy")
@@ -310,16 +386,24 @@ def damping_constant(law: str, restitution: float) -> float:
     return 0.75 * (1.0 - restitution**2)
 
 
-def peak_penetration(stiffness: float, exponent: float, mass: float, speed: float) -> float:
-    """Largest penetration [m] of an undamped impact of a point of ``mass`` [kg] at ``speed`` [m/s] on a fixed
-    body: ``m v^2 / 2 = K delta^(n+1) / (n+1)``."""
-    return ((exponent + 1.0) * mass * speed * speed / (2.0 * stiffness)) ** (1.0 / (exponent + 1.0))
+@njit(cache=True, error_model="numpy")
+def contact_frequency(stiffness, exponent, mass, energy):
+    """Linearised angular frequency [rad/s] ``sqrt(n K delta^(n-1) / m)`` of a contact of ``mass`` [kg] at the
+    deepest penetration ``energy`` [J] (stored elastic energy plus the kinetic energy of the approach) can
+    reach: ``K delta^(n+1) / (n+1) = energy`` (an undamped impact on a fixed body; damping only shortens it)."""
+    depth = ((exponent + 1.0) * energy / stiffness) ** (1.0 / (exponent + 1.0))
+    return math.sqrt(exponent * stiffness * depth ** (exponent - 1.0) / mass)
 
 
 CONTACT_OMEGA_DT = 1.0
 """Largest ``omega dt`` of the stiffest contact in the steps where the net is near the body [-]: RK4 is stable
 to 2.83, but an impact lasting ~pi / omega must take several steps for its restitution and energy to be
 right (at 1.0 the default net's energy balance closes to ~1e-3 through a capture)."""
+
+CONTACT_HORIZON = 1e-3
+"""Longest output interval [s] whose step is set from its own contacts (``sim.capture.coupling.
+steps_in_interval``): the estimate starts from the speeds at the interval's start, and a knot is whipped from
+a few to 50 m/s within a few milliseconds. Longer intervals near the body take ``contact_step_limit``."""
 
 WHIP_FACTOR = 5.0
 """Impact speed of the net's light inner knots over the shooting speed [-]: they are whipped ahead of the
@@ -334,9 +418,10 @@ def contact_step_limit(scenario) -> float:
     n = 3/2). The step keeps ``omega dt <= CONTACT_OMEGA_DT`` for the cable's mass per segment contact
     ``m_c / (2 n)`` (see the module's docstring) with ``K``, and the bullets with their mass and
     ``contact.bullet_stiffness``, at ``v = WHIP_FACTOR`` times the approach speed (the bullets' speed plus
-    the target's speed and its surface speed from spin). The engine takes this step only in the output
-    intervals where some point of the net can reach the target (``sim.capture.coupling.steps_in_interval``):
-    the net's flight before contact keeps the deployment's step.
+    the target's speed and its surface speed from spin). This is the a-priori step of the hardest impact;
+    the engine sets its step in each output interval from the contacts the net can make in it
+    (``sim.capture.coupling.steps_in_interval``, the same rule with each point's own speed and contact
+    energy), and keeps the deployment's step in the flight before contact.
     """
     target = getattr(scenario, "target", None)
     if target is None:
@@ -348,10 +433,14 @@ def contact_step_limit(scenario) -> float:
     speed = WHIP_FACTOR * (scenario.bullets.speed + math.sqrt(sum(v * v for v in target.velocity)) + spin)
     limit = math.inf
     for mass, stiffness in ((per_contact, contact.stiffness), (scenario.bullets.mass, contact.bullet_stiffness)):
-        depth = peak_penetration(stiffness, contact.exponent, mass, speed)
-        omega = math.sqrt(contact.exponent * stiffness * depth ** (contact.exponent - 1.0) / mass)
+        omega = contact_frequency(stiffness, contact.exponent, mass, 0.5 * mass * speed * speed)
         limit = min(limit, CONTACT_OMEGA_DT / omega)
     return limit
+
+
+def contact_refinement(scenario, time_step: float) -> int:
+    """Steps per deployment step of ``time_step`` [s] in the intervals near the target [-] (1 without one)."""
+    return max(1, math.ceil(time_step / contact_step_limit(scenario) - 1e-9))
 
 
 def node_contacts(model, cable_radius: float, contact) -> tuple[np.ndarray, np.ndarray]:

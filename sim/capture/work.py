@@ -14,12 +14,9 @@ import math
 
 import numpy as np
 
+from sim.capture.contact import contact_refinement
 
-def contact_refinement(scenario, time_step: float) -> int:
-    """Steps per deployment step of ``time_step`` [s] in the intervals near the target [-] (1 without one)."""
-    from sim.capture.contact import contact_step_limit
-
-    return max(1, math.ceil(time_step / contact_step_limit(scenario) - 1e-9))
+__all__ = ["approach_speed", "capture_step_count", "contact_refinement", "earliest_near_time"]
 
 
 APPROACH_MARGIN = 1.25

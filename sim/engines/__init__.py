@@ -32,7 +32,7 @@ class WorkEstimate:
 
     ``node_steps`` is the engine's own count (integrated nodes or coordinate vectors x steps up to
     ``numerics.t_end``) weighted to mass-spring node-step equivalents (a run with a target counts the
-    contact's finer step from the earliest time the net can near it, :mod:`sim.capture.work`);
+    contact's finer step from the earliest time the net can near it, :meth:`Engine.step_count`);
     ``core_seconds`` the wall time it is expected to take on one core, from the engine's measured cost per
     node-step [s]. Both are upper bounds: a run that stops after the first expansion, or once capture is
     decided, takes less.
@@ -43,7 +43,7 @@ class WorkEstimate:
     time_step: float
     """The integration step the engine will take [s]."""
     contact_time_step: float | None = None
-    """With a target: the finer step taken where the net is near it [s] (:mod:`sim.capture.work`)."""
+    """With a target: the finer step taken where the net is near it [s] (:meth:`Engine.step_count`)."""
 
 
 class Engine:
@@ -91,12 +91,7 @@ class Engine:
             step = self.time_step(scenario)
         except ScenarioError:  # an unrunnable step is reported by check(); count the requested one
             step = scenario.numerics.time_step
-        steps, contact_step = scenario.numerics.t_end / step, None
-        if self.has_contact and getattr(scenario, "target", None) is not None:
-            from sim.capture.work import capture_step_count, contact_refinement
-
-            steps = capture_step_count(scenario, step)
-            contact_step = step / contact_refinement(scenario, step)
+        steps, contact_step = self.step_count(scenario, step)
         unit_steps = self.node_count(scenario) * steps
         return WorkEstimate(
             node_steps=unit_steps * self.node_step_weight,
@@ -104,6 +99,11 @@ class Engine:
             time_step=step,
             contact_time_step=contact_step,
         )
+
+    def step_count(self, scenario: Scenario, time_step: float) -> tuple[float, float | None]:
+        """(steps up to ``numerics.t_end`` [-], the finer step near a target [s] or None) at ``time_step`` [s];
+        an engine that steps contact more finely (``has_contact``) counts it here."""
+        return scenario.numerics.t_end / time_step, None
 
     def work_advice(self) -> str:
         """What to change to reduce the work, for limit messages."""

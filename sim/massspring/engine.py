@@ -10,6 +10,7 @@ import numpy as np
 
 from sim.accuracy import ENERGY_TOLERANCE
 from sim.capture import coupling
+from sim.capture.work import capture_step_count, contact_refinement
 from sim.driver import Samples
 from sim.engines import Engine
 from sim.environment import RunEnvironment
@@ -262,6 +263,13 @@ class MassSpringEngine(Engine):
 
     def seconds_per_node_step(self, scenario: Scenario) -> float:
         return SECONDS_PER_NODE_STEP[scenario.numerics.integrator]
+
+    def step_count(self, scenario: Scenario, time_step: float) -> tuple[float, float | None]:
+        """With a target, the contact's finer step from the earliest time the net can near it
+        (:mod:`sim.capture.work`)."""
+        if scenario.target is None:
+            return super().step_count(scenario, time_step)
+        return capture_step_count(scenario, time_step), time_step / contact_refinement(scenario, time_step)
 
     def stepper(self, scenario: Scenario, environment: RunEnvironment) -> MassSpringStepper:
         return MassSpringStepper(scenario, environment)
