@@ -43,8 +43,13 @@ def simulate(scenario: Scenario | dict, progress: ProgressCallback | None = None
     """
     if not isinstance(scenario, Scenario):
         scenario = Scenario.model_validate(scenario)
-    engine = get_engine(scenario.engine)
-    return assure_accuracy(scenario, run(scenario, engine.stepper, progress), progress)
+    return _outcome(_finish_alone(AccuracyPlan(scenario), progress))
+
+
+def _outcome(outcome):
+    if isinstance(outcome, Exception):
+        raise outcome
+    return outcome
 
 
 def _at_step(scenario: Scenario, time_step: float) -> Scenario:
@@ -61,23 +66,101 @@ def companion_scenario(scenario: Scenario, time_step: float) -> Scenario:
     return scenario.model_copy(update={"numerics": numerics, "bullets": bullets})
 
 
-def _companion(scenario: Scenario, engine, time_step: float,
-               progress: ProgressCallback | None = None) -> SimulationResult | None:
+def _companion(scenario: Scenario, engine, time_step: float):
     """The companion run of a result at ``time_step`` (:meth:`sim.engines.Engine.companion_step`), or None if
     the engine has none or it blew up. A coarse companion that blows up (it may run close to the stability
-    limit) is replaced by one at half the step."""
+    limit) is replaced by one at half the step. A generator of the runs it needs (see :class:`AccuracyPlan`)."""
     step = engine.companion_step(scenario, time_step)
     if step is None:
         return None
     try:
-        return run(companion_scenario(scenario, step), engine.stepper, progress)
+        return (yield companion_scenario(scenario, step))
     except SimulationError:
         if step < time_step:
             return None
     try:
-        return run(companion_scenario(scenario, time_step / 2.0), engine.stepper, progress)
+        return (yield companion_scenario(scenario, time_step / 2.0))
     except SimulationError:
         return None
+
+
+def _accuracy_runs(scenario: Scenario):
+    """The first run of ``scenario`` and the accuracy guarantee (:func:`assure_accuracy`) as a generator: it
+    yields each scenario to run (the first run, companions, refinements, the verification rerun), is sent
+    its result or thrown the exception its run raised, and returns the final result."""
+    engine = get_engine(scenario.engine)
+    result = yield scenario
+    verdict = engine.judge(result) if scenario.numerics.auto_step else None
+    refinements = 0
+    previous = None
+    while verdict is not None:
+        if verdict is True:
+            companion = yield from _companion(scenario, engine, result.stats.time_step)
+            if companion is None:
+                verdict = None
+                break
+            others = [other for other in (companion, previous) if other is not None]
+            if all(_agrees(result, other, engine.order(scenario)) for other in others):
+                break
+            verdict = False
+        if refinements >= MAX_REFINEMENTS:
+            break
+        finer = _at_step(scenario, result.stats.time_step / 2.0)
+        if engine.work(finer).core_seconds > limits.MAX_CORE_SECONDS:
+            break
+        previous, result = result, (yield finer)
+        refinements += 1
+        verdict = engine.judge(result)
+    if scenario.numerics.verify:
+        half = yield _at_step(scenario, result.stats.time_step / 2.0)
+        changes = relative_changes(result.metrics.model_dump(), half.metrics.model_dump())
+        result.metrics.numerical_error = changes
+        verdict = within_limits(changes) and same_capture(result.metrics, half.metrics) and verdict is not False
+    result.metrics.converged = verdict is True
+    result.metrics.step_refinements = refinements
+    result.scenario = scenario
+    return result
+
+
+class AccuracyPlan:
+    """The runs one scenario's result takes (:func:`assure_accuracy`), one at a time: :attr:`request` is the
+    scenario to run next, :meth:`give` takes its outcome. Whoever runs the requests (one by one, or in an
+    engine's batch beside other plans' requests) gets the same final outcome, since each run's result is
+    that of :func:`sim.driver.run` of its scenario."""
+
+    def __init__(self, scenario: Scenario):
+        self._runs = _accuracy_runs(scenario)
+        self.request: Scenario = next(self._runs)
+        """The scenario to run next (the first run to begin with)."""
+        self.outcome = None
+        """The final outcome once :meth:`give` returned True: the result, or the exception."""
+
+    def give(self, outcome) -> bool:
+        """The outcome of :attr:`request` (a result, or the exception its run raised); True if the plan now
+        has its final outcome, else :attr:`request` is the next run."""
+        try:
+            if isinstance(outcome, BaseException):
+                self.request = self._runs.throw(outcome)
+            else:
+                self.request = self._runs.send(outcome)
+        except StopIteration as done:
+            self.outcome = done.value
+            return True
+        except Exception as error:  # noqa: BLE001 - the outcome simulate() raises
+            self.outcome = error
+            return True
+        return False
+
+
+def _finish_alone(plan: AccuracyPlan, progress: ProgressCallback | None = None):
+    """Run ``plan``'s requests one by one; its final outcome (a result or an exception)."""
+    while True:
+        try:
+            outcome = run(plan.request, get_engine(plan.request.engine).stepper, progress)
+        except Exception as error:  # noqa: BLE001 - given to the plan, which may go on (a companion blew up)
+            outcome = error
+        if plan.give(outcome):
+            return plan.outcome
 
 
 def assure_accuracy(scenario: Scenario, result: SimulationResult,
@@ -95,37 +178,10 @@ def assure_accuracy(scenario: Scenario, result: SimulationResult,
     Every run reports to ``progress`` (each from 0 again): a worker renews its job's lease there, and a
     companion of a capture run takes as long as the first run. Sets ``metrics.converged``,
     ``metrics.step_refinements`` and ``metrics.numerical_error``."""
-    engine = get_engine(scenario.engine)
-    verdict = engine.judge(result) if scenario.numerics.auto_step else None
-    refinements = 0
-    previous = None
-    while verdict is not None:
-        if verdict is True:
-            companion = _companion(scenario, engine, result.stats.time_step, progress)
-            if companion is None:
-                verdict = None
-                break
-            others = [other for other in (companion, previous) if other is not None]
-            if all(_agrees(result, other, engine.order(scenario)) for other in others):
-                break
-            verdict = False
-        if refinements >= MAX_REFINEMENTS:
-            break
-        finer = _at_step(scenario, result.stats.time_step / 2.0)
-        if engine.work(finer).core_seconds > limits.MAX_CORE_SECONDS:
-            break
-        previous, result = result, run(finer, engine.stepper, progress)
-        refinements += 1
-        verdict = engine.judge(result)
-    if scenario.numerics.verify:
-        half = run(_at_step(scenario, result.stats.time_step / 2.0), engine.stepper, progress)
-        changes = relative_changes(result.metrics.model_dump(), half.metrics.model_dump())
-        result.metrics.numerical_error = changes
-        verdict = within_limits(changes) and same_capture(result.metrics, half.metrics) and verdict is not False
-    result.metrics.converged = verdict is True
-    result.metrics.step_refinements = refinements
-    result.scenario = scenario
-    return result
+    plan = AccuracyPlan(scenario)
+    if not plan.give(result):
+        _finish_alone(plan, progress)
+    return _outcome(plan.outcome)
 
 
 def _agrees(result: SimulationResult, other: SimulationResult, order: int) -> bool:
@@ -154,32 +210,65 @@ def estimated_errors(result: SimulationResult, companion: SimulationResult, orde
 class BatchOutcomes:
     """Where a batch's outcomes go: ``results[index]``, the ``on_result`` hook as soon as a scenario has its
     outcome, the progress fraction; and the ``check`` hook, asked between chunks of steps which scenarios
-    to stop (an engine's ``run_batch`` calls :meth:`record` and :meth:`stops`)."""
+    to stop (an engine's ``run_batch`` calls :meth:`record` and :meth:`stops`).
 
-    def __init__(self, total: int, progress=None, on_result=None, check=None, finish=None, member_progress=None):
+    A scenario with an :class:`AccuracyPlan` in :attr:`plans` has its final outcome only once its plan has:
+    each run's outcome goes to the plan, and a further run it asks for (a companion, a refinement) waits in
+    :attr:`waiting` for the next batch of its key."""
+
+    def __init__(self, total: int, progress=None, on_result=None, check=None, member_progress=None):
         self.results: list = [None] * total
         self.progress = progress
         self.member_progress = member_progress
         self.on_result = on_result
         self.check = check
-        self.finish = finish
-        """``finish(index, result) -> result``: applied to a lane's result before it is recorded (the accuracy
-        guarantee of :func:`simulate`, which a lane's first run has not had)."""
+        self.plans: dict[int, AccuracyPlan] = {}
+        """Index -> the plan of a scenario without its final outcome yet."""
+        self.waiting: dict[int, tuple | None] = {}
+        """Index -> batch key (engine name, the engine's ``batch_key``; None: not batchable) of the plan's next
+        run, in the order the runs were asked for."""
+        self.charged: dict[int, float] = {}
+        """Index -> wall time of the scenario's runs finished so far [s] (a lane's share, or alone)."""
+        self.quiet: set[int] = set()
+        """Scenarios whose first run finished in a batch: their further runs report no progress, so that
+        ``member_progress`` rises once to 1 (their runs alone, in :func:`simulate`, each report from 0)."""
         self.stopped: dict = {}
         """Scenarios asked to stop before they started: index -> their outcome, recorded at their turn."""
         self.finished = 0
 
+    def plan(self, index: int, scenario: Scenario) -> None:
+        """Scenario ``index`` gets the accuracy guarantee: its first run waits for its batch."""
+        self.plans[index] = AccuracyPlan(scenario)
+        self._wait(index)
+
+    def _wait(self, index: int) -> None:
+        request = self.plans[index].request
+        engine = get_engine(request.engine)
+        key = engine.batch_key(request) if engine.min_batch else None
+        self.waiting[index] = None if key is None else (engine.name, key)
+
     def record(self, index: int, outcome) -> None:
-        """Scenario ``index`` has its outcome from a lane (a result or an exception): ``finish`` first."""
-        if self.finish is not None and isinstance(outcome, SimulationResult):
-            try:
-                outcome = self.finish(index, outcome)
-            except Exception as error:  # noqa: BLE001 - reported for this scenario
-                outcome = error
-        self.store(index, outcome)
+        """Scenario ``index``'s run in a lane has its outcome (a result or an exception): its plan's next run
+        waits, or the scenario has its final outcome."""
+        plan = self.plans.get(index)
+        if plan is None:
+            self.store(index, outcome)
+            return
+        if isinstance(outcome, SimulationResult):
+            self.charge(index, outcome.stats.wall_time)
+        if plan.give(outcome):
+            self.store(index, plan.outcome)
+        else:
+            self.quiet.add(index)
+            self._wait(index)
+
+    def charge(self, index: int, seconds: float) -> None:
+        self.charged[index] = self.charged.get(index, 0.0) + seconds
 
     def store(self, index: int, outcome) -> None:
         """Scenario ``index`` has its final outcome (a result or an exception)."""
+        self.plans.pop(index, None)
+        self.waiting.pop(index, None)
         self.results[index] = outcome
         self.finished += 1
         if self.on_result is not None:
@@ -189,7 +278,7 @@ class BatchOutcomes:
 
     def advanced(self, index: int, fraction: float) -> None:
         """Scenario ``index`` has simulated ``fraction`` of its ``numerics.t_end`` (in a lane or alone)."""
-        if self.member_progress is not None:
+        if self.member_progress is not None and index not in self.quiet:
             self.member_progress(index, fraction)
 
     def take_stopped(self, index: int) -> bool:
@@ -200,11 +289,13 @@ class BatchOutcomes:
         return True
 
     def stops(self, running: dict) -> dict:
-        """Ask ``check`` which scenarios to stop (``running``: index -> wall time charged so far [s]); returns
+        """Ask ``check`` which scenarios to stop (``running``: index -> wall time of the run going on so far
+        [s], to which the scenario's finished runs are added, :attr:`charged`); returns
         those among ``running``, and keeps the others (not started yet) in :attr:`stopped`."""
         if self.check is None:
             return {}
-        stops = dict(self.check(running) or {})
+        stops = dict(self.check({index: self.charged.get(index, 0.0) + seconds
+                                 for index, seconds in running.items()}) or {})
         for index, error in stops.items():
             if index not in running and self.results[index] is None:
                 self.stopped.setdefault(index, error)
@@ -221,8 +312,11 @@ def simulate_batch(scenarios, progress=None, on_result=None, check=None, member_
     ``stats.wall_time``: a member's share of the batch's time.
 
     Scenarios are grouped by engine and the engine's ``batch_key``; groups of at least the engine's
-    ``min_batch`` run through its ``run_batch``. Other scenarios (engines without batch capability, lone
-    members) run with :func:`simulate`.
+    ``min_batch`` run through its ``run_batch``. The further runs of their accuracy guarantee (companions,
+    refinements, verification: :class:`AccuracyPlan`) are grouped the same way once asked for, and run in
+    later batches (a member's final outcome comes after its companion's lane). Other scenarios (engines
+    without batch capability, lone members, runs whose group stays too small) run one by one, the rest of
+    their plan too.
 
     Hooks (all optional):
 
@@ -232,15 +326,10 @@ def simulate_batch(scenarios, progress=None, on_result=None, check=None, member_
     - ``member_progress(index, fraction)``: the fraction of scenario ``index``'s ``numerics.t_end`` simulated
       so far, after each chunk of steps (what ``simulate``'s ``progress`` gets for a single run);
     - ``check(running) -> {index: exception}``: called between chunks of steps with the scenarios running
-      now (index -> wall time charged to each so far [s], its ``stats.wall_time`` to be); every scenario it
+      now (index -> wall time charged to each so far [s]: its finished runs and the one going on); every scenario it
       names is stopped (or, not started yet, skipped) with that exception as its outcome.
     """
-    validated: dict[int, Scenario] = {}
-    outcomes = BatchOutcomes(len(scenarios), progress, on_result, check,
-                             finish=lambda index, result: assure_accuracy(validated[index], result),
-                             member_progress=member_progress)
-    groups: dict = {}
-    alone = []
+    outcomes = BatchOutcomes(len(scenarios), progress, on_result, check, member_progress=member_progress)
     for index, scenario in enumerate(scenarios):
         if not isinstance(scenario, Scenario):
             try:
@@ -248,28 +337,37 @@ def simulate_batch(scenarios, progress=None, on_result=None, check=None, member_
             except Exception as error:  # noqa: BLE001 - reported for this scenario
                 outcomes.store(index, error)
                 continue
-        validated[index] = scenario
-        engine = get_engine(scenario.engine)
-        key = engine.batch_key(scenario) if engine.min_batch else None
-        if key is None:
-            alone.append((index, scenario))
-        else:
-            groups.setdefault((engine.name, key), []).append((index, scenario))
-    for (name, _), members in groups.items():
-        engine = get_engine(name)
-        if len(members) < engine.min_batch:
-            alone.extend(members)
-        else:
-            alone.extend(engine.run_batch(members, outcomes))
-    for index, scenario in sorted(alone, key=lambda item: item[0]):
+        outcomes.plan(index, scenario)
+    alone = []
+    while outcomes.waiting:
+        groups: dict = {}
+        for index, key in outcomes.waiting.items():
+            groups.setdefault(key, []).append(index)
+        alone.extend(groups.pop(None, []))
+        for index in alone:
+            outcomes.waiting.pop(index, None)
+        # The group asked for first, with all the runs of its key waiting now: the lane members' companions
+        # run in lanes after the first runs of their group (and with the first runs of another group at
+        # their step).
+        ready = [(key, members) for key, members in groups.items() if len(members) >= get_engine(key[0]).min_batch]
+        if not ready:
+            alone.extend(index for members in groups.values() for index in members)
+            outcomes.waiting.clear()
+            break
+        (name, _), members = ready[0]
+        for index in members:
+            del outcomes.waiting[index]
+        requests = [(index, outcomes.plans[index].request) for index in members]
+        alone.extend(index for index, _ in get_engine(name).run_batch(requests, outcomes))
+    for index in sorted(alone):
         if not outcomes.take_stopped(index):
-            outcomes.store(index, _run_alone(index, scenario, outcomes))
+            outcomes.store(index, _run_alone(index, outcomes))
     return outcomes.results
 
 
-def _run_alone(index: int, scenario: Scenario, outcomes: BatchOutcomes):
-    """:func:`simulate` of one scenario of a batch, with ``check`` asked and the progress reported after each
-    chunk of steps."""
+def _run_alone(index: int, outcomes: BatchOutcomes):
+    """The rest of scenario ``index``'s plan, its runs one by one, with ``check`` asked and the progress
+    reported after each chunk of steps; its final outcome."""
     import time as wallclock
 
     started = wallclock.perf_counter()
@@ -281,7 +379,4 @@ def _run_alone(index: int, scenario: Scenario, outcomes: BatchOutcomes):
             raise stops[index]
 
     hooked = outcomes.check is not None or outcomes.member_progress is not None
-    try:
-        return simulate(scenario, progress=between_chunks if hooked else None)
-    except Exception as error:  # noqa: BLE001 - reported for this scenario
-        return error
+    return _finish_alone(outcomes.plans[index], progress=between_chunks if hooked else None)

@@ -46,13 +46,20 @@ def assert_same_run(lane, alone):
     assert np.array_equal(lane.polylines, alone.polylines)
 
 
-def spy_groups(monkeypatch) -> list[int]:
-    """Sizes of the groups run in lanes."""
+def spy_groups(monkeypatch, batches: list | None = None) -> list[int]:
+    """Sizes of the groups of first runs run in lanes: in each batch of lanes, the members that had not run
+    before (the later batches are their companions'). ``batches`` gets each batch's [(index, scenario)]."""
     sizes = []
+    seen: set[int] = set()
     run_group = batch.run_lanes
 
     def spy(members, *rest):
-        sizes.append(len(members))
+        if batches is not None:
+            batches.append(list(members))
+        first = [index for index, _ in members if index not in seen]
+        seen.update(first)
+        if first:
+            sizes.append(len(first))
         return run_group(members, *rest)
 
     monkeypatch.setattr(batch, "run_lanes", spy)
