@@ -197,3 +197,38 @@ def test_a_campaign_chunk_runs_in_lanes_with_the_outputs_of_single_runs(monkeypa
             alone["status"], alone["outputs"], alone["error"]
         )
     assert outcomes[5][1]["error"].startswith("SimulationError: numerical blow-up")
+
+
+def test_companion_and_refinement_runs_in_lanes_give_simulate_flags(monkeypatch):
+    """The accuracy guarantee's further runs of lane members (companions, refinements) run in lanes of
+    their own key; each member's result, flags included (converged, step_refinements, numerical_error),
+    is that of simulate() of its scenario."""
+    from sim.accuracy import SENSITIVITY_PROBE
+
+    short = {**TINY, "numerics.t_end": 0.3}
+    scenarios = [Scenario().with_overrides({**short, "bullets.speed": s}) for s in (10.0, 12.0, 16.0, 18.0, 20.0)]
+    scenarios.append(Scenario().with_overrides({**short, "bullets.speed": 14.0, "numerics.verify": True}))
+    # A 5 x 5 net whose runs are refined twice: the finer runs share a key too.
+    scenarios += [Scenario().with_overrides({**short, "net.knots_per_side": 5, "numerics.t_end": 0.6,
+                                             "bullets.speed": s}) for s in (10.0, 12.0, 14.0, 16.0)]
+    batches: list = []
+    groups = spy_groups(monkeypatch, batches)
+    results = simulate_batch(scenarios)
+    assert groups == [6, 4]
+
+    def is_companion(index, run):
+        return not run.numerics.auto_step and run.bullets.speed == scenarios[index].bullets.speed * (
+            1.0 + SENSITIVITY_PROBE)
+
+    later = batches[2:]
+    assert any(all(is_companion(index, run) for index, run in members) for members in later)
+    assert any(any(run.numerics.auto_step and run is not scenarios[index] for index, run in members)
+               for members in later)  # a refinement
+    for scenario, result in zip(scenarios, results, strict=True):
+        alone = simulate(scenario)
+        assert_same_run(result, alone)
+        assert (result.metrics.converged, result.metrics.step_refinements, result.metrics.numerical_error) == (
+            alone.metrics.converged, alone.metrics.step_refinements, alone.metrics.numerical_error)
+    flags = [(r.metrics.converged, r.metrics.step_refinements) for r in results]
+    assert (True, 0) in flags and any(refined > 0 for _, refined in flags)
+    assert results[5].metrics.numerical_error is not None and results[0].metrics.numerical_error is None
