@@ -9,13 +9,14 @@ The rows' life is that of single simulations (:mod:`worker.jobs`), for many at o
 - **lease**: between chunks of steps the batch renews the lease of every claimed row still waiting or
   running, in one statement, at most every ``min(1 s, lease / 5)``; a row missing from the renewal's answer
   was cancelled (or swept and taken over) and its lane is stopped there;
-- **time limit**: a member whose charged wall time (its share of the lanes' time, the ``wall_time`` stored
-  for it) passes ``TETHERNET_TASK_SOFT_TIME_LIMIT`` is stopped and failed; the others go on;
+- **time limit**: a member whose charged wall time (its share of the lanes' time, for its first run and
+  the accuracy guarantee's companion runs) passes ``TETHERNET_TASK_SOFT_TIME_LIMIT`` is stopped and
+  failed; the others go on;
 - **progress**: each running member's fraction of ``numerics.t_end`` is written with the lease renewal (one
   statement), as a single run's is with its heartbeat;
-- **outcome**: each member's outcome is stored as soon as its lane finishes, so a worker killed mid-batch
-  loses only what was in flight: those rows' leases run out and the sweeper of any live worker re-sends
-  each one alone, as it does for a lost single simulation.
+- **outcome**: each member's outcome is stored as soon as it is final (after its companion's lane), so a
+  worker killed mid-batch loses only what was in flight: those rows' leases run out and the sweeper of any
+  live worker re-sends each one alone, as it does for a lost single simulation.
 """
 
 from __future__ import annotations
