@@ -113,3 +113,40 @@ def test_run_members_reports_invalid_overrides_and_keys_outcomes():
 )
 def test_chunks_are_whole_lane_sets_about_four_per_worker(members, workers, expected):
     assert chunk_size(members, workers) == expected
+
+
+def test_check_stops_a_member_waiting_for_its_companion_and_one_in_its_companion_lane(monkeypatch):
+    """A lane member's outcome is final only after its companion's lane: meanwhile ``check`` can stop it,
+    waiting (another group's first runs going on) or running its companion; the charged time includes its
+    first run."""
+    from sim.massspring import batch
+
+    batches: list = []
+    run_group = batch.run_lanes
+
+    def spy(members, *rest):
+        batches.append([index for index, _ in members])
+        return run_group(members, *rest)
+
+    monkeypatch.setattr(batch, "run_lanes", spy)
+    rk4 = [tiny(0.3, speed=s, **{"numerics.stop_after_first_expansion": True}) for s in (10.0, 12.0, 18.0, 20.0)]
+    verlet = [tiny(0.1, speed=s, **{"numerics.integrator": "verlet"}) for s in (11.0, 13.0, 15.0, 17.0)]
+    scenarios = [*rk4, *verlet]
+    seen: dict[tuple[int, int], list[float]] = {}  # (batch, index) -> charged seconds asked about
+
+    def check(running):
+        for index, seconds in running.items():
+            seen.setdefault((len(batches), index), []).append(seconds)
+        if len(batches) == 2:  # the Verlet group's first runs: the RK4 members wait for their companions
+            return {0: Stop("waiting")}
+        if len(batches) >= 3 and 1 in running:
+            return {1: Stop("companion")}
+        return {}
+
+    results = simulate_batch(scenarios, check=check)
+    assert batches[:2] == [[0, 1, 2, 3], [4, 5, 6, 7]] and 1 in batches[2]  # the companions' lanes
+    assert str(results[0]) == "waiting" and str(results[1]) == "companion"
+    # In its companion's lane, member 1 is charged its first run's time as well.
+    assert min(seen[(3, 1)]) >= max(seen[(1, 1)]) > 0.0
+    for k in range(2, len(scenarios)):
+        assert results[k].metrics == simulate(scenarios[k]).metrics
