@@ -153,7 +153,13 @@ class AccuracyPlan:
 
 
 def _finish_alone(plan: AccuracyPlan, progress: ProgressCallback | None = None):
-    """Run ``plan``'s requests one by one; its final outcome (a result or an exception)."""
+    """Run ``plan``'s requests one by one; its final outcome (a result or an exception).
+
+    Every run reports to ``progress``, the fraction never going back: a later run (companion, refinement,
+    verification) reports the fraction already reached until it passes it, so a worker keeps renewing its
+    job's lease while a user's progress bar does not restart."""
+    if progress is not None:
+        progress = _never_back(progress)
     while True:
         try:
             outcome = run(plan.request, get_engine(plan.request.engine).stepper, progress)
@@ -161,6 +167,17 @@ def _finish_alone(plan: AccuracyPlan, progress: ProgressCallback | None = None):
             outcome = error
         if plan.give(outcome):
             return plan.outcome
+
+
+def _never_back(progress: ProgressCallback) -> ProgressCallback:
+    reached = 0.0
+
+    def report(fraction: float) -> None:
+        nonlocal reached
+        reached = max(reached, fraction)
+        progress(reached)
+
+    return report
 
 
 def assure_accuracy(scenario: Scenario, result: SimulationResult,
@@ -175,8 +192,8 @@ def assure_accuracy(scenario: Scenario, result: SimulationResult,
     ``MAX_REFINEMENTS`` times, within the library's work limit) and the new result gets a companion of its
     own, and must be within the limits of the run it refines too (a second sample of the net's sensitivity,
     at no cost). With ``numerics.verify``: a rerun at half the step, each metric's relative change stored.
-    Every run reports to ``progress`` (each from 0 again): a worker renews its job's lease there, and a
-    companion of a capture run takes as long as the first run. Sets ``metrics.converged``,
+    Every run reports to ``progress``, never going back (a worker renews its job's lease there, and a
+    companion of a capture run takes as long as the first run). Sets ``metrics.converged``,
     ``metrics.step_refinements`` and ``metrics.numerical_error``."""
     plan = AccuracyPlan(scenario)
     if not plan.give(result):

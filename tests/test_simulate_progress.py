@@ -27,5 +27,6 @@ def test_every_run_of_the_accuracy_guarantee_reports_progress(monkeypatch):
     simulate(scenario, progress=calls.append)
     assert len(runs) >= 2, "verify makes a second run at half the step"
     assert all(progress is not None for progress in runs), runs
-    starts = 1 + sum(later < earlier for earlier, later in zip(calls, calls[1:], strict=False))
-    assert starts == len(runs), ("each run reports from its start", calls)
+    assert calls == sorted(calls), "the fraction a user sees never goes back"
+    first_run_calls = round(0.5 / 0.05)  # a report every 50 ms of simulated time
+    assert len(calls) > first_run_calls, "the later runs report too (the lease is renewed from them)"
