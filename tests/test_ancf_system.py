@@ -114,3 +114,22 @@ def test_long_step_newton_failures_are_retried_as_substeps_not_a_blow_up():
     assert long.stats.time_step == pytest.approx(1e-3)
     assert long.diagnostics["newton"]["rejected_steps"] > 0
     assert long.area[-1] == pytest.approx(default.area[-1], rel=1e-3)
+
+
+def test_energy_conserving_rule_at_a_long_step_runs():
+    """rho_inf = 1 (the trapezoidal rule) at 1e-4 s steps, inside the documented bounds, on a 3 x 3 net: the
+    whipping cables create energy in many steps each below the per-step rejection threshold; before the
+    run-long control (``kernel.DRIFT_PER_LEVEL``) the balance drifted past the driver's blow-up bound (50 % of
+    the initial kinetic energy) at 0.17 s. Now the run completes, the control engaged (a sticky level), and
+    the balance error stays within 20 % (measured 10.7 % over 0.5 s: two sticky levels of 5 % each)."""
+    holder = {}
+
+    def make(scenario, environment):
+        holder["stepper"] = AncfStepper(scenario, environment)
+        return holder["stepper"]
+
+    scenario = ancf(net__knots_per_side=3, ancf__spectral_radius=1.0, ancf__max_time_step=1e-4,
+                    numerics__time_step=1e-4, numerics__t_end=0.3, numerics__stop_after_first_expansion=False)
+    result = run(scenario, make)
+    assert holder["stepper"].statistics["sticky_level"] >= 1
+    assert result.metrics.energy_balance_error < 0.2

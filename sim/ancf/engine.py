@@ -96,7 +96,9 @@ class AncfStepper:
     @property
     def statistics(self) -> dict[str, float]:
         """Counters of the run so far: steps, Newton iterations, factorisations, unconverged steps and the
-        largest last update [m] of those, steps rejected by the step control (``kernel.MAX_SPLITS``)."""
+        largest last update [m] of those, steps rejected by the step control (``kernel.MAX_SPLITS``), and the
+        sticky split level reached (``kernel.DRIFT_PER_LEVEL``: the run ended taking every step as ``2^level``
+        substeps)."""
         c = self.carry
         return {
             "steps": c[kernel.CARRY_STEPS],
@@ -105,6 +107,7 @@ class AncfStepper:
             "unconverged_steps": c[kernel.CARRY_UNCONVERGED],
             "largest_unconverged_update": c[kernel.CARRY_RESIDUAL_CHANGE],
             "rejected_steps": c[kernel.CARRY_REJECTED],
+            "sticky_level": c[kernel.CARRY_LEVEL],
         }
 
     def initial(self) -> Samples:

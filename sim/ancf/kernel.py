@@ -74,7 +74,9 @@ CARRY_RESIDUAL_CHANGE = 9  # largest last Newton update of an unconverged step [
 CARRY_REJECTED = 10  # steps rejected (Newton did not converge, or energy created) and retried as substeps
 CARRY_BALANCE = 11  # energy balance E_kin + E_el + dissipated - work after the last accepted step [J]
 CARRY_ENERGY_SCALE = 12  # initial energy (E_kin + E_el at the first step) [J]; 0: not measured yet
-CARRY_SIZE = 13
+CARRY_LEVEL = 13  # sticky split level: every step is taken as at least 2^level substeps from now on [-]
+CARRY_DRIFT_REFERENCE = 14  # energy balance when the sticky level was last raised (or at the start) [J]
+CARRY_SIZE = 15
 
 ENERGY_STEP_GROWTH = 1e-3
 """Step control: a step whose energy balance grows by more than this fraction of the initial energy is
@@ -87,6 +89,13 @@ MAX_SPLITS = 5
 and retried as 2, 4, ... ``2^MAX_SPLITS`` substeps from the state before it; at the last level the substeps
 are taken as they are (counted unconverged) [-]. Without it a long step (``ancf.max_time_step`` up to 1e-3 s)
 accepted unconverged iterates when the folded cables snapped taut and the run blew up a few steps later."""
+
+DRIFT_PER_LEVEL = 0.05
+"""Step control over the run: each time the energy balance has grown by this fraction of the initial energy
+since the last raise (or the start), the split level becomes sticky one level finer (at most ``MAX_SPLITS``):
+every later step is taken as twice as many substeps [-]. It catches a drift made of many steps each below
+``ENERGY_STEP_GROWTH``: with rho_inf = 1 at 1e-4 s the 3 x 3 net created 51 % of its energy in 0.17 s, past
+the driver's blow-up bound (``sim.driver.ENERGY_RUNAWAY``, 0.5, ten of these fractions)."""
 
 NEWTON_TOLERANCE = 1e-7
 """Convergence: largest change of a coordinate in the last Newton update [m for positions, - for slopes].
@@ -309,7 +318,8 @@ def controlled_step(
     coefficients, work, saved,
 ):
     """One step of ``dt`` from the fraction ``tau`` of the sample interval (``dtau`` per step), under the step
-    control of ``MAX_SPLITS``. Returns (largest tension [N], largest strain [-]) over the step.
+    control of ``MAX_SPLITS`` and ``DRIFT_PER_LEVEL``. Returns (largest tension [N], largest strain [-]) over
+    the step.
 
     The Newton matrix's constant part (mass, bending at the full step) stays that of ``dt``: for a substep it is
     an approximation, which the exact residual makes a matter of iterations only."""
@@ -318,6 +328,7 @@ def controlled_step(
     if carry[CARRY_ENERGY_SCALE] <= 0.0:
         carry[CARRY_BALANCE] = _energy(q, v, model, momentum_work) + carry[CARRY_DISSIPATED] - carry[CARRY_WORK]
         carry[CARRY_ENERGY_SCALE] = max(carry[CARRY_BALANCE], 1e-300)
+        carry[CARRY_DRIFT_REFERENCE] = carry[CARRY_BALANCE]
     growth = ENERGY_STEP_GROWTH * carry[CARRY_ENERGY_SCALE]
     saved_q[:, :] = q
     saved_v[:, :] = v
@@ -325,9 +336,11 @@ def controlled_step(
     saved_pseudo[:, :] = pseudo
     saved_carry[:] = carry
     tension = strain = 0.0
-    for level in range(MAX_SPLITS + 1):
+    start = int(carry[CARRY_LEVEL])
+    level = start
+    for level in range(start, MAX_SPLITS + 1):
         parts = 1 << level
-        if level > 0:
+        if level > start:
             q[:, :] = saved_q
             v[:, :] = saved_v
             accel[:, :] = saved_accel
@@ -352,9 +365,15 @@ def controlled_step(
                 failed = True
                 break
         if not failed:
-            if level > 0:
-                carry[CARRY_FACTOR_AGE] = -1.0
-            return tension, strain
+            break
+    if level > start:
+        carry[CARRY_FACTOR_AGE] = -1.0
+    if carry[CARRY_BALANCE] - carry[CARRY_DRIFT_REFERENCE] > DRIFT_PER_LEVEL * carry[CARRY_ENERGY_SCALE] and (
+        start < MAX_SPLITS
+    ):
+        carry[CARRY_LEVEL] = start + 1
+        carry[CARRY_DRIFT_REFERENCE] = carry[CARRY_BALANCE]
+        carry[CARRY_FACTOR_AGE] = -1.0
     return tension, strain
 
 
