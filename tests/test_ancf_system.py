@@ -6,8 +6,9 @@ engine on the paper's net is in ``test_ancf_agreement.py``.
 
 import numpy as np
 import pytest
+from pydantic import ValidationError
 
-from sim.ancf.engine import AncfStepper
+from sim.ancf.engine import UNDAMPED_LONGEST_STEP, AncfStepper
 from sim.driver import run
 from sim.scenario import Scenario
 from sim.simulate import simulate
@@ -133,3 +134,18 @@ def test_energy_conserving_rule_at_a_long_step_runs():
     result = run(scenario, make)
     assert holder["stepper"].statistics["sticky_level"] >= 1
     assert result.metrics.energy_balance_error < 0.2
+
+
+@pytest.mark.parametrize("rho", [0.25, 1.0])
+def test_long_steps_without_full_numerical_damping_are_refused_at_the_field(rho):
+    """rho_inf > 0 at ancf.max_time_step = 1e-3 s: the finest step the control reaches (1e-3 / 32 s) still
+    creates energy (3 x 3 net over 3 s: 26 % at rho_inf = 0.25, 46 % at 1, rising towards the driver's 50 %
+    blow-up bound), so the scenario is refused at validation naming the field and the allowed range; the
+    longest allowed step validates, and rho_inf = 0 keeps 1e-3 s."""
+    with pytest.raises(ValidationError) as raised:
+        ancf(ancf__spectral_radius=rho, ancf__max_time_step=1e-3, numerics__time_step=1e-3)
+    (error,) = raised.value.errors()
+    assert error["loc"] == ("ancf", "max_time_step")
+    assert f"(0, {UNDAMPED_LONGEST_STEP:g}] s" in error["msg"]
+    ancf(ancf__spectral_radius=rho, ancf__max_time_step=UNDAMPED_LONGEST_STEP, numerics__time_step=1e-3)
+    ancf(ancf__spectral_radius=0.0, ancf__max_time_step=1e-3, numerics__time_step=1e-3)

@@ -17,7 +17,7 @@ from sim.ancf.model import AncfModel, build_ancf
 from sim.driver import Samples
 from sim.engines import Engine
 from sim.environment import RunEnvironment
-from sim.errors import SimulationError
+from sim.errors import ScenarioError, SimulationError
 from sim.sample_rows import SAMPLE_SIZE
 from sim.scenario import Scenario
 
@@ -37,6 +37,23 @@ def steps_per_sample(scenario: Scenario) -> int:
     numerics = scenario.numerics
     step = min(numerics.time_step, scenario.ancf.max_time_step)
     return max(1, math.ceil(numerics.output_interval / step - 1e-9))
+
+
+LONGEST_STEP = 1e-3
+"""Longest ``ancf.max_time_step`` accepted with ``rho_inf = 0`` [s] (the field's bound)."""
+
+UNDAMPED_LONGEST_STEP = 5e-4
+"""Longest ``ancf.max_time_step`` accepted with ``rho_inf > 0`` [s]. The run-long step control
+(``kernel.DRIFT_PER_LEVEL``) refines down to ``max_time_step / 2^MAX_SPLITS`` at most; measured on the 3 x 3
+net over 3 s (no early stop): from 1e-3 s the finest level (3.1e-5 s steps) is reached and energy is still
+created there at rho_inf = 0.25, 0.5, 0.8, 0.9 and 1 (balance errors 26, 30, 45, 41 and 46 %, against the
+driver's blow-up bound of 50 %); from 5e-4 s (1.6e-5 s) it settles at 27-28 % (rho_inf = 0.8, 0.9, 1; Kevlar
+and carbon fibre). With rho_inf = 0, 1e-3 s settles one level short of the finest (21.5 %, 3 x 3 net)."""
+
+
+def longest_step(spectral_radius: float) -> float:
+    """The longest ``ancf.max_time_step`` [s] whose energy balance the step control keeps bounded."""
+    return LONGEST_STEP if spectral_radius == 0.0 else UNDAMPED_LONGEST_STEP
 
 
 class AncfStepper:
@@ -156,6 +173,18 @@ class AncfEngine(Engine):
 
     def time_step(self, scenario: Scenario) -> float:
         return scenario.numerics.output_interval / steps_per_sample(scenario)
+
+    def check(self, scenario: Scenario) -> None:
+        """Refuse a step longer than :func:`longest_step` at ``ancf.max_time_step``."""
+        rho = scenario.ancf.spectral_radius
+        limit = longest_step(rho)
+        if self.time_step(scenario) > limit * (1.0 + 1e-9):
+            raise ScenarioError(
+                "ancf.max_time_step",
+                f"with ancf.spectral_radius {rho:g} steps above {limit:g} s are not stable on the folded net "
+                f"(the energy balance runs away); allowed: (0, {limit:g}] s, or ancf.spectral_radius 0 for steps "
+                f"up to {LONGEST_STEP:g} s",
+            )
 
     def node_count(self, scenario: Scenario) -> int:
         """The coordinate 3-vectors: positions of knots and interior nodes, one slope per cable end at each
