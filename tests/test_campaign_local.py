@@ -10,6 +10,7 @@ import pytest
 from sim import simulate
 from sim.campaign import CampaignSpec, run_local
 from sim.campaign.results import OUTPUT_COLUMNS
+from sim.warmup import warm_up
 from tethernet.cli import main
 
 # A 3 x 3 net for 0.1 s: a few milliseconds per run once compiled.
@@ -19,31 +20,38 @@ TINY_BASE = {
 }
 
 
+MEMBER_TIME_LIMIT = 3.0
+"""Wall time after which run_local stops a member [s]: 20 times a mass-spring member's below (0.15 s), a third
+of an ANCF member's (measured 0.93 s per 0.2 s simulated, ~9 s in all)."""
+
+
 def tiny_spec() -> CampaignSpec:
-    # Member 1 is a valid scenario whose run fails: the ANCF engine with the energy-conserving trapezoidal
-    # rule (ancf.spectral_radius = 1) at 1e-4 s steps runs away on the folded net within 0.2 s (a
-    # SimulationError at run time: the step control rejects steps that create more than 0.1 % of the energy,
-    # but the drift here comes in smaller steps). (The mass-spring engine no longer blows up inside its
-    # bounds: its step accounts for damping.)
+    # The ANCF members are valid scenarios that cannot finish within MEMBER_TIME_LIMIT: 1e-5 s steps over
+    # 2 s of simulated time on the 3 x 3 net (200,000 implicit steps), so the runner
+    # stops and fails them at run time. (No scenario inside the bounds blows up any more: the mass-spring
+    # step accounts for damping, and the ANCF step control keeps the energy balance bounded or refuses the
+    # step at validation.)
     return CampaignSpec.model_validate({
         "name": "tiny",
-        "base": {**TINY_BASE, "ancf": {"spectral_radius": 1.0, "max_time_step": 1e-4},
-                 "numerics": {**TINY_BASE["numerics"], "time_step": 1e-3, "t_end": 0.2}},
+        "base": {**TINY_BASE, "ancf": {"max_time_step": 1e-5},
+                 "numerics": {**TINY_BASE["numerics"], "t_end": 2.0, "stop_after_first_expansion": False}},
         "design": {"kind": "grid", "parameters": {"engine": ["mass_spring", "ancf"], "bullets.speed": [8.0, 12.0]}},
     })
 
 
 def test_pool_records_a_failing_member_and_runs_the_others():
+    warm_up()  # the pool's processes load the compiled kernels from numba's cache, not charged compile time
     spec = tiny_spec()
     calls = []
-    run = run_local(spec, workers=2, chunk_size=1, progress=lambda *args: calls.append(args))
+    run = run_local(spec, workers=2, chunk_size=1, progress=lambda *args: calls.append(args),
+                    member_time_limit=MEMBER_TIME_LIMIT)
     assert [row["member"] for row in run.rows] == [0, 1, 2, 3]
     engines = [row["engine"] for row in run.rows]
     statuses = [row["status"] for row in run.rows]
     assert statuses == ["failed" if engine == "ancf" else "succeeded" for engine in engines]
     assert run.succeeded == 2 and run.failed == 2
     for failed in (row for row in run.rows if row["engine"] == "ancf"):
-        assert failed["error"].startswith("SimulationError: numerical blow-up")
+        assert failed["error"].startswith("MemberOverTime: stopped after the member time limit of 3 s")
         assert all(failed[c] is None for c in OUTPUT_COLUMNS)
     ok = [row for row in run.rows if row["engine"] == "mass_spring"]
     for row in ok:

@@ -55,15 +55,28 @@ class CampaignRun:
         return len(self.rows) / self.wall_time if self.wall_time > 0 else float("nan")
 
 
-def run_chunk(base: dict[str, Any], chunk: list[tuple[int, dict[str, Any]]]) -> list[tuple[int, dict[str, Any]]]:
+class MemberOverTime(RuntimeError):
+    """A member used up the per-member wall-time limit of :func:`run_local`."""
+
+
+def run_chunk(
+    base: dict[str, Any], chunk: list[tuple[int, dict[str, Any]]], member_time_limit: float | None = None
+) -> list[tuple[int, dict[str, Any]]]:
     """Run members ``(index, overrides)`` on ``base`` (a scenario dict) through the campaign execution path
-    (:func:`sim.campaign.execution.run_members`: compatible members together in SIMD lanes).
+    (:func:`sim.campaign.execution.run_members`: compatible members together in SIMD lanes); a member whose
+    charged wall time passes ``member_time_limit`` [s] is stopped and failed (:class:`MemberOverTime`).
 
     Returns ``(index, outcome)`` pairs in index order (see :func:`sim.campaign.results.outcome_of`); never
     raises for a failing member.
     """
     out: list[tuple[int, dict[str, Any]]] = []
-    run_members(member_scenarios(base, chunk), lambda index, result: out.append((index, outcome_of(result))))
+    check = None
+    if member_time_limit is not None:
+        def check(running: dict[Any, float]) -> dict[Any, Exception]:
+            over = MemberOverTime(f"stopped after the member time limit of {member_time_limit:g} s of wall time")
+            return {key: over for key, seconds in running.items() if seconds > member_time_limit}
+    run_members(member_scenarios(base, chunk), lambda index, result: out.append((index, outcome_of(result))),
+                check)
     out.sort(key=lambda item: item[0])
     return out
 
@@ -83,6 +96,7 @@ def run_local(
     progress: ProgressCallback | None = None,
     limits: CampaignLimits | None = None,
     members: list[Member] | None = None,
+    member_time_limit: float | None = None,
 ) -> CampaignRun:
     """Expand ``spec`` (checking its size) and run every member.
 
@@ -94,6 +108,8 @@ def run_local(
     progress : called as ``progress(done, total, failed)`` after each chunk
     limits : size limits (default :class:`CampaignLimits`)
     members : already expanded members of ``spec`` (skips the expansion)
+    member_time_limit : wall time [s] after which a member is stopped and failed, as the service's
+        ``TETHERNET_TASK_SOFT_TIME_LIMIT``; default none
 
     Raises
     ------
@@ -126,11 +142,11 @@ def run_local(
         progress(0, total, 0)
     if workers == 1:
         for chunk in chunks:
-            record(run_chunk(base, chunk))
+            record(run_chunk(base, chunk, member_time_limit))
     else:
         context = multiprocessing.get_context("spawn")
         with ProcessPoolExecutor(max_workers=min(workers, len(chunks)) or 1, mp_context=context) as pool:
-            pending = {pool.submit(run_chunk, base, chunk): chunk for chunk in chunks}
+            pending = {pool.submit(run_chunk, base, chunk, member_time_limit): chunk for chunk in chunks}
             try:
                 while pending:
                     done, _ = wait(pending, return_when=FIRST_COMPLETED)
