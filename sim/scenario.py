@@ -334,13 +334,18 @@ class AncfConfig(_Section):
         5e-5, gt=0.0, le=1e-3,
         description="Longest step the ANCF engine takes [s]; a longer numerics.time_step is shortened to it "
         "(and to divide the output interval). The folded cables whip open: at 1e-4 s the metrics are "
-        "unchanged but the energy balance of the default net drifts by tens of percent, at 5e-5 s by a few",
+        "unchanged but the energy balance of the default net drifts by tens of percent, at 5e-5 s by a few. "
+        "The step control splits steps that create energy (and, after each 5 % of the energy created, takes "
+        "every later step in twice as many substeps, up to 32); with ancf.spectral_radius > 0 a step above "
+        "5e-4 s is refused (measured: the finest substep from 1e-3 s still creates energy)",
     )
     spectral_radius: float = Field(
         0.0, ge=0.0, le=1.0,
         description="Generalised-alpha high-frequency spectral radius rho_inf [-]: 1 conserves energy "
-        "(trapezoidal rule, stable for steps of ~1e-5 s on the folded net), lower values damp the unresolved "
-        "axial modes; 0 (asymptotic annihilation, still second order) keeps 1e-4 s steps stable",
+        "(trapezoidal rule; on the folded net it needs steps of ~1e-5 s, which the step control reaches by "
+        "itself from ancf.max_time_step up to 5e-4 s), lower values damp the unresolved axial modes; 0 "
+        "(asymptotic annihilation, still second order, the only value allowing steps up to 1e-3 s) keeps 1e-4 s "
+        "steps stable",
     )
 
 
