@@ -26,18 +26,22 @@ TINY_BASE = {
 }
 """A 3 x 3 net for 0.2 s: milliseconds per member."""
 
+SOFT_TIME_LIMIT = 20.0
+"""TETHERNET_TASK_SOFT_TIME_LIMIT of this module's worker [s]: above the longest member of the other tests (the
+killed batch's 7.5 s of the full net), far below the long ANCF members of STUDY."""
+
 STUDY = {
     "name": "tiny study",
-    # The ANCF engine (the mass-spring engine no longer blows up inside its bounds) with the energy-conserving
-    # rho_inf = 1: with steps of 1e-4 s (ancf.max_time_step raised to 1e-4) the folded net's energy balance
-    # runs away in steps below the step control's threshold, so members 4 and 9 fail at run time; at 5e-5 s
-    # it runs.
-    "base": {**TINY_BASE, "engine": "ancf", "ancf": {"spectral_radius": 1.0},
-             "numerics": {**TINY_BASE["numerics"], "time_step": 1e-3}},
+    # ANCF members at 1e-5 s steps (about 1 s of wall time per 0.2 s simulated on the 3 x 3 net): members 4
+    # and 9 simulate 20 s (~90 s of wall time) and are stopped and failed at the worker's soft time limit.
+    # (No scenario inside the bounds blows up mid-run any more: the mass-spring step accounts for damping,
+    # the ANCF step control bounds the energy balance or validation refuses the step.)
+    "base": {**TINY_BASE, "engine": "ancf", "ancf": {"max_time_step": 1e-5},
+             "numerics": {**TINY_BASE["numerics"], "time_step": 1e-3, "stop_after_first_expansion": False}},
     "design": {
         "kind": "one_at_a_time",
         "for_each": {"net.material": ["kevlar", "zylon"]},
-        "sweeps": {"bullets.speed": [10, 15, 20], "ancf.max_time_step": [5e-5, 1e-4]},
+        "sweeps": {"bullets.speed": [10, 15, 20], "numerics.t_end": [0.2, 20.0]},
     },
 }
 FINISHED = ("succeeded", "completed", "failed", "cancelled")
@@ -46,7 +50,8 @@ FINISHED = ("succeeded", "completed", "failed", "cancelled")
 @pytest.fixture(scope="module")
 def stack(tmp_path_factory):
     running = Stack(tmp_path_factory.mktemp("campaigns"))
-    running.env.update(TETHERNET_CAMPAIGN_CHUNK_SIZE="6", TETHERNET_MAX_CAMPAIGN_MEMBERS="40")
+    running.env.update(TETHERNET_CAMPAIGN_CHUNK_SIZE="6", TETHERNET_MAX_CAMPAIGN_MEMBERS="40",
+                       TETHERNET_TASK_SOFT_TIME_LIMIT=str(SOFT_TIME_LIMIT))
     try:
         running.cli("db", "upgrade")
         running.start_api()
@@ -84,7 +89,7 @@ def test_small_campaign_completes_with_one_row_per_member(stack: Stack):
     assert body["progress"] == 1.0 and body["chunk_size"] == 6  # chunks of 6 and 4: both run in lanes
     assert body["timing"]["started_at"] and body["timing"]["finished_at"]
     assert body["timing"]["members_per_second"] > 0
-    assert body["varied_paths"] == ["net.material", "bullets.speed", "ancf.max_time_step"]
+    assert body["varied_paths"] == ["net.material", "bullets.speed", "numerics.t_end"]
     base = f"/v1/campaigns/{submitted['id']}"
 
     # CSV: one row per member, in member order, inputs by dotted path, outputs by metric name.
@@ -94,10 +99,10 @@ def test_small_campaign_completes_with_one_row_per_member(stack: Stack):
     assert len(rows) == 10
     assert [int(r["member"]) for r in rows] == list(range(10))
     assert [r["net.material"] for r in rows] == ["kevlar"] * 5 + ["zylon"] * 5
-    assert [r["sweep"] for r in rows[:5]] == ["bullets.speed"] * 3 + ["ancf.max_time_step"] * 2
+    assert [r["sweep"] for r in rows[:5]] == ["bullets.speed"] * 3 + ["numerics.t_end"] * 2
     assert [r["status"] for r in rows].count("failed") == 2
     for r in (rows[4], rows[9]):
-        assert r["status"] == "failed" and "blow-up" in r["error"] and r["max_area"] == ""
+        assert r["status"] == "failed" and "soft time limit" in r["error"] and r["max_area"] == ""
     # A member's outputs are the library's, to the last digit.
     expected = simulate(Scenario.model_validate(STUDY["base"]).with_overrides(
         {"net.material": "zylon", "bullets.speed": 15})).metrics
@@ -126,7 +131,7 @@ def test_small_campaign_completes_with_one_row_per_member(stack: Stack):
         assert row["dependency"] == pytest.approx(
             dependency(10.0, 20.0, float(first["max_area"]), float(last["max_area"])), rel=1e-12
         )
-        assert items[(material, "ancf.max_time_step", "max_area")]["dependency"] is None  # failed end
+        assert items[(material, "numerics.t_end", "max_area")]["dependency"] is None  # failed end
     sens_csv = stack.client.get(f"{base}/sensitivity", params={"format": "csv"}).text
     assert len(list(csv.DictReader(io.StringIO(sens_csv)))) == len(sensitivity["items"])
 
