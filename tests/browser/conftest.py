@@ -63,11 +63,19 @@ def browser():
             instance.close()
 
 
+SOFT_TIME_LIMIT = 30.0
+"""TETHERNET_TASK_SOFT_TIME_LIMIT of the worker [s]: far above the runs the pages show (seconds each), so that
+an over-long run can be the failed run (``test_dashboard.test_failed_run_shows_its_reason``)."""
+
+
 @pytest.fixture(scope="session")
 def stack(tmp_path_factory):
     """The API (``tethernet serve``) and one real worker process (``tethernet worker``) on SQLite and the
     SQLAlchemy broker in a temporary data directory; stopped at the end whatever happens."""
-    running = start_stack(tmp_path_factory.mktemp("dashboard"), ("w1",))
+    running = start_stack(
+        tmp_path_factory.mktemp("dashboard"), ("w1",),
+        before_api=lambda stack: stack.env.update(TETHERNET_TASK_SOFT_TIME_LIMIT=str(SOFT_TIME_LIMIT)),
+    )
     try:
         yield running
     finally:

@@ -340,19 +340,22 @@ def test_campaign_submitted_from_the_campaigns_page(page, stack, artifacts):
 
 
 def test_failed_run_shows_its_reason(page, stack, artifacts):
-    # The ANCF engine at 1e-4 s steps (ancf.max_time_step raised to 1e-4) with rho_inf = 1 on a small net:
-    # the folded net's energy balance runs away within a fifth of a simulated second. (The mass-spring engine
-    # no longer blows up inside its bounds: its step accounts for damping; the ANCF step control retries the
-    # steps whose Newton iteration fails or that create energy, but this drift comes in smaller steps.)
+    # A valid run that cannot finish within the worker's soft time limit (conftest.SOFT_TIME_LIMIT, 30 s): the
+    # ANCF engine at 1e-5 s steps on a 3 x 3 net for 25 s without the early stop (about 1 s of wall time per
+    # 0.2 s simulated, ~2 min). (No scenario inside the bounds blows up mid-run any more: the mass-spring
+    # step accounts for damping, the ANCF step control bounds the energy balance or validation refuses the
+    # step.)
     scenario = Scenario.model_validate({
-        "engine": "ancf", "net": {"knots_per_side": 3}, "ancf": {"max_time_step": 1e-4, "spectral_radius": 1.0},
-        "numerics": {"time_step": 1e-4, "output_interval": 0.01, "snapshot_count": 0},
+        "engine": "ancf", "net": {"knots_per_side": 3}, "ancf": {"max_time_step": 1e-5},
+        "numerics": {"t_end": 25.0, "stop_after_first_expansion": False, "output_interval": 0.01,
+                     "snapshot_count": 0},
     })
     simulation_id = stack.submit(scenario.model_dump(mode="json"))
     page.goto(f"/dashboard/simulations/{simulation_id}")
-    page.wait_for_selector("body[data-final]", timeout=90_000)
+    page.wait_for_selector("body[data-final]", timeout=150_000)
     assert page.get_attribute("body", "data-final") == "failed"
     body = stack.get(simulation_id)
+    assert "soft time limit" in body["error"]["message"]
     shown = page.text_content("#metrics")
     assert body["error"]["message"] in shown
     if body["error"]["field"]:
