@@ -47,8 +47,9 @@ UNDAMPED_LONGEST_STEP = 5e-4
 (``kernel.DRIFT_PER_LEVEL``) refines down to ``max_time_step / 2^MAX_SPLITS`` at most; measured on the 3 x 3
 net over 3 s (no early stop): from 1e-3 s the finest level (3.1e-5 s steps) is reached and energy is still
 created there at rho_inf = 0.25, 0.5, 0.8, 0.9 and 1 (balance errors 26, 30, 45, 41 and 46 %, against the
-driver's blow-up bound of 50 %); from 5e-4 s (1.6e-5 s) it settles at 27-28 % (rho_inf = 0.8, 0.9, 1; Kevlar
-and carbon fibre). With rho_inf = 0, 1e-3 s settles one level short of the finest (21.5 %, 3 x 3 net)."""
+driver's blow-up bound of 50 %); from 5e-4 s (1.6e-5 s) it is 27-28 % at 3 s, 2-3 % beyond the last raise
+(rho_inf = 0.8, 0.9, 1; Kevlar and carbon fibre; longer runs not measured). With rho_inf = 0, 1e-3 s stays
+one level short of the finest (21.5 %, 3 x 3 net)."""
 
 
 def longest_step(spectral_radius: float) -> float:
