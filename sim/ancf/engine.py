@@ -98,6 +98,7 @@ class AncfStepper:
         )
         self.carry = np.zeros(kernel.CARRY_SIZE)
         self.carry[kernel.CARRY_FACTOR_AGE] = -1.0
+        self.carry[kernel.CARRY_DRIFT_LIMIT] = kernel.drift_limit(scenario.ancf.spectral_radius, self.time_step)
         self.accel = np.zeros_like(self.q)
         n = self.q.shape[0]
         work = tuple(np.empty((n, 3)) for _ in range(5))

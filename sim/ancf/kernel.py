@@ -76,7 +76,8 @@ CARRY_BALANCE = 11  # energy balance E_kin + E_el + dissipated - work after the 
 CARRY_ENERGY_SCALE = 12  # initial energy (E_kin + E_el at the first step) [J]; 0: not measured yet
 CARRY_LEVEL = 13  # sticky split level: every step is taken as at least 2^level substeps from now on [-]
 CARRY_DRIFT_REFERENCE = 14  # energy balance when the sticky level was last raised (or at the start) [J]
-CARRY_SIZE = 15
+CARRY_DRIFT_LIMIT = 15  # energy created, over the initial energy, that raises the sticky level [-] (drift_limit)
+CARRY_SIZE = 16
 
 ENERGY_STEP_GROWTH = 1e-3
 """Step control: a step whose energy balance grows by more than this fraction of the initial energy is
@@ -95,7 +96,26 @@ DRIFT_PER_LEVEL = 0.05
 since the last raise (or the start), the split level becomes sticky one level finer (at most ``MAX_SPLITS``):
 every later step is taken as twice as many substeps [-]. It catches a drift made of many steps each below
 ``ENERGY_STEP_GROWTH``: with rho_inf = 1 at 1e-4 s the 3 x 3 net created 51 % of its energy in 0.17 s, past
-the driver's blow-up bound (``sim.driver.ENERGY_RUNAWAY``, 0.5, ten of these fractions)."""
+the driver's blow-up bound (``sim.driver.ENERGY_RUNAWAY``, 0.5, ten of these fractions); see
+:func:`drift_limit`."""
+
+
+DEFAULT_STEP_DRIFT_PER_LEVEL = 0.10
+"""``DRIFT_PER_LEVEL`` at rho_inf = 0 and steps up to ``DEFAULT_STEP`` [-]: the default run (paper net,
+7.8 % balance error at 5e-5 s) keeps its steps and cost; with 0.05 it took 1.4-1.7x longer for metrics
+within 0.02 %. Longer steps at rho_inf = 0 need 0.05 (1e-3 s over 3 s ran away with 0.10 on the 5 x 5
+net)."""
+
+DEFAULT_STEP = 5e-5
+"""The default ``ancf.max_time_step`` [s]."""
+
+
+def drift_limit(spectral_radius: float, time_step: float) -> float:
+    """The sticky level's trigger for a run at ``spectral_radius`` [-] and ``time_step`` [s]."""
+    if spectral_radius == 0.0 and time_step <= DEFAULT_STEP * (1.0 + 1e-9):
+        return DEFAULT_STEP_DRIFT_PER_LEVEL
+    return DRIFT_PER_LEVEL
+
 
 NEWTON_TOLERANCE = 1e-7
 """Convergence: largest change of a coordinate in the last Newton update [m for positions, - for slopes].
@@ -368,7 +388,7 @@ def controlled_step(
             break
     if level > start:
         carry[CARRY_FACTOR_AGE] = -1.0
-    if carry[CARRY_BALANCE] - carry[CARRY_DRIFT_REFERENCE] > DRIFT_PER_LEVEL * carry[CARRY_ENERGY_SCALE] and (
+    if carry[CARRY_BALANCE] - carry[CARRY_DRIFT_REFERENCE] > carry[CARRY_DRIFT_LIMIT] * carry[CARRY_ENERGY_SCALE] and (
         start < MAX_SPLITS
     ):
         carry[CARRY_LEVEL] = start + 1
