@@ -41,13 +41,23 @@ def run_coroutine(coroutine):
         return thread.submit(asyncio.run, coroutine).result()
 
 
+FAULT_MODULES = {"test_faults", "test_end_to_end", "test_delivery", "test_pool", "test_campaign_api"}
+"""Service modules that kill, freeze or restart processes, or wait out a worker's time limit: one group of
+their own, beside the other service tests."""
+
+
 def pytest_collection_modifyitems(config, items):
-    """Under pytest-xdist (``--dist loadgroup``): the tests that start servers, workers or a browser run one
-    after the other on one process, as they were written to (shared ports, fault timings); every other module
-    runs whole on whichever process is free, so that its module fixtures are computed once."""
+    """Under pytest-xdist (``--dist loadgroup``, two processes): the tests that start servers, workers or a
+    browser run in three groups, each one test after another on one process, as they were written to (each
+    stack on its own ports, database and queue): the browser's, the fault tests' and the other service
+    tests'. Every other module runs whole on whichever process is free, so that its module fixtures are
+    computed once."""
     for item in items:
-        if item.get_closest_marker("integration") or item.get_closest_marker("browser"):
-            group = "services"
+        module = item.module.__name__
+        if item.get_closest_marker("browser"):
+            group = "browser"
+        elif item.get_closest_marker("integration"):
+            group = "service-faults" if module.rsplit(".", 1)[-1] in FAULT_MODULES else "services"
         else:
-            group = item.module.__name__
+            group = module
         item.add_marker(pytest.mark.xdist_group(group))
