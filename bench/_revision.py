@@ -1,5 +1,5 @@
 """An older revision's ``sim/`` beside the current one, for benchmarks that compare the two in fresh
-processes (bench/ancf.py, bench/lanes.py)."""
+processes (bench/ancf.py, bench/lanes.py, bench/companions.py)."""
 
 from __future__ import annotations
 
@@ -7,6 +7,7 @@ import json
 import os
 import subprocess
 import sys
+import tempfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -30,3 +31,22 @@ def run_json(tree: Path, script: str, *arguments: str) -> dict:
         text=True, check=True, cwd=tree,
     ).stdout
     return json.loads(output.strip().splitlines()[-1])
+
+
+def alternate(revision: str, repeats: int, script: str, *arguments: str, **report) -> tuple[dict, dict | None]:
+    """``bench/<script> arguments`` run ``repeats`` times on ``revision``'s ``sim/`` and on the current one, in
+    turn, each in a fresh process. Returns (``report`` with the revision, the load averages before and after
+    and, if git cannot export the revision, ``skipped``; the runs ``{"baseline": [...], "current": [...]}``
+    or None if skipped)."""
+    report = {"baseline_revision": revision, **report, "load_average_before": os.getloadavg()[0]}
+    with tempfile.TemporaryDirectory() as folder:
+        skipped = export_sim(revision, folder)
+        if skipped:
+            report["skipped"] = skipped
+            return report, None
+        runs: dict[str, list] = {"baseline": [], "current": []}
+        for _ in range(repeats):
+            runs["baseline"].append(run_json(Path(folder), script, *arguments))
+            runs["current"].append(run_json(ROOT, script, *arguments))
+    report["load_average_after"] = os.getloadavg()[0]
+    return report, runs

@@ -25,14 +25,11 @@ deployment, the metrics within 0.1 %.
 from __future__ import annotations
 
 import json
-import os
 import statistics
 import sys
-import tempfile
 import time
-from pathlib import Path
 
-from bench._revision import ROOT, export_sim, run_json
+from bench._revision import alternate
 from sim.ancf.engine import AncfStepper
 from sim.driver import run
 from sim.massspring.engine import MassSpringStepper
@@ -109,11 +106,6 @@ BASELINE_REVISION = "445faf9"
 
 
 
-def _ancf_process(tree: Path, overrides: dict) -> dict:
-    """One deployment by ``_ancf_run.py`` in a fresh process importing ``sim`` from ``tree``."""
-    return run_json(tree, "_ancf_run.py", json.dumps(overrides))
-
-
 def _summary(runs: list[dict]) -> dict:
     steps = runs[-1]["steps"]
     newton = runs[-1]["newton"]
@@ -137,17 +129,9 @@ def _summary(runs: list[dict]) -> dict:
 def against_baseline(revision: str, repeats: int, t_end: float | None = None) -> dict:
     """The current tree's ANCF deployment against ``revision``'s, alternately in fresh processes."""
     overrides = {} if t_end is None else {"numerics.t_end": t_end, "numerics.stop_after_first_expansion": False}
-    report: dict = {"baseline_revision": revision, "overrides": overrides, "load_average_before": os.getloadavg()[0]}
-    with tempfile.TemporaryDirectory() as folder:
-        skipped = export_sim(revision, folder)
-        if skipped:
-            report["skipped"] = skipped
-            return report
-        runs: dict[str, list] = {"baseline": [], "current": []}
-        for _ in range(repeats):
-            runs["baseline"].append(_ancf_process(Path(folder), overrides))
-            runs["current"].append(_ancf_process(ROOT, overrides))
-    report["load_average_after"] = os.getloadavg()[0]
+    report, runs = alternate(revision, repeats, "_ancf_run.py", json.dumps(overrides), overrides=overrides)
+    if runs is None:
+        return report
     old, new = _summary(runs["baseline"]), _summary(runs["current"])
     report["baseline"], report["current"] = old, new
     report["ratio_current_to_baseline"] = {

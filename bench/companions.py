@@ -13,30 +13,19 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import statistics
 import sys
-import tempfile
-from pathlib import Path
 
-from bench._revision import ROOT, export_sim, run_json
+from bench._revision import alternate
 
 BASELINE_REVISION = "46ae863"
 """main before the companion runs went into lanes."""
 
 
 def against_baseline(revision: str, repeats: int, members: int) -> dict:
-    report: dict = {"baseline_revision": revision, "members": members, "load_average_before": os.getloadavg()[0]}
-    with tempfile.TemporaryDirectory() as folder:
-        skipped = export_sim(revision, folder)
-        if skipped:
-            report["skipped"] = skipped
-            return report
-        runs: dict[str, list] = {"baseline": [], "current": []}
-        for _ in range(repeats):
-            runs["baseline"].append(run_json(Path(folder), "_companions_run.py", str(members)))
-            runs["current"].append(run_json(ROOT, "_companions_run.py", str(members)))
-    report["load_average_after"] = os.getloadavg()[0]
+    report, runs = alternate(revision, repeats, "_companions_run.py", str(members), members=members)
+    if runs is None:
+        return report
     for label, values in runs.items():
         report[label] = {
             "members_per_s_median": statistics.median(r["members_per_s"] for r in values),

@@ -12,36 +12,21 @@ whether both trees computed the same samples and metrics (a digest of each run's
 from __future__ import annotations
 
 import json
-import os
 import statistics
 import sys
-import tempfile
-from pathlib import Path
 
-from bench._revision import ROOT, export_sim, run_json
+from bench._revision import alternate
 
 BASELINE_REVISION = "6326a91"
 """main before the lanes shared the scalar force functions (issue 12's split of ``batch.py``)."""
 
 
 
-def _process(tree: Path, members: int, t_end: float) -> dict:
-    return run_json(tree, "_lanes_run.py", str(members), str(t_end))
-
-
 def against_baseline(revision: str, repeats: int, members: int, t_end: float) -> dict:
-    report: dict = {"baseline_revision": revision, "members": members, "t_end_s": t_end,
-                    "load_average_before": os.getloadavg()[0]}
-    with tempfile.TemporaryDirectory() as folder:
-        skipped = export_sim(revision, folder)
-        if skipped:
-            report["skipped"] = skipped
-            return report
-        runs: dict[str, list] = {"baseline": [], "current": []}
-        for _ in range(repeats):
-            runs["baseline"].append(_process(Path(folder), members, t_end))
-            runs["current"].append(_process(ROOT, members, t_end))
-    report["load_average_after"] = os.getloadavg()[0]
+    report, runs = alternate(revision, repeats, "_lanes_run.py", str(members), str(t_end), members=members,
+                             t_end_s=t_end)
+    if runs is None:
+        return report
     for label, values in runs.items():
         report[label] = {
             "wall_time_median_s": statistics.median(r["wall_time_s"] for r in values),
