@@ -85,9 +85,19 @@ def _companion(scenario: Scenario, engine, time_step: float):
 
 
 def _accuracy_runs(scenario: Scenario):
-    """The first run of ``scenario`` and the accuracy guarantee (:func:`assure_accuracy`) as a generator: it
+    """The first run of ``scenario`` and the accuracy guarantee (:mod:`sim.accuracy`) as a generator: it
     yields each scenario to run (the first run, companions, refinements, the verification rerun), is sent
-    its result or thrown the exception its run raised, and returns the final result."""
+    its result or thrown the exception its run raised, and returns the final result.
+
+    With ``numerics.auto_step``: the engine's pre-check (:meth:`sim.engines.Engine.judge`) either declines
+    (None: not converged, no rerun), asks for a finer step (False), or lets the run be compared with a
+    companion run (:func:`companion_scenario`) at another step (:meth:`sim.engines.Engine.companion_step`,
+    coarser if the stability limit allows, else half the step): each metric's
+    estimated error (``estimated_errors``) must be within ``METRIC_LIMITS``; else the step is halved (at most
+    ``MAX_REFINEMENTS`` times, within the library's work limit) and the new result gets a companion of its
+    own, and must be within the limits of the run it refines too (a second sample of the net's sensitivity,
+    at no cost). With ``numerics.verify``: a rerun at half the step, each metric's relative change stored.
+    Sets ``metrics.converged``, ``metrics.step_refinements`` and ``metrics.numerical_error``."""
     engine = get_engine(scenario.engine)
     result = yield scenario
     verdict = engine.judge(result) if scenario.numerics.auto_step else None
@@ -123,7 +133,7 @@ def _accuracy_runs(scenario: Scenario):
 
 
 class AccuracyPlan:
-    """The runs one scenario's result takes (:func:`assure_accuracy`), one at a time: :attr:`request` is the
+    """The runs one scenario's result takes (:func:`_accuracy_runs`), one at a time: :attr:`request` is the
     scenario to run next, :meth:`give` takes its outcome. Whoever runs the requests (one by one, or in an
     engine's batch beside other plans' requests) gets the same final outcome, since each run's result is
     that of :func:`sim.driver.run` of its scenario."""
@@ -178,27 +188,6 @@ def _never_back(progress: ProgressCallback) -> ProgressCallback:
         progress(reached)
 
     return report
-
-
-def assure_accuracy(scenario: Scenario, result: SimulationResult,
-                    progress: ProgressCallback | None = None) -> SimulationResult:
-    """Apply the accuracy guarantee (:mod:`sim.accuracy`) to the first run of ``scenario``.
-
-    With ``numerics.auto_step``: the engine's pre-check (:meth:`sim.engines.Engine.judge`) either declines
-    (None: not converged, no rerun), asks for a finer step (False), or lets the run be compared with a
-    companion run (:func:`companion_scenario`) at another step (:meth:`sim.engines.Engine.companion_step`,
-    coarser if the stability limit allows, else half the step): each metric's
-    estimated error (``estimated_errors``) must be within ``METRIC_LIMITS``; else the step is halved (at most
-    ``MAX_REFINEMENTS`` times, within the library's work limit) and the new result gets a companion of its
-    own, and must be within the limits of the run it refines too (a second sample of the net's sensitivity,
-    at no cost). With ``numerics.verify``: a rerun at half the step, each metric's relative change stored.
-    Every run reports to ``progress``, never going back (a worker renews its job's lease there, and a
-    companion of a capture run takes as long as the first run). Sets ``metrics.converged``,
-    ``metrics.step_refinements`` and ``metrics.numerical_error``."""
-    plan = AccuracyPlan(scenario)
-    if not plan.give(result):
-        _finish_alone(plan, progress)
-    return _outcome(plan.outcome)
 
 
 def _agrees(result: SimulationResult, other: SimulationResult, order: int) -> bool:

@@ -129,7 +129,7 @@ class Engine:
         raise NotImplementedError
 
     def judge(self, result: SimulationResult) -> bool | None:
-        """Pre-check of the accuracy guarantee (:func:`sim.simulate.assure_accuracy`): True (worth comparing
+        """Pre-check of the accuracy guarantee (:class:`sim.simulate.AccuracyPlan`): True (worth comparing
         with a companion run), False (halve the step first), None (this engine cannot establish it; the
         result says not converged unless ``numerics.verify`` does)."""
         return None

@@ -231,7 +231,7 @@ COMPANION_STABILITY_MARGIN = 0.97
 """Fraction of the damped stability limit a coarse companion run may use [-]. The limit is that of the
 Gershgorin bound of the highest frequency, which lies above the net's true highest frequency (baseline net,
 all cables taut: 19,780 against 15,320 rad/s, 1.29x), so 0.97 of it is 0.75 of the true limit; a companion
-that blows up all the same is replaced by one at half the step (:func:`sim.simulate.assure_accuracy`)."""
+that blows up all the same is replaced by one at half the step (:class:`sim.simulate.AccuracyPlan`)."""
 
 LIGHT_DAMPING = 0.08
 """Cable damping ratio below which the mass-spring engine does not call a run converged without a
