@@ -48,6 +48,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     parser.add_argument("--workers", type=int, metavar="N", help="local processes (default: all cores)")
     parser.add_argument("--chunk-size", type=int, metavar="M", help="members per local task (default: automatic)")
+    parser.add_argument(
+        "--member-time-limit", type=float, metavar="SECONDS",
+        help="local runs: wall time after which a member is stopped and recorded as failed, as the service's "
+        "TETHERNET_TASK_SOFT_TIME_LIMIT does for its workers (default: none)",
+    )
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
     parser.set_defaults(handler=campaign_command)
 
@@ -80,12 +85,21 @@ def campaign_command(args: argparse.Namespace) -> int:
     if args.workers is not None and args.workers < 1:
         print("error: --workers: must be at least 1", file=err)
         return EXIT_BAD_INPUT
+    if args.member_time_limit is not None:
+        if args.server:
+            print("error: --member-time-limit: applies to local runs; a server stops members at its own "
+                  "TETHERNET_TASK_SOFT_TIME_LIMIT", file=err)
+            return EXIT_BAD_INPUT
+        if not args.member_time_limit > 0:
+            print("error: --member-time-limit: must be a number of seconds above 0", file=err)
+            return EXIT_BAD_INPUT
     out = Path(args.out or f"campaign-{_slug(spec.name)}")
     try:
         if args.server:
             summary = _run_remote(args.server, raw, out, quiet=args.quiet, api_key=args.api_key)
         else:
-            summary = _run_here(spec, out, args.workers, args.chunk_size, quiet=args.quiet)
+            summary = _run_here(spec, out, args.workers, args.chunk_size, quiet=args.quiet,
+                                member_time_limit=args.member_time_limit)
     except CampaignError as error:
         print(f"error: {error}", file=err)
         return EXIT_BAD_INPUT
@@ -121,7 +135,8 @@ def _write_capture(out: Path, items: list[dict[str, Any]]) -> list[dict[str, Any
     return items
 
 
-def _run_here(spec, out: Path, workers: int | None, chunk_size: int | None, quiet: bool) -> dict[str, Any]:
+def _run_here(spec, out: Path, workers: int | None, chunk_size: int | None, quiet: bool,
+              member_time_limit: float | None = None) -> dict[str, Any]:
     from sim.campaign.capture import capture_summary
     from sim.campaign.local import default_workers, run_local
     from sim.campaign.results import write_csv
@@ -135,7 +150,8 @@ def _run_here(spec, out: Path, workers: int | None, chunk_size: int | None, quie
         def progress(done: int, total: int, failed: int) -> None:
             bar.update(task, completed=done, failed=failed)
 
-        run = run_local(spec, workers=workers, chunk_size=chunk_size, progress=progress, members=members)
+        run = run_local(spec, workers=workers, chunk_size=chunk_size, progress=progress, members=members,
+                        member_time_limit=member_time_limit)
     out.mkdir(parents=True, exist_ok=True)
     write_csv(str(out / "results.csv"), run.rows, run.columns)
     table = sensitivity_table(spec, run.rows)

@@ -102,3 +102,33 @@ def test_cli_names_the_field_of_an_invalid_campaign(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "design.sweeps.bullets.speed[1]" in err and "member 1" in err
     assert not (tmp_path / "o").exists()
+
+
+def test_cli_member_time_limit_stops_and_records_the_members_over_it(tmp_path, capsys):
+    warm_up()
+    path = tmp_path / "tiny.json"
+    path.write_text(json.dumps(tiny_spec().model_dump(mode="json")))
+    out = tmp_path / "out"
+    code = main(["campaign", str(path), "--out", str(out), "--workers", "2", "--chunk-size", "1", "--quiet",
+                 "--member-time-limit", str(MEMBER_TIME_LIMIT)])
+    printed = capsys.readouterr()
+    assert code == 0, printed
+    with open(out / "results.csv", newline="") as handle:
+        rows = list(csv.DictReader(handle))
+    assert [r["status"] for r in rows] == ["failed" if r["engine"] == "ancf" else "succeeded" for r in rows]
+    assert all(r["error"].startswith("MemberOverTime: stopped after the member time limit of 3 s")
+               for r in rows if r["engine"] == "ancf")
+    assert "4 members, 2 succeeded, 2 failed" in printed.out
+
+
+@pytest.mark.parametrize("extra, message", [
+    (["--member-time-limit", "0"], "--member-time-limit: must be a number of seconds above 0"),
+    (["--member-time-limit", "5", "--server", "http://127.0.0.1:9"], "--member-time-limit: applies to local runs"),
+])
+def test_cli_refuses_a_member_time_limit_it_cannot_apply(tmp_path, capsys, extra, message):
+    path = tmp_path / "tiny.json"
+    path.write_text(json.dumps({"name": "t", "base": TINY_BASE,
+                                "design": {"kind": "grid", "parameters": {"bullets.speed": [8.0, 12.0]}}}))
+    assert main(["campaign", str(path), "--out", str(tmp_path / "o"), "--quiet", *extra]) == 2
+    assert message in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()
