@@ -7,7 +7,9 @@ with an older tree (issue 13's figures).
 imports ``sim`` from TREE (the current checkout or an exported older revision) and compiles (or loads the
 numba cache of) the kernels outside the timings. ``default``: ``INNER`` runs of ``simulate(Scenario())``,
 each giving the deployment's own run (``result.stats.wall_time``, ``stats.steps``) and the whole call with
-its accuracy guarantee's companion run (wall and CPU time [s]); prints the medians over the INNER runs.
+its accuracy guarantee's companion run (wall and CPU time [s]), and the CPU time of the deployment's run
+alone (``sim.driver.run``, what ``stats.wall_time`` times, without the load's inflation); prints the medians
+over the INNER runs.
 ``batch``: ``COUNT`` varied scenarios (``bench.simulation.varied_scenarios``) in chunks of one
 ``simulate_batch`` call on a pool of ``WORKERS`` processes (the pool warmed first), timed once; prints wall
 time [s], scenarios/s, the workers' CPU time [s]. Both print the load average and a digest of every
@@ -36,17 +38,24 @@ def _metrics(result) -> str:
 
 
 def default(inner: int) -> dict:
+    from sim.driver import run
+    from sim.engines import get_engine
+
     simulate(Scenario())  # compile or load the cache
-    runs, walls, cpus, digests = [], [], [], set()
+    runs, run_cpus, walls, cpus, digests = [], [], [], [], set()
     for _ in range(inner):
+        cpu = time.process_time()
+        alone = run(Scenario(), get_engine("mass_spring").stepper)  # the deployment's run, no companion
+        run_cpus.append(time.process_time() - cpu)
         wall, cpu = time.perf_counter(), time.process_time()
         result = simulate(Scenario())
         walls.append(time.perf_counter() - wall)
         cpus.append(time.process_time() - cpu)
         runs.append(result.stats.wall_time)
-        digests.add(hashlib.sha256(_metrics(result).encode()).hexdigest())
+        digests.add(hashlib.sha256((_metrics(result) + str(alone.metrics.max_area)).encode()).hexdigest())
     return {
         "run_wall_time_s": statistics.median(runs),
+        "run_cpu_time_s": statistics.median(run_cpus),
         "steps": result.stats.steps,
         "time_step_s": result.stats.time_step,
         "run_time_per_step_s": statistics.median(runs) / result.stats.steps,
@@ -64,6 +73,11 @@ def _chunk(datas: list[dict]) -> tuple[list[str], float]:
     return [repr(r) if isinstance(r, Exception) else _metrics(r) for r in results], time.process_time() - cpu
 
 
+def _warm(datas: list[dict]) -> None:
+    _chunk(datas)
+    time.sleep(1.0)  # busy, so that the pool's next warm-up goes to another worker
+
+
 def batch(count: int, workers: int) -> dict:
     from bench.simulation import varied_scenarios
 
@@ -75,7 +89,7 @@ def batch(count: int, workers: int) -> dict:
         # material and bullet mass, so one step; short runs.
         warm = [Scenario().with_overrides({"bullets.speed": 10.0 + k, "numerics.t_end": 0.05}).model_dump(mode="json")
                 for k in range(8)]
-        list(pool.map(_chunk, [warm] * workers))
+        list(pool.map(_warm, [warm] * workers))
         wall = time.perf_counter()
         load = os.getloadavg()[0]
         done = list(pool.map(_chunk, chunks))

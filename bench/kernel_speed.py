@@ -36,7 +36,7 @@ def _summary(runs: dict, names: tuple[str, ...]) -> dict:
     out = {}
     for label, values in runs.items():
         out[label] = {f"{name}_median": statistics.median(r[name] for r in values) for name in names}
-        out[label].update({f"{name}_all": [round(r[name], 4) for r in values] for name in names})
+        out[label].update({f"{name}_all": [float(f"{r[name]:.4g}") for r in values] for name in names})
     out["ratio_current_to_baseline"] = {
         name: out["current"][f"{name}_median"] / out["baseline"][f"{name}_median"] for name in names
     }
@@ -51,12 +51,13 @@ def default_deployment(revision: str, repeats: int) -> dict:
                              inner_calls_per_process=3)
     if runs is None:
         return report
-    report.update(_summary(runs, ("run_wall_time_s", "run_time_per_step_s", "simulate_call_wall_s",
-                                  "simulate_call_cpu_s")))
+    report.update(_summary(runs, ("run_wall_time_s", "run_cpu_time_s", "run_time_per_step_s",
+                                  "simulate_call_wall_s", "simulate_call_cpu_s")))
     report["steps"] = runs["current"][0]["steps"]
     report["time_step_s"] = runs["current"][0]["time_step_s"]
     report["target_run_wall_time_s"] = TARGET_DEFAULT_S
     report["target_met"] = report["current"]["run_wall_time_s_median"] <= TARGET_DEFAULT_S
+    report["target_met_on_cpu_time"] = report["current"]["run_cpu_time_s_median"] <= TARGET_DEFAULT_S
     return report
 
 
