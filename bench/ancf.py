@@ -8,10 +8,10 @@ under 10 s per deployment on one core; the paper reports 0.114 s per step for it
 7.9 ms for its mass-spring net.
 
 The ANCF engine is also compared with an older revision of ``sim/`` (``--baseline REV``, default
-:data:`BASELINE_REVISION`, the code before issue 13's ANCF work), exported with ``git archive`` and run
-in a fresh process alternately with the current tree (``_ancf_run.py``), so that both see the same
-machine load: ``ancf_against_baseline`` holds the medians of both, their ratios (new / old: wall and CPU
-time per step, Newton iterations and factorisations per step), the metrics' relative differences and the
+:data:`BASELINE_REVISION`, the code before the second round of issue 13's ANCF work), exported with
+``git archive`` and run in a fresh process alternately with the current tree (``_ancf_run.py``), so that
+both see the same machine load: ``ancf_against_baseline`` holds the medians of both, their ratios (new /
+old: wall and CPU time per step, Newton iterations and factorisations per step), the metrics' relative differences and the
 machine's 1-minute load average before and after. Issue 13's aim: at most 0.7 ms per step and 15 s per
 deployment, the metrics within 0.1 %.
 
@@ -101,8 +101,9 @@ def timings(repeats: int = 3) -> dict:
     return report
 
 
-BASELINE_REVISION = "445faf9"
-"""The revision of ``sim/`` the ANCF engine is compared with: main before issue 13's ANCF work."""
+BASELINE_REVISION = "9bf5631"
+"""The revision of ``sim/`` the ANCF engine is compared with: main before the second round of issue 13's ANCF
+work (held points in the Newton matrix, the predicted-update stop); 445faf9 was the code before the first."""
 
 
 

@@ -179,8 +179,9 @@ def internal_forces(
     bending_stiffness : E I [N m^2] (0 switches bending off)
     tension_only : bool
     force : (V, 3) out, ``dU/de`` plus damping forces [N for positions, N m for slopes]
-    active : (E, G) in/out, 1 where the axial force is carried (its tangent is not zero), else 0; its
-        previous value is compared to count flips
+    active : (E, G) in/out, 1 where the axial force is carried (its tangent is not zero) or the point has
+        just been held (it carries force from the next evaluation on), else 0; its previous value is compared
+        to count flips
     held : (E, G) int in/out, 1 where the tension-only switch is suspended (the point follows the linear
         law, see :mod:`sim.ancf.kernel`); all zeros for the plain law
     flip_count : (E, G) int in/out, flips of ``active`` counted per point
@@ -229,7 +230,12 @@ def internal_forces(
                 active[e, g] = is_active
                 flip_count[e, g] += 1
                 if hold_after > 0 and flip_count[e, g] >= hold_after:
+                    # Held on the linear law, it carries force from the next evaluation on: flagged active now,
+                    # so that a Newton matrix built at this iterate holds its stiffness (else the next
+                    # evaluation finds it missing and forces another factorisation; issue 13: 6.05 -> 5.32
+                    # factorisations per step on the default deployment).
                     held[e, g] = 1
+                    active[e, g] = 1
             w = weight[g]
             dissipated += w * (sigma - elastic) * rate
             stretch = np.sqrt(stretch2)

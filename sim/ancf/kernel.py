@@ -118,10 +118,19 @@ def drift_limit(spectral_radius: float, time_step: float) -> float:
 
 
 NEWTON_TOLERANCE = 1e-7
-"""Convergence: largest change of a coordinate in the last Newton update [m for positions, - for slopes].
+"""Convergence: largest change of a coordinate in the last Newton update, or in the next one as predicted
+from the contraction of the last two (``|d_k|^2 / |d_(k-1)|``, when ``|d_k|`` is below
+``PREDICTED_STOP_CONTRACTION |d_(k-1)|``: the skipped update is estimated to move no coordinate by more
+than this) [m for positions, - for slopes].
 1e-7 m over a 0.5 m element is a strain of 2e-7, a tension of 0.02 N in the default Kevlar cable: a fifth
 of the offset the rounded kink already makes (``E A KINK_WIDTH / 2``). (1e-8 took an iteration more per
 step and left more steps unconverged, for metrics equal to 1e-5.)"""
+
+PREDICTED_STOP_CONTRACTION = 0.5
+"""The predicted-update stop (``NEWTON_TOLERANCE``) is trusted only where the last two updates contract at
+least this much [-]. Default deployment (issue 13): 7.95 -> 6.54 iterations and 6.05 -> 4.92 factorisations
+per step with the held points of :func:`sim.ancf.element.internal_forces`; with a bound of 1 (any
+contraction) 6.49 and 4.90, with the metrics within 0.05 % either way."""
 
 MAX_NEWTON_ITERATIONS = 20
 """Iterations before a step is accepted as it is (and counted as unconverged) [-]."""
@@ -302,7 +311,13 @@ def step(q, v, accel, pseudo, carry, dt, cr, cv, model, newton, coefficients, wo
         if not np.isfinite(change):
             q_new[0, 0] = np.nan
             return np.nan, np.nan
-        if change < NEWTON_TOLERANCE:
+        # The update at this iteration is below the tolerance, or the next one is predicted to be: a modified
+        # Newton iteration contracts linearly, ``change^2 / previous`` estimates the next update, and stopping
+        # there saves the confirming iteration (and the factorisations its newly taut points force).
+        if change < NEWTON_TOLERANCE or (
+            iteration > 0 and change < PREDICTED_STOP_CONTRACTION * previous
+            and change * change < NEWTON_TOLERANCE * previous
+        ):
             converged = True
             break
         if iteration > 0 and change > POOR_CONTRACTION * previous:
