@@ -9,16 +9,17 @@ under 10 s per deployment on one core; the paper reports 0.114 s per step for it
 
 The ANCF engine is also compared with an older revision of ``sim/`` (``--baseline REV``, default
 :data:`BASELINE_REVISION`, the code before the second round of issue 13's ANCF work), exported with
-``git archive`` and run in a fresh process alternately with the current tree (``_ancf_run.py``), so that
-both see the same machine load: ``ancf_against_baseline`` holds the medians of both, their ratios (new /
-old: wall and CPU time per step, Newton iterations and factorisations per step), the metrics' relative differences and the
-machine's 1-minute load average before and after. Issue 13's aim: at most 0.7 ms per step and 15 s per
+``git archive`` and run in a fresh process alternately with the current tree (``_ancf_run.py``), so that both see
+the same machine load: ``ancf_against_baseline`` holds the medians of both, their ratios (new / old: wall
+and CPU time per step, Newton iterations and factorisations per step), the metrics' relative differences and
+the machine's 1-minute load average before and after. Issue 13's aim: at most 0.7 ms per step and 15 s per
 deployment, the metrics within 0.1 %.
 
     python -m bench.ancf              # JSON of the timings
     python -m bench.ancf --repeats 1  # one deployment per engine (the ANCF one takes tens of seconds)
     python -m bench.ancf --t-end 0.2  # the ANCF comparison on a shortened run (no early stop), seconds each
     python -m bench.ancf --baseline REV  # compare with another revision (--baseline none: skip)
+    python -m bench.ancf --baseline-only  # the full-run comparison alone, without the in-process timings
     python -m bench.ancf --sweep      # also the agreement table over the paper's sweeps
 """
 
@@ -173,7 +174,7 @@ def main(argv: list[str] | None = None) -> dict:
     repeats = int(argv[argv.index("--repeats") + 1]) if "--repeats" in argv else 3
     t_end = float(argv[argv.index("--t-end") + 1]) if "--t-end" in argv else None
     baseline = argv[argv.index("--baseline") + 1] if "--baseline" in argv else BASELINE_REVISION
-    report = {} if t_end is not None else timings(repeats)
+    report = {} if t_end is not None or "--baseline-only" in argv else timings(repeats)
     if baseline != "none":
         report["ancf_against_baseline"] = against_baseline(baseline, repeats, t_end)
     if "--sweep" in argv:
