@@ -31,8 +31,10 @@ Newton: the matrix carries the generalised Jacobian of the tension-only law at t
 built (the stiffness of the points taut there). It is rebuilt whenever a point stiffer than ``E A / 2``
 turns taut that the matrix lacks (a matrix without it would treat that point explicitly and diverge), when
 an update is not at most ``POOR_CONTRACTION`` of the previous one, and at least every ``MAX_FACTOR_AGE``
-steps; otherwise the factor is reused across iterations and steps (modified Newton). A point that went
-slack but is still in the matrix only makes the matrix stiffer than the Jacobian (slower, stable).
+steps; otherwise the factor is reused across iterations and steps (modified Newton). The iteration stops
+when the update is below ``NEWTON_TOLERANCE``, or when the next one, predicted from the last two's
+contraction, is (no confirming iteration). A point that went slack but is still in the matrix only makes
+the matrix stiffer than the Jacobian (slower, stable).
 
 The cables of the folded net sit exactly at the tension-only kink ``eps = 0`` (their halves are straight
 at full length), where a point can cycle between taut and slack from one iteration to the next. Three
@@ -128,9 +130,10 @@ step and left more steps unconverged, for metrics equal to 1e-5.)"""
 
 PREDICTED_STOP_CONTRACTION = 0.5
 """The predicted-update stop (``NEWTON_TOLERANCE``) is trusted only where the last two updates contract at
-least this much [-]. Default deployment (issue 13): 7.95 -> 6.54 iterations and 6.05 -> 4.92 factorisations
-per step with the held points of :func:`sim.ancf.element.internal_forces`; with a bound of 1 (any
-contraction) 6.49 and 4.90, with the metrics within 0.05 % either way."""
+least this much [-]. Default deployment (issue 13, with the held points of
+:func:`sim.ancf.element.internal_forces`): 7.95 -> 6.53 iterations and 6.05 -> 4.90 factorisations per step,
+1.63 -> 1.41 ms of CPU per step, metrics within 0.07 % (docs/simulation.md); a bound of 1 (any contraction)
+gave 6.49 and 4.90."""
 
 MAX_NEWTON_ITERATIONS = 20
 """Iterations before a step is accepted as it is (and counted as unconverged) [-]."""
