@@ -129,8 +129,8 @@ of the offset the rounded kink already makes (``E A KINK_WIDTH / 2``). (1e-8 too
 step and left more steps unconverged, for metrics equal to 1e-5.)"""
 
 PREDICTED_STOP_CONTRACTION = 0.5
-"""The predicted-update stop (``NEWTON_TOLERANCE``) is trusted only where the last two updates contract at
-least this much [-]. Default deployment (issue 13, with the held points of
+"""The predicted-update stop (``NEWTON_TOLERANCE``) is trusted only where the ratio of the last two updates
+is below this [-]. Default deployment (issue 13, with the held points of
 :func:`sim.ancf.element.internal_forces`): 7.95 -> 6.53 iterations and 6.05 -> 4.90 factorisations per step,
 1.63 -> 1.41 ms of CPU per step, metrics within 0.07 % (docs/simulation.md); a bound of 1 (any contraction)
 gave 6.49 and 4.90."""
