@@ -16,7 +16,7 @@ import numpy as np
 
 from sim.capture.contact import contact_refinement
 
-__all__ = ["approach_speed", "capture_step_count", "contact_refinement", "earliest_near_time"]
+__all__ = ["approach_speed", "capture_step_count", "capture_steps", "contact_refinement", "earliest_near_time"]
 
 
 APPROACH_MARGIN = 1.25
@@ -49,9 +49,16 @@ def earliest_near_time(scenario) -> float:
     return max(0, intervals) * interval
 
 
-def capture_step_count(scenario, time_step: float) -> float:
-    """Steps [-] of a run of ``scenario`` (with a target) up to ``numerics.t_end`` at the deployment step
-    ``time_step`` [s]: the deployment's step up to :func:`earliest_near_time`, the contact's after it."""
+def capture_steps(scenario, time_step: float) -> tuple[float, float]:
+    """(steps at the deployment step ``time_step`` [s], steps at the contact step) [-] of a run of ``scenario``
+    (with a target) up to ``numerics.t_end``: the deployment's step up to :func:`earliest_near_time`, the
+    contact's after it."""
     t_end = scenario.numerics.t_end
     near = min(earliest_near_time(scenario), t_end)
-    return (near + contact_refinement(scenario, time_step) * (t_end - near)) / time_step
+    return near / time_step, contact_refinement(scenario, time_step) * (t_end - near) / time_step
+
+
+def capture_step_count(scenario, time_step: float) -> float:
+    """Steps [-] of a run of ``scenario`` (with a target) up to ``numerics.t_end`` at the deployment step
+    ``time_step`` [s] (:func:`capture_steps`, both kinds)."""
+    return sum(capture_steps(scenario, time_step))

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import math
 from dataclasses import dataclass
@@ -10,7 +11,7 @@ import numpy as np
 
 from sim.accuracy import ENERGY_TOLERANCE
 from sim.capture import coupling
-from sim.capture.work import capture_step_count, contact_refinement
+from sim.capture.work import capture_step_count, capture_steps, contact_refinement
 from sim.driver import Samples
 from sim.engines import Engine
 from sim.environment import RunEnvironment
@@ -241,6 +242,25 @@ SECONDS_PER_NODE_STEP = {"rk4": 1.4e-7, "verlet": 4.0e-8}
 """Wall time of one node-step on one core [s], measured on the baseline (121 nodes, 3 s without early stop:
 RK4 0.49 s for 30,000 steps, Verlet 0.20 s for 42,000 steps; bench/simulation.py)."""
 
+CAPTURE_FIRST_HALVINGS = 1
+"""Halvings of the automatic step a run with a target starts with (:meth:`MassSpringEngine.first_halvings`)
+[-]. Its steps near the target are set by the contact (``sim.capture.coupling.steps_in_interval``, 87 % of
+the steps of the baseline at 4.5 m), so halving the deployment's step adds only 9 % of steps there (64,867 to
+70,561), while at the deployment's 1e-4 s the first expansion's metrics, disturbed by the contact at the
+peak, missed the companion comparison at 2, 4.5 and 15 m of the capture table (effective period 0.6 % on the
+sphere, 0.88 % on the cylinder at 4.5 m) and the guarantee reran them at half the step: four runs instead of
+two (docs/simulation.md, capture section)."""
+
+CONTACT_STEP_COST = 1.7
+"""Cost of a step at the contact step over a deployment step of the same net [-]: the contact pass over the
+nodes and segments near the target and the body, measured on the baseline at 4.5 m (3 s): 1.4 on the sphere,
+1.7 on the tumbling cylinder (its segments' bisection), against 24.8 us per deployment step."""
+
+CAPTURE_COMPANION_SHARE = 1.0
+"""Cost of a capture run's companion over the run's [-]: its contact intervals take the same contact step (set
+by the contact, not by the deployment step), so it costs about as much (measured 0.9 and 1.0, baseline at
+4.5 m on the sphere and the cylinder)."""
+
 
 class MassSpringEngine(Engine):
     """Point masses joined by Kelvin-Voigt springs, explicit RK4 or velocity Verlet (``sim.massspring``)."""
@@ -270,6 +290,21 @@ class MassSpringEngine(Engine):
         if scenario.target is None:
             return super().step_count(scenario, time_step)
         return capture_step_count(scenario, time_step), time_step / contact_refinement(scenario, time_step)
+
+    def first_halvings(self, scenario: Scenario) -> int:
+        """``CAPTURE_FIRST_HALVINGS`` with a target, else 0."""
+        return CAPTURE_FIRST_HALVINGS if scenario.target is not None else 0
+
+    def work(self, scenario: Scenario, time_step: float | None = None):
+        """With a target, the core-seconds count each contact step at ``CONTACT_STEP_COST`` deployment steps and
+        the companion run (``CAPTURE_COMPANION_SHARE``); the node-steps stay the steps' count."""
+        work = super().work(scenario, time_step)
+        if scenario.target is None:
+            return work
+        base, contact = capture_steps(scenario, work.time_step)
+        core = self.node_count(scenario) * self.seconds_per_node_step(scenario) * (
+            base + CONTACT_STEP_COST * contact) * (1.0 + CAPTURE_COMPANION_SHARE)
+        return dataclasses.replace(work, core_seconds=core)
 
     def stepper(self, scenario: Scenario, environment: RunEnvironment) -> MassSpringStepper:
         return MassSpringStepper(scenario, environment)
