@@ -14,9 +14,14 @@ from numba import njit
 SHAPE_SPHERE, SHAPE_CYLINDER, SHAPE_BOX = 0, 1, 2
 SHAPES = {"sphere": SHAPE_SPHERE, "cylinder": SHAPE_CYLINDER, "box": SHAPE_BOX}
 
-SEGMENT_BISECTIONS = 24
-"""Bisections of a segment's contact parameter (6e-8 of the segment: 60 nm on a 1 m cable, against
-penetrations of ~0.1 mm; the normal is blended across the final bracket, see sim.capture.contact) [-]."""
+SEGMENT_TOLERANCE = 2.0**-24
+"""Width of the final bracket of a segment's contact parameter t (6e-8 of the segment: 60 nm on a 1 m cable,
+against penetrations of ~0.1 mm; the normal is blended across it, see sim.capture.contact) [-]: that of 24
+bisections, which the safeguarded regula falsi of :func:`segment_excess` reaches in fewer evaluations."""
+
+SEGMENT_ITERATIONS = 64
+"""Most evaluations of :func:`segment_excess` [-]: it falls back on bisection after at most a few, so the
+bracket is below ``SEGMENT_TOLERANCE`` long before."""
 
 
 NO_CONTACT_MARGIN = 1e-12
@@ -95,9 +100,9 @@ def segment_excess(shape, dims, ax, ay, az, dx, dy, dz, fa, nax, nay, naz, fb, n
 
     ``f`` is the signed distance (convex for a convex body, so ``h`` is too); ``fa, na`` and ``fb, nb`` its
     values and normals at the ends. Convexity decides from the ends alone: ``h'(0) >= 0`` or ``h'(1) <= 0``
-    puts the minimum at an end, and the end tangents, crossing, bound it from below; otherwise bisection on
-    the sign of ``h'(t) = n(t) . d + slope`` (increasing in t), ``SEGMENT_BISECTIONS`` times, stopped early
-    (-1) once the tangents at the bracket's ends put ``h`` above ``reach`` (most segments near a body miss it).
+    puts the minimum at an end, and the end tangents, crossing, bound it from below; otherwise the root of
+    ``h'(t) = n(t) . d + slope`` (increasing in t) is bracketed to ``SEGMENT_TOLERANCE``, stopped early (-1)
+    once the tangents at the bracket's ends put ``h`` above ``reach`` (most segments near a body miss it).
     """
     ga = nax * dx + nay * dy + naz * dz + slope
     gb = nbx * dx + nby * dy + nbz * dz + slope
@@ -110,14 +115,38 @@ def segment_excess(shape, dims, ax, ay, az, dx, dy, dz, fa, nax, nay, naz, fb, n
     hi = 1.0
     h_lo, g_lo = fa, ga
     h_hi, g_hi = fb + slope, gb
-    for _ in range(SEGMENT_BISECTIONS):
-        t = 0.5 * (lo + hi)
+    # Regula falsi on h' with the Illinois weights (the end kept twice has its value halved, so both ends
+    # converge), its point kept SEGMENT_TOLERANCE / 2 inside the bracket; once two steps did not halve the
+    # bracket (an edge of a box or cylinder, where h' jumps), bisection to the end.
+    w_lo, w_hi = ga, gb
+    side = 0
+    width_1 = width_2 = math.inf
+    bisecting = shape == SHAPE_BOX  # h' is piecewise constant on a box's flat faces: nothing for a secant
+    for _ in range(SEGMENT_ITERATIONS):
+        width = hi - lo
+        if width <= SEGMENT_TOLERANCE:
+            break
+        bisecting = bisecting or width > 0.5 * width_2
+        if bisecting:
+            t = 0.5 * (lo + hi)
+        else:
+            t = (lo * w_hi - hi * w_lo) / (w_hi - w_lo)
+            t = min(max(t, lo + 0.5 * SEGMENT_TOLERANCE), hi - 0.5 * SEGMENT_TOLERANCE)
+        width_2, width_1 = width_1, width
         f, nx, ny, nz = point_distance(shape, dims, ax + t * dx, ay + t * dy, az + t * dz)
         g = nx * dx + ny * dy + nz * dz + slope
         if g > 0.0:
             hi, h_hi, g_hi = t, f + slope * t, g
+            w_hi = g
+            if side > 0:
+                w_lo *= 0.5
+            side = 1
         else:
             lo, h_lo, g_lo = t, f + slope * t, g
+            w_lo = g
+            if side < 0:
+                w_hi *= 0.5
+            side = -1
         # The bracket's end tangents bound h from below (convexity): stop as soon as no contact is possible.
         crossing = (h_hi - g_hi * hi - h_lo + g_lo * lo) / (g_lo - g_hi)
         if h_lo + g_lo * (crossing - lo) >= reach + NO_CONTACT_MARGIN:
