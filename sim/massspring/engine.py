@@ -249,7 +249,7 @@ the steps of the baseline at 4.5 m), so halving the deployment's step adds 9 % o
 70,561), while at 1e-4 s the capture runs at 2, 4.5 and 15 m of the capture table missed the companion
 comparison (the first expansion's metrics, disturbed by the contact at the peak: effective period 0.60 % on
 the sphere, 0.88 % on the cylinder at 4.5 m) and the guarantee reran them at half the step: four runs instead
-of two. Over 1, 2, 4.5, 8, 10 and 15 m: 39.8 s of CPU against 45.8 s (docs/simulation.md, capture section)."""
+of two. Over 1, 2, 4.5, 8, 10 and 15 m: 40.2 s of CPU against 45.8 s (docs/simulation.md, capture section)."""
 
 CONTACT_STEP_COST = 1.7
 """Cost of a step at the contact step over a deployment step of the same net [-]: the contact pass over the
