@@ -96,17 +96,12 @@ def _accuracy_runs(scenario: Scenario):
     estimated error (``estimated_errors``) must be within ``METRIC_LIMITS``; else the step is halved (at most
     ``MAX_REFINEMENTS`` times, within the library's work limit) and the new result gets a companion of its
     own, and must be within the limits of the run it refines too (a second sample of the net's sensitivity,
-    at no cost). The first run takes the engine's step halved :meth:`sim.engines.Engine.first_halvings` times
-    (a run with a target on the mass-spring engine: once), counted as refinements, if that is within the work
-    limit. With ``numerics.verify``: a rerun at half the step, each metric's relative change stored.
+    at no cost). With ``numerics.verify``: a rerun at half the step, each metric's relative change stored.
     Sets ``metrics.converged``, ``metrics.step_refinements`` and ``metrics.numerical_error``."""
     engine = get_engine(scenario.engine)
-    refinements = engine.first_halvings(scenario) if scenario.numerics.auto_step else 0
-    if refinements and engine.work(scenario).core_seconds > limits.MAX_CORE_SECONDS:
-        refinements = 0
-    first = _at_step(scenario, engine.time_step(scenario) / 2.0**refinements) if refinements else scenario
-    result = yield first
+    result = yield scenario
     verdict = engine.judge(result) if scenario.numerics.auto_step else None
+    refinements = 0
     previous = None
     while verdict is not None:
         if verdict is True:
@@ -121,7 +116,7 @@ def _accuracy_runs(scenario: Scenario):
         if refinements >= MAX_REFINEMENTS:
             break
         finer = _at_step(scenario, result.stats.time_step / 2.0)
-        if engine.work(finer, finer.numerics.time_step).core_seconds > limits.MAX_CORE_SECONDS:
+        if engine.work(finer).core_seconds > limits.MAX_CORE_SECONDS:
             break
         previous, result = result, (yield finer)
         refinements += 1

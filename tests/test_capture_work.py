@@ -24,7 +24,7 @@ def test_the_estimate_bounds_the_steps_of_a_capture_run():
     scenario = Scenario.model_validate(SMALL_CAPTURE)
     result = simulate(scenario)
     assert result.metrics.first_contact_time is not None, "the case must reach the contact step"
-    step = result.stats.time_step  # the accuracy guarantee halves the engine's step (see the next test)
+    step = result.stats.time_step  # the accuracy guarantee may have halved the engine's first step
     deployment_only = scenario.numerics.t_end / step
     assert result.stats.steps > deployment_only, "the case must take the contact step for part of the run"
     estimated = capture_step_count(scenario, step)
@@ -34,7 +34,7 @@ def test_the_estimate_bounds_the_steps_of_a_capture_run():
     assert 0.0 < earliest_near_time(scenario) < result.metrics.first_contact_time
 
     engine = get_engine(scenario.engine)
-    work = engine.work(scenario, step)
+    work = engine.work(scenario)
     assert work.time_step == step
     assert engine.node_count(scenario) * result.stats.steps <= work.node_steps
     assert work.node_steps == pytest.approx(engine.node_count(scenario) * capture_step_count(scenario, work.time_step))
@@ -42,20 +42,15 @@ def test_the_estimate_bounds_the_steps_of_a_capture_run():
     assert work.contact_time_step <= contact_step_limit(scenario)
 
 
-def test_a_capture_run_starts_at_half_the_step_and_its_estimate_is_of_that_run_and_its_companion():
-    """The accuracy guarantee's first run of a scenario with a target takes half the engine's step (counted as
-    one refinement; at most one more halving follows); the work estimate is of that run: the steps at the
-    deployment step, the steps at the contact step weighted by their cost (``CONTACT_STEP_COST``), and the
-    companion run (``CAPTURE_COMPANION_SHARE``); a deployment-only scenario keeps its step and estimate."""
+def test_the_core_seconds_of_a_capture_run_count_the_contact_steps_cost_and_the_companion_run():
+    """The estimate's core-seconds: the steps at the deployment step, the steps at the contact step weighted by
+    their cost (``CONTACT_STEP_COST``), and the companion run (``CAPTURE_COMPANION_SHARE``); its node-steps stay
+    the count of steps; a deployment-only scenario's core-seconds are its node-steps at the measured cost."""
     from sim.massspring.engine import CAPTURE_COMPANION_SHARE, CONTACT_STEP_COST
 
     scenario = Scenario.model_validate(SMALL_CAPTURE)
     engine = get_engine(scenario.engine)
-    result = simulate(scenario)
-    assert 1 <= result.metrics.step_refinements <= 2
-    assert result.stats.time_step == pytest.approx(engine.time_step(scenario) / 2 ** result.metrics.step_refinements)
     work = engine.work(scenario)
-    assert work.time_step == pytest.approx(engine.time_step(scenario) / 2)
     base, contact = capture_steps(scenario, work.time_step)
     assert base > 0 and contact > 0
     assert work.node_steps == pytest.approx(engine.node_count(scenario) * (base + contact))
@@ -64,9 +59,7 @@ def test_a_capture_run_starts_at_half_the_step_and_its_estimate_is_of_that_run_a
     assert CONTACT_STEP_COST > 1 and CAPTURE_COMPANION_SHARE > 0
 
     without = Scenario.model_validate({key: value for key, value in SMALL_CAPTURE.items() if key != "target"})
-    assert engine.first_halvings(without) == 0
     plain = without.work()
-    assert plain.time_step == engine.time_step(without)
     assert plain.core_seconds == pytest.approx(plain.node_steps * engine.seconds_per_node_step(without))
 
 
@@ -74,7 +67,6 @@ def test_a_target_out_of_reach_before_t_end_adds_no_work():
     far = Scenario.model_validate({**SMALL_CAPTURE, "approach": {"target_distance": 30.0}})
     without = Scenario.model_validate({key: value for key, value in SMALL_CAPTURE.items() if key != "target"})
     assert earliest_near_time(far) >= far.numerics.t_end
-    assert get_engine(far.engine).first_halvings(far) == 0  # a deployment: its step, as without the target
     assert far.work().node_steps == pytest.approx(without.work().node_steps)
     assert without.work().contact_time_step is None
 

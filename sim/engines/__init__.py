@@ -83,18 +83,14 @@ class Engine:
         """Measured wall time of one step of one unknown on one core [s] (bench/simulation.py, bench/ancf.py)."""
         return 1.4e-7
 
-    def work(self, scenario: Scenario, time_step: float | None = None) -> WorkEstimate:
-        """The work estimate of a run up to ``numerics.t_end`` (see :class:`WorkEstimate`): of the first run
-        the accuracy guarantee takes (:meth:`first_halvings`), or of a run at ``time_step`` [s] if given."""
+    def work(self, scenario: Scenario) -> WorkEstimate:
+        """The work estimate of a run up to ``numerics.t_end`` (see :class:`WorkEstimate`)."""
         from sim.errors import ScenarioError
 
-        if time_step is not None:
-            step = time_step
-        else:
-            try:
-                step = self.time_step(scenario) / 2.0 ** self.first_halvings(scenario)
-            except ScenarioError:  # an unrunnable step is reported by check(); count the requested one
-                step = scenario.numerics.time_step
+        try:
+            step = self.time_step(scenario)
+        except ScenarioError:  # an unrunnable step is reported by check(); count the requested one
+            step = scenario.numerics.time_step
         steps, contact_step = self.step_count(scenario, step)
         unit_steps = self.node_count(scenario) * steps
         return WorkEstimate(
@@ -137,11 +133,6 @@ class Engine:
         with a companion run), False (halve the step first), None (this engine cannot establish it; the
         result says not converged unless ``numerics.verify`` does)."""
         return None
-
-    def first_halvings(self, scenario: Scenario) -> int:
-        """Halvings of :meth:`time_step` the accuracy guarantee's first run of ``scenario`` takes at once, where
-        the engine knows the step would be refined anyway (counted in ``metrics.step_refinements``) [-]."""
-        return 0
 
     def companion_step(self, scenario: Scenario, time_step: float) -> float | None:
         """The step [s] of the run a result at ``time_step`` is compared with: coarser when that is stable

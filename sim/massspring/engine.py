@@ -11,7 +11,7 @@ import numpy as np
 
 from sim.accuracy import ENERGY_TOLERANCE
 from sim.capture import coupling
-from sim.capture.work import capture_step_count, capture_steps, contact_refinement, earliest_near_time
+from sim.capture.work import capture_step_count, capture_steps, contact_refinement
 from sim.driver import Samples
 from sim.engines import Engine
 from sim.environment import RunEnvironment
@@ -242,15 +242,6 @@ SECONDS_PER_NODE_STEP = {"rk4": 1.4e-7, "verlet": 4.0e-8}
 """Wall time of one node-step on one core [s], measured on the baseline (121 nodes, 3 s without early stop:
 RK4 0.49 s for 30,000 steps, Verlet 0.20 s for 42,000 steps; bench/simulation.py)."""
 
-CAPTURE_FIRST_HALVINGS = 1
-"""Halvings of the automatic step a run with a target starts with (:meth:`MassSpringEngine.first_halvings`)
-[-]. Its steps near the target are set by the contact (``sim.capture.coupling.steps_in_interval``: 87 % of
-the steps of the baseline at 4.5 m), so halving the deployment's step adds 9 % of steps there (64,867 to
-70,561), while at 1e-4 s the capture runs at 2, 4.5 and 15 m of the capture table missed the companion
-comparison (the first expansion's metrics, disturbed by the contact at the peak: effective period 0.60 % on
-the sphere, 0.88 % on the cylinder at 4.5 m) and the guarantee reran them at half the step: four runs instead
-of two. Over 1, 2, 4.5, 8, 10 and 15 m: 40.2 s of CPU against 45.8 s (docs/simulation.md, capture section)."""
-
 CONTACT_STEP_COST = 1.7
 """Cost of a step at the contact step over a deployment step of the same net [-]: the contact pass over the
 nodes and segments near the target and the body, measured on the baseline at 4.5 m (3 s): 1.4 on the sphere,
@@ -291,17 +282,10 @@ class MassSpringEngine(Engine):
             return super().step_count(scenario, time_step)
         return capture_step_count(scenario, time_step), time_step / contact_refinement(scenario, time_step)
 
-    def first_halvings(self, scenario: Scenario) -> int:
-        """``CAPTURE_FIRST_HALVINGS`` with a target the net can reach before ``numerics.t_end``
-        (:func:`sim.capture.work.earliest_near_time`), else 0: a run that cannot reach it is a deployment."""
-        if scenario.target is None or earliest_near_time(scenario) >= scenario.numerics.t_end:
-            return 0
-        return CAPTURE_FIRST_HALVINGS
-
-    def work(self, scenario: Scenario, time_step: float | None = None):
+    def work(self, scenario: Scenario):
         """With a target, the core-seconds count each contact step at ``CONTACT_STEP_COST`` deployment steps and
         the companion run (``CAPTURE_COMPANION_SHARE``); the node-steps stay the steps' count."""
-        work = super().work(scenario, time_step)
+        work = super().work(scenario)
         if scenario.target is None:
             return work
         base, contact = capture_steps(scenario, work.time_step)
