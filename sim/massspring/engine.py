@@ -245,7 +245,8 @@ RK4 0.49 s for 30,000 steps, Verlet 0.20 s for 42,000 steps; bench/simulation.py
 CONTACT_STEP_COST = 1.7
 """Cost of a step at the contact step over a deployment step of the same net [-]: the contact pass over the
 nodes and segments near the target and the body, measured on the baseline at 4.5 m (3 s): 1.4 on the sphere,
-1.7 on the tumbling cylinder (its segments' bisection), against 24.8 us per deployment step."""
+1.7 on the tumbling cylinder, against 24.8 us per deployment step, with the segments' bisection that
+``sim.capture.geometry.segment_excess`` has since replaced (the cylinder's step 15 % cheaper): an upper bound."""
 
 CAPTURE_COMPANION_SHARE = 1.0
 """Cost of a capture run's companion over the run's [-]: its contact intervals take the same contact step (set
