@@ -8,7 +8,7 @@ import pytest
 
 from sim import Scenario, simulate
 from sim.capture.contact import contact_step_limit
-from sim.capture.work import capture_step_count, contact_refinement, earliest_near_time
+from sim.capture.work import capture_step_count, capture_steps, contact_refinement, earliest_near_time
 from sim.engines import get_engine
 
 SMALL_CAPTURE = {
@@ -40,6 +40,27 @@ def test_the_estimate_bounds_the_steps_of_a_capture_run():
     assert work.node_steps == pytest.approx(engine.node_count(scenario) * capture_step_count(scenario, work.time_step))
     assert work.contact_time_step == pytest.approx(work.time_step / contact_refinement(scenario, work.time_step))
     assert work.contact_time_step <= contact_step_limit(scenario)
+
+
+def test_the_core_seconds_of_a_capture_run_count_the_contact_steps_cost_and_the_companion_run():
+    """The estimate's core-seconds: the steps at the deployment step, the steps at the contact step weighted by
+    their cost (``CONTACT_STEP_COST``), and the companion run (``CAPTURE_COMPANION_SHARE``); its node-steps stay
+    the count of steps; a deployment-only scenario's core-seconds are its node-steps at the measured cost."""
+    from sim.massspring.engine import CAPTURE_COMPANION_SHARE, CONTACT_STEP_COST
+
+    scenario = Scenario.model_validate(SMALL_CAPTURE)
+    engine = get_engine(scenario.engine)
+    work = engine.work(scenario)
+    base, contact = capture_steps(scenario, work.time_step)
+    assert base > 0 and contact > 0
+    assert work.node_steps == pytest.approx(engine.node_count(scenario) * (base + contact))
+    assert work.core_seconds == pytest.approx(engine.node_count(scenario) * engine.seconds_per_node_step(scenario) * (
+        base + CONTACT_STEP_COST * contact) * (1 + CAPTURE_COMPANION_SHARE))
+    assert CONTACT_STEP_COST > 1 and CAPTURE_COMPANION_SHARE > 0
+
+    without = Scenario.model_validate({key: value for key, value in SMALL_CAPTURE.items() if key != "target"})
+    plain = without.work()
+    assert plain.core_seconds == pytest.approx(plain.node_steps * engine.seconds_per_node_step(without))
 
 
 def test_a_target_out_of_reach_before_t_end_adds_no_work():

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import math
 from dataclasses import dataclass
@@ -10,7 +11,7 @@ import numpy as np
 
 from sim.accuracy import ENERGY_TOLERANCE
 from sim.capture import coupling
-from sim.capture.work import capture_step_count, contact_refinement
+from sim.capture.work import capture_step_count, capture_steps, contact_refinement
 from sim.driver import Samples
 from sim.engines import Engine
 from sim.environment import RunEnvironment
@@ -241,6 +242,17 @@ SECONDS_PER_NODE_STEP = {"rk4": 1.4e-7, "verlet": 4.0e-8}
 """Wall time of one node-step on one core [s], measured on the baseline (121 nodes, 3 s without early stop:
 RK4 0.49 s for 30,000 steps, Verlet 0.20 s for 42,000 steps; bench/simulation.py)."""
 
+CONTACT_STEP_COST = 1.7
+"""Cost of a step at the contact step over a deployment step of the same net [-]: the contact pass over the
+nodes and segments near the target and the body, measured on the baseline at 4.5 m (3 s): 1.4 on the sphere,
+1.7 on the tumbling cylinder, against 24.8 us per deployment step, with the segments' bisection that
+``sim.capture.geometry.segment_excess`` has since replaced (the cylinder's step 15 % cheaper): an upper bound."""
+
+CAPTURE_COMPANION_SHARE = 1.0
+"""Cost of a capture run's companion over the run's [-]: its contact intervals take the same contact step (set
+by the contact, not by the deployment step), so it costs about as much (measured 0.9 and 1.0, baseline at
+4.5 m on the sphere and the cylinder)."""
+
 
 class MassSpringEngine(Engine):
     """Point masses joined by Kelvin-Voigt springs, explicit RK4 or velocity Verlet (``sim.massspring``)."""
@@ -270,6 +282,17 @@ class MassSpringEngine(Engine):
         if scenario.target is None:
             return super().step_count(scenario, time_step)
         return capture_step_count(scenario, time_step), time_step / contact_refinement(scenario, time_step)
+
+    def work(self, scenario: Scenario):
+        """With a target, the core-seconds count each contact step at ``CONTACT_STEP_COST`` deployment steps and
+        the companion run (``CAPTURE_COMPANION_SHARE``); the node-steps stay the steps' count."""
+        work = super().work(scenario)
+        if scenario.target is None:
+            return work
+        base, contact = capture_steps(scenario, work.time_step)
+        core = self.node_count(scenario) * self.seconds_per_node_step(scenario) * (
+            base + CONTACT_STEP_COST * contact) * (1.0 + CAPTURE_COMPANION_SHARE)
+        return dataclasses.replace(work, core_seconds=core)
 
     def stepper(self, scenario: Scenario, environment: RunEnvironment) -> MassSpringStepper:
         return MassSpringStepper(scenario, environment)
