@@ -11,10 +11,11 @@ timeout ever fires and only the client can give up.
 from __future__ import annotations
 
 import threading
+import time
 from collections.abc import Iterator
 from contextlib import AbstractContextManager, contextmanager, nullcontext
 
-from sqlalchemy import Engine, create_engine, event
+from sqlalchemy import Engine, create_engine, event, exc
 from sqlalchemy.orm import Session, sessionmaker
 
 
@@ -23,6 +24,13 @@ def _timeout() -> float:
 
     return get_settings().database_timeout
 
+
+PING_AFTER_IDLE = 1.0
+"""A pooled server connection is pinged before use only when it sat idle in the pool longer than this [s].
+SQLAlchemy's ``pool_pre_ping`` pings on every checkout: a round trip per request, about a tenth of a GET's
+CPU on the 2-core machine (bench/api_load.py). A connection returned less than a second ago was working
+then; should the server have restarted meanwhile, the first request on it fails, SQLAlchemy invalidates
+the pool's older connections at once, and the ones after it reconnect."""
 
 SQLITE_POOL = 15
 SERVER_POOL = 30
@@ -54,7 +62,6 @@ def make_engine(url: str, timeout: float | None = None) -> Engine:
     if url.startswith("postgresql+psycopg"):
         engine = create_engine(
             url,
-            pool_pre_ping=True,
             pool_size=SERVER_POOL,
             max_overflow=0,
             pool_timeout=timeout,
@@ -75,8 +82,35 @@ def make_engine(url: str, timeout: float | None = None) -> Engine:
             connection.round_trip_timeout = timeout + 1.0  # the server's statement_timeout answers first
             return connection
 
-        return engine
-    return create_engine(url, pool_pre_ping=True, pool_size=SERVER_POOL, max_overflow=0, pool_timeout=timeout)
+        return _ping_when_idle(engine)
+    return _ping_when_idle(create_engine(url, pool_size=SERVER_POOL, max_overflow=0, pool_timeout=timeout))
+
+
+def _ping_when_idle(engine: Engine, idle: float = PING_AFTER_IDLE) -> Engine:
+    """Ping a connection at checkout if it was checked in more than ``idle`` seconds ago (see
+    :data:`PING_AFTER_IDLE`); a dead one is replaced by a new connection (the pool retries the checkout)."""
+    dialect = engine.dialect
+
+    @event.listens_for(engine, "checkin")
+    def _returned(_dbapi_connection, record):
+        if record is not None:
+            record.info["returned_at"] = time.monotonic()
+
+    @event.listens_for(engine, "checkout")
+    def _checked_out(dbapi_connection, record, _proxy):
+        returned = record.info.get("returned_at")
+        if returned is None or time.monotonic() - returned <= idle:
+            return  # just connected, or in use a moment ago
+        try:
+            alive = dialect.do_ping(dbapi_connection)
+        except dialect.loaded_dbapi.Error as error:
+            if dialect.is_disconnect(error, dbapi_connection, None):
+                raise exc.DisconnectionError() from error
+            raise
+        if not alive:
+            raise exc.DisconnectionError()
+
+    return engine
 
 
 def _bounded_connection_class():
@@ -145,8 +179,17 @@ def write_lock(url: str) -> AbstractContextManager:
     return _WRITE_LOCKS.setdefault(url, threading.Lock())
 
 
+_MAKERS: dict[str, sessionmaker[Session]] = {}
+
+
 def session_factory(url: str) -> sessionmaker[Session]:
-    return sessionmaker(bind=engine_for(url), expire_on_commit=False)
+    """One session maker per URL and engine (made anew when the engine is, e.g. after a fork): making one
+    per request cost about 0.1 ms of a GET."""
+    engine = engine_for(url)
+    maker = _MAKERS.get(url)
+    if maker is None or maker.kw["bind"] is not engine:
+        maker = _MAKERS[url] = sessionmaker(bind=engine, expire_on_commit=False)
+    return maker
 
 
 @contextmanager
@@ -161,3 +204,14 @@ def session_scope(url: str) -> Iterator[Session]:
         raise
     finally:
         session.close()
+
+
+def autocommit_reads(session: Session) -> Session:
+    """Let ``session``'s reads run without a transaction on a database server: a request that reads one row
+    needs no ``BEGIN`` before its ``SELECT`` nor a ``ROLLBACK`` when its connection returns to the pool, two
+    round trips of the three (bench/api_load.py). Call before the session's first statement; a single
+    statement sees one consistent snapshot either way. SQLite is left alone (its driver opens no
+    transaction for a ``SELECT``)."""
+    if session.get_bind().dialect.name != "sqlite":
+        session.connection(execution_options={"isolation_level": "AUTOCOMMIT"})
+    return session

@@ -8,7 +8,7 @@ from __future__ import annotations
 import logging
 from dataclasses import dataclass
 
-from sqlalchemy import update
+from sqlalchemy import insert, update
 from sqlalchemy.orm import Session
 
 from app.core.config import Settings
@@ -25,8 +25,13 @@ log = logging.getLogger(__name__)
 
 def simulation_row(scenario: Scenario, **extra) -> Simulation:
     """A new ``queued`` row with the filter columns copied from the scenario."""
+    return Simulation(**simulation_values(scenario, **extra))
+
+
+def simulation_values(scenario: Scenario, **extra) -> dict:
+    """The column values of a new ``queued`` row of ``scenario`` (the columns left out are NULL)."""
     net, bullets = scenario.net, scenario.bullets
-    return Simulation(
+    return dict(
         status=SimulationStatus.queued.value,
         progress=0.0,
         attempts=0,
@@ -59,6 +64,11 @@ class Submitted:
 
 
 SCOPE = "simulations"
+_INSERT = insert(Simulation.__table__)
+"""A Core insert of the columns given, its values passed as parameters (compiled once per set of columns).
+The ORM's names every column of the table (NULL for the others), and past 50 parameters psycopg parses the
+statement anew on every execution instead of caching it; ``insert(...).values(...)`` builds and hashes a
+new statement each time. Together about 1 ms of a submission's CPU (bench/api_load.py)."""
 
 
 def submit(session: Session, settings: Settings, scenario: Scenario, idempotency_key: str | None = None,
@@ -76,11 +86,11 @@ def submit(session: Session, settings: Settings, scenario: Scenario, idempotency
             return Submitted(**prior.response, replayed=True)
     check_work_limits(scenario, settings)
     preflight(scenario)
-    now = utcnow()
-    row = simulation_row(scenario, id=new_id(), sent_at=now, send_count=1, team=team)
-    answer = Submitted(row.id, SimulationStatus.queued.value, f"/v1/simulations/{row.id}")
+    values = simulation_values(scenario, id=new_id(), sent_at=utcnow(), send_count=1, team=team)
+    row_id = values["id"]
+    answer = Submitted(row_id, SimulationStatus.queued.value, f"/v1/simulations/{row_id}")
     with write_lock(settings.resolved_database_url):
-        session.add(row)
+        session.execute(_INSERT, values)
         if idempotency_key is not None:
             idempotency.remember(session, scope, idempotency_key, request_hash, 202, answer.body())
         prior = idempotency.commit_or_replay(session, scope, idempotency_key, request_hash)
@@ -88,12 +98,12 @@ def submit(session: Session, settings: Settings, scenario: Scenario, idempotency
             return Submitted(**prior.response, replayed=True)
     try:
         with write_lock(settings.resolved_broker_url.removeprefix("sqla+")):
-            queue.send_run(settings, row.id)
+            queue.send_run(settings, row_id)
     except Exception as error:  # noqa: BLE001 - turned into a failed row and a 503
-        log.exception("could not queue simulation %s", row.id)
+        log.exception("could not queue simulation %s", row_id)
         session.execute(
             update(Simulation)
-            .where(Simulation.id == row.id, Simulation.status == SimulationStatus.queued.value)
+            .where(Simulation.id == row_id, Simulation.status == SimulationStatus.queued.value)
             .values(
                 status=SimulationStatus.failed.value,
                 finished_at=utcnow(),
@@ -106,7 +116,7 @@ def submit(session: Session, settings: Settings, scenario: Scenario, idempotency
         raise Problem(
             503,
             "Broker unreachable",
-            f"the simulation {row.id} was stored but could not be queued; submit it again later",
+            f"the simulation {row_id} was stored but could not be queued; submit it again later",
             kind="broker-unreachable",
         ) from error
     return answer

@@ -10,6 +10,7 @@ from sqlalchemy.orm import defer
 
 from app.api.auth import AUTH_RESPONSES, Access, AccessDep
 from app.api.deps import SessionDep, SettingsDep
+from app.api.responses import json_response
 from app.api.schemas import (
     SimulationDetail,
     SimulationPage,
@@ -21,6 +22,7 @@ from app.api.schemas import (
 )
 from app.core.errors import Problem
 from app.db.models import Simulation, SimulationOutput
+from app.db.session import autocommit_reads
 from app.db.statuses import SimulationStatus
 from app.services import idempotency, outputs, purge, submission
 from app.services.queries import ListQuery, list_simulations
@@ -50,17 +52,16 @@ def submit_simulation(
     scenario: Scenario,
     session: SessionDep,
     settings: SettingsDep,
-    response: Response,
     access: AccessDep,
     idempotency_key: Annotated[str | None, Header(alias="Idempotency-Key", description=idempotency.HELP)] = None,
 ):
     """Store the scenario as a ``queued`` simulation and queue it for a worker. Answers 202 with the id;
     ``Location`` is where to poll."""
     answer = submission.submit(session, settings, scenario, idempotency_key, team=access.team)
-    response.headers["Location"] = answer.location
+    headers = {"Location": answer.location}
     if answer.replayed:
-        response.headers["Idempotent-Replayed"] = "true"
-    return Submitted(id=answer.id, status=answer.status, location=answer.location)
+        headers["Idempotent-Replayed"] = "true"
+    return json_response(Submitted(id=answer.id, status=answer.status, location=answer.location), 202, headers)
 
 
 @router.get("", response_model=SimulationPage, operation_id="simulations-list", summary="List simulations")
@@ -85,7 +86,10 @@ def list_all(
 )
 def get_one(simulation_id: str, session: SessionDep, access: AccessDep):
     """Status, progress, the scenario and, once succeeded, the metrics (names of ``tethernet run --json``)."""
-    return detail(_row(session, simulation_id, access))
+    try:
+        return json_response(detail(_row(autocommit_reads(session), simulation_id, access)))
+    finally:
+        session.close()  # here, in the request's thread: the dependency's close then needs no trip of its own
 
 
 @router.delete(
