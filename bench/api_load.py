@@ -58,8 +58,8 @@ from pathlib import Path
 
 from bench._stack import ROOT, Service, export_tree, free_port, http
 
-BEFORE = os.environ.get("TETHERNET_BENCH_API_BEFORE", "445faf9")
-"""main when the API's hot path was worked on (issue 13): access control, guard, idempotency and outbox in."""
+BEFORE = os.environ.get("TETHERNET_BENCH_API_BEFORE", "9bf5631")
+"""main before the second pass on the API's hot path (issue 13): uvloop, httptools and the kept pool in."""
 API_WORKERS = int(os.environ.get("TETHERNET_BENCH_API_WORKERS", "2"))
 FOLLOW = 0.9
 """A window follows its offered rate when it achieves at least this fraction of it, without errors [-]."""
@@ -71,8 +71,8 @@ SIZES = {
 }
 MAX_RATE = 6000.0
 NEW_DEPENDENCIES = ("uvloop", "httptools")
-"""Modules this checkout's service extra adds (uvicorn picks them up when installed): hidden from today's
-tree, which was installed without them."""
+"""Modules the service extra added since 445faf9 (uvicorn picks them up when installed): hidden from today's
+tree when its ``pyproject.toml`` does not name them (it was installed without them)."""
 PG_ADMIN_URL = os.environ.get("TETHERNET_BENCH_PG_ADMIN", "postgresql://postgres@127.0.0.1:5432/test")
 LOCUSTFILE = Path(__file__).with_name("_locustfile.py")
 
@@ -363,7 +363,8 @@ def main() -> dict:
                     "load_average_start": os.getloadavg(), "aims": {"post_per_s": 400, "get_per_s": 1500,
                                                                     "p99_ms_at_half_rate": 50}}
     before = export_tree(BEFORE)
-    hidden = _hide(NEW_DEPENDENCIES)
+    declared = (before / "pyproject.toml").read_text()
+    hidden = _hide(tuple(name for name in NEW_DEPENDENCIES if f'"{name}' not in declared))
     redis_server = _Redis() if "pg" in modes else None
     try:
         for mode in modes:
@@ -372,6 +373,7 @@ def main() -> dict:
                 report[name] = bench_mode(name, before, hidden, size, redis_server)
             except Exception as error:  # the other mode's figures are still reported
                 report[name] = {"error": f"{type(error).__name__}: {error}"}
+            report[name]["load_average_after"] = os.getloadavg()
             print(json.dumps({name: report[name]}, default=str), file=sys.stderr, flush=True)
     finally:
         if redis_server:

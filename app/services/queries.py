@@ -5,7 +5,7 @@ from __future__ import annotations
 from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, create_model
-from sqlalchemy import Select, func, select
+from sqlalchemy import Select, bindparam, func, select
 from sqlalchemy.orm import Session
 
 from app.core.errors import Problem
@@ -157,3 +157,25 @@ def list_simulations(session: Session, query, max_page_size: int, access=None) -
     total = session.execute(select(func.count()).select_from(statement.subquery())).scalar_one()
     rows = session.execute(statement.order_by(*_ordering(query.sort)).limit(query.limit).offset(query.offset))
     return list(rows.scalars()), total
+
+
+# ------------------------------------------------------------------------------------------------ one run
+
+DETAIL_COLUMNS = (
+    "id", "status", "progress", "created_at", "started_at", "finished_at", "engine", "material", "knots_per_side",
+    "net_side", "mesh_length", "cable_diameter", "bullet_mass", "speed", "shooting_angle", "t_end", "metrics",
+    "error", "error_field", "campaign_id", "campaign_member", "scenario", "attempts", "steps", "time_step",
+    "wall_time", "team",
+)
+"""What ``app.api.schemas.detail`` reads of a row, and its team (who may see it): 27 of the table's 61 columns.
+The driver describes every column of a result on each query (psycopg makes an object per column), and the
+metrics' scalar copies are in ``metrics`` already; reading these alone instead of the whole row cut a GET of
+one run by about a fifth of its CPU (bench/api_load.py)."""
+
+_DETAIL = select(*(getattr(Simulation, name) for name in DETAIL_COLUMNS)).where(Simulation.id == bindparam("id"))
+"""Built once: SQLAlchemy computes a statement's cache key once per statement object."""
+
+
+def detail_row(session: Session, simulation_id: str):
+    """The :data:`DETAIL_COLUMNS` of one run (a row read like the ORM object: ``row.status``), or None."""
+    return session.execute(_DETAIL, {"id": simulation_id}).first()

@@ -25,7 +25,7 @@ from app.db.models import Simulation, SimulationOutput
 from app.db.session import autocommit_reads
 from app.db.statuses import SimulationStatus
 from app.services import idempotency, outputs, purge, submission
-from app.services.queries import ListQuery, list_simulations
+from app.services.queries import ListQuery, detail_row, list_simulations
 from sim import Scenario
 
 router = APIRouter(prefix="/simulations", tags=["simulations"], responses=AUTH_RESPONSES)
@@ -34,7 +34,10 @@ CONFLICT = {409: {"description": "Not in a state that allows this (problem+json)
 
 
 def _row(session, simulation_id: str, access: Access) -> Simulation:
-    row = session.get(Simulation, simulation_id)
+    return _visible(session.get(Simulation, simulation_id), simulation_id, access)
+
+
+def _visible(row, simulation_id: str, access: Access):
     if row is None or not access.sees(row.team):  # another team's run does not exist for this key
         raise Problem(404, "Not found", f"no simulation {simulation_id}", kind="not-found", field="id")
     return row
@@ -87,7 +90,8 @@ def list_all(
 def get_one(simulation_id: str, session: SessionDep, access: AccessDep):
     """Status, progress, the scenario and, once succeeded, the metrics (names of ``tethernet run --json``)."""
     try:
-        return json_response(detail(_row(autocommit_reads(session), simulation_id, access)))
+        row = detail_row(autocommit_reads(session), simulation_id)
+        return json_response(detail(_visible(row, simulation_id, access)))
     finally:
         session.close()  # here, in the request's thread: the dependency's close then needs no trip of its own
 
