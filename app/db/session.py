@@ -33,11 +33,14 @@ then; should the server have restarted meanwhile, the first request on it fails,
 the pool's older connections at once, and the ones after it reconnect."""
 
 SQLITE_POOL = 15
-SERVER_POOL = 30
-"""Connections an engine keeps open (SQLite file, database server). Each API request thread holds one; a
-pool smaller than the number of threads busy at once opened a connection (with its round trips and, for
-SQLite, its PRAGMAs) for every request beyond it and closed it after (measured in bench/api_load.py: about a
-sixth of a GET's time on SQLite). The largest number is the same as SQLAlchemy's default overflow gave."""
+SERVER_POOL = 15
+"""Connections an engine keeps open (SQLite file, database server), and the most it opens. Each API request
+thread holds one while it works; a pool that closed the ones beyond its first few opened a connection (with
+its round trips and, for SQLite, its PRAGMAs) for every request beyond them (measured in bench/api_load.py:
+about a sixth of a GET's time on SQLite). Beyond 15 at once a request waits for one (up to
+``TETHERNET_DATABASE_TIMEOUT``): on two cores more connections add no throughput, and 30 per process made
+``tethernet serve --workers 2`` of two installations (bench/api_load.py) pass PostgreSQL's default limit of
+100 connections ("too many clients")."""
 
 
 def make_engine(url: str, timeout: float | None = None) -> Engine:
@@ -206,12 +209,13 @@ def session_scope(url: str) -> Iterator[Session]:
         session.close()
 
 
-def autocommit_reads(session: Session) -> Session:
-    """Let ``session``'s reads run without a transaction on a database server: a request that reads one row
-    needs no ``BEGIN`` before its ``SELECT`` nor a ``ROLLBACK`` when its connection returns to the pool, two
-    round trips of the three (bench/api_load.py). Call before the session's first statement; a single
-    statement sees one consistent snapshot either way. SQLite is left alone (its driver opens no
-    transaction for a ``SELECT``)."""
-    if session.get_bind().dialect.name != "sqlite":
+def single_statements(session: Session) -> Session:
+    """Let each statement of ``session`` commit on its own on a database server, for a request whose work
+    is one statement (the read of one run, a submission without an ``Idempotency-Key``): no ``BEGIN`` before
+    it and no ``COMMIT`` or ``ROLLBACK`` after, two round trips of three (measured in bench/api_load.py).
+    One statement is atomic and sees one snapshot either way. Left as it is when the session already began
+    (an API key was looked up in it) and on SQLite (whose driver opens no transaction for a ``SELECT``, and
+    whose writers queue behind :func:`write_lock`)."""
+    if not session.in_transaction() and session.get_bind().dialect.name != "sqlite":
         session.connection(execution_options={"isolation_level": "AUTOCOMMIT"})
     return session

@@ -14,7 +14,7 @@ from sqlalchemy.orm import Session
 from app.core.config import Settings
 from app.core.errors import Problem
 from app.db.models import Simulation, new_id, utcnow
-from app.db.session import write_lock
+from app.db.session import single_statements, write_lock
 from app.db.statuses import SimulationStatus
 from app.services import idempotency, queue
 from app.services.limits import check_work_limits, preflight
@@ -89,6 +89,8 @@ def submit(session: Session, settings: Settings, scenario: Scenario, idempotency
     values = simulation_values(scenario, id=new_id(), sent_at=utcnow(), send_count=1, team=team)
     row_id = values["id"]
     answer = Submitted(row_id, SimulationStatus.queued.value, f"/v1/simulations/{row_id}")
+    if idempotency_key is None:
+        single_statements(session)  # the insert is the whole of it (with a key, the key's row is committed too)
     with write_lock(settings.resolved_database_url):
         session.execute(_INSERT, values)
         if idempotency_key is not None:
