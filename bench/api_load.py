@@ -21,20 +21,54 @@ together and measured in turn for each endpoint, so that a change in the machine
 PostgreSQL: a database of its own on the shared server (``TETHERNET_BENCH_PG_ADMIN``), created and dropped
 here. Redis: a ``redis-server`` of its own on a free port, stopped at the end.
 
-What limits it (py-spy on one API process under load, cProfile of ``submission.submit``; issue 13): the API's
-own CPU, in Python: about 4.5 ms per POST and 3.2 ms per GET on the 2-core machine, of which FastAPI, Starlette
-and uvicorn about 2 ms (an endpoint that touches nothing costs that), the scenario's validation with the
-engine's checks about 0.4 ms, the ORM insert and commit about 1 ms, Celery's send_task about 0.7 ms (with the
-embedded broker kombu's SQL transport looks its queue up and inserts with the ORM on every publish: about half
-of a submission there). With the database server, the broker and the load generator on the same two cores,
-that caps the machine near 350 POST/s and 450 GET/s. What paid (measured here, today's path beside): the pool
-kept its connections (a connect, and SQLite's PRAGMAs, for every request beyond 5 or 10 at once); the
-request's session and an open service's access check on the event loop, not through the thread pool; uvloop
-and httptools (their share not measured apart). Beyond the saturated rate, today's path and this one alike:
-some requests wait 30 s for a pooled connection and fail (SQLAlchemy's QueuePool timeout; on SQLite even with
-as many connections as request threads), and the API needs seconds to drain its backlog after the load stops.
+What limited it at 445faf9 (py-spy on one API process under load, cProfile of ``submission.submit``; issue 13):
+the API's own CPU, in Python: about 4.5 ms per POST and 3.2 ms per GET on the 2-core machine, of which FastAPI,
+Starlette and uvicorn about 2 ms (an endpoint that touches nothing costs that), the scenario's validation with
+the engine's checks about 0.4 ms, the ORM insert and commit about 1 ms, Celery's send_task about 0.7 ms (with
+the embedded broker kombu's SQL transport looks its queue up and inserts with the ORM on every publish: about
+half of a submission there). What paid then (today's path beside): the pool kept its connections (a connect,
+and SQLite's PRAGMAs, for every request beyond 5 or 10 at once); the request's session and an open service's
+access check on the event loop, not through the thread pool; uvloop and httptools (their share not measured
+apart). Beyond the saturated rate, either path: some requests wait for a pooled connection until the database
+timeout and fail, and the API needs seconds to drain its backlog after the load stops.
 
-Size: ``TETHERNET_BENCH_API_SIZE`` = ``small`` (about 1.5 min per mode), ``default`` (about 2.5 min per mode)
+Second pass (against 9bf5631; py-spy under load, cProfile of the pieces, and in-process ASGI calls to compare
+CPU per request; PostgreSQL + Redis). What paid, largest first:
+
+- The submission's insert as a Core insert of the 22 columns it sets, compiled once (``submission._INSERT``).
+  The ORM's names all 61 columns (NULL for the others), and beyond 50 parameters psycopg splits a statement's
+  placeholders anew on every execution instead of caching it; ``insert(...).values(...)`` instead rebuilds and
+  hashes the statement each time. Together about 1 ms of a POST's CPU.
+- The GET of one run reads the 27 columns its answer needs (``queries.detail_row``, a statement built once):
+  psycopg makes a description object for every column of every result. About a fifth of a GET's CPU.
+- Fewer round trips, which cost the API about 55 us of CPU each and the database server as much again: a
+  pooled connection is pinged only after 1 s idle (``pool_pre_ping`` pinged on every checkout), and the GET
+  and a submission without an ``Idempotency-Key`` run as single statements (no ``BEGIN``, ``COMMIT`` or
+  ``ROLLBACK``; ``session.single_statements``). The database's CPU per GET went from 0.67 to 0.19 ms.
+- POST and GET return their JSON serialized once (``app.api.responses``): FastAPI validated a returned model
+  again against ``response_model``, and for a ``def`` route in a second trip through the thread pool.
+- One session maker per engine instead of one per request; the GET closes its session in its own thread.
+- The server pool is 15 connections per process instead of 30 (no slower here; with 30, two installations of
+  ``--workers 2`` ran PostgreSQL's default 100 connections out, "too many clients").
+
+Result here (small size, load average 6 to 11 from the other benchmarks): API CPU per POST 6.1 -> 3.8 ms, per
+GET 3.4 -> 2.2 ms (PostgreSQL + Redis); embedded 9.1 -> 5.2 and 2.5 -> 1.9 ms. The aim needs the whole machine
+(two cores: API, database, broker and load generator) at 5 ms of CPU per POST (400/s) and 1.3 ms per GET
+(1,500/s); this path takes about 5.3 and 3.0 ms (the load generator about 0.6 to 0.8 of them). What is left in
+the API: FastAPI, Starlette and uvicorn (about 1 ms), the thread-pool trip of a ``def`` route (waking a thread
+and handing it the GIL: about a sixth of a GET), Celery's send_task (about 0.3 ms), and with the embedded
+broker kombu's ORM publish.
+
+What did not pay, or was left out: orjson (the guard's parse and walk of the baseline body is 37 us of a POST,
+orjson's parse 2 us: not worth a dependency; pydantic serializes the answers already); ``gc.freeze()`` after
+start-up (no difference beyond the noise); caching verified API keys (the benchmark runs without keys; a key
+revoked through one API process would stay valid in the others for the cache's life, so it needs a shared
+revocation signal, which is a round trip again); caching finished runs or an ETag (the benchmark reads a
+queued run, and a purge through another process would have to invalidate it); Celery's publish by hand (kombu's
+queue declaration check is about 50 us of it); turning uvicorn's access log off by default (the benchmark runs
+``--log-level warning``, which already skips it).
+
+Size: ``TETHERNET_BENCH_API_SIZE`` = ``small`` (about 3 min per mode), ``default`` (about 5 min per mode)
 or ``full``; ``TETHERNET_BENCH_API_MODES`` = ``pg``, ``embedded`` or ``pg,embedded`` (default both).
 ``TETHERNET_BENCH_API_BEFORE`` names the revision compared against, ``TETHERNET_BENCH_API_WORKERS`` the API processes.
 """
@@ -65,8 +99,8 @@ FOLLOW = 0.9
 """A window follows its offered rate when it achieves at least this fraction of it, without errors [-]."""
 SIZES = {
     #          first rate, factor, step window, warm-up, repeat window, repeats
-    "small": (40.0, 1.6, 2.5, 0.5, 3.0, 3),
-    "default": (40.0, 1.4, 3.0, 0.7, 4.0, 3),
+    "small": (40.0, 1.6, 2.5, 0.5, 3.0, 5),
+    "default": (40.0, 1.4, 3.0, 0.7, 4.0, 5),
     "full": (40.0, 1.25, 5.0, 1.0, 8.0, 5),
 }
 MAX_RATE = 6000.0
