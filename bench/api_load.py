@@ -40,7 +40,8 @@ CPU per request; PostgreSQL + Redis). What paid, largest first:
   placeholders anew on every execution instead of caching it; ``insert(...).values(...)`` instead rebuilds and
   hashes the statement each time. Together about 1 ms of a POST's CPU.
 - The GET of one run reads the 27 columns its answer needs (``queries.detail_row``, a statement built once):
-  psycopg makes a description object for every column of every result. About a fifth of a GET's CPU.
+  psycopg makes a description object for every column of every result: a quarter of the row's read in
+  cProfile, about a tenth of a GET's CPU.
 - Fewer round trips, which cost the API about 55 us of CPU each and the database server as much again: a
   pooled connection is pinged only after 1 s idle (``pool_pre_ping`` pinged on every checkout), and the GET
   and a submission without an ``Idempotency-Key`` run as single statements (no ``BEGIN``, ``COMMIT`` or

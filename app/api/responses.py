@@ -1,7 +1,8 @@
 """A response body serialized once. A route that returns a model lets FastAPI validate it again against the
 route's ``response_model`` before serializing it, and for a plain ``def`` route in one more trip through the
-thread pool (measured in bench/api_load.py: about 0.3 ms of a GET's CPU). The routes here build the model
-themselves (validated once), so they return its JSON; ``response_model`` stays for the OpenAPI document."""
+thread pool (one of the changes that together took a GET from 2.5 to 1.5 ms of CPU, bench/api_load.py's
+second pass). The routes here build the model themselves (validated once), so they return its JSON;
+``response_model`` stays for the OpenAPI document."""
 
 from __future__ import annotations
 

@@ -27,10 +27,10 @@ def _timeout() -> float:
 
 PING_AFTER_IDLE = 1.0
 """A pooled server connection is pinged before use only when it sat idle in the pool longer than this [s].
-SQLAlchemy's ``pool_pre_ping`` pings on every checkout: a round trip per request, about a tenth of a GET's
-CPU on the 2-core machine (bench/api_load.py). A connection returned less than a second ago was working
-then; should the server have restarted meanwhile, the first request on it fails, SQLAlchemy invalidates
-the pool's older connections at once, and the ones after it reconnect."""
+SQLAlchemy's ``pool_pre_ping`` pings on every checkout: a round trip per request, about 55 us of the API's
+CPU (psycopg's ``SELECT 1`` here) and some of the database server's. A connection returned less than a second
+ago was working then; should the server have restarted meanwhile, the first request on it fails, SQLAlchemy
+invalidates the pool's older connections at once, and the ones after it reconnect."""
 
 SQLITE_POOL = 15
 SERVER_POOL = 15
@@ -186,8 +186,8 @@ _MAKERS: dict[str, sessionmaker[Session]] = {}
 
 
 def session_factory(url: str) -> sessionmaker[Session]:
-    """One session maker per URL and engine (made anew when the engine is, e.g. after a fork): making one
-    per request cost about 0.1 ms of a GET."""
+    """One session maker per URL and engine (made anew when the engine is, e.g. after a fork): one made per
+    request was about 1 % of the API's samples under load (py-spy)."""
     engine = engine_for(url)
     maker = _MAKERS.get(url)
     if maker is None or maker.kw["bind"] is not engine:
