@@ -52,22 +52,26 @@ CPU per request; PostgreSQL + Redis). What paid, largest first:
 - The server pool is 15 connections per process instead of 30 (no slower here; with 30, two installations of
   ``--workers 2`` ran PostgreSQL's default 100 connections out, "too many clients").
 
-Result here (small size, load average 6 to 11 from the other benchmarks): API CPU per POST 6.1 -> 3.8 ms, per
-GET 3.4 -> 2.2 ms (PostgreSQL + Redis); embedded 9.1 -> 5.2 and 2.5 -> 1.9 ms. The aim needs the whole machine
-(two cores: API, database, broker and load generator) at 5 ms of CPU per POST (400/s) and 1.3 ms per GET
-(1,500/s); this path takes about 5.3 and 3.0 ms (the load generator about 0.6 to 0.8 of them). What is left in
-the API: FastAPI, Starlette and uvicorn (about 1 ms), the thread-pool trip of a ``def`` route (waking a thread
-and handing it the GIL: about a sixth of a GET), Celery's send_task (about 0.3 ms), and with the embedded
-broker kombu's ORM publish.
+Result here (two runs of the small size, load average 6 to 11 from the other benchmarks): API CPU per POST
+6.1 -> 3.8 and 5.2 -> 3.5 ms, per GET 3.4 -> 2.2 and 2.7 -> 1.8 ms (PostgreSQL + Redis; the database's and the
+broker's per GET 0.67 -> 0.19 and 0.56 -> 0.17 ms); embedded 9.1 -> 5.2 and 8.6 -> 6.1 ms per POST, 2.5 -> 1.9
+and 3.0 -> 2.0 ms per GET. The sustained rates move with the machine's load more than with the code (one
+step-up pass: a window that falls behind once ends it). The aim needs the whole machine (two cores: API,
+database, broker and load generator) at 5 ms of CPU per POST (400/s) and 1.3 ms per GET (1,500/s); this path
+takes about 4.8 to 5.3 and 2.5 to 3.0 ms (the load generator 0.6 to 0.8 of them). What is left in the API:
+FastAPI, Starlette and uvicorn (about 1 ms), the thread-pool trip of a ``def`` route (waking a thread and
+handing it the GIL: about a sixth of a GET), Celery's send_task (about 0.3 ms), and with the embedded broker
+kombu's ORM publish.
 
 What did not pay, or was left out: orjson (the guard's parse and walk of the baseline body is 37 us of a POST,
 orjson's parse 2 us: not worth a dependency; pydantic serializes the answers already); ``gc.freeze()`` after
 start-up (no difference beyond the noise); caching verified API keys (the benchmark runs without keys; a key
 revoked through one API process would stay valid in the others for the cache's life, so it needs a shared
 revocation signal, which is a round trip again); caching finished runs or an ETag (the benchmark reads a
-queued run, and a purge through another process would have to invalidate it); Celery's publish by hand (kombu's
-queue declaration check is about 50 us of it); turning uvicorn's access log off by default (the benchmark runs
-``--log-level warning``, which already skips it).
+queued run, and a purge through another process would have to invalidate it); publishing without Celery's
+send_task (about 0.3 ms, kombu's queue declaration check on every publish about 50 us of it) or with a
+faster publish than kombu's ORM one for the embedded broker: both would be broker protocol written here;
+turning uvicorn's access log off by default (the benchmark runs ``--log-level warning``, which skips it).
 
 Size: ``TETHERNET_BENCH_API_SIZE`` = ``small`` (about 3 min per mode), ``default`` (about 5 min per mode)
 or ``full``; ``TETHERNET_BENCH_API_MODES`` = ``pg``, ``embedded`` or ``pg,embedded`` (default both).
