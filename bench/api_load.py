@@ -52,13 +52,14 @@ CPU per request; PostgreSQL + Redis). What paid, largest first:
 - The server pool is 15 connections per process instead of 30 (no slower here; with 30, two installations of
   ``--workers 2`` ran PostgreSQL's default 100 connections out, "too many clients").
 
-Result here (two runs of the small size, load average 6 to 11 from the other benchmarks): API CPU per POST
-6.1 -> 3.8 and 5.2 -> 3.5 ms, per GET 3.4 -> 2.2 and 2.7 -> 1.8 ms (PostgreSQL + Redis; the database's and the
-broker's per GET 0.67 -> 0.19 and 0.56 -> 0.17 ms); embedded 9.1 -> 5.2 and 8.6 -> 6.1 ms per POST, 2.5 -> 1.9
-and 3.0 -> 2.0 ms per GET. The sustained rates move with the machine's load more than with the code (one
+Result here (small size, load average 6 to 11 from the other benchmarks), PostgreSQL + Redis in three runs:
+API CPU per POST 6.1 -> 3.8, 5.2 -> 3.5 and 7.6 -> 4.1 ms (ratio 0.63, 0.67, 0.53), per GET 3.4 -> 2.2,
+2.7 -> 1.8 and 4.6 -> 2.8 ms (0.65, 0.67, 0.61); the database's and the broker's per GET 0.67 -> 0.19,
+0.56 -> 0.17 and 0.83 -> 0.23 ms. Embedded in two: 9.1 -> 5.2 and 8.6 -> 6.1 ms per POST, 2.5 -> 1.9 and
+3.0 -> 2.0 ms per GET. The sustained rates move with the machine's load more than with the code (one
 step-up pass: a window that falls behind once ends it). The aim needs the whole machine (two cores: API,
 database, broker and load generator) at 5 ms of CPU per POST (400/s) and 1.3 ms per GET (1,500/s); this path
-takes about 4.8 to 5.3 and 2.5 to 3.0 ms (the load generator 0.6 to 0.8 of them). What is left in the API:
+takes about 4.8 to 5.5 and 2.5 to 3.6 ms (the load generator 0.6 to 0.8 of them). What is left in the API:
 FastAPI, Starlette and uvicorn (about 1 ms), the thread-pool trip of a ``def`` route (waking a thread and
 handing it the GIL: about a sixth of a GET), Celery's send_task (about 0.3 ms), and with the embedded broker
 kombu's ORM publish.
