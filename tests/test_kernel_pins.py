@@ -11,7 +11,9 @@ Tolerance: per case and quantity, the round-off floor measured on 9bf5631 (``flo
 tests/data/kernel-pins.json: the largest relative change that reordering the floating-point sums alone
 makes, over three runs: the spring list reversed, the springs in a random order, the springs and the nodes
 both in a random order, each against the run as built), times ``FLOOR_MARGIN`` (three samples bound the
-floor loosely), at least 1e-12, and capped at 1e-6 (issue 13's bound). Step counts are exact.
+floor loosely), at least 1e-12, and capped at 1e-6 (issue 13's bound). Step counts are exact. The cap holds
+on the CPU type the pins were made on (``made_with.cpu``); on another, 9bf5631 itself differs from them by
+up to the floor (tests/host_cpu.py), so there the tolerance is the floor's, uncapped.
 
 Measured floor (relative; the folded net amplifies round-off): max_area 1.3e-5 to 1.6e-4, deployment_time
 1.2e-4 to 6.4e-4, travelling_distance the same, effective_period 1.5e-4 to 1.1e-3, peak_tension 7.6e-6 to
@@ -34,6 +36,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
+if __name__ == "__main__":  # run as a script on an exported sim/ (see above): find tests/ after it
+    sys.path.append(str(Path(__file__).resolve().parents[1]))
+from tests.host_cpu import host_cpu  # noqa: E402
 
 DATA = Path(__file__).resolve().parent / "data" / "kernel-pins.json"
 CAP = 1e-6
@@ -81,7 +87,8 @@ def pinned_scenarios(data: dict) -> dict:
 
 
 def tolerance(data: dict, name: str, quantity: str) -> float:
-    return min(CAP, max(SMALLEST, FLOOR_MARGIN * data["cases"][name]["floor"][quantity]))
+    floor = max(SMALLEST, FLOOR_MARGIN * data["cases"][name]["floor"][quantity])
+    return min(CAP, floor) if host_cpu() == data["made_with"]["cpu"] else floor
 
 
 def compare(name: str, got: dict, expected: dict, data: dict) -> list[str]:
@@ -92,7 +99,8 @@ def compare(name: str, got: dict, expected: dict, data: dict) -> list[str]:
         if change > tolerance(data, name, quantity):
             misses.append(f"{name}.{quantity}: {got[quantity]!r} against {reference!r} ({change:.2e} relative, "
                           f"allowed {tolerance(data, name, quantity):.1e}, round-off floor "
-                          f"{data['cases'][name]['floor'][quantity]:.1e})")
+                          f"{data['cases'][name]['floor'][quantity]:.1e}; CPU {host_cpu()}, pins made on "
+                          f"{data['made_with']['cpu']})")
     if got["steps"] != expected["steps"]:
         misses.append(f"{name}.steps: {got['steps']} against {expected['steps']}")
     return misses
@@ -190,7 +198,7 @@ def write() -> None:
     for name, result in zip(scenarios, simulate_batch(list(scenarios.values())), strict=True):
         data["cases"][name]["simulate_batch"] = quantities(result)
     data["made_with"] = {"revision": PINNED_REVISION, "sim": str(Path(sim.__file__).parent),
-                         "numpy": np.__version__, "numba": __import__("numba").__version__}
+                         "numpy": np.__version__, "numba": __import__("numba").__version__, "cpu": host_cpu()}
     DATA.write_text(json.dumps(data, indent=1) + "\n")
 
 
