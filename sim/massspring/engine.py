@@ -16,6 +16,7 @@ from sim.engines import Engine
 from sim.environment import RunEnvironment
 from sim.errors import ScenarioError
 from sim.massspring import batch, kernel
+from sim.massspring.lane_ops import slp_vectorize
 from sim.massspring.model import MassSpringModel, build_mass_spring
 from sim.massspring.stability import accurate_step_factor, highest_mode, stable_step_factor
 from sim.materials import lookup_material
@@ -180,6 +181,9 @@ class MassSpringStepper:
             model.mass, model.springs, model.rest_length, model.stiffness, model.damping, model.ballistic,
             model.reflective, self.env,
         )
+        self.layout = kernel.cable_layout(
+            model.springs, model.rest_length, model.stiffness, model.damping, model.mass.size
+        )
         has_target = getattr(scenario, "target", None) is not None
         self.target = coupling.target_arrays(scenario, model, environment, self.time_step) if has_target else None
         self._target_arrays = self.target if has_target else coupling.inactive_target()
@@ -211,11 +215,13 @@ class MassSpringStepper:
         count = chaser_r.shape[0] - 1
         out = Samples.allocate(count, self.position.shape[0])
         scalars = np.empty((count, SAMPLE_SIZE))
-        completed = kernel.advance(
-            self.method, self.position, self.velocity, self.acceleration, self.carry, chaser_r, chaser_v,
-            interval, self.steps_per_sample, self.arrays, m.bullets, out.bullet_position, out.bullet_velocity,
-            out.com, out.com_velocity, scalars, out.points, self._target_arrays, *self._target_rows(count),
-        )
+        with slp_vectorize():  # the kernels are written for LLVM's SLP vectoriser (sim.massspring.lane_ops)
+            completed = kernel.advance(
+                self.method, self.position, self.velocity, self.acceleration, self.carry, chaser_r, chaser_v,
+                interval, self.steps_per_sample, self.arrays, self.layout, m.bullets, out.bullet_position,
+                out.bullet_velocity, out.com, out.com_velocity, scalars, out.points, self._target_arrays,
+                *self._target_rows(count),
+            )
         out.take_scalars(scalars)
         if self.target is not None:
             out.target, out.contact = self._rows

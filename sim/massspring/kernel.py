@@ -9,14 +9,31 @@ balance ``E_kin + E_el + dissipated - work`` can be checked at every sample.
 The chaser's position and velocity at each stage are interpolated (cubic Hermite) between the exact
 ephemeris points given at the output samples; over 1 ms its error is ~1e-20 m, and it enters the
 relative dynamics only through the gravity gradient.
+
+Inside :func:`advance` the state is kept as structure of arrays (``P[component, node]``, padded to a
+multiple of ``LANES`` nodes), and every loop works on 8 consecutive springs or nodes at once with the
+operations of :mod:`sim.massspring.lane_ops`, so that LLVM's SLP vectoriser packs them (numba's loop
+vectoriser gives up on these loops: too many arrays to check for aliasing). The springs are taken in *runs*
+(:func:`cable_layout`): consecutive springs whose two ends both advance by one node, as the cables of a
+net's grid do, so that their ends are contiguous loads and each node's cable force is summed without
+scatter conflicts. Each node still receives its springs' forces in the springs' order, starting from 0,
+and the power sums run in the springs' and nodes' order: the arithmetic is exactly that of the plain loop
+over springs (and of the batched engine's lanes, :mod:`sim.massspring.lane_kernel`), bit for bit.
+Measured on the default net (121 nodes, 220 springs, one core): see docs/simulation.md, "Mass-spring kernel
+speed (issue 13)".
 """
+
+import math
 
 import numpy as np
 from numba import njit
 
 from sim.capture import coupling
+from sim.constants import R_EARTH
+from sim.massspring.lane_ops import LANES, ZERO, add, axpy, ld, maximum, mul, rk4_sum, st, sub, transpose4, transpose6
+from sim.orbit.atmosphere import density
 from sim.orbit.interpolation import hermite_state
-from sim.orbit.node_forces import environment
+from sim.orbit.node_forces import ENV_CONST, ENV_SRP_PRESSURE, ENV_SUN, chaser_gravity, node_acceleration, switches_of
 from sim.sample_rows import write_sample
 
 
@@ -25,8 +42,8 @@ def _spring_force(dx, dy, dz, dvx, dvy, dvz, rest, stiffness, damping):
 
     ``d``, ``dv``: the far end's position [m] and velocity [m/s] relative to the near end; ``rest`` [m],
     ``stiffness`` [N/m], ``damping`` [N s/m]. Returns (force on the near end [N] (3; the far end takes its
-    opposite), power dissipated beyond the elastic store [W], tension [N], strain [-]). The scalar kernel
-    calls this per spring, the batched engine per spring and lane (``sim.massspring.lane_kernel``).
+    opposite), power dissipated beyond the elastic store [W], tension [N], strain [-]). Both engines call it
+    through :func:`spring_forces8`: 8 springs of one net here, one spring of 8 nets in the lanes.
     """
     length = np.sqrt(dx * dx + dy * dy + dz * dz)
     inv = 1.0 / max(length, 1e-300)
@@ -43,65 +60,240 @@ def _spring_force(dx, dy, dz, dvx, dvy, dvz, rest, stiffness, damping):
 
 
 spring_force = njit(cache=True, error_model="numpy")(_spring_force)
-# The scalar loop's copy, inlined by numba (measured: 8 % faster per step than leaving it to LLVM); the lanes
-# call spring_force, which LLVM inlines there, as numba inlining 8 copies would triple their compile time.
-_spring_force_inlined = njit(error_model="numpy", inline="always")(_spring_force)
 
 
 @njit(cache=True, error_model="numpy")
-def cable_forces(pos, vel, springs, rest, stiffness, damping, force):
-    """Every cable's :func:`spring_force`, applied pairwise (they sum to zero to round-off).
+def spring_forces8(dx, dy, dz, dvx, dvy, dvz, r, k, c):
+    """:func:`spring_force` of 8 springs side by side (8-tuples in, six 8-tuples out), for the SLP
+    vectoriser; LLVM inlines the 8 copies."""
+    return transpose6(
+        spring_force(dx[0], dy[0], dz[0], dvx[0], dvy[0], dvz[0], r[0], k[0], c[0]),
+        spring_force(dx[1], dy[1], dz[1], dvx[1], dvy[1], dvz[1], r[1], k[1], c[1]),
+        spring_force(dx[2], dy[2], dz[2], dvx[2], dvy[2], dvz[2], r[2], k[2], c[2]),
+        spring_force(dx[3], dy[3], dz[3], dvx[3], dvy[3], dvz[3], r[3], k[3], c[3]),
+        spring_force(dx[4], dy[4], dz[4], dvx[4], dvy[4], dvz[4], r[4], k[4], c[4]),
+        spring_force(dx[5], dy[5], dz[5], dvx[5], dvy[5], dvz[5], r[5], k[5], c[5]),
+        spring_force(dx[6], dy[6], dz[6], dvx[6], dvy[6], dvz[6], r[6], k[6], c[6]),
+        spring_force(dx[7], dy[7], dz[7], dvx[7], dvy[7], dvz[7], r[7], k[7], c[7]),
+    )
 
-    Overwrites ``force`` (n, 3) [N]; returns (power dissipated by the springs [W], largest tension [N],
-    largest strain [-]).
+
+# Columns of the run table of :func:`cable_layout`.
+RUN_A, RUN_B, RUN_LENGTH, RUN_SLOT, RUN_MODE, RUN_LOW, RUN_HIGH = range(7)
+RUN_COLUMNS = 7
+# How a run's forces reach its nodes: its two ends' node ranges are disjoint (two plain passes), or they
+# overlap and each node of their union takes its far-end term first (the lower spring), or its near-end one.
+MODE_APART, MODE_FAR_FIRST, MODE_NEAR_FIRST = 0, 1, 2
+MAX_GAP = 2
+"""Runs with the same end offset this many nodes apart or less are merged, the gap filled with inert
+springs (no rest length limit reached: zero force, power, tension and strain): the rows of a grid's cables
+along one direction become one run."""
+
+
+def _ceil_lanes(count):
+    return -(-count // LANES) * LANES
+
+
+def cable_layout(springs, rest, stiffness, damping, node_count):
+    """The runs of ``springs`` (s, 2) for :func:`cable_forces`, and the spring parameters in their slots.
+
+    A run is a range of consecutive springs (in the springs' order) with ends ``a0 + q``, ``b0 + q``; its
+    springs take consecutive slots ``slot0 + q`` of the spring arrays, padded to a multiple of ``LANES``
+    with inert springs, and zero slots around it where its two node ranges overlap (the far end's term of a
+    node at the run's edge then reads a zero). ``rest`` [m], ``stiffness`` [N/m], ``damping`` [N s/m] per
+    spring. Returns (runs (R, RUN_COLUMNS) int64, slot parameters (3, T): rest length (inf where inert),
+    stiffness, damping; padded node count m: node arrays of this length are read and written).
     """
-    force[:, :] = 0.0
-    dissipated = 0.0
-    largest_tension = 0.0
-    largest_strain = 0.0
+    a = springs[:, 0].astype(np.int64)
+    b = springs[:, 1].astype(np.int64)
+    runs = []  # [a0, b0, length]
+    run_of = np.zeros(springs.shape[0], dtype=np.int64)
     for s in range(springs.shape[0]):
-        a = springs[s, 0]
-        b = springs[s, 1]
-        fx, fy, fz, power, tension, strain = _spring_force_inlined(
-            pos[b, 0] - pos[a, 0], pos[b, 1] - pos[a, 1], pos[b, 2] - pos[a, 2],
-            vel[b, 0] - vel[a, 0], vel[b, 1] - vel[a, 1], vel[b, 2] - vel[a, 2], rest[s], stiffness[s], damping[s],
-        )
-        dissipated += power
-        largest_tension = max(largest_tension, tension)
-        largest_strain = max(largest_strain, strain)
-        force[a, 0] += fx
-        force[a, 1] += fy
-        force[a, 2] += fz
-        force[b, 0] -= fx
-        force[b, 1] -= fy
-        force[b, 2] -= fz
-    return dissipated, largest_tension, largest_strain
+        if runs:
+            a0, b0, length = runs[-1]
+            gap = a[s] - (a0 + length)
+            if b[s] - a[s] == b0 - a0 and 0 <= gap <= MAX_GAP:
+                runs[-1][2] += gap + 1
+                run_of[s] = len(runs) - 1
+                continue
+        runs.append([int(a[s]), int(b[s]), 1])
+        run_of[s] = len(runs) - 1
+    table = np.zeros((len(runs), RUN_COLUMNS), dtype=np.int64)
+    slots = 0
+    high = _ceil_lanes(node_count)
+    for r, (a0, b0, length) in enumerate(runs):
+        length8 = _ceil_lanes(length)
+        offset = abs(b0 - a0)
+        if offset >= length8:
+            mode, before, low, top = MODE_APART, 0, 0, 0
+            after = 0
+            high = max(high, a0 + length8, b0 + length8)
+        else:
+            mode = MODE_FAR_FIRST if b0 > a0 else MODE_NEAR_FIRST
+            low = min(a0, b0)
+            top = low + _ceil_lanes(max(a0, b0) + length8 - low)
+            before, after = offset, top - low - length8
+            high = max(high, top)
+        table[r] = (a0, b0, length8, slots + before, mode, low, top)
+        slots += before + length8 + after
+    params = np.zeros((3, slots))
+    params[0] = np.inf
+    # Each spring's slot: its run's first slot plus its near end's distance from the run's first near end.
+    slot = table[run_of, RUN_SLOT] + a - table[run_of, RUN_A]
+    params[0, slot] = rest
+    params[1, slot] = stiffness
+    params[2, slot] = damping
+    return table, params, _ceil_lanes(high)
 
 
 @njit(cache=True, error_model="numpy")
-def derivative(
-    pos, vel, chaser_r, chaser_v, mass, springs, rest, stiffness, damping, ballistic, reflective, env, acc,
-    target, stage, update,
-):
-    """Accelerations (into ``acc``) and the rates of the two energy accumulators.
+def cable_forces(P, V, runs, params, F, nodes):
+    """Every cable's :func:`spring_force` into the slots of ``F`` (4, T: force on the near end (3) [N],
+    power [W]), and the sum on each node, in the springs' order, into ``nodes`` (3, m) [N].
 
-    ``target`` (``sim.capture.coupling``): with a target, the contact forces join the cable forces and the
-    body's rate goes to its RK4 ``stage`` (``update``: the state is a step's start).
+    ``P``, ``V`` (3, m) positions [m] and velocities [m/s]; ``runs``, ``params`` of :func:`cable_layout`.
+    Returns (power dissipated by the springs [W], largest tension [N], largest strain [-]).
+    """
+    x, y, z, vx, vy, vz = P[0], P[1], P[2], V[0], V[1], V[2]
+    rest, stiffness, damping = params[0], params[1], params[2]
+    fx, fy, fz, power = F[0], F[1], F[2], F[3]
+    largest_tension = largest_strain = ZERO
+    for r in range(runs.shape[0]):
+        a0, b0, t0 = runs[r, RUN_A], runs[r, RUN_B], runs[r, RUN_SLOT]
+        for q in range(0, runs[r, RUN_LENGTH], LANES):
+            a, b, t = a0 + q, b0 + q, t0 + q
+            f = spring_forces8(
+                sub(ld(x, b), ld(x, a)), sub(ld(y, b), ld(y, a)), sub(ld(z, b), ld(z, a)),
+                sub(ld(vx, b), ld(vx, a)), sub(ld(vy, b), ld(vy, a)), sub(ld(vz, b), ld(vz, a)),
+                ld(rest, t), ld(stiffness, t), ld(damping, t),
+            )
+            st(fx, t, f[0])
+            st(fy, t, f[1])
+            st(fz, t, f[2])
+            st(power, t, f[3])
+            largest_tension = maximum(largest_tension, f[4])
+            largest_strain = maximum(largest_strain, f[5])
+    nodes[:, :] = 0.0
+    nx, ny, nz = nodes[0], nodes[1], nodes[2]
+    dissipated = 0.0
+    for r in range(runs.shape[0]):
+        a0, b0, t0, length = runs[r, RUN_A], runs[r, RUN_B], runs[r, RUN_SLOT], runs[r, RUN_LENGTH]
+        mode = runs[r, RUN_MODE]
+        for t in range(t0, t0 + length):  # in the springs' order (inert slots add zeros)
+            dissipated += power[t]
+        if mode == MODE_APART:  # no node at both ends of the run's springs
+            for q in range(0, length, LANES):
+                a, b, t = a0 + q, b0 + q, t0 + q
+                st(nx, a, add(ld(nx, a), ld(fx, t)))
+                st(ny, a, add(ld(ny, a), ld(fy, t)))
+                st(nz, a, add(ld(nz, a), ld(fz, t)))
+                st(nx, b, sub(ld(nx, b), ld(fx, t)))
+                st(ny, b, sub(ld(ny, b), ld(fy, t)))
+                st(nz, b, sub(ld(nz, b), ld(fz, t)))
+        else:
+            for p in range(runs[r, RUN_LOW], runs[r, RUN_HIGH], LANES):
+                ta, tb = p - a0 + t0, p - b0 + t0  # the slots of the springs with p as near end, as far end
+                if mode == MODE_FAR_FIRST:
+                    st(nx, p, add(sub(ld(nx, p), ld(fx, tb)), ld(fx, ta)))
+                    st(ny, p, add(sub(ld(ny, p), ld(fy, tb)), ld(fy, ta)))
+                    st(nz, p, add(sub(ld(nz, p), ld(fz, tb)), ld(fz, ta)))
+                else:
+                    st(nx, p, sub(add(ld(nx, p), ld(fx, ta)), ld(fx, tb)))
+                    st(ny, p, sub(add(ld(ny, p), ld(fy, ta)), ld(fy, tb)))
+                    st(nz, p, sub(add(ld(nz, p), ld(fz, ta)), ld(fz, tb)))
+    most_tension = most_strain = 0.0
+    for q in range(LANES):
+        most_tension = max(most_tension, largest_tension[q])
+        most_strain = max(most_strain, largest_strain[q])
+    return dissipated, most_tension, most_strain
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _nodes(P, V, count, inv_mass, mass, ballistic, reflective, chaser, field, switches, nodes, acc, power):
+    """``acc = nodes / mass +`` :func:`node_acceleration` for 8 nodes at a time, each node's power into
+    ``power``. Inlined where it is called, so that constant ``switches`` remove their branches."""
+    x, y, z, vx, vy, vz = P[0], P[1], P[2], V[0], V[1], V[2]
+    for p in range(0, count, LANES):
+        px, py, pz, ux, uy, uz = ld(x, p), ld(y, p), ld(z, p), ld(vx, p), ld(vy, p), ld(vz, p)
+        m, bc, rf = ld(mass, p), ld(ballistic, p), ld(reflective, p)
+        ax, ay, az, pw = transpose4(
+            node_acceleration(px[0], py[0], pz[0], ux[0], uy[0], uz[0], m[0], bc[0], rf[0], chaser, field, switches),
+            node_acceleration(px[1], py[1], pz[1], ux[1], uy[1], uz[1], m[1], bc[1], rf[1], chaser, field, switches),
+            node_acceleration(px[2], py[2], pz[2], ux[2], uy[2], uz[2], m[2], bc[2], rf[2], chaser, field, switches),
+            node_acceleration(px[3], py[3], pz[3], ux[3], uy[3], uz[3], m[3], bc[3], rf[3], chaser, field, switches),
+            node_acceleration(px[4], py[4], pz[4], ux[4], uy[4], uz[4], m[4], bc[4], rf[4], chaser, field, switches),
+            node_acceleration(px[5], py[5], pz[5], ux[5], uy[5], uz[5], m[5], bc[5], rf[5], chaser, field, switches),
+            node_acceleration(px[6], py[6], pz[6], ux[6], uy[6], uz[6], m[6], bc[6], rf[6], chaser, field, switches),
+            node_acceleration(px[7], py[7], pz[7], ux[7], uy[7], uz[7], m[7], bc[7], rf[7], chaser, field, switches),
+        )
+        inv = ld(inv_mass, p)
+        st(acc[0], p, add(mul(ld(nodes[0], p), inv), ax))
+        st(acc[1], p, add(mul(ld(nodes[1], p), inv), ay))
+        st(acc[2], p, add(mul(ld(nodes[2], p), inv), az))
+        st(power, p, pw)
+
+
+@njit(cache=True, error_model="numpy")
+def accelerations(P, V, chaser_r, chaser_v, count, inv_mass, mass, ballistic, reflective, env, nodes, acc, power):
+    """``acc`` (3, m) = the cable (and contact) forces ``nodes`` (3, m) [N] over the mass, plus the
+    environment's relative acceleration (:func:`sim.orbit.node_forces.node_acceleration`; set up as
+    :func:`sim.orbit.node_forces.environment` does) of the first ``count`` nodes (a multiple of ``LANES``)
+    [m/s^2]. Returns the environment's power on the relative motion [W] (the first ``n`` of ``power``)."""
+    switches = switches_of(env)
+    gravity, use_j2, use_drag, use_srp, use_eclipse = switches
+    cx, cy, cz = chaser_r[0], chaser_r[1], chaser_r[2]
+    gcx, gcy, gcz = chaser_gravity(cx, cy, cz, gravity, use_j2)
+    rho_atm = 0.0
+    if use_drag:
+        # One density for the whole net: across 10 m the scale height (> 50 km) changes it by < 2e-4.
+        rho_atm = density(math.sqrt(cx * cx + cy * cy + cz * cz) - R_EARTH)
+    chaser = (cx, cy, cz, chaser_v[0], chaser_v[1], chaser_v[2], gcx, gcy, gcz, rho_atm)
+    field = (
+        env[ENV_CONST], env[ENV_CONST + 1], env[ENV_CONST + 2], env[ENV_SUN], env[ENV_SUN + 1], env[ENV_SUN + 2],
+        env[ENV_SRP_PRESSURE],
+    )
+    # The usual switch settings get a copy of the node loop without their branches (the vectoriser packs
+    # only straight-line code); the results are the same as with the switches read at run time.
+    if gravity and use_j2 and use_drag and use_srp and use_eclipse:
+        _nodes(P, V, count, inv_mass, mass, ballistic, reflective, chaser, field, (True, True, True, True, True),
+               nodes, acc, power)
+    elif not (gravity or use_drag or use_srp):
+        _nodes(P, V, count, inv_mass, mass, ballistic, reflective, chaser, field,
+               (False, False, False, False, False), nodes, acc, power)
+    else:
+        _nodes(P, V, count, inv_mass, mass, ballistic, reflective, chaser, field, switches, nodes, acc, power)
+
+
+@njit(cache=True, error_model="numpy")
+def derivative(P, V, chaser_r, chaser_v, net, springs, env, acc, work, target, stage, update):
+    """Accelerations (into ``acc`` (3, m)) and the rates of the two energy accumulators.
+
+    ``net`` the padded node arrays and cable layout of :func:`advance`. ``target``
+    (``sim.capture.coupling``): with a target, the contact forces join the cable forces and the body's rate
+    goes to its RK4 ``stage`` (``update``: the state is a step's start); its kernels take (n, 3) copies.
     Returns (dissipated power [W], external power [W], largest tension [N], largest strain [-]).
     """
-    dissipated, tension, strain = cable_forces(pos, vel, springs, rest, stiffness, damping, acc)
+    n, count, inv_mass, mass, ballistic, reflective, runs, params = net
+    F, nodes, power, pos, vel, force = work
+    dissipated, tension, strain = cable_forces(P, V, runs, params, F, nodes)
     target_power = 0.0
     if coupling.active(target):
+        for i in range(n):
+            for k in range(3):
+                pos[i, k] = P[k, i]
+                vel[i, k] = V[k, i]
+                force[i, k] = nodes[k, i]
         contact_loss, target_power, _, _, _ = coupling.target_derivative(
-            pos, vel, chaser_r, chaser_v, springs, env, target, stage, update, acc
+            pos, vel, chaser_r, chaser_v, springs, env, target, stage, update, force
         )
         dissipated += contact_loss
-    for i in range(pos.shape[0]):
-        inv_m = 1.0 / mass[i]
-        acc[i, 0] *= inv_m
-        acc[i, 1] *= inv_m
-        acc[i, 2] *= inv_m
-    external = environment(pos, vel, chaser_r, chaser_v, mass, ballistic, reflective, env, acc)
+        for i in range(n):
+            for k in range(3):
+                nodes[k, i] = force[i, k]
+    accelerations(P, V, chaser_r, chaser_v, count, inv_mass, mass, ballistic, reflective, env, nodes, acc, power)
+    external = 0.0
+    for i in range(n):  # in the nodes' order
+        external += power[i]
     if coupling.active(target):
         external += target_power
     return dissipated, external, tension, strain
@@ -151,99 +343,84 @@ CARRY_SIZE = 5
 
 
 @njit(cache=True, error_model="numpy")
-def _rk4_step(pos, vel, carry, dt, r0, v0, r1, v1, h, tau, dtau, model, work, target):
-    """One classical Runge-Kutta step of the nodes (and of the target's body, if any); returns (largest
-    tension, largest strain) at its start."""
-    mass, springs, rest, stiffness, damping, ballistic, reflective, env = model
-    k1a, k2a, k3a, k4a, k2v, k3v, stage_pos, stage_vel, cr, cv = work
-    n = pos.shape[0]
+def _rk4_step(P, V, carry, dt, r0, v0, r1, v1, h, tau, dtau, net, springs, env, work, target):
+    """One classical Runge-Kutta step of the nodes (``P``, ``V`` (3, m)) and of the target's body, if any;
+    returns (largest tension, largest strain) at its start."""
+    k1a, k2a, k3a, k4a, k2v, k3v, stage_pos, stage_vel, cr, cv, forces = work
+    pos, vel = P.reshape(-1), V.reshape(-1)
+    a1, a2, a3, a4 = k1a.reshape(-1), k2a.reshape(-1), k3a.reshape(-1), k4a.reshape(-1)
+    v2, v3, sp, sv = k2v.reshape(-1), k3v.reshape(-1), stage_pos.reshape(-1), stage_vel.reshape(-1)
+    size = pos.size
     half = 0.5 * dt
     hermite_state(r0, v0, r1, v1, h, tau, cr, cv)
-    d1, w1, tension, strain = derivative(
-        pos, vel, cr, cv, mass, springs, rest, stiffness, damping, ballistic, reflective, env, k1a, target, 0, True
-    )
+    d1, w1, tension, strain = derivative(P, V, cr, cv, net, springs, env, k1a, forces, target, 0, True)
     with_target = coupling.active(target)
     if with_target:
         coupling.stage_body(target, 0, half)
-    for i in range(n):
-        for k in range(3):
-            stage_pos[i, k] = pos[i, k] + half * vel[i, k]
-            stage_vel[i, k] = vel[i, k] + half * k1a[i, k]
+    for o in range(0, size, LANES):
+        st(sp, o, axpy(ld(pos, o), half, ld(vel, o)))
+        st(sv, o, axpy(ld(vel, o), half, ld(a1, o)))
     hermite_state(r0, v0, r1, v1, h, tau + 0.5 * dtau, cr, cv)
-    d2, w2, _, _ = derivative(
-        stage_pos, stage_vel, cr, cv, mass, springs, rest, stiffness, damping, ballistic, reflective, env, k2a,
-        target, 1, False,
-    )
+    d2, w2, _, _ = derivative(stage_pos, stage_vel, cr, cv, net, springs, env, k2a, forces, target, 1, False)
     if with_target:
         coupling.stage_body(target, 1, half)
-    for i in range(n):
-        for k in range(3):
-            k2v[i, k] = stage_vel[i, k]
-            stage_pos[i, k] = pos[i, k] + half * k2v[i, k]
-            stage_vel[i, k] = vel[i, k] + half * k2a[i, k]
-    d3, w3, _, _ = derivative(
-        stage_pos, stage_vel, cr, cv, mass, springs, rest, stiffness, damping, ballistic, reflective, env, k3a,
-        target, 2, False,
-    )
+    for o in range(0, size, LANES):
+        s = ld(sv, o)
+        st(v2, o, s)
+        st(sp, o, axpy(ld(pos, o), half, s))
+        st(sv, o, axpy(ld(vel, o), half, ld(a2, o)))
+    d3, w3, _, _ = derivative(stage_pos, stage_vel, cr, cv, net, springs, env, k3a, forces, target, 2, False)
     if with_target:
         coupling.stage_body(target, 2, dt)
-    for i in range(n):
-        for k in range(3):
-            k3v[i, k] = stage_vel[i, k]
-            stage_pos[i, k] = pos[i, k] + dt * k3v[i, k]
-            stage_vel[i, k] = vel[i, k] + dt * k3a[i, k]
+    for o in range(0, size, LANES):
+        s = ld(sv, o)
+        st(v3, o, s)
+        st(sp, o, axpy(ld(pos, o), dt, s))
+        st(sv, o, axpy(ld(vel, o), dt, ld(a3, o)))
     hermite_state(r0, v0, r1, v1, h, tau + dtau, cr, cv)
-    d4, w4, _, _ = derivative(
-        stage_pos, stage_vel, cr, cv, mass, springs, rest, stiffness, damping, ballistic, reflective, env, k4a,
-        target, 3, False,
-    )
+    d4, w4, _, _ = derivative(stage_pos, stage_vel, cr, cv, net, springs, env, k4a, forces, target, 3, False)
     if with_target:
         coupling.finish_body(target, dt)
     sixth = dt / 6.0
-    for i in range(n):
-        for k in range(3):
-            pos[i, k] += sixth * (vel[i, k] + 2.0 * k2v[i, k] + 2.0 * k3v[i, k] + stage_vel[i, k])
-            vel[i, k] += sixth * (k1a[i, k] + 2.0 * k2a[i, k] + 2.0 * k3a[i, k] + k4a[i, k])
+    for o in range(0, size, LANES):
+        u = ld(vel, o)
+        st(pos, o, axpy(ld(pos, o), sixth, rk4_sum(u, ld(v2, o), ld(v3, o), ld(sv, o))))
+        st(vel, o, axpy(u, sixth, rk4_sum(ld(a1, o), ld(a2, o), ld(a3, o), ld(a4, o))))
     carry[CARRY_DISSIPATED] += sixth * (d1 + 2.0 * d2 + 2.0 * d3 + d4)
     carry[CARRY_WORK] += sixth * (w1 + 2.0 * w2 + 2.0 * w3 + w4)
     return tension, strain
 
 
 @njit(cache=True, error_model="numpy")
-def _verlet_step(pos, vel, acc, carry, dt, r0, v0, r1, v1, h, tau, dtau, model, work, target):
+def _verlet_step(P, V, A, carry, dt, r0, v0, r1, v1, h, tau, dtau, net, springs, env, work, target):
     """One velocity-Verlet step with the velocity-dependent (damping) forces evaluated at the predicted
     velocity ``v + dt a`` (Groot & Warren 1997, lambda = 1/2). Symplectic, and energy-conserving to O(dt^2),
-    without damping; one force evaluation per step. ``acc`` carries the accelerations between steps.
+    without damping; one force evaluation per step. ``A`` (3, m) carries the accelerations between steps.
     Returns (largest tension, largest strain) at the step's end. (A target is refused with Verlet:
     ``target`` is the inactive placeholder here.)"""
-    mass, springs, rest, stiffness, damping, ballistic, reflective, env = model
-    k1a, _, _, _, _, _, _, stage_vel, cr, cv = work
-    n = pos.shape[0]
+    k1a, _, _, _, _, _, _, stage_vel, cr, cv, forces = work
+    pos, vel, acc, a1, sv = P.reshape(-1), V.reshape(-1), A.reshape(-1), k1a.reshape(-1), stage_vel.reshape(-1)
+    size = pos.size
     half = 0.5 * dt
     tension = strain = 0.0
     if carry[CARRY_READY] == 0.0:
         hermite_state(r0, v0, r1, v1, h, tau, cr, cv)
-        d0, w0, tension, strain = derivative(
-            pos, vel, cr, cv, mass, springs, rest, stiffness, damping, ballistic, reflective, env, acc, target, 0,
-            False,
-        )
+        d0, w0, tension, strain = derivative(P, V, cr, cv, net, springs, env, A, forces, target, 0, False)
         carry[CARRY_POWER_D] = d0
         carry[CARRY_POWER_W] = w0
         carry[CARRY_READY] = 1.0
-    for i in range(n):
-        for k in range(3):
-            vel[i, k] += half * acc[i, k]
-            pos[i, k] += dt * vel[i, k]
-            stage_vel[i, k] = vel[i, k] + half * acc[i, k]
+    for o in range(0, size, LANES):
+        a = ld(acc, o)
+        u = axpy(ld(vel, o), half, a)
+        st(vel, o, u)
+        st(pos, o, axpy(ld(pos, o), dt, u))
+        st(sv, o, axpy(u, half, a))
     hermite_state(r0, v0, r1, v1, h, tau + dtau, cr, cv)
-    d1, w1, tension, strain = derivative(
-        pos, stage_vel, cr, cv, mass, springs, rest, stiffness, damping, ballistic, reflective, env, k1a, target, 0,
-        False,
-    )
-    for i in range(n):
-        for k in range(3):
-            acc[i, k] = k1a[i, k]
-            vel[i, k] += half * acc[i, k]
+    d1, w1, tension, strain = derivative(P, stage_vel, cr, cv, net, springs, env, k1a, forces, target, 0, False)
+    for o in range(0, size, LANES):
+        a = ld(a1, o)
+        st(acc, o, a)
+        st(vel, o, axpy(ld(vel, o), half, a))
     carry[CARRY_DISSIPATED] += half * (carry[CARRY_POWER_D] + d1)
     carry[CARRY_WORK] += half * (carry[CARRY_POWER_W] + w1)
     carry[CARRY_POWER_D] = d1
@@ -252,15 +429,39 @@ def _verlet_step(pos, vel, acc, carry, dt, r0, v0, r1, v1, h, tau, dtau, model, 
 
 
 @njit(cache=True, error_model="numpy")
+def _padded(values, size, fill):
+    out = np.full(size, fill)
+    out[: values.size] = values
+    return out
+
+
+@njit(cache=True, error_model="numpy")
+def _to_rows(pos, out):
+    """(n, 3) -> the first n columns of (3, m)."""
+    for i in range(pos.shape[0]):
+        for k in range(3):
+            out[k, i] = pos[i, k]
+
+
+@njit(cache=True, error_model="numpy")
+def _to_nodes(rows, out):
+    """The first n columns of (3, m) -> (n, 3)."""
+    for i in range(out.shape[0]):
+        for k in range(3):
+            out[i, k] = rows[k, i]
+
+
+@njit(cache=True, error_model="numpy")
 def advance(
-    method, pos, vel, acc, carry, ephemeris_r, ephemeris_v, sample_interval, steps_per_sample, model, bullets,
-    out_bullet_pos, out_bullet_vel, out_com, out_com_vel, out_scalars, out_positions, target, out_body,
+    method, pos, vel, acc, carry, ephemeris_r, ephemeris_v, sample_interval, steps_per_sample, model, layout,
+    bullets, out_bullet_pos, out_bullet_vel, out_com, out_com_vel, out_scalars, out_positions, target, out_body,
     out_contact,
 ):
     """Advance ``len(ephemeris_r) - 1`` output samples in place with ``method`` (``METHOD_*``).
 
     ``pos``, ``vel``, ``acc`` (n, 3) and ``carry`` (``CARRY_*``) are the state; ``model`` the tuple
-    (mass, springs, rest, stiffness, damping, ballistic, reflective, env); ``ephemeris_r``, ``ephemeris_v``
+    (mass, springs, rest, stiffness, damping, ballistic, reflective, env); ``layout`` its springs'
+    :func:`cable_layout`; ``ephemeris_r``, ``ephemeris_v``
     (S+1, 3) the chaser's exact state at the chunk's sample times. Sample s (1-based within the chunk) is
     written to row s-1 of the ``out_*`` arrays; scalar rows hold E_kin, E_el, dissipated, work, and the
     largest tension and strain over the interval. Returns the number of samples completed: fewer than asked
@@ -269,11 +470,25 @@ def advance(
     ``out_contact`` (S, 2), and its kinetic and contact energy join the sample's energies.
     """
     n = pos.shape[0]
-    work = (
-        np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)),
-        np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty(3), np.empty(3),
-    )
     mass, springs, rest, stiffness = model[0], model[1], model[2], model[3]
+    env = model[7]
+    runs, params, m = layout
+    # Padding nodes: unit mass, no drag or radiation, no springs but inert ones: they stay finite, unread.
+    count = -(-n // LANES) * LANES
+    net = (
+        n, count, _padded(1.0 / mass, m, 1.0), _padded(mass, m, 1.0), _padded(model[5], m, 0.0),
+        _padded(model[6], m, 0.0), runs, params,
+    )
+    work = (
+        np.zeros((3, m)), np.zeros((3, m)), np.zeros((3, m)), np.zeros((3, m)), np.zeros((3, m)),
+        np.zeros((3, m)), np.zeros((3, m)), np.zeros((3, m)), np.empty(3), np.empty(3),
+        (np.zeros((4, params.shape[1])), np.zeros((3, m)), np.zeros(m), np.empty((n, 3)), np.empty((n, 3)),
+         np.empty((n, 3))),
+    )
+    P, V, A = np.zeros((3, m)), np.zeros((3, m)), np.zeros((3, m))
+    _to_rows(pos, P)
+    _to_rows(vel, V)
+    _to_rows(acc, A)
     samples = ephemeris_r.shape[0] - 1
     for s in range(samples):
         r0 = ephemeris_r[s]
@@ -291,20 +506,22 @@ def advance(
             tau = step * dtau
             if method == METHOD_RK4:
                 tension, strain = _rk4_step(
-                    pos, vel, carry, dt, r0, v0, r1, v1, sample_interval, tau, dtau, model, work, target
+                    P, V, carry, dt, r0, v0, r1, v1, sample_interval, tau, dtau, net, springs, env, work, target
                 )
             else:
                 tension, strain = _verlet_step(
-                    pos, vel, acc, carry, dt, r0, v0, r1, v1, sample_interval, tau, dtau, model, work, target
+                    P, V, A, carry, dt, r0, v0, r1, v1, sample_interval, tau, dtau, net, springs, env, work, target
                 )
             largest_tension = max(largest_tension, tension)
             largest_strain = max(largest_strain, strain)
+        _to_nodes(P, pos)
+        _to_nodes(V, vel)
         kinetic, elastic = measure(
             pos, vel, mass, springs, rest, stiffness, bullets, out_bullet_pos[s], out_bullet_vel[s], out_com[s],
             out_com_vel[s],
         )
         if coupling.active(target):
-            body_kinetic, contact_energy = coupling.measure_target(pos, vel, r1, v1, springs, model[7], target)
+            body_kinetic, contact_energy = coupling.measure_target(pos, vel, r1, v1, springs, env, target)
             kinetic += body_kinetic
             elastic += contact_energy
             coupling.record_sample(target, s, out_body, out_contact, steps)
@@ -314,5 +531,7 @@ def advance(
         )
         out_positions[s, :, :] = pos
         if not np.isfinite(kinetic + elastic):
+            _to_nodes(A, acc)
             return s
+    _to_nodes(A, acc)
     return samples

@@ -29,7 +29,7 @@ from sim.massspring.kernel import (
     CARRY_WORK,
     METHOD_RK4,
     measure,
-    spring_force,
+    spring_forces8,
 )
 from sim.massspring.lane_ops import (
     LANES,
@@ -47,7 +47,6 @@ from sim.massspring.lane_ops import (
     sub,
     transpose3,
     transpose4,
-    transpose6,
 )
 from sim.orbit.atmosphere import density
 from sim.orbit.interpolation import hermite_state
@@ -67,21 +66,6 @@ from sim.sample_rows import write_sample
 
 
 @njit(cache=True, error_model="numpy")
-def _springs(dx, dy, dz, dvx, dvy, dvz, r, k, c):
-    """:func:`spring_force` of one spring in each lane."""
-    return transpose6(
-        spring_force(dx[0], dy[0], dz[0], dvx[0], dvy[0], dvz[0], r[0], k[0], c[0]),
-        spring_force(dx[1], dy[1], dz[1], dvx[1], dvy[1], dvz[1], r[1], k[1], c[1]),
-        spring_force(dx[2], dy[2], dz[2], dvx[2], dvy[2], dvz[2], r[2], k[2], c[2]),
-        spring_force(dx[3], dy[3], dz[3], dvx[3], dvy[3], dvz[3], r[3], k[3], c[3]),
-        spring_force(dx[4], dy[4], dz[4], dvx[4], dvy[4], dvz[4], r[4], k[4], c[4]),
-        spring_force(dx[5], dy[5], dz[5], dvx[5], dvy[5], dvz[5], r[5], k[5], c[5]),
-        spring_force(dx[6], dy[6], dz[6], dvx[6], dvy[6], dvz[6], r[6], k[6], c[6]),
-        spring_force(dx[7], dy[7], dz[7], dvx[7], dvy[7], dvz[7], r[7], k[7], c[7]),
-    )
-
-
-@njit(cache=True, error_model="numpy")
 def cable_forces(p, v, springs, rest, stiffness, damping, f):
     """:func:`sim.massspring.kernel.cable_forces` per lane, on flat arrays (``rest`` etc. (s, LANES) flat).
 
@@ -92,7 +76,7 @@ def cable_forces(p, v, springs, rest, stiffness, damping, f):
         a = springs[s, 0] * (3 * LANES)
         b = springs[s, 1] * (3 * LANES)
         o = s * LANES
-        fx, fy, fz, power, tension, strain = _springs(
+        fx, fy, fz, power, tension, strain = spring_forces8(
             sub(ld(p, b), ld(p, a)), sub(ld(p, b + LANES), ld(p, a + LANES)),
             sub(ld(p, b + 2 * LANES), ld(p, a + 2 * LANES)),
             sub(ld(v, b), ld(v, a)), sub(ld(v, b + LANES), ld(v, a + LANES)),
