@@ -264,8 +264,8 @@ def accelerations(P, V, chaser_r, chaser_v, count, inv_mass, mass, ballistic, re
         _nodes(P, V, count, inv_mass, mass, ballistic, reflective, chaser, field, switches, nodes, acc, power)
 
 
-@njit(cache=True, error_model="numpy")
-def derivative(P, V, chaser_r, chaser_v, net, springs, env, acc, work, target, stage, update):
+@njit(cache=True, error_model="numpy", inline="always")
+def derivative(P, V, chaser_r, chaser_v, net, springs, env, acc, work, target, with_target, stage, update):
     """Accelerations (into ``acc`` (3, m)) and the rates of the two energy accumulators.
 
     ``net`` the padded node arrays and cable layout of :func:`advance`. ``target``
@@ -277,7 +277,7 @@ def derivative(P, V, chaser_r, chaser_v, net, springs, env, acc, work, target, s
     F, nodes, power, pos, vel, force = work
     dissipated, tension, strain = cable_forces(P, V, runs, params, F, nodes)
     target_power = 0.0
-    if coupling.active(target):
+    if with_target:
         for i in range(n):
             for k in range(3):
                 pos[i, k] = P[k, i]
@@ -294,7 +294,7 @@ def derivative(P, V, chaser_r, chaser_v, net, springs, env, acc, work, target, s
     external = 0.0
     for i in range(n):  # in the nodes' order
         external += power[i]
-    if coupling.active(target):
+    if with_target:
         external += target_power
     return dissipated, external, tension, strain
 
@@ -342,8 +342,8 @@ CARRY_POWER_D, CARRY_POWER_W, CARRY_READY = 2, 3, 4  # Verlet: last powers [W], 
 CARRY_SIZE = 5
 
 
-@njit(cache=True, error_model="numpy")
-def _rk4_step(P, V, carry, dt, r0, v0, r1, v1, h, tau, dtau, net, springs, env, work, target):
+@njit(cache=True, error_model="numpy", inline="always")
+def _rk4_step(P, V, carry, dt, r0, v0, r1, v1, h, tau, dtau, net, springs, env, work, target, with_target):
     """One classical Runge-Kutta step of the nodes (``P``, ``V`` (3, m)) and of the target's body, if any;
     returns (largest tension, largest strain) at its start."""
     k1a, k2a, k3a, k4a, k2v, k3v, stage_pos, stage_vel, cr, cv, forces = work
@@ -353,15 +353,16 @@ def _rk4_step(P, V, carry, dt, r0, v0, r1, v1, h, tau, dtau, net, springs, env, 
     size = pos.size
     half = 0.5 * dt
     hermite_state(r0, v0, r1, v1, h, tau, cr, cv)
-    d1, w1, tension, strain = derivative(P, V, cr, cv, net, springs, env, k1a, forces, target, 0, True)
-    with_target = coupling.active(target)
+    d1, w1, tension, strain = derivative(P, V, cr, cv, net, springs, env, k1a, forces, target, with_target, 0, True)
     if with_target:
         coupling.stage_body(target, 0, half)
     for o in range(0, size, LANES):
         st(sp, o, axpy(ld(pos, o), half, ld(vel, o)))
         st(sv, o, axpy(ld(vel, o), half, ld(a1, o)))
     hermite_state(r0, v0, r1, v1, h, tau + 0.5 * dtau, cr, cv)
-    d2, w2, _, _ = derivative(stage_pos, stage_vel, cr, cv, net, springs, env, k2a, forces, target, 1, False)
+    d2, w2, _, _ = derivative(
+        stage_pos, stage_vel, cr, cv, net, springs, env, k2a, forces, target, with_target, 1, False
+    )
     if with_target:
         coupling.stage_body(target, 1, half)
     for o in range(0, size, LANES):
@@ -369,7 +370,9 @@ def _rk4_step(P, V, carry, dt, r0, v0, r1, v1, h, tau, dtau, net, springs, env, 
         st(v2, o, s)
         st(sp, o, axpy(ld(pos, o), half, s))
         st(sv, o, axpy(ld(vel, o), half, ld(a2, o)))
-    d3, w3, _, _ = derivative(stage_pos, stage_vel, cr, cv, net, springs, env, k3a, forces, target, 2, False)
+    d3, w3, _, _ = derivative(
+        stage_pos, stage_vel, cr, cv, net, springs, env, k3a, forces, target, with_target, 2, False
+    )
     if with_target:
         coupling.stage_body(target, 2, dt)
     for o in range(0, size, LANES):
@@ -378,7 +381,9 @@ def _rk4_step(P, V, carry, dt, r0, v0, r1, v1, h, tau, dtau, net, springs, env, 
         st(sp, o, axpy(ld(pos, o), dt, s))
         st(sv, o, axpy(ld(vel, o), dt, ld(a3, o)))
     hermite_state(r0, v0, r1, v1, h, tau + dtau, cr, cv)
-    d4, w4, _, _ = derivative(stage_pos, stage_vel, cr, cv, net, springs, env, k4a, forces, target, 3, False)
+    d4, w4, _, _ = derivative(
+        stage_pos, stage_vel, cr, cv, net, springs, env, k4a, forces, target, with_target, 3, False
+    )
     if with_target:
         coupling.finish_body(target, dt)
     sixth = dt / 6.0
@@ -391,8 +396,8 @@ def _rk4_step(P, V, carry, dt, r0, v0, r1, v1, h, tau, dtau, net, springs, env, 
     return tension, strain
 
 
-@njit(cache=True, error_model="numpy")
-def _verlet_step(P, V, A, carry, dt, r0, v0, r1, v1, h, tau, dtau, net, springs, env, work, target):
+@njit(cache=True, error_model="numpy", inline="always")
+def _verlet_step(P, V, A, carry, dt, r0, v0, r1, v1, h, tau, dtau, net, springs, env, work, target, with_target):
     """One velocity-Verlet step with the velocity-dependent (damping) forces evaluated at the predicted
     velocity ``v + dt a`` (Groot & Warren 1997, lambda = 1/2). Symplectic, and energy-conserving to O(dt^2),
     without damping; one force evaluation per step. ``A`` (3, m) carries the accelerations between steps.
@@ -405,7 +410,7 @@ def _verlet_step(P, V, A, carry, dt, r0, v0, r1, v1, h, tau, dtau, net, springs,
     tension = strain = 0.0
     if carry[CARRY_READY] == 0.0:
         hermite_state(r0, v0, r1, v1, h, tau, cr, cv)
-        d0, w0, tension, strain = derivative(P, V, cr, cv, net, springs, env, A, forces, target, 0, False)
+        d0, w0, tension, strain = derivative(P, V, cr, cv, net, springs, env, A, forces, target, with_target, 0, False)
         carry[CARRY_POWER_D] = d0
         carry[CARRY_POWER_W] = w0
         carry[CARRY_READY] = 1.0
@@ -416,7 +421,9 @@ def _verlet_step(P, V, A, carry, dt, r0, v0, r1, v1, h, tau, dtau, net, springs,
         st(pos, o, axpy(ld(pos, o), dt, u))
         st(sv, o, axpy(u, half, a))
     hermite_state(r0, v0, r1, v1, h, tau + dtau, cr, cv)
-    d1, w1, tension, strain = derivative(P, stage_vel, cr, cv, net, springs, env, k1a, forces, target, 0, False)
+    d1, w1, tension, strain = derivative(
+        P, stage_vel, cr, cv, net, springs, env, k1a, forces, target, with_target, 0, False
+    )
     for o in range(0, size, LANES):
         a = ld(a1, o)
         st(acc, o, a)
@@ -490,6 +497,7 @@ def advance(
     _to_rows(vel, V)
     _to_rows(acc, A)
     samples = ephemeris_r.shape[0] - 1
+    with_target = coupling.active(target)
     for s in range(samples):
         r0 = ephemeris_r[s]
         v0 = ephemeris_v[s]
@@ -498,7 +506,7 @@ def advance(
         largest_tension = 0.0
         largest_strain = 0.0
         steps = steps_per_sample
-        if coupling.active(target):  # the contact's step where the net is near the target
+        if with_target:  # the contact's step where the net is near the target
             steps = coupling.steps_in_interval(pos, vel, mass, springs, target, sample_interval, steps_per_sample)
         dt = sample_interval / steps
         dtau = 1.0 / steps
@@ -506,11 +514,13 @@ def advance(
             tau = step * dtau
             if method == METHOD_RK4:
                 tension, strain = _rk4_step(
-                    P, V, carry, dt, r0, v0, r1, v1, sample_interval, tau, dtau, net, springs, env, work, target
+                    P, V, carry, dt, r0, v0, r1, v1, sample_interval, tau, dtau, net, springs, env, work, target,
+                    with_target,
                 )
             else:
                 tension, strain = _verlet_step(
-                    P, V, A, carry, dt, r0, v0, r1, v1, sample_interval, tau, dtau, net, springs, env, work, target
+                    P, V, A, carry, dt, r0, v0, r1, v1, sample_interval, tau, dtau, net, springs, env, work, target,
+                    with_target,
                 )
             largest_tension = max(largest_tension, tension)
             largest_strain = max(largest_strain, strain)
@@ -520,7 +530,7 @@ def advance(
             pos, vel, mass, springs, rest, stiffness, bullets, out_bullet_pos[s], out_bullet_vel[s], out_com[s],
             out_com_vel[s],
         )
-        if coupling.active(target):
+        if with_target:
             body_kinetic, contact_energy = coupling.measure_target(pos, vel, r1, v1, springs, env, target)
             kinetic += body_kinetic
             elastic += contact_energy
