@@ -147,60 +147,54 @@ def cable_layout(springs, rest, stiffness, damping, node_count):
 
 
 @njit(cache=True, error_model="numpy")
-def cable_forces(P, V, runs, params, F, nodes):
-    """Every cable's :func:`spring_force` into the slots of ``F`` (4, T: force on the near end (3) [N],
-    power [W]), and the sum on each node, in the springs' order, into ``nodes`` (3, m) [N].
+def cable_forces(P, V, m, runs, params, F, nodes):
+    """Every cable's :func:`spring_force` into the slots of ``F`` (4 T: force on the near end x, y, z [N],
+    power [W], each T long), and the sum on each node, in the springs' order, into ``nodes`` (3 m) [N].
 
-    ``P``, ``V`` (3, m) positions [m] and velocities [m/s]; ``runs``, ``params`` of :func:`cable_layout`.
-    Returns (power dissipated by the springs [W], largest tension [N], largest strain [-]).
+    ``P``, ``V`` (3 m: x, y, z, each m long) positions [m] and velocities [m/s]; ``runs``, ``params`` (3 T)
+    of :func:`cable_layout`. Flat arrays and offsets, no views: each view of an array costs a reference
+    count update. Returns (power dissipated by the springs [W], largest tension [N], largest strain [-]).
     """
-    x, y, z, vx, vy, vz = P[0], P[1], P[2], V[0], V[1], V[2]
-    rest, stiffness, damping = params[0], params[1], params[2]
-    fx, fy, fz, power = F[0], F[1], F[2], F[3]
+    T = params.size // 3
     largest_tension = largest_strain = ZERO
     for r in range(runs.shape[0]):
         a0, b0, t0 = runs[r, RUN_A], runs[r, RUN_B], runs[r, RUN_SLOT]
         for q in range(0, runs[r, RUN_LENGTH], LANES):
             a, b, t = a0 + q, b0 + q, t0 + q
             f = spring_forces8(
-                sub(ld(x, b), ld(x, a)), sub(ld(y, b), ld(y, a)), sub(ld(z, b), ld(z, a)),
-                sub(ld(vx, b), ld(vx, a)), sub(ld(vy, b), ld(vy, a)), sub(ld(vz, b), ld(vz, a)),
-                ld(rest, t), ld(stiffness, t), ld(damping, t),
+                sub(ld(P, b), ld(P, a)), sub(ld(P, m + b), ld(P, m + a)), sub(ld(P, 2 * m + b), ld(P, 2 * m + a)),
+                sub(ld(V, b), ld(V, a)), sub(ld(V, m + b), ld(V, m + a)), sub(ld(V, 2 * m + b), ld(V, 2 * m + a)),
+                ld(params, t), ld(params, T + t), ld(params, 2 * T + t),
             )
-            st(fx, t, f[0])
-            st(fy, t, f[1])
-            st(fz, t, f[2])
-            st(power, t, f[3])
+            st(F, t, f[0])
+            st(F, T + t, f[1])
+            st(F, 2 * T + t, f[2])
+            st(F, 3 * T + t, f[3])
             largest_tension = maximum(largest_tension, f[4])
             largest_strain = maximum(largest_strain, f[5])
-    nodes[:, :] = 0.0
-    nx, ny, nz = nodes[0], nodes[1], nodes[2]
+    nodes[:] = 0.0
     dissipated = 0.0
     for r in range(runs.shape[0]):
         a0, b0, t0, length = runs[r, RUN_A], runs[r, RUN_B], runs[r, RUN_SLOT], runs[r, RUN_LENGTH]
         mode = runs[r, RUN_MODE]
-        for t in range(t0, t0 + length):  # in the springs' order (inert slots add zeros)
-            dissipated += power[t]
+        for t in range(3 * T + t0, 3 * T + t0 + length):  # in the springs' order (inert slots add zeros)
+            dissipated += F[t]
         if mode == MODE_APART:  # no node at both ends of the run's springs
             for q in range(0, length, LANES):
-                a, b, t = a0 + q, b0 + q, t0 + q
-                st(nx, a, add(ld(nx, a), ld(fx, t)))
-                st(ny, a, add(ld(ny, a), ld(fy, t)))
-                st(nz, a, add(ld(nz, a), ld(fz, t)))
-                st(nx, b, sub(ld(nx, b), ld(fx, t)))
-                st(ny, b, sub(ld(ny, b), ld(fy, t)))
-                st(nz, b, sub(ld(nz, b), ld(fz, t)))
+                for k in range(3):
+                    a, b, t = k * m + a0 + q, k * m + b0 + q, k * T + t0 + q
+                    st(nodes, a, add(ld(nodes, a), ld(F, t)))
+                    st(nodes, b, sub(ld(nodes, b), ld(F, t)))
         else:
+            far_first = mode == MODE_FAR_FIRST
             for p in range(runs[r, RUN_LOW], runs[r, RUN_HIGH], LANES):
-                ta, tb = p - a0 + t0, p - b0 + t0  # the slots of the springs with p as near end, as far end
-                if mode == MODE_FAR_FIRST:
-                    st(nx, p, add(sub(ld(nx, p), ld(fx, tb)), ld(fx, ta)))
-                    st(ny, p, add(sub(ld(ny, p), ld(fy, tb)), ld(fy, ta)))
-                    st(nz, p, add(sub(ld(nz, p), ld(fz, tb)), ld(fz, ta)))
-                else:
-                    st(nx, p, sub(add(ld(nx, p), ld(fx, ta)), ld(fx, tb)))
-                    st(ny, p, sub(add(ld(ny, p), ld(fy, ta)), ld(fy, tb)))
-                    st(nz, p, sub(add(ld(nz, p), ld(fz, ta)), ld(fz, tb)))
+                for k in range(3):
+                    # The slots of the springs with p as near end, as far end.
+                    o, ta, tb = k * m + p, k * T + p - a0 + t0, k * T + p - b0 + t0
+                    if far_first:
+                        st(nodes, o, add(sub(ld(nodes, o), ld(F, tb)), ld(F, ta)))
+                    else:
+                        st(nodes, o, sub(add(ld(nodes, o), ld(F, ta)), ld(F, tb)))
     most_tension = most_strain = 0.0
     for q in range(LANES):
         most_tension = max(most_tension, largest_tension[q])
@@ -208,37 +202,42 @@ def cable_forces(P, V, runs, params, F, nodes):
     return dissipated, most_tension, most_strain
 
 
+# Rows of the padded node parameters (each m long) of :func:`advance`.
+NODE_INV_MASS, NODE_MASS, NODE_BALLISTIC, NODE_REFLECTIVE = range(4)
+
+
 @njit(cache=True, error_model="numpy", inline="always")
-def _nodes(P, V, count, inv_mass, mass, ballistic, reflective, chaser, field, switches, nodes, acc, power):
+def _nodes(P, V, m, count, node, chaser, field, switches, nodes, acc, power):
     """``acc = nodes / mass +`` :func:`node_acceleration` for 8 nodes at a time, each node's power into
     ``power``. Inlined where it is called, so that constant ``switches`` remove their branches."""
-    x, y, z, vx, vy, vz = P[0], P[1], P[2], V[0], V[1], V[2]
     for p in range(0, count, LANES):
-        px, py, pz, ux, uy, uz = ld(x, p), ld(y, p), ld(z, p), ld(vx, p), ld(vy, p), ld(vz, p)
-        m, bc, rf = ld(mass, p), ld(ballistic, p), ld(reflective, p)
+        px, py, pz = ld(P, p), ld(P, m + p), ld(P, 2 * m + p)
+        ux, uy, uz = ld(V, p), ld(V, m + p), ld(V, 2 * m + p)
+        w, bc, rf = ld(node, NODE_MASS * m + p), ld(node, NODE_BALLISTIC * m + p), ld(node, NODE_REFLECTIVE * m + p)
         ax, ay, az, pw = transpose4(
-            node_acceleration(px[0], py[0], pz[0], ux[0], uy[0], uz[0], m[0], bc[0], rf[0], chaser, field, switches),
-            node_acceleration(px[1], py[1], pz[1], ux[1], uy[1], uz[1], m[1], bc[1], rf[1], chaser, field, switches),
-            node_acceleration(px[2], py[2], pz[2], ux[2], uy[2], uz[2], m[2], bc[2], rf[2], chaser, field, switches),
-            node_acceleration(px[3], py[3], pz[3], ux[3], uy[3], uz[3], m[3], bc[3], rf[3], chaser, field, switches),
-            node_acceleration(px[4], py[4], pz[4], ux[4], uy[4], uz[4], m[4], bc[4], rf[4], chaser, field, switches),
-            node_acceleration(px[5], py[5], pz[5], ux[5], uy[5], uz[5], m[5], bc[5], rf[5], chaser, field, switches),
-            node_acceleration(px[6], py[6], pz[6], ux[6], uy[6], uz[6], m[6], bc[6], rf[6], chaser, field, switches),
-            node_acceleration(px[7], py[7], pz[7], ux[7], uy[7], uz[7], m[7], bc[7], rf[7], chaser, field, switches),
+            node_acceleration(px[0], py[0], pz[0], ux[0], uy[0], uz[0], w[0], bc[0], rf[0], chaser, field, switches),
+            node_acceleration(px[1], py[1], pz[1], ux[1], uy[1], uz[1], w[1], bc[1], rf[1], chaser, field, switches),
+            node_acceleration(px[2], py[2], pz[2], ux[2], uy[2], uz[2], w[2], bc[2], rf[2], chaser, field, switches),
+            node_acceleration(px[3], py[3], pz[3], ux[3], uy[3], uz[3], w[3], bc[3], rf[3], chaser, field, switches),
+            node_acceleration(px[4], py[4], pz[4], ux[4], uy[4], uz[4], w[4], bc[4], rf[4], chaser, field, switches),
+            node_acceleration(px[5], py[5], pz[5], ux[5], uy[5], uz[5], w[5], bc[5], rf[5], chaser, field, switches),
+            node_acceleration(px[6], py[6], pz[6], ux[6], uy[6], uz[6], w[6], bc[6], rf[6], chaser, field, switches),
+            node_acceleration(px[7], py[7], pz[7], ux[7], uy[7], uz[7], w[7], bc[7], rf[7], chaser, field, switches),
         )
-        inv = ld(inv_mass, p)
-        st(acc[0], p, add(mul(ld(nodes[0], p), inv), ax))
-        st(acc[1], p, add(mul(ld(nodes[1], p), inv), ay))
-        st(acc[2], p, add(mul(ld(nodes[2], p), inv), az))
+        inv = ld(node, NODE_INV_MASS * m + p)
+        st(acc, p, add(mul(ld(nodes, p), inv), ax))
+        st(acc, m + p, add(mul(ld(nodes, m + p), inv), ay))
+        st(acc, 2 * m + p, add(mul(ld(nodes, 2 * m + p), inv), az))
         st(power, p, pw)
 
 
 @njit(cache=True, error_model="numpy")
-def accelerations(P, V, chaser_r, chaser_v, count, inv_mass, mass, ballistic, reflective, env, nodes, acc, power):
-    """``acc`` (3, m) = the cable (and contact) forces ``nodes`` (3, m) [N] over the mass, plus the
+def accelerations(P, V, m, chaser_r, chaser_v, count, node, env, nodes, acc, power):
+    """``acc`` (3 m) = the cable (and contact) forces ``nodes`` (3 m) [N] over the mass, plus the
     environment's relative acceleration (:func:`sim.orbit.node_forces.node_acceleration`; set up as
     :func:`sim.orbit.node_forces.environment` does) of the first ``count`` nodes (a multiple of ``LANES``)
-    [m/s^2]. Returns the environment's power on the relative motion [W] (the first ``n`` of ``power``)."""
+    [m/s^2]; ``node`` the padded node parameters (``NODE_*`` rows); each node's environment power on the
+    relative motion [W] into ``power``."""
     switches = switches_of(env)
     gravity, use_j2, use_drag, use_srp, use_eclipse = switches
     cx, cy, cz = chaser_r[0], chaser_r[1], chaser_r[2]
@@ -255,42 +254,40 @@ def accelerations(P, V, chaser_r, chaser_v, count, inv_mass, mass, ballistic, re
     # The usual switch settings get a copy of the node loop without their branches (the vectoriser packs
     # only straight-line code); the results are the same as with the switches read at run time.
     if gravity and use_j2 and use_drag and use_srp and use_eclipse:
-        _nodes(P, V, count, inv_mass, mass, ballistic, reflective, chaser, field, (True, True, True, True, True),
-               nodes, acc, power)
+        _nodes(P, V, m, count, node, chaser, field, (True, True, True, True, True), nodes, acc, power)
     elif not (gravity or use_drag or use_srp):
-        _nodes(P, V, count, inv_mass, mass, ballistic, reflective, chaser, field,
-               (False, False, False, False, False), nodes, acc, power)
+        _nodes(P, V, m, count, node, chaser, field, (False, False, False, False, False), nodes, acc, power)
     else:
-        _nodes(P, V, count, inv_mass, mass, ballistic, reflective, chaser, field, switches, nodes, acc, power)
+        _nodes(P, V, m, count, node, chaser, field, switches, nodes, acc, power)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def derivative(P, V, chaser_r, chaser_v, net, springs, env, acc, work, target, with_target, stage, update):
-    """Accelerations (into ``acc`` (3, m)) and the rates of the two energy accumulators.
+def derivative(P, V, chaser_r, chaser_v, n, m, count, node, runs, params, springs, env, acc, F, nodes, power, pos,
+               vel, force, target, with_target, stage, update):
+    """Accelerations (into ``acc`` (3 m)) and the rates of the two energy accumulators.
 
-    ``net`` the padded node arrays and cable layout of :func:`advance`. ``target``
-    (``sim.capture.coupling``): with a target, the contact forces join the cable forces and the body's rate
-    goes to its RK4 ``stage`` (``update``: the state is a step's start); its kernels take (n, 3) copies.
-    Returns (dissipated power [W], external power [W], largest tension [N], largest strain [-]).
+    The node and cable arrays are :func:`advance`'s (``F``, ``nodes``, ``power``: scratch). ``target``
+    (``sim.capture.coupling``, if ``with_target``): the contact forces join the cable forces and the body's
+    rate goes to its RK4 ``stage`` (``update``: the state is a step's start); its kernels take (n, 3) copies
+    ``pos``, ``vel``, ``force``. Returns (dissipated power [W], external power [W], largest tension [N],
+    largest strain [-]).
     """
-    n, count, inv_mass, mass, ballistic, reflective, runs, params = net
-    F, nodes, power, pos, vel, force = work
-    dissipated, tension, strain = cable_forces(P, V, runs, params, F, nodes)
+    dissipated, tension, strain = cable_forces(P, V, m, runs, params, F, nodes)
     target_power = 0.0
     if with_target:
         for i in range(n):
             for k in range(3):
-                pos[i, k] = P[k, i]
-                vel[i, k] = V[k, i]
-                force[i, k] = nodes[k, i]
+                pos[i, k] = P[k * m + i]
+                vel[i, k] = V[k * m + i]
+                force[i, k] = nodes[k * m + i]
         contact_loss, target_power, _, _, _ = coupling.target_derivative(
             pos, vel, chaser_r, chaser_v, springs, env, target, stage, update, force
         )
         dissipated += contact_loss
         for i in range(n):
             for k in range(3):
-                nodes[k, i] = force[i, k]
-    accelerations(P, V, chaser_r, chaser_v, count, inv_mass, mass, ballistic, reflective, env, nodes, acc, power)
+                nodes[k * m + i] = force[i, k]
+    accelerations(P, V, m, chaser_r, chaser_v, count, node, env, nodes, acc, power)
     external = 0.0
     for i in range(n):  # in the nodes' order
         external += power[i]
@@ -343,91 +340,102 @@ CARRY_SIZE = 5
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _rk4_step(P, V, carry, dt, r0, v0, r1, v1, h, tau, dtau, net, springs, env, work, target, with_target):
-    """One classical Runge-Kutta step of the nodes (``P``, ``V`` (3, m)) and of the target's body, if any;
+def _rk4_step(P, V, carry, dt, r0, v0, r1, v1, h, tau, dtau, net, springs, env, work, scratch, target, with_target):
+    """One classical Runge-Kutta step of the nodes (``P``, ``V`` (3 m)) and of the target's body, if any;
     returns (largest tension, largest strain) at its start."""
-    k1a, k2a, k3a, k4a, k2v, k3v, stage_pos, stage_vel, cr, cv, forces = work
-    pos, vel = P.reshape(-1), V.reshape(-1)
-    a1, a2, a3, a4 = k1a.reshape(-1), k2a.reshape(-1), k3a.reshape(-1), k4a.reshape(-1)
-    v2, v3, sp, sv = k2v.reshape(-1), k3v.reshape(-1), stage_pos.reshape(-1), stage_vel.reshape(-1)
-    size = pos.size
+    n, m, count, node, runs, params = net
+    a1, a2, a3, a4, v2, v3, sp, sv, cr, cv = work
+    F, nodes, power, pos, vel, force = scratch
+    size = P.size
     half = 0.5 * dt
     hermite_state(r0, v0, r1, v1, h, tau, cr, cv)
-    d1, w1, tension, strain = derivative(P, V, cr, cv, net, springs, env, k1a, forces, target, with_target, 0, True)
+    d1, w1, tension, strain = derivative(
+        P, V, cr, cv, n, m, count, node, runs, params, springs, env, a1, F, nodes, power, pos, vel, force, target,
+        with_target, 0, True,
+    )
     if with_target:
         coupling.stage_body(target, 0, half)
     for o in range(0, size, LANES):
-        st(sp, o, axpy(ld(pos, o), half, ld(vel, o)))
-        st(sv, o, axpy(ld(vel, o), half, ld(a1, o)))
+        st(sp, o, axpy(ld(P, o), half, ld(V, o)))
+        st(sv, o, axpy(ld(V, o), half, ld(a1, o)))
     hermite_state(r0, v0, r1, v1, h, tau + 0.5 * dtau, cr, cv)
     d2, w2, _, _ = derivative(
-        stage_pos, stage_vel, cr, cv, net, springs, env, k2a, forces, target, with_target, 1, False
+        sp, sv, cr, cv, n, m, count, node, runs, params, springs, env, a2, F, nodes, power, pos, vel, force, target,
+        with_target, 1, False,
     )
     if with_target:
         coupling.stage_body(target, 1, half)
     for o in range(0, size, LANES):
         s = ld(sv, o)
         st(v2, o, s)
-        st(sp, o, axpy(ld(pos, o), half, s))
-        st(sv, o, axpy(ld(vel, o), half, ld(a2, o)))
+        st(sp, o, axpy(ld(P, o), half, s))
+        st(sv, o, axpy(ld(V, o), half, ld(a2, o)))
     d3, w3, _, _ = derivative(
-        stage_pos, stage_vel, cr, cv, net, springs, env, k3a, forces, target, with_target, 2, False
+        sp, sv, cr, cv, n, m, count, node, runs, params, springs, env, a3, F, nodes, power, pos, vel, force, target,
+        with_target, 2, False,
     )
     if with_target:
         coupling.stage_body(target, 2, dt)
     for o in range(0, size, LANES):
         s = ld(sv, o)
         st(v3, o, s)
-        st(sp, o, axpy(ld(pos, o), dt, s))
-        st(sv, o, axpy(ld(vel, o), dt, ld(a3, o)))
+        st(sp, o, axpy(ld(P, o), dt, s))
+        st(sv, o, axpy(ld(V, o), dt, ld(a3, o)))
     hermite_state(r0, v0, r1, v1, h, tau + dtau, cr, cv)
     d4, w4, _, _ = derivative(
-        stage_pos, stage_vel, cr, cv, net, springs, env, k4a, forces, target, with_target, 3, False
+        sp, sv, cr, cv, n, m, count, node, runs, params, springs, env, a4, F, nodes, power, pos, vel, force, target,
+        with_target, 3, False,
     )
     if with_target:
         coupling.finish_body(target, dt)
     sixth = dt / 6.0
     for o in range(0, size, LANES):
-        u = ld(vel, o)
-        st(pos, o, axpy(ld(pos, o), sixth, rk4_sum(u, ld(v2, o), ld(v3, o), ld(sv, o))))
-        st(vel, o, axpy(u, sixth, rk4_sum(ld(a1, o), ld(a2, o), ld(a3, o), ld(a4, o))))
+        u = ld(V, o)
+        st(P, o, axpy(ld(P, o), sixth, rk4_sum(u, ld(v2, o), ld(v3, o), ld(sv, o))))
+        st(V, o, axpy(u, sixth, rk4_sum(ld(a1, o), ld(a2, o), ld(a3, o), ld(a4, o))))
     carry[CARRY_DISSIPATED] += sixth * (d1 + 2.0 * d2 + 2.0 * d3 + d4)
     carry[CARRY_WORK] += sixth * (w1 + 2.0 * w2 + 2.0 * w3 + w4)
     return tension, strain
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _verlet_step(P, V, A, carry, dt, r0, v0, r1, v1, h, tau, dtau, net, springs, env, work, target, with_target):
+def _verlet_step(P, V, A, carry, dt, r0, v0, r1, v1, h, tau, dtau, net, springs, env, work, scratch, target,
+                 with_target):
     """One velocity-Verlet step with the velocity-dependent (damping) forces evaluated at the predicted
     velocity ``v + dt a`` (Groot & Warren 1997, lambda = 1/2). Symplectic, and energy-conserving to O(dt^2),
-    without damping; one force evaluation per step. ``A`` (3, m) carries the accelerations between steps.
+    without damping; one force evaluation per step. ``A`` (3 m) carries the accelerations between steps.
     Returns (largest tension, largest strain) at the step's end. (A target is refused with Verlet:
     ``target`` is the inactive placeholder here.)"""
-    k1a, _, _, _, _, _, _, stage_vel, cr, cv, forces = work
-    pos, vel, acc, a1, sv = P.reshape(-1), V.reshape(-1), A.reshape(-1), k1a.reshape(-1), stage_vel.reshape(-1)
-    size = pos.size
+    n, m, count, node, runs, params = net
+    a1, _, _, _, _, _, _, sv, cr, cv = work
+    F, nodes, power, pos, vel, force = scratch
+    size = P.size
     half = 0.5 * dt
     tension = strain = 0.0
     if carry[CARRY_READY] == 0.0:
         hermite_state(r0, v0, r1, v1, h, tau, cr, cv)
-        d0, w0, tension, strain = derivative(P, V, cr, cv, net, springs, env, A, forces, target, with_target, 0, False)
+        d0, w0, tension, strain = derivative(
+            P, V, cr, cv, n, m, count, node, runs, params, springs, env, A, F, nodes, power, pos, vel, force,
+            target, with_target, 0, False,
+        )
         carry[CARRY_POWER_D] = d0
         carry[CARRY_POWER_W] = w0
         carry[CARRY_READY] = 1.0
     for o in range(0, size, LANES):
-        a = ld(acc, o)
-        u = axpy(ld(vel, o), half, a)
-        st(vel, o, u)
-        st(pos, o, axpy(ld(pos, o), dt, u))
+        a = ld(A, o)
+        u = axpy(ld(V, o), half, a)
+        st(V, o, u)
+        st(P, o, axpy(ld(P, o), dt, u))
         st(sv, o, axpy(u, half, a))
     hermite_state(r0, v0, r1, v1, h, tau + dtau, cr, cv)
     d1, w1, tension, strain = derivative(
-        P, stage_vel, cr, cv, net, springs, env, k1a, forces, target, with_target, 0, False
+        P, sv, cr, cv, n, m, count, node, runs, params, springs, env, a1, F, nodes, power, pos, vel, force, target,
+        with_target, 0, False,
     )
     for o in range(0, size, LANES):
         a = ld(a1, o)
-        st(acc, o, a)
-        st(vel, o, axpy(ld(vel, o), half, a))
+        st(A, o, a)
+        st(V, o, axpy(ld(V, o), half, a))
     carry[CARRY_DISSIPATED] += half * (carry[CARRY_POWER_D] + d1)
     carry[CARRY_WORK] += half * (carry[CARRY_POWER_W] + w1)
     carry[CARRY_POWER_D] = d1
@@ -436,26 +444,19 @@ def _verlet_step(P, V, A, carry, dt, r0, v0, r1, v1, h, tau, dtau, net, springs,
 
 
 @njit(cache=True, error_model="numpy")
-def _padded(values, size, fill):
-    out = np.full(size, fill)
-    out[: values.size] = values
-    return out
-
-
-@njit(cache=True, error_model="numpy")
-def _to_rows(pos, out):
-    """(n, 3) -> the first n columns of (3, m)."""
+def _to_rows(pos, m, out):
+    """(n, 3) -> the first n of each m-long row of ``out`` (3 m)."""
     for i in range(pos.shape[0]):
         for k in range(3):
-            out[k, i] = pos[i, k]
+            out[k * m + i] = pos[i, k]
 
 
 @njit(cache=True, error_model="numpy")
-def _to_nodes(rows, out):
-    """The first n columns of (3, m) -> (n, 3)."""
+def _to_nodes(rows, m, out):
+    """The first n of each m-long row of ``rows`` (3 m) -> (n, 3)."""
     for i in range(out.shape[0]):
         for k in range(3):
-            out[i, k] = rows[k, i]
+            out[i, k] = rows[k * m + i]
 
 
 @njit(cache=True, error_model="numpy")
@@ -482,20 +483,24 @@ def advance(
     runs, params, m = layout
     # Padding nodes: unit mass, no drag or radiation, no springs but inert ones: they stay finite, unread.
     count = -(-n // LANES) * LANES
-    net = (
-        n, count, _padded(1.0 / mass, m, 1.0), _padded(mass, m, 1.0), _padded(model[5], m, 0.0),
-        _padded(model[6], m, 0.0), runs, params,
-    )
+    node = np.zeros(4 * m)
+    node[NODE_INV_MASS * m : NODE_MASS * m + m] = 1.0
+    node[NODE_INV_MASS * m : NODE_INV_MASS * m + n] = 1.0 / mass
+    node[NODE_MASS * m : NODE_MASS * m + n] = mass
+    node[NODE_BALLISTIC * m : NODE_BALLISTIC * m + n] = model[5]
+    node[NODE_REFLECTIVE * m : NODE_REFLECTIVE * m + n] = model[6]
+    net = (n, m, count, node, runs, params.reshape(-1))
+    size = 3 * m
     work = (
-        np.zeros((3, m)), np.zeros((3, m)), np.zeros((3, m)), np.zeros((3, m)), np.zeros((3, m)),
-        np.zeros((3, m)), np.zeros((3, m)), np.zeros((3, m)), np.empty(3), np.empty(3),
-        (np.zeros((4, params.shape[1])), np.zeros((3, m)), np.zeros(m), np.empty((n, 3)), np.empty((n, 3)),
-         np.empty((n, 3))),
+        np.zeros(size), np.zeros(size), np.zeros(size), np.zeros(size), np.zeros(size), np.zeros(size),
+        np.zeros(size), np.zeros(size), np.empty(3), np.empty(3),
     )
-    P, V, A = np.zeros((3, m)), np.zeros((3, m)), np.zeros((3, m))
-    _to_rows(pos, P)
-    _to_rows(vel, V)
-    _to_rows(acc, A)
+    scratch = (np.zeros(4 * params.shape[1]), np.zeros(size), np.zeros(m), np.empty((n, 3)), np.empty((n, 3)),
+               np.empty((n, 3)))
+    P, V, A = np.zeros(size), np.zeros(size), np.zeros(size)
+    _to_rows(pos, m, P)
+    _to_rows(vel, m, V)
+    _to_rows(acc, m, A)
     samples = ephemeris_r.shape[0] - 1
     with_target = coupling.active(target)
     for s in range(samples):
@@ -514,18 +519,18 @@ def advance(
             tau = step * dtau
             if method == METHOD_RK4:
                 tension, strain = _rk4_step(
-                    P, V, carry, dt, r0, v0, r1, v1, sample_interval, tau, dtau, net, springs, env, work, target,
-                    with_target,
+                    P, V, carry, dt, r0, v0, r1, v1, sample_interval, tau, dtau, net, springs, env, work, scratch,
+                    target, with_target,
                 )
             else:
                 tension, strain = _verlet_step(
-                    P, V, A, carry, dt, r0, v0, r1, v1, sample_interval, tau, dtau, net, springs, env, work, target,
-                    with_target,
+                    P, V, A, carry, dt, r0, v0, r1, v1, sample_interval, tau, dtau, net, springs, env, work, scratch,
+                    target, with_target,
                 )
             largest_tension = max(largest_tension, tension)
             largest_strain = max(largest_strain, strain)
-        _to_nodes(P, pos)
-        _to_nodes(V, vel)
+        _to_nodes(P, m, pos)
+        _to_nodes(V, m, vel)
         kinetic, elastic = measure(
             pos, vel, mass, springs, rest, stiffness, bullets, out_bullet_pos[s], out_bullet_vel[s], out_com[s],
             out_com_vel[s],
@@ -541,7 +546,7 @@ def advance(
         )
         out_positions[s, :, :] = pos
         if not np.isfinite(kinetic + elastic):
-            _to_nodes(A, acc)
+            _to_nodes(A, m, acc)
             return s
-    _to_nodes(A, acc)
+    _to_nodes(A, m, acc)
     return samples
