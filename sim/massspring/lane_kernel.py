@@ -195,7 +195,7 @@ def environment(p, v, cr, cv, mass, ballistic, reflective, env, f):
                                                                         use_eclipse), f)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def derivative(p, v, cr, cv, model, f):
     """Accelerations into ``f``; returns 8-tuples (dissipated power, external power, largest tension,
     largest strain)."""
@@ -211,7 +211,7 @@ def derivative(p, v, cr, cv, model, f):
     return dissipated, external, tension, strain
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _rk4_step(pos, vel, carry, dt, r0, v0, r1, v1, h, tau, dtau, model, work):
     """:func:`sim.massspring.kernel._rk4_step` per lane; returns 8-tuples (largest tension, largest strain)
     at the step's start. ``carry`` (CARRY_SIZE, LANES) flat."""
@@ -249,7 +249,7 @@ def _rk4_step(pos, vel, carry, dt, r0, v0, r1, v1, h, tau, dtau, model, work):
     return tension, strain
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _verlet_step(pos, vel, acc, carry, dt, r0, v0, r1, v1, h, tau, dtau, model, work):
     """:func:`sim.massspring.kernel._verlet_step` per lane; a lane whose ``CARRY_READY`` is 0 (just started)
     gets its accelerations first. Returns 8-tuples (largest tension, largest strain) at the step's end."""
