@@ -23,17 +23,14 @@ Measured on the default net (121 nodes, 220 springs, one core): see docs/simulat
 speed (issue 13)".
 """
 
-import math
 
 import numpy as np
 from numba import njit
 
 from sim.capture import coupling
-from sim.constants import R_EARTH
 from sim.massspring.lane_ops import LANES, ZERO, add, axpy, ld, maximum, mul, rk4_sum, st, sub, transpose4, transpose6
-from sim.orbit.atmosphere import density
 from sim.orbit.interpolation import hermite_state
-from sim.orbit.node_forces import ENV_CONST, ENV_SRP_PRESSURE, ENV_SUN, chaser_gravity, node_acceleration, switches_of
+from sim.orbit.node_forces import node_acceleration, setting
 from sim.sample_rows import write_sample
 
 
@@ -238,19 +235,8 @@ def accelerations(P, V, m, chaser_r, chaser_v, count, node, env, nodes, acc, pow
     :func:`sim.orbit.node_forces.environment` does) of the first ``count`` nodes (a multiple of ``LANES``)
     [m/s^2]; ``node`` the padded node parameters (``NODE_*`` rows); each node's environment power on the
     relative motion [W] into ``power``."""
-    switches = switches_of(env)
+    switches, chaser, field = setting(chaser_r, chaser_v, env)
     gravity, use_j2, use_drag, use_srp, use_eclipse = switches
-    cx, cy, cz = chaser_r[0], chaser_r[1], chaser_r[2]
-    gcx, gcy, gcz = chaser_gravity(cx, cy, cz, gravity, use_j2)
-    rho_atm = 0.0
-    if use_drag:
-        # One density for the whole net: across 10 m the scale height (> 50 km) changes it by < 2e-4.
-        rho_atm = density(math.sqrt(cx * cx + cy * cy + cz * cz) - R_EARTH)
-    chaser = (cx, cy, cz, chaser_v[0], chaser_v[1], chaser_v[2], gcx, gcy, gcz, rho_atm)
-    field = (
-        env[ENV_CONST], env[ENV_CONST + 1], env[ENV_CONST + 2], env[ENV_SUN], env[ENV_SUN + 1], env[ENV_SUN + 2],
-        env[ENV_SRP_PRESSURE],
-    )
     # The usual switch settings get a copy of the node loop without their branches (the vectoriser packs
     # only straight-line code); the results are the same as with the switches read at run time.
     if gravity and use_j2 and use_drag and use_srp and use_eclipse:

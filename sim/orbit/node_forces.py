@@ -119,6 +119,26 @@ def _nodes(work, mass, ballistic, reflective, chaser, field, switches):
 
 
 @njit(cache=True, error_model="numpy")
+def setting(chaser_r, chaser_v, env):
+    """What :func:`node_acceleration` takes besides the node, for one evaluation: (switches, chaser, field),
+    from the chaser's position ``chaser_r`` [m] and velocity ``chaser_v`` [m/s] and the environment vector."""
+    switches = switches_of(env)
+    gravity, use_j2, use_drag = switches[0], switches[1], switches[2]
+    cx, cy, cz = chaser_r[0], chaser_r[1], chaser_r[2]
+    gcx, gcy, gcz = chaser_gravity(cx, cy, cz, gravity, use_j2)
+    rho_atm = 0.0
+    if use_drag:
+        # One density for the whole net: across 10 m the scale height (> 50 km) changes it by < 2e-4.
+        rho_atm = density(math.sqrt(cx * cx + cy * cy + cz * cz) - R_EARTH)
+    chaser = (cx, cy, cz, chaser_v[0], chaser_v[1], chaser_v[2], gcx, gcy, gcz, rho_atm)
+    field = (
+        env[ENV_CONST], env[ENV_CONST + 1], env[ENV_CONST + 2], env[ENV_SUN], env[ENV_SUN + 1], env[ENV_SUN + 2],
+        env[ENV_SRP_PRESSURE],
+    )
+    return switches, chaser, field
+
+
+@njit(cache=True, error_model="numpy")
 def environment(pos, vel, chaser_r, chaser_v, mass, ballistic, reflective, env, acc):
     """Add the environment's relative acceleration of every node to ``acc`` (n, 3) [m/s^2].
 
@@ -131,19 +151,8 @@ def environment(pos, vel, chaser_r, chaser_v, mass, ballistic, reflective, env, 
     9bf5631: 1.82 -> 0.89 us (the whole derivative 4.64 -> 3.72 us); LLVM left the loop over the (n, 3)
     arrays scalar.
     """
-    switches = switches_of(env)
+    switches, chaser, field = setting(chaser_r, chaser_v, env)
     gravity, use_j2, use_drag, use_srp, use_eclipse = switches
-    cx, cy, cz = chaser_r[0], chaser_r[1], chaser_r[2]
-    gcx, gcy, gcz = chaser_gravity(cx, cy, cz, gravity, use_j2)
-    rho_atm = 0.0
-    if use_drag:
-        # One density for the whole net: across 10 m the scale height (> 50 km) changes it by < 2e-4.
-        rho_atm = density(math.sqrt(cx * cx + cy * cy + cz * cz) - R_EARTH)
-    chaser = (cx, cy, cz, chaser_v[0], chaser_v[1], chaser_v[2], gcx, gcy, gcz, rho_atm)
-    field = (
-        env[ENV_CONST], env[ENV_CONST + 1], env[ENV_CONST + 2], env[ENV_SUN], env[ENV_SUN + 1], env[ENV_SUN + 2],
-        env[ENV_SRP_PRESSURE],
-    )
     n = pos.shape[0]
     power = 0.0
     if gravity and use_j2 and use_drag and use_srp and use_eclipse:
