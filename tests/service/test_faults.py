@@ -300,13 +300,44 @@ def test_idle_pool_process_killed(service: Service, request):
     assert time.monotonic() - started < 14, "the worker did not stop on SIGTERM"
 
 
+def _freeze_outside_sqlite_writes(stack: Stack, group: int, attempts: int = 50) -> None:
+    """SIGSTOP the worker's process group at a moment none of its processes holds a write lock on the
+    embedded SQLite files (the results database, kombu's broker): frozen inside its heartbeat's or its broker
+    poll's transaction, it would block every writer until thawed, and the API would answer a submission 503
+    "stored but could not be queued" (seen once, in a CI run of this test; 6 reruns passed). That is
+    the embedded default's limit, not what this test is about: a worker wedged outside them."""
+    import sqlite3
+
+    files = []
+    if "TETHERNET_DATABASE_URL" not in stack.env:
+        files.append(stack.data_dir / "tethernet.sqlite")
+    if "TETHERNET_BROKER_URL" not in stack.env:
+        files.append(stack.data_dir / "broker.sqlite")
+    files = [path for path in files if path.exists()]
+    for _ in range(attempts):
+        os.killpg(group, signal.SIGSTOP)
+        try:
+            for path in files:
+                connection = sqlite3.connect(path, timeout=0.2, isolation_level=None)
+                try:
+                    connection.execute("BEGIN IMMEDIATE")  # fails while another connection holds a write lock
+                    connection.execute("ROLLBACK")
+                finally:
+                    connection.close()
+            return
+        except sqlite3.OperationalError:
+            os.killpg(group, signal.SIGCONT)
+            time.sleep(0.05)
+    raise AssertionError(f"the worker held a write lock on {files} at each of {attempts} attempts")
+
+
 def test_health_is_503_while_the_only_worker_is_frozen(service: Service, request):
     """A wedged worker (SIGSTOP, all its processes): /v1/health answers 503 naming the workers once its
     heartbeat is older than the lease; thawed, it runs the queued job."""
     service.ensure_up()
     stack = service.stack
     group = stack.processes["w1"].pid
-    os.killpg(group, signal.SIGSTOP)
+    _freeze_outside_sqlite_writes(stack, group)
     fault_at = time.time()
     try:
         simulation_id = stack.submit(TINY)
