@@ -75,6 +75,27 @@ def spring_forces8(dx, dy, dz, dvx, dvy, dvz, r, k, c):
     )
 
 
+@njit(error_model="numpy", inline="always")
+def node_accelerations8(px, py, pz, vx, vy, vz, mass, ballistic, reflective, chasers, fields, switches):
+    """:func:`sim.orbit.node_forces.node_acceleration` of 8 nodes side by side (8-tuples in; ``chasers``,
+    ``fields`` 8-tuples of its tuples, one per node), as 8-tuples (ax, ay, az, power): 8 nodes of one net
+    here (the same chaser and field), one node of 8 nets in the lanes. Inlined where it is called, so that
+    constant ``switches`` remove their branches."""
+    c0, c1, c2, c3, c4, c5, c6, c7 = chasers
+    e0, e1, e2, e3, e4, e5, e6, e7 = fields
+    m, bc, rf = mass, ballistic, reflective
+    return transpose4(
+        node_acceleration(px[0], py[0], pz[0], vx[0], vy[0], vz[0], m[0], bc[0], rf[0], c0, e0, switches),
+        node_acceleration(px[1], py[1], pz[1], vx[1], vy[1], vz[1], m[1], bc[1], rf[1], c1, e1, switches),
+        node_acceleration(px[2], py[2], pz[2], vx[2], vy[2], vz[2], m[2], bc[2], rf[2], c2, e2, switches),
+        node_acceleration(px[3], py[3], pz[3], vx[3], vy[3], vz[3], m[3], bc[3], rf[3], c3, e3, switches),
+        node_acceleration(px[4], py[4], pz[4], vx[4], vy[4], vz[4], m[4], bc[4], rf[4], c4, e4, switches),
+        node_acceleration(px[5], py[5], pz[5], vx[5], vy[5], vz[5], m[5], bc[5], rf[5], c5, e5, switches),
+        node_acceleration(px[6], py[6], pz[6], vx[6], vy[6], vz[6], m[6], bc[6], rf[6], c6, e6, switches),
+        node_acceleration(px[7], py[7], pz[7], vx[7], vy[7], vz[7], m[7], bc[7], rf[7], c7, e7, switches),
+    )
+
+
 # Columns of the run table of :func:`cable_layout`.
 RUN_A, RUN_B, RUN_LENGTH, RUN_SLOT, RUN_MODE, RUN_LOW, RUN_HIGH = range(7)
 RUN_COLUMNS = 7
@@ -207,20 +228,13 @@ NODE_INV_MASS, NODE_MASS, NODE_BALLISTIC, NODE_REFLECTIVE = range(4)
 def _nodes(P, V, m, count, node, chaser, field, switches, nodes, acc, power):
     """``acc = nodes / mass +`` :func:`node_acceleration` for 8 nodes at a time, each node's power into
     ``power``. Inlined where it is called, so that constant ``switches`` remove their branches."""
+    chasers = (chaser, chaser, chaser, chaser, chaser, chaser, chaser, chaser)
+    fields = (field, field, field, field, field, field, field, field)
     for p in range(0, count, LANES):
         px, py, pz = ld(P, p), ld(P, m + p), ld(P, 2 * m + p)
         ux, uy, uz = ld(V, p), ld(V, m + p), ld(V, 2 * m + p)
         w, bc, rf = ld(node, NODE_MASS * m + p), ld(node, NODE_BALLISTIC * m + p), ld(node, NODE_REFLECTIVE * m + p)
-        ax, ay, az, pw = transpose4(
-            node_acceleration(px[0], py[0], pz[0], ux[0], uy[0], uz[0], w[0], bc[0], rf[0], chaser, field, switches),
-            node_acceleration(px[1], py[1], pz[1], ux[1], uy[1], uz[1], w[1], bc[1], rf[1], chaser, field, switches),
-            node_acceleration(px[2], py[2], pz[2], ux[2], uy[2], uz[2], w[2], bc[2], rf[2], chaser, field, switches),
-            node_acceleration(px[3], py[3], pz[3], ux[3], uy[3], uz[3], w[3], bc[3], rf[3], chaser, field, switches),
-            node_acceleration(px[4], py[4], pz[4], ux[4], uy[4], uz[4], w[4], bc[4], rf[4], chaser, field, switches),
-            node_acceleration(px[5], py[5], pz[5], ux[5], uy[5], uz[5], w[5], bc[5], rf[5], chaser, field, switches),
-            node_acceleration(px[6], py[6], pz[6], ux[6], uy[6], uz[6], w[6], bc[6], rf[6], chaser, field, switches),
-            node_acceleration(px[7], py[7], pz[7], ux[7], uy[7], uz[7], w[7], bc[7], rf[7], chaser, field, switches),
-        )
+        ax, ay, az, pw = node_accelerations8(px, py, pz, ux, uy, uz, w, bc, rf, chasers, fields, switches)
         inv = ld(node, NODE_INV_MASS * m + p)
         st(acc, p, add(mul(ld(nodes, p), inv), ax))
         st(acc, m + p, add(mul(ld(nodes, m + p), inv), ay))

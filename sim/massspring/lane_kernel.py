@@ -29,6 +29,7 @@ from sim.massspring.kernel import (
     CARRY_WORK,
     METHOD_RK4,
     measure,
+    node_accelerations8,
     spring_forces8,
 )
 from sim.massspring.lane_ops import (
@@ -46,7 +47,6 @@ from sim.massspring.lane_ops import (
     st_sub,
     sub,
     transpose3,
-    transpose4,
 )
 from sim.orbit.atmosphere import density
 from sim.orbit.interpolation import hermite_state
@@ -60,7 +60,6 @@ from sim.orbit.node_forces import (
     ENV_SRP_PRESSURE,
     ENV_SUN,
     chaser_gravity,
-    node_acceleration,
 )
 from sim.sample_rows import write_sample
 
@@ -116,10 +115,9 @@ def _lane_field(env, q):
 
 @njit(cache=True, error_model="numpy", inline="always")
 def _nodes(p, v, mass, ballistic, reflective, chasers, fields, switches, f):
-    """:func:`node_acceleration` of every node in each lane, added to ``f``; returns the power (8-tuple).
+    """:func:`sim.massspring.kernel.node_accelerations8` of every node in each lane, added to ``f``; returns
+    the power (8-tuple).
     Inlined where it is called, so that constant ``switches`` remove their branches."""
-    c0, c1, c2, c3, c4, c5, c6, c7 = chasers
-    e0, e1, e2, e3, e4, e5, e6, e7 = fields
     power = ZERO
     for i in range(p.size // (3 * LANES)):
         o = i * (3 * LANES)
@@ -127,16 +125,7 @@ def _nodes(p, v, mass, ballistic, reflective, chasers, fields, switches, f):
         px, py, pz = ld(p, o), ld(p, o + LANES), ld(p, o + 2 * LANES)
         vx, vy, vz = ld(v, o), ld(v, o + LANES), ld(v, o + 2 * LANES)
         m, bc, rf = ld(mass, n), ld(ballistic, n), ld(reflective, n)
-        ax, ay, az, pw = transpose4(
-            node_acceleration(px[0], py[0], pz[0], vx[0], vy[0], vz[0], m[0], bc[0], rf[0], c0, e0, switches),
-            node_acceleration(px[1], py[1], pz[1], vx[1], vy[1], vz[1], m[1], bc[1], rf[1], c1, e1, switches),
-            node_acceleration(px[2], py[2], pz[2], vx[2], vy[2], vz[2], m[2], bc[2], rf[2], c2, e2, switches),
-            node_acceleration(px[3], py[3], pz[3], vx[3], vy[3], vz[3], m[3], bc[3], rf[3], c3, e3, switches),
-            node_acceleration(px[4], py[4], pz[4], vx[4], vy[4], vz[4], m[4], bc[4], rf[4], c4, e4, switches),
-            node_acceleration(px[5], py[5], pz[5], vx[5], vy[5], vz[5], m[5], bc[5], rf[5], c5, e5, switches),
-            node_acceleration(px[6], py[6], pz[6], vx[6], vy[6], vz[6], m[6], bc[6], rf[6], c6, e6, switches),
-            node_acceleration(px[7], py[7], pz[7], vx[7], vy[7], vz[7], m[7], bc[7], rf[7], c7, e7, switches),
-        )
+        ax, ay, az, pw = node_accelerations8(px, py, pz, vx, vy, vz, m, bc, rf, chasers, fields, switches)
         st_add(f, o, ax)
         st_add(f, o + LANES, ay)
         st_add(f, o + 2 * LANES, az)
