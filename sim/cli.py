@@ -15,6 +15,7 @@ from typing import Any
 
 from pydantic import ValidationError
 
+from sim.accuracy import METRIC_LIMITS
 from sim.errors import ScenarioError, SimulationError
 from sim.result import SimulationResult
 from sim.scenario import Scenario
@@ -117,9 +118,16 @@ class _DelayedProgress:
 def metrics_table(result: SimulationResult) -> str:
     m = result.metrics
     error = m.numerical_error or {}
+    estimated = m.estimated_error or {}
 
-    def bar(name: str) -> str:  # numerics.verify: the change on halving the step
-        return f"+/- {100 * error[name]:.2f} %" if name in error else ""
+    def bar(name: str) -> str:
+        """numerics.verify: the change on halving the step; else the accuracy guarantee's estimated error
+        against the metric's limit."""
+        if name in error:
+            return f"+/- {100 * error[name]:.2f} %"
+        if name in estimated:
+            return f"(estimated error {100 * estimated[name]:.2f} % of {100 * METRIC_LIMITS[name]:g} %)"
+        return ""
 
     rows = [
         ("maximum area", f"{m.max_area:.3f}", f"m^2 {bar('max_area')}"),

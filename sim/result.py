@@ -58,6 +58,13 @@ class Metrics(BaseModel):
         "be established (ANCF without verify, lightly damped cables, incomplete metrics); see docs/simulation.md",
     )
     step_refinements: int = Field(0, description="Times the automatic step was halved to meet the guarantee [-]")
+    estimated_error: dict[str, float] | None = Field(
+        None,
+        description="Each of the four metrics' estimated relative error from the accuracy guarantee's comparisons "
+        "(its companion run and, after a refinement, the run it refines; the largest) [-], against its limit of "
+        "0.5 % or 1 %: how close to the limit a converged result is. None when no comparison was made (the engine "
+        "could not judge, ANCF, auto_step off)",
+    )
     numerical_error: dict[str, float] | None = Field(
         None,
         description="numerics.verify: relative change of each of the four metrics on halving the step [-]",

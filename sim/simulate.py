@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 from sim import limits
 from sim.accuracy import MAX_REFINEMENTS, SENSITIVITY_PROBE, relative_changes, same_capture, within_limits
 from sim.driver import ProgressCallback, run
@@ -97,12 +99,14 @@ def _accuracy_runs(scenario: Scenario):
     ``MAX_REFINEMENTS`` times, within the library's work limit) and the new result gets a companion of its
     own, and must be within the limits of the run it refines too (a second sample of the net's sensitivity,
     at no cost). With ``numerics.verify``: a rerun at half the step, each metric's relative change stored.
-    Sets ``metrics.converged``, ``metrics.step_refinements`` and ``metrics.numerical_error``."""
+    Sets ``metrics.converged``, ``metrics.estimated_error`` (the final result's comparisons),
+    ``metrics.step_refinements`` and ``metrics.numerical_error``."""
     engine = get_engine(scenario.engine)
     result = yield scenario
     verdict = engine.judge(result) if scenario.numerics.auto_step else None
     refinements = 0
     previous = None
+    estimates = None
     while verdict is not None:
         if verdict is True:
             companion = yield from _companion(scenario, engine, result.stats.time_step)
@@ -110,7 +114,10 @@ def _accuracy_runs(scenario: Scenario):
                 verdict = None
                 break
             others = [other for other in (companion, previous) if other is not None]
-            if all(_agrees(result, other, engine.order(scenario)) for other in others):
+            comparisons = [estimated_errors(result, other, engine.order(scenario)) for other in others]
+            estimates = _largest(comparisons)
+            if all(within_limits(errors) for errors in comparisons) and all(
+                    same_capture(result.metrics, other.metrics) for other in others):
                 break
             verdict = False
         if refinements >= MAX_REFINEMENTS:
@@ -119,6 +126,7 @@ def _accuracy_runs(scenario: Scenario):
         if engine.work(finer).core_seconds > limits.MAX_CORE_SECONDS:
             break
         previous, result = result, (yield finer)
+        estimates = None
         refinements += 1
         verdict = engine.judge(result)
     if scenario.numerics.verify:
@@ -127,6 +135,7 @@ def _accuracy_runs(scenario: Scenario):
         result.metrics.numerical_error = changes
         verdict = within_limits(changes) and same_capture(result.metrics, half.metrics) and verdict is not False
     result.metrics.converged = verdict is True
+    result.metrics.estimated_error = estimates
     result.metrics.step_refinements = refinements
     result.scenario = scenario
     return result
@@ -190,10 +199,11 @@ def _never_back(progress: ProgressCallback) -> ProgressCallback:
     return report
 
 
-def _agrees(result: SimulationResult, other: SimulationResult, order: int) -> bool:
-    """Whether ``result``'s estimated errors from ``other`` are within the limits and, with a target, both
-    reached the same capture outcome."""
-    return within_limits(estimated_errors(result, other, order)) and same_capture(result.metrics, other.metrics)
+def _largest(comparisons: list[dict[str, float]]) -> dict[str, float]:
+    """Each metric's largest estimated error over ``comparisons`` (``estimated_errors`` against the runs a
+    result is compared with), a non-finite one winning: what ``metrics.estimated_error`` reports [-]."""
+    return {name: max((errors[name] for errors in comparisons), key=lambda value: value if math.isfinite(value)
+                      else math.inf) for name in comparisons[0]}
 
 
 def estimated_errors(result: SimulationResult, companion: SimulationResult, order: int) -> dict[str, float]:

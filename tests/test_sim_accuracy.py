@@ -113,6 +113,47 @@ def test_companion_runs_at_its_own_step_with_the_sensitivity_probe(monkeypatch):
     assert companion_speed == pytest.approx(speed * (1.0 + SENSITIVITY_PROBE), rel=1e-12) != speed
 
 
+def test_result_reports_its_estimated_errors_from_the_comparisons(monkeypatch):
+    """A converged result said nothing of how close to its limits it was (the baseline's effective period
+    estimated at 0.40 % against 0.5 %): metrics.estimated_error now holds each metric's largest estimated error
+    from the runs the guarantee compared it with."""
+    import importlib
+
+    module = importlib.import_module("sim.simulate")
+    runs = []
+    original = module.run
+
+    def recording(scenario_run, make_stepper, progress=None):
+        result = original(scenario_run, make_stepper, progress)
+        runs.append(result)
+        return result
+
+    monkeypatch.setattr(module, "run", recording)
+    scenario = Scenario.model_validate({"net": {"knots_per_side": 5}, "numerics": {"snapshot_count": 0}})
+    result = module.simulate(scenario)
+    assert len(runs) == 2 and result.metrics.converged is True
+    expected = module.estimated_errors(runs[0], runs[1], order=4)
+    assert result.metrics.estimated_error == pytest.approx(expected, rel=1e-12)
+    assert set(expected) == set(METRIC_LIMITS) and all(0.0 < value <= METRIC_LIMITS[name]
+                                                     for name, value in expected.items())
+
+
+def test_estimated_error_of_a_refined_result_is_its_largest_comparison():
+    from sim.simulate import _largest
+
+    one = {"max_area": 1e-4, "effective_period": 3e-3, "deployment_time": float("nan"), "travelling_distance": 0.0}
+    two = {"max_area": 2e-4, "effective_period": 1e-3, "deployment_time": 1e-3, "travelling_distance": 0.0}
+    largest = _largest([one, two])
+    assert largest["max_area"] == 2e-4 and largest["effective_period"] == 3e-3
+    assert largest["deployment_time"] != largest["deployment_time"]  # a non-finite estimate is never hidden
+
+
+def test_result_without_a_comparison_reports_no_estimated_error():
+    scenario = Scenario.model_validate({"net": {"knots_per_side": 5}, "numerics": {"snapshot_count": 0,
+                                                                                   "auto_step": False}})
+    assert simulate(scenario).metrics.estimated_error is None
+
+
 def test_estimated_error_is_never_below_the_change():
     """Richardson's 1 / (r^p - 1) would shrink a change that comes from the net's sensitivity, not the step."""
     from types import SimpleNamespace

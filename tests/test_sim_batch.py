@@ -201,8 +201,8 @@ def test_a_campaign_chunk_runs_in_lanes_with_the_outputs_of_single_runs(monkeypa
 
 def test_companion_and_refinement_runs_in_lanes_give_simulate_flags(monkeypatch):
     """The accuracy guarantee's further runs of lane members (companions, refinements) run in lanes of
-    their own key; each member's result, flags included (converged, step_refinements, numerical_error),
-    is that of simulate() of its scenario."""
+    their own key; each member's result, flags included (converged, step_refinements, numerical_error,
+    estimated_error), is that of simulate() of its scenario."""
     from sim.accuracy import SENSITIVITY_PROBE
 
     short = {**TINY, "numerics.t_end": 0.3}
@@ -227,8 +227,9 @@ def test_companion_and_refinement_runs_in_lanes_give_simulate_flags(monkeypatch)
     for scenario, result in zip(scenarios, results, strict=True):
         alone = simulate(scenario)
         assert_same_run(result, alone)
-        assert (result.metrics.converged, result.metrics.step_refinements, result.metrics.numerical_error) == (
-            alone.metrics.converged, alone.metrics.step_refinements, alone.metrics.numerical_error)
+        assert (result.metrics.converged, result.metrics.step_refinements, result.metrics.numerical_error,
+                result.metrics.estimated_error) == (alone.metrics.converged, alone.metrics.step_refinements,
+                                                    alone.metrics.numerical_error, alone.metrics.estimated_error)
     flags = [(r.metrics.converged, r.metrics.step_refinements) for r in results]
     assert (True, 0) in flags and any(refined > 0 for _, refined in flags)
     assert results[5].metrics.numerical_error is not None and results[0].metrics.numerical_error is None

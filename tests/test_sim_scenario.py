@@ -183,4 +183,7 @@ def test_cli_table_shows_the_quality_flags_and_error_bars():
     assert cut.returncode == 0, cut.stderr
     flags = {line.split()[0] + " " + line.split()[1]: line for line in cut.stdout.splitlines() if len(line.split()) > 1}
     assert flags["converged no"] and "lower bound" in flags["effective period"]
-    assert "+/-" not in cut.stdout
+    assert "+/-" not in cut.stdout and "estimated error" not in cut.stdout  # no peak: no comparison made
+    plain = tethernet("run", "--set", "net.knots_per_side=5", "--quiet")
+    assert plain.returncode == 0, plain.stderr
+    assert "estimated error" in {line.split("  ")[0]: line for line in plain.stdout.splitlines()}["effective period"]

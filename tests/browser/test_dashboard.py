@@ -407,6 +407,7 @@ def test_run_page_shows_the_quality_flags_and_error_bars(page, stack, artifacts)
     # A verified run (numerics.verify: error bars) and a run whose window is cut by t_end (flags).
     verified = stack.submit({"net": {"knots_per_side": 5}, "numerics": {"verify": True, "snapshot_count": 4}})
     cut = stack.submit({"net": {"knots_per_side": 5}, "numerics": {"t_end": 0.3, "snapshot_count": 4}})
+    plain = stack.submit({"net": {"knots_per_side": 5}, "numerics": {"snapshot_count": 4}})
     page.goto(f"/dashboard/simulations/{verified}")
     page.wait_for_selector("body[data-final]", timeout=90_000)
     assert page.get_attribute("body", "data-final") == "succeeded"
@@ -427,3 +428,12 @@ def test_run_page_shows_the_quality_flags_and_error_bars(page, stack, artifacts)
     assert page.locator("#quality [data-flag='converged']").get_attribute("data-value") == "false"
     assert "no peak" in page.locator("#quality [data-flag='peak_found']").inner_text()
     assert page.locator("#metrics [data-error-bar]").count() == 0  # no verify, no error bars
+    assert page.locator("#metrics [data-estimated-error]").count() == 0  # no peak: no comparison was made
+
+    # Without verify, the guarantee's estimated error (from its companion run) beside each metric.
+    page.goto(f"/dashboard/simulations/{plain}")
+    page.wait_for_selector("body[data-final]", timeout=90_000)
+    estimated = stack.get(plain)["metrics"]["estimated_error"]
+    for name in ("max_area", "deployment_time", "travelling_distance", "effective_period"):
+        shown = page.locator(f"#metrics [data-estimated-error='{name}']").inner_text()
+        assert float(re.search(r"([0-9.]+)\s*%", shown).group(1)) == pytest.approx(100 * estimated[name], abs=0.006)

@@ -79,9 +79,13 @@ function renderHeader(sim) {
     const card = (key, value, unit, extra) => el("div", { class: "card", dataset: { metric: key } },
       el("div", { class: "k" }, (METRIC_LABELS[key] || [key])[0]),
       el("div", { class: "v" }, value, unit ? el("small", {}, ` ${unit}`) : "", extra ? el("div", { class: "k" }, extra) : ""));
-    // numerics.verify: the relative change of each metric on halving the step, shown as its error bar.
+    // numerics.verify: the relative change of each metric on halving the step, shown as its error bar; else
+    // the accuracy guarantee's estimated error (its comparison with the companion run), against the limit.
     const bar = (key) => m.numerical_error && m.numerical_error[key] != null
-      ? el("span", { class: "error-bar", dataset: { errorBar: key } }, ` ± ${percent(m.numerical_error[key], 2)}`) : "";
+      ? el("span", { class: "error-bar", dataset: { errorBar: key } }, ` ± ${percent(m.numerical_error[key], 2)}`)
+      : m.estimated_error && m.estimated_error[key] != null
+        ? el("small", { class: "estimated-error", dataset: { estimatedError: key } }, ` est. error ${percent(m.estimated_error[key], 2)}`)
+        : "";
     const flag = (key, ok, yes, no) => el("li", { class: ok ? "flag ok" : "flag warn", dataset: { flag: key, value: String(ok) } },
       ok ? yes : no);
     cards.append(el("ul", { class: "quality", id: "quality" },
