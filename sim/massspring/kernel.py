@@ -262,31 +262,26 @@ def accelerations(P, V, m, chaser_r, chaser_v, count, node, env, nodes, acc, pow
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def derivative(P, V, chaser_r, chaser_v, n, m, count, node, runs, params, springs, env, acc, F, nodes, power, pos,
-               vel, force, target, with_target, stage, update):
+def derivative(P, V, chaser_r, chaser_v, n, m, count, node, runs, params, springs, env, acc, F, nodes, power, target,
+               with_target, stage, update):
     """Accelerations (into ``acc`` (3 m)) and the rates of the two energy accumulators.
 
     The node and cable arrays are :func:`advance`'s (``F``, ``nodes``, ``power``: scratch). ``target``
     (``sim.capture.coupling``, if ``with_target``): the contact forces join the cable forces and the body's
-    rate goes to its RK4 ``stage`` (``update``: the state is a step's start); its kernels take (n, 3) copies
-    ``pos``, ``vel``, ``force``. Returns (dissipated power [W], external power [W], largest tension [N],
+    rate goes to its RK4 ``stage`` (``update``: the state is a step's start); its kernels take (n, 3) views
+    of ``P``, ``V`` and ``nodes``. Returns (dissipated power [W], external power [W], largest tension [N],
     largest strain [-]).
     """
     dissipated, tension, strain = cable_forces(P, V, m, runs, params, F, nodes)
     target_power = 0.0
     if with_target:
-        for i in range(n):
-            for k in range(3):
-                pos[i, k] = P[k * m + i]
-                vel[i, k] = V[k * m + i]
-                force[i, k] = nodes[k * m + i]
+        # (n, 3) views of the rows (strides 8 and 8 m bytes): the contact reads and adds in place what a
+        # copy to (n, 3) arrays and back gave, without moving the whole net's state at every evaluation.
         contact_loss, target_power, _, _, _ = coupling.target_derivative(
-            pos, vel, chaser_r, chaser_v, springs, env, target, stage, update, force
+            P.reshape(3, m)[:, :n].T, V.reshape(3, m)[:, :n].T, chaser_r, chaser_v, springs, env, target, stage,
+            update, nodes.reshape(3, m)[:, :n].T,
         )
         dissipated += contact_loss
-        for i in range(n):
-            for k in range(3):
-                nodes[k * m + i] = force[i, k]
     accelerations(P, V, m, chaser_r, chaser_v, count, node, env, nodes, acc, power)
     external = 0.0
     for i in range(n):  # in the nodes' order
@@ -345,12 +340,12 @@ def _rk4_step(P, V, carry, dt, r0, v0, r1, v1, h, tau, dtau, net, springs, env, 
     returns (largest tension, largest strain) at its start."""
     n, m, count, node, runs, params = net
     a1, a2, a3, a4, v2, v3, sp, sv, cr, cv = work
-    F, nodes, power, pos, vel, force = scratch
+    F, nodes, power = scratch
     size = P.size
     half = 0.5 * dt
     hermite_state(r0, v0, r1, v1, h, tau, cr, cv)
     d1, w1, tension, strain = derivative(
-        P, V, cr, cv, n, m, count, node, runs, params, springs, env, a1, F, nodes, power, pos, vel, force, target,
+        P, V, cr, cv, n, m, count, node, runs, params, springs, env, a1, F, nodes, power, target,
         with_target, 0, True,
     )
     if with_target:
@@ -360,7 +355,7 @@ def _rk4_step(P, V, carry, dt, r0, v0, r1, v1, h, tau, dtau, net, springs, env, 
         st(sv, o, axpy(ld(V, o), half, ld(a1, o)))
     hermite_state(r0, v0, r1, v1, h, tau + 0.5 * dtau, cr, cv)
     d2, w2, _, _ = derivative(
-        sp, sv, cr, cv, n, m, count, node, runs, params, springs, env, a2, F, nodes, power, pos, vel, force, target,
+        sp, sv, cr, cv, n, m, count, node, runs, params, springs, env, a2, F, nodes, power, target,
         with_target, 1, False,
     )
     if with_target:
@@ -371,7 +366,7 @@ def _rk4_step(P, V, carry, dt, r0, v0, r1, v1, h, tau, dtau, net, springs, env, 
         st(sp, o, axpy(ld(P, o), half, s))
         st(sv, o, axpy(ld(V, o), half, ld(a2, o)))
     d3, w3, _, _ = derivative(
-        sp, sv, cr, cv, n, m, count, node, runs, params, springs, env, a3, F, nodes, power, pos, vel, force, target,
+        sp, sv, cr, cv, n, m, count, node, runs, params, springs, env, a3, F, nodes, power, target,
         with_target, 2, False,
     )
     if with_target:
@@ -383,7 +378,7 @@ def _rk4_step(P, V, carry, dt, r0, v0, r1, v1, h, tau, dtau, net, springs, env, 
         st(sv, o, axpy(ld(V, o), dt, ld(a3, o)))
     hermite_state(r0, v0, r1, v1, h, tau + dtau, cr, cv)
     d4, w4, _, _ = derivative(
-        sp, sv, cr, cv, n, m, count, node, runs, params, springs, env, a4, F, nodes, power, pos, vel, force, target,
+        sp, sv, cr, cv, n, m, count, node, runs, params, springs, env, a4, F, nodes, power, target,
         with_target, 3, False,
     )
     if with_target:
@@ -408,15 +403,15 @@ def _verlet_step(P, V, A, carry, dt, r0, v0, r1, v1, h, tau, dtau, net, springs,
     ``target`` is the inactive placeholder here.)"""
     n, m, count, node, runs, params = net
     a1, _, _, _, _, _, _, sv, cr, cv = work
-    F, nodes, power, pos, vel, force = scratch
+    F, nodes, power = scratch
     size = P.size
     half = 0.5 * dt
     tension = strain = 0.0
     if carry[CARRY_READY] == 0.0:
         hermite_state(r0, v0, r1, v1, h, tau, cr, cv)
         d0, w0, tension, strain = derivative(
-            P, V, cr, cv, n, m, count, node, runs, params, springs, env, A, F, nodes, power, pos, vel, force,
-            target, with_target, 0, False,
+            P, V, cr, cv, n, m, count, node, runs, params, springs, env, A, F, nodes, power, target, with_target,
+            0, False,
         )
         carry[CARRY_POWER_D] = d0
         carry[CARRY_POWER_W] = w0
@@ -429,7 +424,7 @@ def _verlet_step(P, V, A, carry, dt, r0, v0, r1, v1, h, tau, dtau, net, springs,
         st(sv, o, axpy(u, half, a))
     hermite_state(r0, v0, r1, v1, h, tau + dtau, cr, cv)
     d1, w1, tension, strain = derivative(
-        P, sv, cr, cv, n, m, count, node, runs, params, springs, env, a1, F, nodes, power, pos, vel, force, target,
+        P, sv, cr, cv, n, m, count, node, runs, params, springs, env, a1, F, nodes, power, target,
         with_target, 0, False,
     )
     for o in range(0, size, LANES):
@@ -495,8 +490,7 @@ def advance(
         np.zeros(size), np.zeros(size), np.zeros(size), np.zeros(size), np.zeros(size), np.zeros(size),
         np.zeros(size), np.zeros(size), np.empty(3), np.empty(3),
     )
-    scratch = (np.zeros(4 * params.shape[1]), np.zeros(size), np.zeros(m), np.empty((n, 3)), np.empty((n, 3)),
-               np.empty((n, 3)))
+    scratch = (np.zeros(4 * params.shape[1]), np.zeros(size), np.zeros(m))
     P, V, A = np.zeros(size), np.zeros(size), np.zeros(size)
     _to_rows(pos, m, P)
     _to_rows(vel, m, V)
