@@ -248,11 +248,12 @@ SECONDS_PER_NODE_STEP = {"rk4": 1.4e-7, "verlet": 4.0e-8}
 """Wall time of one node-step on one core [s], measured on the baseline (121 nodes, 3 s without early stop:
 RK4 0.49 s for 30,000 steps, Verlet 0.20 s for 42,000 steps; bench/simulation.py)."""
 
-CONTACT_STEP_COST = 1.7
+CONTACT_STEP_COST = 2.0
 """Cost of a step at the contact step over a deployment step of the same net [-]: the contact pass over the
-nodes and segments near the target and the body, measured on the baseline at 4.5 m (3 s): 1.4 on the sphere,
-1.7 on the tumbling cylinder, against 24.8 us per deployment step, with the segments' bisection that
-``sim.capture.geometry.segment_excess`` has since replaced (the cylinder's step 15 % cheaper): an upper bound."""
+nodes and segments near the target and the body. Measured on the baseline at 4.5 m (3 s runs, CPU per step,
+six processes alternating with the previous code, load 2-2.8): 1.31-1.40 on the sphere, 1.79-2.04 on the
+tumbling cylinder (median 1.95), against 24-27 us per deployment step: the bound of the cylinder's. (1.7 was
+measured against the deployment step before issue 13's vectorised kernel made it faster.)"""
 
 CAPTURE_COMPANION_SHARE = 1.0
 """Cost of a capture run's companion over the run's [-]: its contact intervals take the same contact step (set
