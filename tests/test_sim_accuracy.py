@@ -254,6 +254,12 @@ def _sampled_outcome(data: dict) -> tuple[str, dict, object]:
     return ("converged" if result.metrics.converged else "not converged"), data, changes
 
 
+SAMPLED_TIMEOUT = 1800
+"""pytest-timeout for the two tests of the ``sampled`` fixture [s] (the suite's default of 600 s counts the
+fixture's setup): its 32 draws and their 4x finer references took 794 s in CI at load 5 and 1,235 s on one
+process at load 5.8."""
+
+
 @pytest.fixture(scope="module")
 def sampled():
     """32 seeded draws across the documented bounds on a 5 x 5 net, each run at the default and at a 4x
@@ -269,6 +275,7 @@ def sampled():
 
 
 @pytest.mark.slow
+@pytest.mark.timeout(SAMPLED_TIMEOUT)
 def test_sampled_scenarios_run_or_are_refused_and_mostly_converge(sampled, capsys):
     """Every draw runs to a result (no blow-up at the automatic step) or is refused at validation; the
     guarantee is claimed for a good share of the bounds, the rest honestly flagged (reported)."""
@@ -282,6 +289,7 @@ def test_sampled_scenarios_run_or_are_refused_and_mostly_converge(sampled, capsy
 
 
 @pytest.mark.slow
+@pytest.mark.timeout(SAMPLED_TIMEOUT)
 def test_no_sampled_run_claims_convergence_falsely(sampled):
     """Failed before (a strict xfail): draw 26 (zeta = 0.1, 0.5 mm cable, 2 m mesh, 0.2 kg bullets) claimed
     convergence with its effective period 2.7 % off a 4x smaller step (its companion had run at the result's

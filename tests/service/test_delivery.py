@@ -227,15 +227,21 @@ def test_the_worker_healthcheck_reads_the_heartbeat(settings, session, tmp_path)
     import sys
 
     env = {k: v for k, v in os.environ.items() if not k.startswith("TETHERNET_")}
-    env.update(TETHERNET_DATA_DIR=str(settings.data_dir), TETHERNET_LEASE_SECONDS="5")
+    # A lease of 60 s: with 5 s, a healthcheck process that took longer to start (CI at load 5) read the fresh
+    # heartbeat below as stale.
+    env.update(TETHERNET_DATA_DIR=str(settings.data_dir), TETHERNET_LEASE_SECONDS="60")
 
     def check() -> int:
         return subprocess.run([sys.executable, "-m", "tethernet", "worker", "--healthcheck"], env=env,
                               capture_output=True).returncode
 
     assert check() == 1
-    session.add(WorkerRow(name=f"w@x ({socket.gethostname()}:1)", pid=1, pool="prefork", concurrency=1,
-                          started_at=utcnow(), heartbeat_at=utcnow()))
+    stale = WorkerRow(name=f"w@x ({socket.gethostname()}:1)", pid=1, pool="prefork", concurrency=1,
+                      started_at=utcnow() - timedelta(seconds=300), heartbeat_at=utcnow() - timedelta(seconds=120))
+    session.add(stale)
+    session.commit()
+    assert check() == 1  # beaten longer than a lease ago
+    stale.heartbeat_at = utcnow()
     session.commit()
     assert check() == 0
 
