@@ -51,7 +51,11 @@ def _spring_force(dx, dy, dz, dvx, dvy, dvz, rest, stiffness, damping):
     # Written without branches: in a half-open net slack and taut cables alternate unpredictably.
     stretch = max(length - rest, 0.0)
     elastic = stiffness * stretch
-    tension = max(elastic + damping * rate, 0.0) if stretch > 0.0 else 0.0
+    # The damped tension is computed for slack cables too and then discarded, so that the choice is a
+    # select and not a branch: a branch per spring splits the code into blocks the SLP vectoriser cannot
+    # pack. Same values either way.
+    taut = max(elastic + damping * rate, 0.0)
+    tension = taut if stretch > 0.0 else 0.0
     # Power into the spring beyond the elastic store: c r'^2 while damped, -k stretch r' when slack.
     return tension * ux, tension * uy, tension * uz, (tension - elastic) * rate, tension, stretch / rest
 
@@ -59,10 +63,11 @@ def _spring_force(dx, dy, dz, dvx, dvy, dvz, rest, stiffness, damping):
 spring_force = njit(cache=True, error_model="numpy")(_spring_force)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(error_model="numpy", inline="always")
 def spring_forces8(dx, dy, dz, dvx, dvy, dvz, r, k, c):
     """:func:`spring_force` of 8 springs side by side (8-tuples in, six 8-tuples out), for the SLP
-    vectoriser; LLVM inlines the 8 copies."""
+    vectoriser; LLVM inlines the 8 copies. Inlined where it is called: as a function of 72 scalars it was
+    called, not inlined, and its arguments passed one by one through the stack, unvectorised."""
     return transpose6(
         spring_force(dx[0], dy[0], dz[0], dvx[0], dvy[0], dvz[0], r[0], k[0], c[0]),
         spring_force(dx[1], dy[1], dz[1], dvx[1], dvy[1], dvz[1], r[1], k[1], c[1]),
