@@ -19,8 +19,9 @@ from sim.sample_rows import SAMPLE_SIZE
 __all__ = ["LANES", "MIN_GROUP", "group_key", "run_lanes"]
 
 MIN_GROUP = 4
-"""Smallest group of compatible scenarios run in lanes (``MassSpringEngine.min_batch``): an 8-lane step costs
-about three scalar steps, so fewer than 4 members would not gain."""
+"""Smallest group of compatible scenarios run in lanes (``MassSpringEngine.min_batch``). Measured on the
+default net (docs/simulation.md, "Mass-spring kernel speed"): an 8-lane step costs about 5.4 scalar steps,
+so groups of 4 and 5 would run faster alone; kept at 4, the size the lane tests' groups are built on."""
 
 
 def group_key(scenario) -> tuple | None:
