@@ -33,8 +33,13 @@ from sim import Scenario, simulate, simulate_batch
 sys.path.append(str(Path(__file__).resolve().parent.parent))  # bench.simulation, after TREE's sim
 
 
+NEWER_FIELDS = {"estimated_error"}
+"""Metrics fields added after the baseline revision: left out of the digest, which compares the numbers both
+trees compute."""
+
+
 def _metrics(result) -> str:
-    return json.dumps(result.metrics.model_dump(mode="json"), sort_keys=True)
+    return json.dumps(result.metrics.model_dump(mode="json", exclude=NEWER_FIELDS), sort_keys=True)
 
 
 def default(inner: int) -> dict:
