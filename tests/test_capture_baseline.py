@@ -23,6 +23,7 @@ BEFORE_CAPTURE = {
                    165.7851909480288),
     },
 }
+BEFORE_CAPTURE["znver3"] = BEFORE_CAPTURE["znver5"]  # an AMD EPYC without AVX-512 (fifth session): the same bits
 
 OTHER_CPU_TOLERANCE = 2e-3
 """Relative [-]: the largest round-off floor of these figures (effective period 1.1e-3, reordered sums;

@@ -12,7 +12,8 @@ tests/data/kernel-pins.json: the largest relative change that reordering the flo
 makes, over three runs: the spring list reversed, the springs in a random order, the springs and the nodes
 both in a random order, each against the run as built), times ``FLOOR_MARGIN`` (three samples bound the
 floor loosely), at least 1e-12, and capped at 1e-6 (issue 13's bound). Step counts are exact. The cap holds
-on the CPU type the pins were made on (``made_with.cpu``); on another, 9bf5631 itself differs from them by
+on the CPU type the pins were made on (``made_with.cpu``, or one found to give its bits:
+``made_with.same_bits_on``, znver3 in the fifth session); on another, 9bf5631 itself differs from them by
 up to the floor (tests/host_cpu.py), so there the tolerance is the floor's, uncapped.
 
 Measured floor (relative; the folded net amplifies round-off): max_area 1.3e-5 to 1.6e-4, deployment_time
@@ -88,7 +89,8 @@ def pinned_scenarios(data: dict) -> dict:
 
 def tolerance(data: dict, name: str, quantity: str) -> float:
     floor = max(SMALLEST, FLOOR_MARGIN * data["cases"][name]["floor"][quantity])
-    return min(CAP, floor) if host_cpu() == data["made_with"]["cpu"] else floor
+    made_with = data["made_with"]
+    return min(CAP, floor) if host_cpu() in (made_with["cpu"], *made_with.get("same_bits_on", ())) else floor
 
 
 def compare(name: str, got: dict, expected: dict, data: dict) -> list[str]:
