@@ -114,10 +114,9 @@ def _accuracy_runs(scenario: Scenario):
                 verdict = None
                 break
             others = [other for other in (companion, previous) if other is not None]
-            comparisons = [estimated_errors(result, other, engine.order(scenario)) for other in others]
-            estimates = _largest(comparisons)
-            if all(within_limits(errors) for errors in comparisons) and all(
-                    same_capture(result.metrics, other.metrics) for other in others):
+            estimates = _largest([estimated_errors(result, other, engine.order(scenario)) for other in others])
+            # Every comparison within the limits is the largest within them (a non-finite one wins).
+            if within_limits(estimates) and all(same_capture(result.metrics, other.metrics) for other in others):
                 break
             verdict = False
         if refinements >= MAX_REFINEMENTS:
