@@ -3,6 +3,7 @@ with an older tree (issue 13's figures).
 
     PYTHONPATH=TREE python bench/_kernel_speed_run.py default INNER
     PYTHONPATH=TREE python bench/_kernel_speed_run.py batch COUNT WORKERS
+    PYTHONPATH=TREE python bench/_kernel_speed_run.py segmented INNER
 
 imports ``sim`` from TREE (the current checkout or an exported older revision) and compiles (or loads the
 numba cache of) the kernels outside the timings. ``default``: ``INNER`` runs of ``simulate(Scenario())``,
@@ -10,6 +11,8 @@ each giving the deployment's own run (``result.stats.wall_time``, ``stats.steps`
 its accuracy guarantee's companion run (wall and CPU time [s]), and the CPU time of the deployment's run
 alone (``sim.driver.run``, what ``stats.wall_time`` times, without the load's inflation); prints the medians
 over the INNER runs.
+``segmented``: ``INNER`` runs (``sim.driver.run``, no companion) of the default net with its cables cut into
+``SEGMENTS`` springs each, for ``SEGMENTED_T_END``; prints the median time per RK4 step and the four metrics.
 ``batch``: ``COUNT`` varied scenarios (``bench.simulation.varied_scenarios``) in chunks of one
 ``simulate_batch`` call on a pool of ``WORKERS`` processes (the pool warmed first), timed once; prints wall
 time [s], scenarios/s, the workers' CPU time [s]. Both print the load average and a digest of every
@@ -72,6 +75,36 @@ def default(inner: int) -> dict:
     }
 
 
+SEGMENTS = 3
+"""``net.segments_per_cable`` of the segmented measurement [-]: 661 nodes and 660 springs."""
+SEGMENTED_T_END = 0.3
+"""Simulated time of the segmented measurement [s]: ~10,000 steps at its automatic step (~3e-5 s)."""
+
+
+def segmented(inner: int) -> dict:
+    from sim.driver import run
+    from sim.engines import get_engine
+
+    scenario = Scenario().with_overrides({"net.segments_per_cable": SEGMENTS, "numerics.t_end": SEGMENTED_T_END,
+                                          "numerics.snapshot_count": 0})
+    run(scenario, get_engine("mass_spring").stepper)  # compile or load the cache
+    per_step, cpus = [], []
+    for _ in range(inner):
+        cpu = time.process_time()
+        result = run(scenario, get_engine("mass_spring").stepper)
+        cpus.append(time.process_time() - cpu)
+        per_step.append(result.stats.wall_time / result.stats.steps)
+    metrics = result.metrics.model_dump(mode="json")
+    return {
+        "run_time_per_step_s": statistics.median(per_step),
+        "run_cpu_time_per_step_s": statistics.median(cpus) / result.stats.steps,
+        "steps": result.stats.steps, "time_step_s": result.stats.time_step,
+        "metrics": {name: metrics[name] for name in ("max_area", "deployment_time", "travelling_distance")},
+        "digest": hashlib.sha256(_metrics(result).encode()).hexdigest(),
+        "load_average": os.getloadavg()[0], "sim": str(Path(sim.__file__).parent),
+    }
+
+
 def _chunk(datas: list[dict]) -> tuple[list[str], float]:
     cpu = time.process_time()
     results = simulate_batch([Scenario.model_validate(d) for d in datas])
@@ -116,5 +149,7 @@ def batch(count: int, workers: int) -> dict:
 if __name__ == "__main__":
     if sys.argv[1] == "default":
         print(json.dumps(default(int(sys.argv[2]))))
+    elif sys.argv[1] == "segmented":
+        print(json.dumps(segmented(int(sys.argv[2]))))
     else:
         print(json.dumps(batch(int(sys.argv[2]), int(sys.argv[3]))))

@@ -61,6 +61,24 @@ def default_deployment(revision: str, repeats: int) -> dict:
     return report
 
 
+def segmented_net(revision: str, repeats: int) -> dict:
+    """The default net with 3 springs per cable (``_kernel_speed_run.SEGMENTS``): time per RK4 step. Its
+    springs are numbered segment-major since 2026-12-22 (``sim.massspring.model``), which changes the order
+    of the cable forces' sums on each node: the metrics differ from the baseline's by that round-off
+    (``largest_metric_difference``), not by a bit-identical digest."""
+    report, runs = alternate(revision, repeats, "_kernel_speed_run.py", "segmented", "3",
+                             processes_per_tree=repeats, inner_calls_per_process=3)
+    if runs is None:
+        return report
+    report.update(_summary(runs, ("run_time_per_step_s", "run_cpu_time_per_step_s")))
+    report["steps"] = runs["current"][0]["steps"]
+    report["time_step_s"] = runs["current"][0]["time_step_s"]
+    baseline, current = runs["baseline"][0]["metrics"], runs["current"][0]["metrics"]
+    report["largest_metric_difference"] = max(abs(current[name] - value) / abs(value)
+                                              for name, value in baseline.items() if value)
+    return report
+
+
 def batch(revision: str, repeats: int, count: int, workers: int) -> dict:
     report, runs = alternate(revision, repeats, "_kernel_speed_run.py", "batch", str(count), str(workers),
                              scenarios=count, workers=workers, processes_per_tree=repeats)
@@ -82,7 +100,8 @@ def main(argv: list[str] | None = None) -> dict:
                         default=int(os.environ.get("TETHERNET_BENCH_KERNEL_BATCH_REPEATS", "3")))
     parser.add_argument("--workers", type=int, default=2)
     arguments = parser.parse_args(argv or [])
-    report = {"default_deployment": default_deployment(arguments.baseline, arguments.repeats)}
+    report = {"default_deployment": default_deployment(arguments.baseline, arguments.repeats),
+              "segmented_net": segmented_net(arguments.baseline, arguments.repeats)}
     if arguments.batch > 0:
         report["batch"] = batch(arguments.baseline, arguments.batch_repeats, arguments.batch, arguments.workers)
     return report

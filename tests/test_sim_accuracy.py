@@ -14,6 +14,8 @@ import pytest
 
 from sim import Scenario, ScenarioError, simulate
 from sim.accuracy import METRIC_LIMITS, SENSITIVITY_PROBE, relative_changes, within_limits
+from sim.engines import get_engine
+from sim.warmup import TINY
 
 
 def finer(scenario: Scenario, step: float) -> Scenario:
@@ -254,6 +256,15 @@ def _sampled_outcome(data: dict) -> tuple[str, dict, object]:
     return ("converged" if result.metrics.converged else "not converged"), data, changes
 
 
+def _estimated_core_seconds(data: dict) -> float:
+    """The engine's work estimate of a draw's run [core-s] (0 for a draw refused at validation)."""
+    try:
+        scenario = Scenario.model_validate(data)
+    except pydantic.ValidationError:
+        return 0.0
+    return get_engine(scenario.engine).work(scenario).core_seconds
+
+
 SAMPLED_TIMEOUT = 1800
 """pytest-timeout for the two tests of the ``sampled`` fixture [s] (the suite's default of 600 s counts the
 fixture's setup): its 32 draws and their 4x finer references took 794 s in CI at load 5 and 1,235 s on one
@@ -267,6 +278,10 @@ def sampled():
     The draws run on two processes (the machine's two cores; the same runs as one after the other)."""
     rng = random.Random(9)
     draws = [_draw(rng) for _ in range(32)]
+    # Compiled here, the kernels are inherited by both forked processes (else each compiles them, ~80 s);
+    # the costliest draws go first, so that neither process is left with one at the end.
+    simulate(Scenario.model_validate(TINY))
+    draws.sort(key=_estimated_core_seconds, reverse=True)
     outcomes = {"converged": [], "not converged": [], "refused": []}
     with concurrent.futures.ProcessPoolExecutor(2, mp_context=multiprocessing.get_context("fork")) as pool:
         for kind, data, detail in pool.map(_sampled_outcome, draws):

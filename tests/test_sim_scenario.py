@@ -4,6 +4,7 @@ import json
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 from pydantic import ValidationError
 
@@ -187,3 +188,31 @@ def test_cli_table_shows_the_quality_flags_and_error_bars():
     plain = tethernet("run", "--set", "net.knots_per_side=5", "--quiet")
     assert plain.returncode == 0, plain.stderr
     assert "estimated error" in {line.split("  ")[0]: line for line in plain.stdout.splitlines()}["effective period"]
+
+
+@pytest.mark.parametrize("segments", [2, 3])
+def test_segmented_cables_are_laid_out_in_runs_of_the_kernel(segments):
+    """With a cable's interior points numbered cable by cable, no two consecutive springs had the same end
+    offset: each of a 5 x 5 net's 120 springs (3 segments) took a run of its own, padded to 8 lanes (1,320
+    spring slots), and a step cost 6.6 times that of the unsegmented net. Segment-major, the springs fill
+    at most 2.5 times their number of slots (2.15 with 2 segments, 1.4 with 3), and the net is the same:
+    each cable's polyline joins its two knots through its own interior points, evenly spaced, and the
+    springs are its segments."""
+    from sim.massspring.kernel import cable_layout
+    from sim.massspring.model import build_mass_spring
+    from sim.net import net_topology
+
+    scenario = Scenario.model_validate({"net": {"knots_per_side": 5, "segments_per_cable": segments}})
+    model = build_mass_spring(scenario)
+    runs, params, _ = cable_layout(model.springs, model.rest_length, model.stiffness, model.damping,
+                                   model.mass.size)
+    assert params.shape[1] <= 2.5 * model.springs.shape[0]
+    cables = net_topology(5).cables
+    assert np.array_equal(model.polylines[:, 0], cables[:, 0]) and np.array_equal(model.polylines[:, -1], cables[:, 1])
+    interior = model.polylines[:, 1:-1].ravel()
+    assert sorted(interior) == list(range(25, 25 + interior.size))  # every interior point in one cable
+    along = model.position[model.polylines]  # (C, segments + 1, 3): evenly spaced from knot to knot
+    assert np.allclose(np.diff(along, axis=1), (along[:, -1:] - along[:, :1]) / segments)
+    segment_pairs = {frozenset(pair) for line in model.polylines for pair in zip(line[:-1], line[1:], strict=True)}
+    assert {frozenset(pair) for pair in model.springs.tolist()} == segment_pairs
+    assert len(segment_pairs) == model.springs.shape[0]

@@ -14,8 +14,14 @@ from sim.scenario import Scenario
 class MassSpringModel:
     """The net as point masses joined by Kelvin-Voigt springs.
 
-    Nodes are the N*N knots first, then the interior points of each cable (``segments_per_cable - 1`` per
-    cable, cable by cable). Springs are the cable segments.
+    Nodes are the N*N knots first, then the interior points of the cables (``segments_per_cable - 1`` per
+    cable), *segment-major*: the first interior point of every cable, then the second of every cable, and so
+    on. Springs are the cable segments, segment-major as well: the first segment of every cable, then the
+    second... With a cable's points numbered cable by cable, consecutive springs belong to one cable and no
+    two of them have the same end offset, so :func:`sim.massspring.kernel.cable_layout` found no runs: each
+    spring took a run of its own, padded to 8 lanes (5 x 5 net, 3 segments: 64.6 us per RK4 step against
+    9.8 us with 1 segment; see docs/simulation.md). Segment-major, each segment index of the cables along
+    one direction forms one run, or one per row of knots where the knots skip a row's end.
 
     Attributes (SI units)
     ---------------------
@@ -73,14 +79,14 @@ def build_mass_spring(scenario: Scenario) -> MassSpringModel:
     polylines[:, 0] = topology.cables[:, 0]
     polylines[:, -1] = topology.cables[:, 1]
     if interior_per_cable:
-        interior = knot_count + np.arange(cable_count * interior_per_cable).reshape(cable_count, interior_per_cable)
+        interior = knot_count + np.arange(cable_count * interior_per_cable).reshape(interior_per_cable, cable_count).T
         polylines[:, 1:-1] = interior
         fractions = np.arange(1, segments) / segments
         start = knot_positions[topology.cables[:, 0]]
         end = knot_positions[topology.cables[:, 1]]
         position[interior] = start[:, None, :] + fractions[None, :, None] * (end - start)[:, None, :]
 
-    springs = np.stack([polylines[:, :-1].ravel(), polylines[:, 1:].ravel()], axis=1)
+    springs = np.stack([polylines[:, :-1].T.ravel(), polylines[:, 1:].T.ravel()], axis=1)
     spring_count = springs.shape[0]
 
     # Each node carries half of every segment attached to it; corners carry the bullet alone (SPEC 4).
