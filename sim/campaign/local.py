@@ -81,6 +81,16 @@ def run_chunk(
     return out
 
 
+def _warm(engines: list[str]) -> None:
+    """Compile ``engines``' kernels, or load them from numba's cache, before the first member: a member's
+    time limit counts its run, not the seconds (minutes on a machine without the cache) the first call of
+    each kernel takes in a fresh process. Measured before: a 3 x 3 member that runs in 0.15 s was stopped
+    by a 3 s limit at a load average of 3.6."""
+    from sim.warmup import warm_up
+
+    warm_up(engines)
+
+
 def default_workers() -> int:
     """The cores this process may use [-]."""
     try:
@@ -137,15 +147,19 @@ def run_local(
         if progress is not None:
             progress(len(outcomes), total, failed)
 
+    engines = sorted({m.scenario.engine for m in members if m.scenario is not None} or {spec.base.engine})
     started = time.perf_counter()
     if progress is not None:
         progress(0, total, 0)
     if workers == 1:
+        if member_time_limit is not None:
+            _warm(engines)
         for chunk in chunks:
             record(run_chunk(base, chunk, member_time_limit))
     else:
         context = multiprocessing.get_context("spawn")
-        with ProcessPoolExecutor(max_workers=min(workers, len(chunks)) or 1, mp_context=context) as pool:
+        with ProcessPoolExecutor(max_workers=min(workers, len(chunks)) or 1, mp_context=context,
+                                 initializer=_warm, initargs=(engines,)) as pool:
             pending = {pool.submit(run_chunk, base, chunk, member_time_limit): chunk for chunk in chunks}
             try:
                 while pending:
