@@ -3,8 +3,12 @@ embedded default (SQLite files, keys required, one worker whose runs are cut at 
 responses that break their documented status, content type, headers or schema, on every operation.
 
 The report (operations covered, test cases run, failures, requests the API answered) is printed and
-written to ``artifacts/schemathesis/`` (summary.json, schemathesis' JSON and JUnit reports). Bounded by
-``FUZZ_EXAMPLES`` per operation (about a minute on two busy cores); ``TETHERNET_FUZZ_EXAMPLES`` raises it.
+written to ``artifacts/schemathesis/`` (summary.json, schemathesis' JSON and JUnit reports). The coverage
+phase's deterministic cases (every boundary, type, missing field and method of every operation: about 6,000
+test cases, most of the run) are not bounded; the random ones of the fuzzing and stateful phases are, by
+``FUZZ_EXAMPLES`` per operation (about two minutes in all on two busy cores); ``TETHERNET_FUZZ_EXAMPLES``
+raises it. The defects this test has found (a missing ``Allow`` header on 405 answers, a key's ``admin``
+flag accepting non-booleans) are found by the coverage phase, whatever ``FUZZ_EXAMPLES``.
 
 Two of schemathesis' checks are left out, for reasons of the API's design, not of its correctness:
 - ``positive_data_acceptance`` (a request valid by the schema must be accepted): the scenario's rules that
@@ -31,7 +35,10 @@ from tests.service.stack import ROOT, Stack, wait_until
 
 pytestmark = [pytest.mark.integration, pytest.mark.timeout(900)]
 
-FUZZ_EXAMPLES = int(os.environ.get("TETHERNET_FUZZ_EXAMPLES", "80"))
+FUZZ_EXAMPLES = int(os.environ.get("TETHERNET_FUZZ_EXAMPLES", "20"))
+"""Random test cases per operation in the fuzzing phase, and the stateful phase's scenarios. 80 (8,447 cases
+and 130 scenarios at seed 20261215) took twice as long as 20 (7,015 and 25), for cases of the kinds the
+coverage phase sends systematically; both defects above still fail the run at 20 (checked by undoing each fix)."""
 ARTIFACTS = ROOT / "artifacts" / "schemathesis"
 EXCLUDED_CHECKS = "positive_data_acceptance,use_after_free"
 ACCESS_LINE = re.compile(r'"[A-Z]+ [^"]* HTTP/1\.1" (\d{3})')
