@@ -36,8 +36,8 @@ from tests.service.stack import ROOT, Stack, wait_until
 pytestmark = [pytest.mark.integration, pytest.mark.timeout(900)]
 
 FUZZ_EXAMPLES = int(os.environ.get("TETHERNET_FUZZ_EXAMPLES", "20"))
-"""Random test cases per operation in the fuzzing phase, and the stateful phase's scenarios. 80 (8,447 cases
-and 130 scenarios at seed 20261215) took twice as long as 20 (7,015 and 25), for cases of the kinds the
+"""Random test cases per operation in the fuzzing phase, and the stateful phase's scenarios. 80 (about 8,400 cases
+and 130 scenarios at seed 20261215) took twice as long as 20 (about 7,000 and 25), for cases of the kinds the
 coverage phase sends systematically; both defects above still fail the run at 20 (checked by undoing each fix)."""
 ARTIFACTS = ROOT / "artifacts" / "schemathesis"
 EXCLUDED_CHECKS = "positive_data_acceptance,use_after_free"
