@@ -3,6 +3,9 @@
 import asyncio
 import concurrent.futures
 import os
+import subprocess
+import sys
+import time
 
 import pytest
 
@@ -17,6 +20,28 @@ FREE_SPACE = {
     "perturbations.srp": False,
 }
 """No external force at all: the net alone."""
+
+
+def pytest_sessionstart(session):
+    """Before any test process starts (in pytest-xdist's controller, or the only process): compile every
+    engine's kernels into numba's cache, or load them from it (seconds), one process per engine at once.
+    On a fresh clone every test process, and the first worker of each service stack, compiled the same
+    kernels at the same time otherwise: the fixture setups of the campaign and capture API tests took 172
+    and 174 s on a cold cache, 13 and 17 s on a warm one. A warm-up that fails only costs that time again
+    (each process then compiles what it uses), so it is reported, not raised. The warm-worker test keeps a
+    cache of its own (empty), as a new worker has."""
+    if hasattr(session.config, "workerinput"):  # an xdist worker: the controller has done it
+        return
+    from sim.engines import ENGINES
+
+    started = time.perf_counter()
+    code = "import sys; from sim.warmup import warm_up; sys.exit(0 if sys.argv[1] in warm_up([sys.argv[1]]) else 1)"
+    processes = {name: subprocess.Popen([sys.executable, "-c", code, name]) for name in ENGINES}
+    failed = [name for name, process in processes.items() if process.wait() != 0]
+    reporter = session.config.pluginmanager.get_plugin("terminalreporter")
+    if reporter is not None:
+        reporter.write_line(f"kernels compiled or loaded from numba's cache in {time.perf_counter() - started:.0f} s"
+                            + (f"; the warm-up of {', '.join(failed)} failed" if failed else ""))
 
 
 @pytest.fixture(scope="session")
