@@ -15,7 +15,6 @@ import pytest
 from sim import Scenario, ScenarioError, simulate
 from sim.accuracy import METRIC_LIMITS, SENSITIVITY_PROBE, relative_changes, within_limits
 from sim.engines import get_engine
-from sim.warmup import TINY
 
 
 def finer(scenario: Scenario, step: float) -> Scenario:
@@ -278,9 +277,7 @@ def sampled():
     The draws run on two processes (the machine's two cores; the same runs as one after the other)."""
     rng = random.Random(9)
     draws = [_draw(rng) for _ in range(32)]
-    # Compiled here, the kernels are inherited by both forked processes (else each compiles them, ~80 s);
-    # the costliest draws go first, so that neither process is left with one at the end.
-    simulate(Scenario.model_validate(TINY))
+    # The costliest draws go first, so that neither process is left with one at the end.
     draws.sort(key=_estimated_core_seconds, reverse=True)
     outcomes = {"converged": [], "not converged": [], "refused": []}
     with concurrent.futures.ProcessPoolExecutor(2, mp_context=multiprocessing.get_context("fork")) as pool:

@@ -24,6 +24,7 @@ from sim.campaign.designs import CampaignLimits, CampaignSpec, Member
 from sim.campaign.execution import chunk_size as default_chunk_size
 from sim.campaign.execution import member_scenarios, run_members
 from sim.campaign.results import member_row, outcome_of, table_columns
+from sim.warmup import warm_up
 
 ProgressCallback = Callable[[int, int, int], None]
 """``progress(done, total, failed)``: members finished so far (succeeded or failed), of ``total``."""
@@ -79,16 +80,6 @@ def run_chunk(
                 check)
     out.sort(key=lambda item: item[0])
     return out
-
-
-def _warm(engines: list[str]) -> None:
-    """Compile ``engines``' kernels, or load them from numba's cache, before the first member: a member's
-    time limit counts its run, not the seconds (minutes on a machine without the cache) the first call of
-    each kernel takes in a fresh process. Measured before: a 3 x 3 member that runs in 0.15 s was stopped
-    by a 3 s limit at a load average of 3.6."""
-    from sim.warmup import warm_up
-
-    warm_up(engines)
 
 
 def default_workers() -> int:
@@ -147,19 +138,22 @@ def run_local(
         if progress is not None:
             progress(len(outcomes), total, failed)
 
+    # The kernels are compiled, or loaded from numba's cache, before the first member: a member's time limit
+    # counts its run, not the seconds (minutes without the cache) a kernel's first call takes in a fresh
+    # process (0.3 s members were stopped by a 3 s limit at a load average of 3.6).
     engines = sorted({m.scenario.engine for m in members if m.scenario is not None} or {spec.base.engine})
     started = time.perf_counter()
     if progress is not None:
         progress(0, total, 0)
     if workers == 1:
         if member_time_limit is not None:
-            _warm(engines)
+            warm_up(engines)
         for chunk in chunks:
             record(run_chunk(base, chunk, member_time_limit))
     else:
         context = multiprocessing.get_context("spawn")
         with ProcessPoolExecutor(max_workers=min(workers, len(chunks)) or 1, mp_context=context,
-                                 initializer=_warm, initargs=(engines,)) as pool:
+                                 initializer=warm_up, initargs=(engines,)) as pool:
             pending = {pool.submit(run_chunk, base, chunk, member_time_limit): chunk for chunk in chunks}
             try:
                 while pending:

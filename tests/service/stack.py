@@ -7,15 +7,11 @@ and every process is stopped (TERM, then KILL) when the stack closes.
 
 from __future__ import annotations
 
-import contextlib
-import fcntl
-import hashlib
 import os
 import signal
 import socket
 import subprocess
 import sys
-import tempfile
 import time
 import uuid
 from pathlib import Path
@@ -31,32 +27,6 @@ LONG_RUN = {
     "numerics": {"t_end": 20.0, "stop_after_first_expansion": False, "snapshot_count": 4},
 }
 """A default net simulated for 20 s without the early stop: several seconds of work, to act on mid-run."""
-
-
-_FIRST_WORKER_LOCK = Path(tempfile.gettempdir()) / (
-    "tethernet-tests-kernel-cache-" + hashlib.sha1(str(ROOT).encode()).hexdigest()[:12] + ".lock"
-)
-"""Held across test processes (pytest-xdist's two, this checkout's) while a first worker fills numba's cache."""
-_cache_filled_here = False
-"""Whether a worker of this process came up on numba's default cache (every kernel then compiled or loaded)."""
-
-
-@contextlib.contextmanager
-def _one_cold_warm_up_at_a_time(env: dict[str, str]):
-    """While this process's first worker on numba's default cache warms up: an exclusive lock, so that on a
-    cold cache (a fresh clone, an edited kernel) one worker compiles every kernel into it and the other
-    process's first worker, waiting, then loads them (instead of both compiling the same kernels at once on
-    two cores, each about two minutes). A worker of a test on a cache of its own (``NUMBA_CACHE_DIR``) is not
-    held back."""
-    if _cache_filled_here or env.get("NUMBA_CACHE_DIR") != os.environ.get("NUMBA_CACHE_DIR"):
-        yield
-        return
-    with open(_FIRST_WORKER_LOCK, "w") as lock:
-        fcntl.flock(lock, fcntl.LOCK_EX)  # released on close, or by the kernel if this process dies
-        try:
-            yield
-        finally:
-            fcntl.flock(lock, fcntl.LOCK_UN)
 
 
 def free_port() -> int:
@@ -141,14 +111,10 @@ class Stack:
         return status == 200 or (not require_ok and status == 503)
 
     def start_worker(self, name: str, concurrency: int = 1) -> subprocess.Popen:
-        global _cache_filled_here
-        with _one_cold_warm_up_at_a_time(self.env):
-            process = self._start(name, "worker", "--name", f"{name}@%h", "--concurrency", str(concurrency))
-            # A worker compiles every kernel before it is ready: a second with numba's cache, a minute or
-            # more on a fresh clone of a busy machine.
-            wait_until(lambda: "ready." in self.log(name), timeout=300, what=f"worker {name} to be ready")
-            if self.env.get("NUMBA_CACHE_DIR") == os.environ.get("NUMBA_CACHE_DIR"):
-                _cache_filled_here = True
+        process = self._start(name, "worker", "--name", f"{name}@%h", "--concurrency", str(concurrency))
+        # A worker compiles every kernel before it is ready: a second with numba's cache, a minute or more
+        # on a fresh clone of a busy machine.
+        wait_until(lambda: "ready." in self.log(name), timeout=300, what=f"worker {name} to be ready")
         return process
 
     def log(self, name: str) -> str:
