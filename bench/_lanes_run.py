@@ -25,7 +25,11 @@ from sim.driver import run
 from sim.engines import get_engine
 from sim.massspring import batch
 from sim.scenario import Scenario
-from sim.simulate import BatchOutcomes
+
+try:
+    from sim.simulation import BatchOutcomes
+except ImportError:  # an exported tree from before the module was renamed from sim.simulate
+    from sim.simulate import BatchOutcomes
 
 
 def members(count: int, t_end: float) -> list[Scenario]:

@@ -4,14 +4,15 @@
     >>> result = simulate(Scenario())
     >>> result.metrics.max_area  # m^2
 
-Nothing here imports web, SQL or queue code.
+Nothing here imports web, SQL or queue code. ``simulate``, ``simulate_batch`` and ``preflight`` import
+:mod:`sim.simulation`, and with it the compiled kernels, on first use (:mod:`sim.lazy`).
 """
 
 from sim.errors import ScenarioError, SimulationError
+from sim.lazy import lazy_exports
 from sim.materials import MATERIALS, Material
 from sim.result import Metrics, SimulationResult
 from sim.scenario import Scenario
-from sim.simulate import preflight, simulate, simulate_batch
 
 __all__ = [
     "MATERIALS",
@@ -25,3 +26,9 @@ __all__ = [
     "simulate",
     "simulate_batch",
 ]
+
+__getattr__, __dir__ = lazy_exports(globals(), {
+    "preflight": "sim.simulation",
+    "simulate": "sim.simulation",
+    "simulate_batch": "sim.simulation",
+})

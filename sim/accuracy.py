@@ -5,9 +5,9 @@ The limits are those of the metrics against the same scenario at a 4x smaller st
 the effective period, 1 % for the deployment time and the travelling distance (``METRIC_LIMITS``).
 
 A result is converged when a **companion run** agrees with it: each metric's estimated error
-(:func:`sim.simulate.estimated_errors`) within its limit. The engine pre-checks its result
+(:func:`sim.simulation.estimated_errors`) within its limit. The engine pre-checks its result
 (:meth:`sim.engines.Engine.judge`: the mass-spring energy balance, light damping, incomplete metrics). The
-companion differs from the result in two ways (:func:`sim.simulate.companion_scenario`):
+companion differs from the result in two ways (:func:`sim.simulation.companion_scenario`):
 
 - **its step**, exactly (:meth:`sim.engines.Engine.companion_step`): for the mass-spring engine the shortest
   step at least ``2^(1/p)`` times the result's (p the integrator's order, 4 for RK4), where the Richardson

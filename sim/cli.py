@@ -182,7 +182,7 @@ def capture_rows(m) -> list[tuple[str, str, str]]:
 
 
 def run_command(args: argparse.Namespace) -> int:
-    from sim.simulate import simulate
+    from sim.simulation import simulate
 
     try:
         scenario = load_scenario(args.scenario, args.overrides)

@@ -40,7 +40,7 @@ def _scenarios(name: str) -> list[Scenario]:
 def warm_up(engines: list[str] | None = None) -> dict[str, float]:
     """Run the tiny scenarios of ``engines`` (default: every registered one); returns the seconds each
     engine took. An engine whose warm-up fails is logged and skipped (its first job compiles instead)."""
-    from sim.simulate import simulate, simulate_batch
+    from sim.simulation import simulate, simulate_batch
 
     seconds: dict[str, float] = {}
     for name in engines or list(ENGINES):

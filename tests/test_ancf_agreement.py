@@ -14,7 +14,7 @@ of the cost; ``python -m bench.ancf --sweep`` gives the full table on the paper'
 import pytest
 
 from sim.scenario import Scenario
-from sim.simulate import simulate
+from sim.simulation import simulate
 
 BAND = 0.10
 METRICS = ("max_area", "deployment_time", "travelling_distance", "effective_period")

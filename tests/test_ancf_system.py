@@ -11,7 +11,7 @@ from pydantic import ValidationError
 from sim.ancf.engine import UNDAMPED_LONGEST_STEP, AncfStepper
 from sim.driver import run
 from sim.scenario import Scenario
-from sim.simulate import simulate
+from sim.simulation import simulate
 
 FREE_SPACE = {"perturbations.gravity": False, "perturbations.drag": False, "perturbations.srp": False}
 

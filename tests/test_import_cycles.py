@@ -8,6 +8,8 @@ and key models) imported each other; in ``sim``, the scenario, the engine regist
 from __future__ import annotations
 
 import ast
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -87,3 +89,19 @@ def test_no_import_cycles(package):
     assert graph["sim.engines"] == {"sim.errors"}  # its imports for annotations (TYPE_CHECKING) never run
     within = [cycle for cycle in cycles(graph) if cycle[0].split(".")[0] == package]
     assert within == [], f"modules that import each other: {within}"
+
+
+def test_commands_that_run_no_simulation_do_not_import_the_kernels():
+    """``tethernet keys list`` took 1.2 s, half of it importing numba and scipy.integrate: ``sim`` and
+    ``sim.campaign`` imported their runners eagerly, and the service's settings import both. Now the runners
+    are imported on first use; the package's names still resolve to them."""
+    code = (
+        "import sys, sim, sim.campaign, tethernet.cli; "
+        "loaded = sorted(name for name in ('numba', 'scipy.integrate', 'sim.simulation') if name in sys.modules); "
+        "print(loaded); "
+        "from sim import simulate; from sim.campaign import run_local; import sim.simulation; "
+        "assert simulate is sim.simulation.simulate and sim.simulate is simulate and callable(run_local)"
+    )
+    done = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == "[]"

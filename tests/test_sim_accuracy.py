@@ -96,7 +96,7 @@ def test_companion_runs_at_its_own_step_with_the_sensitivity_probe(monkeypatch):
     bullets' speed perturbed by SENSITIVITY_PROBE."""
     import importlib
 
-    module = importlib.import_module("sim.simulate")
+    module = importlib.import_module("sim.simulation")
     runs = []
     original = module.run
 
@@ -120,7 +120,7 @@ def test_result_reports_its_estimated_errors_from_the_comparisons(monkeypatch):
     from the runs the guarantee compared it with."""
     import importlib
 
-    module = importlib.import_module("sim.simulate")
+    module = importlib.import_module("sim.simulation")
     runs = []
     original = module.run
 
@@ -140,7 +140,7 @@ def test_result_reports_its_estimated_errors_from_the_comparisons(monkeypatch):
 
 
 def test_estimated_error_of_a_refined_result_is_its_largest_comparison():
-    from sim.simulate import _largest
+    from sim.simulation import _largest
 
     one = {"max_area": 1e-4, "effective_period": 3e-3, "deployment_time": float("nan"), "travelling_distance": 0.0}
     two = {"max_area": 2e-4, "effective_period": 1e-3, "deployment_time": 1e-3, "travelling_distance": 0.0}
@@ -159,7 +159,7 @@ def test_estimated_error_is_never_below_the_change():
     """Richardson's 1 / (r^p - 1) would shrink a change that comes from the net's sensitivity, not the step."""
     from types import SimpleNamespace
 
-    from sim.simulate import estimated_errors
+    from sim.simulation import estimated_errors
 
     def fake(step, period):
         metrics = SimpleNamespace(model_dump=lambda: {"max_area": 1.0, "effective_period": period,
@@ -316,7 +316,7 @@ def test_run_whose_companion_reaches_another_capture_outcome_is_not_converged(mo
     capture run takes minutes), the companion being the run with the probed speed."""
     import importlib
 
-    module = importlib.import_module("sim.simulate")
+    module = importlib.import_module("sim.simulation")
     original = module.run
     scenario = Scenario.model_validate({"net": {"knots_per_side": 5}, "numerics": {"snapshot_count": 0}})
 

@@ -9,7 +9,7 @@ import importlib
 
 from sim import Scenario, simulate
 
-simulate_module = importlib.import_module("sim.simulate")  # the package's ``simulate`` is the function
+simulate_module = importlib.import_module("sim.simulation")  # the package's ``simulate`` is the function
 
 
 def test_every_run_of_the_accuracy_guarantee_reports_progress(monkeypatch):

@@ -6,7 +6,8 @@ members, sensitivity tables, and a local runner on all cores.
     >>> run = run_local(spec)
     >>> rows = sensitivity_table(spec, run.rows)
 
-Nothing here imports web, SQL or queue code.
+Nothing here imports web, SQL or queue code. The runners (``run_local``, ``run_members``) import the compiled
+kernels on first use (:mod:`sim.lazy`).
 """
 
 from sim.campaign.designs import (
@@ -20,14 +21,13 @@ from sim.campaign.designs import (
     OneAtATimeDesign,
     load_spec,
 )
-from sim.campaign.execution import chunk_size, run_members
-from sim.campaign.local import CampaignRun, run_local
 from sim.campaign.results import OUTPUT_COLUMNS, member_row, outcome_of, results_row, run_member, to_csv, write_csv
 from sim.campaign.sensitivity import (
     one_at_a_time_sensitivity,
     sampled_sensitivity,
     sensitivity_table,
 )
+from sim.lazy import lazy_exports
 
 __all__ = [
     "OUTPUT_COLUMNS",
@@ -54,3 +54,10 @@ __all__ = [
     "to_csv",
     "write_csv",
 ]
+
+__getattr__, __dir__ = lazy_exports(globals(), {
+    "chunk_size": "sim.campaign.execution",
+    "run_members": "sim.campaign.execution",
+    "CampaignRun": "sim.campaign.local",
+    "run_local": "sim.campaign.local",
+})

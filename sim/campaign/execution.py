@@ -15,7 +15,7 @@ from typing import Any, TypeVar
 
 from sim.massspring.batch import LANES
 from sim.scenario import Scenario
-from sim.simulate import simulate_batch
+from sim.simulation import simulate_batch
 
 Key = TypeVar("Key", bound=Hashable)
 

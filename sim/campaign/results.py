@@ -61,7 +61,7 @@ def outcome_of(result) -> dict[str, Any]:
 
 def run_member(scenario: Scenario) -> dict[str, Any]:
     """Simulate one member alone; never raises for a failing run. Returns its :func:`outcome_of`."""
-    from sim.simulate import simulate
+    from sim.simulation import simulate
 
     started = time.perf_counter()
     try:

@@ -129,7 +129,7 @@ class Engine:
         raise NotImplementedError
 
     def judge(self, result: SimulationResult) -> bool | None:
-        """Pre-check of the accuracy guarantee (:class:`sim.simulate.AccuracyPlan`): True (worth comparing
+        """Pre-check of the accuracy guarantee (:class:`sim.simulation.AccuracyPlan`): True (worth comparing
         with a companion run), False (halve the step first), None (this engine cannot establish it; the
         result says not converged unless ``numerics.verify`` does)."""
         return None
@@ -160,7 +160,7 @@ class Engine:
 
     def run_batch(self, members: list, outcomes) -> list:
         """Run ``members`` [(index, scenario)] of one batch key together; ``outcomes`` (a
-        :class:`sim.simulate.BatchOutcomes`) takes each member's result or exception by ``record(index,
+        :class:`sim.simulation.BatchOutcomes`) takes each member's result or exception by ``record(index,
         outcome)`` as soon as it is known, and says between chunks of steps which runs to stop
         (``stops(running)``; ``take_stopped(index)`` before starting one). Returns the members to run alone."""
         return list(members)

@@ -93,7 +93,7 @@ class _LaneRun:
 
 def run_lanes(members, outcomes) -> list:
     """Run ``members`` [(index, scenario)] of one group in lanes; record each outcome in ``outcomes`` (a
-    :class:`sim.simulate.BatchOutcomes`) as soon as its lane has it, and ask it between chunks of steps which
+    :class:`sim.simulation.BatchOutcomes`) as soon as its lane has it, and ask it between chunks of steps which
     runs to stop. Returns the members that turned out incompatible with the group (to be run alone)."""
     pending = list(reversed(members))
     alone = []

@@ -238,7 +238,7 @@ COMPANION_STABILITY_MARGIN = 0.97
 """Fraction of the damped stability limit a coarse companion run may use [-]. The limit is that of the
 Gershgorin bound of the highest frequency, which lies above the net's true highest frequency (baseline net,
 all cables taut: 19,780 against 15,320 rad/s, 1.29x), so 0.97 of it is 0.75 of the true limit; a companion
-that blows up all the same is replaced by one at half the step (:class:`sim.simulate.AccuracyPlan`)."""
+that blows up all the same is replaced by one at half the step (:class:`sim.simulation.AccuracyPlan`)."""
 
 LIGHT_DAMPING = 0.08
 """Cable damping ratio below which the mass-spring engine does not call a run converged without a
@@ -339,7 +339,7 @@ class MassSpringEngine(Engine):
         ``2^(1/p)`` times ``time_step`` (p the order), if it is within ``COMPANION_STABILITY_MARGIN`` of the
         damped stability limit and at most twice ``time_step``; else half of ``time_step``. At the ratio
         ``r = 2^(1/p)`` the Richardson scale ``1 / (r^p - 1)`` is 1: the change to the companion is then the
-        estimated error of a pure step error, and the floor of :func:`sim.simulate.estimated_errors` (the
+        estimated error of a pure step error, and the floor of :func:`sim.simulation.estimated_errors` (the
         change itself, for changes that do not come from the step) costs nothing; a longer step would add its
         own error to the change (baseline, period: -0.7 % at 1.43e-4 s against -0.15 % at 1e-4 s)."""
         interval = scenario.numerics.output_interval
@@ -356,7 +356,7 @@ class MassSpringEngine(Engine):
         """4 for RK4, 2 for Verlet: the integrators' orders. The metrics also move by the folded net's
         sensitivity, by more than any power of the step (baseline: the effective period within 0.8 % under
         1e-7 to 1e-6 perturbations of the bullets' speed); the companion's sensitivity probe and the floor of
-        :func:`sim.simulate.estimated_errors` account for that, not a lower order."""
+        :func:`sim.simulation.estimated_errors` account for that, not a lower order."""
         return 4 if scenario.numerics.integrator == "rk4" else 2
 
     def run_batch(self, members: list, outcomes) -> list:
