@@ -50,6 +50,16 @@ def baseline() -> Scenario:
 
 
 @pytest.fixture
+def lane_groups_of_four(monkeypatch):
+    """Groups of four compatible mass-spring scenarios run in lanes, whatever this CPU's break-even
+    (``sim.massspring.batch.MIN_GROUP``, 6 or 8): the lane tests are built on groups of four, which cost
+    what eight do in the lanes but half the scalar runs they are compared with."""
+    from sim.engines import get_engine
+
+    monkeypatch.setattr(get_engine("mass_spring"), "min_batch", 4)
+
+
+@pytest.fixture
 def damping_blind_step(monkeypatch):
     """The step rule of before (stability from stiffness and masses only), so that a strongly damped net
     shares the others' lanes and blows up in them, as no valid scenario does any more."""

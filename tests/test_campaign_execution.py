@@ -10,7 +10,9 @@ import pytest
 from sim import Scenario, simulate, simulate_batch
 from sim.campaign.execution import chunk_size, member_scenarios, run_members
 from sim.campaign.results import outcome_of
-from sim.massspring.batch import LANES, MIN_GROUP
+from sim.massspring.batch import LANES
+
+pytestmark = pytest.mark.usefixtures("lane_groups_of_four")
 
 TINY = {"net.knots_per_side": 3, "numerics.output_interval": 0.01, "numerics.snapshot_count": 0,
         "numerics.stop_after_first_expansion": False}
@@ -98,7 +100,7 @@ def test_each_member_reports_its_own_progress_in_a_lane_and_alone():
 def test_run_members_reports_invalid_overrides_and_keys_outcomes():
     base = Scenario().with_overrides({**TINY, "numerics.t_end": 0.1}).model_dump(mode="json")
     overrides = [("a", {"bullets.speed": 11.0}), ("b", {"bullets.speed": -1.0})]
-    overrides += [(f"m{k}", {"bullets.speed": 12.0 + k}) for k in range(MIN_GROUP)]
+    overrides += [(f"m{k}", {"bullets.speed": 12.0 + k}) for k in range(4)]  # a lane group
     got = {}
     run_members(member_scenarios(base, overrides), lambda key, result: got.setdefault(key, outcome_of(result)))
     assert set(got) == {key for key, _ in overrides}

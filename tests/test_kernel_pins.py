@@ -122,7 +122,7 @@ def test_simulate_is_pinned(data):
     assert not misses, "\n".join(misses)
 
 
-def test_simulate_batch_is_pinned(data):
+def test_simulate_batch_is_pinned(data, lane_groups_of_four):
     from sim import simulate_batch
 
     scenarios = pinned_scenarios(data)

@@ -15,6 +15,8 @@ import pytest
 from sim import Scenario, SimulationError, simulate, simulate_batch
 from sim.massspring import batch
 
+pytestmark = pytest.mark.usefixtures("lane_groups_of_four")
+
 # The paper's net for the first expansion (the default scenario), varied the way a campaign varies it.
 VARIED = [
     {},
@@ -78,7 +80,7 @@ def test_each_lane_reproduces_simulate_bit_for_bit(monkeypatch):
     calls = []
     results = simulate_batch(scenarios, progress=calls.append)
     sizes = Counter(keys).values()
-    assert sorted(groups) == sorted(size for size in sizes if size >= batch.MIN_GROUP) == [4, 4]
+    assert sorted(groups) == sorted(size for size in sizes if size >= 4) == [4, 4]
     assert len(results) == len(scenarios)
     for scenario, result in zip(scenarios, results, strict=True):
         assert_same_run(result, simulate(scenario))
@@ -173,7 +175,7 @@ def test_incompatible_scenarios_fall_back_to_simulate(monkeypatch):
     groups = spy_groups(monkeypatch)
     listed = [tiny[0], lone_size, invalid, ancf, tiny[1], pair[0], tiny[2], pair[1], tiny[3]]
     results = simulate_batch(listed)
-    assert groups == [4]  # the pair is below MIN_GROUP: run alone, like the odd size and the ANCF scenario
+    assert groups == [4]  # the pair is below the groups of four: run alone, like the odd size and the ANCF scenario
     assert isinstance(results[2], pydantic.ValidationError)
     assert results[3].stats.engine == "ancf"
     assert results[3].metrics == simulate(ancf).metrics
@@ -233,3 +235,24 @@ def test_companion_and_refinement_runs_in_lanes_give_simulate_flags(monkeypatch)
     flags = [(r.metrics.converged, r.metrics.step_refinements) for r in results]
     assert (True, 0) in flags and any(refined > 0 for _, refined in flags)
     assert results[5].metrics.numerical_error is not None and results[0].metrics.numerical_error is None
+
+
+@pytest.mark.parametrize(("features", "expected"), [({"avx512f": True}, 6), ({"avx512f": False}, batch.LANES), ({}, 8)])
+def test_the_smallest_lane_group_is_this_cpus_break_even(monkeypatch, features, expected):
+    """Groups of 4 to 7 ran in lanes on every CPU, 1.12-1.47x slower than alone on an AVX2 CPU (znver3)."""
+    from llvmlite import binding
+
+    monkeypatch.setattr(binding, "get_host_cpu_features", lambda: features)
+    assert batch._lanes_break_even() == expected
+
+
+def test_a_group_below_the_break_even_runs_alone(monkeypatch):
+    from sim.engines import get_engine
+
+    monkeypatch.setattr(get_engine("mass_spring"), "min_batch", batch.MIN_GROUP)  # this CPU's, not the fixture's
+    scenarios = [Scenario().with_overrides({**TINY, "bullets.speed": 10.0 + k}) for k in range(batch.MIN_GROUP)]
+    groups = spy_groups(monkeypatch)
+    simulate_batch(scenarios[:-1])
+    assert groups == []
+    simulate_batch(scenarios)
+    assert groups == [batch.MIN_GROUP]

@@ -18,10 +18,27 @@ from sim.sample_rows import SAMPLE_SIZE
 
 __all__ = ["LANES", "MIN_GROUP", "group_key", "run_lanes"]
 
-MIN_GROUP = 4
-"""Smallest group of compatible scenarios run in lanes (``MassSpringEngine.min_batch``). Measured on the
-default net (docs/simulation.md, "Mass-spring kernel speed"): an 8-lane step costs about 5.4 scalar steps,
-so groups of 4 and 5 would run faster alone; kept at 4, the size the lane tests' groups are built on."""
+def _lanes_break_even() -> int:
+    """The smallest group that runs faster in lanes than alone on this machine's CPU [-] (see ``MIN_GROUP``)."""
+    try:
+        from llvmlite import binding  # numba's code generator: it reports the features the kernels compile for
+
+        wide = bool(binding.get_host_cpu_features().get("avx512f", False))
+    except Exception:  # noqa: BLE001 - an unknown CPU gets the safe choice
+        wide = False
+    return 6 if wide else LANES
+
+
+MIN_GROUP = _lanes_break_even()
+"""Smallest group of compatible scenarios run in lanes (``MassSpringEngine.min_batch``), by the CPU's vector
+width. Without AVX-512 (AMD znver3, AVX2: the lanes' 8 doubles are two registers) a lane-step costs about what
+8 scalar steps cost, so lanes pay only where a group keeps them full. Measured there (one process, CPU time of
+``simulate_batch``, medians of 2-3 alternating calls, quiet machine): lone groups of 3 to 7 varied default-net
+scenarios took 1.12-1.47x their time alone, of 8 to 16 0.93-1.26x (their ragged durations leave lanes idle at
+the end); a batch of 96 varied scenarios (``bench.simulation.varied_scenarios``, whose groups refill their
+lanes) 32.6 s with groups from 4, 29.6 s from 8 (0.91x), 31.4 s from 16 and 36.0 s without lanes. With
+AVX-512 (one register; AMD znver5, an earlier session) an 8-lane step cost about 5.4 scalar steps
+(docs/simulation.md, "Mass-spring kernel speed"): groups from 6 there. (It was 4 on every CPU before.)"""
 
 
 def group_key(scenario) -> tuple | None:

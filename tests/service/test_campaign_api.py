@@ -28,7 +28,7 @@ TINY_BASE = {
 
 SOFT_TIME_LIMIT = 20.0
 """TETHERNET_TASK_SOFT_TIME_LIMIT of this module's worker [s]: above the longest member of the other tests (the
-killed batch's 7.5 s of the full net), far below the long ANCF members of STUDY."""
+killed batch's 5.5 s of the full net), far below the long ANCF members of STUDY."""
 
 STUDY = {
     "name": "tiny study",
@@ -50,7 +50,7 @@ FINISHED = ("succeeded", "completed", "failed", "cancelled")
 @pytest.fixture(scope="module")
 def stack(tmp_path_factory):
     running = Stack(tmp_path_factory.mktemp("campaigns"))
-    running.env.update(TETHERNET_CAMPAIGN_CHUNK_SIZE="6", TETHERNET_MAX_CAMPAIGN_MEMBERS="40",
+    running.env.update(TETHERNET_CAMPAIGN_CHUNK_SIZE="8", TETHERNET_MAX_CAMPAIGN_MEMBERS="40",
                        TETHERNET_TASK_SOFT_TIME_LIMIT=str(SOFT_TIME_LIMIT))
     try:
         running.cli("db", "upgrade")
@@ -86,7 +86,7 @@ def test_small_campaign_completes_with_one_row_per_member(stack: Stack):
     body = wait_finished(stack, submitted["id"])
     assert body["status"] == "completed"  # finished, some members failed
     assert body["counts"] == {"queued": 0, "running": 0, "succeeded": 8, "failed": 2, "cancelled": 0}
-    assert body["progress"] == 1.0 and body["chunk_size"] == 6  # chunks of 6 and 4: both run in lanes
+    assert body["progress"] == 1.0 and body["chunk_size"] == 8  # chunks of 8 and 2
     assert body["timing"]["started_at"] and body["timing"]["finished_at"]
     assert body["timing"]["members_per_second"] > 0
     assert body["varied_paths"] == ["net.material", "bullets.speed", "numerics.t_end"]
@@ -166,7 +166,7 @@ def test_invalid_campaigns_name_the_field_and_queue_nothing(stack: Stack):
 
 
 def test_cancel_stops_what_has_not_run(stack: Stack):
-    # 36 members of a full-size net (about 0.3 s each) in chunks of 6: most are still queued at the DELETE.
+    # 36 members of a full-size net (about 0.3 s each) in chunks of 8: most are still queued at the DELETE.
     spec = {
         "name": "to cancel",
         "base": {"numerics": {"snapshot_count": 0}},
@@ -188,25 +188,29 @@ def test_cancel_stops_what_has_not_run(stack: Stack):
 
 def test_cli_against_the_server_writes_the_tables(stack: Stack, tmp_path, capsys):
     path = tmp_path / "study.json"
-    path.write_text(json.dumps({**STUDY, "name": "through the cli"}))
+    # One material: five members, one of them stopped at the time limit (a member of 20 s less to wait for).
+    design = {**STUDY["design"], "for_each": {"net.material": ["zylon"]}}
+    path.write_text(json.dumps({**STUDY, "name": "through the cli", "design": design}))
     out = tmp_path / "out"
     assert tethernet(["campaign", str(path), "--server", stack.base_url, "--out", str(out), "--quiet"]) == 0
     rows = list(csv.DictReader((out / "results.csv").open()))
-    assert len(rows) == 10 and [r["status"] for r in rows].count("succeeded") == 8
+    assert len(rows) == 5 and [r["status"] for r in rows].count("succeeded") == 4
+    assert rows[4]["status"] == "failed" and "soft time limit" in rows[4]["error"]
     table = list(csv.DictReader((out / "sensitivity.csv").open()))
-    assert {r["material"] for r in table} == {"kevlar", "zylon"}
+    assert {r["material"] for r in table} == {"zylon"}
     printed = capsys.readouterr().out
-    assert "10 members, 8 succeeded, 2 failed" in printed
+    assert "5 members, 4 succeeded, 1 failed" in printed
 
 
 def test_a_worker_killed_mid_batch_loses_no_member(stack: Stack):
-    # One chunk of six members run together in SIMD lanes, of different lengths. The only worker is
+    # One chunk of eight members run together in SIMD lanes (a group of 8 does on every CPU,
+    # sim.massspring.batch.MIN_GROUP), of different lengths. The only worker is
     # SIGKILLed once the shortest members are stored and the others still run: the stored ones stay as they
     # are (run once), the others come back through their leases, re-sent one by one by a new worker.
     spec = {
         "name": "killed",
         "base": {"numerics": {"stop_after_first_expansion": False, "snapshot_count": 2}},
-        "design": {"kind": "grid", "parameters": {"numerics.t_end": [0.3, 0.5, 6.0, 6.5, 7.0, 7.5]}},
+        "design": {"kind": "grid", "parameters": {"numerics.t_end": [0.3, 0.5, 3.0, 3.5, 4.0, 4.5, 5.0, 5.5]}},
     }
     submitted = submit(stack, spec)
     members_url = "/v1/simulations"
@@ -223,7 +227,7 @@ def test_a_worker_killed_mid_batch_loses_no_member(stack: Stack):
     stack.start_worker("w2")
     body = wait_finished(stack, submitted["id"], timeout=240)
     assert body["status"] == "succeeded"
-    assert body["counts"]["succeeded"] == 6
+    assert body["counts"]["succeeded"] == 8
     members = stack.client.get(members_url, params={"campaign_id": submitted["id"], "limit": 10}).json()
     attempts = {item["id"]: stack.get(item["id"])["stats"]["attempts"] for item in members["items"]}
     assert all(attempts[i] == 1 for i in stored_before)  # stored before the kill: never run again

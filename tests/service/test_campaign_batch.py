@@ -16,6 +16,8 @@ from sim import Scenario, simulate
 from tests.service.conftest import migrated_settings
 from worker import batch_claims, campaign_tasks, jobs
 
+pytestmark = pytest.mark.usefixtures("lane_groups_of_four")  # in this process: the tests below run the chunks here
+
 TINY = {"net.knots_per_side": 3, "numerics.t_end": 0.2, "numerics.output_interval": 0.01,
         "numerics.snapshot_count": 2, "numerics.stop_after_first_expansion": False}
 
