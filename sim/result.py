@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 from pydantic import BaseModel, Field
 
+from sim.accuracy import METRIC_LIMITS
 from sim.scenario import Scenario
 
 
@@ -61,8 +62,9 @@ class Metrics(BaseModel):
     estimated_error: dict[str, float] | None = Field(
         None,
         description="Each of the four metrics' estimated relative error from the accuracy guarantee's comparisons "
-        "(its companion run and, after a refinement, the run it refines; the largest) [-], against its limit of "
-        "0.5 % or 1 %: how close to the limit a converged result is. None when no comparison was made (the engine "
+        "(its companion run and, after a refinement, the run it refines; the largest) [-], against its limit ("
+        + ", ".join(f"{name} {limit:.1%}" for name, limit in METRIC_LIMITS.items())
+        + "): how close to the limit a converged result is. None when no comparison was made (the engine "
         "could not judge, ANCF, auto_step off)",
     )
     numerical_error: dict[str, float] | None = Field(
