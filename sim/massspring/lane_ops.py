@@ -14,6 +14,8 @@ import numba
 import numpy as np
 from numba import njit
 
+from sim.orbit.node_forces import compile_without_slp
+
 LANES = 8
 """Scenarios integrated together: the width of every operation here."""
 
@@ -25,7 +27,9 @@ _U1, _U2, _U3, _U4, _U5, _U6, _U7 = (np.uint64(k) for k in range(1, 8))
 @contextlib.contextmanager
 def slp_vectorize():
     """Compile with LLVM's SLP vectoriser, which numba leaves off by default (``NUMBA_SLP_VECTORIZE``). It
-    packs isomorphic scalar operations without reassociating them: results are unchanged."""
+    packs isomorphic scalar operations without reassociating them: results are unchanged. The environment's
+    scalar functions are compiled without it first (:func:`sim.orbit.node_forces.compile_without_slp`)."""
+    compile_without_slp()
     previous = numba.config.SLP_VECTORIZE
     numba.config.SLP_VECTORIZE = 1
     try:

@@ -3,6 +3,9 @@ so that the engines call them in their inner loops without allocating, and calla
 
 Each function takes ECI coordinates as scalars ``x, y, z`` [m] (and velocity ``vx, vy, vz`` [m/s]) and
 returns an acceleration [m/s^2] as a tuple ``(ax, ay, az)``.
+
+They are compiled without LLVM's SLP vectoriser, before the mass-spring kernels that use it
+(:func:`sim.orbit.node_forces.compile_without_slp`): the kernels pack 8 nodes' copies of them together.
 """
 
 import math

@@ -4,10 +4,11 @@
 :func:`sim.environment.run_environment`.
 """
 
+import functools
 import math
 
 import numpy as np
-from numba import njit
+from numba import njit, types
 
 from sim.constants import R_EARTH
 from sim.orbit import forces
@@ -179,3 +180,29 @@ def environment(pos, vel, chaser_r, chaser_v, mass, ballistic, reflective, env, 
         acc[i, 2] += az
         power += node_power
     return power
+
+
+@functools.cache
+def compile_without_slp() -> None:
+    """Compile (or load from numba's cache) the environment's scalar functions with LLVM's SLP vectoriser
+    off, once per process, before a kernel compiled with it on (``sim.massspring.lane_ops.slp_vectorize``)
+    would compile them as its callees.
+
+    Why: compiled on their own with SLP, their x, y and z arithmetic is packed in pairs, and the 8 nodes
+    (or 8 lanes) that the mass-spring kernels set side by side are then no longer packed together. Which
+    of the two a process got depended on whether the ANCF kernel (no SLP) had compiled them first. Measured
+    on an AMD znver3 (AVX2), quiet, fresh processes alternating, caches compiled each way: the default
+    deployment's run 0.147 -> 0.120 s (0.82x), the scalar kernel 15 -> 12.5 us per step and 16 lanes for
+    0.3 s 0.514 -> 0.436 s (0.85x) in ``bench/_lanes_run.py``; the same numbers (SLP reorders no
+    arithmetic). Each function is compiled here with the signatures the kernels call it with (a compiled
+    caller loaded from the cache does not load its callees)."""
+    x, y, z, v = R_EARTH + 7.0e5, 1.0, 2.0, 7.5e3
+    forces.two_body(x, y, z)
+    forces.j2(x, y, z)
+    forces.drag(x, y, z, 1.0, v, 0.0, 1.0, 1.0e-13)
+    forces.in_shadow(x, y, z, 1.0, 0.0, 0.0)
+    forces.solar_radiation(1.0, 0.0, 0.0, 4.56e-6, 1.0)
+    density(7.0e5)
+    for use_j2 in (types.boolean, types.literal(True), types.literal(False)):
+        gravity_at.compile((types.float64, types.float64, types.float64, use_j2))
+    chaser_gravity(x, y, z, True, True)
