@@ -10,6 +10,10 @@ The chaser's position and velocity at each stage are interpolated (cubic Hermite
 ephemeris points given at the output samples; over 1 ms its error is ~1e-20 m, and it enters the
 relative dynamics only through the gravity gradient.
 
+Compiled with LLVM's SLP vectoriser, after the environment's scalar functions were compiled without it
+(:func:`sim.orbit.node_forces.compile_without_slp`: 0.82x the run time of a kernel compiled around their SLP
+versions, which a cache made before that change still holds until this file changes).
+
 Inside :func:`advance` the state is kept as structure of arrays (``P[component, node]``, padded to a
 multiple of ``LANES`` nodes), and every loop works on 8 consecutive springs or nodes at once with the
 operations of :mod:`sim.massspring.lane_ops`, so that LLVM's SLP vectoriser packs them (numba's loop

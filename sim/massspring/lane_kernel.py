@@ -8,7 +8,8 @@ side, so that the SLP vectoriser packs the 8 copies: :mod:`sim.massspring.lane_o
 measured by :func:`sim.massspring.kernel.measure` per lane. What is lane-shaped is the plumbing around
 them: loads and stores of 8 lanes, and the integrators' stage updates, each lane's in the scalar kernel's
 order. So a lane reproduces :func:`sim.simulate` of its scenario bit for bit (no fastmath, no
-reassociation); ``tests/test_sim_batch.py`` checks it.
+reassociation); ``tests/test_sim_batch.py`` checks it. The node's scalar functions are compiled without
+the SLP vectoriser before these kernels (:func:`sim.orbit.node_forces.compile_without_slp`).
 
 Lane-shaped arrays (SI units, as in :mod:`sim.massspring.kernel`):
 ``mass, ballistic, reflective`` (n, LANES); ``rest, stiffness, damping`` (s, LANES); ``env`` (ENV_SIZE, LANES)
