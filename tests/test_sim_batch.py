@@ -237,7 +237,8 @@ def test_companion_and_refinement_runs_in_lanes_give_simulate_flags(monkeypatch)
     assert results[5].metrics.numerical_error is not None and results[0].metrics.numerical_error is None
 
 
-@pytest.mark.parametrize(("features", "expected"), [({"avx512f": True}, 6), ({"avx512f": False}, batch.LANES), ({}, 8)])
+@pytest.mark.parametrize(("features", "expected"),
+                         [({"avx512f": True}, 6), ({"avx512f": False}, batch.LANES), ({}, batch.LANES)])
 def test_the_smallest_lane_group_is_this_cpus_break_even(monkeypatch, features, expected):
     """Groups of 4 to 7 ran in lanes on every CPU, 1.12-1.47x slower than alone on an AVX2 CPU (znver3)."""
     from llvmlite import binding
