@@ -59,12 +59,39 @@ MAX_REFINEMENTS = 2
 """Halvings of the step the automatic step takes at most to meet the engine's accuracy criterion [-]."""
 
 
+CAPTURE_FIGURES = (
+    "first_contact_time",
+    "area_at_first_contact",
+    "captured_time",
+    "target_delta_v",
+    "peak_contact_force",
+    "target_spin_final",
+)
+"""Figures of the capture outcome (:mod:`sim.capture`) whose relative change to the runs a result is compared
+with is reported beside the four metrics' (``metrics.estimated_error``, ``metrics.numerical_error``). They have
+no limit and do not decide ``converged``: the outcome does (:func:`same_capture`). Measured on the baseline
+net against a sphere at 4.5 m (docs/simulation.md): the first contact and the area then move by 0.1 % or less
+between the run and its companion, the largest contact force (a maximum over the step starts) and the final
+spin by 10 % or more, so each carries its own estimate."""
+
+ABSENT_CHANGE = 1.0
+"""Relative change reported for a capture figure that one of the two runs has and the other has not (a contact
+in one run only) [-]: the figure is not determined."""
+
+
+def _relative_change(a: float, b: float) -> float:
+    return 0.0 if a == b else abs(a - b) / max(abs(b), 1e-300)
+
+
 def relative_changes(coarse: dict, fine: dict) -> dict[str, float]:
-    """Relative change of each of the four metrics from ``coarse`` to ``fine`` (metric dicts) [-]."""
-    out = {}
-    for name in METRIC_LIMITS:
-        a, b = float(coarse[name]), float(fine[name])
-        out[name] = 0.0 if a == b else abs(a - b) / max(abs(b), 1e-300)
+    """Relative change of each of the four metrics from ``coarse`` to ``fine`` (metric dicts) [-], and of each
+    capture figure (``CAPTURE_FIGURES``) that either run has (``ABSENT_CHANGE`` if only one has it)."""
+    out = {name: _relative_change(float(coarse[name]), float(fine[name])) for name in METRIC_LIMITS}
+    for name in CAPTURE_FIGURES:
+        a, b = coarse.get(name), fine.get(name)
+        if a is None and b is None:
+            continue
+        out[name] = ABSENT_CHANGE if a is None or b is None else _relative_change(float(a), float(b))
     return out
 
 

@@ -117,17 +117,9 @@ class _DelayedProgress:
 
 def metrics_table(result: SimulationResult) -> str:
     m = result.metrics
-    error = m.numerical_error or {}
-    estimated = m.estimated_error or {}
 
     def bar(name: str) -> str:
-        """numerics.verify: the change on halving the step; else the accuracy guarantee's estimated error
-        against the metric's limit."""
-        if name in error:
-            return f"+/- {100 * error[name]:.2f} %"
-        if name in estimated:
-            return f"(estimated error {100 * estimated[name]:.2f} % of {100 * METRIC_LIMITS[name]:g} %)"
-        return ""
+        return error_bar(m, name)
 
     rows = [
         ("maximum area", f"{m.max_area:.3f}", f"m^2 {bar('max_area')}"),
@@ -138,7 +130,8 @@ def metrics_table(result: SimulationResult) -> str:
         ("peak strain", f"{m.peak_strain * 100:.3f}", "%"),
         ("cable broken", "yes" if m.cable_broken else "no", ""),
         ("energy balance error", f"{m.energy_balance_error:.2e}", "-"),
-        ("converged", "yes" if m.converged else "no", "(within 0.5 % / 1 % of a 4x smaller step)"
+        ("converged", "yes" if m.converged else "no", "(within 0.5 % / 1 % of a 4x smaller step"
+         + ("; the same capture outcome" if m.capture_outcome is not None else "") + ")"
          if m.converged else "(accuracy not established: see docs/simulation.md, or set numerics.verify)"),
         ("effective period complete", "yes" if m.effective_period_complete else "no",
          "" if m.effective_period_complete else "(window still open at t_end: a lower bound; raise numerics.t_end)"),
@@ -162,21 +155,39 @@ def metrics_table(result: SimulationResult) -> str:
     return "\n".join(lines)
 
 
+def error_bar(m, name: str) -> str:
+    """numerics.verify: the change of ``name`` on halving the step; else the accuracy guarantee's estimated
+    error, against the limit of one of the four metrics (a capture figure has none: see sim.accuracy)."""
+    error = m.numerical_error or {}
+    estimated = m.estimated_error or {}
+    if name in error:
+        return f"+/- {100 * error[name]:.2f} %"
+    if name not in estimated:
+        return ""
+    if name in METRIC_LIMITS:
+        return f"(estimated error {100 * estimated[name]:.2f} % of {100 * METRIC_LIMITS[name]:g} %)"
+    return f"(estimated error {100 * estimated[name]:.2f} %, no limit)"
+
+
 def capture_rows(m) -> list[tuple[str, str, str]]:
-    """The capture outcome of a run with a target (sim.capture.outcome), as table rows."""
+    """The capture outcome of a run with a target (sim.capture.outcome), as table rows, each figure with its
+    estimated error from the accuracy guarantee's comparisons (or its change on verification)."""
     def number(value, form):
         return "-" if value is None else format(value, form)
 
+    def unit(name, symbol):
+        return f"{symbol} {error_bar(m, name)}".rstrip() if getattr(m, name) is not None else error_bar(m, name)
+
     rows = [("capture", m.capture_outcome, "")]
     if m.captured:
-        rows.append(("captured at", number(m.captured_time, ".3f"), "s"))
+        rows.append(("captured at", number(m.captured_time, ".3f"), unit("captured_time", "s")))
     rows += [
-        ("first contact", number(m.first_contact_time, ".4f"), "s" if m.first_contact_time is not None else ""),
-        ("area at first contact", number(m.area_at_first_contact, ".3f"), "m^2"),
+        ("first contact", number(m.first_contact_time, ".4f"), unit("first_contact_time", "s")),
+        ("area at first contact", number(m.area_at_first_contact, ".3f"), unit("area_at_first_contact", "m^2")),
         ("contact points (max)", str(m.contact_points_max), ""),
-        ("peak contact force", number(m.peak_contact_force, ".1f"), "N"),
-        ("target delta-v", number(m.target_delta_v, ".4f"), "m/s"),
-        ("target final spin", number(m.target_spin_final, ".4f"), "rad/s"),
+        ("peak contact force", number(m.peak_contact_force, ".1f"), unit("peak_contact_force", "N")),
+        ("target delta-v", number(m.target_delta_v, ".4f"), unit("target_delta_v", "m/s")),
+        ("target final spin", number(m.target_spin_final, ".4f"), unit("target_spin_final", "rad/s")),
     ]
     return rows
 

@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 from pydantic import BaseModel, Field
 
-from sim.accuracy import METRIC_LIMITS
+from sim.accuracy import ABSENT_CHANGE, CAPTURE_FIGURES, METRIC_LIMITS
 from sim.scenario import Scenario
 
 
@@ -55,7 +55,8 @@ class Metrics(BaseModel):
         None,
         description="Whether the accuracy guarantee held: the four metrics within 0.5 % (area, effective period) "
         "and 1 % (deployment time, travelling distance) of a run at a 4x smaller step, judged by the engine "
-        "(energy balance) or, with numerics.verify, by the rerun at half the step. False also when it could not "
+        "(energy balance) or, with numerics.verify, by the rerun at half the step; with a target, the runs compared "
+        "reached the same capture outcome. False also when it could not "
         "be established (ANCF without verify, lightly damped cables, incomplete metrics); see docs/simulation.md",
     )
     step_refinements: int = Field(0, description="Times the automatic step was halved to meet the guarantee [-]")
@@ -64,12 +65,15 @@ class Metrics(BaseModel):
         description="Each of the four metrics' estimated relative error from the accuracy guarantee's comparisons "
         "(its companion run and, after a refinement, the run it refines; the largest) [-], against its limit ("
         + ", ".join(f"{name} {limit:.1%}" for name, limit in METRIC_LIMITS.items())
-        + "): how close to the limit a converged result is. None when no comparison was made (the engine "
-        "could not judge, ANCF, auto_step off)",
+        + "): how close to the limit a converged result is. With a target, also each capture figure's ("
+        + ", ".join(CAPTURE_FIGURES)
+        + f"; no limit: only the capture outcome enters the guarantee; {ABSENT_CHANGE:g} where one run has the "
+        "figure and the other not). None when no comparison was made (the engine could not judge, ANCF, auto_step off)",
     )
     numerical_error: dict[str, float] | None = Field(
         None,
-        description="numerics.verify: relative change of each of the four metrics on halving the step [-]",
+        description="numerics.verify: relative change of each of the four metrics (and, with a target, of each "
+        "capture figure, as in estimated_error) on halving the step [-]",
     )
     # The capture outcome (sim.capture.outcome; docs/simulation.md): None without a target.
     capture_outcome: str | None = Field(

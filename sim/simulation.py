@@ -200,13 +200,16 @@ def _never_back(progress: ProgressCallback) -> ProgressCallback:
 
 def _largest(comparisons: list[dict[str, float]]) -> dict[str, float]:
     """Each metric's largest estimated error over ``comparisons`` (``estimated_errors`` against the runs a
-    result is compared with), a non-finite one winning: what ``metrics.estimated_error`` reports [-]."""
-    return {name: max((errors[name] for errors in comparisons), key=lambda value: value if math.isfinite(value)
-                      else math.inf) for name in comparisons[0]}
+    result is compared with), a non-finite one winning: what ``metrics.estimated_error`` reports [-]. A capture
+    figure that only some comparisons have (a contact in one run only) takes the largest of those."""
+    names = dict.fromkeys(name for errors in comparisons for name in errors)
+    return {name: max((errors[name] for errors in comparisons if name in errors),
+                      key=lambda value: value if math.isfinite(value) else math.inf) for name in names}
 
 
 def estimated_errors(result: SimulationResult, companion: SimulationResult, order: int) -> dict[str, float]:
-    """Each metric's relative error in ``result`` [-], from its relative change to ``companion`` at another
+    """Each metric's (and capture figure's, :data:`sim.accuracy.CAPTURE_FIGURES`) relative error in ``result``
+    [-], from its relative change to ``companion`` at another
     step (Richardson, p the integrator's order): the change over ``r^p - 1`` with ``r`` = companion step /
     result step for a coarser companion, times ``R^p / (R^p - 1)`` with ``R`` = result step / companion step
     for a finer one; but never below the change itself. The companion differs from the result also by the

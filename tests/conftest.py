@@ -60,6 +60,25 @@ def lane_groups_of_four(monkeypatch):
 
 
 @pytest.fixture
+def recorded_runs(monkeypatch) -> list:
+    """Every run ``sim.simulate`` makes from here on (the result, its companion, refinements), in order:
+    ``sim.driver.run`` as ``sim.simulation`` calls it, recording each result."""
+    import importlib
+
+    module = importlib.import_module("sim.simulation")
+    runs = []
+    original = module.run
+
+    def recording(scenario, make_stepper, progress=None):
+        result = original(scenario, make_stepper, progress)
+        runs.append(result)
+        return result
+
+    monkeypatch.setattr(module, "run", recording)
+    return runs
+
+
+@pytest.fixture
 def damping_blind_step(monkeypatch):
     """The step rule of before (stability from stiffness and masses only), so that a strongly damped net
     shares the others' lanes and blows up in them, as no valid scenario does any more."""

@@ -90,50 +90,30 @@ def test_ancf_at_light_bullets_is_not_called_converged():
     assert result.metrics.step_refinements == 0
 
 
-def test_companion_runs_at_its_own_step_with_the_sensitivity_probe(monkeypatch):
+def test_companion_runs_at_its_own_step_with_the_sensitivity_probe(recorded_runs):
     """The companion ran at the result's step before (the automatic step moved it back): the check compared
     a run with itself. Now it runs exactly at its step, 2^(1/4) or more times the result's for RK4, with the
     bullets' speed perturbed by SENSITIVITY_PROBE."""
-    import importlib
-
-    module = importlib.import_module("sim.simulation")
-    runs = []
-    original = module.run
-
-    def recording(scenario, make_stepper, progress=None):
-        result = original(scenario, make_stepper, progress)
-        runs.append((result.stats.time_step, scenario.bullets.speed))
-        return result
-
-    monkeypatch.setattr(module, "run", recording)
     scenario = Scenario.model_validate({"net": {"knots_per_side": 5}, "numerics": {"snapshot_count": 0}})
-    result = module.simulate(scenario)
-    assert result.metrics.step_refinements == 0 and len(runs) == 2
-    (step, speed), (companion_step, companion_speed) = runs
+    result = simulate(scenario)
+    assert result.metrics.step_refinements == 0 and len(recorded_runs) == 2
+    (step, speed), (companion_step, companion_speed) = [(run.stats.time_step, run.scenario.bullets.speed)
+                                                        for run in recorded_runs]
     assert companion_step >= 2.0 ** 0.25 * step
     assert companion_speed == pytest.approx(speed * (1.0 + SENSITIVITY_PROBE), rel=1e-12) != speed
 
 
-def test_result_reports_its_estimated_errors_from_the_comparisons(monkeypatch):
+def test_result_reports_its_estimated_errors_from_the_comparisons(recorded_runs):
     """A converged result said nothing of how close to its limits it was (the baseline's effective period
     estimated at 0.40 % against 0.5 %): metrics.estimated_error now holds each metric's largest estimated error
     from the runs the guarantee compared it with."""
-    import importlib
+    from sim.simulation import estimated_errors
 
-    module = importlib.import_module("sim.simulation")
-    runs = []
-    original = module.run
-
-    def recording(scenario_run, make_stepper, progress=None):
-        result = original(scenario_run, make_stepper, progress)
-        runs.append(result)
-        return result
-
-    monkeypatch.setattr(module, "run", recording)
     scenario = Scenario.model_validate({"net": {"knots_per_side": 5}, "numerics": {"snapshot_count": 0}})
-    result = module.simulate(scenario)
+    result = simulate(scenario)
+    runs = recorded_runs
     assert len(runs) == 2 and result.metrics.converged is True
-    expected = module.estimated_errors(runs[0], runs[1], order=4)
+    expected = estimated_errors(runs[0], runs[1], order=4)
     assert result.metrics.estimated_error == pytest.approx(expected, rel=1e-12)
     assert set(expected) == set(METRIC_LIMITS) and all(0.0 < value <= METRIC_LIMITS[name]
                                                      for name, value in expected.items())

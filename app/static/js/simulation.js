@@ -36,16 +36,18 @@ function targetOf(scenario) {
 }
 
 /** The capture outcome of a run with a target (sim.capture.outcome) as metric cards. */
-function captureCards(m, card) {
+// Each capture figure carries its estimated error (``bar``) like the four metrics, but no limit: only the
+// outcome enters the accuracy guarantee (sim.accuracy.CAPTURE_FIGURES).
+function captureCards(m, card, bar) {
   const outcome = m.captured ? "captured" : m.capture_outcome;
   return [
-    card("capture_outcome", outcome, "", m.captured ? `held from ${num(m.captured_time)} s` : {
+    card("capture_outcome", outcome, "", m.captured ? [`held from ${num(m.captured_time)} s`, bar("captured_time")] : {
       passed: "the net went past the target", bounced: "the net bounced off", undecided: "not decided before t_end",
     }[m.capture_outcome] || ""),
-    card("first_contact_time", num(m.first_contact_time), m.first_contact_time != null ? "s" : "",
-      m.first_contact_time == null ? "no contact" : `net area then ${num(m.area_at_first_contact)} m²`),
-    card("peak_contact_force", num(m.peak_contact_force), "N", `up to ${m.contact_points_max ?? "–"} contact points at once`),
-    card("target_delta_v", num(m.target_delta_v), "m/s", `final spin ${num(m.target_spin_final)} rad/s`),
+    card("first_contact_time", [num(m.first_contact_time), bar("first_contact_time")], m.first_contact_time != null ? "s" : "",
+      m.first_contact_time == null ? "no contact" : [`net area then ${num(m.area_at_first_contact)} m²`, bar("area_at_first_contact")]),
+    card("peak_contact_force", [num(m.peak_contact_force), bar("peak_contact_force")], "N", `up to ${m.contact_points_max ?? "–"} contact points at once`),
+    card("target_delta_v", [num(m.target_delta_v), bar("target_delta_v")], "m/s", [`final spin ${num(m.target_spin_final)} rad/s`, bar("target_spin_final")]),
   ];
 }
 
@@ -105,7 +107,7 @@ function renderHeader(sim) {
       card("peak_tension", num(m.peak_tension), "N", m.cable_broken ? "a cable passed its elongation at break" : `peak strain ${num(m.peak_strain)}`),
       card("energy_balance_error", percent(m.energy_balance_error, 3), "", "relative energy balance error"),
     );
-    if (m.capture_outcome != null) cards.append(...captureCards(m, card));
+    if (m.capture_outcome != null) cards.append(...captureCards(m, card, bar));
     const target = targetOf(sim.scenario);
     if (target) {
       cards.append(card("capture_time", num(m.capture_time), m.capture_time != null ? "s" : "",
