@@ -33,6 +33,19 @@ def test_capture_summary_counts_per_group_and_leaves_out_failures():
     assert second["probability"] == 1.0
 
 
+def test_capture_summary_counts_each_outcome_and_the_undecided_as_misses():
+    """A member not decided by t_end counted as a miss without a word: the summary now says how many of the
+    n were undecided (the probability is that of a capture by t_end) and counts every outcome."""
+    members = [Member(i, {}, {}, group={}) for i in range(5)]
+    outcomes = ["captured", "undecided", "undecided", "bounced", "passed"]
+    rows = [{"member": i, "status": "succeeded", "captured": o == "captured", "capture_outcome": o}
+            for i, o in enumerate(outcomes)]
+    (only,) = capture_summary(members, rows)
+    assert (only["counted"], only["captured"], only["undecided"]) == (5, 1, 2)
+    assert only["outcomes"] == {"captured": 1, "passed": 1, "bounced": 1, "undecided": 2}
+    assert only["probability"] == 0.2 and only["interval"] == wilson_interval(1, 5)
+
+
 def test_sensitivity_table_gains_captured_for_runs_with_a_target():
     """Capture that happens above 10 m/s only: the rank correlation of captured with the speed is positive
     and large, and nothing about capture appears for runs without a target."""

@@ -338,6 +338,15 @@ class CaptureGroup(BaseModel):
     not_counted: int = Field(..., description="Members failed, not run yet, or without a target [-]")
     probability: float | None = Field(None, description="k / n, null while n = 0 [-]")
     interval: tuple[float, float] | None = Field(None, description="95 % Wilson score interval of the probability [-]")
+    outcomes: dict[str, int] = Field(
+        default_factory=dict,
+        description="Of the n counted: members per capture outcome (captured, passed, bounced, undecided) [-]",
+    )
+    undecided: int = Field(
+        0,
+        description="Of the n counted: members whose capture was not decided by numerics.t_end. They count as not "
+        "captured (the probability is that of a capture by t_end); a longer t_end could turn them into captures [-]",
+    )
 
 
 class CaptureSummary(BaseModel):

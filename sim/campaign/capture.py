@@ -3,6 +3,10 @@ the count of members that ran, how many were captured, ``p = k / n`` and its 95 
 (SPEC section 9): ``(p + z^2/2n +- z sqrt(p (1 - p) / n + z^2 / 4n^2)) / (1 + z^2 / n)``, ``z = 1.96``.
 
 Members that failed, or ran without a target (``captured`` None), are counted apart and left out of ``n``.
+Each group also counts the outcomes of its ``n`` members (``outcomes``: captured, passed, bounced,
+undecided). An *undecided* member (neither captured nor passed nor bounced by ``numerics.t_end``) counts as not
+captured: the probability is that of a capture by ``t_end``, and ``undecided`` says how many of the misses a
+longer ``t_end`` could still turn into captures.
 """
 
 from __future__ import annotations
@@ -12,6 +16,9 @@ from collections.abc import Iterable, Sequence
 from typing import Any
 
 from sim.campaign.designs import Member
+
+OUTCOMES = ("captured", "passed", "bounced", "undecided")
+"""The capture outcomes of a run with a target (sim.capture.outcome)."""
 
 Z_95 = 1.959963984540054
 """Standard-normal quantile of a two-sided 95 % interval [-]."""
@@ -31,16 +38,18 @@ def wilson_interval(captured: int, count: int, z: float = Z_95) -> tuple[float, 
 
 def capture_summary(members: Sequence[Member], rows: Iterable[dict[str, Any]]) -> list[dict[str, Any]]:
     """One entry per ``for_each`` group in the members' order: ``group``, ``members``, ``counted`` (n),
-    ``captured`` (k), ``probability``, ``interval`` (95 % Wilson), ``not_counted`` (failed or no outcome).
+    ``captured`` (k), ``probability``, ``interval`` (95 % Wilson), ``not_counted`` (failed or no outcome),
+    ``outcomes`` (of the n: each outcome's count) and ``undecided`` (its undecided count).
 
-    ``rows`` are results-table rows (``member``, ``status``, ``captured``), any order, possibly partial.
+    ``rows`` are results-table rows (``member``, ``status``, ``captured``, ``capture_outcome``), any order,
+    possibly partial.
     """
     by_index = {row["member"]: row for row in rows}
     groups: dict[tuple, dict[str, Any]] = {}
     for member in members:
         key = tuple(sorted((k, str(v)) for k, v in member.group.items()))
         entry = groups.setdefault(key, {"group": dict(member.group), "members": 0, "counted": 0, "captured": 0,
-                                        "not_counted": 0})
+                                        "not_counted": 0, "outcomes": dict.fromkeys(OUTCOMES, 0)})
         entry["members"] += 1
         row = by_index.get(member.index)
         if row is None:
@@ -51,10 +60,14 @@ def capture_summary(members: Sequence[Member], rows: Iterable[dict[str, Any]]) -
             continue
         entry["counted"] += 1
         entry["captured"] += int(bool(outcome))
+        decision = row.get("capture_outcome") or ("captured" if outcome else None)
+        if decision is not None:
+            entry["outcomes"][decision] = entry["outcomes"].get(decision, 0) + 1
     out = []
     for entry in groups.values():
         n, k = entry["counted"], entry["captured"]
         entry["probability"] = k / n if n else None
         entry["interval"] = wilson_interval(k, n) if n else None
+        entry["undecided"] = entry["outcomes"]["undecided"]
         out.append(entry)
     return out

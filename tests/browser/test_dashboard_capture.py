@@ -136,8 +136,26 @@ def test_campaign_page_shows_the_capture_probability_per_group(page, stack, arti
         assert cell["probability"] == f"{100 * item['probability']:.1f} %"
         low, high = item["interval"]
         assert cell["interval"] == f"{100 * low:.1f} % – {100 * high:.1f} %"
+        assert row.locator("td[data-key='undecided']").text_content().strip() == str(item["undecided"])
+    assert page.locator("#capture-undecided").is_hidden() == (sum(i["undecided"] for i in summary["items"]) == 0)
     outcomes = page.locator("#results-table tbody td:nth-child({})".format(
         1 + page.locator("#results-table th").all_text_contents().index("capture outcome"))).all_text_contents()
     rows = stack.client.get(f"/v1/campaigns/{campaign['id']}/results").json()["items"]
     assert outcomes == [row["capture_outcome"] for row in rows]
     page.locator("#capture-panel").screenshot(path=str(artifacts / "14-campaign-capture.png"))
+
+    # Cut before any decision: every member undecided, counted as a miss, and the page says so.
+    cut = {**STUDY, "name": "capture cut by t_end", "base": {**STUDY["base"], "numerics": {
+        **STUDY["base"]["numerics"], "t_end": 0.1}}, "design": {**STUDY["design"], "samples": 2, "for_each": {}}}
+    response = stack.client.post("/v1/campaigns", json=cut)
+    assert response.status_code == 202, response.text
+    campaign = wait_campaign(stack, response.json()["id"], timeout=200)
+    (item,) = stack.client.get(f"/v1/campaigns/{campaign['id']}/capture").json()["items"]
+    assert (item["counted"], item["captured"], item["undecided"]) == (2, 0, 2)
+    page.goto(f"/dashboard/campaigns/{campaign['id']}")
+    page.wait_for_selector("body[data-ready='true']", timeout=60_000)
+    row = page.locator("#capture-table tr[data-index='0']")
+    assert row.locator("td[data-key='undecided']").text_content().strip() == "2"
+    assert "warn" in row.locator("td[data-key='undecided']").get_attribute("class")
+    note = page.locator("#capture-undecided")
+    assert note.is_visible() and "2 member(s) not decided by numerics.t_end" in note.text_content()

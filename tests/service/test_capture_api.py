@@ -72,7 +72,12 @@ def test_capture_summary_filter_and_sort(stack: Stack):
         assert (item["members"], item["counted"], item["captured"]) == (3, 3, k)
         assert item["probability"] == pytest.approx(k / 3)
         assert item["interval"] == pytest.approx(list(wilson_interval(k, 3)))
+        # Every outcome counted, the undecided (counted as misses) among them.
+        assert item["outcomes"] == {o: sum(r["capture_outcome"] == o for r in members)
+                                    for o in ("captured", "passed", "bounced", "undecided")}
+        assert item["undecided"] == item["outcomes"]["undecided"]
     assert groups[0.8]["captured"] == 3 and groups[2.0]["captured"] == 0
+    assert groups[2.0]["outcomes"]["bounced"] == 3
 
     listed = stack.client.get("/v1/simulations", params={
         "campaign_id": campaign_id, "captured": "true", "sort": "-area_at_first_contact"}).json()

@@ -287,8 +287,9 @@ def sensitivity(campaign_id: str, session: SessionDep, request: Request, access:
 def capture(campaign_id: str, session: SessionDep, access: AccessDep):
     """Campaigns of runs with a target: per ``for_each`` group (one group without), ``members``, ``counted``
     (n: members that succeeded with a capture outcome), ``captured`` (k), ``probability`` k/n and its 95 %
-    Wilson score ``interval`` (SPEC section 9), ``not_counted`` (failed, or no target). Computed from the
-    members that succeeded so far."""
+    Wilson score ``interval`` (SPEC section 9), ``not_counted`` (failed, or no target), ``outcomes`` (of the
+    n, per capture outcome) and ``undecided`` (of the n, not decided by ``numerics.t_end``: counted as not
+    captured). Computed from the members that succeeded so far."""
     campaign = _campaign(session, campaign_id, access)
     items = service.capture_probability(session, campaign)
     return {"campaign_id": campaign_id, "complete": campaign.finished_at is not None, "items": items}

@@ -188,7 +188,8 @@ function renderCapture(summary) {
     `k captured of n counted, 95 % Wilson score interval${summary.complete ? "" : " (so far)"}`;
   const head = el("thead", {}, el("tr", {}, el("th", { class: "text" }, "group"), el("th", {}, "members"),
     el("th", {}, "n counted"), el("th", {}, "k captured"), el("th", {}, "probability"), el("th", {}, "95 % interval"),
-    el("th", { class: "text" }, ""), el("th", {}, "not counted")));
+    el("th", { class: "text" }, ""), el("th", { title: "of n: not decided by numerics.t_end, counted as not captured" }, "undecided"),
+    el("th", {}, "not counted")));
   const body = el("tbody");
   for (const [index, g] of items.entries()) {
     const label = Object.entries(g.group).map(([k, v]) => `${labelOf(k)} = ${v}`).join(", ") || "all members";
@@ -202,9 +203,17 @@ function renderCapture(summary) {
       el("td", { dataset: { key: "counted" } }, g.counted), el("td", { dataset: { key: "captured" } }, g.captured),
       el("td", { dataset: { key: "probability" } }, g.probability == null ? "–" : percentOf(g.probability)),
       el("td", { dataset: { key: "interval" } }, low == null ? "–" : `${percentOf(low)} – ${percentOf(high)}`),
-      el("td", { class: "text" }, bar), el("td", { dataset: { key: "not_counted" } }, g.not_counted)));
+      el("td", { class: "text" }, bar),
+      el("td", { class: g.undecided ? "warn" : "", dataset: { key: "undecided" } }, g.undecided ?? 0),
+      el("td", { dataset: { key: "not_counted" } }, g.not_counted)));
   }
   document.getElementById("capture-table").replaceChildren(head, body);
+  // Undecided members count as misses: the probability is that of a capture by t_end.
+  const undecided = items.reduce((sum, g) => sum + (g.undecided || 0), 0);
+  const note = document.getElementById("capture-undecided");
+  note.hidden = undecided === 0;
+  note.textContent = undecided === 0 ? "" : `${undecided} member(s) not decided by numerics.t_end count as not captured: `
+    + "the probability is that of a capture by t_end; raise numerics.t_end to decide them.";
 }
 
 async function refreshTables(c) {
