@@ -107,3 +107,62 @@ def test_net_bouncing_off_is_decided_bounced():
     tracker, stopped = _track(points, com, contacts)
     assert tracker.outcome == "bounced"
     assert stopped == pytest.approx(0.5, abs=0.06)
+
+
+def _wrapped_with_bullets(com):
+    """A net wrapped around the target (a 0.52 m sphere of points about its centre) whose heavy bullets are
+    out at ``com`` (S, 3): the hull of both encloses the target's centre."""
+    tetra = 0.2 * np.array([[1, 1, 1], [1, -1, -1], [-1, 1, -1], [-1, -1, 1]], float)
+    wrapped = np.repeat((CENTRE + _sphere_points(0.52))[None], com.shape[0], axis=0)
+    return np.concatenate([wrapped, com[:, None, :] + tetra[None]], axis=1)
+
+
+def test_net_whose_bullets_swing_around_the_target_and_back_is_captured():
+    """The defect: the baseline net wrapped around the example study's tumbling cylinder at 6-8 m, its bullets
+    swinging metres beyond the target and back (the net's centre of mass 2.6 m short of the target, then 5.6 m
+    beyond it, then back to 0.9 m), the target inside the net's hull all the while: undecided at 10 s, since
+    the centre of mass never moved less than 0.25 m in 0.5 s. Here its centre of mass whirls around the target
+    on a 4 m x 1.5 m ellipse (at least 2.4 m/s): captured once the distance has risen and fallen back by more
+    than hold_speed * hold_time."""
+    steps = 3000
+    t = np.arange(steps + 1) * INTERVAL
+    omega = 2 * np.pi / 4.0
+    com = CENTRE[None] + np.stack([1.5 * np.sin(omega * t), -4.0 * np.cos(omega * t), 0 * t], axis=1)
+    tracker, stopped = _track(_wrapped_with_bullets(com), com, np.full(steps + 1, 6))
+    assert tracker.outcome == "captured"
+    # The distance is least (1.5 m) at t = 1 s, largest (4 m) at 2 s, 0.25 m below it about 0.45 s later.
+    sep = np.linalg.norm(com - CENTRE, axis=1)
+    turned = t[(t > 2.0) & (sep < 4.0 - 0.25)][0]
+    assert stopped == pytest.approx(turned, abs=0.02)
+    assert tracker.captured_time == pytest.approx(stopped - _scenario().target.hold_time, abs=0.02)
+
+
+def test_net_rattling_as_it_flows_through_the_target_is_not_captured():
+    """The turn-back rule ignores the rattle: an enclosing net flying on at 3 m/s through the target's centre,
+    its centre of mass jittering by +-0.03 m at 25 Hz (up to 4.7 m/s, so the distance has local maxima), is not
+    captured."""
+    steps = 800
+    t = np.arange(steps + 1) * INTERVAL
+    com = CENTRE[None] + np.outer((t - t[-1] / 2) * 3.0 + 0.03 * np.sin(2 * np.pi * 25 * t), [0.0, 1.0, 0.0])
+    tracker, _ = _track(_wrapped_with_bullets(com), com, np.full(steps + 1, 6))
+    assert tracker.outcome != "captured"
+
+
+def test_a_study_member_wrapped_around_the_tumbling_cylinder_is_captured():
+    """Member 25 of examples/capture-study.json at 8 members per distance (8 m, a 4 s study; seed 14): before,
+    undecided at 10 s (target inside the net's hull from 0.96 s on, the net's centre of mass swinging 5.6 m
+    beyond it and back); now captured, the hold window starting after the first contact."""
+    import json
+    from pathlib import Path
+
+    from sim import simulate
+    from sim.campaign.designs import CampaignSpec
+
+    raw = json.loads((Path(__file__).resolve().parents[1] / "examples" / "capture-study.json").read_text())
+    raw["design"]["samples"] = 8
+    member = CampaignSpec.model_validate(raw).expand()[25]
+    assert member.overrides["approach.target_distance"] == 8.0
+    scenario = Scenario.model_validate(raw["base"]).with_overrides({**member.overrides, "numerics.auto_step": False})
+    metrics = simulate(scenario).metrics
+    assert metrics.capture_outcome == "captured", metrics.capture_outcome
+    assert metrics.first_contact_time < metrics.captured_time < scenario.numerics.t_end

@@ -4,12 +4,17 @@
 ``c_T`` the target's centre, ``c_N`` the centre of mass of the net and bullets and ``sep = |c_N - c_T|``:
 
 - *captured*: ``c_T`` lies inside the convex hull of the net's points (knots, interior points, bullets) at
-  every check of a window of ``target.hold_time``, and over the window the net moved with the target: the
-  displacement of its centre of mass relative to the target's, ``|d(c_N - c_T)|``, is at most
-  ``target.hold_speed * hold_time``. The net's centre of mass moves only by the contact forces, so this says
-  the target has taken up the net's momentum (a held net may bounce on the target, its mean relative velocity
-  over the window is small); a net that flows around the target and on keeps its speed. ``captured_time`` is
-  the window's start.
+  every check of a window of ``target.hold_time``, and the net is held: either over the window it moved with
+  the target (the displacement of its centre of mass relative to the target's, ``|d(c_N - c_T)|``, at most
+  ``D = target.hold_speed * hold_time``), or, while the target stayed inside the hull, the net **turned
+  back**: ``sep`` rose by more than ``D`` from its lowest and then fell by more than ``D`` from its highest
+  since. The net's centre of mass moves only by the contact forces (the orbital forcing differs by ~1e-6
+  m/s^2 across the net), and without force the distance to a point has no maximum: so either says the
+  target has taken up the net's momentum (a held net may bounce on the target, its mean relative velocity
+  over the window is small; or, wrapped around it, its heavy bullets swing metres beyond it and back, as
+  the baseline net does around a tumbling cylinder at 6-8 m), while a net that flows around the target and
+  on keeps its speed, and one that bounces off does not come back. ``captured_time`` is the window's
+  start.
 - *passed*: ``c_T`` is not inside the hull and the net's centre of mass is beyond the target's centre along
   the shot by more than the target's bounding radius plus half the net's designed side (the net went past
   or beside it).
@@ -46,6 +51,33 @@ def inside_hull(points: np.ndarray, point: np.ndarray) -> bool:
     return bool(np.all(hull.equations[:, :3] @ point + hull.equations[:, 3] <= HULL_TOLERANCE))
 
 
+class TurnBack:
+    """Whether a distance, sampled at the checks, rose by more than ``margin`` [m] from its lowest and then fell
+    by more than ``margin`` from its highest since (the net went away from the target and came back); the
+    margin ignores the rattle of a net on the body. :meth:`reset` when the target leaves the hull."""
+
+    def __init__(self, margin: float):
+        self.margin = margin
+        self.reset()
+
+    def reset(self) -> bool:
+        self.lowest = self.highest = None
+        self.turned = False
+        return False
+
+    def update(self, distance: float) -> bool:
+        if self.lowest is None:
+            self.lowest = distance
+        elif self.highest is None:
+            self.lowest = min(self.lowest, distance)
+            if distance > self.lowest + self.margin:
+                self.highest = distance
+        else:
+            self.highest = max(self.highest, distance)
+            self.turned = self.turned or distance < self.highest - self.margin
+        return self.turned
+
+
 class CaptureTracker:
     """Applies the rule to the chunks of a run as they come (full-resolution samples), and keeps the target's
     series. Frames: everything here is relative ECI, the integration frame; the rule is frame-invariant."""
@@ -64,6 +96,7 @@ class CaptureTracker:
         self.bodies = [initial.target]
         self.contacts = [initial.contact]
         self.checks: deque = deque()
+        self.turn = TurnBack(self.hold_speed * self.hold_time)
         self.touched = False
         self.decided = False
         self.outcome = "undecided"
@@ -91,9 +124,10 @@ class CaptureTracker:
             self.checks.popleft()
         start = self.checks[0]
         drift = float(np.linalg.norm(com - centre - start[3]))
+        turned_back = self.turn.update(sep) if enclosed else self.turn.reset()
         if (
             enclosed and time - start[0] >= self.hold_time - 1e-9 and all(c[1] for c in self.checks)
-            and drift <= self.hold_speed * self.hold_time
+            and (drift <= self.hold_speed * self.hold_time or turned_back)
         ):
             self._decide("captured", start[0])
             return

@@ -75,7 +75,9 @@ class TargetConfig(_Section):
     hold_speed: float = Field(
         0.5, gt=0.0, le=10.0,
         description="Capture rule: largest mean speed of the net's centre of mass relative to the target's over "
-        "the hold, its relative displacement over hold_time (the target has taken up the net's momentum) [m/s]",
+        "the hold, its relative displacement over hold_time (the target has taken up the net's momentum); "
+        "hold_speed * hold_time is also the margin by which the distance between the centres must rise and fall "
+        "back for a net wrapped around the target to count as turned back by it [m/s]",
     )
     release_distance: float = Field(
         1.0, gt=0.0, le=100.0,
