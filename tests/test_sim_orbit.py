@@ -180,3 +180,51 @@ def test_kepler_propagation_closes_the_orbit():
     energy = lambda p, q: 0.5 * q @ q - MU_EARTH / np.linalg.norm(p)  # noqa: E731
     rr, vv = kepler_propagate(r, v, np.array([1234.5]))
     assert energy(rr[0], vv[0]) == pytest.approx(energy(r, v), rel=1e-12)
+
+
+def test_j2_ephemeris_up_to_a_time_does_not_depend_on_t_end():
+    """DOP853 integrated over [0, t_end]: its steps, and so the chaser's state at the same times to ~1e-13,
+    changed with t_end, and the folded net amplified it (below). Integrated in fixed segments from the shot, the
+    ephemeris is the same to the last bit whatever t_end; within the first segment it is the single
+    integration over the default t_end, as before."""
+    from sim.orbit.reference import EPHEMERIS_SEGMENT, reference_orbit
+
+    r0, v0 = np.array([7.0e6, 1.0e3, -2.0e3]), np.array([10.0, 7.5e3, 1.0e3])
+    times = np.linspace(0.0, 0.99, 100)
+    short = reference_orbit(r0, v0, 1.0, gravity=True, j2=True)(times)
+    for t_end in (1.3, EPHEMERIS_SEGMENT, 7.0):
+        longer = reference_orbit(r0, v0, t_end, gravity=True, j2=True)(times)
+        assert np.array_equal(short[0], longer[0]) and np.array_equal(short[1], longer[1]), t_end
+    # Across a segment's end the orbit stays the integrated one (J2 moves it by metres in 7 s; this is mm).
+    across = np.linspace(2.5, 3.5, 11)
+    one = reference_orbit(r0, v0, 7.0, gravity=True, j2=True)(across)
+    from scipy.integrate import solve_ivp
+
+    from sim.orbit.reference import _two_body_j2_rhs
+
+    whole = solve_ivp(_two_body_j2_rhs, (0.0, 3.5), np.concatenate([r0, v0]), method="DOP853", rtol=1e-13,
+                      atol=1e-7, dense_output=True).sol(across).T
+    assert np.max(np.abs(one[0] - whole[:, :3])) < 1e-5 and np.max(np.abs(one[1] - whole[:, 3:])) < 1e-8
+
+
+def test_a_capture_run_up_to_a_time_does_not_depend_on_t_end():
+    """The user-facing defect: a capture run of a 5 x 5 net against a sphere 3 m away, run to t_end 1.0 and
+    1.3 s, differed from 0.313 s on (the net's centre of mass by 3.5 mm by 1 s), so that raising t_end to decide
+    an undecided capture replayed another run (a study member at 8 m bounced at 6.35 s with t_end 10 s, and
+    was still wrapped around its cylinder at 7.8 s with t_end 8 s). The capture rule is kept from deciding, so
+    that both runs go to their t_end."""
+    import sim.capture.outcome as outcome
+    from sim import simulate
+
+    scenario = Scenario.model_validate({
+        "net": {"knots_per_side": 5}, "approach": {"target_distance": 3.0},
+        "target": {"shape": "sphere", "radius": 0.5, "mass": 100.0},
+        "numerics": {"snapshot_count": 0, "auto_step": False},
+    })
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(outcome.CaptureTracker, "_check", lambda self, *args: None)
+        short, longer = (simulate(scenario.with_overrides({"numerics.t_end": t_end})) for t_end in (1.0, 1.3))
+    count = short.time.size
+    assert longer.time.size > count and short.metrics.first_contact_time is not None
+    assert np.array_equal(short.com, longer.com[:count])
+    assert np.array_equal(short.target["position"], longer.target["position"][:count])
