@@ -132,3 +132,18 @@ def test_cli_refuses_a_member_time_limit_it_cannot_apply(tmp_path, capsys, extra
     assert main(["campaign", str(path), "--out", str(tmp_path / "o"), "--quiet", *extra]) == 2
     assert message in capsys.readouterr().err
     assert not (tmp_path / "o").exists()
+
+
+def test_a_metrics_mapping_is_a_json_cell_in_the_results_csv():
+    """The results CSV wrote ``estimated_error`` as Python's repr of a dict (single quotes), which no JSON
+    reader parses; it is JSON now, the same mapping the JSON answers carry."""
+    import csv
+    import io
+    import json
+
+    from sim.campaign.results import to_csv
+
+    estimate = {"max_area": 1.5e-4, "effective_period": 4.0e-3, "peak_contact_force": 0.12}
+    text = to_csv([{"member": 0, "estimated_error": estimate, "numerical_error": None}])
+    (row,) = csv.DictReader(io.StringIO(text))
+    assert json.loads(row["estimated_error"]) == estimate and row["numerical_error"] == ""

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import csv
 import io
+import json
 import time
 from collections.abc import Iterable, Sequence
 from typing import Any
@@ -102,9 +103,13 @@ FORMULA_STARTS = ("=", "+", "-", "@", "\t", "\r")
 
 def csv_safe(value: Any) -> Any:
     """A CSV cell: None as empty, a text that a spreadsheet would run as a formula (``=1+2``, ``@SUM``,
-    ``-cmd``) prefixed with ``'`` so that it shows as text; numbers unchanged."""
+    ``-cmd``) prefixed with ``'`` so that it shows as text; numbers unchanged; a mapping or a list (the
+    metrics' ``estimated_error`` and ``numerical_error``) as JSON, which a script reading the table can parse
+    (Python's repr of a dict, with its single quotes, is not JSON)."""
     if value is None:
         return ""
+    if isinstance(value, dict | list | tuple):
+        return json.dumps(value, allow_nan=True)
     if isinstance(value, str) and value.startswith(FORMULA_STARTS):
         return "'" + value
     return value
