@@ -79,8 +79,10 @@ class Batch:
         now = time.monotonic()
         if now - self.last_beat >= self.interval and self.open:
             self.last_beat = now
-            mine = batch_claims.heartbeat_many(self.session, list(self.open.values()), self.settings.lease_seconds,
-                                               self.progress)
+            mine = set(self.open)  # the database away for this renewal: every member runs on
+            with jobs.unless_database_away(self.session, f"batch of {len(self.open)}: heartbeat"):
+                mine = batch_claims.heartbeat_many(self.session, list(self.open.values()),
+                                                   self.settings.lease_seconds, self.progress)
             for simulation_id in self.open:
                 if simulation_id not in mine:
                     stops[simulation_id] = MemberLost(simulation_id)

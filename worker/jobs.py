@@ -7,18 +7,24 @@ finished row being overwritten.
 
 from __future__ import annotations
 
+import logging
 import os
 import socket
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from datetime import timedelta
 
 import numpy as np
 from sqlalchemy import select, update
+from sqlalchemy.exc import OperationalError
 from sqlalchemy.orm import Session
 
 from app.db import arrays
 from app.db.models import METRIC_COLUMNS, Simulation, SimulationOutput, utcnow
 from app.db.statuses import SIMULATION_FINISHED, SimulationStatus
+
+log = logging.getLogger(__name__)
 
 
 def worker_identity() -> str:
@@ -128,6 +134,29 @@ def _mine(claim: Claim):
         Simulation.attempts == claim.attempt,
         Simulation.worker == claim.worker,
     )
+
+
+@contextmanager
+def unless_database_away(session: Session, what: str) -> Iterator[None]:
+    """Run a lease renewal, and let a running job go on if the database is away for it (``OperationalError``:
+    a restart, a failover, a connection the server dropped): rolled back and logged, the next renewal tries
+    again on a new connection. Raised out of the simulation, the error was taken for the run's own failure
+    and stored as one once the database was back: an accepted job lost to a restart. The lease lapses only if
+    the database stays away longer than it; then the sweeper sends the job again, and this run's result is
+    discarded at its store (the row is no longer ours)."""
+    try:
+        yield
+    except OperationalError as error:
+        rollback_quietly(session)
+        log.warning("%s: database unreachable, the job runs on (%s)", what, str(error).splitlines()[0])
+
+
+def rollback_quietly(session: Session) -> None:
+    """Roll ``session`` back, ignoring a database that is still away (its connection is discarded)."""
+    try:
+        session.rollback()
+    except OperationalError:
+        pass
 
 
 def heartbeat(session: Session, claim: Claim, progress: float, lease_seconds: float) -> bool:

@@ -10,6 +10,7 @@ import logging
 import time
 
 from pydantic import ValidationError
+from sqlalchemy.exc import OperationalError
 
 from app.core.config import Settings
 from app.db.session import session_factory
@@ -40,7 +41,10 @@ class ProgressReporter:
         if now - self.last < self.interval:
             return
         self.last = now
-        if not jobs.heartbeat(self.session, self.claim, float(fraction), self.lease_seconds):
+        mine = True
+        with jobs.unless_database_away(self.session, f"simulation {self.claim.simulation_id}: heartbeat"):
+            mine = jobs.heartbeat(self.session, self.claim, float(fraction), self.lease_seconds)
+        if not mine:
             raise JobLost(self.claim.simulation_id)
 
 
@@ -89,6 +93,11 @@ def execute(simulation_id: str, settings: Settings, soft_limit_error: type[BaseE
                 jobs.store_failure(session, claim, SOFT_LIMIT_MESSAGE.format(seconds=settings.task_soft_time_limit))
                 return "failed"
             if not isinstance(error, Exception):
+                raise
+            if isinstance(error, OperationalError):
+                # The database, not the run: never stored as the run's failure (the task is retried, or the
+                # sweeper sends the job again once its lease lapses).
+                jobs.rollback_quietly(session)
                 raise
             log.exception("simulation %s: internal error", simulation_id)
             session.rollback()

@@ -102,7 +102,7 @@ class Service:
     def rows(self, ids) -> dict[str, dict]:
         with self.engine.connect() as connection:
             result = connection.execute(
-                text("SELECT s.id, s.status, s.send_count, s.sent_at, s.created_at, "
+                text("SELECT s.id, s.status, s.send_count, s.sent_at, s.created_at, s.error, s.attempts, s.progress, "
                      "(SELECT COUNT(*) FROM simulation_outputs o WHERE o.simulation_id = s.id) AS outputs "
                      "FROM simulations s")
             ).mappings().all()
@@ -138,7 +138,7 @@ class Service:
                 "duplicates": max(duplicates, 0), "resent": len(waits),
                 "longest_resend_wait": round(max(waits, default=0.0), 2),
             }
-        assert not lost, {i: rows.get(i, {}).get("status") for i in lost}
+        assert not lost, {i: tuple(rows.get(i, {}).get(key) for key in ("status", "attempts", "error")) for i in lost}
         assert all(r["outputs"] == 1 for r in rows.values()), "a run has no or several stored outputs"
         if expected_rows is not None:
             assert self.count_rows() == expected_rows, "a retried request made a second row"
@@ -440,6 +440,39 @@ def test_redis_restarted_without_persistence(distributed: Service, request):
     stack.start_worker("w1")
     figures = distributed.settle(request.node.name, ids, fault_at, faults=1)
     assert figures["resent"] == len(ids)
+
+
+def test_connections_dropped_by_the_database_mid_run(tmp_path, request):
+    """The defect (CI, eighth session: test_postgres_restarted lost its long run once in four runs of the
+    suite): a heartbeat that met a connection the database had dropped raised OperationalError out of the
+    simulation, which was taken for the run's own failure and stored, the database being back, as "internal
+    error: OperationalError": an accepted job lost. Here the database stays up and drops every client
+    connection (``pg_terminate_backend``, as on a failover or an administrator's kill) while the long run
+    beats its lease every 0.6 s (a 3 s lease), so that its next heartbeat takes the dead connection without a
+    ping (pinged only after 1 s idle): the job must go on and succeed, on its first attempt."""
+    running = Service("distributed", tmp_path)
+    try:
+        running.stack.env["TETHERNET_LEASE_SECONDS"] = "3"
+        running.ensure_up()
+        stack = running.stack
+        simulation_id = stack.submit(MID_RUN)
+        fault_at = time.time()
+
+        def beating():
+            row = running.rows([simulation_id]).get(simulation_id)
+            return row is not None and row["status"] == "running" and row["progress"] > 0
+
+        wait_until(beating, timeout=60, interval=0.1, what="the long run to beat its lease")
+        with running.engine.connect() as connection:
+            dropped = connection.execute(text(
+                "SELECT COUNT(pg_terminate_backend(pid)) FROM pg_stat_activity "
+                "WHERE pid <> pg_backend_pid() AND backend_type = 'client backend'")).scalar_one()
+        assert dropped >= 1
+        figures = running.settle(request.node.name, [simulation_id], fault_at, faults=1)
+        assert figures["lost"] == 0
+        assert running.rows([simulation_id])[simulation_id]["attempts"] == 1  # it ran on, not run again
+    finally:
+        running.close()
 
 
 def test_postgres_restarted(distributed: Service, request):
