@@ -191,6 +191,10 @@ def _post(stack: Stack, path: str, body: dict, key: str | None = None, timeout: 
     return httpx.post(stack.base_url + path, json=body, headers=headers, timeout=timeout)
 
 
+def _get(stack: Stack, simulation_id: str, timeout: float = 30.0) -> httpx.Response:
+    return httpx.get(f"{stack.base_url}/v1/simulations/{simulation_id}", timeout=timeout)
+
+
 # ------------------------------------------------------------------------------------------- the API
 
 
@@ -463,11 +467,15 @@ def test_connections_dropped_by_the_database_mid_run(tmp_path, request):
             return row is not None and row["status"] == "running" and row["progress"] > 0
 
         wait_until(beating, timeout=60, interval=0.1, what="the long run to beat its lease")
+        assert _get(stack, simulation_id).status_code == 200  # the API's connection used just before
         with running.engine.connect() as connection:
             dropped = connection.execute(text(
                 "SELECT COUNT(pg_terminate_backend(pid)) FROM pg_stat_activity "
                 "WHERE pid <> pg_backend_pid() AND backend_type = 'client backend'")).scalar_one()
-        assert dropped >= 1
+        assert dropped >= 2
+        # The API's next requests on its dropped connection answer 503 (retry) or 200, never a 500.
+        answers = [_get(stack, simulation_id).status_code for _ in range(3)]
+        assert set(answers) <= {200, 503} and answers[-1] == 200, answers
         figures = running.settle(request.node.name, [simulation_id], fault_at, faults=1)
         assert figures["lost"] == 0
         assert running.rows([simulation_id])[simulation_id]["attempts"] == 1  # it ran on, not run again
