@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import io
+import uuid
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -68,6 +69,26 @@ class Call:
     any_status: bool = False
     """Parse the answer whatever its status (health answers 503 with its body)."""
 
+    @property
+    def resendable(self) -> bool:
+        """Whether a 503 may be answered by sending the call again: a read or a deletion, or a submission with an
+        ``Idempotency-Key`` (the service answers a repeat with the first answer); never health, whose 503 is
+        its answer."""
+        if self.any_status:
+            return False
+        return self.method in ("GET", "DELETE") or "Idempotency-Key" in self.headers
+
+
+RESEND_DELAYS = (0.5, 1.0, 2.0)
+"""Waits [s] before each resend of a call the service answered 503: its database or broker was away for the
+request (a restart, a failover, or a pooled connection the database had dropped: the first request on it
+fails, the next reconnects), so nothing was done. A script polling a long campaign then goes on instead of
+stopping at the first such answer; after the last resend the 503 is raised (``ApiError``)."""
+
+
+def should_resend(call: Call, response: httpx.Response) -> bool:
+    return response.status_code == 503 and call.resendable
+
 
 def checked(response: httpx.Response, any_status: bool = False) -> httpx.Response:
     if response.is_success or any_status:
@@ -128,9 +149,15 @@ def _params(filters: Mapping[str, Any]) -> dict[str, Any]:
 # ---------------------------------------------------------------------------------------------- simulations
 
 
+def _idempotent(key: str | None) -> dict[str, str]:
+    """The ``Idempotency-Key`` header: the caller's, else a new one, so that the call can be sent again after a
+    503 or a lost answer without queueing the work twice."""
+    return {"Idempotency-Key": key or str(uuid.uuid4())}
+
+
 def submit(scenario: Any, idempotency_key: str | None = None) -> Call:
-    headers = {"Idempotency-Key": idempotency_key} if idempotency_key else {}
-    return Call("POST", "/v1/simulations", _model(schemas.Submitted), json=_body(scenario), headers=headers)
+    return Call("POST", "/v1/simulations", _model(schemas.Submitted), json=_body(scenario),
+                headers=_idempotent(idempotency_key))
 
 
 def simulation(simulation_id: str) -> Call:
@@ -166,8 +193,9 @@ def metrics_of(detail: schemas.SimulationDetail) -> dict[str, Any]:
 # ------------------------------------------------------------------------------------------------ campaigns
 
 
-def submit_campaign(spec: Any) -> Call:
-    return Call("POST", "/v1/campaigns", _model(schemas.CampaignSubmitted), json=_body(spec))
+def submit_campaign(spec: Any, idempotency_key: str | None = None) -> Call:
+    return Call("POST", "/v1/campaigns", _model(schemas.CampaignSubmitted), json=_body(spec),
+                headers=_idempotent(idempotency_key))
 
 
 def campaign(campaign_id: str) -> Call:

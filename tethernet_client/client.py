@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import asyncio
 import time
-from collections.abc import Awaitable, Callable
+from collections.abc import Awaitable, Callable, Sequence
 from typing import Any
 
 import httpx
@@ -71,9 +71,9 @@ class _Operations:
         return self._send(calls.snapshots(simulation_id))
 
     # campaigns
-    def submit_campaign(self, spec: Any):
+    def submit_campaign(self, spec: Any, idempotency_key: str | None = None):
         """Queue a campaign ``{name, base, design}``; ``CampaignSubmitted`` (id, members)."""
-        return self._send(calls.submit_campaign(spec))
+        return self._send(calls.submit_campaign(spec, idempotency_key))
 
     def campaign(self, campaign_id: str):
         return self._send(calls.campaign(campaign_id))
@@ -128,17 +128,26 @@ class Client(_Operations):
             tn.metrics(run.id)["max_area"], tn.timeseries(run.id)["area"]
 
     ``http`` may be an ``httpx.Client`` of one's own (its ``base_url`` is used; e.g. FastAPI's TestClient).
+    A call the service answers 503 (unavailable: nothing done) is sent again after each of ``resend_delays``
+    seconds (``RESEND_DELAYS``; ``()``: never) if that is safe: reads, deletions, and submissions, which
+    carry an ``Idempotency-Key`` (a new one unless given).
     """
 
     def __init__(self, base_url: str = "http://127.0.0.1:8000", api_key: str | None = None,
-                 timeout: float = DEFAULT_TIMEOUT, http: httpx.Client | None = None):
+                 timeout: float = DEFAULT_TIMEOUT, http: httpx.Client | None = None,
+                 resend_delays: Sequence[float] = calls.RESEND_DELAYS):
         self._owned = http is None
         self._http = http if http is not None else httpx.Client(base_url=base_url.rstrip("/"), timeout=timeout)
         self._headers = _headers(api_key)
+        self._resend_delays = tuple(resend_delays)
 
     def _send(self, call: Call) -> Any:
-        response = self._http.request(call.method, call.path, params=call.params, json=call.json,
-                                      headers={**self._headers, **call.headers})
+        for delay in (*self._resend_delays, None):
+            response = self._http.request(call.method, call.path, params=call.params, json=call.json,
+                                          headers={**self._headers, **call.headers})
+            if delay is None or not calls.should_resend(call, response):
+                break
+            time.sleep(delay)
         return call.parse(calls.checked(response, call.any_status))
 
     def metrics(self, simulation_id: str) -> dict[str, Any]:
@@ -201,14 +210,20 @@ class AsyncClient(_Operations):
     """
 
     def __init__(self, base_url: str = "http://127.0.0.1:8000", api_key: str | None = None,
-                 timeout: float = DEFAULT_TIMEOUT, http: httpx.AsyncClient | None = None):
+                 timeout: float = DEFAULT_TIMEOUT, http: httpx.AsyncClient | None = None,
+                 resend_delays: Sequence[float] = calls.RESEND_DELAYS):
         self._owned = http is None
         self._http = http if http is not None else httpx.AsyncClient(base_url=base_url.rstrip("/"), timeout=timeout)
         self._headers = _headers(api_key)
+        self._resend_delays = tuple(resend_delays)
 
     async def _send(self, call: Call) -> Any:
-        response = await self._http.request(call.method, call.path, params=call.params, json=call.json,
-                                            headers={**self._headers, **call.headers})
+        for delay in (*self._resend_delays, None):
+            response = await self._http.request(call.method, call.path, params=call.params, json=call.json,
+                                                headers={**self._headers, **call.headers})
+            if delay is None or not calls.should_resend(call, response):
+                break
+            await asyncio.sleep(delay)
         return call.parse(calls.checked(response, call.any_status))
 
     async def metrics(self, simulation_id: str) -> dict[str, Any]:

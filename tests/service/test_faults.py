@@ -25,6 +25,7 @@ from sqlalchemy import create_engine, text
 
 from tests.service.servers import PostgresServer, RedisServer
 from tests.service.stack import ROOT, Stack, wait_until
+from tethernet_client import Client
 
 pytestmark = [pytest.mark.integration, pytest.mark.timeout(180)]
 
@@ -473,7 +474,15 @@ def test_connections_dropped_by_the_database_mid_run(tmp_path, request):
                 "SELECT COUNT(pg_terminate_backend(pid)) FROM pg_stat_activity "
                 "WHERE pid <> pg_backend_pid() AND backend_type = 'client backend'")).scalar_one()
         assert dropped >= 2
-        # The API's next requests on its dropped connection answer 503 (retry) or 200, never a 500.
+        # The API's next request on its dropped connection answers 503 (the next one reconnects), never a 500;
+        # the package's client sends it again and gets the answer.
+        seen = []
+        http = httpx.Client(base_url=stack.base_url, timeout=30.0,
+                            event_hooks={"response": [lambda response: seen.append(response.status_code)]})
+        with Client(http=http) as tn:
+            assert tn.simulation(simulation_id).id == simulation_id
+        http.close()
+        assert set(seen) <= {200, 503} and seen[-1] == 200, seen
         answers = [_get(stack, simulation_id).status_code for _ in range(3)]
         assert set(answers) <= {200, 503} and answers[-1] == 200, answers
         figures = running.settle(request.node.name, [simulation_id], fault_at, faults=1)
