@@ -5,11 +5,10 @@ service is replaced here by an httpx transport that answers 503 a given number o
 
 from __future__ import annotations
 
-import asyncio
-
 import httpx
 import pytest
 
+from tests.conftest import run_coroutine
 from tethernet_client import ApiError, AsyncClient, Client
 from tethernet_client import _calls as calls
 
@@ -83,4 +82,5 @@ def test_the_async_client_sends_a_read_again_too():
                                resend_delays=(0.0, 0.0, 0.0)) as tn:
             return await tn.campaign_capture("c1")
 
-    assert asyncio.run(read()) == {"status": "ok"} and len(service.requests) == 3
+    # In a thread of its own: the browser tests' Playwright may leave an event loop running here.
+    assert run_coroutine(read()) == {"status": "ok"} and len(service.requests) == 3
