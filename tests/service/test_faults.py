@@ -469,11 +469,7 @@ def test_connections_dropped_by_the_database_mid_run(tmp_path, request):
 
         wait_until(beating, timeout=60, interval=0.1, what="the long run to beat its lease")
         assert _get(stack, simulation_id).status_code == 200  # the API's connection used just before
-        with running.engine.connect() as connection:
-            dropped = connection.execute(text(
-                "SELECT COUNT(pg_terminate_backend(pid)) FROM pg_stat_activity "
-                "WHERE pid <> pg_backend_pid() AND backend_type = 'client backend'")).scalar_one()
-        assert dropped >= 2
+        assert _drop_client_connections(running) >= 2
         # The API's next request on its dropped connection answers 503 (the next one reconnects), never a 500;
         # the package's client sends it again and gets the answer.
         seen = []
@@ -488,6 +484,46 @@ def test_connections_dropped_by_the_database_mid_run(tmp_path, request):
         figures = running.settle(request.node.name, [simulation_id], fault_at, faults=1)
         assert figures["lost"] == 0
         assert running.rows([simulation_id])[simulation_id]["attempts"] == 1  # it ran on, not run again
+    finally:
+        running.close()
+
+
+def _drop_client_connections(running: Service) -> int:
+    """Terminate every client connection to the service's own PostgreSQL but ours; how many."""
+    with running.engine.connect() as connection:
+        return connection.execute(text(
+            "SELECT COUNT(pg_terminate_backend(pid)) FROM pg_stat_activity "
+            "WHERE pid <> pg_backend_pid() AND backend_type = 'client backend'")).scalar_one()
+
+
+def test_connections_dropped_by_the_database_under_a_campaign_member(tmp_path, request):
+    """The same under a campaign's batch: its lease renewal (between chunks of steps) met the dropped
+    connection, the OperationalError became the member's outcome, and the member was stored as failed with
+    "internal error". Now the batch runs on and the member succeeds on its first attempt."""
+    running = Service("distributed", tmp_path)
+    try:
+        running.stack.env["TETHERNET_LEASE_SECONDS"] = "3"
+        running.ensure_up()
+        stack = running.stack
+        spec = {"name": "dropped", "base": MID_RUN, "design": {
+            "kind": "monte_carlo", "samples": 1, "seed": 1,
+            "distributions": {"bullets.speed": {"uniform": {"low": 9.99, "high": 10.01}}}}}
+        response = _post(stack, "/v1/campaigns", spec)
+        assert response.status_code == 202, response.text
+        fault_at = time.time()
+
+        def member_beating():
+            with running.engine.connect() as connection:
+                row = connection.execute(text(
+                    "SELECT id, status, progress FROM simulations WHERE campaign_id = :c"),
+                    {"c": response.json()["id"]}).mappings().first()
+            return row["id"] if row is not None and row["status"] == "running" and row["progress"] > 0 else None
+
+        member = wait_until(member_beating, timeout=60, interval=0.1, what="the member to beat its lease")
+        assert _drop_client_connections(running) >= 1
+        figures = running.settle(request.node.name, [member], fault_at, faults=1)
+        assert figures["lost"] == 0
+        assert running.rows([member])[member]["attempts"] == 1
     finally:
         running.close()
 
