@@ -19,14 +19,7 @@ import pytest
 from sim import Scenario, simulate
 from sim.accuracy import ABSENT_CHANGE, CAPTURE_FIGURES, METRIC_LIMITS, relative_changes
 from sim.cli import metrics_table
-
-SMALL_CAPTURE = {
-    "net": {"knots_per_side": 5},
-    "approach": {"target_distance": 6.0},
-    "target": {"shape": "sphere", "radius": 0.5, "mass": 100.0},
-    "numerics": {"t_end": 0.8, "snapshot_count": 0},
-}
-"""A 5 x 5 net reaching a sphere 6 m away at 0.56 s (tests/test_capture_work.py), about 1.5 s of wall."""
+from tests.test_capture_work import SMALL_CAPTURE
 
 
 def test_a_capture_result_reports_each_capture_figures_change_to_its_companion(recorded_runs):

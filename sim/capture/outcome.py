@@ -86,7 +86,9 @@ class CaptureTracker:
         """``forward``: the travelling direction (unit vector, relative ECI axes at the shot)."""
         target = scenario.target
         self.hold_time = target.hold_time
-        self.hold_speed = target.hold_speed
+        self.drift_limit = target.hold_speed * target.hold_time
+        """``D`` [m]: the largest displacement over the hold of a net moving with the target, and the margin
+        of a turn-back."""
         self.release = target.release_distance
         self.bound = target.bounding_radius()
         self.pass_margin = self.bound + 0.5 * (scenario.net.knots_per_side - 1) * scenario.net.mesh_length
@@ -96,7 +98,7 @@ class CaptureTracker:
         self.bodies = [initial.target]
         self.contacts = [initial.contact]
         self.checks: deque = deque()
-        self.turn = TurnBack(self.hold_speed * self.hold_time)
+        self.turn = TurnBack(self.drift_limit)
         self.touched = False
         self.decided = False
         self.outcome = "undecided"
@@ -127,7 +129,7 @@ class CaptureTracker:
         turned_back = self.turn.update(sep) if enclosed else self.turn.reset()
         if (
             enclosed and time - start[0] >= self.hold_time - 1e-9 and all(c[1] for c in self.checks)
-            and (drift <= self.hold_speed * self.hold_time or turned_back)
+            and (drift <= self.drift_limit or turned_back)
         ):
             self._decide("captured", start[0])
             return

@@ -447,7 +447,20 @@ def test_redis_restarted_without_persistence(distributed: Service, request):
     assert figures["resent"] == len(ids)
 
 
-def test_connections_dropped_by_the_database_mid_run(tmp_path, request):
+@pytest.fixture
+def short_lease(tmp_path):
+    """A stack of its own (PostgreSQL, Redis, API, one worker) whose jobs renew a 3 s lease every 0.6 s, so that a
+    renewal reuses its pooled connection without a ping (pinged only after 1 s idle)."""
+    running = Service("distributed", tmp_path)
+    try:
+        running.stack.env["TETHERNET_LEASE_SECONDS"] = "3"
+        running.ensure_up()
+        yield running
+    finally:
+        running.close()
+
+
+def test_connections_dropped_by_the_database_mid_run(short_lease: Service, request):
     """The defect (CI, eighth session: test_postgres_restarted lost its long run once in four runs of the
     suite): a heartbeat that met a connection the database had dropped raised OperationalError out of the
     simulation, which was taken for the run's own failure and stored, the database being back, as "internal
@@ -455,37 +468,32 @@ def test_connections_dropped_by_the_database_mid_run(tmp_path, request):
     connection (``pg_terminate_backend``, as on a failover or an administrator's kill) while the long run
     beats its lease every 0.6 s (a 3 s lease), so that its next heartbeat takes the dead connection without a
     ping (pinged only after 1 s idle): the job must go on and succeed, on its first attempt."""
-    running = Service("distributed", tmp_path)
-    try:
-        running.stack.env["TETHERNET_LEASE_SECONDS"] = "3"
-        running.ensure_up()
-        stack = running.stack
-        simulation_id = stack.submit(MID_RUN)
-        fault_at = time.time()
+    running = short_lease
+    stack = running.stack
+    simulation_id = stack.submit(MID_RUN)
+    fault_at = time.time()
 
-        def beating():
-            row = running.rows([simulation_id]).get(simulation_id)
-            return row is not None and row["status"] == "running" and row["progress"] > 0
+    def beating():
+        row = running.rows([simulation_id]).get(simulation_id)
+        return row is not None and row["status"] == "running" and row["progress"] > 0
 
-        wait_until(beating, timeout=60, interval=0.1, what="the long run to beat its lease")
-        assert _get(stack, simulation_id).status_code == 200  # the API's connection used just before
-        assert _drop_client_connections(running) >= 2
-        # The API's next request on its dropped connection answers 503 (the next one reconnects), never a 500;
-        # the package's client sends it again and gets the answer.
-        seen = []
-        http = httpx.Client(base_url=stack.base_url, timeout=30.0,
-                            event_hooks={"response": [lambda response: seen.append(response.status_code)]})
-        with Client(http=http) as tn:
-            assert tn.simulation(simulation_id).id == simulation_id
-        http.close()
-        assert set(seen) <= {200, 503} and seen[-1] == 200, seen
-        answers = [_get(stack, simulation_id).status_code for _ in range(3)]
-        assert set(answers) <= {200, 503} and answers[-1] == 200, answers
-        figures = running.settle(request.node.name, [simulation_id], fault_at, faults=1)
-        assert figures["lost"] == 0
-        assert running.rows([simulation_id])[simulation_id]["attempts"] == 1  # it ran on, not run again
-    finally:
-        running.close()
+    wait_until(beating, timeout=60, interval=0.1, what="the long run to beat its lease")
+    assert _get(stack, simulation_id).status_code == 200  # the API's connection used just before
+    assert _drop_client_connections(running) >= 2
+    # The API's next request on its dropped connection answers 503 (the next one reconnects), never a 500;
+    # the package's client sends it again and gets the answer.
+    seen = []
+    http = httpx.Client(base_url=stack.base_url, timeout=30.0,
+                        event_hooks={"response": [lambda response: seen.append(response.status_code)]})
+    with Client(http=http) as tn:
+        assert tn.simulation(simulation_id).id == simulation_id
+    http.close()
+    assert set(seen) <= {200, 503} and seen[-1] == 200, seen
+    answers = [_get(stack, simulation_id).status_code for _ in range(3)]
+    assert set(answers) <= {200, 503} and answers[-1] == 200, answers
+    figures = running.settle(request.node.name, [simulation_id], fault_at, faults=1)
+    assert figures["lost"] == 0
+    assert running.rows([simulation_id])[simulation_id]["attempts"] == 1  # it ran on, not run again
 
 
 def _drop_client_connections(running: Service) -> int:
@@ -496,36 +504,31 @@ def _drop_client_connections(running: Service) -> int:
             "WHERE pid <> pg_backend_pid() AND backend_type = 'client backend'")).scalar_one()
 
 
-def test_connections_dropped_by_the_database_under_a_campaign_member(tmp_path, request):
+def test_connections_dropped_by_the_database_under_a_campaign_member(short_lease: Service, request):
     """The same under a campaign's batch: its lease renewal (between chunks of steps) met the dropped
     connection, the OperationalError became the member's outcome, and the member was stored as failed with
     "internal error". Now the batch runs on and the member succeeds on its first attempt."""
-    running = Service("distributed", tmp_path)
-    try:
-        running.stack.env["TETHERNET_LEASE_SECONDS"] = "3"
-        running.ensure_up()
-        stack = running.stack
-        spec = {"name": "dropped", "base": MID_RUN, "design": {
-            "kind": "monte_carlo", "samples": 1, "seed": 1,
-            "distributions": {"bullets.speed": {"uniform": {"low": 9.99, "high": 10.01}}}}}
-        response = _post(stack, "/v1/campaigns", spec)
-        assert response.status_code == 202, response.text
-        fault_at = time.time()
+    running = short_lease
+    stack = running.stack
+    spec = {"name": "dropped", "base": MID_RUN, "design": {
+        "kind": "monte_carlo", "samples": 1, "seed": 1,
+        "distributions": {"bullets.speed": {"uniform": {"low": 9.99, "high": 10.01}}}}}
+    response = _post(stack, "/v1/campaigns", spec)
+    assert response.status_code == 202, response.text
+    fault_at = time.time()
 
-        def member_beating():
-            with running.engine.connect() as connection:
-                row = connection.execute(text(
-                    "SELECT id, status, progress FROM simulations WHERE campaign_id = :c"),
-                    {"c": response.json()["id"]}).mappings().first()
-            return row["id"] if row is not None and row["status"] == "running" and row["progress"] > 0 else None
+    def member_beating():
+        with running.engine.connect() as connection:
+            row = connection.execute(text(
+                "SELECT id, status, progress FROM simulations WHERE campaign_id = :c"),
+                {"c": response.json()["id"]}).mappings().first()
+        return row["id"] if row is not None and row["status"] == "running" and row["progress"] > 0 else None
 
-        member = wait_until(member_beating, timeout=60, interval=0.1, what="the member to beat its lease")
-        assert _drop_client_connections(running) >= 1
-        figures = running.settle(request.node.name, [member], fault_at, faults=1)
-        assert figures["lost"] == 0
-        assert running.rows([member])[member]["attempts"] == 1
-    finally:
-        running.close()
+    member = wait_until(member_beating, timeout=60, interval=0.1, what="the member to beat its lease")
+    assert _drop_client_connections(running) >= 1
+    figures = running.settle(request.node.name, [member], fault_at, faults=1)
+    assert figures["lost"] == 0
+    assert running.rows([member])[member]["attempts"] == 1
 
 
 def test_postgres_restarted(distributed: Service, request):
