@@ -6,7 +6,10 @@ first-contact time and area at first contact at each distance), and the speed of
     python -m bench.capture --distances           # the speed alone
 
 Speed: wall time per simulated second of a 3 s capture run (sphere; tumbling cylinder) over that of the
-deployment-only run of the same net for 3 s, medians of ``repeats`` (5) runs in the same process.
+deployment-only run of the same net for 3 s, medians of ``repeats`` (5) runs in the same process, read two
+ways: ``simulate`` with its accuracy guarantee (each run with its companion and any refinement: what a user
+waits for), and the first run alone (``sim.driver.run``: one integration, no companion), with the steps each
+took, so that the ratio splits into runs, steps per simulated second and cost per step.
 """
 
 from __future__ import annotations
@@ -17,6 +20,8 @@ import statistics
 import time
 
 from sim import Scenario, simulate
+from sim.driver import run
+from sim.engines import get_engine
 
 DISTANCES = (1, 2, 3, 4, 4.5, 5, 6, 7, 8, 10, 12, 15, 20, 25, 30)
 """Target distances of the table [m]."""
@@ -54,41 +59,55 @@ def distance_table(distances=DISTANCES) -> list[dict]:
 
 def speed(repeats: int = 5) -> dict:
     """Wall (and process CPU) time per simulated second of ``simulate`` (each with its accuracy guarantee's
-    companion run, as the deployment-only run has one too), medians of ``repeats``, the three runs taken in
-    turn in each round so that the machine's load weighs on them alike (the CPU time is the steadier figure
-    on a shared machine)."""
-    runs = {
+    companion run, as the deployment-only run has one too) and of the first run alone, medians of
+    ``repeats``, the runs taken in turn in each round so that the machine's load weighs on them alike (the
+    CPU time is the steadier figure on a shared machine)."""
+    scenarios = {
         "deployment_only": Scenario().with_overrides({"numerics.t_end": 3.0,
                                                       "numerics.stop_after_first_expansion": False,
                                                       "numerics.snapshot_count": 0}),
         "sphere": capture_scenario(4.5, SPHERE, t_end=3.0),
         "cylinder": capture_scenario(4.5, CYLINDER, t_end=3.0),
     }
-    simulate(capture_scenario(4.5, t_end=0.01))  # compile outside the timings
-    walls = {name: [] for name in runs}
-    cpus = {name: [] for name in runs}
-    simulated, decided = {}, {}
+    for scenario in scenarios.values():  # compile (with and without a target) outside the timings
+        simulate(scenario.with_overrides({"numerics.t_end": 0.01}))
+    ways = {"simulate": simulate,
+            "single_run": lambda scenario: run(scenario, get_engine(scenario.engine).stepper)}
+    walls = {(way, name): [] for way in ways for name in scenarios}
+    cpus = {key: [] for key in walls}
+    last = {}
     for _ in range(repeats):
-        for name, scenario in runs.items():
-            start, cpu = time.perf_counter(), time.process_time()
-            result = simulate(scenario)
-            walls[name].append(time.perf_counter() - start)
-            cpus[name].append(time.process_time() - cpu)
-            simulated[name] = result.metrics.simulated_time
-            decided[name] = (result.metrics.capture_outcome, result.metrics.captured_time)
-    per_second = {name: statistics.median(walls[name]) / simulated[name] for name in runs}
-    cpu_per_second = {name: statistics.median(cpus[name]) / simulated[name] for name in runs}
-    base, cpu_base = per_second["deployment_only"], cpu_per_second["deployment_only"]
-    out = {"repeats": repeats, "deployment_only_wall_per_simulated_s": base,
-           "deployment_only_cpu_per_simulated_s": cpu_base}
-    for name in ("sphere", "cylinder"):
-        out[name] = {"wall_per_simulated_s": per_second[name], "simulated_s": simulated[name],
-                     "ratio_to_deployment": per_second[name] / base,
-                     "cpu_per_simulated_s": cpu_per_second[name],
-                     "cpu_ratio_to_deployment": cpu_per_second[name] / cpu_base,
-                     "outcome": decided[name][0],
-                     "captured_time": decided[name][1]}
+        for way, call in ways.items():
+            for name, scenario in scenarios.items():
+                start, cpu = time.perf_counter(), time.process_time()
+                result = call(scenario)
+                walls[way, name].append(time.perf_counter() - start)
+                cpus[way, name].append(time.process_time() - cpu)
+                last[way, name] = result
+    out = {"repeats": repeats}
+    for way in ways:
+        base = _per_simulated_second(walls, cpus, last, way, "deployment_only")
+        figures = {"deployment_only": base}
+        for name in ("sphere", "cylinder"):
+            figures[name] = _per_simulated_second(walls, cpus, last, way, name)
+            figures[name]["ratio_to_deployment"] = figures[name]["wall_per_simulated_s"] / base["wall_per_simulated_s"]
+            figures[name]["cpu_ratio_to_deployment"] = (figures[name]["cpu_per_simulated_s"]
+                                                        / base["cpu_per_simulated_s"])
+            figures[name]["steps_ratio_to_deployment"] = (figures[name]["steps_per_simulated_s"]
+                                                          / base["steps_per_simulated_s"])
+        out[way] = figures
     return out
+
+
+def _per_simulated_second(walls, cpus, last, way: str, name: str) -> dict:
+    result = last[way, name]
+    simulated = result.metrics.simulated_time
+    return {"wall_per_simulated_s": statistics.median(walls[way, name]) / simulated,
+            "cpu_per_simulated_s": statistics.median(cpus[way, name]) / simulated,
+            "simulated_s": simulated, "time_step": result.stats.time_step,
+            "steps_per_simulated_s": result.stats.steps / simulated,
+            "outcome": result.metrics.capture_outcome, "captured_time": result.metrics.captured_time,
+            "step_refinements": result.metrics.step_refinements}
 
 
 def main(repeats: int = 5, distances=DISTANCES) -> dict:
