@@ -15,6 +15,13 @@ MAX_NET_SIDE = 200.0
 MAX_T_END = 60.0
 """Longest simulated time [s]."""
 
+MIN_TIME_STEP = 1e-9
+"""Shortest integration step [s]: 1000 times below the finest step any engine or contact has needed (1e-6 s);
+below ~1e-300 s the run's bookkeeping divided by it overflowed (a run failed as an internal error)."""
+
+MIN_OUTPUT_INTERVAL = 1e-6
+"""Shortest spacing of the stored time series [s]."""
+
 MAX_STEPS = 5_000_000
 """Most integration steps t_end / time_step [-]."""
 

@@ -21,6 +21,7 @@ from sim.capture.target import ContactConfig, TargetConfig
 from sim.constants import R_EARTH
 from sim.engines import ENGINES, get_engine  # the registry: it imports an engine's module when first asked
 from sim.errors import ScenarioError
+from sim.field_range import with_ranges
 from sim.materials import Material, lookup_material
 
 
@@ -253,7 +254,8 @@ class NumericsConfig(_Section):
         "same accuracy of the metrics",
     )
     time_step: float = Field(
-        1e-4, gt=0.0, le=1e-2, description="Integration step dt [s]; shortened if needed to divide output_interval"
+        1e-4, ge=limits.MIN_TIME_STEP, le=1e-2,
+        description="Integration step dt [s]; shortened if needed to divide output_interval",
     )
     auto_step: bool = Field(
         True,
@@ -270,7 +272,9 @@ class NumericsConfig(_Section):
     t_end: float = Field(
         3.0, gt=0.0, le=limits.MAX_T_END, description="Upper bound of simulated time after the shot [s]"
     )
-    output_interval: float = Field(1e-3, gt=0.0, le=0.1, description="Spacing of the stored time series [s]")
+    output_interval: float = Field(
+        1e-3, ge=limits.MIN_OUTPUT_INTERVAL, le=0.1, description="Spacing of the stored time series [s]"
+    )
     snapshot_count: int = Field(
         40, ge=0, le=limits.MAX_SNAPSHOTS, description="Instants at which all node positions are stored [-]"
     )
@@ -328,7 +332,7 @@ class AncfConfig(_Section):
         "strain energy exactly",
     )
     max_time_step: float = Field(
-        5e-5, gt=0.0, le=1e-3,
+        5e-5, ge=limits.MIN_TIME_STEP, le=1e-3,
         description="Longest step the ANCF engine takes [s]; a longer numerics.time_step is shortened to it "
         "(and to divide the output interval). The folded cables whip open: at 1e-4 s the metrics are "
         "unchanged but the energy balance of the default net drifts by tens of percent, at 5e-5 s by a few. "
@@ -378,8 +382,11 @@ class Scenario(_Section):
     @classmethod
     def _engine_can_start(cls, data: Any, handler: Any) -> Scenario:
         """The engine's start-up checks (the step's stability) and the work limit, reported at the field they
-        name."""
-        scenario = handler(data)
+        name; a crossed bound's message gets the field's allowed range (:mod:`sim.field_range`)."""
+        try:
+            scenario = handler(data)
+        except ValidationError as error:
+            raise with_ranges(cls, error) from None
         _target_runnable(cls.__name__, scenario)
         engine = scenario.engine_object()
         try:

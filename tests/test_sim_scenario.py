@@ -216,3 +216,61 @@ def test_segmented_cables_are_laid_out_in_runs_of_the_kernel(segments):
     segment_pairs = {frozenset(pair) for line in model.polylines for pair in zip(line[:-1], line[1:], strict=True)}
     assert {frozenset(pair) for pair in model.springs.tolist()} == segment_pairs
     assert len(segment_pairs) == model.springs.shape[0]
+
+
+@pytest.mark.parametrize(
+    ("data", "field", "allowed"),
+    [
+        ({"bullets": {"speed": -1}}, "bullets.speed", "allowed: (0, 200] m/s"),
+        ({"bullets": {"mass": 1000}}, "bullets.mass", "allowed: [0.001, 100] kg"),
+        ({"net": {"knots_per_side": 1}}, "net.knots_per_side", "allowed: 2 to 41"),
+        ({"orbit": {"eccentricity": 0.95}}, "orbit.eccentricity", "allowed: [0, 0.9)"),
+        ({"orbit": {"state_vector": {"position": [1e10, 0, 0], "velocity": [0, 0, 7500]}}},
+         "orbit.state_vector.position.0", "allowed: [-1e+09, 1e+09] m"),
+        ({"approach": {"target_distance": 5}, "target": {"shape": "sphere", "radius": -1}}, "target.radius",
+         "allowed: (0, 20] m"),
+    ],
+)
+def test_a_crossed_bound_names_the_allowed_range(data, field, allowed):
+    """pydantic names only the bound crossed ("Input should be greater than 0"); the message adds the whole
+    range and the unit, read from the field (sim.field_range), the error's type and location kept."""
+    with pytest.raises(ValidationError) as excinfo:
+        Scenario.model_validate(data)
+    (item,) = [item for item in excinfo.value.errors() if ".".join(map(str, item["loc"])) == field]
+    assert item["msg"].endswith(allowed) and item["type"].startswith(("greater_than", "less_than"))
+
+
+def test_a_campaign_names_the_allowed_range_of_its_design_and_its_base():
+    from sim.campaign.designs import CampaignSpec
+
+    design = {"kind": "monte_carlo", "samples": 0, "seed": 1,
+              "distributions": {"bullets.speed": {"normal": {"mean": 10, "std": 1}}}}
+    with pytest.raises(ValidationError) as excinfo:
+        CampaignSpec.model_validate({"name": "x", "base": {"bullets": {"speed": 0}}, "design": design})
+    messages = {".".join(map(str, item["loc"])): item["msg"] for item in excinfo.value.errors()}
+    assert messages["base.bullets.speed"].endswith("allowed: (0, 200] m/s")
+    assert messages["design.monte_carlo.samples"].endswith("allowed: 1 to 20000")
+
+
+def test_cli_bad_input_names_the_allowed_range():
+    bad = tethernet("run", "--set", "bullets.speed=-1", "--quiet")
+    assert bad.returncode == 2
+    assert "bullets.speed: Input should be greater than 0; allowed: (0, 200] m/s" in bad.stderr
+
+
+@pytest.mark.parametrize(
+    ("data", "field"),
+    [
+        ({"numerics": {"time_step": 5e-324, "auto_step": False, "t_end": 5e-324, "output_interval": 1e-3}},
+         "numerics.time_step"),
+        ({"numerics": {"output_interval": 5e-324}}, "numerics.output_interval"),
+        ({"engine": "ancf", "net": {"knots_per_side": 3}, "ancf": {"max_time_step": 5e-324},
+          "numerics": {"t_end": 1e-3}}, "ancf.max_time_step"),
+    ],
+)
+def test_a_vanishing_step_is_refused_at_its_field(data, field):
+    """A step or output interval of a denormal size passed `gt=0` and the run failed as an internal error
+    (OverflowError: the run loop's chunk of 50 ms divided by it); now the field refuses it with its range."""
+    with pytest.raises(ValidationError) as excinfo:
+        simulate(data)
+    assert field in error_fields(excinfo) and "allowed: [1e-0" in str(excinfo.value)

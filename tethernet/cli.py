@@ -10,6 +10,8 @@ from __future__ import annotations
 import argparse
 import sys
 
+from pydantic import ValidationError
+
 from app import campaign_cli, keys_cli
 from app import serve as serve_cli
 from app.db import cli as db_cli
@@ -32,7 +34,16 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
-    return int(args.handler(args) or 0)
+    try:
+        return int(args.handler(args) or 0)
+    except ValidationError as error:
+        if error.title != "Settings":
+            raise
+        # The service's settings come from the environment: refused, they are the user's input as well.
+        from app.core.config import describe_invalid  # the service's, installed with tethernet[service]
+
+        print(f"error: invalid settings\n{describe_invalid(error)}", file=sys.stderr)
+        return sim_cli.EXIT_BAD_INPUT
 
 
 if __name__ == "__main__":

@@ -126,11 +126,17 @@ def _links(openapi: dict[str, Any]) -> None:
             }
 
 
+SAMPLE_LIMITS = ("simulations-timeseries",)
+"""Operations whose ``limit`` counts samples of one series (default all), not rows of a page: no page size."""
+
+
 def _service_bounds(openapi: dict[str, Any], settings: Settings) -> None:
     """``maximum`` of each narrowed scenario input and of every page size is this service's
     (``TETHERNET_MAX_*``)."""
     for item in openapi.get("paths", {}).values():
         for operation in item.values():
+            if operation.get("operationId") in SAMPLE_LIMITS:
+                continue
             for parameter in operation.get("parameters", []):
                 if parameter.get("name") == "limit" and parameter.get("in") == "query":
                     schema = parameter["schema"]

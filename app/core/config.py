@@ -12,11 +12,12 @@ from functools import lru_cache
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-from pydantic import Field, SecretStr, field_validator, model_validator
+from pydantic import Field, SecretStr, ValidationError, field_validator, model_validator
 from pydantic_settings import BaseSettings, NoDecode, SettingsConfigDict
 
 from sim import limits as sim_limits
 from sim.campaign import designs as sim_campaign_limits
+from sim.field_range import BOUND_ERRORS, allowed_range
 
 
 class Settings(BaseSettings):
@@ -169,6 +170,25 @@ class Settings(BaseSettings):
         """Create the data directory when an embedded file lives there."""
         if self.resolved_database_url.startswith("sqlite") or self.resolved_broker_url.startswith("sqla+sqlite"):
             self.data_dir.mkdir(parents=True, exist_ok=True)
+
+
+def describe_invalid(error: ValidationError) -> str:
+    """The invalid settings of ``error`` (``Settings()`` refused the environment), one line each, named by
+    the environment variable, with the allowed range of a crossed bound; the values themselves are not shown
+    (a key is a secret)."""
+    prefix = Settings.model_config["env_prefix"]
+    lines = []
+    for item in error.errors():
+        name = prefix + str(item["loc"][0]).upper() if item["loc"] else "settings"
+        message = str(item["msg"]).removeprefix("Value error, ")
+        if item["type"] in ("too_short", "string_too_short"):
+            message = f"should have at least {item['ctx']['min_length']} characters"
+        elif item["type"] in ("too_long", "string_too_long"):
+            message = f"should have at most {item['ctx']['max_length']} characters"
+        elif item["type"] in BOUND_ERRORS and (span := allowed_range(Settings, item["loc"])) is not None:
+            message = f"{message}; allowed: {span}"
+        lines.append(f"{name}: {message}")
+    return "\n".join(lines)
 
 
 @lru_cache

@@ -34,6 +34,7 @@ from typing import Annotated, Any, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
+from sim.field_range import with_ranges
 from sim.scenario import Scenario, _model_of, get_path
 
 MAX_CAMPAIGN_MEMBERS = 20_000
@@ -132,6 +133,15 @@ def display_value(value: Any) -> Any:
 
 class _Strict(BaseModel):
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+
+    @model_validator(mode="wrap")
+    @classmethod
+    def _ranges(cls, data: Any, handler: Any):
+        """A crossed bound's message gets the field's allowed range (:mod:`sim.field_range`)."""
+        try:
+            return handler(data)
+        except ValidationError as error:
+            raise with_ranges(cls, error) from None
 
 
 Values = Annotated[list[Any], Field(min_length=1, max_length=MAX_VALUES_PER_PATH)]

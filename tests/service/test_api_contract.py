@@ -97,6 +97,10 @@ def test_the_document_shows_the_services_bounds(document):
     listing = document["paths"]["/v1/simulations"]["get"]["parameters"]
     limit = next(p for p in listing if p["name"] == "limit")
     assert limit["schema"]["maximum"] == 500
+    # A time series' limit counts its samples (default all): no page size.
+    series = document["paths"]["/v1/simulations/{simulation_id}/timeseries"]["get"]["parameters"]
+    samples = next(p for p in series if p["name"] == "limit")
+    assert all("maximum" not in variant for variant in samples["schema"].get("anyOf", [samples["schema"]]))
 
 
 def test_answers_match_the_models(client):

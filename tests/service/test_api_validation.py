@@ -60,8 +60,9 @@ def assert_problem(response, status: int, field: str | None) -> dict:
 @pytest.mark.parametrize(
     ("scenario", "field", "words"),
     [
-        ({"bullets": {"speed": -1}}, "bullets.speed", "greater than 0"),
-        ({"bullets": {"shooting_angle": 95}}, "bullets.shooting_angle", "less than 90"),
+        ({"bullets": {"speed": -1}}, "bullets.speed", "greater than 0; allowed: (0, 200] m/s"),
+        ({"bullets": {"shooting_angle": 95}}, "bullets.shooting_angle", "less than 90; allowed: (0, 90) deg"),
+        ({"orbit": {"raan": 360}}, "orbit.raan", "allowed: [0, 360) deg"),
         ({"net": {"material": "steel"}}, "net.material", "allowed: spectra, kevlar"),
         ({"net": {"knots_per_side": "many"}}, "net.knots_per_side", "integer"),
         ({"engine": "finite_volume"}, "engine", "mass_spring"),

@@ -13,6 +13,7 @@ import json
 import pyarrow.parquet as pq
 import pytest
 
+from app.api.schemas import ResultsPage
 from sim import Scenario, simulate
 from sim.campaign.sensitivity import dependency
 from tests.service.stack import Stack, wait_until
@@ -112,6 +113,8 @@ def test_small_campaign_completes_with_one_row_per_member(stack: Stack):
 
     # JSON, paged; Parquet, whole.
     page = stack.client.get(f"{base}/results", params={"format": "json", "limit": 4}).json()
+    ResultsPage.model_validate(page)  # the document's schema: a row's estimated_error is an object
+    assert isinstance(page["items"][0]["estimated_error"]["max_area"], float)
     assert page["total"] == 10 and len(page["items"]) == 4 and page["next"]
     second = stack.client.get(page["next"]).json()
     assert [r["member"] for r in second["items"]] == [4, 5, 6, 7]

@@ -231,9 +231,13 @@ def test_the_worker_healthcheck_reads_the_heartbeat(settings, session, tmp_path)
     # heartbeat below as stale.
     env.update(TETHERNET_DATA_DIR=str(settings.data_dir), TETHERNET_LEASE_SECONDS="60")
 
+    seen = []
+
     def check() -> int:
-        return subprocess.run([sys.executable, "-m", "tethernet", "worker", "--healthcheck"], env=env,
-                              capture_output=True).returncode
+        done = subprocess.run([sys.executable, "-m", "tethernet", "worker", "--healthcheck"], env=env,
+                              capture_output=True, text=True)
+        seen.append(done.stdout + done.stderr)  # shown when an assertion fails (once under load: 1, not 0)
+        return done.returncode
 
     assert check() == 1
     stale = WorkerRow(name=f"w@x ({socket.gethostname()}:1)", pid=1, pool="prefork", concurrency=1,
@@ -243,7 +247,7 @@ def test_the_worker_healthcheck_reads_the_heartbeat(settings, session, tmp_path)
     assert check() == 1  # beaten longer than a lease ago
     stale.heartbeat_at = utcnow()
     session.commit()
-    assert check() == 0
+    assert check() == 0, seen
 
 
 def test_the_members_of_a_waiting_campaign_chunk_are_seen_waiting(session, settings):

@@ -61,3 +61,26 @@ def test_stopping_up_stops_its_worker(tmp_path, stop_signal):
             if pid is not None and _alive(pid):
                 os.kill(pid, signal.SIGKILL)
         up.wait(timeout=10)
+
+
+@pytest.mark.parametrize(
+    ("environment", "message"),
+    [
+        ({"TETHERNET_AUTH": "required", "TETHERNET_ADMIN_KEY": "short"},
+         "TETHERNET_ADMIN_KEY: should have at least 20 characters"),
+        ({"TETHERNET_WORKER_CONCURRENCY": "abc"}, "TETHERNET_WORKER_CONCURRENCY: Input should be a valid integer"),
+        ({"TETHERNET_WORKER_CONCURRENCY": "100"}, "TETHERNET_WORKER_CONCURRENCY: Input should be less than or equal "
+         "to 64; allowed: 1 to 64"),
+    ],
+)
+@pytest.mark.parametrize("command", ["serve", "worker", "up"])
+def test_an_invalid_setting_is_named_without_a_traceback(tmp_path, environment, message, command):
+    """Settings are read from the environment: a refused one is the user's input, told like a bad scenario
+    (exit 2, the variable and its allowed range), not a pydantic traceback; a key's value is not echoed."""
+    env = {**os.environ, "TETHERNET_DATA_DIR": str(tmp_path), **environment}
+    done = subprocess.run([sys.executable, "-m", "tethernet", command, "--port", str(free_port())]
+                          if command != "worker" else [sys.executable, "-m", "tethernet", command],
+                          cwd=ROOT, env=env, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 2, done.stderr
+    assert message in done.stderr and "Traceback" not in done.stderr
+    assert "short" not in done.stderr.replace("should", "")
