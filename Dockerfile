@@ -14,7 +14,7 @@ COPY migrations ./migrations
 COPY examples ./examples
 # numba's on-disk cache of every compiled kernel, written at build time by the same warm-up a worker runs at
 # start (sim.warmup: each engine alone and in SIMD lanes), readable by the unprivileged user: a worker of
-# this image loads the kernels in well under a second instead of compiling them for about ten. The warm-up
+# this image loads the kernels in seconds instead of compiling them for minutes (1-5 on 2 cores). The warm-up
 # runs outside /srv/tethernet so that it imports the installed package, as the `tethernet` command does
 # (numba's cache is keyed by the path of each kernel's source file).
 ENV NUMBA_CACHE_DIR=/srv/tethernet/numba-cache

@@ -77,6 +77,9 @@ def _handle(args: argparse.Namespace) -> int:
     settings = get_settings()
     concurrency = args.concurrency or settings.worker_concurrency
     name = args.name or f"tethernet-{os.getpid()}@%h"
+    # WARNING, so that a user waiting for a first job sees why it stays queued (the first start compiles).
+    log.warning("%s: compiling or loading the engines' kernels before taking jobs (a first start on a machine "
+                "compiles them: minutes; later starts load them from numba's cache in seconds)", name)
     started = time.perf_counter()
     engines = warm_up()
     warm_seconds = time.perf_counter() - started

@@ -34,6 +34,8 @@ def test_a_fresh_worker_compiles_before_its_first_job(tmp_path):
         assert body["stats"]["wall_time"] < warm_up_seconds / 4
         log = stack.log("w1")
         assert log.index(READY_LINE) < log.index(f"simulation {simulation_id} started")
+        # While it compiles, the worker has said why a first job waits (a fresh machine: minutes, silent before).
+        assert log.index("compiling or loading the engines' kernels before taking jobs") < log.index(READY_LINE)
     finally:
         stack.close()
 
