@@ -64,7 +64,7 @@ def _slug(name: str) -> str:
 def campaign_command(args: argparse.Namespace) -> int:
     from pydantic import ValidationError
 
-    from sim.campaign.designs import CampaignError, load_spec
+    from sim.campaign.designs import CampaignError, field_location, load_spec
 
     err = sys.stderr
     try:
@@ -79,7 +79,7 @@ def campaign_command(args: argparse.Namespace) -> int:
         return EXIT_BAD_INPUT
     except ValidationError as error:
         for item in error.errors():
-            field = ".".join(str(p) for p in item["loc"]) or "campaign"
+            field = ".".join(str(p) for p in field_location(item["loc"])) or "campaign"
             print(f"error: {field}: {item['msg']}", file=err)
         return EXIT_BAD_INPUT
     if args.workers is not None and args.workers < 1:

@@ -75,7 +75,10 @@ def load_scenario(path: str | None, override_items: list[str]) -> Scenario:
     data: dict[str, Any] = {}
     if path:
         with open(path, encoding="utf-8") as handle:
-            data = json.load(handle)
+            try:
+                data = json.load(handle)
+            except json.JSONDecodeError as error:
+                raise ValueError(f"{path} is not JSON: {error}") from None
     scenario = Scenario.model_validate(data)
     overrides = parse_overrides(override_items)
     return scenario.with_overrides(overrides) if overrides else scenario

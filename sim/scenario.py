@@ -468,7 +468,8 @@ def set_path(data: dict[str, Any], path: str, value: Any) -> None:
         fields = model.model_fields
         if part not in fields:
             where = ".".join(parts[:depth]) or "the scenario"
-            raise ValueError(f"unknown parameter {path!r}: {where} has no field {part!r}")
+            raise ValueError(f"unknown parameter {path!r}: {where} has no field {part!r}; "
+                             f"its fields: {', '.join(fields)}")
         if depth == len(parts) - 1:
             node[part] = value
             return

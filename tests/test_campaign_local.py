@@ -104,6 +104,21 @@ def test_cli_names_the_field_of_an_invalid_campaign(tmp_path, capsys):
     assert not (tmp_path / "o").exists()
 
 
+def test_cli_names_a_design_field_as_the_api_does(tmp_path, capsys):
+    """``design.samples``, as the request spells it and the API answers; pydantic's location has the design's
+    kind in it (``design.monte_carlo.samples``), which the CLI printed."""
+    path = tmp_path / "bad.json"
+    path.write_text(json.dumps({
+        "name": "bad", "base": TINY_BASE,
+        "design": {"kind": "monte_carlo", "samples": 0, "samplez": 1,
+                   "distributions": {"bullets.speed": {"normal": {"mean": 10, "std": 1}}}},
+    }))
+    assert main(["campaign", str(path), "--out", str(tmp_path / "o"), "--workers", "1", "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "error: design.samples: Input should be greater than or equal to 1; allowed: 1 to 20000" in err
+    assert "error: design.samplez: Extra inputs are not permitted" in err and "monte_carlo" not in err
+
+
 def test_cli_member_time_limit_stops_and_records_the_members_over_it(tmp_path, capsys):
     warm_up()
     path = tmp_path / "tiny.json"

@@ -274,3 +274,13 @@ def test_a_vanishing_step_is_refused_at_its_field(data, field):
     with pytest.raises(ValidationError) as excinfo:
         simulate(data)
     assert field in error_fields(excinfo) and "allowed: [1e-0" in str(excinfo.value)
+
+
+def test_cli_names_a_malformed_file_and_lists_the_fields_of_a_misspelt_path(tmp_path):
+    broken = tmp_path / "broken.json"
+    broken.write_text('{"net": {')
+    done = tethernet("run", str(broken))
+    assert done.returncode == 2 and f"{broken} is not JSON" in done.stderr and "Traceback" not in done.stderr
+    done = tethernet("run", "--set", "bullets.sped=3")
+    assert done.returncode == 2
+    assert "bullets has no field 'sped'; its fields: mass, speed, shooting_angle" in done.stderr

@@ -369,6 +369,20 @@ Design = Annotated[
     GridDesign | OneAtATimeDesign | MonteCarloDesign | LatinHypercubeDesign, Field(discriminator="kind")
 ]
 
+DESIGN_KINDS = ("grid", "one_at_a_time", "monte_carlo", "latin_hypercube")
+"""The values of ``design.kind``."""
+
+
+def field_location(loc: tuple | list) -> tuple:
+    """A validation error's location as the request spells it: pydantic puts the design's discriminator
+    into it (``design.monte_carlo.samples``), which is not a field; this drops it (``design.samples``)."""
+    loc = list(loc)
+    for k in range(len(loc) - 1):
+        if loc[k] == "design" and loc[k + 1] in DESIGN_KINDS:
+            del loc[k + 1]
+            break
+    return tuple(loc)
+
 
 # ------------------------------------------------------------------------------------------------- members
 

@@ -30,9 +30,7 @@ from app.db.statuses import SimulationStatusName
 from app.services import campaigns as service
 from app.services import idempotency, purge
 from app.services.queries import MAX_OFFSET, check_page_size
-from sim.campaign.designs import CampaignSpec
-
-DESIGN_KINDS = ("grid", "one_at_a_time", "monte_carlo", "latin_hypercube")
+from sim.campaign.designs import CampaignSpec, field_location
 
 
 class _CampaignRoute(APIRoute):
@@ -46,14 +44,7 @@ class _CampaignRoute(APIRoute):
             try:
                 return await handler(request)
             except RequestValidationError as error:
-                cleaned = []
-                for item in error.errors():
-                    loc = list(item.get("loc", ()))
-                    for k in range(len(loc) - 1):
-                        if loc[k] == "design" and loc[k + 1] in DESIGN_KINDS:
-                            del loc[k + 1]
-                            break
-                    cleaned.append({**item, "loc": tuple(loc)})
+                cleaned = [{**item, "loc": field_location(item.get("loc", ()))} for item in error.errors()]
                 raise RequestValidationError(cleaned, body=error.body) from None
 
         return route_handler
