@@ -26,6 +26,12 @@ if TYPE_CHECKING:  # only for annotations: the engines import the scenario, not 
     from sim.scenario import Scenario
 
 
+def beyond_work_limit(whose: str, limit: float) -> str:
+    """The part of a work-limit message naming the limit (``whose``: the library's or a service's), so that a
+    service can tell a run beyond the library's limit by its own (:func:`app.services.limits.explain_bounds`)."""
+    return f"above {whose} of {limit:.3g}"
+
+
 @dataclass(frozen=True)
 class WorkEstimate:
     """How much a run of a scenario costs, before it runs.
@@ -120,7 +126,7 @@ class Engine:
             raise ScenarioError(
                 self.work_fields[0],
                 f"the run needs an estimated {work.core_seconds:.3g} core-seconds ({self.name} engine, up to "
-                f"numerics.t_end), above {whose} of {limit:.3g}: {self.work_advice()}",
+                f"numerics.t_end), {beyond_work_limit(whose, limit)}: {self.work_advice()}",
             )
 
     # -- running ----------------------------------------------------------------------------------------

@@ -102,6 +102,22 @@ def test_work_beyond_the_limits_is_422_before_queueing(client, settings, scenari
     assert stored(client) == before and queued_messages(settings) == messages
 
 
+@pytest.mark.parametrize("stiffness", [3e11, 1e12])
+def test_work_beyond_either_limit_names_this_services_limit(client, settings, stiffness):
+    """A run beyond this service's work limit but within the library's is refused by the service's check; one
+    beyond both by the library's, while validating, which named the library's 600 core-seconds."""
+    scenario = {"contact": {"stiffness": stiffness}, "target": {"shape": "sphere", "radius": 0.5},
+                "approach": {"target_distance": 6}}
+    estimate = client.post("/v1/estimates/simulation", json=scenario)
+    before = stored(client)
+    body = client.post("/v1/simulations", json=scenario).json()
+    assert body["status"] == 422, body
+    assert f"above this service's limit of {settings.max_run_core_seconds:g}" in body["detail"], body["detail"]
+    assert "limit of 600" not in body["detail"] and stored(client) == before
+    if estimate.status_code == 200:
+        assert estimate.json()["within_limits"] is False
+
+
 def test_unstable_step_is_422_before_queueing(client, settings):
     before, messages = stored(client), queued_messages(settings)
     scenario = {"numerics": {"time_step": 1e-3, "output_interval": 1e-3, "auto_step": False}}
