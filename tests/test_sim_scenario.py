@@ -284,3 +284,14 @@ def test_cli_names_a_malformed_file_and_lists_the_fields_of_a_misspelt_path(tmp_
     done = tethernet("run", "--set", "bullets.sped=3")
     assert done.returncode == 2
     assert "bullets has no field 'sped'; its fields: mass, speed, shooting_angle" in done.stderr
+
+
+def test_a_target_around_the_folded_net_is_refused_at_its_distance():
+    """A 20 m sphere 1 mm from the net gun was accepted and its run failed as a numerical blow-up (the net
+    started inside the body); now the distance is refused, naming the bounding sphere."""
+    with pytest.raises(ValidationError) as excinfo:
+        Scenario.model_validate({"target": {"shape": "sphere", "radius": 20.0}, "approach": {"target_distance": 0.001}})
+    assert "approach.target_distance" in error_fields(excinfo)
+    assert "inside the target's bounding sphere (radius 20 m" in str(excinfo.value)
+    # The closest shot the capture table makes stays valid: the baseline net 1 m from a 0.5 m sphere.
+    Scenario.model_validate({"target": {"shape": "sphere", "radius": 0.5}, "approach": {"target_distance": 1.0}})

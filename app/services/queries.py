@@ -97,7 +97,7 @@ def _ordering(sort: str):
         if not key:
             continue
         descending = key.startswith("-")
-        name = key.lstrip("-+")
+        name = key[1:] if key[0] in "+-" else key  # one sign: "--max_area" is not a column
         if name not in SORTABLE:
             message = f"cannot sort by {name!r}; allowed: {', '.join(SORTABLE)}"
             raise Problem(

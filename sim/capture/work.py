@@ -34,14 +34,34 @@ def approach_speed(scenario) -> float:
     return APPROACH_MARGIN * scenario.bullets.speed + math.sqrt(sum(v * v for v in target.velocity)) + spin
 
 
+def initial_gap(scenario) -> float:
+    """Distance from the target's centre to the nearest knot of the folded net at the shot [m]."""
+    from sim.net import folded_knot_positions, travelling_direction
+
+    centre = scenario.approach.target_distance * travelling_direction(scenario) + np.asarray(scenario.target.offset)
+    return float(np.min(np.linalg.norm(folded_knot_positions(scenario) - centre, axis=1)))
+
+
+def check_clear_of_net(scenario) -> None:
+    """Raise :class:`sim.ScenarioError` at ``approach.target_distance`` if the folded net starts inside the
+    target's bounding sphere (its run would start in contact and blow up)."""
+    from sim.errors import ScenarioError
+
+    gap, radius = initial_gap(scenario), scenario.target.bounding_radius()
+    if gap <= radius + scenario.contact.bullet_radius:
+        raise ScenarioError(
+            "approach.target_distance",
+            f"the folded net starts inside the target's bounding sphere (radius {radius:.3g} m; its nearest knot "
+            f"{gap:.3g} m from the target's centre): shoot from farther away, or move the target by target.offset",
+        )
+
+
 def earliest_near_time(scenario) -> float:
     """Start of the first output interval that can take the contact step [s] (0: from the shot on)."""
     from sim.capture.coupling import NEAR_MARGIN, NEAR_SPEED_FACTOR
-    from sim.net import folded_knot_positions, travelling_direction
 
     target = scenario.target
-    centre = scenario.approach.target_distance * travelling_direction(scenario) + np.asarray(target.offset)
-    gap = float(np.min(np.linalg.norm(folded_knot_positions(scenario) - centre, axis=1)))
+    gap = initial_gap(scenario)
     reach = target.bounding_radius() + NEAR_MARGIN + max(scenario.contact.bullet_radius, scenario.net.cable_diameter)
     interval = scenario.numerics.output_interval
     speed = approach_speed(scenario)

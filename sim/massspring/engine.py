@@ -11,7 +11,7 @@ import numpy as np
 
 from sim.accuracy import ENERGY_TOLERANCE
 from sim.capture import coupling
-from sim.capture.work import capture_step_count, capture_steps, contact_refinement
+from sim.capture.work import capture_step_count, capture_steps, check_clear_of_net, contact_refinement
 from sim.driver import Samples
 from sim.engines import Engine
 from sim.environment import RunEnvironment
@@ -272,6 +272,8 @@ class MassSpringEngine(Engine):
 
     def check(self, scenario: Scenario) -> None:
         check_step(scenario)
+        if scenario.target is not None:
+            check_clear_of_net(scenario)
 
     def time_step(self, scenario: Scenario) -> float:
         return effective_time_step(scenario)

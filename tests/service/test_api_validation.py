@@ -171,6 +171,7 @@ def test_listing_filters_sorts_and_pages(client):
     kevlar = client.get("/v1/simulations", params={"material": "kevlar", "status": "queued"}).json()
     assert kevlar["total"] >= 4
     assert_problem(client.get("/v1/simulations", params={"sort": "colour"}), 422, "sort")
+    assert_problem(client.get("/v1/simulations", params={"sort": "--max_area"}), 422, "sort")  # one sign only
     assert_problem(client.get("/v1/simulations", params={"speed_min": "fast"}), 422, "speed_min")
     assert_problem(client.get("/v1/simulations", params={"limit": 100_000}), 422, "limit")
     assert_problem(client.get("/v1/simulations", params={"colour": "red"}), 422, "colour")

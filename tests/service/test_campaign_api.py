@@ -113,8 +113,6 @@ def test_small_campaign_completes_with_one_row_per_member(stack: Stack):
 
     # JSON, paged; Parquet, whole.
     page = stack.client.get(f"{base}/results", params={"format": "json", "limit": 4}).json()
-    ResultsPage.model_validate(page)  # the document's schema: a row's estimated_error is an object
-    assert isinstance(page["items"][0]["estimated_error"]["max_area"], float)
     assert page["total"] == 10 and len(page["items"]) == 4 and page["next"]
     second = stack.client.get(page["next"]).json()
     assert [r["member"] for r in second["items"]] == [4, 5, 6, 7]
@@ -143,6 +141,17 @@ def test_small_campaign_completes_with_one_row_per_member(stack: Stack):
     assert members["total"] == 10
     listed = stack.client.get("/v1/campaigns", params={"name": "tiny study"}).json()
     assert submitted["id"] in [c["id"] for c in listed["items"]]
+
+
+def test_results_rows_match_the_documents_schema(stack: Stack):
+    """A converged member's row carries its estimated_error as an object, which the results page's schema
+    (app.api.schemas.ResultsPage, the OpenAPI document's) refused: only scalars (found by schemathesis)."""
+    spec = {"name": "rows", "base": TINY_BASE, "design": {"kind": "grid", "parameters": {"bullets.speed": [10, 12]}}}
+    submitted = submit(stack, spec)
+    assert wait_finished(stack, submitted["id"])["counts"]["succeeded"] == 2
+    page = stack.client.get(f"/v1/campaigns/{submitted['id']}/results", params={"format": "json"}).json()
+    ResultsPage.model_validate(page)
+    assert all(isinstance(row["estimated_error"]["max_area"], float) for row in page["items"])
 
 
 def test_invalid_campaigns_name_the_field_and_queue_nothing(stack: Stack):
