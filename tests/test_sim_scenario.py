@@ -287,11 +287,18 @@ def test_cli_names_a_malformed_file_and_lists_the_fields_of_a_misspelt_path(tmp_
 
 
 def test_a_target_around_the_folded_net_is_refused_at_its_distance():
-    """A 20 m sphere 1 mm from the net gun was accepted and its run failed as a numerical blow-up (the net
-    started inside the body); now the distance is refused, naming the bounding sphere."""
-    with pytest.raises(ValidationError) as excinfo:
-        Scenario.model_validate({"target": {"shape": "sphere", "radius": 20.0}, "approach": {"target_distance": 0.001}})
-    assert "approach.target_distance" in error_fields(excinfo)
-    assert "inside the target's bounding sphere (radius 20 m" in str(excinfo.value)
-    # The closest shot the capture table makes stays valid: the baseline net 1 m from a 0.5 m sphere.
-    Scenario.model_validate({"target": {"shape": "sphere", "radius": 0.5}, "approach": {"target_distance": 1.0}})
+    """A 20 m sphere 1 mm from the net gun ran and failed as a numerical blow-up (the net started inside the
+    body); now the run is refused at its start, naming the field, before it integrates."""
+    from sim import ScenarioError
+
+    with pytest.raises(ScenarioError) as excinfo:
+        simulate({"target": {"shape": "sphere", "radius": 20.0}, "approach": {"target_distance": 0.001}})
+    assert excinfo.value.field == "approach.target_distance"
+    assert "the folded net starts inside the target: 121 of its 121 knots" in excinfo.value.message
+    # A box across the shot: the knots inside it, not its bounding sphere, decide (0.45 m short of its face).
+    box = {"shape": "box", "edges": (4.0, 0.2, 4.0), "mass": 100.0}  # thin along the shot (LVLH y)
+    with pytest.raises(ScenarioError):
+        simulate({"target": box, "approach": {"target_distance": 0.1}})
+    result = simulate({"target": box, "approach": {"target_distance": 0.55},
+                       "numerics": {"t_end": 0.01, "auto_step": False}})
+    assert result.metrics.simulated_time > 0

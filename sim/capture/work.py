@@ -34,26 +34,40 @@ def approach_speed(scenario) -> float:
     return APPROACH_MARGIN * scenario.bullets.speed + math.sqrt(sum(v * v for v in target.velocity)) + spin
 
 
+def check_clear_of_net(scenario) -> None:
+    """Raise :class:`sim.ScenarioError` at ``approach.target_distance`` if a knot of the folded net starts inside
+    the target's body or within the bullets' radius of its surface: its run would start in contact and blow up.
+    Checked when the net is built for a run (:meth:`sim.massspring.engine.MassSpringEngine.stepper`), not while
+    validating, since tests drive point sets of their own beside a body that would hold the folded net."""
+    from scipy.spatial.transform import Rotation
+
+    from sim.capture.geometry import SHAPES, point_distance
+    from sim.errors import ScenarioError
+    from sim.net import folded_knot_positions, travelling_direction
+
+    target = scenario.target
+    centre = scenario.approach.target_distance * travelling_direction(scenario) + np.asarray(target.offset)
+    w, x, y, z = target.quaternion()
+    body = Rotation.from_quat([x, y, z, w]).inv().apply(folded_knot_positions(scenario) - centre)
+    dims = np.asarray(target.dimensions(), dtype=float)
+    shape = SHAPES[target.shape]
+    inside = sum(point_distance(shape, dims, *point)[0] < scenario.contact.bullet_radius for point in body)
+    if inside:
+        raise ScenarioError(
+            "approach.target_distance",
+            f"the folded net starts inside the target: {inside} of its {len(body)} knots are within the "
+            f"{target.shape} or the bullets' radius ({scenario.contact.bullet_radius:g} m) of its surface at "
+            f"the shot; shoot from farther away (the target's bounding radius is {target.bounding_radius():.3g} "
+            "m), or move it by target.offset",
+        )
+
+
 def initial_gap(scenario) -> float:
     """Distance from the target's centre to the nearest knot of the folded net at the shot [m]."""
     from sim.net import folded_knot_positions, travelling_direction
 
     centre = scenario.approach.target_distance * travelling_direction(scenario) + np.asarray(scenario.target.offset)
     return float(np.min(np.linalg.norm(folded_knot_positions(scenario) - centre, axis=1)))
-
-
-def check_clear_of_net(scenario) -> None:
-    """Raise :class:`sim.ScenarioError` at ``approach.target_distance`` if the folded net starts inside the
-    target's bounding sphere (its run would start in contact and blow up)."""
-    from sim.errors import ScenarioError
-
-    gap, radius = initial_gap(scenario), scenario.target.bounding_radius()
-    if gap <= radius + scenario.contact.bullet_radius:
-        raise ScenarioError(
-            "approach.target_distance",
-            f"the folded net starts inside the target's bounding sphere (radius {radius:.3g} m; its nearest knot "
-            f"{gap:.3g} m from the target's centre): shoot from farther away, or move the target by target.offset",
-        )
 
 
 def earliest_near_time(scenario) -> float:

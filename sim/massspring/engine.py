@@ -272,8 +272,6 @@ class MassSpringEngine(Engine):
 
     def check(self, scenario: Scenario) -> None:
         check_step(scenario)
-        if scenario.target is not None:
-            check_clear_of_net(scenario)
 
     def time_step(self, scenario: Scenario) -> float:
         return effective_time_step(scenario)
@@ -304,6 +302,8 @@ class MassSpringEngine(Engine):
         return dataclasses.replace(work, core_seconds=core)
 
     def stepper(self, scenario: Scenario, environment: RunEnvironment) -> MassSpringStepper:
+        if scenario.target is not None:
+            check_clear_of_net(scenario)
         return MassSpringStepper(scenario, environment)
 
     def batch_key(self, scenario: Scenario) -> tuple | None:
