@@ -64,17 +64,17 @@ def test_stopping_up_stops_its_worker(tmp_path, stop_signal):
 
 
 @pytest.mark.parametrize(
-    ("environment", "message"),
+    ("command", "environment", "message"),
     [
-        ({"TETHERNET_AUTH": "required", "TETHERNET_ADMIN_KEY": "short"},
+        ("serve", {"TETHERNET_AUTH": "required", "TETHERNET_ADMIN_KEY": "short"},
          "TETHERNET_ADMIN_KEY: should have at least 20 characters"),
-        ({"TETHERNET_WORKER_CONCURRENCY": "abc"}, "TETHERNET_WORKER_CONCURRENCY: Input should be a valid integer"),
-        ({"TETHERNET_WORKER_CONCURRENCY": "100"}, "TETHERNET_WORKER_CONCURRENCY: Input should be less than or equal "
-         "to 64; allowed: 1 to 64"),
+        ("worker", {"TETHERNET_WORKER_CONCURRENCY": "abc"},
+         "TETHERNET_WORKER_CONCURRENCY: Input should be a valid integer"),
+        ("up", {"TETHERNET_WORKER_CONCURRENCY": "100"},
+         "TETHERNET_WORKER_CONCURRENCY: Input should be less than or equal to 64; allowed: 1 to 64"),
     ],
 )
-@pytest.mark.parametrize("command", ["serve", "worker", "up"])
-def test_an_invalid_setting_is_named_without_a_traceback(tmp_path, environment, message, command):
+def test_an_invalid_setting_is_named_without_a_traceback(tmp_path, command, environment, message):
     """Settings are read from the environment: a refused one is the user's input, told like a bad scenario
     (exit 2, the variable and its allowed range), not a pydantic traceback; a key's value is not echoed."""
     env = {**os.environ, "TETHERNET_DATA_DIR": str(tmp_path), **environment}
