@@ -248,9 +248,8 @@ class HealthQueue(HealthPart):
     oldest_queued_age: float | None = Field(None, description="How long the oldest queued job has waited [s]")
 
 
-class HealthResponse(BaseModel):
-    """Whether the service can reach its database and its broker, and whether queued jobs have a live
-    worker to run them."""
+class ReadinessResponse(BaseModel):
+    """Whether this API process can take and answer requests: its database and its broker answer."""
 
     status: Literal["ok", "degraded"] = Field(..., description="ok when every part is ok")
     mode: Literal["embedded", "distributed"] = Field(
@@ -258,6 +257,12 @@ class HealthResponse(BaseModel):
     )
     database: HealthPart
     broker: HealthPart
+
+
+class HealthResponse(ReadinessResponse):
+    """Whether the service can reach its database and its broker, and whether queued jobs have a live
+    worker to run them."""
+
     workers: HealthWorkers | None = Field(None, description="Absent when the database is unreachable")
     queue: HealthQueue | None = Field(None, description="Absent when the database is unreachable")
 

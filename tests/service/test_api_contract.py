@@ -12,7 +12,7 @@ import pytest
 from fastapi.testclient import TestClient
 
 from app.api.main import create_app
-from app.api.schemas import HealthResponse, ProblemDocument
+from app.api.schemas import HealthResponse, ProblemDocument, ReadinessResponse
 from tests.service.conftest import migrated_settings
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
@@ -44,7 +44,7 @@ def test_operation_ids_are_resource_action_and_unique(document):
     assert {"simulations-create", "simulations-list", "simulations-get", "simulations-cancel",
             "simulations-timeseries", "simulations-snapshots", "materials-list", "campaigns-create",
             "campaigns-list", "campaigns-get", "campaigns-cancel", "campaigns-results",
-            "campaigns-sensitivity", "health-get"} <= set(ids)
+            "campaigns-sensitivity", "health-get", "health-ready"} <= set(ids)
 
 
 def test_every_success_has_a_schema_and_every_error_is_a_problem(document):
@@ -66,7 +66,7 @@ def test_every_success_has_a_schema_and_every_error_is_a_problem(document):
         if "requestBody" in operation:
             assert {"413", "415"} <= set(responses)
         for status, response in responses.items():
-            if int(status) >= 400 and operation["operationId"] != "health-get":
+            if int(status) >= 400 and operation["operationId"] not in ("health-get", "health-ready"):
                 assert list(response["content"]) == ["application/problem+json"], (method, path, status)
                 assert response["content"]["application/problem+json"]["schema"]["$ref"].endswith(
                     "/ProblemDocument"
@@ -113,3 +113,17 @@ def test_answers_match_the_models(client):
         assert response.headers["content-type"] == "application/problem+json"
         ProblemDocument.model_validate(response.json())
     HealthResponse.model_validate(client.get("/v1/health").json())
+
+
+def test_readiness_ignores_the_workers_that_health_reports(client):
+    """A queued job and no live worker: /v1/health answers 503 (queued jobs cannot run), the API's own
+    readiness 200 (it stores and queues what it is sent), each answer matching its model."""
+    submitted = client.post("/v1/simulations", json={"net": {"knots_per_side": 3}, "numerics": {"t_end": 0.1}})
+    assert submitted.status_code == 202, submitted.text
+    health = client.get("/v1/health")
+    assert health.status_code == 503 and health.json()["queue"]["queued"] >= 1
+    assert not health.json()["workers"]["ok"]
+    readiness = client.get("/v1/health/ready")
+    assert readiness.status_code == 200, readiness.text
+    body = ReadinessResponse.model_validate(readiness.json())
+    assert body.status == "ok" and body.database.ok and body.broker.ok

@@ -82,3 +82,15 @@ def test_the_worker_healthcheck_is_a_tethernet_command():
     assert test[0] == "CMD" and test[1] == "tethernet"
     args = build_parser().parse_args(test[2:])
     assert args.healthcheck and callable(args.handler)
+
+
+def test_the_api_healthcheck_asks_for_the_apis_own_readiness():
+    """The API container's health is its readiness (database and broker), not the workers': with /v1/health
+    a stopped worker fleet and a queued job marked a working API unhealthy."""
+    from app.api.main import create_app
+
+    check = compose()["services"]["api"]["healthcheck"]["test"]
+    url = next(part for part in check if "http://" in part)
+    path = url.split("http://127.0.0.1:8000", 1)[1].split("'", 1)[0]
+    assert path == "/v1/health/ready"
+    assert path in create_app().openapi()["paths"]

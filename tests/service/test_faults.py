@@ -338,7 +338,8 @@ def _freeze_outside_sqlite_writes(stack: Stack, group: int, attempts: int = 50) 
 
 def test_health_is_503_while_the_only_worker_is_frozen(service: Service, request):
     """A wedged worker (SIGSTOP, all its processes): /v1/health answers 503 naming the workers once its
-    heartbeat is older than the lease; thawed, it runs the queued job."""
+    heartbeat is older than the lease, while /v1/health/ready (the API's own readiness) answers 200;
+    thawed, the worker runs the queued job."""
     service.ensure_up()
     stack = service.stack
     group = stack.processes["w1"].pid
@@ -354,6 +355,10 @@ def test_health_is_503_while_the_only_worker_is_frozen(service: Service, request
         body = wait_until(degraded, timeout=20, interval=0.5, what="/v1/health to answer 503")
         assert body["workers"]["live"] == 0 and not body["workers"]["ok"] and body["database"]["ok"]
         assert body["queue"]["queued"] >= 1 and body["queue"]["oldest_queued_age"] > 0
+        # The API itself still takes jobs: its readiness (the compose API healthcheck) stays 200.
+        readiness = httpx.get(stack.base_url + "/v1/health/ready", timeout=15)
+        assert readiness.status_code == 200, readiness.text
+        assert readiness.json()["database"]["ok"] and readiness.json()["broker"]["ok"]
     finally:
         os.killpg(group, signal.SIGCONT)
     service.settle(request.node.name, [simulation_id], fault_at, faults=1)
