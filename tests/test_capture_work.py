@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import pytest
 
-from sim import Scenario, simulate
+from sim import Scenario, ScenarioError, simulate
 from sim.capture.contact import contact_step_limit
 from sim.capture.work import capture_step_count, capture_steps, contact_refinement, earliest_near_time
 from sim.engines import get_engine
@@ -70,3 +70,35 @@ def test_a_target_out_of_reach_before_t_end_adds_no_work():
     assert far.work().node_steps == pytest.approx(without.work().node_steps)
     assert without.work().contact_time_step is None
 
+
+
+BASELINE_CAPTURE = {"approach": {"target_distance": 4.5}, "target": {"shape": "sphere", "radius": 0.5, "mass": 1000.0}}
+
+
+def test_a_work_limit_error_names_the_contact_stiffness_that_makes_the_contact_step_fine():
+    """contact.stiffness 1e12 (50,000 times the default) refines the contact step 345-fold and puts the run above
+    the library's work limit: the error is at contact.stiffness and says how much finer it makes the step (it
+    was at net.knots_per_side, the baseline's own 11)."""
+    from pydantic import ValidationError
+
+    with pytest.raises(ValidationError) as raised:
+        Scenario.model_validate({**BASELINE_CAPTURE, "contact": {"stiffness": 1e12}})
+    (error,) = raised.value.errors()
+    assert error["loc"] == ("contact", "stiffness"), error
+    assert "contact.stiffness 1e+12 makes it" in error["msg"] and "times finer than at its default" in error["msg"]
+    finer = float(error["msg"].split("makes it ")[1].split(" times")[0])
+    # The step scales as K^-0.4 (omega ~ K^0.4): (1e12 / 2e7)^0.4 = 75.8.
+    default = type(Scenario().contact)().stiffness
+    assert finer == pytest.approx((1e12 / default) ** 0.4, rel=1e-3)
+
+
+def test_a_capture_run_beyond_a_work_limit_at_the_default_contact_is_told_to_shorten_t_end():
+    """At the default contact the contact intervals run to numerics.t_end: that is the field named first, and the
+    message says what share of the estimate the contact step is."""
+    scenario = Scenario.model_validate({**BASELINE_CAPTURE, "numerics": {"t_end": 30.0}})
+    engine = get_engine(scenario.engine)
+    limit = engine.work(scenario).core_seconds / 2
+    with pytest.raises(ScenarioError) as raised:
+        engine.check_work(scenario, limit)
+    assert raised.value.field == "numerics.t_end"
+    assert "contact step near the target" in raised.value.message and "times finer" not in raised.value.message

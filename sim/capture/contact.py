@@ -423,19 +423,26 @@ def contact_step_limit(scenario) -> float:
     (``sim.capture.coupling.steps_in_interval``, the same rule with each point's own speed and contact
     energy), and keeps the deployment's step in the flight before contact.
     """
+    return min(contact_step_limits(scenario).values(), default=math.inf)
+
+
+def contact_step_limits(scenario) -> dict[str, float]:
+    """The step [s] each contact stiffness allows (:func:`contact_step_limit`), by the field that sets it:
+    ``contact.stiffness`` (the cable's contacts) and ``contact.bullet_stiffness``; empty without a target."""
     target = getattr(scenario, "target", None)
     if target is None:
-        return math.inf
+        return {}
     contact = scenario.contact
     net = scenario.net
     per_contact = 0.5 * net.cable_mass / net.segments_per_cable
     spin = math.sqrt(sum(w * w for w in target.angular_velocity)) * target.bounding_radius()
     speed = WHIP_FACTOR * (scenario.bullets.speed + math.sqrt(sum(v * v for v in target.velocity)) + spin)
-    limit = math.inf
-    for mass, stiffness in ((per_contact, contact.stiffness), (scenario.bullets.mass, contact.bullet_stiffness)):
+    limits = {}
+    for field, mass, stiffness in (("contact.stiffness", per_contact, contact.stiffness),
+                                   ("contact.bullet_stiffness", scenario.bullets.mass, contact.bullet_stiffness)):
         omega = contact_frequency(stiffness, contact.exponent, mass, 0.5 * mass * speed * speed)
-        limit = min(limit, CONTACT_OMEGA_DT / omega)
-    return limit
+        limits[field] = CONTACT_OMEGA_DT / omega
+    return limits
 
 
 def contact_refinement(scenario, time_step: float) -> int:

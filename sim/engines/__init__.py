@@ -111,9 +111,14 @@ class Engine:
         an engine that steps contact more finely (``has_contact``) counts it here."""
         return scenario.numerics.t_end / time_step, None
 
-    def work_advice(self) -> str:
-        """What to change to reduce the work, for limit messages."""
-        return "reduce " + ", ".join(self.work_fields)
+    def work_fields_for(self, scenario: Scenario) -> tuple[str, ...]:
+        """The fields that reduce the work of a run of ``scenario``, the most effective first (the first is
+        where a work-limit error points); :attr:`work_fields` unless the scenario says otherwise."""
+        return self.work_fields
+
+    def work_advice(self, scenario: Scenario) -> str:
+        """What to change to reduce the work of a run of ``scenario``, for limit messages."""
+        return "reduce " + ", ".join(self.work_fields_for(scenario))
 
     def check_work(self, scenario: Scenario, limit: float, whose: str = "the limit") -> None:
         """Raise :class:`sim.ScenarioError` at this engine's most effective work field if a run of
@@ -124,9 +129,9 @@ class Engine:
         work = self.work(scenario)
         if work.core_seconds > limit:
             raise ScenarioError(
-                self.work_fields[0],
+                self.work_fields_for(scenario)[0],
                 f"the run needs an estimated {work.core_seconds:.3g} core-seconds ({self.name} engine, up to "
-                f"numerics.t_end), {beyond_work_limit(whose, limit)}: {self.work_advice()}",
+                f"numerics.t_end), {beyond_work_limit(whose, limit)}: {self.work_advice(scenario)}",
             )
 
     # -- running ----------------------------------------------------------------------------------------

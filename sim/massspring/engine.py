@@ -11,6 +11,7 @@ import numpy as np
 
 from sim.accuracy import ENERGY_TOLERANCE
 from sim.capture import coupling
+from sim.capture.contact import contact_step_limits
 from sim.capture.work import capture_step_count, capture_steps, check_clear_of_net, contact_refinement
 from sim.driver import Samples
 from sim.engines import Engine
@@ -234,6 +235,16 @@ class MassSpringStepper:
         self._rows = (np.zeros((size, coupling.BODY_SIZE)), np.zeros((size, coupling.CONTACT_ROW)))
         return self._rows
 
+def _stiffer_than_default(scenario: Scenario) -> dict[str, float]:
+    """The contact stiffness fields whose step limit is finer than at the contact section's defaults, with how
+    many times finer [-], among those that set the contact step (the finest limit)."""
+    limits = contact_step_limits(scenario)
+    defaults = contact_step_limits(scenario.model_copy(update={"contact": type(scenario.contact)()}))
+    default_step = min(defaults.values())
+    return {field: default_step / limit for field, limit in limits.items()
+            if limit < default_step * (1 - 1e-9)}
+
+
 COMPANION_STABILITY_MARGIN = 0.97
 """Fraction of the damped stability limit a coarse companion run may use [-]. The limit is that of the
 Gershgorin bound of the highest frequency, which lies above the net's true highest frequency (baseline net,
@@ -300,6 +311,34 @@ class MassSpringEngine(Engine):
         core = self.node_count(scenario) * self.seconds_per_node_step(scenario) * (
             base + CONTACT_STEP_COST * contact) * (1.0 + CAPTURE_COMPANION_SHARE)
         return dataclasses.replace(work, core_seconds=core)
+
+    def work_fields_for(self, scenario: Scenario) -> tuple[str, ...]:
+        """With a target: first any contact stiffness that makes the contact step finer than the contact
+        section's defaults would (the finest first; the step grows as the stiffness's -0.4 power), then
+        ``numerics.t_end`` (the contact intervals run from the net's nearing the target to its end), then the
+        net's size."""
+        if scenario.target is None:
+            return self.work_fields
+        stiff = sorted(_stiffer_than_default(scenario).items(), key=lambda item: item[1])
+        rest = ("numerics.t_end", "net.knots_per_side", "net.segments_per_cable")
+        return (*(field for field, _ in stiff), *rest)
+
+    def work_advice(self, scenario: Scenario) -> str:
+        """With a target, says how much of the work the contact step takes and which stiffness makes it fine."""
+        advice = super().work_advice(scenario)
+        if scenario.target is None:
+            return advice
+        step = self.time_step(scenario)
+        base, contact = capture_steps(scenario, step)
+        share = CONTACT_STEP_COST * contact / (base + CONTACT_STEP_COST * contact)
+        refinement = contact_refinement(scenario, step)
+        advice += (f" (the contact step near the target, {step / refinement:.2g} s, {refinement} per deployment "
+                   f"step, makes {share:.0%} of the estimate")
+        for field, factor in _stiffer_than_default(scenario).items():
+            name = field.split(".")[1]
+            advice += (f"; {field} {getattr(scenario.contact, name):g} makes it {factor:.3g} times finer than at "
+                       f"its default {getattr(type(scenario.contact)(), name):g}")
+        return advice + ")"
 
     def stepper(self, scenario: Scenario, environment: RunEnvironment) -> MassSpringStepper:
         if scenario.target is not None:

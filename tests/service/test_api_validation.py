@@ -114,6 +114,8 @@ def test_work_beyond_either_limit_names_this_services_limit(client, settings, st
     assert body["status"] == 422, body
     assert f"above this service's limit of {settings.max_run_core_seconds:g}" in body["detail"], body["detail"]
     assert "limit of 600" not in body["detail"] and stored(client) == before
+    # The stiffness that makes the contact step fine is the field to change, not the net's size.
+    assert body["field"] == "contact.stiffness" and "times finer than at its default" in body["detail"], body
     if estimate.status_code == 200:
         assert estimate.json()["within_limits"] is False
 
