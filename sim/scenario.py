@@ -357,6 +357,8 @@ class Scenario(_Section):
         "mass_spring",
         description="Simulation engine, a name of the registry sim.engines.ENGINES: mass_spring (lumped masses and "
         "springs, explicit) or ancf (ANCF cable elements, implicit)",
+        # The registry's names when the schema is made (an engine registered later is listed from then on).
+        json_schema_extra=lambda schema: schema.update(enum=list(ENGINES)),
     )
     net: NetConfig = Field(default_factory=NetConfig)
     bullets: BulletConfig = Field(default_factory=BulletConfig)

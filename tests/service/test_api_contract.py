@@ -127,3 +127,11 @@ def test_readiness_ignores_the_workers_that_health_reports(client):
     assert readiness.status_code == 200, readiness.text
     body = ReadinessResponse.model_validate(readiness.json())
     assert body.status == "ok" and body.database.ok and body.broker.ok
+
+
+def test_the_engine_is_an_enum_of_the_registry(document):
+    """A client (or a fuzzer) reads the engines the service runs from the document; it was a bare string."""
+    from sim.engines import ENGINES
+
+    engine = document["components"]["schemas"]["Scenario"]["properties"]["engine"]
+    assert engine["enum"] == list(ENGINES) and "mass_spring" in engine["enum"]
