@@ -116,6 +116,10 @@ def field_path(loc: tuple | list) -> str:
     return ".".join(parts) or "(body)"
 
 
+WORK_LIMIT = "work_limit"
+"""The ``type`` of an error item beyond a work limit, the service's or the library's (problem kind work-limit)."""
+
+
 def validation_problem(
     errors: list[dict[str, Any]], explain: Callable[[list[dict]], list[dict]] | None = None
 ) -> Problem:
@@ -134,6 +138,8 @@ def validation_problem(
     detail = f"{first['field']}: {first['message']}"
     if len(items) > 1:
         detail += f" (and {len(items) - 1} more)"
+    if first.get("type") == WORK_LIMIT:  # told by ``explain`` (the library's limits told as the service's)
+        return Problem(422, "Beyond the work limits", detail, kind="work-limit", field=first["field"], errors=items)
     return Problem(422, "Invalid input", detail, kind="invalid-input", field=first["field"], errors=items)
 
 

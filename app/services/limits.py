@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import sim
 from app.core.config import Settings
-from app.core.errors import Problem
+from app.core.errors import WORK_LIMIT, Problem
 from sim import Scenario, ScenarioError
 from sim import limits as sim_limits
 from sim.engines import beyond_work_limit
@@ -18,7 +18,7 @@ def _beyond(field: str, message: str) -> Problem:
         f"{field}: {message}",
         kind="work-limit",
         field=field,
-        errors=[{"field": field, "message": message, "type": "work_limit"}],
+        errors=[{"field": field, "message": message, "type": WORK_LIMIT}],
     )
 
 
@@ -55,20 +55,23 @@ def explain_bounds(items: list[dict], settings: Settings) -> list[dict]:
     """Validation errors (``{field, message, type, input}``) with the model's bound errors on the inputs of
     :data:`NARROWED` told as this service's range, so that 1000 knots and 40 knots answer the same
     "allowed: 2 to 31", and a run beyond the library's work limit told as beyond this service's (the same
-    message as a run between the two). A campaign's base scenario (``base.net.knots_per_side``) is matched
-    too."""
+    message as a run between the two). Either above a limit takes the type ``work_limit``, so that the
+    problem's kind is the same for both tiers. A campaign's base scenario (``base.net.knots_per_side``) is
+    matched too."""
     library = beyond_work_limit("the limit", sim_limits.MAX_CORE_SECONDS)
     ours = beyond_work_limit("this service's limit", settings.max_run_core_seconds)
     explained = []
     for item in items:
         if library in item.get("message", ""):  # beyond the library's limit, so beyond this service's too
-            item = {**item, "message": item["message"].replace(library, ours)}
+            item = {**item, "message": item["message"].replace(library, ours), "type": WORK_LIMIT}
         path = next((p for p in NARROWED if item.get("field", "").endswith(p)), None)
         value = item.get("input")
         if path and item.get("type") in BOUND_ERRORS and isinstance(value, int | float) and not isinstance(
             value, bool
         ):
-            item = {**item, "message": _bound_message(path, value, settings)}
+            above = value > getattr(settings, NARROWED[path][0])
+            item = {**item, "message": _bound_message(path, value, settings),
+                    **({"type": WORK_LIMIT} if above else {})}
         explained.append(item)
     return explained
 

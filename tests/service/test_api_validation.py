@@ -116,8 +116,28 @@ def test_work_beyond_either_limit_names_this_services_limit(client, settings, st
     assert "limit of 600" not in body["detail"] and stored(client) == before
     # The stiffness that makes the contact step fine is the field to change, not the net's size.
     assert body["field"] == "contact.stiffness" and "times finer than at its default" in body["detail"], body
+    # Beyond the library's limit (caught while validating) is the same kind of problem as beyond the service's.
+    assert body["type"].endswith("/work-limit") and body["title"] == "Beyond the work limits", body
+    assert body["errors"][0]["type"] == "work_limit"
     if estimate.status_code == 200:
         assert estimate.json()["within_limits"] is False
+
+
+@pytest.mark.parametrize("knots", [25, 1000])
+def test_a_net_above_either_tiers_bound_is_the_same_work_limit_problem(client, knots):
+    """25 knots per side (above this service's 21, within the library's bound) and 1000 (above both): one kind,
+    one title and one message; 1000 answered "Invalid input" (kind invalid-input)."""
+    body = assert_problem(client.post("/v1/simulations", json={"net": {"knots_per_side": knots}}), 422,
+                          "net.knots_per_side")
+    assert body["type"].endswith("/work-limit") and body["title"] == "Beyond the work limits", body
+    assert "above this service's limit; allowed: 2 to 21" in body["detail"]
+    assert body["errors"][0]["type"] == "work_limit"
+
+
+def test_a_value_below_a_narrowed_bound_stays_invalid_input(client):
+    body = assert_problem(client.post("/v1/simulations", json={"net": {"knots_per_side": 1}}), 422,
+                          "net.knots_per_side")
+    assert body["type"].endswith("/invalid-input") and "below the smallest value" in body["detail"], body
 
 
 def test_unstable_step_is_422_before_queueing(client, settings):
