@@ -14,14 +14,17 @@ from sim.scenario import Scenario
 
 
 def preflight(scenario: Scenario | dict) -> Scenario:
-    """Validate a scenario and run the engine's cheap start-up checks (stability of the step) without
-    integrating; returns the validated scenario.
+    """Validate a scenario and run the engine's cheap start-up checks (stability of the step; a folded net
+    clear of the target, :meth:`sim.engines.Engine.check_run`) without integrating; returns the validated
+    scenario.
 
     Raises ``pydantic.ValidationError`` or :class:`sim.ScenarioError`, each naming the field.
     """
     if not isinstance(scenario, Scenario):
         scenario = Scenario.model_validate(scenario)
-    get_engine(scenario.engine).check(scenario)
+    engine = get_engine(scenario.engine)
+    engine.check(scenario)
+    engine.check_run(scenario)
     return scenario
 
 

@@ -295,6 +295,12 @@ def test_a_target_around_the_folded_net_is_refused_at_its_distance():
         simulate({"target": {"shape": "sphere", "radius": 20.0}, "approach": {"target_distance": 0.001}})
     assert excinfo.value.field == "approach.target_distance"
     assert "the folded net starts inside the target: 121 of its 121 knots" in excinfo.value.message
+    # sim.preflight (the service's submission check) refuses it too, without integrating.
+    from sim import preflight
+
+    with pytest.raises(ScenarioError) as excinfo:
+        preflight({"target": {"shape": "sphere", "radius": 20.0}, "approach": {"target_distance": 0.001}})
+    assert excinfo.value.field == "approach.target_distance"
     # A box across the shot: the knots inside it, not its bounding sphere, decide (0.45 m short of its face).
     box = {"shape": "box", "edges": (4.0, 0.2, 4.0), "mass": 100.0}  # thin along the shot (LVLH y)
     with pytest.raises(ScenarioError):

@@ -74,6 +74,11 @@ class Engine:
         :func:`sim.preflight`."""
         self.time_step(scenario)
 
+    def check_run(self, scenario: Scenario) -> None:
+        """Start-up checks that need the net as built for a run (e.g. a folded net inside the target): raise
+        :class:`sim.ScenarioError` naming the field. Called by :func:`sim.preflight` and when a run starts, not
+        while validating (tests drive point sets of their own beside bodies the folded net would overlap)."""
+
     # -- step selection ---------------------------------------------------------------------------------
     def time_step(self, scenario: Scenario) -> float:
         """The integration step [s] a run of ``scenario`` will take; raises :class:`sim.ScenarioError` if no

@@ -340,9 +340,12 @@ class MassSpringEngine(Engine):
                        f"its default {getattr(type(scenario.contact)(), name):g}")
         return advice + ")"
 
-    def stepper(self, scenario: Scenario, environment: RunEnvironment) -> MassSpringStepper:
+    def check_run(self, scenario: Scenario) -> None:
         if scenario.target is not None:
             check_clear_of_net(scenario)
+
+    def stepper(self, scenario: Scenario, environment: RunEnvironment) -> MassSpringStepper:
+        self.check_run(scenario)
         return MassSpringStepper(scenario, environment)
 
     def batch_key(self, scenario: Scenario) -> tuple | None:

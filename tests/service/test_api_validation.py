@@ -244,3 +244,13 @@ def test_an_unreachable_database_is_503_problem(settings):
         assert_problem(client.post("/v1/simulations", json={}), 503, None)
         health = client.get("/v1/health")
     assert health.status_code == 503 and not health.json()["database"]["ok"]
+
+
+def test_a_target_around_the_folded_net_is_422_before_queueing(client, settings):
+    """A 20 m sphere 1 mm from the net gun was accepted and failed when its run started; it is refused at
+    submission, naming approach.target_distance, with nothing stored or queued."""
+    before, messages = stored(client), queued_messages(settings)
+    scenario = {"target": {"shape": "sphere", "radius": 20.0}, "approach": {"target_distance": 0.001}}
+    body = assert_problem(client.post("/v1/simulations", json=scenario), 422, "approach.target_distance")
+    assert "the folded net starts inside the target" in body["detail"]
+    assert stored(client) == before and queued_messages(settings) == messages
