@@ -235,11 +235,20 @@ SUMMARY_HEADERS = {
 }
 
 
+SUMMARY_WIDTH = 200
+"""Columns of the printed summary when the output is not a terminal [-]."""
+
+
 def _print_summary(summary: dict[str, Any]) -> None:
     from rich.console import Console
     from rich.table import Table
 
+    from sim.campaign.sensitivity import TABLE_FIELDS
+
+    # Piped or redirected, rich would fold the tables to 80 columns and cut numbers ("100…"): print them whole.
     console = Console()
+    if not console.is_terminal:
+        console = Console(width=SUMMARY_WIDTH)
     rate = summary["members"] / summary["wall_time"] if summary["wall_time"] > 0 else float("nan")
     console.print(
         f"[bold]{summary['name']}[/bold] ({summary['kind']}): {summary['members']} members, "
@@ -252,18 +261,22 @@ def _print_summary(summary: dict[str, Any]) -> None:
         console.print(f"  ... and {len(summary['errors']) - 5} more failures (see results.csv)")
     rows = [r for r in summary["sensitivity"] if r.get("output") in SUMMARY_OUTPUTS]
     if rows:
-        oat = "dependency" in rows[0]
+        # The server's rows carry every field of the table (None where unused): the design decides the method.
+        oat = summary["kind"] == "one_at_a_time"
         title = "dependency D = (dO/O1)/(dI/I1) between the sweep's ends, %" if oat else (
             "standardised regression coefficient (Spearman rank correlation)"
         )
+        group_paths = list(dict.fromkeys(k for r in rows for k in r if k not in TABLE_FIELDS))
         table = Table(title=title)
         table.add_column("material", no_wrap=True)
+        for path in group_paths:
+            table.add_column(path, no_wrap=True)
         table.add_column("input", no_wrap=True)
         for output in SUMMARY_OUTPUTS:
             table.add_column(SUMMARY_HEADERS[output], justify="right")
         cells: dict[tuple, dict[str, str]] = {}
         for r in rows:
-            key = (str(r.get("material")), r["input"])
+            key = (str(r.get("material")), *(str(r.get(path, "")) for path in group_paths), r["input"])
             if oat:
                 text = "-" if r["dependency"] is None else f"{100 * r['dependency']:+.2f}"
             else:
@@ -271,8 +284,8 @@ def _print_summary(summary: dict[str, Any]) -> None:
                 rho = "-" if r.get("spearman") is None else f"{r['spearman']:+.3f}"
                 text = f"{src} ({rho})"
             cells.setdefault(key, {})[r["output"]] = text
-        for (material, path), values in cells.items():
-            table.add_row(material, path, *(values.get(o, "") for o in SUMMARY_OUTPUTS))
+        for key, values in cells.items():
+            table.add_row(*key, *(values.get(o, "") for o in SUMMARY_OUTPUTS))
         console.print(table)
     if summary["capture"]:
         table = Table(title="capture probability per group (k of n, 95 % Wilson interval)")

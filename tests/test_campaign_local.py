@@ -162,3 +162,22 @@ def test_a_metrics_mapping_is_a_json_cell_in_the_results_csv():
     text = to_csv([{"member": 0, "estimated_error": estimate, "numerical_error": None}])
     (row,) = csv.DictReader(io.StringIO(text))
     assert json.loads(row["estimated_error"]) == estimate and row["numerical_error"] == ""
+
+
+def test_the_printed_summary_has_a_row_per_group_uncut(tmp_path, capsys):
+    """A sampled design with a for_each path: one row per group in the printed sensitivity table (the second
+    group's values overwrote the first's), with the group's column; redirected output is not folded to 80
+    columns (the capture table's probabilities were cut to "100…")."""
+    path = tmp_path / "study.json"
+    path.write_text(json.dumps({
+        "name": "grouped",
+        "base": TINY_BASE,
+        "design": {"kind": "monte_carlo", "samples": 4, "seed": 1, "for_each": {"bullets.mass": [0.5, 1.0]},
+                   "distributions": {"bullets.speed": {"uniform": {"low": 9.0, "high": 11.0}}}},
+    }))
+    assert main(["campaign", str(path), "--out", str(tmp_path / "out"), "--workers", "1", "--quiet"]) == 0
+    printed = capsys.readouterr().out
+    assert "standardised regression coefficient" in printed and "…" not in printed
+    rows = [line for line in printed.splitlines() if "bullets.speed" in line]
+    assert len(rows) == 2, printed
+    assert "0.5" in rows[0] and "1.0" in rows[1] and "bullets.mass" in printed

@@ -43,6 +43,12 @@ SENSITIVITY_OUTPUTS: tuple[str, ...] = (
 cable loads and the net's speed at deployment."""
 
 
+TABLE_FIELDS = ("material", "input", "output", "dependency", "input_start", "input_end", "output_start",
+                "output_end", "src", "spearman", "spearman_pvalue", "r2", "samples")
+"""The sensitivity table's own keys; any other key of a row is a grouping path of the design (a ``for_each``
+path or a non-numeric varied input) with the group's value."""
+
+
 def dependency(input_start: float, input_end: float, output_start: float, output_end: float) -> float | None:
     """``D = ((O_2 - O_1)/O_1) / ((I_2 - I_1)/I_1)`` [-]; None where undefined (``I_1 = 0``, ``I_2 = I_1``,
     ``O_1 = 0`` or a non-finite value)."""

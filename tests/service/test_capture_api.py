@@ -103,17 +103,29 @@ def reduced_capture_study() -> dict:
     return raw
 
 
-def test_the_capture_study_gives_the_same_probabilities_through_the_api_and_locally(stack: Stack, tmp_path):
+def test_the_capture_study_gives_the_same_probabilities_through_the_api_and_locally(stack: Stack, tmp_path, capsys):
     """``tethernet campaign --server`` (the API on the embedded default and its worker) and ``tethernet
     campaign`` here: the same members, counts, probabilities and Wilson intervals per group, in capture.json
-    and in ``GET /v1/campaigns/{id}/capture``."""
+    and in ``GET /v1/campaigns/{id}/capture``, and the same printed tables (through the server, the sampled
+    design's sensitivity was printed as a one-at-a-time dependency table of dashes)."""
     from tethernet.cli import main
 
     spec = tmp_path / "capture-study-reduced.json"
     spec.write_text(json.dumps(reduced_capture_study()), encoding="utf-8")
     remote, local = tmp_path / "remote", tmp_path / "local"
     assert main(["campaign", str(spec), "--server", stack.base_url, "--out", str(remote), "--quiet"]) == 0
+    printed_remote = capsys.readouterr().out
     assert main(["campaign", str(spec), "--out", str(local), "--workers", "1", "--quiet"]) == 0
+    printed_local = capsys.readouterr().out
+
+    def tables(printed: str) -> list[str]:  # the lines between the header and the paths written
+        lines = printed.splitlines()
+        start = next(k for k, line in enumerate(lines) if "standardised regression coefficient" in line)
+        end = next(k for k, line in enumerate(lines) if line.startswith("wrote "))
+        return lines[start:end]
+
+    assert tables(printed_remote) == tables(printed_local)
+    assert "dependency D" not in printed_remote and "…" not in printed_remote
     through_api = json.loads((remote / "capture.json").read_text())["items"]
     here = json.loads((local / "capture.json").read_text())["items"]
 
