@@ -226,12 +226,13 @@ def _run_remote(server: str, raw: dict[str, Any], out: Path, quiet: bool, api_ke
 
 # ----------------------------------------------------------------------------------------------- summary
 
-SUMMARY_OUTPUTS = ("max_area", "deployment_time", "travelling_distance", "effective_period")
+SUMMARY_OUTPUTS = ("max_area", "deployment_time", "travelling_distance", "effective_period", "captured")
 SUMMARY_HEADERS = {
     "max_area": "max area",
     "deployment_time": "deploy time",
     "travelling_distance": "distance",
     "effective_period": "eff. period",
+    "captured": "captured",
 }
 
 
@@ -260,6 +261,7 @@ def _print_summary(summary: dict[str, Any]) -> None:
     if len(summary["errors"]) > 5:
         console.print(f"  ... and {len(summary['errors']) - 5} more failures (see results.csv)")
     rows = [r for r in summary["sensitivity"] if r.get("output") in SUMMARY_OUTPUTS]
+    outputs = [o for o in SUMMARY_OUTPUTS if any(r["output"] == o for r in rows)]  # captured: runs with a target
     if rows:
         # The server's rows carry every field of the table (None where unused): the design decides the method.
         oat = summary["kind"] == "one_at_a_time"
@@ -272,7 +274,7 @@ def _print_summary(summary: dict[str, Any]) -> None:
         for path in group_paths:
             table.add_column(path, no_wrap=True)
         table.add_column("input", no_wrap=True)
-        for output in SUMMARY_OUTPUTS:
+        for output in outputs:
             table.add_column(SUMMARY_HEADERS[output], justify="right")
         cells: dict[tuple, dict[str, str]] = {}
         for r in rows:
@@ -285,7 +287,7 @@ def _print_summary(summary: dict[str, Any]) -> None:
                 text = f"{src} ({rho})"
             cells.setdefault(key, {})[r["output"]] = text
         for key, values in cells.items():
-            table.add_row(*key, *(values.get(o, "") for o in SUMMARY_OUTPUTS))
+            table.add_row(*key, *(values.get(o, "") for o in outputs))
         console.print(table)
     if summary["capture"]:
         table = Table(title="capture probability per group (k of n, 95 % Wilson interval)")
