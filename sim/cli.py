@@ -153,7 +153,8 @@ def metrics_table(result: SimulationResult) -> str:
     lines.append(
         f"({result.stats.engine}, {result.stats.steps} steps of {result.stats.time_step:.3g} s"
         + (f" after {m.step_refinements} halving(s) of the step" if m.step_refinements else "")
-        + f", {result.stats.wall_time:.2f} s wall)"
+        + f", {result.stats.spent_wall_time:.2f} s wall"
+        + (f" for {result.stats.runs} runs: the result and the accuracy guarantee's)" if result.stats.runs > 1 else ")")
     )
     return "\n".join(lines)
 

@@ -103,6 +103,19 @@ class RunStats:
     steps: int
     time_step: float
     """Integration step actually used [s]."""
+    total_wall_time: float | None = None
+    """Wall-clock time of every run :func:`sim.simulate` made for this result [s]: itself, its companion, the
+    refinements and their companions, the verification rerun (what the result cost; None for a bare
+    :func:`sim.driver.run`)."""
+    runs: int = 1
+    """How many runs :func:`sim.simulate` made for this result [-] (the accuracy guarantee's, see
+    :class:`sim.simulation.AccuracyPlan`)."""
+
+    @property
+    def spent_wall_time(self) -> float:
+        """What the result cost [s]: :attr:`total_wall_time` where :func:`sim.simulate` set it, else the run's
+        own :attr:`wall_time`."""
+        return self.wall_time if self.total_wall_time is None else self.total_wall_time
 
 
 @dataclass
@@ -184,6 +197,8 @@ class SimulationResult:
             "metrics": self.metrics.model_dump(mode="json"),
             "stats": {
                 "wall_time": self.stats.wall_time,
+                "total_wall_time": self.stats.total_wall_time,
+                "runs": self.stats.runs,
                 "steps": self.stats.steps,
                 "time_step": self.stats.time_step,
             },

@@ -155,10 +155,24 @@ class AccuracyPlan:
         """The scenario to run next (the first run to begin with)."""
         self.outcome = None
         """The final outcome once :meth:`give` returned True: the result, or the exception."""
+        self._wall_time = 0.0
+        self._run_count = 0
 
     def give(self, outcome) -> bool:
         """The outcome of :attr:`request` (a result, or the exception its run raised); True if the plan now
-        has its final outcome, else :attr:`request` is the next run."""
+        has its final outcome, else :attr:`request` is the next run. The final result's ``stats`` get the
+        wall time and the count of every run given (``total_wall_time``, ``runs``)."""
+        self._run_count += 1
+        if isinstance(outcome, SimulationResult):
+            self._wall_time += outcome.stats.wall_time
+        if self._decide(outcome):
+            if isinstance(self.outcome, SimulationResult):
+                self.outcome.stats.total_wall_time = self._wall_time
+                self.outcome.stats.runs = self._run_count
+            return True
+        return False
+
+    def _decide(self, outcome) -> bool:
         try:
             if isinstance(outcome, BaseException):
                 self.request = self._runs.throw(outcome)

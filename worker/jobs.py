@@ -189,7 +189,7 @@ def store_success(session: Session, claim: Claim, result) -> bool:
             finished_at=utcnow(),
             lease_expires_at=None,
             metrics=metrics,
-            wall_time=result.stats.wall_time,
+            wall_time=result.stats.spent_wall_time,
             steps=result.stats.steps,
             time_step=result.stats.time_step,
             **values,

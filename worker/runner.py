@@ -104,7 +104,7 @@ def execute(simulation_id: str, settings: Settings, soft_limit_error: type[BaseE
             jobs.store_failure(session, claim, f"internal error: {type(error).__name__}: {error}")
             return "failed"
         if jobs.store_success(session, claim, result):
-            log.info("simulation %s succeeded in %.2f s", simulation_id, result.stats.wall_time)
+            log.info("simulation %s succeeded in %.2f s", simulation_id, result.stats.spent_wall_time)
             return "succeeded"
         return f"result discarded: now {jobs.status_of(session, simulation_id)}"
     finally:

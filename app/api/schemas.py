@@ -38,7 +38,10 @@ class ErrorInfo(BaseModel):
 
 
 class Stats(BaseModel):
-    wall_time: float | None = Field(None, description="Integration wall time [s]")
+    wall_time: float | None = Field(
+        None, description="Wall time of the run and of the runs its accuracy guarantee took (companion, "
+        "refinements, verification) [s]",
+    )
     steps: int | None = None
     time_step: float | None = Field(None, description="Integration step used [s]")
     attempts: int = Field(..., description="Times a worker started this job")

@@ -52,12 +52,13 @@ def outcome_of(result) -> dict[str, Any]:
     """The outcome of one member from what :func:`sim.simulate` or :func:`sim.simulate_batch` gave for it (a
     :class:`sim.SimulationResult`, or the exception): ``{"status", "outputs", "error", "wall_time"}``,
     ``outputs`` the scalar outputs (empty when failed), ``error`` ``"<ExceptionType>: <message>"`` when
-    failed, ``wall_time`` the run's time [s] (0 for a member that failed before it started)."""
+    failed, ``wall_time`` the member's time [s]: every run its result took (the accuracy guarantee's companion,
+    refinements, verification; ``RunStats.spent_wall_time``), 0 for a member that failed before it started."""
     if isinstance(result, BaseException):
         return {"status": "failed", "outputs": {}, "error": f"{type(result).__name__}: {result}",
                 "wall_time": 0.0}
     return {"status": "succeeded", "outputs": scalar_outputs(result.metrics), "error": None,
-            "wall_time": result.stats.wall_time}
+            "wall_time": result.stats.spent_wall_time}
 
 
 def run_member(scenario: Scenario) -> dict[str, Any]:

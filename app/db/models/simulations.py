@@ -95,7 +95,7 @@ class Simulation(Base):
     )
     peak_found: Mapped[bool | None] = mapped_column(Boolean, index=True, doc="The area peaked within the run")
     step_refinements: Mapped[int | None] = mapped_column(Integer, doc="Halvings of the automatic step [-]")
-    wall_time: Mapped[float | None] = mapped_column(Float, doc="Integration wall time [s]")
+    wall_time: Mapped[float | None] = mapped_column(Float, doc="Wall time of the run and its accuracy runs [s]")
     steps: Mapped[int | None] = mapped_column(Integer, doc="Integration steps [-]")
     time_step: Mapped[float | None] = mapped_column(Float, doc="Integration step used [s]")
 
