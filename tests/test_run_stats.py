@@ -1,7 +1,8 @@
 """What a result cost: ``stats.total_wall_time`` and ``stats.runs`` count every run ``simulate`` made for it
 (the companion, refinements, the verification rerun). A campaign's ``wall_time`` column, the service's stored
 ``wall_time`` and ``tethernet run`` gave the returned run's own integration time: the capture study's members
-said 2.7 s (median) while each took 4-6 runs, 576 s of wall for 128 members on two processes."""
+said 2.7 s (median) while each took 2 to 6 runs: 368 s summed against 576 s of wall for 128 members on two
+processes."""
 
 from __future__ import annotations
 
