@@ -138,12 +138,13 @@ def _write_capture(out: Path, items: list[dict[str, Any]]) -> list[dict[str, Any
 def _run_here(spec, out: Path, workers: int | None, chunk_size: int | None, quiet: bool,
               member_time_limit: float | None = None) -> dict[str, Any]:
     from sim.campaign.capture import capture_summary
-    from sim.campaign.local import default_workers, run_local
+    from sim.campaign.local import run_local
     from sim.campaign.results import write_csv
     from sim.campaign.sensitivity import sensitivity_table
+    from sim.cores import usable_cores
 
     members = spec.expand()  # size and every member checked before anything runs
-    workers = workers or default_workers()
+    workers = workers or usable_cores()
     with _progress_bar(quiet) as bar:
         task = bar.add_task(spec.name, total=len(members), failed=0)
 

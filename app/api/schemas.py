@@ -244,6 +244,7 @@ class HealthPart(BaseModel):
 
 class HealthWorkers(HealthPart):
     live: int = Field(..., description="Workers whose heartbeat is younger than TETHERNET_LEASE_SECONDS [-]")
+    processes: int = Field(0, description="Their pool processes: how many runs can go at once [-]")
 
 
 class HealthQueue(HealthPart):

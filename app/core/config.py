@@ -17,6 +17,7 @@ from pydantic_settings import BaseSettings, NoDecode, SettingsConfigDict
 
 from sim import limits as sim_limits
 from sim.campaign import designs as sim_campaign_limits
+from sim.cores import usable_cores
 from sim.field_range import BOUND_ERRORS, allowed_range
 
 
@@ -32,7 +33,12 @@ class Settings(BaseSettings):
     )
     broker_url: str | None = Field(None, description="Celery broker URL; default sqla+sqlite:///DATA_DIR/broker.sqlite")
     queue: str = Field("tethernet", min_length=1, max_length=200, description="Celery queue of simulation jobs")
-    worker_concurrency: int = Field(1, ge=1, le=64, description="Worker processes per `tethernet worker`")
+    # Celery's own default too: a worker that left a core idle made `make run`'s campaigns take twice as long
+    # as `tethernet campaign` on the same machine.
+    worker_concurrency: int = Field(
+        default_factory=lambda: min(64, usable_cores()), ge=1, le=64,
+        description="Worker processes per `tethernet worker`; default: the cores this process may use (at most 64)",
+    )
 
     # Jobs: time limits, leases, retries.
     task_soft_time_limit: float = Field(

@@ -12,7 +12,6 @@ together in SIMD lanes through :func:`sim.simulate_batch`, with the results :fun
 from __future__ import annotations
 
 import multiprocessing
-import os
 import time
 from collections.abc import Callable
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
@@ -24,6 +23,7 @@ from sim.campaign.designs import CampaignLimits, CampaignSpec, Member
 from sim.campaign.execution import chunk_size as default_chunk_size
 from sim.campaign.execution import member_scenarios, run_members
 from sim.campaign.results import member_row, outcome_of, table_columns
+from sim.cores import usable_cores
 from sim.warmup import warm_up
 
 ProgressCallback = Callable[[int, int, int], None]
@@ -82,14 +82,6 @@ def run_chunk(
     return out
 
 
-def default_workers() -> int:
-    """The cores this process may use [-]."""
-    try:
-        return max(1, len(os.sched_getaffinity(0)))
-    except AttributeError:  # not on Linux
-        return max(1, os.cpu_count() or 1)
-
-
 def run_local(
     spec: CampaignSpec,
     workers: int | None = None,
@@ -119,7 +111,7 @@ def run_local(
     """
     if members is None:
         members = spec.expand(limits)
-    workers = workers or default_workers()
+    workers = workers or usable_cores()
     total = len(members)
     chunk_size = chunk_size or default_chunk_size(total, workers)
     base = spec.base.model_dump(mode="json")

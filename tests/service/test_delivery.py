@@ -154,7 +154,8 @@ def test_health_is_503_when_jobs_are_queued_and_no_worker_is_alive(client, setti
     assert client.post("/v1/simulations", json=TINY).status_code == 202
     body = client.get("/v1/health")
     assert body.status_code == 503
-    assert body.json()["workers"] == {"ok": False, "live": 0, "detail": "no live worker: queued jobs cannot run"}
+    assert body.json()["workers"] == {"ok": False, "live": 0, "processes": 0,
+                                      "detail": "no live worker: queued jobs cannot run"}
     assert body.json()["queue"]["queued"] == 1 and body.json()["queue"]["oldest_queued_age"] >= 0
     session.add(WorkerRow(name="w", pid=1, pool="prefork", concurrency=1, started_at=utcnow(), heartbeat_at=utcnow()))
     session.commit()

@@ -1,4 +1,5 @@
-"""``tethernet up`` (what ``make run`` starts): stopping it stops its worker, on SIGTERM as on Ctrl-C."""
+"""``tethernet up`` (what ``make run`` starts): its worker runs a process per core; stopping it stops its worker,
+on SIGTERM as on Ctrl-C."""
 
 from __future__ import annotations
 
@@ -11,6 +12,7 @@ import time
 import httpx
 import pytest
 
+from sim.cores import usable_cores
 from tests.service.stack import ROOT, free_port, wait_until
 
 pytestmark = pytest.mark.integration
@@ -23,6 +25,11 @@ def _alive(pid: int) -> bool:
         return False
     with open(f"/proc/{pid}/stat") as stat:  # a zombie has ended; only its parent has not reaped it yet
         return stat.read().rsplit(")", 1)[1].split()[0] != "Z"
+
+
+def _live_workers(port: int) -> dict[str, int] | None:
+    workers = httpx.get(f"http://127.0.0.1:{port}/v1/health", timeout=5).json()["workers"]
+    return {"live": workers["live"], "processes": workers.get("processes")} if workers["live"] else None
 
 
 @pytest.mark.parametrize("stop_signal", [signal.SIGTERM, signal.SIGINT], ids=["SIGTERM", "SIGINT"])
@@ -50,6 +57,10 @@ def test_stopping_up_stops_its_worker(tmp_path, stop_signal):
 
         wait_until(answers, 60, what="the API to answer")
         assert _alive(worker_pid)
+        if stop_signal == signal.SIGTERM:
+            # make run's worker runs a job per core, as `tethernet campaign` does locally (it ran one).
+            workers = wait_until(lambda: _live_workers(port), 120, what="the worker to beat its heartbeat")
+            assert workers == {"live": 1, "processes": usable_cores()}
         up.send_signal(stop_signal)
         up.wait(timeout=40)
         deadline = time.monotonic() + 10

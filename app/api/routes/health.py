@@ -36,11 +36,11 @@ def _work(settings: Settings) -> tuple[HealthWorkers, HealthQueue]:
     session = session_factory(settings.resolved_database_url)()
     try:
         now = utcnow()
-        live = session.execute(
-            select(func.count()).select_from(WorkerRow).where(
+        live, processes = session.execute(
+            select(func.count(), func.coalesce(func.sum(WorkerRow.concurrency), 0)).where(
                 WorkerRow.heartbeat_at > now - timedelta(seconds=settings.lease_seconds)
             )
-        ).scalar_one()
+        ).one()
         queued, oldest = session.execute(
             select(func.count(), func.min(Simulation.created_at))
             .where(Simulation.status == SimulationStatus.queued.value)
@@ -56,6 +56,7 @@ def _work(settings: Settings) -> tuple[HealthWorkers, HealthQueue]:
     workers = HealthWorkers(
         ok=workers_ok,
         live=live,
+        processes=processes,
         detail="ok" if live else ("no live worker: queued jobs cannot run" if queued else "no live worker"),
     )
     state = HealthQueue(ok=workers_ok, queued=queued, oldest_queued_age=age,
