@@ -54,6 +54,12 @@ def travelling_direction(scenario: Scenario) -> np.ndarray:
     return np.array([0.0, sign, 0.0])
 
 
+def target_centre_at_shot(scenario: Scenario) -> np.ndarray:
+    """LVLH position [m] of the target's centre at the shot (a scenario with a target): ``approach.target_distance``
+    along the travelling direction plus ``target.offset``."""
+    return scenario.approach.target_distance * travelling_direction(scenario) + np.asarray(scenario.target.offset)
+
+
 def folded_knot_positions(scenario: Scenario) -> np.ndarray:
     """(N*N, 3) LVLH knot positions [m] of the folded net: the square grid shrunk by the compression factor,
     centred on the net-gun exit, in the plane perpendicular to the travelling direction."""

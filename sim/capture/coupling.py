@@ -223,7 +223,7 @@ def target_arrays(scenario, model, environment, time_step):
     )
     from sim.capture.geometry import SHAPES
     from sim.capture.rigid_body import BODY_OMEGA, BODY_POS, BODY_QUAT, BODY_VEL
-    from sim.net import travelling_direction
+    from sim.net import target_centre_at_shot
 
     target, contact = scenario.target, scenario.contact
     params = np.zeros(P_SIZE)
@@ -247,11 +247,10 @@ def target_arrays(scenario, model, environment, time_step):
     params[P_OMEGA_DT] = CONTACT_OMEGA_DT
     params[P_REFINE] = contact_refinement(scenario, time_step)
 
-    centre = scenario.approach.target_distance * travelling_direction(scenario) + np.asarray(target.offset)
+    centre = target_centre_at_shot(scenario)
     position, velocity = environment.to_relative_eci(centre[None], np.asarray(target.velocity, dtype=float)[None])
     _, _, rotation, _ = environment.frames(np.zeros(1))
-    w, x, y, z = target.quaternion()
-    body_to_eci = Rotation.from_matrix(rotation[0]) * Rotation.from_quat([x, y, z, w])
+    body_to_eci = Rotation.from_matrix(rotation[0]) * target.rotation()
     qx, qy, qz, qw = body_to_eci.as_quat()
     body = np.zeros(BODY_SIZE)
     body[BODY_POS:BODY_POS + 3] = position[0]

@@ -171,6 +171,13 @@ class TargetConfig(_Section):
         a, b, c = self.edges
         return 0.5 * (a * b + b * c + a * c)
 
+    def rotation(self):
+        """The body-to-LVLH attitude at the shot (:meth:`quaternion`) as a ``scipy.spatial.transform.Rotation``."""
+        from scipy.spatial.transform import Rotation
+
+        w, x, y, z = self.quaternion()
+        return Rotation.from_quat([x, y, z, w])
+
     def quaternion(self) -> tuple[float, float, float, float]:
         """The body-to-LVLH attitude at the shot as a unit quaternion (w, x, y, z)."""
         if self.euler_angles is None:

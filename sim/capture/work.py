@@ -39,16 +39,12 @@ def check_clear_of_net(scenario) -> None:
     the target's body or within the bullets' radius of its surface: its run would start in contact and blow up.
     Checked when the net is built for a run (:meth:`sim.massspring.engine.MassSpringEngine.stepper`), not while
     validating, since tests drive point sets of their own beside a body that would hold the folded net."""
-    from scipy.spatial.transform import Rotation
-
     from sim.capture.geometry import SHAPES, point_distance
     from sim.errors import ScenarioError
-    from sim.net import folded_knot_positions, travelling_direction
+    from sim.net import folded_knot_positions, target_centre_at_shot
 
     target = scenario.target
-    centre = scenario.approach.target_distance * travelling_direction(scenario) + np.asarray(target.offset)
-    w, x, y, z = target.quaternion()
-    body = Rotation.from_quat([x, y, z, w]).inv().apply(folded_knot_positions(scenario) - centre)
+    body = target.rotation().inv().apply(folded_knot_positions(scenario) - target_centre_at_shot(scenario))
     dims = np.asarray(target.dimensions(), dtype=float)
     shape = SHAPES[target.shape]
     inside = sum(point_distance(shape, dims, *point)[0] < scenario.contact.bullet_radius for point in body)
@@ -64,10 +60,9 @@ def check_clear_of_net(scenario) -> None:
 
 def initial_gap(scenario) -> float:
     """Distance from the target's centre to the nearest knot of the folded net at the shot [m]."""
-    from sim.net import folded_knot_positions, travelling_direction
+    from sim.net import folded_knot_positions, target_centre_at_shot
 
-    centre = scenario.approach.target_distance * travelling_direction(scenario) + np.asarray(scenario.target.offset)
-    return float(np.min(np.linalg.norm(folded_knot_positions(scenario) - centre, axis=1)))
+    return float(np.min(np.linalg.norm(folded_knot_positions(scenario) - target_centre_at_shot(scenario), axis=1)))
 
 
 def earliest_near_time(scenario) -> float:
