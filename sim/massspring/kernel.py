@@ -501,6 +501,27 @@ def advance(
     )
     scratch = (np.zeros(4 * params.shape[1]), np.zeros(size), np.zeros(m))
     P, V, A = np.zeros(size), np.zeros(size), np.zeros(size)
+    return _advance_samples(
+        method, pos, vel, acc, carry, ephemeris_r, ephemeris_v, sample_interval, steps_per_sample, mass, springs,
+        rest, stiffness, env, net, work, scratch, P, V, A, bullets, out_bullet_pos, out_bullet_vel, out_com,
+        out_com_vel, out_scalars, out_positions, target, out_body, out_contact,
+    )
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def _advance_samples(
+    method, pos, vel, acc, carry, ephemeris_r, ephemeris_v, sample_interval, steps_per_sample, mass, springs, rest,
+    stiffness, env, net, work, scratch, P, V, A, bullets, out_bullet_pos, out_bullet_vel, out_com, out_com_vel,
+    out_scalars, out_positions, target, out_body, out_contact,
+):
+    """:func:`advance`'s sample loop over the arrays it made, compiled without numba's reference counting.
+
+    Hand-written for speed: with it, each array passed into the inlined step and evaluation (38 per
+    evaluation, the target's 25 among them, 51 per step) took an atomic reference count increment and
+    decrement, about 400 atomic operations per RK4 step, 37 % of the default deployment's run (perf).
+    Nothing here allocates or keeps an array: every one is owned by the caller, which holds it to the end.
+    """
+    n, m = net[0], net[1]
     _to_rows(pos, m, P)
     _to_rows(vel, m, V)
     _to_rows(acc, m, A)
@@ -547,7 +568,9 @@ def advance(
             out_scalars, s, kinetic, elastic, carry[CARRY_DISSIPATED], carry[CARRY_WORK], largest_tension,
             largest_strain,
         )
-        out_positions[s, :, :] = pos
+        for i in range(n):
+            for k in range(3):
+                out_positions[s, i, k] = pos[i, k]
         if not np.isfinite(kinetic + elastic):
             _to_nodes(A, m, acc)
             return s
