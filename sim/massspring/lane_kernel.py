@@ -294,10 +294,7 @@ def advance(
     ``out_positions`` (LANES, S, n, 3). ``completed`` (LANES,) receives, per lane, the number of samples
     completed with a finite state (S if all were).
     """
-    n = pos.shape[0]
-    size = n * 3 * LANES
-    dt = sample_interval / steps_per_sample
-    dtau = 1.0 / steps_per_sample
+    size = pos.shape[0] * 3 * LANES
     work = (
         np.empty(size), np.empty(size), np.empty(size), np.empty(size), np.empty(size),
         np.empty(size), np.empty(size), np.empty(size), np.empty(3 * LANES), np.empty(3 * LANES),
@@ -308,6 +305,26 @@ def advance(
         ballistic.reshape(-1), reflective.reshape(-1), env.reshape(-1),
     )
     p, v, a, cf = pos.reshape(-1), vel.reshape(-1), acc.reshape(-1), carry.reshape(-1)
+    return _advance_samples(
+        method, pos, vel, carry, p, v, a, cf, ephemeris_r, ephemeris_v, sample_interval, steps_per_sample, model,
+        flat, work, bullets, out_bullet_pos, out_bullet_vel, out_com, out_com_vel, out_scalars, out_positions,
+        completed,
+    )
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def _advance_samples(
+    method, pos, vel, carry, p, v, a, cf, ephemeris_r, ephemeris_v, sample_interval, steps_per_sample, model, flat,
+    work, bullets, out_bullet_pos, out_bullet_vel, out_com, out_com_vel, out_scalars, out_positions, completed,
+):
+    """:func:`advance`'s sample loop over the arrays it made (``p``, ``v``, ``a``, ``cf``: flat views of the
+    state), compiled without numba's reference counting, as :func:`sim.massspring.kernel._advance_samples` and
+    for the same reason (an atomic increment and decrement for each array passed into the inlined step and
+    evaluation). Nothing here allocates or keeps an array."""
+    n = pos.shape[0]
+    dt = sample_interval / steps_per_sample
+    dtau = 1.0 / steps_per_sample
+    mass, springs, rest, stiffness = model[0], model[1], model[2], model[3]
     samples = ephemeris_r.shape[0] - 1
     for q in range(LANES):
         completed[q] = samples
@@ -337,7 +354,9 @@ def advance(
                 out_scalars[q], s, kinetic, elastic, carry[CARRY_DISSIPATED, q], carry[CARRY_WORK, q],
                 largest_tension[q], largest_strain[q],
             )
-            out_positions[q, s, :, :] = pos[:, :, q]
+            for i in range(n):
+                for k in range(3):
+                    out_positions[q, s, i, k] = pos[i, k, q]
             if completed[q] == samples and not np.isfinite(kinetic + elastic):
                 completed[q] = s
     return samples
