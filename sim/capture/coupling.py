@@ -32,11 +32,11 @@ from sim.capture.contact import (
 )
 from sim.capture.geometry import segment_to_point
 from sim.capture.rigid_body import BODY_SIZE, body_rate, kinetic_energy, normalise_attitude
-from sim.orbit.node_forces import ENV_CONST, environment
+from sim.orbit.node_forces import ENV_CONST, node_acceleration, setting
 
-(T_PARAMS, T_RADIUS, T_NODE_MEMORY, T_SPRING_MEMORY, T_BODY, T_STAGE, T_RATES, T_FORCE, T_TORQUE, T_BPOS,
- T_BVEL, T_BMASS, T_BBALLISTIC, T_BREFLECTIVE, T_BACC, T_STATS, T_SCRATCH, T_NODE_STIFFNESS, T_CONTACT_MASS,
- T_OUTCODE, T_NODE_ENERGY, T_SPRING_ENERGY, T_CANDIDATES, T_SPRING_CANDIDATES, T_CANDIDATE_COUNT) = range(25)
+(T_PARAMS, T_RADIUS, T_NODE_MEMORY, T_SPRING_MEMORY, T_BODY, T_STAGE, T_RATES, T_FORCE, T_TORQUE, T_BMASS,
+ T_BBALLISTIC, T_BREFLECTIVE, T_BACC, T_STATS, T_SCRATCH, T_NODE_STIFFNESS, T_CONTACT_MASS, T_OUTCODE,
+ T_NODE_ENERGY, T_SPRING_ENERGY, T_CANDIDATES, T_SPRING_CANDIDATES, T_CANDIDATE_COUNT) = range(23)
 
 # Layout of the statistics vector ``target[T_STATS]``, kept by the start-of-step force evaluations.
 S_FORCE_MAX, S_COUNT_MAX = 0, 1  # largest total normal force [N] and contact count over the current sample
@@ -72,20 +72,23 @@ def target_derivative(pos, vel, chaser_r, chaser_v, springs, env, target, stage,
         target[T_NODE_ENERGY], target[T_SPRING_ENERGY], stage == 0, target[T_CANDIDATES],
         target[T_SPRING_CANDIDATES], target[T_CANDIDATE_COUNT],
     )
-    bpos = target[T_BPOS]
-    bvel = target[T_BVEL]
     bacc = target[T_BACC]
-    for k in range(3):
-        bpos[0, k] = body[k]
-        bvel[0, k] = body[3 + k]
-        bacc[0, k] = 0.0
-    external = environment(
-        bpos, bvel, chaser_r, chaser_v, target[T_BMASS], target[T_BBALLISTIC], target[T_BREFLECTIVE], env, bacc
+    # The body's environment as sim.orbit.node_forces.environment gives a one-node net (its sums from 0, the
+    # same bits), without that function's scratch array: nothing here allocates (the mass-spring sample loop
+    # that calls this is compiled without numba's runtime).
+    switches, chaser, field = setting(chaser_r, chaser_v, env)
+    ax, ay, az, power = node_acceleration(
+        body[0], body[1], body[2], body[3], body[4], body[5], target[T_BMASS][0], target[T_BBALLISTIC][0],
+        target[T_BREFLECTIVE][0], chaser, field, switches,
     )
+    bacc[0, 0] = 0.0 + ax
+    bacc[0, 1] = 0.0 + ay
+    bacc[0, 2] = 0.0 + az
+    external = 0.0 + power
     # perturbations.constant_acceleration is a test force on the net's nodes only: take it off the body.
     for k in range(3):
         bacc[0, k] -= env[ENV_CONST + k]
-        external -= params[P_MASS] * env[ENV_CONST + k] * bvel[0, k]
+        external -= params[P_MASS] * env[ENV_CONST + k] * body[3 + k]
     body_rate(body, body_force, body_torque, params[P_MASS], params[P_INERTIA:P_INERTIA + 3], bacc[0],
               target[T_RATES][stage])
     if update:
@@ -191,7 +194,7 @@ def pack(params, node_radius, node_stiffness, spring_memory, body, contact_mass)
     node_count = contact_mass.size
     return (
         params, node_radius, np.zeros(node_count), spring_memory, body, np.zeros(BODY_SIZE),
-        np.zeros((4, BODY_SIZE)), np.zeros(3), np.zeros(3), np.zeros((1, 3)), np.zeros((1, 3)),
+        np.zeros((4, BODY_SIZE)), np.zeros(3), np.zeros(3),
         np.array([params[P_MASS] if params[P_MASS] > 0 else 1.0]), np.array([params[P_BALLISTIC]]),
         np.array([params[P_REFLECTIVE]]), np.zeros((1, 3)), np.array([0.0, 0.0, 0.0, -1.0, 0.0]),
         np.zeros((node_count, 3)), node_stiffness, contact_mass, np.zeros(node_count, dtype=np.int64),
@@ -273,7 +276,9 @@ CONTACT_ROW = 4
 def record_sample(target, s, out_body, out_contact, steps):
     """Write sample ``s``: the body's state and the contact row (``C_*``); start the next interval."""
     stats = target[T_STATS]
-    out_body[s, :] = target[T_BODY]
+    body = target[T_BODY]
+    for k in range(BODY_SIZE):
+        out_body[s, k] = body[k]
     out_contact[s, C_FORCE] = stats[S_FORCE_MAX]
     out_contact[s, C_COUNT] = stats[S_COUNT_MAX]
     out_contact[s, C_FIRST_TIME] = stats[S_FIRST_TIME]
