@@ -2,10 +2,10 @@
 and the kernel-side writer of a row.
 
 Kept apart from :mod:`sim.driver` (which reads the rows) so that the kernels and the driver do not import
-each other; this module imports nothing of the project.
+each other; this module imports nothing of the project but numba's decorator (:mod:`sim.jit`).
 """
 
-from numba import njit
+from sim.jit import njit
 
 SAMPLE_KINETIC, SAMPLE_ELASTIC, SAMPLE_DISSIPATED, SAMPLE_WORK, SAMPLE_TENSION, SAMPLE_STRAIN = range(6)
 SAMPLE_SIZE = 6

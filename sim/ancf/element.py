@@ -35,7 +35,8 @@ the Gauss points is computed once (:func:`quadrature`), as every element of a ne
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+
+from sim.jit import njit
 
 SKIP_SLOT = -(1 << 40)
 """Marker in a slot table for a block that is not stored (upper triangle)."""

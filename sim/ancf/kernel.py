@@ -57,10 +57,10 @@ sample interval is interpolated as in the mass-spring engine.
 """
 
 import numpy as np
-from numba import njit
 
 from sim.ancf import linalg
 from sim.ancf.element import add_tangent, internal_forces, strain_energy
+from sim.jit import njit
 from sim.orbit.interpolation import hermite_state
 from sim.orbit.node_forces import environment
 from sim.sample_rows import write_sample

@@ -21,9 +21,9 @@ import heapq
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
 from sim.ancf.element import SKIP_SLOT
+from sim.jit import njit
 
 
 @dataclass(frozen=True)

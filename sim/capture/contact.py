@@ -45,10 +45,10 @@ returned as dissipated, so the energy balance of the run stays closed.
 import math
 
 import numpy as np
-from numba import njit
 
 from sim.capture.geometry import point_distance, segment_excess, segment_to_point
 from sim.capture.rigid_body import BODY_OMEGA, BODY_POS, BODY_QUAT, BODY_VEL, to_body, to_world
+from sim.jit import njit
 
 # Layout of the target's parameter vector ``params``.
 P_ACTIVE, P_SHAPE = 0, 1

@@ -10,7 +10,6 @@ evaluations, so that the contact's action and reaction enter both at the same in
 import math
 
 import numpy as np
-from numba import njit
 
 from sim.capture.contact import (
     CONTACT_HORIZON,
@@ -32,6 +31,7 @@ from sim.capture.contact import (
 )
 from sim.capture.geometry import segment_to_point
 from sim.capture.rigid_body import BODY_SIZE, body_rate, kinetic_energy, normalise_attitude
+from sim.jit import njit
 from sim.orbit.node_forces import ENV_CONST, node_acceleration, setting
 
 (T_PARAMS, T_RADIUS, T_NODE_MEMORY, T_SPRING_MEMORY, T_BODY, T_STAGE, T_RATES, T_FORCE, T_TORQUE, T_BMASS,

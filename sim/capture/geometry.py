@@ -9,7 +9,7 @@ convex for a convex body, so along a segment it has one minimum: this is what ma
 
 import math
 
-from numba import njit
+from sim.jit import njit
 
 SHAPE_SPHERE, SHAPE_CYLINDER, SHAPE_BOX = 0, 1, 2
 SHAPES = {"sphere": SHAPE_SPHERE, "cylinder": SHAPE_CYLINDER, "box": SHAPE_BOX}

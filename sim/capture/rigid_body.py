@@ -14,7 +14,7 @@ normalised quaternion.
 
 import math
 
-from numba import njit
+from sim.jit import njit
 
 BODY_POS, BODY_VEL, BODY_QUAT, BODY_OMEGA, BODY_DV = 0, 3, 6, 10, 13
 BODY_SIZE = 16

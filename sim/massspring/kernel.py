@@ -29,9 +29,9 @@ speed (issue 13)".
 
 
 import numpy as np
-from numba import njit
 
 from sim.capture import coupling
+from sim.jit import njit
 from sim.massspring.lane_ops import LANES, ZERO, add, axpy, ld, maximum, mul, rk4_sum, st, sub, transpose4, transpose6
 from sim.orbit.interpolation import hermite_state
 from sim.orbit.node_forces import node_acceleration, setting

@@ -19,9 +19,9 @@ Lane-shaped arrays (SI units, as in :mod:`sim.massspring.kernel`):
 import math
 
 import numpy as np
-from numba import njit
 
 from sim.constants import R_EARTH
+from sim.jit import njit
 from sim.massspring.kernel import (
     CARRY_DISSIPATED,
     CARRY_POWER_D,

@@ -12,8 +12,8 @@ import contextlib
 
 import numba
 import numpy as np
-from numba import njit
 
+from sim.jit import njit
 from sim.orbit.node_forces import compile_without_slp
 
 LANES = 8

@@ -5,7 +5,8 @@ above ``h``. Altitude is taken over a spherical Earth of radius R_E.
 """
 
 import numpy as np
-from numba import njit
+
+from sim.jit import njit
 
 # base altitude h_0 [m], nominal density rho_0 [kg/m^3], scale height H [m]
 TABLE = np.array(

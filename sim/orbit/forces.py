@@ -10,9 +10,8 @@ They are compiled without LLVM's SLP vectoriser, before the mass-spring kernels 
 
 import math
 
-from numba import njit
-
 from sim.constants import J2_EARTH, MU_EARTH, OMEGA_EARTH, R_EARTH
+from sim.jit import njit
 
 
 @njit(cache=True, error_model="numpy")

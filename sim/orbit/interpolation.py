@@ -1,6 +1,6 @@
 """Interpolation of the chaser's ephemeris inside an output interval, for both engines' step loops."""
 
-from numba import njit
+from sim.jit import njit
 
 
 @njit(cache=True, error_model="numpy")

@@ -8,9 +8,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
 from sim.constants import MU_EARTH
+from sim.jit import njit
 
 
 @njit(cache=True)

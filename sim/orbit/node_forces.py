@@ -8,9 +8,10 @@ import functools
 import math
 
 import numpy as np
-from numba import njit, types
+from numba import types
 
 from sim.constants import R_EARTH
+from sim.jit import njit
 from sim.orbit import forces
 from sim.orbit.atmosphere import density
 

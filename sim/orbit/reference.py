@@ -12,9 +12,9 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import numpy as np
-from numba import njit
 from scipy.integrate import solve_ivp
 
+from sim.jit import njit
 from sim.orbit import forces
 from sim.orbit.kepler import kepler_propagate
 
