@@ -51,9 +51,9 @@ def baseline() -> Scenario:
 
 @pytest.fixture
 def lane_groups_of_four(monkeypatch):
-    """Groups of four compatible mass-spring scenarios run in lanes, whatever this CPU's break-even
-    (``sim.massspring.batch.MIN_GROUP``, 6 or 8): the lane tests are built on groups of four, which cost
-    what eight do in the lanes but half the scalar runs they are compared with."""
+    """Groups of four compatible mass-spring scenarios run in lanes, which are off by default
+    (``sim.massspring.batch.MIN_GROUP``): the lane tests are built on groups of four, which cost what eight
+    do in the lanes but half the scalar runs they are compared with."""
     from sim.engines import get_engine
 
     monkeypatch.setattr(get_engine("mass_spring"), "min_batch", 4)

@@ -237,23 +237,14 @@ def test_companion_and_refinement_runs_in_lanes_give_simulate_flags(monkeypatch)
     assert results[5].metrics.numerical_error is not None and results[0].metrics.numerical_error is None
 
 
-@pytest.mark.parametrize(("features", "expected"),
-                         [({"avx512f": True}, 6), ({"avx512f": False}, batch.LANES), ({}, batch.LANES)])
-def test_the_smallest_lane_group_is_this_cpus_break_even(monkeypatch, features, expected):
-    """Groups of 4 to 7 ran in lanes on every CPU, 1.12-1.47x slower than alone on an AVX2 CPU (znver3)."""
-    from llvmlite import binding
-
-    monkeypatch.setattr(binding, "get_host_cpu_features", lambda: features)
-    assert batch._lanes_break_even() == expected
-
-
-def test_a_group_below_the_break_even_runs_alone(monkeypatch):
+def test_lanes_are_off_by_default(monkeypatch):
+    """The scalar kernel runs a batch faster than the lanes do (``batch.MIN_GROUP``): with groups from 6 of a
+    CPU with AVX-512, a batch of 96 varied scenarios took 1.27x its time without lanes."""
     from sim.engines import get_engine
 
-    monkeypatch.setattr(get_engine("mass_spring"), "min_batch", batch.MIN_GROUP)  # this CPU's, not the fixture's
-    scenarios = [Scenario().with_overrides({**TINY, "bullets.speed": 10.0 + k}) for k in range(batch.MIN_GROUP)]
+    monkeypatch.setattr(get_engine("mass_spring"), "min_batch", batch.MIN_GROUP)  # the default, not the fixture's
+    scenarios = [Scenario().with_overrides({**TINY, "bullets.speed": 10.0 + k}) for k in range(2 * batch.LANES)]
     groups = spy_groups(monkeypatch)
-    simulate_batch(scenarios[:-1])
+    results = simulate_batch(scenarios)
     assert groups == []
-    simulate_batch(scenarios)
-    assert groups == [batch.MIN_GROUP]
+    assert [r.metrics for r in results] == [simulate(s).metrics for s in scenarios]

@@ -18,27 +18,19 @@ from sim.sample_rows import SAMPLE_SIZE
 
 __all__ = ["LANES", "MIN_GROUP", "group_key", "run_lanes"]
 
-def _lanes_break_even() -> int:
-    """The smallest group that runs faster in lanes than alone on this machine's CPU [-] (see ``MIN_GROUP``)."""
-    try:
-        from llvmlite import binding  # numba's code generator: it reports the features the kernels compile for
-
-        wide = bool(binding.get_host_cpu_features().get("avx512f", False))
-    except Exception:  # noqa: BLE001 - an unknown CPU gets the safe choice
-        wide = False
-    return 6 if wide else LANES
-
-
-MIN_GROUP = _lanes_break_even()
-"""Smallest group of compatible scenarios run in lanes (``MassSpringEngine.min_batch``), by the CPU's vector
-width. Without AVX-512 (AMD znver3, AVX2: the lanes' 8 doubles are two registers) a lane-step costs about what
-8 scalar steps cost, so lanes pay only where a group keeps them full. Measured there (one process, CPU time of
-``simulate_batch``, medians of 2-3 alternating calls, quiet machine): lone groups of 3 to 7 varied default-net
-scenarios took 1.12-1.47x their time alone, of 8 to 16 0.93-1.26x (their ragged durations leave lanes idle at
-the end); a batch of 96 varied scenarios (``bench.simulation.varied_scenarios``, whose groups refill their
-lanes) 32.6 s with groups from 4, 29.6 s from 8 (0.91x), 31.4 s from 16 and 36.0 s without lanes. With
-AVX-512 (one register; AMD znver5, an earlier session) an 8-lane step cost about 5.4 scalar steps
-(docs/simulation.md, "Mass-spring kernel speed"): groups from 6 there. (It was 4 on every CPU before.)"""
+MIN_GROUP = 0
+"""Smallest group of compatible scenarios run in lanes (``MassSpringEngine.min_batch``); 0: none, every
+scenario runs in the scalar kernel, which gives the same bits. The lanes paid while the scalar kernel was a
+plain loop; since the scalar kernel works on 8 springs or nodes per instruction too (issue 13) and its sample
+loop lost numba's reference counting (``kernel._advance_samples``), a lane-step costs what 8 scalar steps
+cost, and groups lose their ragged ends on top. Measured on an AMD znver5 (AVX-512), quiet, one process, CPU
+time of ``simulate_batch`` on 96 varied scenarios (``bench.simulation.varied_scenarios``), medians of 2
+alternating calls: 12.41 s without lanes, 13.70 s with groups from 12, 14.25 s from 8, 15.77 s from 6 (the
+earlier default here: 1.27x). Per net-step, 16 lanes for 0.3 s took 3.9 us against 4.5 us for the scalar
+kernel on two of the same scenarios (``bench/_lanes_run.py``): the groups' idle lanes take the rest. On AVX2
+(znver3, the seventh session) groups from 8 took 0.91x of no lanes when the scalar kernel was 1.4x slower
+than now against 1.1x for the lanes, so they lose there too (not measured again). Tests and benchmarks set
+``min_batch`` to run the lanes, which stay bit-identical to ``simulate``."""
 
 
 def group_key(scenario) -> tuple | None:

@@ -215,8 +215,8 @@ def test_cli_against_the_server_writes_the_tables(stack: Stack, tmp_path, capsys
 
 
 def test_a_worker_killed_mid_batch_loses_no_member(stack: Stack):
-    # One chunk of eight members run together in SIMD lanes (a group of 8 does on every CPU,
-    # sim.massspring.batch.MIN_GROUP), of different lengths. The only worker is
+    # One chunk of eight members of different lengths, run one after the other (the SIMD lanes are off by
+    # default, sim.massspring.batch.MIN_GROUP). The only worker is
     # SIGKILLed once the shortest members are stored and the others still run: the stored ones stay as they
     # are (run once), the others come back through their leases, re-sent one by one by a new worker.
     spec = {
