@@ -73,9 +73,10 @@ class _BaseQuery(BaseModel):
         description="Comma-separated columns, '-' for descending, e.g. '-max_area,speed'; allowed: "
         + ", ".join(SORTABLE),
     )
-    # No fixed upper bound on limit: the service's TETHERNET_MAX_PAGE_SIZE is the only one (check_page_size),
-    # so that every too-large page answers the same message.
-    limit: int = Field(50, ge=1, description="Page size, 1 to TETHERNET_MAX_PAGE_SIZE (default 500)")
+    # No fixed bounds on limit: the service's page size range is checked by check_page_size, so that every
+    # page too small or too large answers the same message with the whole range ("minimum" for the schema).
+    limit: int = Field(50, description="Page size, 1 to TETHERNET_MAX_PAGE_SIZE (default 500)",
+                       json_schema_extra={"minimum": 1})
     offset: int = Field(0, ge=0, le=MAX_OFFSET, description="Rows to skip")
 
 
@@ -134,18 +135,21 @@ def filtered(query) -> Select:
 
 
 def check_page_size(limit: int | None, max_page_size: int) -> None:
-    """422 naming ``limit`` if a page is larger than ``TETHERNET_MAX_PAGE_SIZE``."""
-    if limit is not None and limit > max_page_size:
-        shown = limit if limit < 10**15 else f"{limit:.3g}"
-        message = f"{shown} is above the largest page size; allowed: 1 to {max_page_size}"
-        raise Problem(
-            422,
-            "Invalid input",
-            f"limit: {message}",
-            kind="invalid-input",
-            field="limit",
-            errors=[{"field": "limit", "message": message, "type": "less_than_equal"}],
-        )
+    """422 naming ``limit`` and the range 1 to ``TETHERNET_MAX_PAGE_SIZE`` if a page is outside it."""
+    if limit is None or 1 <= limit <= max_page_size:
+        return
+    shown = limit if abs(limit) < 10**15 else f"{limit:.3g}"
+    above = limit > max_page_size
+    side = "above the largest" if above else "below the smallest"
+    message = f"{shown} is {side} page size; allowed: 1 to {max_page_size}"
+    raise Problem(
+        422,
+        "Invalid input",
+        f"limit: {message}",
+        kind="invalid-input",
+        field="limit",
+        errors=[{"field": "limit", "message": message, "type": "less_than_equal" if above else "greater_than_equal"}],
+    )
 
 
 def list_simulations(session: Session, query, max_page_size: int, access=None) -> tuple[list[Simulation], int]:

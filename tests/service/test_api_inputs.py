@@ -253,9 +253,21 @@ def test_a_campaign_member_beyond_a_narrowed_bound_answers_the_same_range(client
 
 
 @pytest.mark.parametrize("path", ["/v1/simulations", "/v1/campaigns"])
-@pytest.mark.parametrize("limit", [100_000, 5000, 10**30])
+@pytest.mark.parametrize("limit", [100_000, 5000, 10**30, 0, -1, -(10**30)])
 def test_page_sizes_answer_one_range(client, path, limit):
     body = problem(client.get(path, params={"limit": limit}), 422, "limit")
+    assert "allowed: 1 to 500" in body["detail"]
+
+
+@pytest.mark.parametrize("format", ["json", "csv", "parquet"])
+def test_a_campaigns_results_page_below_one_answers_the_range(client, format):
+    # Only JSON pages are capped (CSV and Parquet give every row), but a page of 0 or fewer rows is refused in
+    # every format, with the range, as the schema's minimum says.
+    spec = {"name": "pages", "design": {"kind": "grid", "parameters": {"bullets.speed": [8.0, 9.0]}}}
+    created = client.post("/v1/campaigns", json=spec)
+    assert created.status_code == 202, created.text
+    path = f"/v1/campaigns/{created.json()['id']}/results"
+    body = problem(client.get(path, params={"format": format, "limit": 0}), 422, "limit")
     assert "allowed: 1 to 500" in body["detail"]
 
 

@@ -129,7 +129,8 @@ def list_campaigns(
     access: AccessDep,
     name: Annotated[str | None, Query(max_length=200, description="Exact campaign name")] = None,
     kind: Annotated[Literal["grid", "one_at_a_time", "monte_carlo", "latin_hypercube"] | None, Query()] = None,
-    limit: Annotated[int, Query(ge=1, description="Page size, 1 to TETHERNET_MAX_PAGE_SIZE")] = 50,
+    limit: Annotated[int, Query(description="Page size, 1 to TETHERNET_MAX_PAGE_SIZE",
+                                json_schema_extra={"minimum": 1})] = 50,
     offset: Annotated[int, Query(ge=0, le=MAX_OFFSET)] = 0,
 ):
     """Newest first."""
@@ -218,8 +219,8 @@ def results(
     format: Format = None,
     status: Annotated[SimulationStatusName | None,
                       Query(description="Only members with this status")] = None,
-    limit: Annotated[int | None, Query(ge=1, description="JSON page size, 1 to TETHERNET_MAX_PAGE_SIZE (CSV and "
-                                                         "Parquet: all)")] = None,
+    limit: Annotated[int | None, Query(description="JSON page size, 1 to TETHERNET_MAX_PAGE_SIZE (CSV and "
+                                                   "Parquet: all)", json_schema_extra={"minimum": 1})] = None,
     offset: Annotated[int, Query(ge=0, le=MAX_OFFSET, description="JSON rows to skip")] = 0,
 ):
     """Member index, status, swept path (one-at-a-time), the varied inputs by dotted path (materials by
@@ -228,6 +229,8 @@ def results(
     campaign = _campaign(session, campaign_id, access)
     kind = _format(format, request)
     columns = service.result_columns(campaign)
+    if limit is not None and limit < 1:  # refused in every format; only JSON pages are capped
+        check_page_size(limit, settings.max_page_size)
     if kind == "json":
         check_page_size(limit, settings.max_page_size)
         page = limit or settings.max_page_size
