@@ -94,6 +94,15 @@ class Metrics(BaseModel):
     )
     target_spin_final: float | None = Field(None, description="Target's angular speed at the end [rad/s]")
 
+    def non_finite(self) -> list[str]:
+        """The fields holding a NaN or an infinity (a tuple's or a dict's entry counts for its field)."""
+        found = []
+        for name, value in self:
+            values = value.values() if isinstance(value, dict) else value if isinstance(value, tuple) else (value,)
+            if any(isinstance(v, float) and not np.isfinite(v) for v in values):
+                found.append(name)
+        return found
+
 
 @dataclass
 class RunStats:

@@ -169,6 +169,7 @@ class AccuracyPlan:
             if isinstance(self.outcome, SimulationResult):
                 self.outcome.stats.total_wall_time = self._wall_time
                 self.outcome.stats.runs = self._run_count
+                self.outcome = _finite(self.outcome)
             return True
         return False
 
@@ -185,6 +186,15 @@ class AccuracyPlan:
             self.outcome = error
             return True
         return False
+
+
+def _finite(result: SimulationResult):
+    """``result``, or the :class:`SimulationError` it is if a metric is not a finite number: a NaN is no
+    result to report (nor one that JSON, PostgreSQL's included, can store)."""
+    bad = result.metrics.non_finite()
+    if not bad:
+        return result
+    return SimulationError(f"the run gave a non-finite {', '.join(bad)} (not a result; please report the scenario)")
 
 
 def _finish_alone(plan: AccuracyPlan, progress: ProgressCallback | None = None):

@@ -115,3 +115,28 @@ def test_capture_time_interpolates_the_crossing():
     com, velocity = straight_line_com(t, speed=5.0)
     assert capture_time(t, com, velocity, np.array([0.0, 1.0, 0.0]), 4.321) == pytest.approx(4.321 / 5.0, abs=1e-9)
     assert capture_time(t, com, velocity, np.array([0.0, 1.0, 0.0]), 50.0) is None
+
+
+@pytest.mark.parametrize("batched", [False, True])
+def test_a_non_finite_metric_is_a_failed_run_not_a_result(monkeypatch, batched):
+    """A NaN metric went out as a result: stored as ``NaN`` in the metrics JSON, which PostgreSQL refuses (the
+    job then retried until given up, as if its worker had died) and which an HTTP answer cannot encode. No
+    finite scenario is known to give one; a defect that did would now fail the run, naming the metric."""
+    from dataclasses import replace
+
+    import sim.driver
+    from sim import Scenario, SimulationError, simulate, simulate_batch
+
+    real = sim.driver.deployment_metrics
+    monkeypatch.setattr(sim.driver, "deployment_metrics", lambda *a, **k: replace(real(*a, **k), max_area=np.nan))
+    scenario = Scenario().with_overrides({"net.knots_per_side": 3, "numerics.t_end": 0.1,
+                                          "numerics.output_interval": 0.01, "numerics.snapshot_count": 2})
+    if batched:
+        outcome = simulate_batch([scenario])[0]
+        assert isinstance(outcome, SimulationError)
+        message = str(outcome)
+    else:
+        with pytest.raises(SimulationError) as raised:
+            simulate(scenario)
+        message = str(raised.value)
+    assert "non-finite max_area" in message
