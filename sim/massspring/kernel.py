@@ -516,10 +516,13 @@ def _advance_samples(
 ):
     """:func:`advance`'s sample loop over the arrays it made, compiled without numba's reference counting.
 
-    Hand-written for speed: with it, each array passed into the inlined step and evaluation (38 per
-    evaluation, the target's 25 among them, 51 per step) took an atomic reference count increment and
-    decrement, about 400 atomic operations per RK4 step, 37 % of the default deployment's run (perf).
-    Nothing here allocates or keeps an array: every one is owned by the caller, which holds it to the end.
+    Hand-written for speed: with reference counting, each array passed into the inlined step and evaluation
+    (38 per evaluation then, the target's 25-array tuple among them, and 51 per step) took an atomic
+    increment and decrement, about 400 atomic operations per RK4 step, 37 % of the default deployment's run
+    (perf); without, the run took 59.0 -> 40.7 ms (``python -m bench.kernel_speed --baseline 2fc6bbf``, the
+    same bits). Nothing here allocates or keeps an array: every one is owned by the caller, which holds it to
+    the end. numba builds the functions called here the same way and keeps that build for their other
+    callers, so none of them may allocate (a compile error) or return an array (tests/test_kernel_compile.py).
     """
     n, m = net[0], net[1]
     _to_rows(pos, m, P)
