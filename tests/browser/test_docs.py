@@ -51,7 +51,9 @@ def test_swagger_ui_renders_every_operation_offline(offline_page, stack, artifac
         assert summary in text
     # Open one operation: its problem+json error responses and the baseline example are shown.
     page.locator(".opblock-summary", has_text="Submit a scenario").first.click()
-    page.wait_for_selector(".opblock-body")
+    # The body's frame appears before its sections are drawn (its text was empty in 5 of 14 runs, before and
+    # after this session's changes): wait for the responses table, then read it.
+    page.wait_for_selector(".opblock-body .responses-wrapper .response")
     body = page.inner_text(".opblock-body")
     assert "application/problem+json" in body or "422" in body
     shoot(page, artifacts, "docs-swagger-ui")
