@@ -114,8 +114,8 @@ class Settings(BaseSettings):
         0,
         ge=0,
         le=1000,
-        description="Members per worker task of a campaign; 0: automatic (about 4 per worker process, whole sets "
-        "of 8 SIMD lanes, at most 48) [-]",
+        description="Members per worker task of a campaign; 0: automatic (about 4 per worker process, rounded up "
+        "to a multiple of 8 (the SIMD lanes' width, off by default), at most 48) [-]",
     )
     max_request_bytes: int = Field(1_000_000, ge=1024, description="Largest request body [bytes]")
     max_page_size: int = Field(500, ge=1, le=10_000, description="Largest `limit` of a list request [-]")
