@@ -46,7 +46,7 @@ import math
 
 import numpy as np
 
-from sim.capture.geometry import point_distance, segment_excess, segment_to_point
+from sim.capture.geometry import SHAPE_CYLINDER, point_distance, segment_excess, segment_to_axis, segment_to_point
 from sim.capture.rigid_body import BODY_OMEGA, BODY_POS, BODY_QUAT, BODY_VEL, to_body, to_world
 from sim.jit import njit
 
@@ -255,6 +255,15 @@ def contact_forces(pos, vel, contact_mass, springs, node_radius, node_stiffness,
         az = pos[a, 2] - cz
         pax, pay, paz = to_body(q, ax, ay, az)
         sbx, sby, sbz = to_body(q, ex, ey, ez)
+        # A cylinder lies in the capsule of its radius around its axis: a segment farther from the axis than
+        # that radius plus the cable's cannot touch it (tighter than the bounding sphere along the sides).
+        if shape == SHAPE_CYLINDER and segment_to_axis(dims[1], pax, pay, paz, sbx, sby, sbz) >= (
+            dims[0] + radius + PREFILTER_MARGIN
+        ) ** 2:
+            if update:
+                spring_memory[s] = 0.0
+                spring_energy[s] = 0.0
+            continue
         fa, nax, nay, naz = point_distance(shape, dims, pax, pay, paz)
         fb, nbx, nby, nbz = point_distance(shape, dims, pax + sbx, pay + sby, paz + sbz)
         da = max(radius - fa, 0.0)

@@ -92,6 +92,37 @@ def segment_to_point(pos, a, b, cx, cy, cz):
 
 
 @njit(cache=True, error_model="numpy")
+def segment_to_axis(half_length, ax, ay, az, dx, dy, dz):
+    """Squared distance [m^2] between the segment a -> a + d and the axis segment of a cylinder (body axes:
+    x = y = 0, ``|z| <= half_length``), by the clamped closest points of two segments (Ericson, Real-Time
+    Collision Detection, 5.1.9)."""
+    # The axis runs from (0, 0, -h) with direction (0, 0, 2h).
+    h = half_length
+    ez = 2.0 * h
+    rx, ry, rz = ax, ay, az + h  # a minus the axis' start
+    a = dx * dx + dy * dy + dz * dz  # |d|^2
+    e = ez * ez
+    f = ez * rz  # axis direction . r
+    c = dx * rx + dy * ry + dz * rz
+    b = dz * ez  # d . axis direction
+    denominator = a * e - b * b
+    s = 0.0
+    if a > 1e-300 and denominator > 1e-300 * max(a * e, 1.0):
+        s = min(max((b * f - c * e) / denominator, 0.0), 1.0)
+    t = (b * s + f) / e if e > 0.0 else 0.0
+    if t < 0.0:
+        t = 0.0
+        s = min(max(-c / a, 0.0), 1.0) if a > 1e-300 else 0.0
+    elif t > 1.0:
+        t = 1.0
+        s = min(max((b - c) / a, 0.0), 1.0) if a > 1e-300 else 0.0
+    px = rx + s * dx
+    py = ry + s * dy
+    pz = rz + s * dz - t * ez
+    return px * px + py * py + pz * pz
+
+
+@njit(cache=True, error_model="numpy")
 def segment_excess(shape, dims, ax, ay, az, dx, dy, dz, fa, nax, nay, naz, fb, nbx, nby, nbz, slope, reach):
     """Parameter t in (0, 1) of segment a -> a + d (body axes) minimising ``h(t) = f(t) + slope t``, or -1 if
     the minimum is at an end or ``h`` stays above ``reach`` [m] (no contact possible); and the final bracket
