@@ -143,6 +143,15 @@ def _contact(params, stiffness, body, wwx, wwy, wwz, px, py, pz, vx, vy, vz, rad
 
 
 @njit(cache=True, error_model="numpy")
+def _forget(update, memory, energy, index):
+    """A node or segment out of contact: at a step's start (``update``) its impact memory and its stored
+    contact energy go back to 0."""
+    if update:
+        memory[index] = 0.0
+        energy[index] = 0.0
+
+
+@njit(cache=True, error_model="numpy")
 def contact_forces(pos, vel, contact_mass, springs, node_radius, node_stiffness, params, body, node_memory,
                    spring_memory, update, force, body_force, body_torque, outcode, node_energy, spring_energy,
                    scan, candidates, spring_candidates, candidate_count):
@@ -201,9 +210,7 @@ def contact_forces(pos, vel, contact_mass, springs, node_radius, node_stiffness,
             candidates[listed] = i
             listed += 1
         if gap2 >= reach * reach:
-            if update:
-                node_memory[i] = 0.0
-                node_energy[i] = 0.0
+            _forget(update, node_memory, node_energy, i)
             continue
         touching, fx, fy, fz, rx, ry, rz, d, e, fn, memory = _contact(
             params, stiffness, body, wwx, wwy, wwz, pos[i, 0], pos[i, 1], pos[i, 2], vel[i, 0], vel[i, 1],
@@ -243,9 +250,7 @@ def contact_forces(pos, vel, contact_mass, springs, node_radius, node_stiffness,
                 spring_candidates[listed] = s
                 listed += 1
         if gap2 >= reach * reach:
-            if update:
-                spring_memory[s] = 0.0
-                spring_energy[s] = 0.0
+            _forget(update, spring_memory, spring_energy, s)
             continue
         ex = pos[b, 0] - pos[a, 0]
         ey = pos[b, 1] - pos[a, 1]
@@ -260,9 +265,7 @@ def contact_forces(pos, vel, contact_mass, springs, node_radius, node_stiffness,
         if shape == SHAPE_CYLINDER and segment_to_axis(dims[1], pax, pay, paz, sbx, sby, sbz) >= (
             dims[0] + radius + PREFILTER_MARGIN
         ) ** 2:
-            if update:
-                spring_memory[s] = 0.0
-                spring_energy[s] = 0.0
+            _forget(update, spring_memory, spring_energy, s)
             continue
         fa, nax, nay, naz = point_distance(shape, dims, pax, pay, paz)
         fb, nbx, nby, nbz = point_distance(shape, dims, pax + sbx, pay + sby, paz + sbz)
@@ -272,16 +275,12 @@ def contact_forces(pos, vel, contact_mass, springs, node_radius, node_stiffness,
         t, lo, hi = segment_excess(shape, dims, pax, pay, paz, sbx, sby, sbz, fa, nax, nay, naz, fb, nbx, nby, nbz,
                                    slope, radius - da)
         if t < 0.0:
-            if update:
-                spring_memory[s] = 0.0
-                spring_energy[s] = 0.0
+            _forget(update, spring_memory, spring_energy, s)
             continue
         fs, _, _, _ = point_distance(shape, dims, pax + t * sbx, pay + t * sby, paz + t * sbz)
         depth = radius - fs - ((1.0 - t) * da + t * db)
         if depth <= 0.0:
-            if update:
-                spring_memory[s] = 0.0
-                spring_energy[s] = 0.0
+            _forget(update, spring_memory, spring_energy, s)
             continue
         # The gradient of the penetration (Danskin): the normals on both sides of the minimum, combined so
         # that the derivative along the segment vanishes. Smooth surfaces: both are n(t); an edge: a blend,
