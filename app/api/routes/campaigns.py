@@ -229,10 +229,9 @@ def results(
     campaign = _campaign(session, campaign_id, access)
     kind = _format(format, request)
     columns = service.result_columns(campaign)
-    if limit is not None and limit < 1:  # refused in every format; only JSON pages are capped
+    if kind == "json" or (limit is not None and limit < 1):  # below 1 refused in every format; JSON pages capped
         check_page_size(limit, settings.max_page_size)
     if kind == "json":
-        check_page_size(limit, settings.max_page_size)
         page = limit or settings.max_page_size
         rows = service.results_rows(session, campaign, status=status, limit=page, offset=offset)
         total = campaign.member_count if status is None else service.counts(session, campaign.id)[status]
