@@ -100,12 +100,29 @@ FAULT_MODULES = {"test_faults", "test_end_to_end", "test_delivery", "test_pool",
 their own, beside the other service tests."""
 
 
+SERVER_FIXTURES = {"postgres_url", "fresh_postgres_url", "redis_url"}
+"""Fixtures of ``tests/service/conftest.py`` that connect to the shared PostgreSQL or Redis server."""
+
+
+def _needs_servers(item) -> bool:
+    """Whether a collected test reaches a shared server: through one of ``SERVER_FIXTURES``, or as the
+    ``postgresql`` case of a fixture parametrised over the databases."""
+    parameters = getattr(getattr(item, "callspec", None), "params", {})
+    return bool(SERVER_FIXTURES & set(getattr(item, "fixturenames", ()))) or "postgresql" in parameters.values()
+
+
 def pytest_collection_modifyitems(config, items):
     """Under pytest-xdist (``--dist loadgroup``, two processes): the tests that start servers, workers or a
     browser run in three groups, each one test after another on one process, as they were written to (each
     stack on its own ports, database and queue): the browser's, the fault tests' and the other service
     tests'. Every other module runs whole on whichever process is free, so that its module fixtures are
     computed once."""
+    unmarked = [item.nodeid for item in items if _needs_servers(item) and not item.get_closest_marker("integration")]
+    if unmarked:
+        raise pytest.UsageError(
+            "tests that need PostgreSQL or Redis must be marked integration (make test-fast runs the others, "
+            "with no servers): " + ", ".join(unmarked)
+        )
     for item in items:
         module = item.module.__name__
         if item.get_closest_marker("browser"):

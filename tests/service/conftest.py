@@ -15,6 +15,10 @@ PG_ADMIN_URL = os.environ.get("TETHERNET_TEST_PG_ADMIN", "postgresql://postgres@
 REDIS_URL = os.environ.get("TETHERNET_TEST_REDIS", "redis://127.0.0.1:6379/13")
 """Redis database for the tests' queues; only keys naming this run's queue are deleted afterwards."""
 
+DATABASES = ["sqlite", pytest.param("postgresql", marks=pytest.mark.integration)]
+"""Parameters of a fixture that runs its tests on both databases: the PostgreSQL case needs the server, so it is
+an integration test and stays out of ``make test-fast`` (``tests/conftest.py`` refuses one that is not)."""
+
 
 @contextmanager
 def postgres_database() -> Iterator[str]:

@@ -24,7 +24,7 @@ from app.db.models import Simulation, SimulationOutput, utcnow
 from app.db.session import session_scope
 from app.db.statuses import SimulationStatus
 from app.services import keys
-from tests.service.conftest import postgres_database
+from tests.service.conftest import DATABASES, postgres_database
 from tests.service.stack import ROOT, free_port
 
 CAMPAIGN = {
@@ -34,7 +34,7 @@ CAMPAIGN = {
 }
 
 
-@pytest.fixture(scope="module", params=["sqlite", "postgresql"])
+@pytest.fixture(scope="module", params=DATABASES)
 def settings(request, tmp_path_factory) -> Iterator[Settings]:
     data_dir = tmp_path_factory.mktemp("access")
     with ExitStack() as cleanup:

@@ -12,14 +12,14 @@ from fastapi.testclient import TestClient
 
 from app.api.main import create_app
 from tests.conftest import run_coroutine
-from tests.service.conftest import migrated_settings
+from tests.service.conftest import DATABASES, migrated_settings
 
 PROBLEM = "application/problem+json"
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 JSON = {"content-type": "application/json"}
 
 
-@pytest.fixture(scope="module", params=["sqlite", pytest.param("postgresql", marks=pytest.mark.integration)])
+@pytest.fixture(scope="module", params=DATABASES)
 def client(request, tmp_path_factory):
     """A test client of the app on a migrated database (``client.app.state.settings`` says which)."""
     data_dir = tmp_path_factory.mktemp(f"inputs-{request.param}")

@@ -6,11 +6,12 @@ import pytest
 from sqlalchemy import create_engine, text
 
 from app.db import migrate
+from tests.service.conftest import DATABASES
 
 pytestmark = pytest.mark.integration
 
 
-@pytest.fixture(params=["sqlite", "postgresql"])
+@pytest.fixture(params=DATABASES)
 def database_url(request, tmp_path):
     if request.param == "sqlite":
         return f"sqlite:///{tmp_path / 'upgrade.sqlite'}"

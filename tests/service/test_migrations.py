@@ -10,13 +10,14 @@ from sqlalchemy import create_engine, inspect
 from app.db import migrate
 from app.db.base import Base
 from app.db.models import Simulation
+from tests.service.conftest import DATABASES
 
 pytestmark = pytest.mark.integration
 
 TABLES = {"simulations", "simulation_outputs"}
 
 
-@pytest.fixture(params=["sqlite", "postgresql"])
+@pytest.fixture(params=DATABASES)
 def database_url(request, tmp_path):
     if request.param == "sqlite":
         return f"sqlite:///{tmp_path / 'migrations.sqlite'}"

@@ -13,10 +13,11 @@ from app.core.config import Settings
 from app.db import migrate
 from app.db.models import Campaign, Simulation, SimulationOutput
 from app.db.session import session_scope
+from tests.service.conftest import DATABASES
 from tests.service.test_access import CAMPAIGN, succeeded_with_outputs
 
 
-@pytest.fixture(scope="module", params=["sqlite", "postgresql"])
+@pytest.fixture(scope="module", params=DATABASES)
 def settings(request, tmp_path_factory) -> Settings:
     extra = {"database_url": request.getfixturevalue("postgres_url")} if request.param == "postgresql" else {}
     settings = Settings(data_dir=tmp_path_factory.mktemp("purge"), queue=f"tethernet-purge-{request.param}",
