@@ -41,10 +41,14 @@ def allowed_range(path: str, settings: Settings) -> str:
     return f"{low} to {high}{unit}"
 
 
+def _above_limit(path: str, value: float, settings: Settings) -> bool:
+    """Whether ``value`` of input ``path`` is above this service's bound on it (else below the lower one)."""
+    return value > getattr(settings, NARROWED[path][0])
+
+
 def _bound_message(path: str, value: float, settings: Settings) -> str:
-    high = getattr(settings, NARROWED[path][0])
     shown = f"{value:g}{NARROWED[path][2]}" if isinstance(value, float) else str(value)
-    where = "above this service's limit" if value > high else "below the smallest value"
+    where = "above this service's limit" if _above_limit(path, value, settings) else "below the smallest value"
     return f"{shown} is {where}; allowed: {allowed_range(path, settings)}"
 
 
@@ -69,9 +73,8 @@ def explain_bounds(items: list[dict], settings: Settings) -> list[dict]:
         if path and item.get("type") in BOUND_ERRORS and isinstance(value, int | float) and not isinstance(
             value, bool
         ):
-            above = value > getattr(settings, NARROWED[path][0])
             item = {**item, "message": _bound_message(path, value, settings),
-                    **({"type": WORK_LIMIT} if above else {})}
+                    **({"type": WORK_LIMIT} if _above_limit(path, value, settings) else {})}
         explained.append(item)
     return explained
 
@@ -85,7 +88,7 @@ def check_work_limits(scenario: Scenario, settings: Settings) -> None:
         "numerics.snapshot_count": scenario.numerics.snapshot_count,
     }
     for path, value in values.items():
-        if value > getattr(settings, NARROWED[path][0]):
+        if _above_limit(path, value, settings):
             raise _beyond(path, _bound_message(path, value, settings))
     check_output_limits(scenario, settings)
     try:

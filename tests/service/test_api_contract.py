@@ -135,3 +135,12 @@ def test_the_engine_is_an_enum_of_the_registry(document):
 
     engine = document["components"]["schemas"]["Scenario"]["properties"]["engine"]
     assert engine["enum"] == list(ENGINES) and "mass_spring" in engine["enum"]
+
+
+def test_the_sensitivity_row_schema_has_the_tables_own_keys():
+    """``SensitivityRow`` types the table's own keys (``sim.campaign.sensitivity.TABLE_FIELDS``); every other key
+    of a row is a grouping path, so a key added to one and not the other would be typed as a group."""
+    from app.api.schemas import SensitivityRow
+    from sim.campaign.sensitivity import TABLE_FIELDS
+
+    assert set(SensitivityRow.model_fields) == set(TABLE_FIELDS)
