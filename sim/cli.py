@@ -16,7 +16,7 @@ from typing import Any
 from pydantic import ValidationError
 
 from sim.accuracy import METRIC_LIMITS
-from sim.errors import ScenarioError, SimulationError
+from sim.errors import ScenarioError, SimulationError, validation_message
 from sim.result import SimulationResult
 from sim.scenario import Scenario
 
@@ -67,7 +67,7 @@ def format_validation_error(error: ValidationError) -> str:
     lines = []
     for item in error.errors():
         field = ".".join(str(part) for part in item["loc"]) or "scenario"
-        lines.append(f"{field}: {item['msg']}")
+        lines.append(f"{field}: {validation_message(item)}")
     return "\n".join(lines)
 
 

@@ -20,3 +20,13 @@ class SimulationError(RuntimeError):
     def __init__(self, message: str, time: float | None = None):
         super().__init__(message if time is None else f"{message} (at t = {time:.6g} s)")
         self.time = time
+
+
+VALUE_ERROR_PREFIX = "Value error, "
+"""What pydantic puts before the message of a ``ValueError`` raised in a validator."""
+
+
+def validation_message(item: dict) -> str:
+    """The message of one item of ``pydantic.ValidationError.errors()``, without pydantic's "Value error, "
+    prefix (the CLI, the API and the settings tell the field beside it)."""
+    return str(item["msg"]).removeprefix(VALUE_ERROR_PREFIX)

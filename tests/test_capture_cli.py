@@ -4,10 +4,12 @@ import json
 from pathlib import Path
 
 import numpy as np
+import pytest
+from pydantic import ValidationError
 
 from sim import Scenario, simulate
 from sim.campaign.designs import CampaignSpec
-from sim.cli import metrics_table
+from sim.cli import format_validation_error, metrics_table
 from sim.net import bullet_velocities, folded_knot_positions, net_topology
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -39,3 +41,23 @@ def test_capture_study_example_expands_to_the_stated_members():
     assert len(members) == 4 * 385
     speeds = [m.overrides["bullets.speed"] for m in members]
     assert 9.5 <= min(speeds) and max(speeds) <= 10.5
+
+
+@pytest.mark.parametrize(("target", "field"), [
+    ({"shape": "cylinder", "radius": 0.5}, "length"), ({"shape": "box"}, "edges"), ({"shape": "sphere"}, "radius"),
+])
+def test_a_shape_without_its_dimension_is_refused_at_that_field(target, field):
+    """The missing dimension is named as its own field (``target.length``), as pydantic names a missing field,
+    in the Python API and at the CLI (where it used to read "target: Value error, target.length is ...")."""
+    with pytest.raises(ValidationError) as caught:
+        Scenario.model_validate({"approach": {"target_distance": 5.0}, "target": {"mass": 100.0, **target}})
+    (item,) = caught.value.errors()
+    assert item["loc"] == ("target", field) and item["type"] == "missing"
+    assert format_validation_error(caught.value) == f"target.{field}: required for a {target['shape']}"
+
+
+def test_the_cli_tells_a_whole_section_refused_without_pydantics_prefix():
+    with pytest.raises(ValidationError) as caught:
+        Scenario.model_validate({"net": {"knots_per_side": 22, "mesh_length": 10.0}})
+    told = format_validation_error(caught.value)
+    assert told.startswith("net: the net's side") and "Value error" not in told

@@ -18,6 +18,7 @@ from pydantic_settings import BaseSettings, NoDecode, SettingsConfigDict
 from sim import limits as sim_limits
 from sim.campaign import designs as sim_campaign_limits
 from sim.cores import usable_cores
+from sim.errors import validation_message
 from sim.field_range import BOUND_ERRORS, allowed_range
 
 
@@ -186,7 +187,7 @@ def describe_invalid(error: ValidationError) -> str:
     lines = []
     for item in error.errors():
         name = prefix + str(item["loc"][0]).upper() if item["loc"] else "settings"
-        message = str(item["msg"]).removeprefix("Value error, ")
+        message = validation_message(item)
         if item["type"] in ("too_short", "string_too_short"):
             message = f"should have at least {item['ctx']['min_length']} characters"
         elif item["type"] in ("too_long", "string_too_long"):

@@ -15,6 +15,8 @@ from sqlalchemy.exc import OperationalError
 from starlette.exceptions import HTTPException as StarletteHTTPException
 from starlette.routing import Match
 
+from sim.errors import validation_message
+
 PROBLEM_JSON = "application/problem+json"
 PROBLEM_BASE = "https://tethernet.example/problems/"
 
@@ -127,7 +129,7 @@ def validation_problem(
     items = []
     for error in errors:
         field = field_path(error.get("loc", ()))
-        message = str(error.get("msg", "invalid")).removeprefix("Value error, ")
+        message = validation_message(error) if "msg" in error else "invalid"
         item = {"field": field, "message": message, "type": error.get("type")}
         if "input" in error and echo(error["input"]) is not None:
             item["input"] = echo(error["input"])

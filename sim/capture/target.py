@@ -8,7 +8,8 @@ from __future__ import annotations
 import math
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic_core import InitErrorDetails, PydanticCustomError
 
 Vector3 = tuple[float, float, float]
 
@@ -124,9 +125,13 @@ class TargetConfig(_Section):
     @model_validator(mode="after")
     def _dimensions_of_shape(self) -> TargetConfig:
         needed = {"sphere": ("radius",), "cylinder": ("radius", "length"), "box": ("edges",)}[self.shape]
-        for name in needed:
-            if getattr(self, name) is None:
-                raise ValueError(f"target.{name} is required for a {self.shape}")
+        missing = [name for name in needed if getattr(self, name) is None]
+        if missing:  # reported at the missing field (target.length), as pydantic reports a missing field
+            raise ValidationError.from_exception_data(type(self).__name__, [
+                InitErrorDetails(type=PydanticCustomError("missing", "required for a {shape}", {"shape": self.shape}),
+                                 loc=(name,), input=None)
+                for name in missing
+            ])
         return self
 
     def dimensions(self) -> tuple[float, float, float]:

@@ -68,6 +68,8 @@ def assert_problem(response, status: int, field: str | None) -> dict:
         ({"engine": "finite_volume"}, "engine", "mass_spring"),
         ({"numerics": {"tend": 3}}, "numerics.tend", "Extra inputs"),
         ({"net": {"knots_per_side": 22, "mesh_length": 10.0}}, "net", "200 m"),
+        ({"approach": {"target_distance": 5.0}, "target": {"shape": "cylinder", "radius": 0.5}}, "target.length",
+         "required for a cylinder"),
     ],
 )
 def test_invalid_input_is_422_naming_the_field(client, settings, scenario, field, words):
