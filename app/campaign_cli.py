@@ -65,6 +65,7 @@ def campaign_command(args: argparse.Namespace) -> int:
     from pydantic import ValidationError
 
     from sim.campaign.designs import CampaignError, field_location, load_spec
+    from sim.errors import validation_message
 
     err = sys.stderr
     try:
@@ -80,7 +81,7 @@ def campaign_command(args: argparse.Namespace) -> int:
     except ValidationError as error:
         for item in error.errors():
             field = ".".join(str(p) for p in field_location(item["loc"])) or "campaign"
-            print(f"error: {field}: {item['msg']}", file=err)
+            print(f"error: {field}: {validation_message(item)}", file=err)
         return EXIT_BAD_INPUT
     if args.workers is not None and args.workers < 1:
         print("error: --workers: must be at least 1", file=err)

@@ -9,6 +9,7 @@ import pytest
 
 from sim import simulate
 from sim.campaign import CampaignSpec, run_local
+from sim.campaign.designs import CampaignError
 from sim.campaign.results import OUTPUT_COLUMNS
 from sim.warmup import warm_up
 from tethernet.cli import main
@@ -117,6 +118,25 @@ def test_cli_names_a_design_field_as_the_api_does(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "error: design.samples: Input should be greater than or equal to 1; allowed: 1 to 20000" in err
     assert "error: design.samplez: Extra inputs are not permitted" in err and "monte_carlo" not in err
+
+
+def test_cli_tells_an_unknown_parameter_without_pydantics_prefix(tmp_path, capsys):
+    path = tmp_path / "bad.json"
+    path.write_text(json.dumps({"name": "bad", "design": {"kind": "grid", "parameters": {"bullets.sped": [1, 2]}}}))
+    assert main(["campaign", str(path), "--out", str(tmp_path / "o"), "--workers", "1", "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "error: design.parameters: unknown parameter 'bullets.sped'" in err and "Value error" not in err
+
+
+def test_an_invalid_member_tells_its_cause_without_pydantics_prefix():
+    """A member whose scenario a model-level check refuses (the net's side above 200 m)."""
+    spec = CampaignSpec.model_validate({
+        "name": "wide", "base": {"net": {"knots_per_side": 22}},
+        "design": {"kind": "one_at_a_time", "sweeps": {"net.mesh_length": [1.0, 10.0]}},
+    })
+    with pytest.raises(CampaignError) as caught:
+        spec.expand()
+    assert "the net's side" in str(caught.value) and "Value error" not in str(caught.value)
 
 
 def test_cli_member_time_limit_stops_and_records_the_members_over_it(tmp_path, capsys):

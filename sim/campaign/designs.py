@@ -34,6 +34,7 @@ from typing import Annotated, Any, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
+from sim.errors import validation_message
 from sim.field_range import with_ranges
 from sim.scenario import Scenario, _model_of, get_path
 
@@ -562,9 +563,10 @@ class CampaignSpec(_Strict):
             where = self.source_field(source, member) if source else f"base.{loc}" if loc else "base"
             shown = ", ".join(f"{p}={_short(v)}" for p, v in member.overrides.items())
             raise CampaignError(
-                where, f"member with {shown} is not a valid scenario: {loc or 'scenario'}: {first['msg']}",
+                where, f"member with {shown} is not a valid scenario: {loc or 'scenario'}: {validation_message(first)}",
                 member=member.index,
-                cause={"field": loc, "message": first["msg"], "type": first["type"], "input": first.get("input")},
+                cause={"field": loc, "message": validation_message(first), "type": first["type"],
+                       "input": first.get("input")},
             ) from None
         except ValueError as error:
             raise CampaignError("design", str(error), member=member.index) from None
