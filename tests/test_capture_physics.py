@@ -256,8 +256,10 @@ def test_target_scenario_refusals_name_the_field():
             Scenario.model_validate({**base, **extra})
         assert field in str(error.value).replace("\n", ".").replace(" ", "")[:400] or field.split(".")[-1] in str(
             error.value)
-    with pytest.raises(ValidationError, match="target.length is required"):
+    with pytest.raises(ValidationError) as error:
         Scenario.model_validate({**base, "target": {"shape": "cylinder", "radius": 0.5}})
+    (missing,) = error.value.errors()
+    assert missing["loc"] == ("target", "length") and missing["type"] == "missing", missing
 
 
 def test_a_target_run_goes_on_past_the_first_expansion():
