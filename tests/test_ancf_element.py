@@ -169,7 +169,7 @@ def test_block_cholesky_solves_the_mass_matrix_of_the_default_net():
     model = build_ancf(Scenario(engine="ancf"))
     pattern = model.pattern
     diag, off = mass_blocks(model)
-    assert linalg.factor(diag, off, pattern.col_ptr, pattern.update_ptr, pattern.update_target)
+    assert linalg.factor(diag, off, pattern.col_ptr, pattern.update_ptr, pattern.update_target, pattern.column_buffer())
     rhs = np.random.default_rng(0).standard_normal((pattern.size, 3))
     out, work = np.empty_like(rhs), np.empty_like(rhs)
     linalg.solve(diag, off, pattern.col_ptr, pattern.row_index, pattern.rank, rhs, out, work)
@@ -222,11 +222,12 @@ def test_newton_matrix_assembly_and_factor_match_the_dense_jacobian():
         dense[:, j] += dv * (force(q, v + step.reshape(n, 3)) - force(q, v - step.reshape(n, 3))) / (2 * h)
     diag, off = mass_blocks(model)
     add_tangent(q, v, model.elements, model.weight, model.ds, model.axial_rigidity, model.strain_rate_coefficient,
-                False, 0.0, dq, dv, active, pattern.slots, diag, off, in_matrix, 0.0)
+                False, 0.0, dq, dv, active, pattern.slots, diag, off, in_matrix, 0.0,
+                np.zeros((model.weight.size, 7)))
     assert np.all(in_matrix == 1)
     assembled = _dense(pattern, diag, off)
     np.testing.assert_allclose(assembled, dense, rtol=0.0, atol=1e-8 * np.abs(dense).max())
-    assert linalg.factor(diag, off, pattern.col_ptr, pattern.update_ptr, pattern.update_target)
+    assert linalg.factor(diag, off, pattern.col_ptr, pattern.update_ptr, pattern.update_target, pattern.column_buffer())
     rhs = rng.standard_normal((n, 3))
     out, work = np.empty_like(rhs), np.empty_like(rhs)
     linalg.solve(diag, off, pattern.col_ptr, pattern.row_index, pattern.rank, rhs, out, work)
@@ -271,11 +272,12 @@ def test_block_factor_is_the_dense_cholesky_factor_of_a_newton_matrix():
     in_matrix = np.zeros_like(active)
     diag, off = mass_blocks(model)
     add_tangent(q, v, model.elements, model.weight, model.ds, model.axial_rigidity, model.strain_rate_coefficient,
-                True, 2e-6, 1.25e-9, 7.5e-5, active, pattern.slots, diag, off, in_matrix, 0.0)
+                True, 2e-6, 1.25e-9, 7.5e-5, active, pattern.slots, diag, off, in_matrix, 0.0,
+                np.zeros((model.weight.size, 7)))
     matrix = _dense(pattern, diag, off)
     permutation = (3 * pattern.order[:, None] + np.arange(3)).ravel()
     dense = np.linalg.cholesky(matrix[np.ix_(permutation, permutation)])
-    assert linalg.factor(diag, off, pattern.col_ptr, pattern.update_ptr, pattern.update_target)
+    assert linalg.factor(diag, off, pattern.col_ptr, pattern.update_ptr, pattern.update_target, pattern.column_buffer())
     tolerance = 1e-12 * np.abs(dense).max()
     for k in range(pattern.size):
         np.testing.assert_allclose(np.tril(diag[k]), dense[3 * k:3 * k + 3, 3 * k:3 * k + 3], rtol=0, atol=tolerance)

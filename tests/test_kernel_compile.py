@@ -37,8 +37,8 @@ def test_the_environment_is_compiled_before_slp_is_turned_on():
     assert done.stdout.strip() == "ok"
 
 
-# Runs a capture, a deployment and a lane group from an empty cache, then lists every compiled function that
-# numba built without its runtime (as a callee of the mass-spring sample loops) and returns an array.
+# Runs a capture, a deployment, a lane group and an ANCF deployment from an empty cache, then lists every
+# compiled function that numba built without its runtime (as a callee of a sample loop) and returns an array.
 NO_RUNTIME = """
 import sys
 import numba
@@ -52,9 +52,12 @@ target = {"approach": {"target_distance": 4.5}, "target": {"shape": "cylinder", 
           "mass": 500.0, "angular_velocity": [0.2, 0.1, 0.5]}, "numerics": {"t_end": 0.05}}
 run(Scenario.model_validate(target), stepper)
 run(Scenario().with_overrides({"numerics.t_end": 0.02}), stepper)
+get_engine("mass_spring").min_batch = 4  # the lanes, off by default (batch.MIN_GROUP), for these 8 scenarios
 simulate_batch([Scenario().with_overrides({"numerics.t_end": 0.02, "bullets.speed": 10.0 + k}) for k in range(8)])
+run(Scenario(engine="ancf").with_overrides({"numerics.t_end": 0.002}), get_engine("ancf").stepper)
 arrays = []
 checked = 0
+built = set()
 for name, module in list(sys.modules.items()):
     if not name.startswith("sim."):
         continue
@@ -63,6 +66,7 @@ for name, module in list(sys.modules.items()):
             for result in value.overloads.values():
                 if not result.target_context.enable_nrt:
                     checked += 1
+                    built.add(f"{name}.{attribute}")
                     types = [result.signature.return_type]
                     while types:
                         kind = types.pop()
@@ -70,13 +74,17 @@ for name, module in list(sys.modules.items()):
                             arrays.append(f"{name}.{attribute}")
                         types.extend(getattr(kind, "types", ()))
 assert checked > 20, checked
+loops = {"sim.massspring.kernel._advance_samples", "sim.massspring.lane_kernel._advance_samples",
+         "sim.ancf.kernel._advance_samples", "sim.ancf.kernel.controlled_step", "sim.ancf.element.add_tangent"}
+assert loops <= built, sorted(loops - built)
 print(sorted(set(arrays)))
 """
 
 
 @pytest.mark.slow
 def test_functions_built_without_the_runtime_return_no_array(tmp_path):
-    """The sample loops (``_advance_samples``) are compiled without numba's reference counting, and so are
+    """The sample loops (``_advance_samples`` of both engines and the lanes) are compiled without numba's
+    reference counting, and so are
     the functions they call, and numba keeps that build for every later caller of the same signature. A
     function built so that returned an array (or a view) would hand its caller an array not counted for it:
     freed while still in use. Nothing compiled that way may return one."""

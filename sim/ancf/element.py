@@ -306,7 +306,7 @@ def strain_energy(q, elements, weight, ds, dds, axial_rigidity, bending_stiffnes
 @njit(cache=True)
 def add_tangent(
     q, v, elements, weight, ds, axial_rigidity, strain_rate_coefficient, tension_only, width, stiffness_factor,
-    damping_factor, active, slots, diag, off, in_matrix, margin,
+    damping_factor, active, slots, diag, off, in_matrix, margin, point,
 ):
     """Add ``stiffness_factor K + damping_factor C`` of the axial forces of all elements into a block matrix.
 
@@ -323,13 +323,12 @@ def add_tangent(
     ``slots`` (E, 4, 4) holds where block (k, l) of element e lives: ``s >= 0`` is ``off[s]``, ``s < 0`` is
     ``diag[-s - 1]``, ``SKIP_SLOT`` marks the upper triangle (each pair is added once; see
     :mod:`sim.ancf.linalg`). Blocks are symmetric, so no transposition is needed. ``in_matrix`` (E, G) is
-    set to the points included.
+    set to the points included. ``point`` (G, 7) is scratch space.
     """
     gauss = weight.shape[0]
     # Per element: the symmetric 3 x 3 point matrices (xx, yy, zz, xy, xz, yz) and the geometric scalars,
     # weighted, then each element block as their sum with the shape-derivative products (one scattered write
-    # per block instead of one per block and point).
-    point = np.zeros((gauss, 7))
+    # per block instead of one per block and point). Every row of ``point`` is written before it is read.
     for e in range(elements.shape[0]):
         i0 = elements[e, 0]
         i1 = elements[e, 1]

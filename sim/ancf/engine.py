@@ -18,6 +18,7 @@ from sim.driver import Samples
 from sim.engines import Engine
 from sim.environment import RunEnvironment
 from sim.errors import ScenarioError, SimulationError
+from sim.orbit.node_forces import WORK_ROWS as ENVIRONMENT_WORK_ROWS
 from sim.sample_rows import SAMPLE_SIZE
 from sim.scenario import Scenario
 
@@ -72,13 +73,14 @@ class AncfStepper:
         self.v = np.ascontiguousarray(v)
         mass = model.mass_matrix
         # Per quadrature point: active (taut), held (tension-only suspended this step), flips this step, and
-        # whether the Newton matrix holds its stiffness.
+        # whether the Newton matrix holds its stiffness; last, the environment's scratch rows (the kernel's sample
+        # loop allocates nothing).
         flags = (np.zeros((model.elements.shape[0], model.weight.size), dtype=np.int64) for _ in range(4))
         self.model_tuple = (
             model.elements, model.weight, model.ds, model.dds, model.axial_rigidity, model.strain_rate_coefficient,
             model.bending_stiffness, model.tension_only, mass.indptr.astype(np.int64),
             mass.indices.astype(np.int64), mass.data, model.lumped_mass, model.ballistic, model.reflective,
-            environment.env, *flags,
+            environment.env, *flags, np.empty((ENVIRONMENT_WORK_ROWS, model.lumped_mass.size)),
         )
         pattern = model.pattern
         # Constant part of the Newton matrix: M + h^2 beta' K_bending (assembled once).
@@ -89,12 +91,14 @@ class AncfStepper:
         if model.bending_stiffness > 0.0:
             add_scalar_element_matrix(pattern, stiffness_factor * model.bending_matrix, base_diag, base_off)
         # The mass matrix, factored once, gives the initial acceleration.
-        if not linalg.factor(mass_diag, mass_off, pattern.col_ptr, pattern.update_ptr, pattern.update_target):
+        column = pattern.column_buffer()
+        if not linalg.factor(mass_diag, mass_off, pattern.col_ptr, pattern.update_ptr, pattern.update_target, column):
             raise SimulationError("the ANCF mass matrix is not positive definite", time=0.0)
         diag, off = pattern.empty()
         self.newton = (
             base_diag, base_off, diag, off, pattern.col_ptr, pattern.row_index, pattern.rank, pattern.update_ptr,
-            pattern.update_a, pattern.update_b, pattern.update_target, pattern.slots,
+            pattern.update_a, pattern.update_b, pattern.update_target, pattern.slots, column,
+            np.empty((model.weight.size, 7)),
         )
         self.carry = np.zeros(kernel.CARRY_SIZE)
         self.carry[kernel.CARRY_FACTOR_AGE] = -1.0

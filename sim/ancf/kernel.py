@@ -198,14 +198,16 @@ def residual(q, v, accel, cr, cv, model, force, external, res):
     """``res = M q'' + Q(q, q') - F_ext`` at one state; returns (dissipated power [W], external power [W],
     largest tension [N], largest strain [-], taut points missing from the Newton matrix)."""
     (elements, weight, ds, dds, axial, damping, bending, tension_only, indptr, indices, data, lumped,
-     ballistic, reflective, env, active, held, flip_count, in_matrix) = model
+     ballistic, reflective, env, active, held, flip_count, in_matrix, environment_work) = model
     dissipated, tension, strain, flips = internal_forces(
         q, v, elements, weight, ds, dds, axial, damping, bending, tension_only, force, active, held, flip_count,
         HOLD_AFTER_FLIPS, in_matrix, KINK_WIDTH,
     )
     positions = lumped.shape[0]
     external[:, :] = 0.0
-    power = environment(q[:positions], v[:positions], cr, cv, lumped, ballistic, reflective, env, external)
+    power = environment(
+        q[:positions], v[:positions], cr, cv, lumped, ballistic, reflective, env, external, environment_work
+    )
     mass_product(indptr, indices, data, accel, res)
     for i in range(q.shape[0]):
         for k in range(3):
@@ -237,9 +239,9 @@ def initial_acceleration(q, v, cr, cv, model, matrix, accel, work):
 def step(q, v, accel, pseudo, carry, dt, cr, cv, model, newton, coefficients, work):
     """One generalised-alpha step in place. Returns (largest tension [N], largest strain [-]) at its end."""
     (elements, weight, ds, dds, axial, damping, bending, tension_only, indptr, indices, data, lumped,
-     ballistic, reflective, env, active, held, flip_count, in_matrix) = model
+     ballistic, reflective, env, active, held, flip_count, in_matrix, environment_work) = model
     (base_diag, base_off, diag, off, col_ptr, row_index, rank, update_ptr, update_a, update_b, update_target,
-     slots) = newton
+     slots, column, tangent_points) = newton
     force, external, res, delta, scratch, q_hat, v_hat, x = work
     alpha_m, alpha_f, beta, gamma = coefficients[0], coefficients[1], coefficients[2], coefficients[3]
     ratio = (1.0 - alpha_f) / (1.0 - alpha_m)
@@ -288,14 +290,13 @@ def step(q, v, accel, pseudo, carry, dt, cr, cv, model, newton, coefficients, wo
         scale = 1.0
         stale = carry[CARRY_FACTOR_AGE] < 0.0 or carry[CARRY_FACTOR_AGE] >= MAX_FACTOR_AGE or flips > 0
         if stale:
-            diag[:, :, :] = base_diag
-            off[:, :, :] = base_off
+            _copy_blocks(base_diag, diag)
+            _copy_blocks(base_off, off)
             add_tangent(
                 q_new, v_new, elements, weight, ds, axial, damping, tension_only, KINK_WIDTH, dq, dv, active, slots,
-                diag, off, in_matrix,
-                TANGENT_MARGIN,
+                diag, off, in_matrix, TANGENT_MARGIN, tangent_points,
             )
-            if not linalg.factor(diag, off, col_ptr, update_ptr, update_target):
+            if not linalg.factor(diag, off, col_ptr, update_ptr, update_target, column):
                 carry[CARRY_FACTOR_AGE] = -1.0
                 q_new[0, 0] = np.nan
                 return np.nan, np.nan
@@ -351,6 +352,25 @@ def step(q, v, accel, pseudo, carry, dt, cr, cv, model, newton, coefficients, wo
 
 
 @njit(cache=True)
+def _copy_vectors(source, target):
+    """``target[:, :] = source`` for (V, 3) arrays, as a loop: numba's slice assignment of one array to another
+    allocates a copy where it cannot rule out their overlap, which the sample loop (compiled without numba's
+    runtime) may not."""
+    for i in range(source.shape[0]):
+        for k in range(3):
+            target[i, k] = source[i, k]
+
+
+@njit(cache=True)
+def _copy_blocks(source, target):
+    """``target[:, :, :] = source`` for (B, 3, 3) block arrays, as :func:`_copy_vectors`."""
+    for b in range(source.shape[0]):
+        for r in range(3):
+            for c in range(3):
+                target[b, r, c] = source[b, r, c]
+
+
+@njit(cache=True)
 def controlled_step(
     q, v, accel, pseudo, carry, dt, r0, v0, r1, v1, sample_interval, tau, dtau, cr, cv, model, newton,
     coefficients, work, saved,
@@ -368,21 +388,22 @@ def controlled_step(
         carry[CARRY_ENERGY_SCALE] = max(carry[CARRY_BALANCE], 1e-300)
         carry[CARRY_DRIFT_REFERENCE] = carry[CARRY_BALANCE]
     growth = ENERGY_STEP_GROWTH * carry[CARRY_ENERGY_SCALE]
-    saved_q[:, :] = q
-    saved_v[:, :] = v
-    saved_accel[:, :] = accel
-    saved_pseudo[:, :] = pseudo
-    saved_carry[:] = carry
+    _copy_vectors(q, saved_q)
+    _copy_vectors(v, saved_v)
+    _copy_vectors(accel, saved_accel)
+    _copy_vectors(pseudo, saved_pseudo)
+    for k in range(carry.size):
+        saved_carry[k] = carry[k]
     tension = strain = 0.0
     start = int(carry[CARRY_LEVEL])
     level = start
     for level in range(start, MAX_SPLITS + 1):
         parts = 1 << level
         if level > start:
-            q[:, :] = saved_q
-            v[:, :] = saved_v
-            accel[:, :] = saved_accel
-            pseudo[:, :] = saved_pseudo
+            _copy_vectors(saved_q, q)
+            _copy_vectors(saved_v, v)
+            _copy_vectors(saved_accel, accel)
+            _copy_vectors(saved_pseudo, pseudo)
             for k in (CARRY_DISSIPATED, CARRY_WORK, CARRY_POWER_D, CARRY_POWER_W, CARRY_UNCONVERGED, CARRY_STEPS,
                       CARRY_BALANCE):
                 carry[k] = saved_carry[k]
@@ -419,7 +440,7 @@ def controlled_step(
 def _energy(q, v, model, momentum_work):
     """E_kin + E_el of the state [J] (as :func:`measure`, without the sample's other figures)."""
     (elements, weight, ds, dds, axial, damping, bending, tension_only, indptr, indices, data, lumped,
-     ballistic, reflective, env, active, held, flip_count, in_matrix) = model
+     ballistic, reflective, env, active, held, flip_count, in_matrix, environment_work) = model
     mass_product(indptr, indices, data, v, momentum_work)
     kinetic = 0.0
     for i in range(q.shape[0]):
@@ -434,7 +455,7 @@ def measure(q, v, model, translation_weight, bullets, bullet_pos, bullet_vel, co
     ``E_kin = 1/2 q'^T M q'`` with the consistent mass matrix; the centre of mass is the first moment
     ``sum_v w_v q_v`` over the total mass (``w = M u``, ``u`` the rigid translation)."""
     (elements, weight, ds, dds, axial, damping, bending, tension_only, indptr, indices, data, lumped,
-     ballistic, reflective, env, active, held, flip_count, in_matrix) = model
+     ballistic, reflective, env, active, held, flip_count, in_matrix, environment_work) = model
     mass_product(indptr, indices, data, v, momentum_work)
     kinetic = 0.0
     for i in range(q.shape[0]):
@@ -485,8 +506,6 @@ def advance(
     """Advance ``len(ephemeris_r) - 1`` output samples in place (layout as the mass-spring kernel's
     ``advance``). Returns the number of samples completed with a finite state."""
     n = q.shape[0]
-    dt = sample_interval / steps_per_sample
-    dtau = 1.0 / steps_per_sample
     work = (
         np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)),
         np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)),
@@ -494,6 +513,26 @@ def advance(
     cr = np.empty(3)
     cv = np.empty(3)
     saved = (np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty(CARRY_SIZE))
+    return _advance_samples(
+        q, v, accel, pseudo, carry, ephemeris_r, ephemeris_v, sample_interval, steps_per_sample, model, newton,
+        coefficients, translation_weight, bullets, knot_count, point_elements, point_shape,
+        out_bullet_pos, out_bullet_vel, out_com, out_com_vel, out_scalars, out_points, work, cr, cv, saved,
+    )
+
+
+@njit(cache=True, _nrt=False)
+def _advance_samples(
+    q, v, accel, pseudo, carry, ephemeris_r, ephemeris_v, sample_interval, steps_per_sample, model, newton,
+    coefficients, translation_weight, bullets, knot_count, point_elements, point_shape,
+    out_bullet_pos, out_bullet_vel, out_com, out_com_vel, out_scalars, out_points, work, cr, cv, saved,
+):
+    """:func:`advance`'s sample loop over the arrays it made, compiled without numba's reference counting (as
+    the mass-spring kernel's ``_advance_samples``; nothing here or in its callees allocates or keeps an array,
+    tests/test_kernel_compile.py).
+
+    Hand-written for speed: measured in docs/simulation.md (ANCF engine, reference counting)."""
+    dt = sample_interval / steps_per_sample
+    dtau = 1.0 / steps_per_sample
     samples = ephemeris_r.shape[0] - 1
     for s in range(samples):
         r0 = ephemeris_r[s]

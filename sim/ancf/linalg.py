@@ -64,6 +64,10 @@ class BlockPattern:
         """Zeroed (diag, off) storage."""
         return np.zeros((self.size, 3, 3)), np.zeros((self.nnz, 3, 3))
 
+    def column_buffer(self) -> np.ndarray:
+        """The scratch space :func:`factor` takes: one row of 9 per block of the longest column."""
+        return np.empty((max(1, int(np.diff(self.col_ptr).max(initial=0))), 9))
+
 
 def minimum_degree(vector_count: int, elements: np.ndarray) -> np.ndarray:
     """Greedy minimum-degree elimination order (V,) of the graph coupling the vectors of each element.
@@ -198,10 +202,10 @@ def _cholesky3(blocks, k):
 
 
 @njit(cache=True)
-def factor(diag, off, col_ptr, update_ptr, update_target):
+def factor(diag, off, col_ptr, update_ptr, update_target, column):
     """Right-looking block Cholesky in place: on return ``diag`` holds the lower factors of the diagonal
     blocks and ``off`` the blocks of L below them. Returns False if a pivot block is not positive
-    definite (the matrix is not SPD).
+    definite (the matrix is not SPD). ``column`` is scratch space (:meth:`BlockPattern.column_buffer`).
 
     Column ``k``'s blocks, once divided by its pivot, are copied to a small local buffer and every pair
     ``(a, b >= a)`` of them updates its target in the order :func:`symbolic` lists them (``update_a``,
@@ -211,7 +215,6 @@ def factor(diag, off, col_ptr, update_ptr, update_target):
     taut): 73 us against 84 us for the loop that gathered both factors of each update from ``off`` through
     ``update_a``/``update_b``, bit-identical results (docs/simulation.md, ANCF speed)."""
     n = diag.shape[0]
-    column = np.empty((max(1, _longest_column(col_ptr)), 9))
     for k in range(n):
         if not _cholesky3(diag, k):
             return False
@@ -264,14 +267,6 @@ def factor(diag, off, col_ptr, update_ptr, update_target):
                 off[t, 2, 1] -= a20 * b10 + a21 * b11 + a22 * b12
                 off[t, 2, 2] -= a20 * b20 + a21 * b21 + a22 * b22
     return True
-
-
-@njit(cache=True)
-def _longest_column(col_ptr):
-    longest = 0
-    for k in range(col_ptr.size - 1):
-        longest = max(longest, col_ptr[k + 1] - col_ptr[k])
-    return longest
 
 
 @njit(cache=True)

@@ -7,7 +7,6 @@
 import functools
 import math
 
-import numpy as np
 from numba import types
 
 from sim.constants import R_EARTH
@@ -141,10 +140,12 @@ def setting(chaser_r, chaser_v, env):
 
 
 @njit(cache=True, error_model="numpy")
-def environment(pos, vel, chaser_r, chaser_v, mass, ballistic, reflective, env, acc):
+def environment(pos, vel, chaser_r, chaser_v, mass, ballistic, reflective, env, acc, work):
     """Add the environment's relative acceleration of every node to ``acc`` (n, 3) [m/s^2].
 
-    Returns the power of these forces on the relative motion [W].
+    Returns the power of these forces on the relative motion [W]. ``work`` (``WORK_ROWS``, n) is the caller's
+    scratch space: nothing here allocates, so that the ANCF sample loop, compiled without numba's reference
+    counting, can call it.
 
     Hand-written for speed: with every perturbation on (the default), the nodes' states are copied into rows
     (structure of arrays) so that the node loop vectorises (:func:`_nodes`), and the power is summed
@@ -158,7 +159,6 @@ def environment(pos, vel, chaser_r, chaser_v, mass, ballistic, reflective, env, 
     n = pos.shape[0]
     power = 0.0
     if gravity and use_j2 and use_drag and use_srp and use_eclipse:
-        work = np.empty((WORK_ROWS, n))
         for i in range(n):
             for k in range(3):
                 work[k, i] = pos[i, k]
