@@ -204,6 +204,29 @@ def test_frictionless_contact_with_restitution_one_conserves_energy():
     assert errors[1] < errors[0] / 4
 
 
+@pytest.mark.parametrize("target_mass", [0.01, 0.1, 20.0])
+def test_a_light_target_is_hit_at_the_contact_step_as_at_a_fine_step(target_mass):
+    """e = 1, mu = 0, a 1 kg bullet at 4 m/s head-on on a sphere of ``target_mass`` [kg], at the engine's own
+    contact step (base step 1e-4 s): the kinetic energy after the impact is the initial one within 1e-2 and
+    the sphere's speed that of a 5e-6 s base step within 3e-3 (the contact step's accuracy, ``omega dt <= 1``:
+    0.2 % here for every mass), which is the elastic impact's 2 m v0 / (m + M) within 5e-3 (7.92 m/s for
+    0.01 kg). Failed before: the step resolved the bullet against a fixed body, too coarse for the pair when
+    the body is light: 45 % of the kinetic energy created with the 0.01 kg sphere, 2 % with the 0.1 kg one (and
+    off the axis, 0.1 m, the 0.01 kg sphere left at 15.3 m/s instead of 7.8); the 20 kg sphere is the control
+    (it passed before too)."""
+    speeds = []
+    for step in (1e-4, 5e-6):
+        s = scenario({"shape": "sphere", "radius": 0.5, "mass": target_mass}, {"restitution": 1.0, "friction": 0.0},
+                     {"t_end": 0.05, "time_step": step})
+        result, _ = run_points(s, point_model([1.0], [[0.0, 0.4, 0.0]], [[0.0, 4.0, 0.0]]))
+        kinetic = result.energy["kinetic"]
+        assert result.metrics.contact_points_max == 1
+        assert abs(kinetic[-1] / kinetic[0] - 1) < 1e-2
+        speeds.append(result.metrics.target_delta_v)
+    assert speeds[0] == pytest.approx(speeds[1], rel=3e-3)
+    assert speeds[1] == pytest.approx(2 * 4.0 / (1.0 + target_mass), rel=5e-3)
+
+
 def test_node_sliding_on_a_box_face_decelerates_at_the_coulomb_rate():
     """A point pressed on the top face of a heavy box by a constant 10 m/s^2 and sliding at 1 m/s along it
     decelerates at mu g (mu = 0.3): the speed after 0.2 s is 1 - 0.06 m/s within 1e-3 m/s."""

@@ -65,7 +65,8 @@ P_BOUND = 18  # bounding radius of the body [m]
 P_STEP = 19  # the integration step in use [s] (set by the step loop)
 P_OMEGA_DT = 20  # largest omega dt of a contact (CONTACT_OMEGA_DT) [-]
 P_REFINE = 21  # steps per base step near the body in output intervals beyond CONTACT_HORIZON [-]
-P_SIZE = 22
+P_BODY_INVERSE_MASS = 22  # 1 / the body's mass along a contact's normal (Target.contact_mass) [1/kg]
+P_SIZE = 23
 
 
 @njit(cache=True, error_model="numpy")
@@ -106,6 +107,15 @@ def _law(params, stiffness, depth, depth_rate, nx, ny, nz, ux, uy, uz, memory, u
     dissipated = (fn - elastic) * depth_rate - ft * slip * slip
     energy = stiffness * depth ** (exponent + 1.0) / (exponent + 1.0)
     return fn, ft * tx, ft * ty, ft * tz, dissipated, energy, memory
+
+
+@njit(cache=True, error_model="numpy")
+def reduced_mass(mass, params):
+    """The mass [kg] of a contact between a point of ``mass`` [kg] and the body: ``1 / (1 / m + 1 / M_n)``,
+    ``M_n`` the body's mass along the contact's normal (:meth:`sim.capture.target.Target.contact_mass`). A
+    light body moves with the point it is hit by: the contact is stiffer for the pair than for the point
+    against a fixed body, which the step and the viscous and friction caps must resolve."""
+    return 1.0 / (1.0 / mass + params[P_BODY_INVERSE_MASS])
 
 
 @njit(cache=True, error_model="numpy")
@@ -214,7 +224,7 @@ def contact_forces(pos, vel, contact_mass, springs, node_radius, node_stiffness,
             continue
         touching, fx, fy, fz, rx, ry, rz, d, e, fn, memory = _contact(
             params, stiffness, body, wwx, wwy, wwz, pos[i, 0], pos[i, 1], pos[i, 2], vel[i, 0], vel[i, 1],
-            vel[i, 2], node_radius[i], node_memory[i], update, contact_mass[i],
+            vel[i, 2], node_radius[i], node_memory[i], update, reduced_mass(contact_mass[i], params),
         )
         if update:
             node_memory[i] = memory if touching else 0.0
@@ -234,6 +244,7 @@ def contact_forces(pos, vel, contact_mass, springs, node_radius, node_stiffness,
     stiffness = params[P_STIFFNESS]
     reach = bound + radius
     shape = int(params[P_SHAPE])
+    inverse_body = params[P_BODY_INVERSE_MASS]
     dims = params[P_DIMS:P_DIMS + 3]
     listed = 0
     for j in range(springs.shape[0] if scan else candidate_count[1]):
@@ -318,7 +329,7 @@ def contact_forces(pos, vel, contact_mass, springs, node_radius, node_stiffness,
             rate += t * (u2x * n2x + u2y * n2y + u2z * n2z)
         fn, ftx, fty, ftz, d, e, memory = _law(
             params, stiffness, depth, rate, nx, ny, nz, ux, uy, uz, spring_memory[s], update,
-            1.0 / (wa * wa / contact_mass[a] + t * t / contact_mass[b]),
+            1.0 / (wa * wa / contact_mass[a] + t * t / contact_mass[b] + inverse_body),
         )
         if update:
             spring_memory[s] = memory
@@ -425,7 +436,8 @@ def contact_step_limit(scenario) -> float:
     node hitting at ``v`` its frequency is ``omega = sqrt(n K delta^(n-1) / m)`` (``omega ~ v^0.2`` for
     n = 3/2). The step keeps ``omega dt <= CONTACT_OMEGA_DT`` for the cable's mass per segment contact
     ``m_c / (2 n)`` (see the module's docstring) with ``K``, and the bullets with their mass and
-    ``contact.bullet_stiffness``, at ``v = WHIP_FACTOR`` times the approach speed (the bullets' speed plus
+    ``contact.bullet_stiffness``, each paired with the body's mass along the normal (:func:`reduced_mass`),
+    at ``v = WHIP_FACTOR`` times the approach speed (the bullets' speed plus
     the target's speed and its surface speed from spin). This is the a-priori step of the hardest impact;
     the engine sets its step in each output interval from the contacts the net can make in it
     (``sim.capture.coupling.steps_in_interval``, the same rule with each point's own speed and contact
@@ -446,8 +458,10 @@ def contact_step_limits(scenario) -> dict[str, float]:
     spin = math.sqrt(sum(w * w for w in target.angular_velocity)) * target.bounding_radius()
     speed = WHIP_FACTOR * (scenario.bullets.speed + math.sqrt(sum(v * v for v in target.velocity)) + spin)
     limits = {}
-    for field, mass, stiffness in (("contact.stiffness", per_contact, contact.stiffness),
-                                   ("contact.bullet_stiffness", scenario.bullets.mass, contact.bullet_stiffness)):
+    body = target.contact_mass()
+    for field, point, stiffness in (("contact.stiffness", per_contact, contact.stiffness),
+                                    ("contact.bullet_stiffness", scenario.bullets.mass, contact.bullet_stiffness)):
+        mass = 1.0 / (1.0 / point + 1.0 / body)
         omega = contact_frequency(stiffness, contact.exponent, mass, 0.5 * mass * speed * speed)
         limits[field] = CONTACT_OMEGA_DT / omega
     return limits

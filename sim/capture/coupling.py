@@ -28,6 +28,7 @@ from sim.capture.contact import (
     P_STIFFNESS,
     contact_forces,
     contact_frequency,
+    reduced_mass,
 )
 from sim.capture.geometry import segment_to_point
 from sim.capture.rigid_body import BODY_SIZE, body_rate, kinetic_energy, normalise_attitude
@@ -133,7 +134,8 @@ def steps_in_interval(pos, vel, mass, springs, target, interval, steps):
     kinetic energy of its contact mass at that speed could reach. Contact mass: a node's share ``m_i / k_i``
     (``node_contact_mass``), a bullet's whole mass (its own contact is stiffer than its cables' by
     ``contact.bullet_stiffness / K``), a segment the lighter share of its ends (its effective mass is at
-    least that). An interval longer than ``CONTACT_HORIZON`` in which some point is near takes the a-priori
+    least that), each paired with the body's (``contact.reduced_mass``). An interval longer than
+    ``CONTACT_HORIZON`` in which some point is near takes the a-priori
     step instead, ``steps * params[P_REFINE]`` (``contact_step_limit``). Sets ``params[P_STEP]``, the step the
     contact's viscous caps use."""
     params = target[T_PARAMS]
@@ -154,7 +156,7 @@ def steps_in_interval(pos, vel, mass, springs, target, interval, steps):
         speed[i] = u
         gap = np.sqrt((pos[i, 0] - cx) ** 2 + (pos[i, 1] - cy) ** 2 + (pos[i, 2] - cz) ** 2)
         if node_stiffness[i] > 0.0 and gap - target[T_RADIUS][i] < reach + NEAR_SPEED_FACTOR * u * interval:
-            m = share[i] if node_stiffness[i] <= cable_stiffness else mass[i]
+            m = reduced_mass(share[i] if node_stiffness[i] <= cable_stiffness else mass[i], params)
             v = NEAR_SPEED_FACTOR * u
             omega = max(omega, contact_frequency(node_stiffness[i], exponent, m, node_energy[i] + 0.5 * m * v * v))
     for s in range(springs.shape[0]):
@@ -163,7 +165,7 @@ def steps_in_interval(pos, vel, mass, springs, target, interval, steps):
         gap = np.sqrt(segment_to_point(pos, a, b, cx, cy, cz))
         u = max(speed[a], speed[b])
         if gap - params[P_CABLE_RADIUS] < reach + NEAR_SPEED_FACTOR * u * interval:
-            m = min(share[a], share[b])
+            m = reduced_mass(min(share[a], share[b]), params)
             v = NEAR_SPEED_FACTOR * u
             omega = max(omega, contact_frequency(cable_stiffness, exponent, m, spring_energy[s] + 0.5 * m * v * v))
     if omega > 0.0 and interval > CONTACT_HORIZON * (1.0 + 1e-9):
@@ -210,6 +212,7 @@ def target_arrays(scenario, model, environment, time_step):
 
     from sim.capture.contact import (
         CONTACT_OMEGA_DT,
+        P_BODY_INVERSE_MASS,
         P_BOUND,
         P_CABLE_RADIUS,
         P_DAMPING,
@@ -249,6 +252,7 @@ def target_arrays(scenario, model, environment, time_step):
     params[P_STEP] = time_step
     params[P_OMEGA_DT] = CONTACT_OMEGA_DT
     params[P_REFINE] = contact_refinement(scenario, time_step)
+    params[P_BODY_INVERSE_MASS] = 1.0 / target.contact_mass()
 
     centre = target_centre_at_shot(scenario)
     position, velocity = environment.to_relative_eci(centre[None], np.asarray(target.velocity, dtype=float)[None])

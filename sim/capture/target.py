@@ -157,6 +157,15 @@ class TargetConfig(_Section):
         a, b, c = self.edges
         return (m * (b * b + c * c) / 12.0, m * (a * a + c * c) / 12.0, m * (a * a + b * b) / 12.0)
 
+    def contact_mass(self) -> float:
+        """The body's mass along a contact's normal [kg], at its lowest over the surface: ``1 / M_n = 1 / M +
+        (r x n)^T J^-1 (r x n)`` for a contact at ``r`` from the centre with normal ``n``. A sphere's normal
+        passes through its centre (``M_n = M``); for the other shapes ``|r x n|`` is at most the bounding
+        radius R and ``J^-1`` at most ``1 / J_min``: ``1 / M_n <= 1 / M + R^2 / J_min``."""
+        if self.shape == "sphere":
+            return self.mass
+        return 1.0 / (1.0 / self.mass + self.bounding_radius() ** 2 / min(self.principal_inertia()))
+
     def bounding_radius(self) -> float:
         """Radius of the smallest sphere about the centre that holds the body [m]."""
         x, y, z = self.dimensions()
