@@ -92,6 +92,21 @@ def test_a_work_limit_error_names_the_contact_stiffness_that_makes_the_contact_s
     assert finer == pytest.approx((1e12 / default) ** 0.4, rel=1e-3)
 
 
+def test_a_target_too_light_to_resolve_is_refused_at_its_mass():
+    """A 1e-30 kg sphere: the contact step resolves a net point and the body together (their reduced mass), which
+    puts the run far above the library's work limit: refused at target.mass, saying how much finer the mass makes
+    the step, without advising a lighter target. Failed before: it validated, and every run failed at 1 ms with
+    "numerical blow-up ... reduce numerics.time_step" (the radiation pressure on so light a body)."""
+    from pydantic import ValidationError
+
+    with pytest.raises(ValidationError) as raised:
+        Scenario.model_validate({**BASELINE_CAPTURE, "target": {"shape": "sphere", "radius": 0.5, "mass": 1e-30}})
+    (error,) = raised.value.errors()
+    assert error["loc"] == ("target", "mass"), error
+    assert "target.mass 1e-30 kg makes it" in error["msg"] and "times finer than at its default 1000 kg" in error["msg"]
+    assert "reduce numerics.t_end" in error["msg"] and "reduce target.mass" not in error["msg"]
+
+
 def test_a_capture_run_beyond_a_work_limit_at_the_default_contact_is_told_to_shorten_t_end():
     """At the default contact the contact intervals run to numerics.t_end: that is the field named first, and the
     message says what share of the estimate the contact step is."""

@@ -245,6 +245,17 @@ def _stiffer_than_default(scenario: Scenario) -> dict[str, float]:
             if limit < default_step * (1 - 1e-9)}
 
 
+def _lighter_than_default(scenario: Scenario) -> float | None:
+    """How many times finer [-] the contact step is than against a target of the default mass (and the shape's
+    own inertia), if the target's mass makes it finer: a contact resolves the pair of the net's point and the
+    body (``sim.capture.contact.reduced_mass``), stiffer than the point alone when the body is light."""
+    target = scenario.target
+    default_mass = type(target).model_fields["mass"].default
+    heavy = scenario.model_copy(update={"target": target.model_copy(update={"mass": default_mass, "inertia": None})})
+    step, heavy_step = min(contact_step_limits(scenario).values()), min(contact_step_limits(heavy).values())
+    return heavy_step / step if step < heavy_step * (1 - 1e-9) else None
+
+
 COMPANION_STABILITY_MARGIN = 0.97
 """Fraction of the damped stability limit a coarse companion run may use [-]. The limit is that of the
 Gershgorin bound of the highest frequency, which lies above the net's true highest frequency (baseline net,
@@ -319,25 +330,35 @@ class MassSpringEngine(Engine):
         net's size."""
         if scenario.target is None:
             return self.work_fields
-        stiff = sorted(_stiffer_than_default(scenario).items(), key=lambda item: item[1])
+        finer = dict(_stiffer_than_default(scenario))
+        lighter = _lighter_than_default(scenario)
+        if lighter is not None:
+            finer["target.mass"] = lighter
         rest = ("numerics.t_end", "net.knots_per_side", "net.segments_per_cable")
-        return (*(field for field, _ in stiff), *rest)
+        return (*sorted(finer, key=lambda field: -finer[field]), *rest)
 
     def work_advice(self, scenario: Scenario) -> str:
-        """With a target, says how much of the work the contact step takes and which stiffness makes it fine."""
-        advice = super().work_advice(scenario)
+        """With a target, says how much of the work the contact step takes and which stiffness, or how light a
+        target, makes it fine (a lighter target is not a way to reduce the work: it is named, not advised)."""
         if scenario.target is None:
-            return advice
+            return super().work_advice(scenario)
+        advice = "reduce " + ", ".join(field for field in self.work_fields_for(scenario) if field != "target.mass")
         step = self.time_step(scenario)
         base, contact = capture_steps(scenario, step)
         share = CONTACT_STEP_COST * contact / (base + CONTACT_STEP_COST * contact)
         refinement = contact_refinement(scenario, step)
-        advice += (f" (the contact step near the target, {step / refinement:.2g} s, {refinement} per deployment "
+        per_step = f"{refinement}" if refinement < 10**6 else f"{refinement:.3g}"
+        advice += (f" (the contact step near the target, {step / refinement:.2g} s, {per_step} per deployment "
                    f"step, makes {share:.0%} of the estimate")
         for field, factor in _stiffer_than_default(scenario).items():
             name = field.split(".")[1]
             advice += (f"; {field} {getattr(scenario.contact, name):g} makes it {factor:.3g} times finer than at "
                        f"its default {getattr(type(scenario.contact)(), name):g}")
+        lighter = _lighter_than_default(scenario)
+        if lighter is not None:
+            advice += (f"; target.mass {scenario.target.mass:g} kg makes it {lighter:.3g} times finer than at its "
+                       f"default {type(scenario.target).model_fields['mass'].default:g} kg: each contact resolves "
+                       "the net's point together with the body's mass along the normal")
         return advice + ")"
 
     def check_run(self, scenario: Scenario) -> None:
