@@ -104,6 +104,17 @@ def test_work_beyond_the_limits_is_422_before_queueing(client, settings, scenari
     assert stored(client) == before and queued_messages(settings) == messages
 
 
+def test_a_target_too_light_for_its_contact_step_is_refused_at_its_mass(client):
+    """Over HTTP as in the library (tests/test_capture_work.py): 422 at target.mass, the work-limit problem,
+    nothing stored; it was accepted (202) and its run failed at 1 ms as a numerical blow-up."""
+    scenario = {"target": {"shape": "sphere", "radius": 0.5, "mass": 1e-30}, "approach": {"target_distance": 6}}
+    before = stored(client)
+    body = client.post("/v1/simulations", json=scenario).json()
+    assert body["status"] == 422 and body["field"] == "target.mass", body
+    assert body["type"].endswith("/work-limit") and "times finer than at its default 1000 kg" in body["detail"], body
+    assert stored(client) == before
+
+
 @pytest.mark.parametrize("stiffness", [3e11, 1e12])
 def test_work_beyond_either_limit_names_this_services_limit(client, settings, stiffness):
     """A run beyond this service's work limit but within the library's is refused by the service's check; one
