@@ -61,3 +61,23 @@ def test_the_cli_tells_a_whole_section_refused_without_pydantics_prefix():
         Scenario.model_validate({"net": {"knots_per_side": 22, "mesh_length": 10.0}})
     told = format_validation_error(caught.value)
     assert told.startswith("net: the net's side") and "Value error" not in told
+
+
+@pytest.mark.parametrize(("inertia", "told"), [
+    ((1.0, 1.0, 100.0), "J3 = 100 kg m^2 is above J1 + J2 = 2: no rigid body has these principal moments"),
+    ((100.0, 100.0, 100.0), "J1 + J2 + J3 = 300 kg m^2 is above 2 M R^2 = 50 kg m^2"),
+])
+def test_principal_moments_no_body_has_are_refused_at_the_inertia(inertia, told):
+    """Given moments are a rigid body's (each at most the sum of the other two, the triangle inequality of
+    J_i = sum m (r^2 - r_i^2)) of the target's mass within its bounding sphere (J1 + J2 + J3 = 2 sum m r^2 <= 2 M
+    R^2): refused at target.inertia. Accepted before, and integrated as given; a thin shell sphere's moments
+    (2/3 M R^2 each, the sum at the bound) and a thin plate's (J3 = J1 + J2) are bodies, and accepted."""
+    base = {"approach": {"target_distance": 6.0}, "target": {"shape": "sphere", "radius": 0.5, "mass": 100.0}}
+    with pytest.raises(ValidationError) as caught:
+        Scenario.model_validate({**base, "target": {**base["target"], "inertia": inertia}})
+    (item,) = caught.value.errors()
+    assert item["loc"] == ("target", "inertia"), item
+    assert format_validation_error(caught.value).startswith(f"target.inertia: {told}")
+    shell = 2.0 / 3.0 * 100.0 * 0.25
+    for body in ((shell, shell, shell), (1.0, 2.0, 3.0)):
+        Scenario.model_validate({**base, "target": {**base["target"], "inertia": body}})

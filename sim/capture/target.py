@@ -42,8 +42,9 @@ class TargetConfig(_Section):
     mass: float = Field(1000.0, gt=0.0, le=1e5, description="Mass of the target m_T [kg]")
     inertia: Vector3 | None = Field(
         None,
-        description="Principal moments of inertia J1, J2, J3 about body x, y, z [kg m^2], each in (0, 1e7]; "
-        "default: the shape's at uniform density",
+        description="Principal moments of inertia J1, J2, J3 about body x, y, z [kg m^2], each in (0, 1e7], each "
+        "at most the sum of the other two, and J1 + J2 + J3 at most 2 M R^2 (R the bounding radius); default: the "
+        "shape's at uniform density",
     )
     offset: Vector3 = Field(
         (0.0, 0.0, 0.0),
@@ -131,6 +132,32 @@ class TargetConfig(_Section):
                 InitErrorDetails(type=PydanticCustomError("missing", "required for a {shape}", {"shape": self.shape}),
                                  loc=(name,), input=None)
                 for name in missing
+            ])
+        return self
+
+    @model_validator(mode="after")
+    def _inertia_of_a_body(self) -> TargetConfig:
+        """Given principal moments must be a rigid body's (each at most the sum of the other two) and one of
+        ``target.mass`` within the target's bounding sphere (``J1 + J2 + J3 = 2 sum m r^2 <= 2 M R^2``), reported
+        at target.inertia."""
+        if self.inertia is None:
+            return self
+        j = self.inertia
+        problem = None
+        for k in range(3):
+            others = j[(k + 1) % 3] + j[(k + 2) % 3]
+            if j[k] > others * (1.0 + 1e-9):
+                problem = (f"J{k + 1} = {j[k]:g} kg m^2 is above J{(k + 1) % 3 + 1} + J{(k + 2) % 3 + 1} = {others:g}: "
+                           "no rigid body has these principal moments")
+                break
+        radius = self.bounding_radius()
+        most = 2.0 * self.mass * radius * radius
+        if problem is None and sum(j) > most * (1.0 + 1e-9):
+            problem = (f"J1 + J2 + J3 = {sum(j):g} kg m^2 is above 2 M R^2 = {most:g} kg m^2, the most a body of "
+                       f"target.mass {self.mass:g} kg within its bounding radius {radius:g} m can have")
+        if problem:
+            raise ValidationError.from_exception_data(type(self).__name__, [
+                InitErrorDetails(type=PydanticCustomError("value_error", problem), loc=("inertia",), input=j)
             ])
         return self
 

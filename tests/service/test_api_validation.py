@@ -104,6 +104,17 @@ def test_work_beyond_the_limits_is_422_before_queueing(client, settings, scenari
     assert stored(client) == before and queued_messages(settings) == messages
 
 
+def test_principal_moments_no_body_has_are_refused_at_the_inertia(client):
+    """Over HTTP as in the library (tests/test_capture_cli.py): 422 at target.inertia, nothing stored."""
+    scenario = {"target": {"shape": "sphere", "radius": 0.5, "inertia": [1, 1, 100]},
+                "approach": {"target_distance": 6}}
+    before = stored(client)
+    body = client.post("/v1/simulations", json=scenario).json()
+    assert body["status"] == 422 and body["field"] == "target.inertia", body
+    assert body["detail"].startswith("target.inertia: J3 = 100 kg m^2 is above J1 + J2 = 2"), body
+    assert stored(client) == before
+
+
 def test_a_target_too_light_for_its_contact_step_is_refused_at_its_mass(client):
     """Over HTTP as in the library (tests/test_capture_work.py): 422 at target.mass, the work-limit problem,
     nothing stored; it was accepted (202) and its run failed at 1 ms as a numerical blow-up."""
