@@ -1,5 +1,10 @@
 """Errors the library raises for callers to report."""
 
+from typing import Any
+
+from pydantic import ValidationError
+from pydantic_core import InitErrorDetails, PydanticCustomError
+
 
 class ScenarioError(ValueError):
     """A scenario that validates field by field but cannot be run as given.
@@ -30,3 +35,14 @@ def validation_message(item: dict) -> str:
     """The message of one item of ``pydantic.ValidationError.errors()``, without pydantic's "Value error, "
     prefix (the CLI, the API and the settings tell the field beside it)."""
     return str(item["msg"]).removeprefix(VALUE_ERROR_PREFIX)
+
+
+def field_error(model: str, path: str, message: str, value: Any) -> ValidationError:
+    """A validation error located at ``path`` (dotted, relative to the model), so that a check of the whole
+    model still names the input to change (a plain ValueError would name the model itself)."""
+    detail = InitErrorDetails(
+        type=PydanticCustomError("value_error", "{message}", {"message": message}),
+        loc=tuple(path.split(".")),
+        input=value,
+    )
+    return ValidationError.from_exception_data(model, [detail])

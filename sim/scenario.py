@@ -20,7 +20,7 @@ from sim import limits
 from sim.capture.target import ContactConfig, TargetConfig
 from sim.constants import R_EARTH
 from sim.engines import ENGINES, get_engine  # the registry: it imports an engine's module when first asked
-from sim.errors import ScenarioError
+from sim.errors import ScenarioError, field_error
 from sim.field_range import with_ranges
 from sim.materials import Material, lookup_material
 
@@ -29,17 +29,6 @@ def bounded_vector(bound: float) -> Any:
     """Three finite components, each within [-bound, bound] (errors name the component: ``....0``)."""
     component = Annotated[float, Field(ge=-bound, le=bound)]
     return tuple[component, component, component]
-
-
-def field_error(model: str, path: str, message: str, value: Any) -> ValidationError:
-    """A validation error located at ``path`` (dotted, relative to the model), so that a check of the whole
-    model still names the input to change (a plain ValueError would name the model itself)."""
-    detail = InitErrorDetails(
-        type=PydanticCustomError("value_error", "{message}", {"message": message}),
-        loc=tuple(path.split(".")),
-        input=value,
-    )
-    return ValidationError.from_exception_data(model, [detail])
 
 
 class _Section(BaseModel):
@@ -189,9 +178,13 @@ class OrbitConfig(_Section):
     def _perigee_above_ground(self) -> OrbitConfig:
         if self.state_vector is None:
             perigee_radius = self.semi_major() * (1.0 - self.eccentricity)
-            if perigee_radius < R_EARTH + 100e3:
-                raise ValueError(
-                    f"perigee altitude {(perigee_radius - R_EARTH) / 1e3:.1f} km is below the limit of 100 km"
+            if perigee_radius < R_EARTH + 100e3:  # told at the eccentricity, with its range for this orbit's a
+                largest = max(0.0, 1.0 - (R_EARTH + 100e3) / self.semi_major())
+                raise field_error(
+                    type(self).__name__, "eccentricity",
+                    f"puts the perigee at {(perigee_radius - R_EARTH) / 1e3:.1f} km, below the limit of 100 km; "
+                    f"allowed with a semi-major axis of {self.semi_major() / 1e3:.1f} km: [0, {largest:.4g}]",
+                    self.eccentricity,
                 )
         return self
 

@@ -308,3 +308,21 @@ def test_a_target_around_the_folded_net_is_refused_at_its_distance():
     result = simulate({"target": box, "approach": {"target_distance": 0.55},
                        "numerics": {"t_end": 0.01, "auto_step": False}})
     assert result.metrics.simulated_time > 0
+
+
+def test_an_orbit_whose_perigee_is_below_100_km_is_refused_at_its_eccentricity_with_its_range():
+    """770 km circular altitude with e = 0.5: the perigee would be 2,804 km below ground. Refused at
+    orbit.eccentricity with the range this semi-major axis allows, 1 - (R_E + 100 km) / a = 0.09373; it was told
+    at orbit (the whole section, as "Value error, perigee altitude ... is below the limit of 100 km") with no
+    range. The bound itself is accepted."""
+    from sim.cli import format_validation_error
+
+    with pytest.raises(ValidationError) as caught:
+        Scenario.model_validate({"orbit": {"eccentricity": 0.5}})
+    (item,) = caught.value.errors()
+    assert item["loc"] == ("orbit", "eccentricity"), item
+    assert format_validation_error(caught.value) == (
+        "orbit.eccentricity: puts the perigee at -2804.1 km, below the limit of 100 km; allowed with a semi-major "
+        "axis of 7148.1 km: [0, 0.09373]"
+    )
+    Scenario.model_validate({"orbit": {"eccentricity": 0.0937}})

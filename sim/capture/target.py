@@ -11,6 +11,8 @@ from typing import Literal
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 from pydantic_core import InitErrorDetails, PydanticCustomError
 
+from sim.errors import field_error
+
 Vector3 = tuple[float, float, float]
 
 
@@ -156,9 +158,7 @@ class TargetConfig(_Section):
             problem = (f"J1 + J2 + J3 = {sum(j):g} kg m^2 is above 2 M R^2 = {most:g} kg m^2, the most a body of "
                        f"target.mass {self.mass:g} kg within its bounding radius {radius:g} m can have")
         if problem:
-            raise ValidationError.from_exception_data(type(self).__name__, [
-                InitErrorDetails(type=PydanticCustomError("value_error", problem), loc=("inertia",), input=j)
-            ])
+            raise field_error(type(self).__name__, "inertia", problem, j)
         return self
 
     def dimensions(self) -> tuple[float, float, float]:
