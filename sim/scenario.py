@@ -146,8 +146,11 @@ class StateVector(_Section):
 
     @model_validator(mode="after")
     def _above_ground(self) -> StateVector:
-        if math.dist(self.position, (0.0, 0.0, 0.0)) < R_EARTH:
-            raise ValueError("position is inside the Earth (|r| < 6378137 m)")
+        radius = math.dist(self.position, (0.0, 0.0, 0.0))
+        if radius < R_EARTH:
+            raise field_error(type(self).__name__, "position",
+                              f"is inside the Earth: |r| = {radius:.7g} m is below R_E = {R_EARTH:.7g} m",
+                              self.position)
         return self
 
 
@@ -283,7 +286,8 @@ class NumericsConfig(_Section):
     @model_validator(mode="after")
     def _sampling_consistent(self) -> NumericsConfig:
         if self.output_interval < self.time_step:
-            raise ValueError("output_interval must be at least time_step")
+            raise field_error(type(self).__name__, "output_interval",
+                              f"must be at least numerics.time_step ({self.time_step:g} s)", self.output_interval)
         steps = self.t_end / self.time_step
         if steps > limits.MAX_STEPS:
             raise field_error(

@@ -326,3 +326,22 @@ def test_an_orbit_whose_perigee_is_below_100_km_is_refused_at_its_eccentricity_w
         "axis of 7148.1 km: [0, 0.09373]"
     )
     Scenario.model_validate({"orbit": {"eccentricity": 0.0937}})
+
+
+@pytest.mark.parametrize(("data", "loc", "told"), [
+    ({"numerics": {"time_step": 1e-3, "output_interval": 1e-4, "auto_step": False}}, ("numerics", "output_interval"),
+     "numerics.output_interval: must be at least numerics.time_step (0.001 s)"),
+    ({"orbit": {"state_vector": {"position": [1e6, 0, 0], "velocity": [0, 7000, 0]}}},
+     ("orbit", "state_vector", "position"),
+     "orbit.state_vector.position: is inside the Earth: |r| = 1000000 m is below R_E = 6378137 m"),
+])
+def test_a_check_across_fields_is_told_at_the_field_to_change(data, loc, told):
+    """An output interval below the step, a state vector inside the Earth: told at that field, where they were
+    told at the section (numerics, orbit.state_vector) as "Value error, ..."."""
+    from sim.cli import format_validation_error
+
+    with pytest.raises(ValidationError) as caught:
+        Scenario.model_validate(data)
+    (item,) = caught.value.errors()
+    assert item["loc"] == loc, item
+    assert format_validation_error(caught.value) == told
