@@ -290,8 +290,8 @@ def step(q, v, accel, pseudo, carry, dt, cr, cv, model, newton, coefficients, wo
         scale = 1.0
         stale = carry[CARRY_FACTOR_AGE] < 0.0 or carry[CARRY_FACTOR_AGE] >= MAX_FACTOR_AGE or flips > 0
         if stale:
-            _copy_blocks(base_diag, diag)
-            _copy_blocks(base_off, off)
+            _copy(base_diag, diag)
+            _copy(base_off, off)
             add_tangent(
                 q_new, v_new, elements, weight, ds, axial, damping, tension_only, KINK_WIDTH, dq, dv, active, slots,
                 diag, off, in_matrix, TANGENT_MARGIN, tangent_points,
@@ -352,22 +352,14 @@ def step(q, v, accel, pseudo, carry, dt, cr, cv, model, newton, coefficients, wo
 
 
 @njit(cache=True)
-def _copy_vectors(source, target):
-    """``target[:, :] = source`` for (V, 3) arrays, as a loop: numba's slice assignment of one array to another
-    allocates a copy where it cannot rule out their overlap, which the sample loop (compiled without numba's
-    runtime) may not."""
-    for i in range(source.shape[0]):
-        for k in range(3):
-            target[i, k] = source[i, k]
-
-
-@njit(cache=True)
-def _copy_blocks(source, target):
-    """``target[:, :, :] = source`` for (B, 3, 3) block arrays, as :func:`_copy_vectors`."""
-    for b in range(source.shape[0]):
-        for r in range(3):
-            for c in range(3):
-                target[b, r, c] = source[b, r, c]
+def _copy(source, target):
+    """``target[...] = source`` for C-contiguous arrays of one shape, as a loop over their elements: numba's slice
+    assignment of one array to another allocates a copy where it cannot rule out their overlap, which the sample
+    loop (compiled without numba's runtime) may not."""
+    flat_source = source.reshape(-1)
+    flat_target = target.reshape(-1)
+    for i in range(flat_source.size):
+        flat_target[i] = flat_source[i]
 
 
 @njit(cache=True)
@@ -388,10 +380,10 @@ def controlled_step(
         carry[CARRY_ENERGY_SCALE] = max(carry[CARRY_BALANCE], 1e-300)
         carry[CARRY_DRIFT_REFERENCE] = carry[CARRY_BALANCE]
     growth = ENERGY_STEP_GROWTH * carry[CARRY_ENERGY_SCALE]
-    _copy_vectors(q, saved_q)
-    _copy_vectors(v, saved_v)
-    _copy_vectors(accel, saved_accel)
-    _copy_vectors(pseudo, saved_pseudo)
+    _copy(q, saved_q)
+    _copy(v, saved_v)
+    _copy(accel, saved_accel)
+    _copy(pseudo, saved_pseudo)
     for k in range(carry.size):
         saved_carry[k] = carry[k]
     tension = strain = 0.0
@@ -400,10 +392,10 @@ def controlled_step(
     for level in range(start, MAX_SPLITS + 1):
         parts = 1 << level
         if level > start:
-            _copy_vectors(saved_q, q)
-            _copy_vectors(saved_v, v)
-            _copy_vectors(saved_accel, accel)
-            _copy_vectors(saved_pseudo, pseudo)
+            _copy(saved_q, q)
+            _copy(saved_v, v)
+            _copy(saved_accel, accel)
+            _copy(saved_pseudo, pseudo)
             for k in (CARRY_DISSIPATED, CARRY_WORK, CARRY_POWER_D, CARRY_POWER_W, CARRY_UNCONVERGED, CARRY_STEPS,
                       CARRY_BALANCE):
                 carry[k] = saved_carry[k]
