@@ -41,7 +41,11 @@ class TargetConfig(_Section):
     edges: Vector3 | None = Field(
         None, description="Edge lengths of a box along body x, y, z [m], each in (0, 50]; required for a box"
     )
-    mass: float = Field(1000.0, gt=0.0, le=1e5, description="Mass of the target m_T [kg]")
+    mass: float = Field(
+        1000.0, gt=0.0, le=1e5,
+        description="Mass of the target m_T [kg]; a target lighter than the net's points makes the contact step "
+        "finer (each contact is resolved for the point and the body together), up to the work limit",
+    )
     inertia: Vector3 | None = Field(
         None,
         description="Principal moments of inertia J1, J2, J3 about body x, y, z [kg m^2], each in (0, 1e7], each "
