@@ -43,7 +43,7 @@ class TargetConfig(_Section):
     )
     mass: float = Field(
         1000.0, gt=0.0, le=1e5,
-        description="Mass of the target m_T [kg]; a target lighter than the net's points makes the contact step "
+        description="Mass of the target m_T [kg]; a target not much heavier than a bullet makes the contact step "
         "finer (each contact is resolved for the point and the body together), up to the work limit",
     )
     inertia: Vector3 | None = Field(
