@@ -14,6 +14,7 @@ GET reads), ``TETHERNET_LOAD_RATES`` (comma-separated offered rates [1/s], one w
 
 from __future__ import annotations
 
+import gc
 import json
 import math
 import os
@@ -22,6 +23,13 @@ from pathlib import Path
 
 from locust import LoadTestShape, constant_throughput, events, task
 from locust.contrib.fasthttp import FastHttpUser
+
+# The generator's own garbage collections paused all of its users at once, and their pauses were counted as
+# the API's latency (and capped the rate it could offer): with them off here, one command against 9bf5631 on the
+# embedded default, the GET of one run was sustained at 1,626 instead of 1,053 requests/s, its p99 at half rate
+# 19 instead of 147 ms on the older API (bench/api_load.py's docstring). A run lasts a minute at most; what
+# reference cycles it leaves are freed when it exits.
+gc.disable()
 
 USER_RATE = 5.0
 """Requests per second of one user [1/s]: a 200 ms pacing interval, well above the latency aimed at."""
