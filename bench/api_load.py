@@ -74,6 +74,24 @@ send_task (about 0.3 ms, kombu's queue declaration check on every publish about 
 faster publish than kombu's ORM one for the embedded broker: both would be broker protocol written here;
 turning uvicorn's access log off by default (the benchmark runs ``--log-level warning``, which skips it).
 
+Fourteenth session (an AMD znver3, 2 cores; ``small`` size, single runs, which vary by up to 50 % between
+invocations on this shared machine: the step-up ends at the first window that falls behind once):
+
+- The load generator's garbage collector paused all its users at once, and the pauses were counted as the API's
+  latency and capped the rate it offered. ``bench/_locustfile.py`` now turns it off. In one command against
+  9bf5631, on the embedded default, the GET of one run was sustained at 1,626 instead of 1,053 requests/s, and
+  the older API's p99 at half rate was 19 instead of 147 ms (the run before, with the collector on, and the run
+  after, with it off).
+- ``gc.freeze()`` in each API process after start-up was tried again, with the generator's collector off: a full
+  collection of the ~200,000 objects of the start-up heap takes ~100 ms in process. One command against 62e8dbf
+  (the same code without the freeze): the p99 at half rate was steadier (78-102 ms in every window) but the p50
+  rose from 7.6-12.4 to 33-51 ms for POST and GET on both installations, the sustained rates within the noise.
+  Left out.
+- Where it stands, 62e8dbf in that command (load 0.05-4.0): PostgreSQL + Redis POST 403/s sustained (397 in
+  the repeats), p50/p99 at half rate 11.0/31.5 ms; GET 967/s (832), 10.1/154 ms. Embedded: POST 265/s, GET
+  1,006/s. Issue 13's aims: POST >= 400/s with p99 < 50 ms at half rate is met in this run on PostgreSQL +
+  Redis, GET >= 1,500/s and its p99 are not (the GET's p99 windows are bimodal: 23 ms in one, 152-196 ms in four).
+
 Size: ``TETHERNET_BENCH_API_SIZE`` = ``small`` (about 3 min per mode), ``default`` (about 5 min per mode)
 or ``full``; ``TETHERNET_BENCH_API_MODES`` = ``pg``, ``embedded`` or ``pg,embedded`` (default both).
 ``TETHERNET_BENCH_API_BEFORE`` names the revision compared against, ``TETHERNET_BENCH_API_WORKERS`` the API processes.
