@@ -13,7 +13,7 @@ import math
 from datetime import UTC, datetime
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import BaseModel, Field, ValidationError, field_validator, model_validator
 from pydantic_core import InitErrorDetails, PydanticCustomError
 
 from sim import limits
@@ -23,6 +23,7 @@ from sim.engines import ENGINES, get_engine  # the registry: it imports an engin
 from sim.errors import ScenarioError, field_error
 from sim.field_range import with_ranges
 from sim.materials import Material, lookup_material
+from sim.section import Section
 
 
 def bounded_vector(bound: float) -> Any:
@@ -31,12 +32,7 @@ def bounded_vector(bound: float) -> Any:
     return tuple[component, component, component]
 
 
-class _Section(BaseModel):
-    # NaN and infinities are refused at the field (a comparison with NaN passes every bound).
-    model_config = ConfigDict(extra="forbid", validate_assignment=True, allow_inf_nan=False)
-
-
-class NetConfig(_Section):
+class NetConfig(Section):
     """The square net of ``knots_per_side x knots_per_side`` knots joined by cables (SPEC section 3)."""
 
     knots_per_side: int = Field(
@@ -123,7 +119,7 @@ class NetConfig(_Section):
         return self.cable_count * self.cable_mass
 
 
-class BulletConfig(_Section):
+class BulletConfig(Section):
     """The four corner bullets (flying weights)."""
 
     mass: float = Field(1.0, ge=1e-3, le=100.0, description="Mass of each bullet m_b [kg]; at least 1 g")
@@ -136,7 +132,7 @@ class BulletConfig(_Section):
     reflectivity: float = Field(1.3, ge=0.0, le=2.0, description="Bullet radiation-pressure coefficient Cr [-]")
 
 
-class StateVector(_Section):
+class StateVector(Section):
     position: bounded_vector(1e9) = Field(
         ..., description="ECI position of the chaser [m]; each component within [-1e9, 1e9] m, |r| above R_E"
     )
@@ -154,7 +150,7 @@ class StateVector(_Section):
         return self
 
 
-class OrbitConfig(_Section):
+class OrbitConfig(Section):
     """The chaser's orbit: classical elements (``altitude`` or ``semi_major_axis``) or a state vector.
 
     The default (SPEC section 2) is circular, 770 km altitude, 98.4 deg inclination, RAAN and argument of
@@ -198,7 +194,7 @@ class OrbitConfig(_Section):
         return R_EARTH + (self.altitude if self.altitude is not None else 770e3)
 
 
-class ApproachConfig(_Section):
+class ApproachConfig(Section):
     """Where the net is shot from and where the target is, along the V-bar."""
 
     target_distance: float | None = Field(
@@ -224,7 +220,7 @@ class ApproachConfig(_Section):
     )
 
 
-class PerturbationConfig(_Section):
+class PerturbationConfig(Section):
     """Forces beyond the cables; each can be switched off."""
 
     gravity: bool = Field(True, description="Central gravity; false puts the net in free space (no orbit)")
@@ -240,7 +236,7 @@ class PerturbationConfig(_Section):
     )
 
 
-class NumericsConfig(_Section):
+class NumericsConfig(Section):
     """Time integration and output sampling."""
 
     integrator: Literal["rk4", "verlet"] = Field(
@@ -299,7 +295,7 @@ class NumericsConfig(_Section):
         return self
 
 
-class MetricsConfig(_Section):
+class MetricsConfig(Section):
     """How the four deployment metrics are extracted (SPEC section 7)."""
 
     effective_area_fraction: float = Field(
@@ -314,7 +310,7 @@ class MetricsConfig(_Section):
     )
 
 
-class AncfConfig(_Section):
+class AncfConfig(Section):
     """Options of the ANCF cable engine (SPEC section 5; ``sim.ancf``)."""
 
     elements_per_cable: int = Field(
@@ -347,7 +343,7 @@ class AncfConfig(_Section):
     )
 
 
-class Scenario(_Section):
+class Scenario(Section):
     """One net deployment. Every number carries its unit in its description."""
 
     engine: str = Field(

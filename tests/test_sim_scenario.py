@@ -1,6 +1,7 @@
 """The scenario contract: defaults, bounds, and errors that name the field (Python API and CLI)."""
 
 import json
+import math
 import subprocess
 import sys
 
@@ -345,3 +346,23 @@ def test_a_check_across_fields_is_told_at_the_field_to_change(data, loc, told):
     (item,) = caught.value.errors()
     assert item["loc"] == loc, item
     assert format_validation_error(caught.value) == told
+
+
+@pytest.mark.parametrize(("data", "told"), [
+    ({"bullets": {"speed": True}}, "bullets.speed: must be a number, not true"),
+    ({"net": {"segments_per_cable": True}}, "net.segments_per_cable: must be a number, not true"),
+    ({"approach": {"target_distance": 6}, "target": {"shape": "sphere", "radius": True}},
+     "target.radius: must be a number, not true"),
+    ({"approach": {"target_distance": 6}, "target": {"shape": "sphere", "radius": 0.5, "offset": [math.nan, 0, 0]}},
+     "target.offset.0: Input should be a finite number"),
+])
+def test_a_boolean_or_a_nan_where_a_number_is_expected_is_refused_at_the_field(data, told):
+    """pydantic read ``true`` as 1: the speed ran at 1 m/s and a cable of one segment was built. The target's
+    sections did not refuse NaN as the others do: an offset of NaN failed as "Value error, cannot convert float
+    NaN to integer" at the scenario (the CLI reads NaN from a JSON file). A switch stays a boolean."""
+    from sim.cli import format_validation_error
+
+    with pytest.raises(ValidationError) as caught:
+        Scenario.model_validate(data)
+    assert format_validation_error(caught.value) == told
+    assert Scenario.model_validate({"perturbations": {"drag": True}}).perturbations.drag is True

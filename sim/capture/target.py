@@ -8,16 +8,13 @@ from __future__ import annotations
 import math
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import Field, ValidationError, field_validator, model_validator
 from pydantic_core import InitErrorDetails, PydanticCustomError
 
 from sim.errors import field_error
+from sim.section import Section
 
 Vector3 = tuple[float, float, float]
-
-
-class _Section(BaseModel):
-    model_config = ConfigDict(extra="forbid", validate_assignment=True)
 
 
 def _bounded(value: Vector3, limit: float, what: str) -> Vector3:
@@ -26,7 +23,7 @@ def _bounded(value: Vector3, limit: float, what: str) -> Vector3:
     return value
 
 
-class TargetConfig(_Section):
+class TargetConfig(Section):
     """A rigid debris object (SPEC section 9): sphere, cylinder (axis along body z) or box (edges along body
     x, y, z). Its centre starts at ``approach.target_distance`` along the travelling direction plus
     ``offset``; attitude, spin and velocity are given at the shot."""
@@ -239,7 +236,7 @@ class TargetConfig(_Section):
         )
 
 
-class ContactConfig(_Section):
+class ContactConfig(Section):
     """Net-target contact (SPEC section 9): compliant normal force ``F_n = K delta^n (1 + D delta')`` of the
     Hunt & Crossley (1975) family with ``D`` from the coefficient of restitution (Lankarani & Nikravesh 1990
     by default), never pulling, and regularised Coulomb friction ``F_t = -mu F_n v_t / max(|v_t|, v_eps)``.

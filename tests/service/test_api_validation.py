@@ -104,6 +104,16 @@ def test_work_beyond_the_limits_is_422_before_queueing(client, settings, scenari
     assert stored(client) == before and queued_messages(settings) == messages
 
 
+def test_a_boolean_for_a_number_is_refused_at_the_field(client):
+    """Over HTTP as in the library (tests/test_sim_scenario.py): ``"speed": true`` is 422 at bullets.speed,
+    nothing stored; it was accepted (202) and run at 1 m/s."""
+    before = stored(client)
+    body = client.post("/v1/simulations", json={"bullets": {"speed": True}}).json()
+    assert body["status"] == 422 and body["field"] == "bullets.speed", body
+    assert body["detail"] == "bullets.speed: must be a number, not true", body
+    assert stored(client) == before
+
+
 def test_principal_moments_no_body_has_are_refused_at_the_inertia(client):
     """Over HTTP as in the library (tests/test_capture_cli.py): 422 at target.inertia, nothing stored."""
     scenario = {"target": {"shape": "sphere", "radius": 0.5, "inertia": [1, 1, 100]},
