@@ -74,10 +74,14 @@ class NetConfig(Section):
     @model_validator(mode="after")
     def _net_fits_limits(self) -> NetConfig:
         side = (self.knots_per_side - 1) * self.mesh_length
-        if side > limits.MAX_NET_SIDE:
+        if side > limits.MAX_NET_SIDE:  # either field can be changed: told at the section, with both ranges
+            most_knots = math.floor(limits.MAX_NET_SIDE / self.mesh_length + 1e-9) + 1
+            longest_mesh = math.floor(limits.MAX_NET_SIDE / (self.knots_per_side - 1) * 1e3) / 1e3  # whole mm
             raise ValueError(
                 f"the net's side (knots_per_side - 1) * mesh_length = {side:g} m is above the limit of "
-                f"{limits.MAX_NET_SIDE:g} m"
+                f"{limits.MAX_NET_SIDE:g} m; allowed: knots_per_side at most {most_knots} with mesh_length "
+                f"{self.mesh_length:g} m, or mesh_length at most {longest_mesh:g} m with knots_per_side "
+                f"{self.knots_per_side}"
             )
         return self
 

@@ -57,10 +57,16 @@ def test_a_shape_without_its_dimension_is_refused_at_that_field(target, field):
 
 
 def test_the_cli_tells_a_whole_section_refused_without_pydantics_prefix():
+    """Either field makes the net's side: the section is named, with the range of each for the other's value
+    (it gave the limit of the side only); both suggested values are accepted."""
     with pytest.raises(ValidationError) as caught:
         Scenario.model_validate({"net": {"knots_per_side": 22, "mesh_length": 10.0}})
     told = format_validation_error(caught.value)
     assert told.startswith("net: the net's side") and "Value error" not in told
+    assert told.endswith("allowed: knots_per_side at most 21 with mesh_length 10 m, or mesh_length at most 9.523 m "
+                         "with knots_per_side 22"), told
+    Scenario.model_validate({"net": {"knots_per_side": 21, "mesh_length": 10.0}})
+    Scenario.model_validate({"net": {"knots_per_side": 22, "mesh_length": 9.523}})
 
 
 @pytest.mark.parametrize(("inertia", "told"), [
