@@ -75,6 +75,12 @@ def _members(annotation: Any) -> tuple:
     return (annotation,)
 
 
+def is_number(annotation: Any) -> bool:
+    """Whether a field's type is a number: ``int`` or ``float``, optional or not."""
+    members = [member for member in _members(annotation) if member is not type(None)]
+    return bool(members) and all(member in (int, float) for member in members)
+
+
 def _models(annotation: Any) -> list[type[BaseModel]]:
     found = []
     for member in _members(annotation):

@@ -110,12 +110,13 @@ def _law(params, stiffness, depth, depth_rate, nx, ny, nz, ux, uy, uz, memory, u
 
 
 @njit(cache=True, error_model="numpy")
-def reduced_mass(mass, params):
+def reduced_mass(mass, inverse_body_mass):
     """The mass [kg] of a contact between a point of ``mass`` [kg] and the body: ``1 / (1 / m + 1 / M_n)``,
-    ``M_n`` the body's mass along the contact's normal (:meth:`sim.capture.target.Target.contact_mass`). A
-    light body moves with the point it is hit by: the contact is stiffer for the pair than for the point
-    against a fixed body, which the step and the viscous and friction caps must resolve."""
-    return 1.0 / (1.0 / mass + params[P_BODY_INVERSE_MASS])
+    ``inverse_body_mass`` [1/kg] the inverse of the body's mass along the contact's normal
+    (:meth:`sim.capture.target.Target.contact_mass`; ``params[P_BODY_INVERSE_MASS]`` in the kernels). A light
+    body moves with the point it is hit by: the contact is stiffer for the pair than for the point against a
+    fixed body, which the step and the viscous and friction caps must resolve."""
+    return 1.0 / (1.0 / mass + inverse_body_mass)
 
 
 @njit(cache=True, error_model="numpy")
@@ -186,6 +187,7 @@ def contact_forces(pos, vel, contact_mass, springs, node_radius, node_stiffness,
     cx, cy, cz = body[BODY_POS], body[BODY_POS + 1], body[BODY_POS + 2]
     wwx, wwy, wwz = to_world(q, body[BODY_OMEGA], body[BODY_OMEGA + 1], body[BODY_OMEGA + 2])
     bound = params[P_BOUND]
+    inverse_body = params[P_BODY_INVERSE_MASS]
     for k in range(3):
         body_force[k] = 0.0
         body_torque[k] = 0.0
@@ -224,7 +226,7 @@ def contact_forces(pos, vel, contact_mass, springs, node_radius, node_stiffness,
             continue
         touching, fx, fy, fz, rx, ry, rz, d, e, fn, memory = _contact(
             params, stiffness, body, wwx, wwy, wwz, pos[i, 0], pos[i, 1], pos[i, 2], vel[i, 0], vel[i, 1],
-            vel[i, 2], node_radius[i], node_memory[i], update, reduced_mass(contact_mass[i], params),
+            vel[i, 2], node_radius[i], node_memory[i], update, reduced_mass(contact_mass[i], inverse_body),
         )
         if update:
             node_memory[i] = memory if touching else 0.0
@@ -244,7 +246,6 @@ def contact_forces(pos, vel, contact_mass, springs, node_radius, node_stiffness,
     stiffness = params[P_STIFFNESS]
     reach = bound + radius
     shape = int(params[P_SHAPE])
-    inverse_body = params[P_BODY_INVERSE_MASS]
     dims = params[P_DIMS:P_DIMS + 3]
     listed = 0
     for j in range(springs.shape[0] if scan else candidate_count[1]):
@@ -458,10 +459,10 @@ def contact_step_limits(scenario) -> dict[str, float]:
     spin = math.sqrt(sum(w * w for w in target.angular_velocity)) * target.bounding_radius()
     speed = WHIP_FACTOR * (scenario.bullets.speed + math.sqrt(sum(v * v for v in target.velocity)) + spin)
     limits = {}
-    body = target.contact_mass()
+    inverse_body_mass = 1.0 / target.contact_mass()
     for field, point, stiffness in (("contact.stiffness", per_contact, contact.stiffness),
                                     ("contact.bullet_stiffness", scenario.bullets.mass, contact.bullet_stiffness)):
-        mass = 1.0 / (1.0 / point + 1.0 / body)
+        mass = reduced_mass(point, inverse_body_mass)
         omega = contact_frequency(stiffness, contact.exponent, mass, 0.5 * mass * speed * speed)
         limits[field] = CONTACT_OMEGA_DT / omega
     return limits

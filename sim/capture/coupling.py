@@ -15,6 +15,7 @@ from sim.capture.contact import (
     CONTACT_HORIZON,
     P_ACTIVE,
     P_BALLISTIC,
+    P_BODY_INVERSE_MASS,
     P_BOUND,
     P_CABLE_RADIUS,
     P_EXPONENT,
@@ -150,13 +151,14 @@ def steps_in_interval(pos, vel, mass, springs, target, interval, steps):
     spring_energy = target[T_SPRING_ENERGY]
     cable_stiffness = params[P_STIFFNESS]
     exponent = params[P_EXPONENT]
+    inverse_body_mass = params[P_BODY_INVERSE_MASS]
     omega = 0.0
     for i in range(pos.shape[0]):
         u = np.sqrt((vel[i, 0] - body[3]) ** 2 + (vel[i, 1] - body[4]) ** 2 + (vel[i, 2] - body[5]) ** 2) + spin
         speed[i] = u
         gap = np.sqrt((pos[i, 0] - cx) ** 2 + (pos[i, 1] - cy) ** 2 + (pos[i, 2] - cz) ** 2)
         if node_stiffness[i] > 0.0 and gap - target[T_RADIUS][i] < reach + NEAR_SPEED_FACTOR * u * interval:
-            m = reduced_mass(share[i] if node_stiffness[i] <= cable_stiffness else mass[i], params)
+            m = reduced_mass(share[i] if node_stiffness[i] <= cable_stiffness else mass[i], inverse_body_mass)
             v = NEAR_SPEED_FACTOR * u
             omega = max(omega, contact_frequency(node_stiffness[i], exponent, m, node_energy[i] + 0.5 * m * v * v))
     for s in range(springs.shape[0]):
@@ -165,7 +167,7 @@ def steps_in_interval(pos, vel, mass, springs, target, interval, steps):
         gap = np.sqrt(segment_to_point(pos, a, b, cx, cy, cz))
         u = max(speed[a], speed[b])
         if gap - params[P_CABLE_RADIUS] < reach + NEAR_SPEED_FACTOR * u * interval:
-            m = reduced_mass(min(share[a], share[b]), params)
+            m = reduced_mass(min(share[a], share[b]), inverse_body_mass)
             v = NEAR_SPEED_FACTOR * u
             omega = max(omega, contact_frequency(cable_stiffness, exponent, m, spring_energy[s] + 0.5 * m * v * v))
     if omega > 0.0 and interval > CONTACT_HORIZON * (1.0 + 1e-9):
