@@ -152,7 +152,11 @@ def startup_mode(settings: Settings, host: str) -> tuple[str, str]:
                 f"read and cancel every team's work. Create a key (`tethernet keys create --team T --admin`), set "
                 f"TETHERNET_ADMIN_KEY, or {allowed}."
             )
-        return "open", (
+        if settings.auth == "open":
+            return "open", f"access control: OPEN ({why}): any caller sees and cancels every run"
+        # Still auto: each call checks whether a key exists, so the first key made turns access control on
+        # in this running service (pinning it open here left it open after `tethernet keys create`).
+        return "auto", (
             f"access control: OPEN ({why}): any caller sees and cancels every run; "
             "`tethernet keys create --team T` turns access control on"
         )

@@ -25,7 +25,7 @@ from app.db.session import session_scope
 from app.db.statuses import SimulationStatus
 from app.services import keys
 from tests.service.conftest import DATABASES, postgres_database
-from tests.service.stack import ROOT, free_port
+from tests.service.stack import ROOT, Stack, free_port
 
 CAMPAIGN = {
     "name": "access-2",
@@ -232,12 +232,14 @@ def test_the_cli_names_an_unmigrated_database(tmp_path):
 def test_modes_at_start_up(tmp_path):
     empty = Settings(data_dir=tmp_path)  # no database yet: no key
     mode, message = startup_mode(empty, "127.0.0.1")
-    assert mode == "open" and "OPEN" in message
+    assert mode == "auto" and "OPEN" in message  # open while no key exists, not pinned open
+    assert startup_mode(Settings(data_dir=tmp_path, auth="open"), "127.0.0.1")[0] == "open"
     with pytest.raises(RefuseToStart, match="refusing to listen on 0.0.0.0"):
         startup_mode(empty, "0.0.0.0")
     with pytest.raises(RefuseToStart):
         startup_mode(Settings(data_dir=tmp_path, auth="open"), "192.168.1.20")
-    assert startup_mode(Settings(data_dir=tmp_path, allow_open=True), "0.0.0.0")[0] == "open"
+    assert startup_mode(Settings(data_dir=tmp_path, allow_open=True), "0.0.0.0")[0] == "auto"
+    assert startup_mode(Settings(data_dir=tmp_path, auth="open", allow_open=True), "0.0.0.0")[0] == "open"
     keyed = Settings(data_dir=tmp_path, admin_key="k" * 40)
     assert startup_mode(keyed, "0.0.0.0")[0] == "required"  # pinned: revoking every key cannot open it
     assert startup_mode(keyed, "::1")[0] == "auto"
@@ -261,3 +263,23 @@ def test_the_admin_key_of_the_environment(settings, tokens, work):
     with TestClient(create_app(configured)) as client:
         assert client.get("/v1/keys", headers=auth(secret)).status_code == 200
         assert client.get("/v1/keys", headers=auth(secret + "y")).status_code == 401
+
+
+def test_a_key_made_while_the_service_runs_open_turns_access_control_on(tmp_path):
+    """Started on loopback with no key (``auto``: open while none exists), the service tells its log that
+    ``tethernet keys create`` turns access control on; the first key made while it runs must do so at once.
+    It used to pin the running service to ``open`` at start-up: after the key was made, a call without one
+    still listed every team's work (200)."""
+    stack = Stack(tmp_path)
+    try:
+        stack.cli("db", "upgrade")
+        stack.start_api()
+        assert stack.client.get("/v1/simulations").status_code == 200  # open: no key exists yet
+        token = stack.cli("keys", "create", "--team", "first-team").stdout.strip()
+        refused = stack.client.get("/v1/simulations")
+        assert refused.status_code == 401, refused.text
+        allowed = stack.client.get("/v1/simulations", headers={"Authorization": f"Bearer {token}"})
+        assert allowed.status_code == 200, allowed.text
+        assert allowed.json()["total"] == 0
+    finally:
+        stack.close()
