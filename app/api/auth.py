@@ -18,9 +18,10 @@ from fastapi.security import APIKeyHeader, HTTPAuthorizationCredentials, HTTPBea
 from sqlalchemy import Select
 from starlette.concurrency import run_in_threadpool
 
-from app.api.deps import SessionDep, SettingsDep
+from app.api.deps import SettingsDep
 from app.core.config import Settings
 from app.core.errors import Problem
+from app.db.session import statement_connection
 from app.services import keys
 
 _bearer = HTTPBearer(auto_error=False, description="An API key: `Authorization: Bearer tn_...`")
@@ -58,31 +59,37 @@ def _unauthorized(detail: str) -> Problem:
 
 
 async def authenticate(
-    session: SessionDep,
     settings: SettingsDep,
     bearer: Annotated[HTTPAuthorizationCredentials | None, Depends(_bearer)] = None,
     header: Annotated[str | None, Depends(_header)] = None,
 ) -> Access:
     """On the event loop when no database look-up is needed (an open service): a plain function would
     cost every request a trip through the thread pool (measured in bench/api_load.py); the look-ups of a
-    key, or of whether one exists, go to the thread pool."""
+    key, or of whether one exists, go to the thread pool, each on a connection of its own
+    (:func:`statement_connection`), so that the request's session has not begun when its route runs."""
     token = (bearer.credentials if bearer is not None else None) or header
     if token:
-        return await run_in_threadpool(_access_of, session, settings, token.strip())
+        return await run_in_threadpool(_access_of, settings, token.strip())
     if settings.auth == "open":
         return OPEN
     if settings.auth == "auto" and settings.admin_key is None and not await run_in_threadpool(
-        keys.active_exists, session
+        _any_active_key, settings
     ):
         return OPEN
     raise _unauthorized("an API key is required: send `Authorization: Bearer <key>` or `X-API-Key: <key>`")
 
 
-def _access_of(session, settings: Settings, token: str) -> Access:
+def _any_active_key(settings: Settings) -> bool:
+    with statement_connection(settings.resolved_database_url) as connection:
+        return keys.active_exists(connection)
+
+
+def _access_of(settings: Settings, token: str) -> Access:
     secret = settings.admin_key.get_secret_value() if settings.admin_key is not None else None
     if secret is not None and keys.matches(token, secret):
         return Access(team=keys.ENV_ADMIN_TEAM, admin=True, key_id=keys.ENV_ADMIN_ID)
-    row = keys.find(session, token)
+    with statement_connection(settings.resolved_database_url) as connection:
+        row = keys.find(connection, token)
     if row is None:
         raise _unauthorized("the API key is unknown or revoked")
     return Access(team=row.team, admin=row.admin, key_id=row.id)

@@ -15,7 +15,7 @@ import time
 from collections.abc import Iterator
 from contextlib import AbstractContextManager, contextmanager, nullcontext
 
-from sqlalchemy import Engine, create_engine, event, exc
+from sqlalchemy import Connection, Engine, create_engine, event, exc
 from sqlalchemy.orm import Session, sessionmaker
 
 
@@ -211,11 +211,24 @@ def session_scope(url: str) -> Iterator[Session]:
 
 def single_statements(session: Session) -> Session:
     """Let each statement of ``session`` commit on its own on a database server, for a request whose work
-    is one statement (the read of one run, a submission without an ``Idempotency-Key``): no ``BEGIN`` before
-    it and no ``COMMIT`` or ``ROLLBACK`` after, two round trips of three (measured in bench/api_load.py).
-    One statement is atomic and sees one snapshot either way. Left as it is when the session already began
-    (an API key was looked up in it) and on SQLite (whose driver opens no transaction for a ``SELECT``, and
-    whose writers queue behind :func:`write_lock`)."""
+    is one statement (a submission without an ``Idempotency-Key``): no ``BEGIN`` before it and no ``COMMIT``
+    or ``ROLLBACK`` after, two round trips of three (measured in bench/api_load.py). One statement is atomic
+    and sees one snapshot either way. Left as it is when the session already began and on SQLite (whose
+    driver opens no transaction for a ``SELECT``, and whose writers queue behind :func:`write_lock`)."""
     if not session.in_transaction() and session.get_bind().dialect.name != "sqlite":
         session.connection(execution_options={"isolation_level": "AUTOCOMMIT"})
     return session
+
+
+@contextmanager
+def statement_connection(url: str) -> Iterator[Connection]:
+    """A pooled connection for reads of one statement each, outside any session (the API key's look-up, the
+    read of one run): on a database server each statement commits on its own, with no ``BEGIN`` before it
+    and no ``ROLLBACK`` when the connection goes back to the pool, and without the ORM session's
+    bookkeeping. Measured on PostgreSQL (in process, CPU per call): the existence of an active key 410 ->
+    250 us, the read of one run 470 -> 300 us (bench/api_load.py, fifteenth session)."""
+    engine = engine_for(url)
+    with engine.connect() as connection:
+        if engine.dialect.name != "sqlite":
+            connection = connection.execution_options(isolation_level="AUTOCOMMIT")
+        yield connection

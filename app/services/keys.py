@@ -14,7 +14,7 @@ import re
 import secrets
 from dataclasses import dataclass
 
-from sqlalchemy import select, update
+from sqlalchemy import Connection, Row, bindparam, select, update
 from sqlalchemy.orm import Session
 
 from app.db.models import ApiKey, utcnow
@@ -88,14 +88,24 @@ def revoke(session: Session, key_id: str) -> ApiKey | None:
     return row
 
 
-def active_exists(session: Session) -> bool:
-    return session.execute(select(ApiKey.id).where(ApiKey.revoked_at.is_(None)).limit(1)).first() is not None
+_ANY_ACTIVE = select(ApiKey.id).where(ApiKey.revoked_at.is_(None)).limit(1)
+_BY_HASH = select(ApiKey.id, ApiKey.team, ApiKey.admin, ApiKey.key_hash, ApiKey.revoked_at).where(
+    ApiKey.key_hash == bindparam("digest")
+)
+"""Built once (SQLAlchemy computes a statement's cache key once per statement object); the look-up reads the
+columns the caller's access needs, so that it runs on a plain connection as in a session."""
 
 
-def find(session: Session, token: str) -> ApiKey | None:
-    """The active key of this token, or None (unknown or revoked)."""
+def active_exists(db: Session | Connection) -> bool:
+    """Whether any key is active, on a session or a connection (:func:`app.db.session.statement_connection`)."""
+    return db.execute(_ANY_ACTIVE).first() is not None
+
+
+def find(db: Session | Connection, token: str) -> Row | None:
+    """The active key of this token (``id``, ``team``, ``admin``), or None (unknown or revoked); on a session or
+    a connection."""
     digest = hash_token(token)
-    row = session.execute(select(ApiKey).where(ApiKey.key_hash == digest)).scalar_one_or_none()
+    row = db.execute(_BY_HASH, {"digest": digest}).first()
     if row is None or row.revoked_at is not None or not hmac.compare_digest(row.key_hash, digest):
         return None
     return row

@@ -5,7 +5,7 @@ from __future__ import annotations
 from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, create_model
-from sqlalchemy import Select, bindparam, func, select
+from sqlalchemy import Connection, Select, bindparam, func, select
 from sqlalchemy.orm import Session
 
 from app.core.errors import Problem
@@ -180,6 +180,7 @@ _DETAIL = select(*(getattr(Simulation, name) for name in DETAIL_COLUMNS)).where(
 """Built once: SQLAlchemy computes a statement's cache key once per statement object."""
 
 
-def detail_row(session: Session, simulation_id: str):
-    """The :data:`DETAIL_COLUMNS` of one run (a row read like the ORM object: ``row.status``), or None."""
-    return session.execute(_DETAIL, {"id": simulation_id}).first()
+def detail_row(db: Session | Connection, simulation_id: str):
+    """The :data:`DETAIL_COLUMNS` of one run (a row read like the ORM object: ``row.status``), or None; on a
+    session or a connection (:func:`app.db.session.statement_connection`)."""
+    return db.execute(_DETAIL, {"id": simulation_id}).first()

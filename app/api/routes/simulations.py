@@ -22,7 +22,7 @@ from app.api.schemas import (
 )
 from app.core.errors import Problem
 from app.db.models import Simulation, SimulationOutput
-from app.db.session import single_statements
+from app.db.session import statement_connection
 from app.db.statuses import SimulationStatus
 from app.services import idempotency, outputs, purge, submission
 from app.services.queries import ListQuery, detail_row, list_simulations
@@ -87,13 +87,11 @@ def list_all(
 @router.get(
     "/{simulation_id}", response_model=SimulationDetail, operation_id="simulations-get", summary="One simulation"
 )
-def get_one(simulation_id: str, session: SessionDep, access: AccessDep):
+def get_one(simulation_id: str, settings: SettingsDep, access: AccessDep):
     """Status, progress, the scenario and, once succeeded, the metrics (names of ``tethernet run --json``)."""
-    try:
-        row = detail_row(single_statements(session), simulation_id)
-        return json_response(detail(_visible(row, simulation_id, access)))
-    finally:
-        session.close()  # here, in the request's thread: the dependency's close then needs no trip of its own
+    with statement_connection(settings.resolved_database_url) as connection:  # one statement, no session
+        row = detail_row(connection, simulation_id)
+    return json_response(detail(_visible(row, simulation_id, access)))
 
 
 @router.delete(
