@@ -10,6 +10,7 @@ one does. A key that is presented is always checked, in every mode: an unknown o
 from __future__ import annotations
 
 import ipaddress
+import time
 from dataclasses import dataclass
 from typing import Annotated
 
@@ -72,16 +73,39 @@ async def authenticate(
         return await run_in_threadpool(_access_of, settings, token.strip())
     if settings.auth == "open":
         return OPEN
-    if settings.auth == "auto" and settings.admin_key is None and not await run_in_threadpool(
-        _any_active_key, settings
-    ):
+    if settings.auth == "auto" and settings.admin_key is None and not await _any_active_key(settings):
         return OPEN
     raise _unauthorized("an API key is required: send `Authorization: Bearer <key>` or `X-API-Key: <key>`")
 
 
-def _any_active_key(settings: Settings) -> bool:
-    with statement_connection(settings.resolved_database_url) as connection:
+KEY_CHECK_INTERVAL = 1.0
+"""How long an API process goes on with its last answer to "does an active key exist?" in ``auto`` mode [s]:
+the first key made turns access control on within this time (a call that presents a key is checked every
+time). Asked on every call, the look-up was a trip through the thread pool and a round trip per call that
+presented no key: on PostgreSQL + Redis with ``--workers 2`` a GET of one run took 2.5-2.8 instead of 1.6 ms
+of the API's CPU (wrk, 6 connections; bench/api_load.py, fifteenth session)."""
+_key_checks: dict[str, tuple[float, bool]] = {}
+
+
+async def _any_active_key(settings: Settings) -> bool:
+    url = settings.resolved_database_url
+    checked = _key_checks.get(url)
+    asked = time.monotonic()
+    if checked is not None and asked - checked[0] <= KEY_CHECK_INTERVAL:
+        return checked[1]
+    exists = await run_in_threadpool(_look_for_active_key, url)
+    _key_checks[url] = (asked, exists)  # the time it was asked, not answered: never trusted longer than the interval
+    return exists
+
+
+def _look_for_active_key(url: str) -> bool:
+    with statement_connection(url) as connection:
         return keys.active_exists(connection)
+
+
+def forget_key_check() -> None:
+    """Ask again at the next call (a key was made or revoked in this process)."""
+    _key_checks.clear()
 
 
 def _access_of(settings: Settings, token: str) -> Access:

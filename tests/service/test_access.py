@@ -8,6 +8,7 @@ from __future__ import annotations
 import hashlib
 import subprocess
 import sys
+import time
 from collections.abc import Iterator
 from contextlib import ExitStack
 
@@ -16,7 +17,8 @@ import pytest
 from fastapi.testclient import TestClient
 from sqlalchemy import create_engine, text
 
-from app.api.auth import RefuseToStart, startup_mode
+from app.api import auth as auth_module
+from app.api.auth import KEY_CHECK_INTERVAL, RefuseToStart, startup_mode
 from app.api.main import create_app
 from app.core.config import Settings
 from app.db import arrays, migrate
@@ -267,19 +269,45 @@ def test_the_admin_key_of_the_environment(settings, tokens, work):
 
 def test_a_key_made_while_the_service_runs_open_turns_access_control_on(tmp_path):
     """Started on loopback with no key (``auto``: open while none exists), the service tells its log that
-    ``tethernet keys create`` turns access control on; the first key made while it runs must do so at once.
-    It used to pin the running service to ``open`` at start-up: after the key was made, a call without one
-    still listed every team's work (200)."""
+    ``tethernet keys create`` turns access control on; the first key made while it runs must do so within
+    ``KEY_CHECK_INTERVAL``. It used to pin the running service to ``open`` at start-up: after the key was made,
+    a call without one still listed every team's work (200), for good."""
     stack = Stack(tmp_path)
     try:
         stack.cli("db", "upgrade")
         stack.start_api()
         assert stack.client.get("/v1/simulations").status_code == 200  # open: no key exists yet
         token = stack.cli("keys", "create", "--team", "first-team").stdout.strip()
+        made = time.monotonic()
+        while stack.client.get("/v1/simulations").status_code == 200 and time.monotonic() - made < 10:
+            time.sleep(0.05)
         refused = stack.client.get("/v1/simulations")
         assert refused.status_code == 401, refused.text
+        # The interval plus what the machine's load adds to a call and to the polling (generous: a shared host).
+        assert time.monotonic() - made < KEY_CHECK_INTERVAL + 3.0
         allowed = stack.client.get("/v1/simulations", headers={"Authorization": f"Bearer {token}"})
         assert allowed.status_code == 200, allowed.text
         assert allowed.json()["total"] == 0
     finally:
         stack.close()
+
+
+def test_the_check_for_a_key_is_asked_again_after_its_interval(tmp_path, monkeypatch):
+    """In process, on a database of its own: with no key the service is open; a key made in the database is
+    seen once the process's last answer is older than ``KEY_CHECK_INTERVAL`` (set to 0 here: at the next
+    call), and so is its revocation."""
+    monkeypatch.setattr(auth_module, "KEY_CHECK_INTERVAL", 0.0)
+    auth_module.forget_key_check()
+    fresh = Settings(data_dir=tmp_path, auth="auto")
+    fresh.ensure_data_dir()
+    migrate.upgrade(fresh.resolved_database_url)
+    with TestClient(create_app(fresh)) as client:
+        assert client.get("/v1/simulations").status_code == 200
+        with session_scope(fresh.resolved_database_url) as session:
+            made = keys.create(session, "late-team")
+        assert client.get("/v1/simulations").status_code == 401
+        assert client.get("/v1/simulations", headers=auth(made.token)).status_code == 200
+        with session_scope(fresh.resolved_database_url) as session:
+            keys.revoke(session, made.row.id)
+        assert client.get("/v1/simulations", headers=auth(made.token)).status_code == 401
+        assert client.get("/v1/simulations").status_code == 200  # no active key: open again (loopback's auto)

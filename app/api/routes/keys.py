@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from fastapi import APIRouter
 
-from app.api.auth import ADMIN_RESPONSES, AdminDep
+from app.api.auth import ADMIN_RESPONSES, AdminDep, forget_key_check
 from app.api.deps import SessionDep
 from app.api.schemas import KeyCreated, KeyInfo, KeyPage, KeyRequest, key_info
 from app.core.errors import Problem
@@ -17,6 +17,7 @@ router = APIRouter(prefix="/keys", tags=["keys"], responses=ADMIN_RESPONSES)
 def create_key(body: KeyRequest, session: SessionDep, _admin: AdminDep):
     """The answer holds the key itself, once: only its SHA-256 is stored."""
     made = keys.create(session, body.team, admin=body.admin, note=body.note)
+    forget_key_check()
     return KeyCreated(**key_info(made.row).model_dump(), key=made.token)
 
 
@@ -29,6 +30,7 @@ def list_keys(session: SessionDep, _admin: AdminDep, include_revoked: bool = Fal
 def revoke_key(key_id: str, session: SessionDep, _admin: AdminDep):
     """The key is refused (401) from now on; it stays listed with ``include_revoked=true``."""
     row = keys.revoke(session, key_id)
+    forget_key_check()
     if row is None:
         raise Problem(404, "Not found", f"no API key {key_id}", kind="not-found", field="key_id")
     return key_info(row)
