@@ -31,8 +31,9 @@ from locust.contrib.fasthttp import FastHttpUser
 # reference cycles it leaves are freed when it exits.
 gc.disable()
 
-USER_RATE = 5.0
-"""Requests per second of one user [1/s]: a 200 ms pacing interval, well above the latency aimed at."""
+USER_RATE = float(os.environ.get("TETHERNET_LOAD_USER_RATE", "5.0"))
+"""Requests per second of one user [1/s] (bench/api_load.py's ``USER_RATE``, which h2load's clients share): a
+200 ms pacing interval, well above the latency aimed at."""
 WARMUP = float(os.environ.get("TETHERNET_LOAD_WARMUP", "0.7"))
 """Seconds at the start of each window that are not counted (users being added) [s]."""
 ADAPTIVE = os.environ.get("TETHERNET_LOAD_ADAPTIVE", "0") == "1"

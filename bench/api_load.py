@@ -133,6 +133,14 @@ NEW_DEPENDENCIES = ("uvloop", "httptools")
 tree when its ``pyproject.toml`` does not name them (it was installed without them)."""
 PG_ADMIN_URL = os.environ.get("TETHERNET_BENCH_PG_ADMIN", "postgresql://postgres@127.0.0.1:5432/test")
 LOCUSTFILE = Path(__file__).with_name("_locustfile.py")
+SCENARIO = ROOT / "examples" / "paper-baseline.json"
+USER_RATE = 5.0
+"""Requests per second of one simulated user, in both generators (``bench/_locustfile.py``) [1/s]."""
+GENERATORS = [g.strip() for g in os.environ.get("TETHERNET_BENCH_API_GENERATORS", "locust").split(",") if g.strip()]
+"""The load generators to measure with, in turn: ``locust`` (Python, about 0.6-0.8 ms of CPU per request on
+this 2-core machine, taken from the cores the API runs on) and ``h2load`` (nghttp2's, in C, Debian's
+``nghttp2-client``: tens of microseconds per request), so that the API's own rate is seen apart from its
+generator's share of the machine."""
 
 
 def _cpu_seconds(group: int) -> float:
@@ -176,7 +184,7 @@ def _locust(base: str, kind: str, target: str, rates: list[float], window: float
         env = dict(os.environ, TETHERNET_LOAD_KIND=kind, TETHERNET_LOAD_TARGET=target,
                    TETHERNET_LOAD_RATES=",".join(f"{r:.1f}" for r in rates), TETHERNET_LOAD_WINDOW=str(window),
                    TETHERNET_LOAD_WARMUP=str(warmup), TETHERNET_LOAD_ADAPTIVE="1" if adaptive else "0",
-                   TETHERNET_LOAD_OUT=str(out), PYTHONUNBUFFERED="1")
+                   TETHERNET_LOAD_OUT=str(out), TETHERNET_LOAD_USER_RATE=str(USER_RATE), PYTHONUNBUFFERED="1")
         api_before = _cpu_seconds(api_group)
         servers_before = servers()
         started = time.perf_counter()
@@ -198,6 +206,80 @@ def _locust(base: str, kind: str, target: str, rates: list[float], window: float
         "wall_s": wall,
     }
     return windows, cpu
+
+
+H2LOAD_PROCESSES = 10
+"""h2load processes per window, started ``1 / (USER_RATE * H2LOAD_PROCESSES)`` s apart: one process starts all of
+its clients at once and their pacing timers stay in step, so a single process offered its load in bursts of
+every client at once (40 requests every 200 ms at 200/s: p50 41 ms against 4-6 ms with wrk at 1,400/s)."""
+
+
+def _h2load(base: str, kind: str, target: str, rates: list[float], window: float, warmup: float,
+            api_group: int, adaptive: bool, servers=lambda: {}) -> tuple[list[dict], dict]:
+    """The windows of :func:`_locust`, offered by h2load instead (HTTP/1.1): as many clients as locust's users
+    (``rate / USER_RATE``), each at ``USER_RATE`` requests per second (``--rps``), spread over
+    :data:`H2LOAD_PROCESSES` staggered processes; a client sends its next request when its pace says so or,
+    behind it, as soon as its answer is in, as a locust user does. Every request's start and duration come from
+    h2load's ``--log-file``; those started in the first ``warmup`` s of a window or after it are not counted."""
+    windows: list[dict] = []
+    api_before = _cpu_seconds(api_group)
+    servers_before = servers()
+    started = time.perf_counter()
+    before = os.times()
+    url = f"{base}/v1/simulations" + (f"/{target}" if kind == "get" else "")
+    body = ["-d", str(SCENARIO), "-H", "content-type: application/json"] if kind == "post" else []
+    for index, rate in enumerate(rates):
+        clients = max(1, int(-(-rate // USER_RATE)))
+        shares = [len(range(i, clients, H2LOAD_PROCESSES)) for i in range(min(clients, H2LOAD_PROCESSES))]
+        with tempfile.TemporaryDirectory(prefix="tethernet-h2load-") as tmp:
+            logs = [Path(tmp) / f"requests-{i}.tsv" for i in range(len(shares))]
+            begun = time.time()
+            running = []
+            for i, share in enumerate(shares):
+                running.append(subprocess.Popen(
+                    ["h2load", "--h1", "-c", str(share), "--rps", f"{rate / clients:.4f}", "-D",
+                     f"{round(window * 1000)}ms", *body, "--log-file", str(logs[i]), url],
+                    stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+                time.sleep(1.0 / (USER_RATE * len(shares)))
+            for process in running:
+                if process.wait(timeout=window + 60) != 0:
+                    raise RuntimeError(f"h2load exited with {process.returncode}")
+            requests = [line.split("\t") for log in logs for line in log.read_text().splitlines() if line.strip()]
+        counted_from, counted_to = (begun + warmup) * 1e6, (begun + window) * 1e6
+        latencies, errors = [], 0
+        for start_us, status, duration_us in (r[:3] for r in requests):
+            if not counted_from <= float(start_us) < counted_to:
+                continue
+            if 200 <= int(status) < 300:
+                latencies.append(float(duration_us) / 1e3)
+            else:
+                errors += 1
+        latencies.sort()
+        counted = window - warmup
+        windows.append({"rate": rate, "sent": len(latencies) + errors, "counted_s": counted,
+                        "achieved": (len(latencies) + errors) / counted, "ok": len(latencies), "errors": errors,
+                        "errors_sample": [f"{errors} answers not 2xx or not received"] if errors else [],
+                        "p50_ms": _quantile(latencies, 0.50), "p99_ms": _quantile(latencies, 0.99)})
+        if adaptive and index >= 1 and not _follows(windows[-1]):
+            break
+    after = os.times()
+    requests_total = sum(w["ok"] + w["errors"] for w in windows) or 1
+    servers_after = servers()
+    return windows, {
+        "api_cpu_ms_per_request": (_cpu_seconds(api_group) - api_before) * 1e3 / requests_total,
+        "database_and_broker_cpu_ms_per_request": sum(
+            cpu - servers_before.get(pid, 0.0) for pid, cpu in servers_after.items()) * 1e3 / requests_total,
+        "load_cpu_ms_per_request": (after.children_user + after.children_system - before.children_user
+                                    - before.children_system) * 1e3 / requests_total,
+        "wall_s": time.perf_counter() - started,
+    }
+
+
+def _quantile(ordered: list[float], q: float) -> float | None:
+    """As ``bench/_locustfile.py`` takes it."""
+    if not ordered:
+        return None
+    return ordered[min(len(ordered) - 1, int(round(q * (len(ordered) - 1))))]
 
 
 def _wait_idle(group: int, base: str, timeout: float = 120.0) -> None:
@@ -231,7 +313,8 @@ def _follows(window: dict) -> bool:
     return window["errors"] == 0 and window["achieved"] >= FOLLOW * window["rate"]
 
 
-def measure(service: Service, kind: str, target: str, size: str, servers=lambda: {}) -> dict:
+def measure(service: Service, kind: str, target: str, size: str, servers=lambda: {}, generator: str = "locust") -> dict:
+    load = {"locust": _locust, "h2load": _h2load}[generator]
     first, factor, window, warmup, repeat_window, repeats = SIZES[size]
     rates = []
     rate = first
@@ -239,7 +322,7 @@ def measure(service: Service, kind: str, target: str, size: str, servers=lambda:
         rates.append(rate)
         rate *= factor
     group = service.processes["api"][0].pid
-    steps, step_cpu = _locust(service.base, kind, target, [first, *rates], window, warmup, group, adaptive=True,
+    steps, step_cpu = load(service.base, kind, target, [first, *rates], window, warmup, group, adaptive=True,
                                servers=servers)
     ran = [w for w in steps[1:] if w["ok"] + w["errors"] > 0]  # the first window warms the server up
     followed = [w for w in ran if _follows(w)]
@@ -249,7 +332,7 @@ def measure(service: Service, kind: str, target: str, size: str, servers=lambda:
     _wait_idle(group, service.base)  # the backlog of the saturated window is still being answered
     half = sustained / 2
     plan = [sustained, half] * repeats
-    repeated, repeat_cpu = _locust(service.base, kind, target, plan, repeat_window, warmup, group, adaptive=False,
+    repeated, repeat_cpu = load(service.base, kind, target, plan, repeat_window, warmup, group, adaptive=False,
                                      servers=servers)
     at_rate = [w for w in repeated[0::2]]
     at_half = [w for w in repeated[1::2]]
@@ -324,7 +407,7 @@ def installation(tree: Path, mode: str, redis: _Redis | None, hidden: Path | Non
         with Service(tree, env=env) as service:
             service.migrate()
             service.start_api(workers=API_WORKERS)
-            scenario = json.loads((ROOT / "examples" / "paper-baseline.json").read_text())
+            scenario = json.loads(SCENARIO.read_text())
             files = service.data_dir
             yield {
                 "service": service,
@@ -341,28 +424,35 @@ def installation(tree: Path, mode: str, redis: _Redis | None, hidden: Path | Non
 
 def bench_mode(mode: str, before: Path, hidden: Path, size: str, redis: _Redis | None) -> dict:
     """Today's API and this checkout's, both started (idle when not measured), measured in turn for each
-    endpoint, so that a change of the machine's load between them weighs on both alike."""
+    generator and endpoint, so that a change of the machine's load between them weighs on both alike. With one
+    generator its figures are the mode's; with several, each generator's are under its name."""
     with ExitStack() as stack:
         trees = {"today": stack.enter_context(installation(before, mode, redis, hidden)),
                  "new": stack.enter_context(installation(ROOT, mode, redis))}
-        results: dict = {name: {} for name in trees}
-        for kind in ("post", "get"):
-            for name, it in trees.items():
-                results[name][kind] = measure(it["service"], kind, it["target"] if kind == "get" else "", size,
-                                              it["servers"])
+        by_generator: dict = {}
+        for generator in GENERATORS:
+            results: dict = {name: {} for name in trees}
+            for kind in ("post", "get"):
+                for name, it in trees.items():
+                    results[name][kind] = measure(it["service"], kind, it["target"] if kind == "get" else "", size,
+                                                  it["servers"], generator)
+            by_generator[generator] = results
         for name, it in trees.items():
             rows = _rows(it["database_url"])
-            results[name]["rows"] = rows
-            results[name]["queued_messages"] = _queued_messages(it["broker_url"], it["queue"])
-            results[name]["one_message_per_row"] = results[name]["queued_messages"] == rows
-    today, new = results["today"], results["new"]
-    ratios = {}
-    for kind in ("post", "get"):
-        ratios[f"{kind}_sustained"] = _ratio(new[kind]["sustained_per_s"], today[kind]["sustained_per_s"])
-        ratios[f"{kind}_half_p99"] = _ratio(new[kind]["half_p99_ms"], today[kind]["half_p99_ms"])
-        ratios[f"{kind}_api_cpu_per_request"] = _ratio(new[kind]["repeat_cpu"]["api_cpu_ms_per_request"],
-                                                       today[kind]["repeat_cpu"]["api_cpu_ms_per_request"])
-    return {"today": today, "new": new, "ratio_new_over_today": ratios}
+            queued = _queued_messages(it["broker_url"], it["queue"])
+            for results in by_generator.values():
+                results[name].update(rows=rows, queued_messages=queued, one_message_per_row=queued == rows)
+    reports = {}
+    for generator, results in by_generator.items():
+        today, new = results["today"], results["new"]
+        ratios = {}
+        for kind in ("post", "get"):
+            ratios[f"{kind}_sustained"] = _ratio(new[kind]["sustained_per_s"], today[kind]["sustained_per_s"])
+            ratios[f"{kind}_half_p99"] = _ratio(new[kind]["half_p99_ms"], today[kind]["half_p99_ms"])
+            ratios[f"{kind}_api_cpu_per_request"] = _ratio(new[kind]["repeat_cpu"]["api_cpu_ms_per_request"],
+                                                           today[kind]["repeat_cpu"]["api_cpu_ms_per_request"])
+        reports[generator] = {"generator": generator, "today": today, "new": new, "ratio_new_over_today": ratios}
+    return reports[GENERATORS[0]] if len(reports) == 1 else reports
 
 
 def _create_database() -> tuple[str, str]:
@@ -417,7 +507,11 @@ class _Redis:
 def main() -> dict:
     size = os.environ.get("TETHERNET_BENCH_API_SIZE", "default")
     modes = [m.strip() for m in os.environ.get("TETHERNET_BENCH_API_MODES", "pg,embedded").split(",") if m.strip()]
+    if "h2load" in GENERATORS and shutil.which("h2load") is None:
+        raise SystemExit("TETHERNET_BENCH_API_GENERATORS names h2load, which is not installed "
+                         "(Debian: apt-get install nghttp2-client)")
     report: dict = {"size": size, "api_workers": API_WORKERS, "before": BEFORE, "cpu_count": os.cpu_count(),
+                    "generators": GENERATORS,
                     "load_average_start": os.getloadavg(), "aims": {"post_per_s": 400, "get_per_s": 1500,
                                                                     "p99_ms_at_half_rate": 50}}
     before = export_tree(BEFORE)
