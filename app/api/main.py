@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+from collections.abc import AsyncIterator
+from contextlib import asynccontextmanager
+
+import anyio.to_thread
 from fastapi import APIRouter, FastAPI
 
 from app import dashboard
@@ -39,6 +43,17 @@ class _Service(FastAPI):
         return SecurityHeaders(HostCheck(stack, self.state.settings.allowed_hosts))
 
 
+@asynccontextmanager
+async def _request_threads(app: FastAPI) -> AsyncIterator[None]:
+    """The event loop's thread pool (plain ``def`` routes and dependencies) sized to ``TETHERNET_API_THREADS``.
+    anyio's default of 40 let as many requests take the interpreter lock in turn: the GET of one run with 100
+    connections at once on PostgreSQL + Redis (2 API processes, wrk, 6 rounds in two commands, alternating)
+    832-1,144/s at 1.44-1.96 ms of API CPU each, with 4 threads 1,155-1,442/s at 1.21-1.51 ms (2, 8 and 12
+    threads within the noise of 4; fifteenth session)."""
+    anyio.to_thread.current_default_thread_limiter().total_tokens = app.state.settings.api_threads
+    yield
+
+
 def create_app(settings: Settings | None = None) -> FastAPI:
     settings = settings or get_settings()
     app = _Service(
@@ -51,6 +66,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         redoc_url=None,
         openapi_url="/openapi.json",
         generate_unique_id_function=openapi.operation_id,
+        lifespan=_request_threads,
     )
     app.state.settings = settings
     errors.install(app, explain=lambda items: limits.explain_bounds(items, settings))

@@ -120,6 +120,13 @@ class Settings(BaseSettings):
     )
     max_request_bytes: int = Field(1_000_000, ge=1024, description="Largest request body [bytes]")
     max_page_size: int = Field(500, ge=1, le=10_000, description="Largest `limit` of a list request [-]")
+    api_threads: int = Field(
+        4,
+        ge=1,
+        le=256,
+        description="Threads per API process for the routes that wait on the database; beyond a few they add "
+        "only contention for Python's interpreter lock (bench/api_load.py) [-]",
+    )
     allowed_hosts: Annotated[list[str], NoDecode] = Field(
         default_factory=lambda: ["localhost", "127.0.0.1"],
         min_length=1,

@@ -90,7 +90,7 @@ def submit(session: Session, settings: Settings, scenario: Scenario, idempotency
     row_id = values["id"]
     answer = Submitted(row_id, SimulationStatus.queued.value, f"/v1/simulations/{row_id}")
     if idempotency_key is None:
-        single_statements(session)  # the insert is the whole of it (with a key, the key's row is committed too)
+        single_statements(session)  # the insert is the whole of it (the API key was looked up on its own connection)
     with write_lock(settings.resolved_database_url):
         session.execute(_INSERT, values)
         if idempotency_key is not None:
