@@ -92,9 +92,49 @@ invocations on this shared machine: the step-up ends at the first window that fa
   1,006/s. Issue 13's aims: POST >= 400/s with p99 < 50 ms at half rate is met in this run on PostgreSQL +
   Redis, GET >= 1,500/s and its p99 are not (the GET's p99 windows are bimodal: 23 ms in one, 152-196 ms in four).
 
+Fifteenth session (the same machine type; wrk, nghttp2's h2load and py-spy beside this benchmark):
+
+- A security defect came first. ``tethernet serve`` on loopback with no key (``auto``) pinned itself to
+  ``open`` at start-up, so the first key made left it open (a call without a key still listed every team's
+  work). Fixed in 1cafcf2: it stays ``auto``. But then every call without a key asked the database whether a
+  key existed, in the request's ORM session (``BEGIN``, the query, and a ``ROLLBACK`` when the session closed)
+  and in a thread-pool trip of its own. The GET of one run (wrk, 6 connections, 2 API processes, PostgreSQL +
+  Redis, one command with 4791d39) went from 1,097-1,134/s at 1.6 ms of API CPU each to 540-635/s at
+  2.5-2.8 ms.
+- What paid, in this order (the same command each time, against 4791d39, which had no check):
+  - ``app.db.session.statement_connection``: the key's look-up, the existence check and the read of one run each
+    run as one autocommit statement on a pooled Core connection of their own, outside the ORM session. In
+    process, CPU per call: the existence check 410 -> 250 us, the read of one run 470 -> 300 us (raw psycopg
+    takes 115 us for the same 27 columns). wrk: 898-1,024/s at 1.7-2.0 ms.
+  - The existence check asked at most once a second per process (``app.api.auth.KEY_CHECK_INTERVAL``; asked
+    again at once after a key is made or revoked through that process): 1,336-1,449/s at 1.23-1.31 ms, against
+    927-1,123/s at 1.61-1.89 ms for 4791d39.
+  - The thread pool of the plain ``def`` routes sized to 4 (``TETHERNET_API_THREADS``; anyio's default is 40):
+    with 100 connections at once (wrk, 6 rounds in two commands) 1,155-1,442/s at 1.21-1.51 ms, against
+    832-1,144/s at 1.44-1.96 ms with 40 threads; 2, 8 and 12 threads were within the noise of 4.
+- ``sys.setswitchinterval(0.0005)`` in the API (a shorter wait for the interpreter lock) was tried: the same rate,
+  p99 with 6 connections 14-68 ms against 11-16 ms. Left out.
+- h2load as a second generator (``TETHERNET_BENCH_API_GENERATORS=locust,h2load``). It costs 0.2-0.4 ms of CPU per
+  request, where locust costs 0.8-1.0 ms. Its clients are spread over 10 processes started 20 ms apart: one
+  process starts every client at once, and their pacing stays in step. It offered 40 requests every 200 ms at
+  200/s, and the p50 was 41 ms (4-6 ms with wrk at 1,400/s).
+- Two runs of this benchmark (``small``, PostgreSQL + Redis, both generators, against 4791d39; load 1.0-2.5 in the
+  first, 1.8-3.2 in the second):
+  - GET sustained: 662-675/s (locust, h2load) against 420/s in the first run; 625-635/s against 410-416/s in
+    the second (1.5-1.6x). The step-up's next window, at 1,073/s, fell behind in all four. API CPU per GET:
+    0.62-0.88x of 4791d39's.
+  - p99 at half rate: 19-56 ms (new), 15-57 ms (4791d39).
+  - POST: 390-420/s in the first run and 257-265/s in the second, the same as 4791d39 in the same run (0.98-1.02x).
+  - Both generators gave the same sustained rates: the API's CPU per request limits it, not the generator.
+    Under these paced loads, with 130-200 connections, a GET takes 2.1-3.1 ms of API CPU. With wrk's 6
+    connections, at saturation, it takes 1.2-1.3 ms.
+  - Issue 13's aim of 1,500 GET/s is not met. POST's 400/s is met in the first run only.
+
 Size: ``TETHERNET_BENCH_API_SIZE`` = ``small`` (about 3 min per mode), ``default`` (about 5 min per mode)
 or ``full``; ``TETHERNET_BENCH_API_MODES`` = ``pg``, ``embedded`` or ``pg,embedded`` (default both).
-``TETHERNET_BENCH_API_BEFORE`` names the revision compared against, ``TETHERNET_BENCH_API_WORKERS`` the API processes.
+``TETHERNET_BENCH_API_BEFORE`` names the revision compared against, ``TETHERNET_BENCH_API_WORKERS`` the API processes,
+``TETHERNET_BENCH_API_GENERATORS`` the load generators (``locust``, the default, and/or ``h2load``, Debian's
+``nghttp2-client``; with both, each one's figures are under its name).
 """
 
 from __future__ import annotations
