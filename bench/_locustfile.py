@@ -5,7 +5,8 @@ Offered rate, open-loop in shape: many users, each pacing itself at ``USER_RATE`
 (``constant_throughput``), their number stepped by :class:`Steps`. A user whose answer takes longer than its
 pacing interval falls behind, so the achieved rate stops following the offered one once the server saturates
 (which is what the benchmark looks for). Every response time is recorded by a request listener into the
-window (step) it was sent in; at the end the windows are written as JSON to ``$TETHERNET_LOAD_OUT``.
+window (step) it was sent in; at the end the windows (requests sent, latencies, errors) are written as JSON to
+``$TETHERNET_LOAD_OUT``.
 
 Settings from the environment: ``TETHERNET_LOAD_KIND`` (post or get), ``TETHERNET_LOAD_TARGET`` (the id a
 GET reads), ``TETHERNET_LOAD_RATES`` (comma-separated offered rates [1/s], one window each),
@@ -84,23 +85,8 @@ def _record(response_time, exception, start_time=None, response=None, **_kwargs)
 
 @events.quitting.add_listener
 def _write(**_kwargs):
-    counted = WINDOW - WARMUP
-    report = []
-    for window in _windows:
-        latencies = sorted(window.pop("latencies_ms"))
-        window["counted_s"] = counted
-        window["achieved"] = window["sent"] / counted  # sent at the pace of users not held up by answers
-        window["ok"] = len(latencies)
-        window["p50_ms"] = _quantile(latencies, 0.50)
-        window["p99_ms"] = _quantile(latencies, 0.99)
-        report.append(window)
-    Path(OUT).write_text(json.dumps(report))
-
-
-def _quantile(ordered: list[float], q: float) -> float | None:
-    if not ordered:
-        return None
-    return ordered[min(len(ordered) - 1, int(round(q * (len(ordered) - 1))))]
+    """The windows with their latencies; bench/api_load.py takes their figures (``_figures``)."""
+    Path(OUT).write_text(json.dumps(_windows))
 
 
 class Steps(LoadTestShape):

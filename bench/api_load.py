@@ -234,7 +234,8 @@ def _locust(base: str, kind: str, target: str, rates: list[float], window: float
                        env=env, cwd=tmp, check=True, capture_output=True, timeout=window * len(rates) + 60)
         after = os.times()
         wall = time.perf_counter() - started
-        windows = json.loads(out.read_text())
+        windows = [_figures(w["rate"], w["sent"], sorted(w["latencies_ms"]), w["errors"], w["errors_sample"],
+                            window - warmup) for w in json.loads(out.read_text())]
     requests = sum(w["ok"] + w["errors"] for w in windows) or 1
     servers_after = servers()
     cpu = {
@@ -294,12 +295,8 @@ def _h2load(base: str, kind: str, target: str, rates: list[float], window: float
                 latencies.append(float(duration_us) / 1e3)
             else:
                 errors += 1
-        latencies.sort()
-        counted = window - warmup
-        windows.append({"rate": rate, "sent": len(latencies) + errors, "counted_s": counted,
-                        "achieved": (len(latencies) + errors) / counted, "ok": len(latencies), "errors": errors,
-                        "errors_sample": [f"{errors} answers not 2xx or not received"] if errors else [],
-                        "p50_ms": _quantile(latencies, 0.50), "p99_ms": _quantile(latencies, 0.99)})
+        sample = [f"{errors} answers not 2xx or not received"] if errors else []
+        windows.append(_figures(rate, len(latencies) + errors, sorted(latencies), errors, sample, window - warmup))
         if adaptive and index >= 1 and not _follows(windows[-1]):
             break
     after = os.times()
@@ -315,8 +312,17 @@ def _h2load(base: str, kind: str, target: str, rates: list[float], window: float
     }
 
 
+def _figures(rate: float, sent: int, latencies_ms: list[float], errors: int, errors_sample: list[str],
+             counted_s: float) -> dict:
+    """One window's figures, from either generator: ``achieved`` is the rate requests were sent at (users not
+    held up by their answers keep the offered pace), p50 and p99 of the answered ones (``latencies_ms``
+    sorted)."""
+    return {"rate": rate, "sent": sent, "counted_s": counted_s, "achieved": sent / counted_s,
+            "ok": len(latencies_ms), "errors": errors, "errors_sample": errors_sample,
+            "p50_ms": _quantile(latencies_ms, 0.50), "p99_ms": _quantile(latencies_ms, 0.99)}
+
+
 def _quantile(ordered: list[float], q: float) -> float | None:
-    """As ``bench/_locustfile.py`` takes it."""
     if not ordered:
         return None
     return ordered[min(len(ordered) - 1, int(round(q * (len(ordered) - 1))))]
