@@ -129,6 +129,16 @@ Fifteenth session (the same machine type; wrk, nghttp2's h2load and py-spy besid
     Under these paced loads, with 130-200 connections, a GET takes 2.1-3.1 ms of API CPU. With wrk's 6
     connections, at saturation, it takes 1.2-1.3 ms.
   - Issue 13's aim of 1,500 GET/s is not met. POST's 400/s is met in the first run only.
+- The embedded default in one run (``small``, both generators, against 4791d39, load 1.1-2.7): GET sustained
+  975/s (locust) and 1,050/s (h2load) against 675/s for both (1.44x, 1.56x), at 0.59x and 0.78x of the API CPU
+  per GET; POST 265 against 157/s (locust) and 244/s for both (h2load).
+- Where a GET's time goes now (py-spy ``--gil`` on one API process at 300/s of h2load's paced load): it holds the
+  interpreter lock for about 0.9 ms per request, spread thinly over the middleware stack and FastAPI's routing
+  and dependencies (28 % of the samples in the app, of which 12 % in the read), uvicorn's send (7 %), the
+  thread-pool handoff (Condition.notify, Queue.put: 10 %) and the JSON decode of the stored scenario (2 %). No
+  single piece is left to take. The direction that remains is a GET with no thread at all: an asyncio driver for
+  PostgreSQL (psycopg's AsyncConnection through SQLAlchemy's async engine), with the frozen-server bound of
+  ``BoundedConnection`` carried over. Not attempted here.
 
 Size: ``TETHERNET_BENCH_API_SIZE`` = ``small`` (about 3 min per mode), ``default`` (about 5 min per mode)
 or ``full``; ``TETHERNET_BENCH_API_MODES`` = ``pg``, ``embedded`` or ``pg,embedded`` (default both).
