@@ -112,6 +112,10 @@ Fifteenth session (the same machine type; wrk, nghttp2's h2load and py-spy besid
   - The thread pool of the plain ``def`` routes sized to 4 (``TETHERNET_API_THREADS``; anyio's default is 40):
     with 100 connections at once (wrk, 6 rounds in two commands) 1,155-1,442/s at 1.21-1.51 ms, against
     832-1,144/s at 1.44-1.96 ms with 40 threads; 2, 8 and 12 threads were within the noise of 4.
+- With a key on every call (``TETHERNET_AUTH=required``, the production case; wrk, 6 connections, 3 rounds in one
+  command against 4791d39): 885-1,058/s at 1.66-1.89 ms of API CPU per GET, against 671-684/s at 2.33-2.35 ms
+  (a third round of 4791d39 at 243/s). A verified key is not remembered between calls: a revoked key is refused
+  from the next call on, in every process.
 - ``sys.setswitchinterval(0.0005)`` in the API (a shorter wait for the interpreter lock) was tried: the same rate,
   p99 with 6 connections 14-68 ms against 11-16 ms. Left out.
 - h2load as a second generator (``TETHERNET_BENCH_API_GENERATORS=locust,h2load``). It costs 0.2-0.4 ms of CPU per
