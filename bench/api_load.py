@@ -109,9 +109,12 @@ Fifteenth session (the same machine type; wrk, nghttp2's h2load and py-spy besid
   - The existence check asked at most once a second per process (``app.api.auth.KEY_CHECK_INTERVAL``; asked
     again at once after a key is made or revoked through that process): 1,336-1,449/s at 1.23-1.31 ms, against
     927-1,123/s at 1.61-1.89 ms for 4791d39.
-  - The thread pool of the plain ``def`` routes sized to 4 (``TETHERNET_API_THREADS``; anyio's default is 40):
-    with 100 connections at once (wrk, 6 rounds in two commands) 1,155-1,442/s at 1.21-1.51 ms, against
-    832-1,144/s at 1.44-1.96 ms with 40 threads; 2, 8 and 12 threads were within the noise of 4.
+  - The thread pool of the plain ``def`` routes sized to 8 (``TETHERNET_API_THREADS``; anyio's default is 40):
+    with 100 connections at once (wrk, 6 rounds in two commands) 4 threads gave 1,155-1,442/s at 1.21-1.51 ms,
+    8 threads 1,264-1,299/s at 1.33-1.36 ms, against 832-1,144/s at 1.44-1.96 ms with 40; 2 and 12 were within
+    the same noise. With a key on every call (two thread trips per GET), 100 connections, 3 rounds: 4 threads
+    605-718/s (p99 302-319 ms), 8 threads 449-736/s (418-609 ms), 40 threads 433-628/s (411-623 ms). The
+    benchmark runs below had 4 (fb64e22); the default is 8, which leaves room for a few slow requests.
 - With a key on every call (``TETHERNET_AUTH=required``, the production case; wrk, 6 connections, 3 rounds in one
   command against 4791d39): 885-1,058/s at 1.66-1.89 ms of API CPU per GET, against 671-684/s at 2.33-2.35 ms
   (a third round of 4791d39 at 243/s). A verified key is not remembered between calls: a revoked key is refused

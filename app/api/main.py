@@ -48,8 +48,10 @@ async def _request_threads(app: FastAPI) -> AsyncIterator[None]:
     """The event loop's thread pool (plain ``def`` routes and dependencies) sized to ``TETHERNET_API_THREADS``.
     anyio's default of 40 let as many requests take the interpreter lock in turn: the GET of one run with 100
     connections at once on PostgreSQL + Redis (2 API processes, wrk, 6 rounds in two commands, alternating)
-    832-1,144/s at 1.44-1.96 ms of API CPU each, with 4 threads 1,155-1,442/s at 1.21-1.51 ms (2, 8 and 12
-    threads within the noise of 4; fifteenth session)."""
+    832-1,144/s at 1.44-1.96 ms of API CPU each, with 4 threads 1,155-1,442/s at 1.21-1.51 ms, with 8
+    1,264-1,299/s at 1.33-1.36 ms (2 and 12 threads within the same noise; fifteenth session). The default is 8,
+    not 4: each thread is held for the whole of a plain route, so a few slow ones (exports, long pages) would
+    hold up every other request behind them."""
     anyio.to_thread.current_default_thread_limiter().total_tokens = app.state.settings.api_threads
     yield
 

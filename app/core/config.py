@@ -121,11 +121,12 @@ class Settings(BaseSettings):
     max_request_bytes: int = Field(1_000_000, ge=1024, description="Largest request body [bytes]")
     max_page_size: int = Field(500, ge=1, le=10_000, description="Largest `limit` of a list request [-]")
     api_threads: int = Field(
-        4,
+        8,
         ge=1,
         le=256,
         description="Threads per API process for the routes that wait on the database; beyond a few they add "
-        "only contention for Python's interpreter lock (bench/api_load.py) [-]",
+        "only contention for Python's interpreter lock, below a few a slow request (an export) holds up the "
+        "others (bench/api_load.py) [-]",
     )
     allowed_hosts: Annotated[list[str], NoDecode] = Field(
         default_factory=lambda: ["localhost", "127.0.0.1"],
