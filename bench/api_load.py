@@ -157,6 +157,7 @@ or ``full``; ``TETHERNET_BENCH_API_MODES`` = ``pg``, ``embedded`` or ``pg,embedd
 from __future__ import annotations
 
 import json
+import math
 import os
 import shutil
 import signal
@@ -233,6 +234,30 @@ def _server_cpu(database_url: str | None, redis_pid: int | None) -> dict[int, fl
     return {pid: cpu for pid, (_group, cpu) in _processes(pids).items()}
 
 
+class _CpuUse:
+    """CPU used from its making to :meth:`per_request`: the API's process group, the database's and broker's
+    processes (``servers``), and this process's children (the load generator)."""
+
+    def __init__(self, api_group: int, servers):
+        self.api_group, self.servers = api_group, servers
+        self.api = _cpu_seconds(api_group)
+        self.server = servers()
+        self.started = time.perf_counter()
+        self.children = os.times()
+
+    def per_request(self, windows: list[dict]) -> dict:
+        after = os.times()
+        requests = sum(w["ok"] + w["errors"] for w in windows) or 1
+        return {
+            "api_cpu_ms_per_request": (_cpu_seconds(self.api_group) - self.api) * 1e3 / requests,
+            "database_and_broker_cpu_ms_per_request": sum(  # backends that came and went are not counted
+                cpu - self.server.get(pid, 0.0) for pid, cpu in self.servers().items()) * 1e3 / requests,
+            "load_cpu_ms_per_request": (after.children_user + after.children_system - self.children.children_user
+                                        - self.children.children_system) * 1e3 / requests,
+            "wall_s": time.perf_counter() - self.started,
+        }
+
+
 def _locust(base: str, kind: str, target: str, rates: list[float], window: float, warmup: float,
             api_group: int, adaptive: bool, servers=lambda: {}) -> tuple[list[dict], dict]:
     """One locust run of ``len(rates)`` windows; the windows' figures and the CPU used on both sides."""
@@ -242,28 +267,13 @@ def _locust(base: str, kind: str, target: str, rates: list[float], window: float
                    TETHERNET_LOAD_RATES=",".join(f"{r:.1f}" for r in rates), TETHERNET_LOAD_WINDOW=str(window),
                    TETHERNET_LOAD_WARMUP=str(warmup), TETHERNET_LOAD_ADAPTIVE="1" if adaptive else "0",
                    TETHERNET_LOAD_OUT=str(out), TETHERNET_LOAD_USER_RATE=str(USER_RATE), PYTHONUNBUFFERED="1")
-        api_before = _cpu_seconds(api_group)
-        servers_before = servers()
-        started = time.perf_counter()
-        before = os.times()
+        used = _CpuUse(api_group, servers)
         subprocess.run([sys.executable, "-m", "locust", "-f", str(LOCUSTFILE), "--headless", "--host", base,
                         "--only-summary", "--loglevel", "ERROR", "--exit-code-on-error", "0"],
                        env=env, cwd=tmp, check=True, capture_output=True, timeout=window * len(rates) + 60)
-        after = os.times()
-        wall = time.perf_counter() - started
         windows = [_figures(w["rate"], w["sent"], sorted(w["latencies_ms"]), w["errors"], w["errors_sample"],
                             window - warmup) for w in json.loads(out.read_text())]
-    requests = sum(w["ok"] + w["errors"] for w in windows) or 1
-    servers_after = servers()
-    cpu = {
-        "api_cpu_ms_per_request": (_cpu_seconds(api_group) - api_before) * 1e3 / requests,
-        "database_and_broker_cpu_ms_per_request": sum(  # backends that came and went are not counted
-            cpu - servers_before.get(pid, 0.0) for pid, cpu in servers_after.items()) * 1e3 / requests,
-        "load_cpu_ms_per_request": (after.children_user + after.children_system - before.children_user
-                                    - before.children_system) * 1e3 / requests,
-        "wall_s": wall,
-    }
-    return windows, cpu
+    return windows, used.per_request(windows)
 
 
 H2LOAD_PROCESSES = 10
@@ -280,14 +290,11 @@ def _h2load(base: str, kind: str, target: str, rates: list[float], window: float
     behind it, as soon as its answer is in, as a locust user does. Every request's start and duration come from
     h2load's ``--log-file``; those started in the first ``warmup`` s of a window or after it are not counted."""
     windows: list[dict] = []
-    api_before = _cpu_seconds(api_group)
-    servers_before = servers()
-    started = time.perf_counter()
-    before = os.times()
+    used = _CpuUse(api_group, servers)
     url = f"{base}/v1/simulations" + (f"/{target}" if kind == "get" else "")
     body = ["-d", str(SCENARIO), "-H", "content-type: application/json"] if kind == "post" else []
     for index, rate in enumerate(rates):
-        clients = max(1, int(-(-rate // USER_RATE)))
+        clients = max(1, math.ceil(rate / USER_RATE))  # as bench/_locustfile.py's users
         shares = [len(range(i, clients, H2LOAD_PROCESSES)) for i in range(min(clients, H2LOAD_PROCESSES))]
         with tempfile.TemporaryDirectory(prefix="tethernet-h2load-") as tmp:
             logs = [Path(tmp) / f"requests-{i}.tsv" for i in range(len(shares))]
@@ -316,17 +323,7 @@ def _h2load(base: str, kind: str, target: str, rates: list[float], window: float
         windows.append(_figures(rate, len(latencies) + errors, sorted(latencies), errors, sample, window - warmup))
         if adaptive and index >= 1 and not _follows(windows[-1]):
             break
-    after = os.times()
-    requests_total = sum(w["ok"] + w["errors"] for w in windows) or 1
-    servers_after = servers()
-    return windows, {
-        "api_cpu_ms_per_request": (_cpu_seconds(api_group) - api_before) * 1e3 / requests_total,
-        "database_and_broker_cpu_ms_per_request": sum(
-            cpu - servers_before.get(pid, 0.0) for pid, cpu in servers_after.items()) * 1e3 / requests_total,
-        "load_cpu_ms_per_request": (after.children_user + after.children_system - before.children_user
-                                    - before.children_system) * 1e3 / requests_total,
-        "wall_s": time.perf_counter() - started,
-    }
+    return windows, used.per_request(windows)
 
 
 def _figures(rate: float, sent: int, latencies_ms: list[float], errors: int, errors_sample: list[str],
