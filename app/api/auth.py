@@ -149,11 +149,8 @@ def keys_exist(settings: Settings) -> bool:
     unreachable database counts as none)."""
     if settings.admin_key is not None:
         return True
-    from app.db.session import session_scope
-
     try:
-        with session_scope(settings.resolved_database_url) as session:
-            return keys.active_exists(session)
+        return _look_for_active_key(settings.resolved_database_url)
     except Exception:  # noqa: BLE001 - no table yet, or no database: no key
         return False
 
