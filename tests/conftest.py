@@ -112,7 +112,7 @@ def _needs_servers(item) -> bool:
 
 
 def pytest_collection_modifyitems(config, items):
-    """Under pytest-xdist (``--dist loadgroup``, two processes): the tests that start servers, workers or a
+    """Under pytest-xdist (``--dist loadgroup``, three processes on two cores): the tests that start servers, workers or a
     browser run in three groups, each one test after another on one process, as they were written to (each
     stack on its own ports, database and queue): the browser's, the fault tests' and the other service
     tests'. Every other module runs whole on whichever process is free, so that its module fixtures are
