@@ -112,11 +112,11 @@ def _needs_servers(item) -> bool:
 
 
 def pytest_collection_modifyitems(config, items):
-    """Under pytest-xdist (``--dist loadgroup``, three processes on two cores): the tests that start servers, workers or a
-    browser run in three groups, each one test after another on one process, as they were written to (each
-    stack on its own ports, database and queue): the browser's, the fault tests' and the other service
-    tests'. Every other module runs whole on whichever process is free, so that its module fixtures are
-    computed once."""
+    """Under pytest-xdist (``--dist loadgroup``, three processes on two cores): the tests that start servers,
+    workers or a browser run in three groups, each one test after another on one process, as they were
+    written to (each stack on its own ports, database and queue): the browser's, the fault tests' and the
+    other service tests'. Every other module runs whole on whichever process is free, so that its module
+    fixtures are computed once."""
     unmarked = [item.nodeid for item in items if _needs_servers(item) and not item.get_closest_marker("integration")]
     if unmarked:
         raise pytest.UsageError(
