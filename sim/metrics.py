@@ -25,7 +25,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import brentq
 
 
 def bullet_area(bullets: np.ndarray) -> np.ndarray:
@@ -100,6 +99,8 @@ def _crossing(time, area, rate, i, level):
     if np.sign(f(time[i])) == np.sign(f(time[i + 1])):
         # The cubic dips across the level between samples without the samples showing it: linear fallback.
         return float(time[i] + (level - area[i]) / (area[i + 1] - area[i]) * (time[i + 1] - time[i]))
+    from scipy.optimize import brentq  # here, not at the top: 0.3-0.7 s of CPU at import (see sim.orbit.reference)
+
     return float(brentq(f, time[i], time[i + 1], xtol=1e-12))
 
 

@@ -105,3 +105,17 @@ def test_commands_that_run_no_simulation_do_not_import_the_kernels():
     done = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr
     assert done.stdout.strip() == "[]"
+
+
+def test_the_service_processes_do_not_import_scipy_solvers_at_start():
+    """An API process (``app.api.main``) and a worker (``worker.tasks``) imported scipy.integrate and
+    scipy.optimize at start through ``sim.driver``: 2.71 s of CPU per API start, 1.83 s without (medians of 7,
+    sixteenth session), in every API, worker and test stack started. They are imported where a run first
+    needs them (the J2 orbit's integration, an area crossing's root)."""
+    code = (
+        "import sys, app.api.main, worker.tasks; "
+        "print(sorted(name for name in ('scipy.integrate', 'scipy.optimize') if name in sys.modules))"
+    )
+    done = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip().splitlines()[-1] == "[]"

@@ -12,7 +12,6 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import numpy as np
-from scipy.integrate import solve_ivp
 
 from sim.jit import njit
 from sim.orbit import forces
@@ -60,6 +59,11 @@ def reference_orbit(
             return kepler_propagate(r0, v0, times)
 
         return keplerian
+
+    # Imported here, not at the top: scipy.integrate (with the scipy.optimize and scipy.special it loads) is
+    # 0.6-0.9 s of CPU at import, and every API process, CLI command and worker imports this module through
+    # sim.driver while only a run with J2 integrates (sixteenth session, `python -X importtime`).
+    from scipy.integrate import solve_ivp
 
     segments = []
     state = np.concatenate([r0, v0])
