@@ -33,9 +33,11 @@ lint: $(STAMP)
 test: lint
 	$(PY) -m pytest
 
-# The inner loop: the tests that need no servers and no browser (not integration, not browser).
+# The inner loop: the tests that need no servers and no browser (not integration, not browser). They compute and
+# do not wait, so they run on two processes, one per core, not the whole suite's three: 85-89 s against 98-103 s
+# (two runs each, alternating, sixteenth session).
 test-fast: $(STAMP)
-	$(PY) -m pytest -q -m "not integration and not browser and not slow"
+	$(PY) -m pytest -q -n 2 -m "not integration and not browser and not slow"
 
 # Re-resolve every dependency to its newest allowed release and pin it in constraints.txt (commit the result
 # after make test passes with it).
