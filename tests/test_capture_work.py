@@ -117,3 +117,38 @@ def test_a_capture_run_beyond_a_work_limit_at_the_default_contact_is_told_to_sho
         engine.check_work(scenario, limit)
     assert raised.value.field == "numerics.t_end"
     assert "contact step near the target" in raised.value.message and "times finer" not in raised.value.message
+
+
+@pytest.mark.parametrize(("cable_factor", "bullet_factor"), [(100.0, 1000.0), (1000.0, 100.0)])
+def test_the_stiffness_that_refines_the_contact_step_most_is_named_first(cable_factor, bullet_factor):
+    """With both contact stiffnesses raised, the work fields name the one that makes the contact step finer
+    first, whichever it is, then t_end and the net; each refines the step by its factor to the power 0.4
+    (omega ~ K^0.4) within 1 %: the two defaults allow steps 0.4 % apart."""
+    engine = get_engine("mass_spring")
+    defaults = type(Scenario().contact)()
+    scenario = Scenario.model_validate({**BASELINE_CAPTURE, "contact": {
+        "stiffness": defaults.stiffness * cable_factor, "bullet_stiffness": defaults.bullet_stiffness * bullet_factor}})
+    fields = engine.work_fields_for(scenario)
+    stiffer, other = ("contact.bullet_stiffness", "contact.stiffness") if bullet_factor > cable_factor else (
+        "contact.stiffness", "contact.bullet_stiffness")
+    assert fields == (stiffer, other, "numerics.t_end", "net.knots_per_side", "net.segments_per_cable")
+    advice = engine.work_advice(scenario)
+    assert advice.startswith(f"reduce {stiffer}, {other}, numerics.t_end")
+    for field, factor in (("contact.stiffness", cable_factor), ("contact.bullet_stiffness", bullet_factor)):
+        finer = float(advice.split(f"; {field} ")[1].split("makes it ")[1].split(" times")[0])
+        assert finer == pytest.approx(factor**0.4, rel=1e-2), (field, advice)
+
+
+def test_a_light_target_is_named_among_the_stiffnesses_by_how_much_finer_it_makes_the_step_and_not_advised():
+    """A 0.05 kg sphere with the bullets' stiffness 1000 times its default: the bullets' stiffness refines the step
+    most (15.8x), the light target next (3.4x, named where it falls), the cables' stiffness (100x its default) last
+    among them; the advice never tells to reduce the target's mass."""
+    engine = get_engine("mass_spring")
+    defaults = type(Scenario().contact)()
+    scenario = Scenario.model_validate({
+        **BASELINE_CAPTURE, "target": {**BASELINE_CAPTURE["target"], "mass": 0.05},
+        "contact": {"stiffness": defaults.stiffness * 100, "bullet_stiffness": defaults.bullet_stiffness * 1000}})
+    assert engine.work_fields_for(scenario)[:3] == ("contact.bullet_stiffness", "target.mass", "contact.stiffness")
+    advice = engine.work_advice(scenario)
+    assert advice.startswith("reduce contact.bullet_stiffness, contact.stiffness, numerics.t_end")
+    assert "reduce target.mass" not in advice and "target.mass 0.05 kg makes it" in advice
