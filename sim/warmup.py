@@ -3,14 +3,17 @@ mass-spring integrator), once alone (:func:`sim.simulate`) and once in a batch (
 the SIMD lanes) for engines that batch. With numba's on-disk cache (``cache=True``, ``NUMBA_CACHE_DIR``)
 this loads the compiled code instead, in well under a second.
 
-A service worker calls :func:`warm_up` at start, before it takes a job, so that no job pays for compiling
-(and the run time stored for a job is the time it ran); the Docker image runs it at build time so that it
-ships the cache (``python -m sim.warmup``).
+A service worker calls :func:`warm_up_in_processes` at start, before it takes a job, so that no job pays for
+compiling (and the run time stored for a job is the time it ran); the Docker image runs it at build time so
+that it ships the cache (``python -m sim.warmup``), and so does the test suite before its first test.
 """
 
 from __future__ import annotations
 
 import logging
+import os
+import subprocess
+import sys
 import time
 
 from sim.engines import ENGINES, get_engine
@@ -60,9 +63,48 @@ def warm_up(engines: list[str] | None = None) -> dict[str, float]:
     return seconds
 
 
+def _cores() -> int:
+    """The cores this process may run on [-]."""
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+
+
+_ONE_ENGINE = "import sys; from sim.warmup import warm_up; sys.exit(0 if sys.argv[1] in warm_up([sys.argv[1]]) else 1)"
+
+
+def compile_in_processes(engines: list[str] | None = None) -> list[str]:
+    """Compile (or load) each engine's kernels into numba's on-disk cache in a process of its own, all at once,
+    one per core at most; returns the engines whose process failed. Each engine compiles alone in one process
+    (numba compiles on one thread), so on two cores the mass-spring and ANCF kernels compile side by side."""
+    names = engines or list(ENGINES)
+    cores = _cores()
+    failed = []
+    for first in range(0, len(names), cores):
+        group = names[first:first + cores]
+        processes = {name: subprocess.Popen([sys.executable, "-c", _ONE_ENGINE, name]) for name in group}
+        failed += [name for name, process in processes.items() if process.wait() != 0]
+    return failed
+
+
+def warm_up_in_processes(engines: list[str] | None = None) -> dict[str, float]:
+    """:func:`warm_up`, with the compiling done first by :func:`compile_in_processes` where there is more than
+    one core and numba's cache is on: this process then loads the kernels from the cache. A first start on two
+    cores (empty cache) took the sum of the engines' compile times and takes about the longest one (sixteenth
+    session; the figures are in README's quick start). An engine whose process failed compiles here, or fails
+    here as it would have."""
+    import numba
+
+    cores = _cores()
+    if cores > 1 and not numba.config.DISABLE_JIT and len(engines or ENGINES) > 1:
+        failed = compile_in_processes(engines)
+        if failed:
+            log.warning("compiling the kernels of %s in a process of its own failed; compiling here",
+                        ", ".join(failed))
+    return warm_up(engines)
+
+
 if __name__ == "__main__":
     logging.basicConfig(level=logging.INFO)
     started = time.perf_counter()
-    timings = warm_up()
+    timings = warm_up_in_processes()
     print(f"kernels ready in {time.perf_counter() - started:.1f} s: "
           + ", ".join(f"{name} {value:.1f} s" for name, value in timings.items()))

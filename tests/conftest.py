@@ -3,8 +3,6 @@
 import asyncio
 import concurrent.futures
 import os
-import subprocess
-import sys
 import time
 
 import pytest
@@ -32,12 +30,10 @@ def pytest_sessionstart(session):
     cache of its own (empty), as a new worker has."""
     if hasattr(session.config, "workerinput"):  # an xdist worker: the controller has done it
         return
-    from sim.engines import ENGINES
+    from sim.warmup import compile_in_processes
 
     started = time.perf_counter()
-    code = "import sys; from sim.warmup import warm_up; sys.exit(0 if sys.argv[1] in warm_up([sys.argv[1]]) else 1)"
-    processes = {name: subprocess.Popen([sys.executable, "-c", code, name]) for name in ENGINES}
-    failed = [name for name, process in processes.items() if process.wait() != 0]
+    failed = compile_in_processes()
     reporter = session.config.pluginmanager.get_plugin("terminalreporter")
     if reporter is not None:
         reporter.write_line(f"kernels compiled or loaded from numba's cache in {time.perf_counter() - started:.0f} s"

@@ -1,7 +1,8 @@
 """``tethernet worker``: start a Celery worker on the configured broker and database.
 
 Before it takes a job the worker compiles every kernel (or loads them from numba's on-disk cache), in its
-main process, so that the pool processes forked from it start with them (:func:`sim.warmup.warm_up`): no
+main process, so that the pool processes forked from it start with them (:func:`sim.warmup.warm_up_in_processes`:
+compiled side by side in one process per engine where there are two cores or more, then loaded here): no
 job pays for compiling, and the run time stored for a job is the time it ran. Once the warm-up is done and
 Celery consumes the queue, the worker logs ``worker ready`` (with the warm-up's duration): scripts can wait
 for that line.
@@ -70,7 +71,7 @@ def _handle(args: argparse.Namespace) -> int:
     from celery import signals
 
     from app.core.config import get_settings
-    from sim.warmup import warm_up
+    from sim.warmup import warm_up_in_processes
     from worker.tasks import celery_app
 
     logging.basicConfig(level=args.loglevel.upper(), format="[%(asctime)s: %(levelname)s/%(name)s] %(message)s")
@@ -81,7 +82,7 @@ def _handle(args: argparse.Namespace) -> int:
     log.warning("%s: compiling or loading the engines' kernels before taking jobs (a first start on a machine "
                 "compiles them: minutes; later starts load them from numba's cache in seconds)", name)
     started = time.perf_counter()
-    engines = warm_up()
+    engines = warm_up_in_processes()
     warm_seconds = time.perf_counter() - started
 
     @signals.worker_ready.connect(weak=False)

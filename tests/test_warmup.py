@@ -1,0 +1,22 @@
+"""The warm-up before a worker's first job (sim.warmup): the engines' kernels compiled side by side, one process
+per engine, then loaded into the calling process from numba's cache. A fresh worker's start on two cores took
+the sum of the engines' compile times (65.5 s here: mass-spring 42.8 s, ANCF 22.7 s) and takes about the longest
+(45.0-45.8 s; sixteenth session); tests/service/test_warm_worker.py starts a real worker from an empty cache."""
+
+from __future__ import annotations
+
+import logging
+
+from sim import warmup
+
+
+def test_an_engine_whose_process_fails_is_reported_and_the_others_are_compiled():
+    assert warmup.compile_in_processes(["mass_spring", "no_such_engine"]) == ["no_such_engine"]
+
+
+def test_the_warm_up_in_processes_loads_every_engine_here_and_says_which_process_failed(monkeypatch, caplog):
+    monkeypatch.setattr(warmup, "_cores", lambda: 2)
+    with caplog.at_level(logging.WARNING, logger="sim.warmup"):
+        seconds = warmup.warm_up_in_processes(["mass_spring", "no_such_engine"])
+    assert set(seconds) == {"mass_spring"}  # the unknown engine fails here too, logged, as warm_up does
+    assert "compiling the kernels of no_such_engine in a process of its own failed" in caplog.text
