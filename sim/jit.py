@@ -28,7 +28,7 @@ from pathlib import Path
 import numba
 from numba import njit
 
-__all__ = ["cache_directory", "njit", "source_digest"]
+__all__ = ["cache_directory", "cache_is_empty", "njit", "source_digest"]
 
 PACKAGE = Path(__file__).resolve().parent
 
@@ -70,6 +70,12 @@ def _base() -> Path:
 def cache_directory(digest: str | None = None, base: Path | None = None) -> Path:
     """Where numba keeps this source version's compiled kernels (see the module's docstring)."""
     return (base or _base()) / f"{PREFIX}{digest or source_digest()}"
+
+
+def cache_is_empty() -> bool:
+    """Whether this source version's cache holds no compiled function yet (numba's index files, ``*.nbi``):
+    a first start on this machine, or after a change of the sources."""
+    return next(Path(numba.config.CACHE_DIR).rglob("*.nbi"), None) is None
 
 
 def _prune(current: Path) -> None:

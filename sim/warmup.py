@@ -86,15 +86,17 @@ def compile_in_processes(engines: list[str] | None = None) -> list[str]:
 
 
 def warm_up_in_processes(engines: list[str] | None = None) -> dict[str, float]:
-    """:func:`warm_up`, with the compiling done first by :func:`compile_in_processes` where there is more than
-    one core and numba's cache is on: this process then loads the kernels from the cache. A first start on two
-    cores (empty cache) took the sum of the engines' compile times and takes about the longest one (sixteenth
-    session; the figures are in README's quick start). An engine whose process failed compiles here, or fails
-    here as it would have."""
+    """:func:`warm_up`, with the compiling done first by :func:`compile_in_processes` where numba's cache is
+    empty and there is more than one core: this process then loads the kernels from the cache. A first start on
+    two cores took the sum of the engines' compile times and takes about the longest one (sixteenth session;
+    the figures are in README's quick start). With a cache already filled the processes would only load it
+    twice (a warm start 1.7-2.1 -> 3.4-3.8 s, measured), so they are not started. An engine whose process
+    failed compiles here, or fails here as it would have."""
     import numba
 
-    cores = _cores()
-    if cores > 1 and not numba.config.DISABLE_JIT and len(engines or ENGINES) > 1:
+    from sim.jit import cache_is_empty
+
+    if _cores() > 1 and not numba.config.DISABLE_JIT and len(engines or ENGINES) > 1 and cache_is_empty():
         failed = compile_in_processes(engines)
         if failed:
             log.warning("compiling the kernels of %s in a process of its own failed; compiling here",

@@ -7,7 +7,9 @@ from __future__ import annotations
 
 import logging
 
-from sim import warmup
+import numba
+
+from sim import jit, warmup
 
 
 def test_an_engine_whose_process_fails_is_reported_and_the_others_are_compiled():
@@ -16,7 +18,29 @@ def test_an_engine_whose_process_fails_is_reported_and_the_others_are_compiled()
 
 def test_the_warm_up_in_processes_loads_every_engine_here_and_says_which_process_failed(monkeypatch, caplog):
     monkeypatch.setattr(warmup, "_cores", lambda: 2)
+    monkeypatch.setattr(jit, "cache_is_empty", lambda: True)  # as on a first start
     with caplog.at_level(logging.WARNING, logger="sim.warmup"):
         seconds = warmup.warm_up_in_processes(["mass_spring", "no_such_engine"])
     assert set(seconds) == {"mass_spring"}  # the unknown engine fails here too, logged, as warm_up does
     assert "compiling the kernels of no_such_engine in a process of its own failed" in caplog.text
+
+
+def test_a_filled_cache_is_loaded_here_without_other_processes(monkeypatch):
+    """With the kernels in numba's cache the processes would only load them twice: a warm start took 1.7-2.1 s
+    alone and 3.4-3.8 s with them (measured)."""
+    monkeypatch.setattr(warmup, "_cores", lambda: 2)
+    assert not jit.cache_is_empty()  # this test session's start filled it
+
+    def started(*_args):
+        raise AssertionError("compile_in_processes was called with a filled cache")
+
+    monkeypatch.setattr(warmup, "compile_in_processes", started)
+    assert set(warmup.warm_up_in_processes()) == {"mass_spring", "ancf"}
+
+
+def test_the_cache_is_empty_until_numba_writes_an_index(monkeypatch, tmp_path):
+    monkeypatch.setattr(numba.config, "CACHE_DIR", str(tmp_path))
+    assert jit.cache_is_empty()
+    (tmp_path / "ancf_0123").mkdir()
+    (tmp_path / "ancf_0123" / "kernel.advance-10.py311.nbi").write_bytes(b"")
+    assert not jit.cache_is_empty()
