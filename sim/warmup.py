@@ -74,7 +74,9 @@ _ONE_ENGINE = "import sys; from sim.warmup import warm_up; sys.exit(0 if sys.arg
 def compile_in_processes(engines: list[str] | None = None) -> list[str]:
     """Compile (or load) each engine's kernels into numba's on-disk cache in a process of its own, all at once,
     one per core at most; returns the engines whose process failed. Each engine compiles alone in one process
-    (numba compiles on one thread), so on two cores the mass-spring and ANCF kernels compile side by side."""
+    (numba compiles on one thread), so on two cores the mass-spring and ANCF kernels compile side by side. Not
+    split further: the mass-spring integrators share most of their compiled code (RK4 alone 39.4 s, Verlet alone
+    42.3 s from an empty cache), and the three processes side by side took 52.8 s against the two's 45 s."""
     names = engines or list(ENGINES)
     cores = _cores()
     failed = []
