@@ -11,11 +11,11 @@ that it ships the cache (``python -m sim.warmup``), and so does the test suite b
 from __future__ import annotations
 
 import logging
-import os
 import subprocess
 import sys
 import time
 
+from sim.cores import usable_cores
 from sim.engines import ENGINES, get_engine
 from sim.scenario import Scenario
 
@@ -63,11 +63,6 @@ def warm_up(engines: list[str] | None = None) -> dict[str, float]:
     return seconds
 
 
-def _cores() -> int:
-    """The cores this process may run on [-]."""
-    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
-
-
 _ONE_ENGINE = "import sys; from sim.warmup import warm_up; sys.exit(0 if sys.argv[1] in warm_up([sys.argv[1]]) else 1)"
 
 
@@ -78,7 +73,7 @@ def compile_in_processes(engines: list[str] | None = None) -> list[str]:
     split further: the mass-spring integrators share most of their compiled code (RK4 alone 39.4 s, Verlet alone
     42.3 s from an empty cache), and the three processes side by side took 52.8 s against the two's 45 s."""
     names = engines or list(ENGINES)
-    cores = _cores()
+    cores = usable_cores()
     failed = []
     for first in range(0, len(names), cores):
         group = names[first:first + cores]
@@ -98,7 +93,7 @@ def warm_up_in_processes(engines: list[str] | None = None) -> dict[str, float]:
 
     from sim.jit import cache_is_empty
 
-    if _cores() > 1 and not numba.config.DISABLE_JIT and len(engines or ENGINES) > 1 and cache_is_empty():
+    if usable_cores() > 1 and not numba.config.DISABLE_JIT and len(engines or ENGINES) > 1 and cache_is_empty():
         failed = compile_in_processes(engines)
         if failed:
             log.warning("compiling the kernels of %s in a process of its own failed; compiling here",

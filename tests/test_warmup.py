@@ -17,7 +17,7 @@ def test_an_engine_whose_process_fails_is_reported_and_the_others_are_compiled()
 
 
 def test_the_warm_up_in_processes_loads_every_engine_here_and_says_which_process_failed(monkeypatch, caplog):
-    monkeypatch.setattr(warmup, "_cores", lambda: 2)
+    monkeypatch.setattr(warmup, "usable_cores", lambda: 2)
     monkeypatch.setattr(jit, "cache_is_empty", lambda: True)  # as on a first start
     with caplog.at_level(logging.WARNING, logger="sim.warmup"):
         seconds = warmup.warm_up_in_processes(["mass_spring", "no_such_engine"])
@@ -28,7 +28,7 @@ def test_the_warm_up_in_processes_loads_every_engine_here_and_says_which_process
 def test_a_filled_cache_is_loaded_here_without_other_processes(monkeypatch):
     """With the kernels in numba's cache the processes would only load them twice: a warm start took 1.7-2.1 s
     alone and 3.4-3.8 s with them (measured)."""
-    monkeypatch.setattr(warmup, "_cores", lambda: 2)
+    monkeypatch.setattr(warmup, "usable_cores", lambda: 2)
     assert not jit.cache_is_empty()  # this test session's start filled it
 
     def started(*_args):
