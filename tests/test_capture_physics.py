@@ -314,6 +314,99 @@ def _interval_steps(speed, gap, mass=2.26e-3, bullet=False, interval=1e-3):
     return steps, s
 
 
+def _highest_contact_frequency(masses, contacts, body_mass, inertia):
+    """sqrt of the largest eigenvalue [rad/s] of ``M^-1 K`` for point masses (3 DOF each) and a rigid body (6 DOF:
+    ``body_mass`` [kg], principal ``inertia`` [kg m^2]) joined only by linear contact springs: ``contacts`` of
+    (stiffness [N/m], {point: weight}, unit normal, lever arm from the body's centre [m]), each stretched by
+    ``n . (sum_j w_j x_j - X - theta x r)``."""
+    n = len(masses)
+    size = 3 * n + 6
+    stiffness = np.zeros((size, size))
+    for k, weights, normal, lever in contacts:
+        g = np.zeros(size)
+        for j, w in weights.items():
+            g[3 * j:3 * j + 3] = w * normal
+        g[3 * n:3 * n + 3] = -normal
+        g[3 * n + 3:] = -np.cross(lever, normal)
+        stiffness += k * np.outer(g, g)
+    inverse_root = 1.0 / np.sqrt(np.concatenate([np.repeat(masses, 3), [body_mass] * 3, inertia]))
+    return float(np.sqrt(np.linalg.eigvalsh(inverse_root[:, None] * stiffness * inverse_root[None, :]).max()))
+
+
+def test_the_contact_frequency_bound_is_above_the_highest_frequency_of_its_contacts():
+    """``coupling.contact_frequency_bound`` (the step rule's omega) against the eigenvalues of the contact springs'
+    stiffness over the masses, the body's rotation included (its mass along a normal at its lowest,
+    ``1 / (1/M + R^2 / J_min)``): 400 random sets of points, node and segment contacts and bodies from 1e-3 to
+    1e3 kg. It is a bound (never below), and for one contact on a heavy body within 1e-3 of its sqrt(k / m)."""
+    rng = np.random.default_rng(3)
+    for _ in range(400):
+        n = int(rng.integers(1, 7))
+        masses = 10.0 ** rng.uniform(-3.5, 0.0, n)
+        body_mass = 10.0 ** rng.uniform(-3.0, 3.0)
+        radius = rng.uniform(0.1, 1.0)
+        inertia = body_mass * radius**2 * rng.uniform(0.2, 0.7, 3)
+        contacts = []
+        load = np.zeros(n)
+        for _ in range(int(rng.integers(1, 10))):
+            k = 10.0 ** rng.uniform(3.0, 7.0)
+            if n > 1 and rng.random() < 0.6:
+                a, b = rng.choice(n, 2, replace=False)
+                t = rng.random()
+                weights = {int(a): 1.0 - t, int(b): t}
+            else:
+                weights = {int(rng.integers(n)): 1.0}
+            normal = rng.normal(size=3)
+            lever = rng.normal(size=3)
+            contacts.append((k, weights, normal / np.linalg.norm(normal), radius * lever / np.linalg.norm(lever)))
+            for j in weights:
+                load[j] += k
+        body_load = sum(k for k, *_ in contacts)
+        inverse_body_mass = 1.0 / body_mass + radius**2 / inertia.min()
+        bound = coupling.contact_frequency_bound(load, masses, body_load, inverse_body_mass)
+        assert _highest_contact_frequency(masses, contacts, body_mass, inertia) <= bound * (1 + 1e-12)
+    one = coupling.contact_frequency_bound(np.array([1e6]), np.array([2e-3]), 1e6, 1e-5)
+    assert one == pytest.approx(np.sqrt(1e6 / 2e-3), rel=1e-3)
+
+
+def test_the_contact_step_resolves_a_light_body_held_by_many_contacts():
+    """Eight knots (2.26 g each) pressing on one side of a 20 g sphere: the body's mode, moved by all eight contacts
+    at once, is faster than any one contact of a knot and the body (``k (1/m + 1/M)``), which alone set the step
+    before. The step the engine takes keeps omega dt <= 1 for the highest frequency of the eight contacts at the
+    stiffness the rule gives each (its deepest penetration at three times the approach speed, computed here
+    independently), from the eigenvalues of the whole system."""
+    from sim.capture.contact import CONTACT_OMEGA_DT
+    from sim.environment import run_environment
+
+    s = scenario({"shape": "sphere", "radius": 0.5, "mass": 0.02}, numerics={"time_step": 1e-4})
+    env = run_environment(s)
+    count, mass, speed, gap = 8, 2.26e-3, 2.0, 0.005
+    model = point_model([mass] * count + [1.0], [[0.0, 0.0, 0.0]] * count + FAR[:1],
+                        [[0.0, 0.0, 0.0]] * (count + 1), bullets=[count] * 4)
+    target = coupling.target_arrays(s, model, env, 1e-4)
+    centre = target[coupling.T_BODY][BODY_POS:BODY_POS + 3]
+    pos, vel = env.to_relative_eci(model.position, model.velocity)
+    normals = []
+    for i in range(count):
+        polar, azimuth = np.radians(25.0), 2 * np.pi * i / count
+        outward = np.array([np.cos(polar), np.sin(polar) * np.cos(azimuth), np.sin(polar) * np.sin(azimuth)])
+        pos[i] = centre + (0.5 + gap) * outward
+        vel[i] = -speed * outward
+        normals.append(outward)
+    steps = coupling.steps_in_interval(np.ascontiguousarray(pos), np.ascontiguousarray(vel), model.mass,
+                                       model.springs, target, 1e-3, 10)
+    k, n = s.contact.stiffness, s.contact.exponent
+    reduced = 1.0 / (1.0 / mass + 1.0 / 0.02)
+    v = 3.0 * speed
+    depth = ((n + 1) * 0.5 * reduced * v * v / k) ** (1 / (n + 1))
+    linear = n * k * depth ** (n - 1)
+    contacts = [(linear, {i: 1.0}, normals[i], 0.5 * normals[i]) for i in range(count)]
+    inertia = np.full(3, 0.4 * 0.02 * 0.25)
+    highest = _highest_contact_frequency(np.full(count, mass), contacts, 0.02, inertia)
+    one_contact = np.sqrt(linear / reduced)
+    assert highest > 1.2 * one_contact  # the coupled mode is what sets the step here
+    assert 1e-3 / steps * highest <= CONTACT_OMEGA_DT
+
+
 def test_contact_step_of_an_interval_resolves_the_impact_its_points_can_make():
     """The step near the target keeps omega dt <= 1 (CONTACT_OMEGA_DT) for the hardest impact a point can make
     within the output interval: at three times its speed, omega = sqrt(n K delta^(n-1) / m) at the deepest

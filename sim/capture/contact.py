@@ -407,12 +407,19 @@ def damping_constant(law: str, restitution: float) -> float:
 
 
 @njit(cache=True, error_model="numpy")
+def contact_stiffness(stiffness, exponent, energy):
+    """Linearised stiffness [N/m] ``dF/d delta = n K delta^(n-1)`` of a contact at the deepest penetration
+    ``energy`` [J] (stored elastic energy plus the kinetic energy of the approach) can reach:
+    ``K delta^(n+1) / (n+1) = energy`` (an undamped impact on a fixed body; damping only shortens it)."""
+    depth = ((exponent + 1.0) * energy / stiffness) ** (1.0 / (exponent + 1.0))
+    return exponent * stiffness * depth ** (exponent - 1.0)
+
+
+@njit(cache=True, error_model="numpy")
 def contact_frequency(stiffness, exponent, mass, energy):
     """Linearised angular frequency [rad/s] ``sqrt(n K delta^(n-1) / m)`` of a contact of ``mass`` [kg] at the
-    deepest penetration ``energy`` [J] (stored elastic energy plus the kinetic energy of the approach) can
-    reach: ``K delta^(n+1) / (n+1) = energy`` (an undamped impact on a fixed body; damping only shortens it)."""
-    depth = ((exponent + 1.0) * energy / stiffness) ** (1.0 / (exponent + 1.0))
-    return math.sqrt(exponent * stiffness * depth ** (exponent - 1.0) / mass)
+    deepest penetration ``energy`` [J] can reach (:func:`contact_stiffness`)."""
+    return math.sqrt(contact_stiffness(stiffness, exponent, energy) / mass)
 
 
 CONTACT_OMEGA_DT = 1.0

@@ -28,7 +28,7 @@ from sim.capture.contact import (
     P_STEP,
     P_STIFFNESS,
     contact_forces,
-    contact_frequency,
+    contact_stiffness,
     reduced_mass,
 )
 from sim.capture.geometry import segment_to_point
@@ -128,23 +128,29 @@ def finish_body(target, dt):
 @njit(cache=True, error_model="numpy")
 def steps_in_interval(pos, vel, mass, springs, target, interval, steps):
     """Steps for the next output interval of ``interval`` [s]: at least ``steps``, and enough that
-    ``omega dt <= params[P_OMEGA_DT]`` (``CONTACT_OMEGA_DT``) for every contact the net could make within it.
-    A node or a cable segment can if it could reach the body's bounding sphere within the interval at
-    ``NEAR_SPEED_FACTOR`` times its speed relative to the body (``NEAR_*``); its contact's frequency is
-    ``contact_frequency`` at the deepest penetration its contact energy at the last step's start plus the
-    kinetic energy of its contact mass at that speed could reach. Contact mass: a node's share ``m_i / k_i``
-    (``node_contact_mass``), a bullet's whole mass (its own contact is stiffer than its cables' by
-    ``contact.bullet_stiffness / K``), a segment the lighter share of its ends (its effective mass is at
-    least that), each paired with the body's (``contact.reduced_mass``). An interval longer than
-    ``CONTACT_HORIZON`` in which some point is near takes the a-priori
-    step instead, ``steps * params[P_REFINE]`` (``contact_step_limit``). Sets ``params[P_STEP]``, the step the
-    contact's viscous caps use."""
+    ``omega dt <= params[P_OMEGA_DT]`` (``CONTACT_OMEGA_DT``) for ``omega`` a bound on the highest frequency of
+    the contacts the net could make within it.
+
+    A node or a cable segment could make one if it could reach the body's bounding sphere within the interval
+    at ``NEAR_SPEED_FACTOR`` times its speed relative to the body (``NEAR_*``). That contact's stiffness is
+    ``contact_stiffness`` at the deepest penetration its contact energy at the last step's start plus the
+    kinetic energy of its contact mass at that speed could reach. Contact mass, for that energy: a node's share
+    ``m_i / k_i`` (``node_contact_mass``), a bullet's whole mass (its own contact is stiffer than its cables' by
+    ``contact.bullet_stiffness / K``), a segment the lighter share of its ends, each paired with the body's
+    (``contact.reduced_mass``).
+
+    The bound (:func:`contact_frequency_bound`): each node carries the stiffness of its own contact and of the
+    segments it ends, the body that of all of them; ``omega = sqrt(max_i S_i / m_i) + sqrt(S_B / M_n)``. An
+    interval longer than ``CONTACT_HORIZON`` in which some point is near takes the a-priori step instead,
+    ``steps * params[P_REFINE]`` (``contact_step_limit``). Sets ``params[P_STEP]``, the step the contact's
+    viscous caps use."""
     params = target[T_PARAMS]
     body = target[T_BODY]
     cx, cy, cz = body[0], body[1], body[2]
     spin = np.sqrt(body[10] ** 2 + body[11] ** 2 + body[12] ** 2) * params[P_BOUND]
     reach = params[P_BOUND] + NEAR_MARGIN
     speed = target[T_SCRATCH][:, 0]
+    load = target[T_SCRATCH][:, 1]
     share = target[T_CONTACT_MASS]
     node_stiffness = target[T_NODE_STIFFNESS]
     node_energy = target[T_NODE_ENERGY]
@@ -152,15 +158,20 @@ def steps_in_interval(pos, vel, mass, springs, target, interval, steps):
     cable_stiffness = params[P_STIFFNESS]
     exponent = params[P_EXPONENT]
     inverse_body_mass = params[P_BODY_INVERSE_MASS]
-    omega = 0.0
+    body_load = 0.0
+    near = False
     for i in range(pos.shape[0]):
         u = np.sqrt((vel[i, 0] - body[3]) ** 2 + (vel[i, 1] - body[4]) ** 2 + (vel[i, 2] - body[5]) ** 2) + spin
         speed[i] = u
+        load[i] = 0.0
         gap = np.sqrt((pos[i, 0] - cx) ** 2 + (pos[i, 1] - cy) ** 2 + (pos[i, 2] - cz) ** 2)
         if node_stiffness[i] > 0.0 and gap - target[T_RADIUS][i] < reach + NEAR_SPEED_FACTOR * u * interval:
             m = reduced_mass(share[i] if node_stiffness[i] <= cable_stiffness else mass[i], inverse_body_mass)
             v = NEAR_SPEED_FACTOR * u
-            omega = max(omega, contact_frequency(node_stiffness[i], exponent, m, node_energy[i] + 0.5 * m * v * v))
+            k = contact_stiffness(node_stiffness[i], exponent, node_energy[i] + 0.5 * m * v * v)
+            load[i] += k
+            body_load += k
+            near = True
     for s in range(springs.shape[0]):
         a = springs[s, 0]
         b = springs[s, 1]
@@ -169,13 +180,39 @@ def steps_in_interval(pos, vel, mass, springs, target, interval, steps):
         if gap - params[P_CABLE_RADIUS] < reach + NEAR_SPEED_FACTOR * u * interval:
             m = reduced_mass(min(share[a], share[b]), inverse_body_mass)
             v = NEAR_SPEED_FACTOR * u
-            omega = max(omega, contact_frequency(cable_stiffness, exponent, m, spring_energy[s] + 0.5 * m * v * v))
-    if omega > 0.0 and interval > CONTACT_HORIZON * (1.0 + 1e-9):
+            k = contact_stiffness(cable_stiffness, exponent, spring_energy[s] + 0.5 * m * v * v)
+            load[a] += k
+            load[b] += k
+            body_load += k
+            near = True
+    if near and interval > CONTACT_HORIZON * (1.0 + 1e-9):
         steps = steps * int(params[P_REFINE])
-    else:
+    elif near:
+        omega = contact_frequency_bound(load, mass, body_load, inverse_body_mass)
         steps = max(steps, int(math.ceil(interval * omega / params[P_OMEGA_DT] - 1e-9)))
     params[P_STEP] = interval / steps
     return steps
+
+
+@njit(cache=True, error_model="numpy")
+def contact_frequency_bound(load, mass, body_load, inverse_body_mass):
+    """An upper bound [rad/s] on the highest angular frequency of the net's points and the body held by their
+    contacts alone: ``sqrt(max_i S_i / m_i) + sqrt(S_B / M_n)``, ``load`` (n,) the stiffnesses S_i [N/m] of the
+    contacts on point i (of ``mass`` (n,) [kg]), ``body_load`` S_B [N/m] their sum on the body, whose mass along
+    a contact's normal is ``1 / inverse_body_mass``.
+
+    Why a bound: contact c (stiffness k_c) stores ``k_c (w_c . x - X)^2 / 2`` for the displacements x of the
+    points it acts on (weights w_c >= 0 summing to 1: a node's own contact, or a segment's two ends) and X of
+    the body. With ``(a - b)^2 <= (1 + e) a^2 + (1 + 1/e) b^2`` and ``(w . x)^2 <= sum_j w_j x_j^2``, the
+    Rayleigh quotient of the stiffness over the kinetic metric is at most ``(1 + e) max_i S_i / m_i +
+    (1 + 1/e) S_B / M_n``, least at the square of the sum of the roots. For one contact against a heavy body it
+    is that contact's ``sqrt(k / m)``; it counts every contact a point takes part in, and the coupled mode of a
+    light body held by many contacts (``S_B / M_n``), which a bound per contact misses."""
+    highest = 0.0
+    for i in range(load.shape[0]):
+        if load[i] > 0.0:
+            highest = max(highest, load[i] / mass[i])
+    return math.sqrt(highest) + math.sqrt(body_load * inverse_body_mass)
 
 
 @njit(cache=True, error_model="numpy")
