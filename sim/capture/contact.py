@@ -448,8 +448,8 @@ def contact_step_limit(scenario) -> float:
     at ``v = WHIP_FACTOR`` times the approach speed (the bullets' speed plus
     the target's speed and its surface speed from spin). This is the a-priori step of the hardest impact;
     the engine sets its step in each output interval from the contacts the net can make in it
-    (``sim.capture.coupling.steps_in_interval``, the same rule with each point's own speed and contact
-    energy), and keeps the deployment's step in the flight before contact.
+    (``sim.capture.coupling.steps_in_interval``: each point's own speed and contact energy, and the frequency
+    bound of all the contacts near at once), and keeps the deployment's step in the flight before contact.
     """
     return min(contact_step_limits(scenario).values(), default=math.inf)
 
