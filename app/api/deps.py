@@ -15,7 +15,9 @@ from app.core.config import Settings
 from app.db.session import session_factory
 
 
-def get_settings_dep(request: Request) -> Settings:
+async def get_settings_dep(request: Request) -> Settings:
+    """The app's settings. A coroutine, so that FastAPI calls it on the event loop: a plain function dependency
+    costs every request a trip through the thread pool (FastAPI runs each one there), for an attribute read."""
     return request.app.state.settings
 
 
