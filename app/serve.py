@@ -55,7 +55,7 @@ def _serve(args: argparse.Namespace, checked: bool = False) -> int:
     if not checked and not _check_access(args.host):
         return EXIT_REFUSED
     uvicorn.run(
-        "app.api.main:create_app",
+        "app.api.main:create_served_app",
         factory=True,
         host=args.host,
         port=args.port,

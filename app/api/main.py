@@ -1,4 +1,4 @@
-"""The FastAPI application: ``create_app()`` (``uvicorn --factory app.api.main:create_app``)."""
+"""The FastAPI application: ``create_app()``; ``tethernet serve`` runs ``create_served_app`` (``uvicorn --factory``)."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import anyio.to_thread
 from fastapi import APIRouter, FastAPI
 
 from app import dashboard
-from app.api import docs, openapi
+from app.api import docs, heap, openapi
 from app.api.guard import RequestGuard
 from app.api.headers import SecurityHeaders
 from app.api.hosts import HostCheck
@@ -19,6 +19,11 @@ from app.core.config import Settings, get_settings
 from app.services import limits
 
 API_PREFIX = "/v1"
+
+
+def create_served_app() -> FastAPI:
+    """The app ``tethernet serve`` runs in each of its processes (``uvicorn --factory``)."""
+    return create_app(served=True)
 
 
 def api_router() -> APIRouter:
@@ -53,10 +58,14 @@ async def _request_threads(app: FastAPI) -> AsyncIterator[None]:
     not 4: each thread is held for the whole of a plain route, so a few slow ones (exports, long pages) would
     hold up every other request behind them."""
     anyio.to_thread.current_default_thread_limiter().total_tokens = app.state.settings.api_threads
+    if app.state.served:
+        heap.settle()
     yield
 
 
-def create_app(settings: Settings | None = None) -> FastAPI:
+def create_app(settings: Settings | None = None, served: bool = False) -> FastAPI:
+    """The app on ``settings`` (the environment's by default). ``served``: this process serves it and nothing
+    else, so its start-up heap is settled (:mod:`app.api.heap`); the tests' apps are not."""
     settings = settings or get_settings()
     app = _Service(
         title="tethernet",
@@ -71,6 +80,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         lifespan=_request_threads,
     )
     app.state.settings = settings
+    app.state.served = served
     errors.install(app, explain=lambda items: limits.explain_bounds(items, settings))
 
     app.add_middleware(RequestGuard, max_bytes=settings.max_request_bytes)
