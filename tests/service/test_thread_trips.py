@@ -48,3 +48,16 @@ def test_the_get_of_one_run_takes_one_trip_through_the_thread_pool_its_routes(cl
     answer = client.get(submitted.headers["Location"])
     assert answer.status_code == 200 and answer.json()["status"] == "queued"
     assert trips == ["get_one"]
+
+
+def test_the_lists_the_dashboard_polls_are_serialized_in_their_routes_thread(client, trips):
+    """The list of runs and a campaign's status: the route, then the session's close (its transaction's rollback).
+    A returned model took one trip more, FastAPI's validation of it against the route's ``response_model``."""
+    client.post("/v1/simulations", json=json.loads(BASELINE.read_text()))
+    trips.clear()
+    page = client.get("/v1/simulations")
+    assert page.status_code == 200 and page.json()["total"] >= 1
+    assert trips == ["list_all", "close"]
+    trips.clear()
+    assert client.get("/v1/campaigns").status_code == 200
+    assert trips == ["list_campaigns", "close"]

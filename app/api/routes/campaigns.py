@@ -14,6 +14,7 @@ from sqlalchemy import func, select
 
 from app.api.auth import AUTH_RESPONSES, Access, AccessDep
 from app.api.deps import SessionDep, SettingsDep
+from app.api.responses import json_response
 from app.api.schemas import (
     CampaignPage,
     CampaignStatus,
@@ -144,14 +145,15 @@ def list_campaigns(
     rows = session.execute(
         statement.order_by(Campaign.created_at.desc(), Campaign.id).limit(limit).offset(offset)
     ).scalars()
-    return CampaignPage(items=[_status(session, c) for c in rows], total=total, limit=limit, offset=offset)
+    return json_response(CampaignPage(items=[_status(session, c) for c in rows], total=total, limit=limit,
+                                      offset=offset))
 
 
 @router.get("/{campaign_id}", response_model=CampaignStatus, operation_id="campaigns-get",
             summary="A campaign's status")
 def get_campaign(campaign_id: str, session: SessionDep, access: AccessDep):
     """Status, member counts (queued, running, succeeded, failed, cancelled) and timing."""
-    return _status(session, _campaign(session, campaign_id, access))
+    return json_response(_status(session, _campaign(session, campaign_id, access)))
 
 
 @router.delete(

@@ -79,9 +79,9 @@ def list_all(
     if query.offset + len(rows) < total:
         following = str(request.url.include_query_params(offset=query.offset + query.limit, limit=query.limit))
         following = following[len(str(request.base_url)) - 1 :]
-    return SimulationPage(
+    return json_response(SimulationPage(
         items=[summary(row) for row in rows], total=total, limit=query.limit, offset=query.offset, next=following
-    )
+    ))
 
 
 @router.get(
