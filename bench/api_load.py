@@ -147,6 +147,36 @@ Fifteenth session (the same machine type; wrk, nghttp2's h2load and py-spy besid
   PostgreSQL (psycopg's AsyncConnection through SQLAlchemy's async engine), with the frozen-server bound of
   ``BoundedConnection`` carried over. Not attempted here.
 
+Seventeenth session (the same machine type, faster that day: the default deployment's run 48 ms against 114 ms
+the session before; ``small``, PostgreSQL + Redis, h2load):
+
+- The state of the code first, against itself (02cec7e both sides would be noise): GET of one run sustained
+  1,624-1,735/s, POST 637-668/s, already above issue 13's 1,500 and 400 on this day's machine. The p99 at half
+  rate was not: 90-147 ms for GET and 70-97 ms for POST, at p50 9-11 ms.
+- Why (``gc.callbacks`` in the API processes under 850 GETs/s): each API process ran a full collection of its
+  ~200,000 start-up objects every 3-4 s, 80-125 ms each, and every request that arrived meanwhile waited. Now
+  ``tethernet serve`` settles its heap once started (``app.api.heap``: a collection, ``gc.freeze()``, young
+  collections every 10,000 allocations instead of 700); no pause above 3 ms is left. (``gc.freeze()`` was tried in
+  the fourteenth session with a rise of the p50 to 33-51 ms; not seen here, with h2load: p50 6-13 ms.)
+- And two trips through the thread pool fewer: the settings' dependency ran there on every call of every route
+  (``app.api.deps.get_settings_dep``, now a coroutine), and the lists of runs and campaigns and a campaign's status
+  let FastAPI validate their returned model again there (now their JSON, as the GET and POST already did);
+  ``tests/service/test_thread_trips.py`` counts them.
+- Against d231f9e (the settings' trip already gone), four runs of this benchmark (load 1.1-3.4): GET sustained
+  **2,677, 1,075, 1,075 and 2,750/s** against 1,624-1,703/s, p99 at half rate **31, 14, 10 and 24 ms** against
+  90-147 ms; POST sustained **1,075, 420, 668 and 968/s** against 637-668/s, p99 at half rate **25, 14, 12 and
+  21 ms** against 70-97 ms. The API's CPU per GET in the repeated windows 0.67-1.13 ms (new) against 0.90-1.11
+  (today), per POST 1.78-2.61 against 1.83-2.36 ms.
+- The step-up ends at the first window that falls behind once, and two of the four runs ended the new tree's GET
+  at 1,718/s (its step-up windows took 1.5-1.7 ms of API CPU per GET, against 0.9-1.1 in the other runs: the
+  shared machine's other work lands on whichever tree is measured). At fixed rates instead (three rounds of 5 s
+  windows, both trees alternating, ``_h2load`` directly): at 1,718/s the new tree followed in all three rounds with
+  p99 33-43 ms, today's in two of three with p99 108-351 ms; at 2,749/s both fell behind in one round of three.
+- So on this machine, that day, issue 13's API aims hold with the change on PostgreSQL + Redis: >= 400 POST/s,
+  >= 1,500 GET/s (in two of four step-ups, and at fixed rates in every round), p99 < 50 ms at half rate in every
+  run. Embedded (one run, against 02cec7e): GET 1,075 -> 2,737/s, p99 at half rate 13 -> 58 ms (at 538 and
+  1,368/s), POST 263 -> 410/s, p99 13 -> 27 ms (at 131 and 205/s).
+
 Size: ``TETHERNET_BENCH_API_SIZE`` = ``small`` (about 3 min per mode), ``default`` (about 5 min per mode)
 or ``full``; ``TETHERNET_BENCH_API_MODES`` = ``pg``, ``embedded`` or ``pg,embedded`` (default both).
 ``TETHERNET_BENCH_API_BEFORE`` names the revision compared against, ``TETHERNET_BENCH_API_WORKERS`` the API processes,
