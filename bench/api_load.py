@@ -202,6 +202,8 @@ from collections.abc import Iterator
 from contextlib import ExitStack, contextmanager
 from pathlib import Path
 
+import numpy as np
+
 from bench._stack import ROOT, Service, export_tree, free_port, http
 
 BEFORE = os.environ.get("TETHERNET_BENCH_API_BEFORE", "9bf5631")
@@ -367,9 +369,8 @@ def _figures(rate: float, sent: int, latencies_ms: list[float], errors: int, err
 
 
 def _quantile(ordered: list[float], q: float) -> float | None:
-    if not ordered:
-        return None
-    return ordered[min(len(ordered) - 1, int(round(q * (len(ordered) - 1))))]
+    """The ``q`` quantile of the latencies, one of them (numpy's ``nearest``), or None without any."""
+    return float(np.quantile(ordered, q, method="nearest")) if ordered else None
 
 
 def _wait_idle(group: int, base: str, timeout: float = 120.0) -> None:
