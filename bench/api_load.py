@@ -6,8 +6,10 @@ For ``POST /v1/simulations`` (the paper's baseline scenario) and for ``GET /v1/s
 
 - the sustained rate: after one window of warm-up at the first rate, the offered rate is stepped up by a
   factor (one window each) until the rate achieved
-  stops following it (below ``FOLLOW`` of it) or errors appear; the highest window that followed is the
-  sustained rate, the next one's achieved rate is reported as ``saturated``;
+  stops following it (below ``FOLLOW`` of it) or errors appear. The rate that fell behind is offered once more,
+  after a window of warm-up, and the step-up goes on from it if it follows (``step_up_retried_at``; a pause of
+  the shared machine's other work could end it before). The highest window that followed is the sustained
+  rate, the next one's achieved rate is reported as ``saturated``;
 - then ``REPEATS`` windows at the sustained rate (its median achieved rate is reported) interleaved with
   ``REPEATS`` windows at half of it, whose latency p50/p99 (medians over the windows) are reported.
 
@@ -172,10 +174,16 @@ the session before; ``small``, PostgreSQL + Redis, h2load):
   shared machine's other work lands on whichever tree is measured). At fixed rates instead (three rounds of 5 s
   windows, both trees alternating, ``_h2load`` directly): at 1,718/s the new tree followed in all three rounds with
   p99 33-43 ms, today's in two of three with p99 108-351 ms; at 2,749/s both fell behind in one round of three.
+- The step-up now offers the rate that fell behind once more (above). A fifth run with it, on a busier machine
+  (load 2.6-4.0; the API's CPU per GET 1.67-1.75 ms in both trees, against 0.7-1.1 before): today's GET step-up
+  was retried at 1,074/s and went on to 1,072/s, the new one's was retried at 1,718/s and fell behind again
+  (1,521/s); GET sustained 1,072 (today) and 1,064/s (new), p99 at half rate 173 and 36 ms; POST 412 and 420/s,
+  p99 15 and 13 ms.
 - So on this machine, that day, issue 13's API aims hold with the change on PostgreSQL + Redis: >= 400 POST/s,
-  >= 1,500 GET/s (in two of four step-ups, and at fixed rates in every round), p99 < 50 ms at half rate in every
-  run. Embedded (one run, against 02cec7e): GET 1,075 -> 2,737/s, p99 at half rate 13 -> 58 ms (at 538 and
-  1,368/s), POST 263 -> 410/s, p99 13 -> 27 ms (at 131 and 205/s).
+  >= 1,500 GET/s (in two of five step-ups, and at fixed rates in every round, when the machine was not busier),
+  p99 < 50 ms at half rate in every run.
+- Embedded (one run, against 02cec7e): GET 1,075 -> 2,737/s, p99 at half rate 13 -> 58 ms (at 538 and 1,368/s),
+  POST 263 -> 410/s, p99 13 -> 27 ms (at 131 and 205/s).
 
 Size: ``TETHERNET_BENCH_API_SIZE`` = ``small`` (about 3 min per mode), ``default`` (about 5 min per mode)
 or ``full``; ``TETHERNET_BENCH_API_MODES`` = ``pg``, ``embedded`` or ``pg,embedded`` (default both).
@@ -413,14 +421,27 @@ def measure(service: Service, kind: str, target: str, size: str, servers=lambda:
         rates.append(rate)
         rate *= factor
     group = service.processes["api"][0].pid
-    steps, step_cpu = load(service.base, kind, target, [first, *rates], window, warmup, group, adaptive=True,
-                               servers=servers)
-    ran = [w for w in steps[1:] if w["ok"] + w["errors"] > 0]  # the first window warms the server up
+
+    def step_up(offered: list[float]) -> tuple[list[dict], dict]:
+        steps, cpu = load(service.base, kind, target, [first, *offered], window, warmup, group, adaptive=True,
+                          servers=servers)
+        _wait_idle(group, service.base)  # the backlog of the saturated window is still being answered
+        return [w for w in steps[1:] if w["ok"] + w["errors"] > 0], cpu  # the first window warms the server up
+
+    ran, step_cpu = step_up(rates)
     followed = [w for w in ran if _follows(w)]
+    retried_from = None
+    if len(followed) < len(ran):
+        # The step-up ends at the first window that falls behind once, which a pause of the shared machine's
+        # other work can cause: that rate is offered once more, and the step-up goes on if it follows.
+        retried_from = ran[len(followed)]["rate"]
+        again, _ = step_up([r for r in rates if r >= retried_from])
+        kept = [w for w in again if _follows(w)]
+        if kept:
+            ran, followed = followed + again, followed + kept
     top = followed[-1] if followed else ran[0]
     sustained = top["achieved"]
     beyond = ran[len(followed)] if len(followed) < len(ran) else None
-    _wait_idle(group, service.base)  # the backlog of the saturated window is still being answered
     half = sustained / 2
     plan = [sustained, half] * repeats
     repeated, repeat_cpu = load(service.base, kind, target, plan, repeat_window, warmup, group, adaptive=False,
@@ -432,6 +453,7 @@ def measure(service: Service, kind: str, target: str, size: str, servers=lambda:
         "saturated_window": None if beyond is None else {k: beyond[k] for k in ("rate", "achieved", "errors",
                                                                                   "p50_ms", "p99_ms")},
         "steps": [{k: w[k] for k in ("rate", "achieved", "errors", "p50_ms", "p99_ms")} for w in ran],
+        "step_up_retried_at": retried_from,
         "step_cpu": step_cpu,
         "repeat_at_sustained_achieved_per_s": statistics.median(w["achieved"] for w in at_rate),
         "errors_sample": [e for w in [*ran, *repeated] for e in w["errors_sample"]][:5],
