@@ -14,8 +14,8 @@ of 8-10 ms. Measured (``bench/api_load.py``'s h2load windows, 3 of 6 s each; sev
 - both: p99 15-19 ms, the API's CPU per GET the same within the noise (0.83-1.00 ms in all four runs).
 
 Both it is, at start-up. ``bench/api_load.py`` (``small``, h2load, PostgreSQL + Redis) against the commit before,
-in one command: GET of one run sustained 1,624 -> 2,677/s, p99 at half rate 90 -> 31 ms (at 812 and 1,338/s);
-POST 656 -> 1,075/s, p99 97 -> 25 ms; the API's CPU per GET 0.90 -> 0.72 ms, per POST 2.13 -> 1.87 ms.
+in one command each, five runs: the p99 at half rate 10-36 ms for GET and 12-25 ms for POST, against 90-173 and
+15-97 ms; the sustained rates are in its docstring (seventeenth session), as noisy as the shared machine.
 
 Only the served process does this (``create_app(served=True)``, which ``tethernet serve`` runs): a frozen
 object's cycles are never collected, so a process that makes and drops apps (the tests) must not.
