@@ -152,9 +152,9 @@ Fifteenth session (the same machine type; wrk, nghttp2's h2load and py-spy besid
 Seventeenth session (the same machine type, faster that day: the default deployment's run 48 ms against 114 ms
 the session before; ``small``, PostgreSQL + Redis, h2load):
 
-- The state of the code first, against itself (02cec7e both sides would be noise): GET of one run sustained
-  1,624-1,735/s, POST 637-668/s, already above issue 13's 1,500 and 400 on this day's machine. The p99 at half
-  rate was not: 90-147 ms for GET and 70-97 ms for POST, at p50 9-11 ms.
+- The code as it stood (the "today" side of the runs below, 02cec7e or d231f9e): GET of one run sustained
+  1,624-1,735/s (1,072/s in the busier fifth run), POST 637-668/s (412/s), already above issue 13's 1,500 and 400
+  on this day's machine. The p99 at half rate was not, for GET: 90-173 ms, at p50 9-11 ms; POST's 12-97 ms.
 - Why (``gc.callbacks`` in the API processes under 850 GETs/s): each API process ran a full collection of its
   ~200,000 start-up objects every 3-4 s, 80-125 ms each, and every request that arrived meanwhile waited. Now
   ``tethernet serve`` settles its heap once started (``app.api.heap``: a collection, ``gc.freeze()``, young
@@ -164,11 +164,11 @@ the session before; ``small``, PostgreSQL + Redis, h2load):
   (``app.api.deps.get_settings_dep``, now a coroutine), and the lists of runs and campaigns and a campaign's status
   let FastAPI validate their returned model again there (now their JSON, as the GET and POST already did);
   ``tests/service/test_thread_trips.py`` counts them.
-- Against d231f9e (the settings' trip already gone), four runs of this benchmark (load 1.1-3.4): GET sustained
-  **2,677, 1,075, 1,075 and 2,750/s** against 1,624-1,703/s, p99 at half rate **31, 14, 10 and 24 ms** against
-  90-147 ms; POST sustained **1,075, 420, 668 and 968/s** against 637-668/s, p99 at half rate **25, 14, 12 and
-  21 ms** against 70-97 ms. The API's CPU per GET in the repeated windows 0.67-1.13 ms (new) against 0.90-1.11
-  (today), per POST 1.78-2.61 against 1.83-2.36 ms.
+- With the heap settled, four runs of this benchmark (load 1.1-3.4; three against d231f9e, which had the
+  settings' trip gone already, one against 02cec7e): GET sustained **2,677, 1,075, 1,075 and 2,750/s** against
+  1,624-1,703/s, p99 at half rate **31, 14, 10 and 24 ms** against 90-147 ms; POST sustained **1,075, 420, 668 and
+  968/s** against 637-668/s, p99 at half rate **25, 14, 12 and 21 ms** against 12-97 ms. The API's CPU per GET in
+  the repeated windows 0.67-1.13 ms (new) against 0.90-1.11 (today), per POST 1.78-2.61 against 1.83-2.36 ms.
 - The step-up ends at the first window that falls behind once, and two of the four runs ended the new tree's GET
   at 1,718/s (its step-up windows took 1.5-1.7 ms of API CPU per GET, against 0.9-1.1 in the other runs: the
   shared machine's other work lands on whichever tree is measured). At fixed rates instead (three rounds of 5 s

@@ -15,7 +15,7 @@ of 8-10 ms. Measured (``bench/api_load.py``'s h2load windows, 3 of 6 s each; sev
 
 Both it is, at start-up. ``bench/api_load.py`` (``small``, h2load, PostgreSQL + Redis) against the commit before,
 in one command each, five runs: the p99 at half rate 10-36 ms for GET and 12-25 ms for POST, against 90-173 and
-15-97 ms; the sustained rates are in its docstring (seventeenth session), as noisy as the shared machine.
+12-97 ms; the sustained rates are in its docstring (seventeenth session), as noisy as the shared machine.
 
 Only the served process does this (``create_app(served=True)``, which ``tethernet serve`` runs): a frozen
 object's cycles are never collected, so a process that makes and drops apps (the tests) must not.
