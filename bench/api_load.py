@@ -174,6 +174,9 @@ the session before; ``small``, PostgreSQL + Redis, h2load):
   shared machine's other work lands on whichever tree is measured). At fixed rates instead (three rounds of 5 s
   windows, both trees alternating, ``_h2load`` directly): at 1,718/s the new tree followed in all three rounds with
   p99 33-43 ms, today's in two of three with p99 108-351 ms; at 2,749/s both fell behind in one round of three.
+- The same fixed-rate check once the heap was settled at start-up, as committed (the machine busier, 0.9-1.35 ms
+  of API CPU per GET): at 850/s p99 20-22 ms against 144-338 ms; at 1,300/s the new tree followed in all three
+  rounds (p99 39-83 ms), the one before in one (268-587 ms).
 - The step-up now offers the rate that fell behind once more (above). A fifth run with it, on a busier machine
   (load 2.6-4.0; the API's CPU per GET 1.67-1.75 ms in both trees, against 0.7-1.1 before): today's GET step-up
   was retried at 1,074/s and went on to 1,072/s, the new one's was retried at 1,718/s and fell behind again

@@ -13,9 +13,13 @@ of 8-10 ms. Measured (``bench/api_load.py``'s h2load windows, 3 of 6 s each; sev
   above 2 ms in the 18 s, p99 16-22 ms, but the full collections, rarer, still walk the whole heap;
 - both: p99 15-19 ms, the API's CPU per GET the same within the noise (0.83-1.00 ms in all four runs).
 
-Both it is, at start-up. ``bench/api_load.py`` (``small``, h2load, PostgreSQL + Redis) against the commit before,
-in one command each, five runs: the p99 at half rate 10-36 ms for GET and 12-25 ms for POST, against 90-173 and
-12-97 ms; the sustained rates are in its docstring (seventeenth session), as noisy as the shared machine.
+Both it is, at start-up (before the first request: the figures above froze after 8 s of requests). Against the
+code before, at fixed rates (three rounds of 5 s windows, both installations alternating, the machine busier):
+p99 20-22 ms against 144-338 ms at 850 GETs/s; at 1,300/s it followed in every round (p99 39-83 ms), the code
+before in one of three (268-587 ms). ``bench/api_load.py`` (``small``, h2load, PostgreSQL + Redis) against the
+commit before, in one command each, five runs: the p99 at half rate 10-36 ms for GET and 12-25 ms for POST,
+against 90-173 and 12-97 ms; the sustained rates are in its docstring (seventeenth session), as noisy as the
+shared machine.
 
 Only the served process does this (``create_app(served=True)``, which ``tethernet serve`` runs): a frozen
 object's cycles are never collected, so a process that makes and drops apps (the tests) must not.
