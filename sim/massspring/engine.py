@@ -245,6 +245,16 @@ def _stiffer_than_default(scenario: Scenario) -> dict[str, float]:
             if limit < default_step * (1 - 1e-9)}
 
 
+def _finer_than_default(scenario: Scenario) -> dict[str, float]:
+    """The fields that make the contact step finer than at their defaults, with how many times finer [-]: the
+    contact stiffnesses (:func:`_stiffer_than_default`), then ``target.mass`` (:func:`_lighter_than_default`)."""
+    finer = _stiffer_than_default(scenario)
+    lighter = _lighter_than_default(scenario)
+    if lighter is not None:
+        finer["target.mass"] = lighter
+    return finer
+
+
 def _lighter_than_default(scenario: Scenario) -> float | None:
     """How many times finer [-] the contact step is than against a target of the default mass (and the shape's
     own inertia), if the target's mass makes it finer: a contact resolves the pair of the net's point and the
@@ -330,10 +340,11 @@ class MassSpringEngine(Engine):
         net's size."""
         if scenario.target is None:
             return self.work_fields
-        finer = dict(_stiffer_than_default(scenario))
-        lighter = _lighter_than_default(scenario)
-        if lighter is not None:
-            finer["target.mass"] = lighter
+        return self._work_fields_with_target(_finer_than_default(scenario))
+
+    @staticmethod
+    def _work_fields_with_target(finer: dict[str, float]) -> tuple[str, ...]:
+        """The fields ``finer`` names (the finest first), then the duration and the net's size."""
         rest = ("numerics.t_end", "net.knots_per_side", "net.segments_per_cable")
         return (*sorted(finer, key=lambda field: -finer[field]), *rest)
 
@@ -342,7 +353,9 @@ class MassSpringEngine(Engine):
         target, makes it fine (a lighter target is not a way to reduce the work: it is named, not advised)."""
         if scenario.target is None:
             return super().work_advice(scenario)
-        advice = "reduce " + ", ".join(field for field in self.work_fields_for(scenario) if field != "target.mass")
+        finer = _finer_than_default(scenario)
+        fields = self._work_fields_with_target(finer)
+        advice = "reduce " + ", ".join(field for field in fields if field != "target.mass")
         step = self.time_step(scenario)
         base, contact = capture_steps(scenario, step)
         share = CONTACT_STEP_COST * contact / (base + CONTACT_STEP_COST * contact)
@@ -350,11 +363,11 @@ class MassSpringEngine(Engine):
         per_step = f"{refinement}" if refinement < 10**6 else f"{refinement:.3g}"
         advice += (f" (the contact step near the target, {step / refinement:.2g} s, {per_step} per deployment "
                    f"step, makes {share:.0%} of the estimate")
-        for field, factor in _stiffer_than_default(scenario).items():
+        lighter = finer.pop("target.mass", None)
+        for field, factor in finer.items():
             name = field.split(".")[1]
             advice += (f"; {field} {getattr(scenario.contact, name):g} makes it {factor:.3g} times finer than at "
                        f"its default {getattr(type(scenario.contact)(), name):g}")
-        lighter = _lighter_than_default(scenario)
         if lighter is not None:
             advice += (f"; target.mass {scenario.target.mass:g} kg makes it {lighter:.3g} times finer than at its "
                        f"default {type(scenario.target).model_fields['mass'].default:g} kg: each contact resolves "
