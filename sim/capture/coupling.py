@@ -159,7 +159,6 @@ def steps_in_interval(pos, vel, mass, springs, target, interval, steps):
     exponent = params[P_EXPONENT]
     inverse_body_mass = params[P_BODY_INVERSE_MASS]
     body_load = 0.0
-    near = False
     for i in range(pos.shape[0]):
         u = np.sqrt((vel[i, 0] - body[3]) ** 2 + (vel[i, 1] - body[4]) ** 2 + (vel[i, 2] - body[5]) ** 2) + spin
         speed[i] = u
@@ -171,7 +170,6 @@ def steps_in_interval(pos, vel, mass, springs, target, interval, steps):
             k = contact_stiffness(node_stiffness[i], exponent, node_energy[i] + 0.5 * m * v * v)
             load[i] += k
             body_load += k
-            near = True
     for s in range(springs.shape[0]):
         a = springs[s, 0]
         b = springs[s, 1]
@@ -184,10 +182,10 @@ def steps_in_interval(pos, vel, mass, springs, target, interval, steps):
             load[a] += k
             load[b] += k
             body_load += k
-            near = True
-    if near and interval > CONTACT_HORIZON * (1.0 + 1e-9):
+    # body_load > 0: some contact near could penetrate (the rule per contact had this as its omega > 0).
+    if body_load > 0.0 and interval > CONTACT_HORIZON * (1.0 + 1e-9):
         steps = steps * int(params[P_REFINE])
-    elif near:
+    elif body_load > 0.0:
         omega = contact_frequency_bound(load, mass, body_load, inverse_body_mass)
         steps = max(steps, int(math.ceil(interval * omega / params[P_OMEGA_DT] - 1e-9)))
     params[P_STEP] = interval / steps
