@@ -293,22 +293,24 @@ def test_a_target_run_goes_on_past_the_first_expansion():
     assert result.metrics.capture_outcome == "undecided" and result.metrics.first_contact_time is None
 
 
-def _interval_steps(speed, gap, mass=2.26e-3, bullet=False, interval=1e-3):
-    """Steps the engine takes for an output ``interval`` [s] (base steps of 1e-4 s) with one free point of
-    ``mass`` [kg] (a knot, or a bullet) at ``gap`` [m] from a fixed sphere's surface, approaching it at
-    ``speed`` [m/s]."""
+def _interval_steps(speed, gap, mass=2.26e-3, bullet=False, interval=1e-3, outwards=((0.6, 0.0, 0.8),),
+                    body_mass=1e5):
+    """Steps the engine takes for an output ``interval`` [s] (base steps of 1e-4 s) with free points of ``mass``
+    [kg] (knots, or one bullet) at ``gap`` [m] from a sphere's surface (of ``body_mass`` [kg]) along each of the
+    unit vectors ``outwards``, each approaching it at ``speed`` [m/s]."""
     from sim.environment import run_environment
 
-    s = scenario({"shape": "sphere", "radius": 0.5, "mass": 1e5}, numerics={"time_step": 1e-4})
+    s = scenario({"shape": "sphere", "radius": 0.5, "mass": body_mass}, numerics={"time_step": 1e-4})
     env = run_environment(s)
-    model = point_model([mass, 1.0], [[0.0, 0.0, 0.0], FAR[0]], [[0.0, 0.0, 0.0], [0.0, 0.0, 0.0]],
-                        bullets=[0 if bullet else 1] * 4)
+    count = len(outwards)
+    model = point_model([mass] * count + [1.0], [[0.0, 0.0, 0.0]] * count + FAR[:1],
+                        [[0.0, 0.0, 0.0]] * (count + 1), bullets=[0 if bullet else count] * 4)
     target = coupling.target_arrays(s, model, env, 1e-4)
     centre = target[coupling.T_BODY][BODY_POS:BODY_POS + 3]
-    outward = np.array([0.6, 0.0, 0.8])
     pos, vel = env.to_relative_eci(model.position, model.velocity)
-    pos[0] = centre + (0.5 + gap) * outward
-    vel[0] = -speed * outward
+    for i, outward in enumerate(np.asarray(outwards, dtype=float)):
+        pos[i] = centre + (0.5 + gap) * outward
+        vel[i] = -speed * outward
     steps = coupling.steps_in_interval(np.ascontiguousarray(pos), np.ascontiguousarray(vel), model.mass,
                                        model.springs, target, interval, round(interval / 1e-4))
     return steps, s
@@ -375,25 +377,12 @@ def test_the_contact_step_resolves_a_light_body_held_by_many_contacts():
     stiffness the rule gives each (its deepest penetration at three times the approach speed, computed here
     independently), from the eigenvalues of the whole system."""
     from sim.capture.contact import CONTACT_OMEGA_DT
-    from sim.environment import run_environment
 
-    s = scenario({"shape": "sphere", "radius": 0.5, "mass": 0.02}, numerics={"time_step": 1e-4})
-    env = run_environment(s)
     count, mass, speed, gap = 8, 2.26e-3, 2.0, 0.005
-    model = point_model([mass] * count + [1.0], [[0.0, 0.0, 0.0]] * count + FAR[:1],
-                        [[0.0, 0.0, 0.0]] * (count + 1), bullets=[count] * 4)
-    target = coupling.target_arrays(s, model, env, 1e-4)
-    centre = target[coupling.T_BODY][BODY_POS:BODY_POS + 3]
-    pos, vel = env.to_relative_eci(model.position, model.velocity)
-    normals = []
-    for i in range(count):
-        polar, azimuth = np.radians(25.0), 2 * np.pi * i / count
-        outward = np.array([np.cos(polar), np.sin(polar) * np.cos(azimuth), np.sin(polar) * np.sin(azimuth)])
-        pos[i] = centre + (0.5 + gap) * outward
-        vel[i] = -speed * outward
-        normals.append(outward)
-    steps = coupling.steps_in_interval(np.ascontiguousarray(pos), np.ascontiguousarray(vel), model.mass,
-                                       model.springs, target, 1e-3, 10)
+    polar = np.radians(25.0)
+    normals = [np.array([np.cos(polar), np.sin(polar) * np.cos(azimuth), np.sin(polar) * np.sin(azimuth)])
+               for azimuth in 2 * np.pi * np.arange(count) / count]
+    steps, s = _interval_steps(speed, gap, mass, outwards=normals, body_mass=0.02)
     k, n = s.contact.stiffness, s.contact.exponent
     reduced = 1.0 / (1.0 / mass + 1.0 / 0.02)
     v = 3.0 * speed
