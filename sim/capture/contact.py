@@ -165,7 +165,8 @@ def _forget(update, memory, energy, index):
 @njit(cache=True, error_model="numpy")
 def contact_forces(pos, vel, contact_mass, springs, node_radius, node_stiffness, params, body, node_memory,
                    spring_memory, update, force, body_force, body_torque, outcode, node_energy, spring_energy,
-                   scan, candidates, spring_candidates, candidate_count):
+                   scan, candidates, spring_candidates, candidate_count, near, near_springs, near_count, origin,
+                   near_skin):
     """Add the contact forces on the net's nodes to ``force`` (n, 3) [N]; write the reaction on the body
     (``body_force`` [N], ``body_torque`` about its centre [N m], ECI axes).
 
@@ -182,6 +183,15 @@ def contact_forces(pos, vel, contact_mass, springs, node_radius, node_stiffness,
     listed (``candidates`` (n,), ``spring_candidates`` (springs,) int, their numbers in ``candidate_count``
     (2,)); the step's later evaluations test only those: the others cannot reach the body within the step.
     The contacts found, and their order, are the same either way.
+
+    The near list (``near`` (n,), ``near_springs`` (springs,), their numbers in ``near_count`` (2,)): a scan
+    at a step's start (``update``) tests only the nodes and segments listed as within ``near_skin[0]`` [m] of
+    the body's reach when the list was made (node positions and the body's centre then in ``origin``
+    (n + 1, 3)), as long as no node has moved, plus the body's centre, by more than that skin less this
+    step's candidate margin since: every point not listed is then beyond the margin, where the full scan
+    would neither list it nor find it touching (its memory was forgotten when the list was made). Otherwise
+    the scan tests everything and makes the list anew, with ``NEAR_SKIN`` beyond the margin (``near_skin[0]
+    < 0``: no list yet). The contacts, their order and every bit of the result are the full scan's.
     """
     q = body[BODY_QUAT:BODY_QUAT + 4]
     cx, cy, cz = body[BODY_POS], body[BODY_POS + 1], body[BODY_POS + 2]
@@ -196,22 +206,30 @@ def contact_forces(pos, vel, contact_mass, springs, node_radius, node_stiffness,
     total = 0.0
     count = 0
     radius = params[P_CABLE_RADIUS]
+    n = pos.shape[0]
     margin = 0.0
+    full = False  # test every node and segment (else the near list, or the step's candidates)
+    keep = False  # and make the near list anew
+    skin = 0.0
     if scan:
-        fastest = 0.0
-        for i in range(pos.shape[0]):
-            fastest = max(fastest, (vel[i, 0] - body[BODY_VEL]) ** 2 + (vel[i, 1] - body[BODY_VEL + 1]) ** 2
-                          + (vel[i, 2] - body[BODY_VEL + 2]) ** 2)
+        fastest, moved = _motion(pos, vel, body[BODY_VEL], body[BODY_VEL + 1], body[BODY_VEL + 2], origin)
         spin = math.sqrt(wwx * wwx + wwy * wwy + wwz * wwz) * bound
         margin = CANDIDATE_MARGIN + 2.0 * params[P_STEP] * (math.sqrt(fastest) + spin)
-    slab = bound + radius + margin + PREFILTER_MARGIN
+        drift = math.sqrt(moved) + math.sqrt((cx - origin[n, 0]) ** 2 + (cy - origin[n, 1]) ** 2
+                                             + (cz - origin[n, 2]) ** 2)
+        full = near_skin[0] < 0.0 or drift + margin + PREFILTER_MARGIN > near_skin[0]
+        # Only a step's start makes the list: it forgets the contacts of whatever it leaves out.
+        keep = full and update
+        skin = margin + NEAR_SKIN if keep else margin
+    slab = bound + radius + skin + PREFILTER_MARGIN
     listed = 0
-    for j in range(pos.shape[0] if scan else candidate_count[0]):
-        i = j if scan else candidates[j]
+    near_listed = 0
+    for j in range(n if full else (near_count[0] if scan else candidate_count[0])):
+        i = j if full else (near[j] if scan else candidates[j])
         dx = pos[i, 0] - cx
         dy = pos[i, 1] - cy
         dz = pos[i, 2] - cz
-        if scan:
+        if full:
             outcode[i] = _outcode(dx, dy, dz, slab)
         stiffness = node_stiffness[i]
         if stiffness <= 0.0:
@@ -221,6 +239,9 @@ def contact_forces(pos, vel, contact_mass, springs, node_radius, node_stiffness,
         if scan and gap2 < (reach + margin) ** 2:
             candidates[listed] = i
             listed += 1
+        if keep and gap2 < (reach + skin) ** 2:
+            near[near_listed] = i
+            near_listed += 1
         if gap2 >= reach * reach:
             _forget(update, node_memory, node_energy, i)
             continue
@@ -243,24 +264,30 @@ def contact_forces(pos, vel, contact_mass, springs, node_radius, node_stiffness,
         count += 1
     if scan:
         candidate_count[0] = listed
+    if keep:
+        near_count[0] = near_listed
     stiffness = params[P_STIFFNESS]
     reach = bound + radius
     shape = int(params[P_SHAPE])
     dims = params[P_DIMS:P_DIMS + 3]
     listed = 0
-    for j in range(springs.shape[0] if scan else candidate_count[1]):
-        s = j if scan else spring_candidates[j]
+    near_listed = 0
+    for j in range(springs.shape[0] if full else (near_count[1] if scan else candidate_count[1])):
+        s = j if full else (near_springs[j] if scan else spring_candidates[j])
         a = springs[s, 0]
         b = springs[s, 1]
-        # Both ends beyond one face of the box around the bounding sphere (with the margin): the cheapest
-        # rejection (most of the net); then the distance of the body's centre to the segment.
-        if scan and outcode[a] & outcode[b] != 0:
+        # Both ends beyond one face of the box around the bounding sphere (with the margin, or the skin): the
+        # cheapest rejection (most of the net); then the distance of the body's centre to the segment.
+        if full and outcode[a] & outcode[b] != 0:
             gap2 = math.inf
         else:
             gap2 = segment_to_point(pos, a, b, cx, cy, cz)
             if scan and gap2 < (reach + margin) ** 2:
                 spring_candidates[listed] = s
                 listed += 1
+            if keep and gap2 < (reach + skin) ** 2:
+                near_springs[near_listed] = s
+                near_listed += 1
         if gap2 >= reach * reach:
             _forget(update, spring_memory, spring_energy, s)
             continue
@@ -353,6 +380,15 @@ def contact_forces(pos, vel, contact_mass, springs, node_radius, node_stiffness,
         count += 1
     if scan:
         candidate_count[1] = listed
+    if keep:
+        near_count[1] = near_listed
+        for i in range(n):
+            for k in range(3):
+                origin[i, k] = pos[i, k]
+        origin[n, 0] = cx
+        origin[n, 1] = cy
+        origin[n, 2] = cz
+        near_skin[0] = skin
     return dissipated, energy, total, count
 
 
@@ -360,9 +396,28 @@ CANDIDATE_MARGIN = 0.01
 """Distance beyond the body's reach, in addition to twice a step's travel, within which a step's first force
 evaluation lists a node or segment for the step's later ones [m]: a point moves far less within a step."""
 
+NEAR_SKIN = 0.03
+"""Distance beyond a step's candidate margin within which the contact pass lists the nodes and segments near
+the body for the steps that follow (the near list of ``contact_forces``) [m]. Larger: a longer list tested
+at every step; smaller: the full scan more often."""
+
 PREFILTER_MARGIN = 1e-12
 """Added to the reach of the cheap rejections [m]: a point they reject is farther than the exact tests' reach by
 far more than round-off, so that they never reject what the exact tests would keep."""
+
+
+@njit(cache=True, error_model="numpy", fastmath={"nnan", "ninf", "nsz"})
+def _motion(pos, vel, ux, uy, uz, origin):
+    """(the largest squared speed of a node relative to (ux, uy, uz) [m^2/s^2], the largest squared distance
+    of a node from its row of ``origin`` [m^2]). Maxima of squares are the same in any order: the flags only
+    let LLVM take them several nodes at a time (no reassociation or contraction of the sums)."""
+    fastest = 0.0
+    moved = 0.0
+    for i in range(pos.shape[0]):
+        fastest = max(fastest, (vel[i, 0] - ux) ** 2 + (vel[i, 1] - uy) ** 2 + (vel[i, 2] - uz) ** 2)
+        moved = max(moved, (pos[i, 0] - origin[i, 0]) ** 2 + (pos[i, 1] - origin[i, 1]) ** 2
+                    + (pos[i, 2] - origin[i, 2]) ** 2)
+    return fastest, moved
 
 
 @njit(cache=True)

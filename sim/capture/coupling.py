@@ -38,7 +38,8 @@ from sim.orbit.node_forces import ENV_CONST, node_acceleration, setting
 
 (T_PARAMS, T_RADIUS, T_NODE_MEMORY, T_SPRING_MEMORY, T_BODY, T_STAGE, T_RATES, T_FORCE, T_TORQUE, T_BMASS,
  T_BBALLISTIC, T_BREFLECTIVE, T_BACC, T_STATS, T_SCRATCH, T_NODE_STIFFNESS, T_CONTACT_MASS, T_OUTCODE,
- T_NODE_ENERGY, T_SPRING_ENERGY, T_CANDIDATES, T_SPRING_CANDIDATES, T_CANDIDATE_COUNT) = range(23)
+ T_NODE_ENERGY, T_SPRING_ENERGY, T_CANDIDATES, T_SPRING_CANDIDATES, T_CANDIDATE_COUNT, T_NEAR, T_NEAR_SPRINGS,
+ T_NEAR_COUNT, T_ORIGIN, T_NEAR_SKIN) = range(28)
 
 # Layout of the statistics vector ``target[T_STATS]``, kept by the start-of-step force evaluations.
 S_FORCE_MAX, S_COUNT_MAX = 0, 1  # largest total normal force [N] and contact count over the current sample
@@ -72,7 +73,8 @@ def target_derivative(pos, vel, chaser_r, chaser_v, springs, env, target, stage,
         pos, vel, target[T_CONTACT_MASS], springs, target[T_RADIUS], target[T_NODE_STIFFNESS], params, body,
         target[T_NODE_MEMORY], target[T_SPRING_MEMORY], update, force, body_force, body_torque, target[T_OUTCODE],
         target[T_NODE_ENERGY], target[T_SPRING_ENERGY], stage == 0, target[T_CANDIDATES],
-        target[T_SPRING_CANDIDATES], target[T_CANDIDATE_COUNT],
+        target[T_SPRING_CANDIDATES], target[T_CANDIDATE_COUNT], target[T_NEAR], target[T_NEAR_SPRINGS],
+        target[T_NEAR_COUNT], target[T_ORIGIN], target[T_NEAR_SKIN],
     )
     bacc = target[T_BACC]
     # The body's environment as sim.orbit.node_forces.environment gives a one-node net (its sums from 0, the
@@ -239,6 +241,8 @@ def pack(params, node_radius, node_stiffness, spring_memory, body, contact_mass)
         np.zeros((node_count, 3)), node_stiffness, contact_mass, np.zeros(node_count, dtype=np.int64),
         np.zeros(node_count), np.zeros(spring_memory.size), np.zeros(node_count, dtype=np.int64),
         np.zeros(spring_memory.size, dtype=np.int64), np.zeros(2, dtype=np.int64),
+        np.zeros(node_count, dtype=np.int64), np.zeros(spring_memory.size, dtype=np.int64),
+        np.zeros(2, dtype=np.int64), np.zeros((node_count + 1, 3)), np.array([-1.0]),
     )
 
 
