@@ -8,7 +8,7 @@ from collections.abc import AsyncIterator
 from typing import Annotated
 
 import anyio
-from fastapi import Depends, Request
+from fastapi import Depends, Request, Response
 from sqlalchemy.orm import Session
 
 from app.core.config import Settings
@@ -48,6 +48,15 @@ async def get_session(request: Request) -> AsyncIterator[Session]:
             await anyio.to_thread.run_sync(session.close, limiter=_closers())
         else:
             session.close()
+
+
+def answered(session: Session, response: Response) -> Response:
+    """``response``, built from what the route read: the session is closed here, in the route's own thread,
+    so that :func:`get_session` finds it holding no connection and closes it on the event loop. Closed after
+    the route, its transaction's rollback (a round trip) took a trip through the thread pool of its own after
+    every read (tests/service/test_thread_trips.py)."""
+    session.close()
+    return response
 
 
 SettingsDep = Annotated[Settings, Depends(get_settings_dep)]

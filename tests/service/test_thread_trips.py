@@ -26,13 +26,17 @@ def client(tmp_path_factory):
 
 @pytest.fixture
 def trips(monkeypatch):
-    """The names of the callables sent to the thread pool (anyio's, which Starlette's and FastAPI's use)."""
+    """The names of the callables sent to the thread pool (anyio's, which Starlette's and FastAPI's use) on a
+    request's behalf. The check whether any key exists (``app.api.auth``) is left out: a process asks it once
+    per ``KEY_CHECK_INTERVAL``, not once per request, so a test that outlasts the interval meets it."""
     sent: list[str] = []
     run_sync = anyio.to_thread.run_sync
 
     async def counting(func, *args, **kwargs):
         inner = getattr(func, "keywords", {}).get("function", getattr(func, "func", func))
-        sent.append(getattr(inner, "__name__", repr(inner)))
+        name = getattr(inner, "__name__", repr(inner))
+        if name != "_look_for_active_key":
+            sent.append(name)
         return await run_sync(func, *args, **kwargs)
 
     monkeypatch.setattr(anyio.to_thread, "run_sync", counting)
@@ -50,14 +54,27 @@ def test_the_get_of_one_run_takes_one_trip_through_the_thread_pool_its_routes(cl
     assert trips == ["get_one"]
 
 
-def test_the_lists_the_dashboard_polls_are_serialized_in_their_routes_thread(client, trips):
-    """The list of runs and a campaign's status: the route, then the session's close (its transaction's rollback).
-    A returned model took one trip more, FastAPI's validation of it against the route's ``response_model``."""
+def test_the_reads_the_dashboard_polls_take_one_trip_through_the_thread_pool(client, trips):
+    """The list of runs, the list of campaigns and a campaign's status, its sensitivity table and its capture
+    summary: the route alone. A returned model took one trip more (FastAPI's validation of it against the
+    route's ``response_model``), and the session's close after the route another (its transaction's
+    rollback), until the routes closed it themselves (``app.api.deps.answered``)."""
     client.post("/v1/simulations", json=json.loads(BASELINE.read_text()))
     trips.clear()
     page = client.get("/v1/simulations")
     assert page.status_code == 200 and page.json()["total"] >= 1
-    assert trips == ["list_all", "close"]
+    assert trips == ["list_all"]
+    spec = {"name": "trips", "base": {}, "design": {"kind": "grid", "parameters": {"bullets.speed": [15.0, 20.0]}}}
+    submitted = client.post("/v1/campaigns", json=spec)
+    assert submitted.status_code == 202, submitted.text
+    location = submitted.headers["Location"]
+    for path, route in (("/v1/campaigns", "list_campaigns"), (location, "get_campaign"),
+                        (f"{location}/sensitivity", "sensitivity"), (f"{location}/capture", "capture")):
+        trips.clear()
+        answer = client.get(path)
+        assert answer.status_code == 200, (path, answer.text)
+        assert trips == [route], path
     trips.clear()
-    assert client.get("/v1/campaigns").status_code == 200
-    assert trips == ["list_campaigns", "close"]
+    cancelled = client.delete(location)
+    assert cancelled.status_code == 200 and cancelled.json()["status"] == "cancelled", cancelled.text
+    assert trips == ["cancel_campaign"]

@@ -13,7 +13,7 @@ from fastapi.routing import APIRoute
 from sqlalchemy import func, select
 
 from app.api.auth import AUTH_RESPONSES, Access, AccessDep
-from app.api.deps import SessionDep, SettingsDep
+from app.api.deps import SessionDep, SettingsDep, answered
 from app.api.responses import json_response
 from app.api.schemas import (
     CampaignPage,
@@ -145,15 +145,15 @@ def list_campaigns(
     rows = session.execute(
         statement.order_by(Campaign.created_at.desc(), Campaign.id).limit(limit).offset(offset)
     ).scalars()
-    return json_response(CampaignPage(items=[_status(session, c) for c in rows], total=total, limit=limit,
-                                      offset=offset))
+    return answered(session, json_response(CampaignPage(items=[_status(session, c) for c in rows], total=total,
+                                                        limit=limit, offset=offset)))
 
 
 @router.get("/{campaign_id}", response_model=CampaignStatus, operation_id="campaigns-get",
             summary="A campaign's status")
 def get_campaign(campaign_id: str, session: SessionDep, access: AccessDep):
     """Status, member counts (queued, running, succeeded, failed, cancelled) and timing."""
-    return json_response(_status(session, _campaign(session, campaign_id, access)))
+    return answered(session, json_response(_status(session, _campaign(session, campaign_id, access))))
 
 
 @router.delete(
@@ -179,7 +179,7 @@ def cancel_campaign(
         purge.purge_campaign(session, campaign)
         return Response(status_code=204)
     service.cancel_campaign(session, campaign)
-    return _status(session, campaign)
+    return answered(session, json_response(_status(session, campaign)))
 
 
 Format = Annotated[
@@ -273,8 +273,10 @@ def sensitivity(campaign_id: str, session: SessionDep, request: Request, access:
         return PlainTextResponse(service.to_csv(rows), media_type="text/csv", headers={
             "Content-Disposition": f'attachment; filename="campaign-{campaign_id}-sensitivity.csv"'})
     counts = service.counts(session, campaign.id)
-    return {"campaign_id": campaign_id, "method": method, "complete": campaign.finished_at is not None,
-            "members_succeeded": counts["succeeded"], "items": rows}
+    return answered(session, json_response(Sensitivity(
+        campaign_id=campaign_id, method=method, complete=campaign.finished_at is not None,
+        members_succeeded=counts["succeeded"], items=rows,
+    )))
 
 
 @router.get("/{campaign_id}/capture", response_model=CaptureSummary, operation_id="campaigns-capture",
@@ -287,4 +289,6 @@ def capture(campaign_id: str, session: SessionDep, access: AccessDep):
     captured). Computed from the members that succeeded so far."""
     campaign = _campaign(session, campaign_id, access)
     items = service.capture_probability(session, campaign)
-    return {"campaign_id": campaign_id, "complete": campaign.finished_at is not None, "items": items}
+    return answered(session, json_response(CaptureSummary(
+        campaign_id=campaign_id, complete=campaign.finished_at is not None, items=items,
+    )))

@@ -9,7 +9,7 @@ from fastapi.responses import JSONResponse, StreamingResponse
 from sqlalchemy.orm import defer
 
 from app.api.auth import AUTH_RESPONSES, Access, AccessDep
-from app.api.deps import SessionDep, SettingsDep
+from app.api.deps import SessionDep, SettingsDep, answered
 from app.api.responses import json_response
 from app.api.schemas import (
     SimulationDetail,
@@ -79,9 +79,9 @@ def list_all(
     if query.offset + len(rows) < total:
         following = str(request.url.include_query_params(offset=query.offset + query.limit, limit=query.limit))
         following = following[len(str(request.base_url)) - 1 :]
-    return json_response(SimulationPage(
+    return answered(session, json_response(SimulationPage(
         items=[summary(row) for row in rows], total=total, limit=query.limit, offset=query.offset, next=following
-    ))
+    )))
 
 
 @router.get(
@@ -188,4 +188,4 @@ def snapshots(simulation_id: str, session: SessionDep, access: AccessDep):
     """``points[s][p]`` is point ``p`` of the net at ``time[s]`` (LVLH, m, rounded to 1 µm); each row of
     ``polylines`` lists the points of one cable, knot to knot."""
     output = _outputs(session, simulation_id, access, "timeseries")
-    return JSONResponse(outputs.snapshots_json(simulation_id, output.snapshots))
+    return answered(session, JSONResponse(outputs.snapshots_json(simulation_id, output.snapshots)))
