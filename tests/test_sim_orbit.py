@@ -228,3 +228,23 @@ def test_a_capture_run_up_to_a_time_does_not_depend_on_t_end():
     assert longer.time.size > count and short.metrics.first_contact_time is not None
     assert np.array_equal(short.com, longer.com[:count])
     assert np.array_equal(short.target["position"], longer.target["position"][:count])
+
+
+def test_the_j2_orbit_of_a_state_is_integrated_once_and_its_readings_answered_alike():
+    """Runs from one chaser state (a run's companion and refinements, a campaign's members) share its J2 orbit,
+    and a reading of the same times is answered again from what was kept: the same bits as a fresh orbit's, in
+    arrays of the caller's own (writing into one answer changes no later one)."""
+    from sim.orbit.reference import _J2Orbit, reference_orbit
+
+    r0, v0 = np.array([6.9e6, -2.0e3, 1.0e3]), np.array([-5.0, 7.6e3, 0.8e3])
+    first = reference_orbit(r0, v0, 3.0, gravity=True, j2=True)
+    assert reference_orbit(r0.copy(), v0.copy(), 2.5, gravity=True, j2=True) is first
+    assert reference_orbit(r0, v0, 4.0, gravity=True, j2=True) is not first  # two segments: another orbit
+    times = np.linspace(0.4, 0.42, 21)
+    position, velocity = first(times)
+    position[:] = 0.0
+    velocity[:] = 0.0
+    again = first(times.copy())
+    fresh = _J2Orbit(r0, v0, 1)(times)
+    for kept, new in zip(again, fresh, strict=True):
+        assert np.array_equal(kept, new) and np.all(np.abs(kept) > 0.0)

@@ -9,7 +9,10 @@ line (free space).
 
 from __future__ import annotations
 
+from collections import OrderedDict
 from collections.abc import Callable
+from functools import lru_cache
+from threading import Lock
 
 import numpy as np
 
@@ -60,35 +63,74 @@ def reference_orbit(
 
         return keplerian
 
-    # Imported here, not at the top: scipy.integrate (with the scipy.optimize and scipy.special it loads) is
-    # 0.6-0.9 s of CPU at import, and every API process, CLI command and worker imports this module through
-    # sim.driver while only a run with J2 integrates (sixteenth session, `python -X importtime`).
-    from scipy.integrate import solve_ivp
+    return _j2_orbit(r0.tobytes(), v0.tobytes(), max(1, int(np.ceil(t_end / EPHEMERIS_SEGMENT - 1e-9))))
 
-    segments = []
-    state = np.concatenate([r0, v0])
-    for k in range(max(1, int(np.ceil(t_end / EPHEMERIS_SEGMENT - 1e-9)))):
-        solution = solve_ivp(
-            _two_body_j2_rhs,
-            (k * EPHEMERIS_SEGMENT, (k + 1) * EPHEMERIS_SEGMENT),
-            state,
-            method="DOP853",
-            rtol=1e-13,
-            atol=1e-7,
-            dense_output=True,
-        )
-        if not solution.success:
-            raise RuntimeError(f"reference orbit propagation failed: {solution.message}")
-        segments.append(solution.sol)
-        state = solution.y[:, -1]
 
-    def perturbed(times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+ORBITS_KEPT = 8
+"""J2 reference orbits (chaser states at the shot) a process keeps for later runs [-]."""
+
+READINGS_KEPT = 512
+"""Readings (one chunk's sample times each) an orbit keeps [-]: a 3 s run reads 60 chunks of 50 samples (about
+2.5 kB each: at most 1.3 MB an orbit, 10 MB for ``ORBITS_KEPT``)."""
+
+
+@lru_cache(maxsize=ORBITS_KEPT)
+def _j2_orbit(position: bytes, velocity: bytes, segment_count: int) -> _J2Orbit:
+    """The orbit from this state (the bytes of its float64 vectors) over ``segment_count`` segments, shared by
+    every run that starts from it: a run's companion and refinements, a campaign's members."""
+    return _J2Orbit(np.frombuffer(position), np.frombuffer(velocity), segment_count)
+
+
+class _J2Orbit:
+    """The J2 reference orbit as an :data:`Ephemeris`: DOP853 over each ``EPHEMERIS_SEGMENT``, read from its dense
+    output. Each reading (an array of times) is kept and answered again by a copy: the runs of one chaser state
+    read the same chunks' sample times, and the integration and its dense output were 5 % of the CPU of
+    ``simulate`` on varied default-net scenarios (4.2 % reading, 1.1 % integrating; eighteenth session)."""
+
+    def __init__(self, r0: np.ndarray, v0: np.ndarray, segment_count: int):
+        # Imported here, not at the top: scipy.integrate (with the scipy.optimize and scipy.special it loads)
+        # is 0.6-0.9 s of CPU at import, and every API process, CLI command and worker imports this module
+        # through sim.driver while only a run with J2 integrates (sixteenth session, `python -X importtime`).
+        from scipy.integrate import solve_ivp
+
+        self._segments = []
+        state = np.concatenate([r0, v0])
+        for k in range(segment_count):
+            solution = solve_ivp(
+                _two_body_j2_rhs,
+                (k * EPHEMERIS_SEGMENT, (k + 1) * EPHEMERIS_SEGMENT),
+                state,
+                method="DOP853",
+                rtol=1e-13,
+                atol=1e-7,
+                dense_output=True,
+            )
+            if not solution.success:
+                raise RuntimeError(f"reference orbit propagation failed: {solution.message}")
+            self._segments.append(solution.sol)
+            state = solution.y[:, -1]
+        self._readings: OrderedDict[bytes, tuple[np.ndarray, np.ndarray]] = OrderedDict()
+        self._lock = Lock()
+
+    def __call__(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         t = np.asarray(times, dtype=float)
+        key = t.tobytes()
+        with self._lock:
+            kept = self._readings.get(key)
+            if kept is not None:
+                self._readings.move_to_end(key)
+        if kept is None:
+            kept = self._read(t)
+            with self._lock:
+                self._readings[key] = kept
+                if len(self._readings) > READINGS_KEPT:
+                    self._readings.popitem(last=False)
+        return kept[0].copy(), kept[1].copy()
+
+    def _read(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         # A time on a segment's end is read from the segment before it (the default run's single one).
-        index = np.clip(np.ceil(t / EPHEMERIS_SEGMENT) - 1, 0, len(segments) - 1).astype(int)
+        index = np.clip(np.ceil(t / EPHEMERIS_SEGMENT) - 1, 0, len(self._segments) - 1).astype(int)
         y = np.empty((t.size, 6))
         for k in np.unique(index):
-            y[index == k] = segments[k](t[index == k]).T
+            y[index == k] = self._segments[k](t[index == k]).T
         return np.ascontiguousarray(y[:, :3]), np.ascontiguousarray(y[:, 3:])
-
-    return perturbed
