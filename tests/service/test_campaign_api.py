@@ -227,20 +227,26 @@ def test_a_worker_killed_mid_batch_loses_no_member(stack: Stack):
     submitted = submit(stack, spec)
     members_url = "/v1/simulations"
 
-    def some_stored_others_running():
+    def statuses():
         params = {"campaign_id": submitted["id"], "limit": 10}
-        items = stack.client.get(members_url, params=params).json()["items"]
-        statuses = [item["status"] for item in items]
-        done = {item["id"] for item in items if item["status"] == "succeeded"}
-        return done if done and statuses.count("running") >= 2 else None
+        return {item["id"]: item["status"] for item in stack.client.get(members_url, params=params).json()["items"]}
 
-    stored_before = wait_until(some_stored_others_running, timeout=90, interval=0.1, what="a member stored mid-batch")
+    def some_stored_others_running():
+        seen = list(statuses().values())
+        return seen.count("succeeded") >= 1 and seen.count("running") >= 2
+
+    wait_until(some_stored_others_running, timeout=90, interval=0.1, what="a member stored mid-batch")
     stack.kill("w1")
+    # What the killed worker stored is read after the kill: read at the poll, a member it finished in between
+    # (under the suite's load, once in CI) was counted among those in flight.
+    at_kill = statuses()
+    stored_before = {i for i, status in at_kill.items() if status == "succeeded"}
+    assert stored_before and len(stored_before) < 8, at_kill
     stack.start_worker("w2")
     body = wait_finished(stack, submitted["id"], timeout=240)
     assert body["status"] == "succeeded"
     assert body["counts"]["succeeded"] == 8
     members = stack.client.get(members_url, params={"campaign_id": submitted["id"], "limit": 10}).json()
     attempts = {item["id"]: stack.get(item["id"])["stats"]["attempts"] for item in members["items"]}
-    assert all(attempts[i] == 1 for i in stored_before)  # stored before the kill: never run again
-    assert all(attempts[i] == 2 for i in set(attempts) - stored_before)  # in flight: run once more
+    assert all(attempts[i] == 1 for i in stored_before), (attempts, at_kill)  # stored before the kill: never run again
+    assert all(attempts[i] == 2 for i in set(attempts) - stored_before), (attempts, at_kill)  # in flight: run once more
