@@ -10,6 +10,15 @@ deployment-only run of the same net for 3 s, medians of ``repeats`` (5) runs in 
 ways: ``simulate`` with its accuracy guarantee (each run with its companion and any refinement: what a user
 waits for), and the first run alone (``sim.driver.run``: one integration, no companion), with the steps each
 took, so that the ratio splits into runs, steps per simulated second and cost per step.
+
+    python -m bench.capture --baseline REV --rounds 6     # this tree's capture step against REV's
+
+Against a revision: the sphere's and the cylinder's first run alone in fresh processes, REV's ``sim/`` and this
+tree's in turn (``bench._revision.alternate``, ``_capture_run.py``), each process the best of 3 runs' CPU time
+per step; the ratio is taken per round (the two processes of a round ran under the same load) and its median
+reported, with whether both trees ran the same steps and series (a digest). Within one process the ratio to
+the deployment-only run could not resolve a 7 % change of the capture step (its own CPU per simulated second
+varied 1.3x between rounds, eighteenth session); these rounds did (docs/simulation.md, near list).
 """
 
 from __future__ import annotations
@@ -19,6 +28,7 @@ import json
 import statistics
 import time
 
+from bench._revision import alternate
 from sim import Scenario, simulate
 from sim.driver import run
 from sim.engines import get_engine
@@ -110,6 +120,28 @@ def _per_simulated_second(walls, cpus, last, way: str, name: str) -> dict:
             "step_refinements": result.metrics.step_refinements}
 
 
+def against(revision: str, rounds: int = 6) -> dict:
+    """This tree's capture step against ``revision``'s, in ``rounds`` rounds of fresh processes (module docstring)."""
+    report, runs = alternate(revision, rounds, "_capture_run.py", "3", processes_per_tree=rounds,
+                             runs_per_process=3)
+    if runs is None:
+        return report
+    for name in ("sphere", "cylinder"):
+        baseline = [r[name]["cpu_per_step_s"] for r in runs["baseline"]]
+        current = [r[name]["cpu_per_step_s"] for r in runs["current"]]
+        ratios = [now / before for before, now in zip(baseline, current, strict=True)]
+        report[name] = {
+            "baseline_cpu_per_step_s_median": statistics.median(baseline),
+            "current_cpu_per_step_s_median": statistics.median(current),
+            "ratio_per_round": [round(ratio, 4) for ratio in ratios],
+            "ratio_median": statistics.median(ratios),
+            "steps": {label: values[0][name]["steps"] for label, values in runs.items()},
+            "same_run": len({r[name]["digest"] for values in runs.values() for r in values}) == 1,
+        }
+    report["load_average_in_runs"] = [round(r["load_average"], 2) for values in runs.values() for r in values]
+    return report
+
+
 def main(repeats: int = 5, distances=DISTANCES) -> dict:
     return {"speed": speed(repeats), "distance_table": distance_table(distances)}
 
@@ -118,5 +150,10 @@ if __name__ == "__main__":
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--distances", type=float, nargs="*", default=list(DISTANCES))
     parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--baseline", help="compare the capture step with this revision's instead")
+    parser.add_argument("--rounds", type=int, default=6, help="rounds of fresh processes with --baseline")
     args = parser.parse_args()
-    print(json.dumps(main(args.repeats, args.distances), indent=2))
+    if args.baseline:
+        print(json.dumps(against(args.baseline, args.rounds), indent=2))
+    else:
+        print(json.dumps(main(args.repeats, args.distances), indent=2))
