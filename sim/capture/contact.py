@@ -185,13 +185,14 @@ def contact_forces(pos, vel, contact_mass, springs, node_radius, node_stiffness,
     The contacts found, and their order, are the same either way.
 
     The near list (``near`` (n,), ``near_springs`` (springs,), their numbers in ``near_count`` (2,)): a scan
-    at a step's start (``update``) tests only the nodes and segments listed as within ``near_skin[0]`` [m] of
+    tests only the nodes and segments listed as within ``near_skin[0]`` [m] of
     the body's reach when the list was made (node positions and the body's centre then in ``origin``
     (n + 1, 3)), as long as no node has moved, plus the body's centre, by more than that skin less this
     step's candidate margin since: every point not listed is then beyond the margin, where the full scan
     would neither list it nor find it touching (its memory was forgotten when the list was made). Otherwise
-    the scan tests everything and makes the list anew, with ``NEAR_SKIN`` beyond the margin (``near_skin[0]
-    < 0``: no list yet). The contacts, their order and every bit of the result are the full scan's.
+    the scan tests everything and, at a step's start (``update``), makes the list anew with ``NEAR_SKIN``
+    beyond the margin (``near_skin[0] < 0``: no list yet). The contacts, their order and every bit of the
+    result are the full scan's.
     """
     q = body[BODY_QUAT:BODY_QUAT + 4]
     cx, cy, cz = body[BODY_POS], body[BODY_POS + 1], body[BODY_POS + 2]
@@ -409,8 +410,10 @@ far more than round-off, so that they never reject what the exact tests would ke
 @njit(cache=True, error_model="numpy", fastmath={"nnan", "ninf", "nsz"})
 def _motion(pos, vel, ux, uy, uz, origin):
     """(the largest squared speed of a node relative to (ux, uy, uz) [m^2/s^2], the largest squared distance
-    of a node from its row of ``origin`` [m^2]). Maxima of squares are the same in any order: the flags only
-    let LLVM take them several nodes at a time (no reassociation or contraction of the sums)."""
+    of a node from its row of ``origin`` [m^2]). Maxima of squares are the same in any order, so the flags
+    (which allow no reassociation or contraction of the sums) leave every bit as it is while letting LLVM take
+    the maxima several nodes at a time; their effect alone was not measured (the near list's figures include
+    it, docs/simulation.md)."""
     fastest = 0.0
     moved = 0.0
     for i in range(pos.shape[0]):
