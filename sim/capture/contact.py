@@ -317,22 +317,24 @@ def contact_forces(pos, vel, contact_mass, springs, node_radius, node_stiffness,
         if t < 0.0:
             _forget(update, spring_memory, spring_energy, s)
             continue
-        fs, _, _, _ = point_distance(shape, dims, pax + t * sbx, pay + t * sby, paz + t * sbz)
+        fs, nsx, nsy, nsz = point_distance(shape, dims, pax + t * sbx, pay + t * sby, paz + t * sbz)
         depth = radius - fs - ((1.0 - t) * da + t * db)
         if depth <= 0.0:
             _forget(update, spring_memory, spring_energy, s)
             continue
         # The gradient of the penetration (Danskin): the normals on both sides of the minimum, combined so
-        # that the derivative along the segment vanishes. Smooth surfaces: both are n(t); an edge: a blend,
-        # shorter than 1, without which a cable pressed over an edge would not conserve energy.
-        _, lx, ly, lz = point_distance(shape, dims, pax + lo * sbx, pay + lo * sby, paz + lo * sbz)
-        _, hx, hy, hz = point_distance(shape, dims, pax + hi * sbx, pay + hi * sby, paz + hi * sbz)
-        g_lo = lx * sbx + ly * sby + lz * sbz + slope
-        g_hi = hx * sbx + hy * sby + hz * sbz + slope
-        alpha = g_hi / (g_hi - g_lo) if g_hi - g_lo > 0.0 else 0.5
-        nsx = alpha * lx + (1.0 - alpha) * hx
-        nsy = alpha * ly + (1.0 - alpha) * hy
-        nsz = alpha * lz + (1.0 - alpha) * hz
+        # that the derivative along the segment vanishes. Smooth surfaces: both are n(t) (and the minimum found
+        # in closed form has no bracket, lo = hi); an edge: a blend, shorter than 1, without which a cable
+        # pressed over an edge would not conserve energy.
+        if hi > lo:
+            _, lx, ly, lz = point_distance(shape, dims, pax + lo * sbx, pay + lo * sby, paz + lo * sbz)
+            _, hx, hy, hz = point_distance(shape, dims, pax + hi * sbx, pay + hi * sby, paz + hi * sbz)
+            g_lo = lx * sbx + ly * sby + lz * sbz + slope
+            g_hi = hx * sbx + hy * sby + hz * sbz + slope
+            alpha = g_hi / (g_hi - g_lo) if g_hi - g_lo > 0.0 else 0.5
+            nsx = alpha * lx + (1.0 - alpha) * hx
+            nsy = alpha * ly + (1.0 - alpha) * hy
+            nsz = alpha * lz + (1.0 - alpha) * hz
         # The segment's point s, and its end nodes, in ECI axes with velocities relative to the body.
         nx, ny, nz = to_world(q, nsx, nsy, nsz)
         rx = ax + t * ex

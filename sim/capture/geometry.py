@@ -123,17 +123,43 @@ def segment_to_axis(half_length, ax, ay, az, dx, dy, dz):
 
 
 @njit(cache=True, error_model="numpy")
+def round_minimum(px, py, pz, dx, dy, dz, slope):
+    """Parameter t of the stationary point of ``h(t) = |p + t d| + slope t`` (p, d [m]; ``slope`` [m]), the
+    distance to an axis or a centre along a segment plus a linear term, in closed form; or -1 if there is
+    none to trust (``|slope|`` not well below ``|d|``: a segment far shorter than its ends' penetrations).
+
+    ``h'(t) = u / (2 |p + t d|) + slope`` with ``u = 2 (p + t d) . d``; and ``4 A |p + t d|^2 = u^2 + D``
+    with ``A = |d|^2``, ``D = 4 |p x d|^2``, so ``h' = 0`` is ``u = -slope sqrt(D / (A - slope^2))``: one square
+    root instead of :func:`segment_excess`'s search, and exact to round-off. Pass zero z components for the
+    distance to the z axis."""
+    a = dx * dx + dy * dy + dz * dz
+    room = a - slope * slope
+    if not room > 1e-6 * a:
+        return -1.0
+    cx = py * dz - pz * dy
+    cy = pz * dx - px * dz
+    cz = px * dy - py * dx
+    u = -slope * 2.0 * math.sqrt((cx * cx + cy * cy + cz * cz) / room)
+    return (u - 2.0 * (px * dx + py * dy + pz * dz)) / (2.0 * a)
+
+
+@njit(cache=True, error_model="numpy")
 def segment_excess(shape, dims, ax, ay, az, dx, dy, dz, fa, nax, nay, naz, fb, nbx, nby, nbz, slope, reach):
     """Parameter t in (0, 1) of segment a -> a + d (body axes) minimising ``h(t) = f(t) + slope t``, or -1 if
     the minimum is at an end or ``h`` stays above ``reach`` [m] (no contact possible); and the final bracket
     (lo, hi) of t, across which ``h'`` changes sign (at an edge of a box or cylinder, ``f``'s gradient jumps
-    there, and the contact's normal is the combination of both sides that makes ``h'`` vanish).
+    there, and the contact's normal is the combination of both sides that makes ``h'`` vanish; lo = hi = t
+    where the minimum is on a smooth part of the surface).
 
     ``f`` is the signed distance (convex for a convex body, so ``h`` is too); ``fa, na`` and ``fb, nb`` its
     values and normals at the ends. Convexity decides from the ends alone: ``h'(0) >= 0`` or ``h'(1) <= 0``
-    puts the minimum at an end, and the end tangents, crossing, bound it from below; otherwise the root of
-    ``h'(t) = n(t) . d + slope`` (increasing in t) is bracketed to ``SEGMENT_TOLERANCE``, stopped early (-1)
-    once the tangents at the bracket's ends put ``h`` above ``reach`` (most segments near a body miss it).
+    puts the minimum at an end, and the end tangents, crossing, bound it from below. Otherwise, on a sphere,
+    and on a cylinder where the minimum lies on its side, ``f`` is the distance to the centre or the axis less
+    the radius, and :func:`round_minimum` gives t in closed form (on a cylinder ``f`` is at least that of its
+    side everywhere, so a side minimum where the side is the surface is the minimum). Else (a box; a
+    cylinder's caps and rims) the root of ``h'(t) = n(t) . d + slope`` (increasing in t) is bracketed to
+    ``SEGMENT_TOLERANCE``, stopped early (-1) once the tangents at the bracket's ends put ``h`` above
+    ``reach`` (most segments near a body miss it).
     """
     ga = nax * dx + nay * dy + naz * dz + slope
     gb = nbx * dx + nby * dy + nbz * dz + slope
@@ -142,6 +168,28 @@ def segment_excess(shape, dims, ax, ay, az, dx, dy, dz, fa, nax, nay, naz, fb, n
     crossing = (fb + slope - gb - fa) / (ga - gb)
     if fa + crossing * ga >= reach:
         return -1.0, 0.0, 0.0
+    # Kept for speed beside the search (the same contacts, t exact to round-off instead of to SEGMENT_TOLERANCE):
+    # the baseline's 4.5 m runs, CPU per step against the search alone, 4 alternating rounds of fresh
+    # processes (python -m bench.capture --baseline): sphere 0.966x, tumbling cylinder 0.935x.
+    if shape == SHAPE_SPHERE:
+        t = round_minimum(ax, ay, az, dx, dy, dz, slope)
+        if 0.0 < t < 1.0:
+            return t, t, t
+    elif shape == SHAPE_CYLINDER:
+        t = round_minimum(ax, ay, 0.0, dx, dy, 0.0, slope)
+        if 0.0 < t < 1.0:
+            x = ax + t * dx
+            y = ay + t * dy
+            qz = abs(az + t * dz) - dims[1]
+            if qz <= 0.0 and qz <= math.sqrt(x * x + y * y) - dims[0]:
+                return t, t, t
+    return bracketed_minimum(shape, dims, ax, ay, az, dx, dy, dz, fa, ga, fb, gb, slope, reach)
+
+
+@njit(cache=True, error_model="numpy")
+def bracketed_minimum(shape, dims, ax, ay, az, dx, dy, dz, fa, ga, fb, gb, slope, reach):
+    """:func:`segment_excess`'s search, for any shape: (t, lo, hi) with the root of ``h'`` bracketed in
+    (lo, hi) to ``SEGMENT_TOLERANCE``, or -1 once no contact is possible; ``ga = h'(0) < 0 < gb = h'(1)``."""
     lo = 0.0
     hi = 1.0
     h_lo, g_lo = fa, ga
