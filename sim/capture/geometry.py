@@ -169,8 +169,8 @@ def segment_excess(shape, dims, ax, ay, az, dx, dy, dz, fa, nax, nay, naz, fb, n
     if fa + crossing * ga >= reach:
         return -1.0, 0.0, 0.0
     # Kept for speed beside the search (the same contacts, t exact to round-off instead of to SEGMENT_TOLERANCE):
-    # the baseline's 4.5 m runs, CPU per step against the search alone, 4 alternating rounds of fresh
-    # processes (python -m bench.capture --baseline): sphere 0.966x, tumbling cylinder 0.935x.
+    # the baseline's 4.5 m runs, CPU per step against the search alone, 4 and 6 alternating rounds of fresh
+    # processes (python -m bench.capture --baseline): sphere 0.966x and 0.936x, tumbling cylinder 0.935x and 0.954x.
     if shape == SHAPE_SPHERE:
         t = round_minimum(ax, ay, az, dx, dy, dz, slope)
         if 0.0 < t < 1.0:
