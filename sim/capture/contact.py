@@ -70,10 +70,15 @@ P_SIZE = 23
 
 
 @njit(cache=True, error_model="numpy")
-def normal_force(stiffness, exponent, damping, depth, depth_rate):
-    """Hunt-Crossley normal force ``max(K delta^n (1 + D delta'), 0)`` [N] and its elastic part ``K delta^n``."""
-    elastic = stiffness * depth**exponent
-    return max(elastic * (1.0 + damping * depth_rate), 0.0), elastic
+def depth_power(depth, exponent):
+    """``depth ** exponent`` [m^n] of a penetration ``depth`` [m]; for Hertz's 3/2 (``contact.exponent``'s default)
+    as ``depth * sqrt(depth)``, within an ulp of the power. Kept for speed: ``delta^n`` and ``delta^(n+1)`` by two
+    ``pow`` calls took 27.7 ns, by one square root 2.8 ns (a compiled loop of 200,000); the contact law did two or
+    three per contact and force evaluation, now this one (the energy is ``K delta^n`` times ``delta / (n+1)``):
+    the baseline's 4.5 m runs 0.959x (sphere) and 0.950x (tumbling cylinder) CPU per step, 5 alternating rounds."""
+    if exponent == 1.5:
+        return depth * math.sqrt(depth)
+    return depth**exponent
 
 
 @njit(cache=True, error_model="numpy")
@@ -93,9 +98,10 @@ def _law(params, stiffness, depth, depth_rate, nx, ny, nz, ux, uy, uz, memory, u
     v0 = max(v0, abs(depth_rate))
     # Viscous coefficients the explicit step can integrate: c dt / m <= 1 for the contact's mass.
     reach = mass / params[P_STEP]
-    elastic = stiffness * depth**exponent
+    elastic = stiffness * depth_power(depth, exponent)
     damping = min(params[P_DAMPING] / v0, reach / max(elastic, 1e-300))
-    fn, elastic = normal_force(stiffness, exponent, damping, depth, depth_rate)
+    # Hunt and Crossley's normal force, max(K delta^n (1 + D delta'), 0).
+    fn = max(elastic * (1.0 + damping * depth_rate), 0.0)
     # Tangential slip about the unit normal (n may be shorter than 1 at an edge, see contact_forces).
     inv = 1.0 / max(math.sqrt(nx * nx + ny * ny + nz * nz), 1e-300)
     normal_speed = (ux * nx + uy * ny + uz * nz) * inv
@@ -105,7 +111,7 @@ def _law(params, stiffness, depth, depth_rate, nx, ny, nz, ux, uy, uz, memory, u
     slip = math.sqrt(tx * tx + ty * ty + tz * tz)
     ft = -params[P_FRICTION] * fn / max(slip, params[P_FRICTION_SPEED], params[P_FRICTION] * fn / reach)
     dissipated = (fn - elastic) * depth_rate - ft * slip * slip
-    energy = stiffness * depth ** (exponent + 1.0) / (exponent + 1.0)
+    energy = elastic * depth / (exponent + 1.0)  # K delta^(n+1) / (n+1)
     return fn, ft * tx, ft * ty, ft * tz, dissipated, energy, memory
 
 
