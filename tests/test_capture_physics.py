@@ -6,7 +6,7 @@ from scipy.integrate import solve_ivp
 
 from sim import Scenario, simulate
 from sim.capture import coupling
-from sim.capture.contact import damping_constant
+from sim.capture.contact import damping_constant, depth_power
 from sim.capture.rigid_body import BODY_OMEGA, BODY_POS, BODY_QUAT, BODY_VEL
 from tests.capture_points import lvlh_to_eci, point_model, run_points, scenario
 
@@ -143,6 +143,19 @@ def test_net_and_target_in_free_space_conserve_momentum_and_angular_momentum(sha
     net_moment = moments.sum(axis=0) + np.cross(centre, body_force) + body_torque
     assert np.linalg.norm(net_force) < 1e-13 * (np.abs(force).sum() + np.abs(body_force).sum())
     assert np.linalg.norm(net_moment) < 1e-13 * (np.abs(moments).sum() + np.abs(np.cross(centre, body_force)).sum())
+
+
+@pytest.mark.parametrize("exponent", [1.5, 1.0, 1.3, 2.0])
+def test_the_contact_laws_power_of_the_penetration_is_the_power(exponent):
+    """Hertz's 3/2 is taken as delta * sqrt(delta) (a pow call costs ten times more): within 2 ulp of the power,
+    and any other exponent is the power itself."""
+    depths = np.geomspace(1e-9, 1e-2, 200)
+    exact = depths**exponent
+    fast = np.array([depth_power(d, exponent) for d in depths])
+    if exponent == 1.5:
+        assert np.all(np.abs(fast - exact) <= 2 * np.spacing(exact))
+    else:
+        assert np.array_equal(fast, exact)
 
 
 def _predicted_restitution(e, law, v0, stiffness, mass, exponent=1.5):
