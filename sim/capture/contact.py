@@ -47,7 +47,7 @@ import math
 import numpy as np
 
 from sim.capture.geometry import SHAPE_CYLINDER, point_distance, segment_excess, segment_to_axis, segment_to_point
-from sim.capture.rigid_body import BODY_OMEGA, BODY_POS, BODY_QUAT, BODY_VEL, to_body, to_world
+from sim.capture.rigid_body import BODY_OMEGA, BODY_POS, BODY_QUAT, BODY_VEL, rotate, rotate_back, rotation
 from sim.jit import njit
 
 # Layout of the target's parameter vector ``params``.
@@ -136,22 +136,22 @@ def _relative_velocity(body, wwx, wwy, wwz, rx, ry, rz, vx, vy, vz):
 
 
 @njit(cache=True, error_model="numpy")
-def _contact(params, stiffness, body, wwx, wwy, wwz, px, py, pz, vx, vy, vz, radius, memory, update, mass):
-    """One contact of a point of the net at ECI-relative position p with velocity v against the body.
+def _contact(params, stiffness, body, turn, wwx, wwy, wwz, px, py, pz, vx, vy, vz, radius, memory, update, mass):
+    """One contact of a point of the net at ECI-relative position p with velocity v against the body (its
+    attitude's ``rotation``, ``turn``).
 
     Returns (touching, force on the net point (3), lever arm p - centre (3), dissipated power [W], stored
     energy [J], normal force [N], new memory).
     """
-    q = body[BODY_QUAT:BODY_QUAT + 4]
     rx = px - body[BODY_POS]
     ry = py - body[BODY_POS + 1]
     rz = pz - body[BODY_POS + 2]
-    bx, by, bz = to_body(q, rx, ry, rz)
+    bx, by, bz = rotate_back(turn, rx, ry, rz)
     f, nbx, nby, nbz = point_distance(int(params[P_SHAPE]), params[P_DIMS:P_DIMS + 3], bx, by, bz)
     depth = radius - f
     if depth <= 0.0:
         return False, 0.0, 0.0, 0.0, rx, ry, rz, 0.0, 0.0, 0.0, 0.0
-    nx, ny, nz = to_world(q, nbx, nby, nbz)
+    nx, ny, nz = rotate(turn, nbx, nby, nbz)
     ux, uy, uz = _relative_velocity(body, wwx, wwy, wwz, rx, ry, rz, vx, vy, vz)
     fn, ftx, fty, ftz, dissipated, energy, memory = _law(
         params, stiffness, depth, -(ux * nx + uy * ny + uz * nz), nx, ny, nz, ux, uy, uz, memory, update, mass
@@ -200,9 +200,10 @@ def contact_forces(pos, vel, contact_mass, springs, node_radius, node_stiffness,
     beyond the margin (``near_skin[0] < 0``: no list yet). The contacts, their order and every bit of the
     result are the full scan's.
     """
-    q = body[BODY_QUAT:BODY_QUAT + 4]
+    # The attitude's matrix once for the pass: every node and segment near the body is turned by it.
+    turn = rotation(body[BODY_QUAT:BODY_QUAT + 4])
     cx, cy, cz = body[BODY_POS], body[BODY_POS + 1], body[BODY_POS + 2]
-    wwx, wwy, wwz = to_world(q, body[BODY_OMEGA], body[BODY_OMEGA + 1], body[BODY_OMEGA + 2])
+    wwx, wwy, wwz = rotate(turn, body[BODY_OMEGA], body[BODY_OMEGA + 1], body[BODY_OMEGA + 2])
     bound = params[P_BOUND]
     inverse_body = params[P_BODY_INVERSE_MASS]
     for k in range(3):
@@ -253,7 +254,7 @@ def contact_forces(pos, vel, contact_mass, springs, node_radius, node_stiffness,
             _forget(update, node_memory, node_energy, i)
             continue
         touching, fx, fy, fz, rx, ry, rz, d, e, fn, memory = _contact(
-            params, stiffness, body, wwx, wwy, wwz, pos[i, 0], pos[i, 1], pos[i, 2], vel[i, 0], vel[i, 1],
+            params, stiffness, body, turn, wwx, wwy, wwz, pos[i, 0], pos[i, 1], pos[i, 2], vel[i, 0], vel[i, 1],
             vel[i, 2], node_radius[i], node_memory[i], update, reduced_mass(contact_mass[i], inverse_body),
         )
         if update:
@@ -304,8 +305,8 @@ def contact_forces(pos, vel, contact_mass, springs, node_radius, node_stiffness,
         ax = pos[a, 0] - cx
         ay = pos[a, 1] - cy
         az = pos[a, 2] - cz
-        pax, pay, paz = to_body(q, ax, ay, az)
-        sbx, sby, sbz = to_body(q, ex, ey, ez)
+        pax, pay, paz = rotate_back(turn, ax, ay, az)
+        sbx, sby, sbz = rotate_back(turn, ex, ey, ez)
         # A cylinder lies in the capsule of its radius around its axis: a segment farther from the axis than
         # that radius plus the cable's cannot touch it (tighter than the bounding sphere along the sides).
         if shape == SHAPE_CYLINDER and segment_to_axis(dims[1], pax, pay, paz, sbx, sby, sbz) >= (
@@ -342,7 +343,7 @@ def contact_forces(pos, vel, contact_mass, springs, node_radius, node_stiffness,
             nsy = alpha * ly + (1.0 - alpha) * hy
             nsz = alpha * lz + (1.0 - alpha) * hz
         # The segment's point s, and its end nodes, in ECI axes with velocities relative to the body.
-        nx, ny, nz = to_world(q, nsx, nsy, nsz)
+        nx, ny, nz = rotate(turn, nsx, nsy, nsz)
         rx = ax + t * ex
         ry = ay + t * ey
         rz = az + t * ez
@@ -355,11 +356,11 @@ def contact_forces(pos, vel, contact_mass, springs, node_radius, node_stiffness,
         # The chord's share: the ends' own penetration is not this contact's (the rate of the excess).
         n1x = n1y = n1z = n2x = n2y = n2z = 0.0
         if da > 0.0:
-            n1x, n1y, n1z = to_world(q, nax, nay, naz)
+            n1x, n1y, n1z = rotate(turn, nax, nay, naz)
             u1x, u1y, u1z = _relative_velocity(body, wwx, wwy, wwz, ax, ay, az, vel[a, 0], vel[a, 1], vel[a, 2])
             rate += wa * (u1x * n1x + u1y * n1y + u1z * n1z)
         if db > 0.0:
-            n2x, n2y, n2z = to_world(q, nbx, nby, nbz)
+            n2x, n2y, n2z = rotate(turn, nbx, nby, nbz)
             u2x, u2y, u2z = _relative_velocity(
                 body, wwx, wwy, wwz, ax + ex, ay + ey, az + ez, vel[b, 0], vel[b, 1], vel[b, 2]
             )

@@ -21,28 +21,41 @@ BODY_SIZE = 16
 
 
 @njit(cache=True, error_model="numpy")
-def to_world(q, x, y, z):
-    """Rotate body-axes vector (x, y, z) to ECI axes with quaternion ``q`` (q[0..3] = w, x, y, z; need not be
-    exactly unit: it is normalised here)."""
+def rotation(q):
+    """The matrix rotating body axes to ECI axes, of quaternion ``q`` (q[0..3] = w, x, y, z; need not be exactly
+    unit: it is normalised here), as its 9 entries row by row. A caller rotating many vectors by one attitude
+    builds it once (:func:`rotate`, :func:`rotate_back`; the same bits as :func:`to_world` and :func:`to_body`)."""
     w, a, b, c = q[0], q[1], q[2], q[3]
     s = 2.0 / (w * w + a * a + b * b + c * c)
     return (
-        (1.0 - s * (b * b + c * c)) * x + s * (a * b - w * c) * y + s * (a * c + w * b) * z,
-        s * (a * b + w * c) * x + (1.0 - s * (a * a + c * c)) * y + s * (b * c - w * a) * z,
-        s * (a * c - w * b) * x + s * (b * c + w * a) * y + (1.0 - s * (a * a + b * b)) * z,
+        1.0 - s * (b * b + c * c), s * (a * b - w * c), s * (a * c + w * b),
+        s * (a * b + w * c), 1.0 - s * (a * a + c * c), s * (b * c - w * a),
+        s * (a * c - w * b), s * (b * c + w * a), 1.0 - s * (a * a + b * b),
     )
+
+
+@njit(cache=True, error_model="numpy")
+def rotate(r, x, y, z):
+    """Body-axes vector (x, y, z) in ECI axes, by the :func:`rotation` ``r``."""
+    return r[0] * x + r[1] * y + r[2] * z, r[3] * x + r[4] * y + r[5] * z, r[6] * x + r[7] * y + r[8] * z
+
+
+@njit(cache=True, error_model="numpy")
+def rotate_back(r, x, y, z):
+    """ECI-axes vector (x, y, z) in body axes, by the transpose of the :func:`rotation` ``r``."""
+    return r[0] * x + r[3] * y + r[6] * z, r[1] * x + r[4] * y + r[7] * z, r[2] * x + r[5] * y + r[8] * z
+
+
+@njit(cache=True, error_model="numpy")
+def to_world(q, x, y, z):
+    """Rotate body-axes vector (x, y, z) to ECI axes with quaternion ``q`` (:func:`rotation`)."""
+    return rotate(rotation(q), x, y, z)
 
 
 @njit(cache=True, error_model="numpy")
 def to_body(q, x, y, z):
     """Inverse of :func:`to_world`: ECI-axes vector to body axes."""
-    w, a, b, c = q[0], q[1], q[2], q[3]
-    s = 2.0 / (w * w + a * a + b * b + c * c)
-    return (
-        (1.0 - s * (b * b + c * c)) * x + s * (a * b + w * c) * y + s * (a * c - w * b) * z,
-        s * (a * b - w * c) * x + (1.0 - s * (a * a + c * c)) * y + s * (b * c + w * a) * z,
-        s * (a * c + w * b) * x + s * (b * c - w * a) * y + (1.0 - s * (a * a + b * b)) * z,
-    )
+    return rotate_back(rotation(q), x, y, z)
 
 
 @njit(cache=True, error_model="numpy")
