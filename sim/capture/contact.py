@@ -26,7 +26,8 @@ raises the friction's regularisation speed to ``mu F_n dt / m`` on a light node 
 ``contact.bullet_radius`` with ``contact.bullet_stiffness``), and every cable segment where it bulges into the
 body beyond its ends: a segment a-b takes the penetration in excess of the chord of its ends' own,
 ``delta_s = max_t [r_c - f(a + t (b - a))] - ((1 - t) delta_a + t delta_b)`` (``delta_a, delta_b`` clipped at
-0; the maximum over t of a concave function, found by bracketing), so that a target smaller than a mesh
+0; the maximum over t of a concave function: in closed form on a sphere and a cylinder's side, else found by
+bracketing), so that a target smaller than a mesh
 cannot pass between knots, a cable lying on a face adds nothing to its knots' contacts, and a contact moving
 from the middle of a segment to its end fades out instead of jumping. Its force ``F`` acts at the segment's
 point ``s`` (shared ``(1 - t)`` to a and ``t`` to b) and, as the gradient of ``-(1-t) delta_a - t delta_b``,
