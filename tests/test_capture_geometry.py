@@ -86,11 +86,10 @@ def _segment_near_the_surface(shape, dims, rng):
     return point + normal * rng.uniform(-2e-3, 3e-3) - rng.uniform() * d, d
 
 
-def _excess(shape, dims, a, d, t):
-    """(h(t), reach) of the contact pass: the penetration's excess over the chord, and its contact threshold [m]."""
-    fa, fb = point_distance(shape, dims, *a)[0], point_distance(shape, dims, *(a + d))[0]
-    da, db = max(CABLE - fa, 0.0), max(CABLE - fb, 0.0)
-    return point_distance(shape, dims, *(a + t * d))[0] + (db - da) * t, CABLE - da
+def _excess(shape, dims, a, d, slope, t):
+    """h(t) of the contact pass: the signed distance at t plus the chord's ``slope`` times t [m] (inf for t < 0, no
+    minimum inside the segment); a contact where it is below the threshold ``CABLE - delta_a``."""
+    return point_distance(shape, dims, *(a + t * d))[0] + slope * t if t >= 0.0 else np.inf
 
 
 @pytest.mark.parametrize("shape,dims", [(SHAPE_SPHERE, (0.5, 0.0, 0.0)), (SHAPE_CYLINDER, (0.5, 0.5, 0.0))])
@@ -107,14 +106,13 @@ def test_the_closed_form_deepest_point_is_the_searchs_to_round_off(shape, dims):
         fa, nax, nay, naz = point_distance(shape, dims, *a)
         fb, nbx, nby, nbz = point_distance(shape, dims, *(a + d))
         da, db = max(CABLE - fa, 0.0), max(CABLE - fb, 0.0)
-        slope = db - da
-        t, lo, hi = segment_excess(shape, dims, *a, *d, fa, nax, nay, naz, fb, nbx, nby, nbz, slope, CABLE - da)
+        slope, reach = db - da, CABLE - da
+        t, lo, hi = segment_excess(shape, dims, *a, *d, fa, nax, nay, naz, fb, nbx, nby, nbz, slope, reach)
         ga, gb = np.array([nax, nay, naz]) @ d + slope, np.array([nbx, nby, nbz]) @ d + slope
         if t < 0.0 and not (ga < 0.0 < gb):
             continue  # the deepest point at an end: decided before either way
-        reference, _, _ = bracketed_minimum(shape, dims, *a, *d, fa, ga, fb, gb, slope, CABLE - da)
-        found, reach = _excess(shape, dims, a, d, t) if t >= 0.0 else (np.inf, 0.0)
-        expected, _ = _excess(shape, dims, a, d, reference) if reference >= 0.0 else (np.inf, 0.0)
+        reference, _, _ = bracketed_minimum(shape, dims, *a, *d, fa, ga, fb, gb, slope, reach)
+        found, expected = _excess(shape, dims, a, d, slope, t), _excess(shape, dims, a, d, slope, reference)
         assert (found < reach) == (expected < reach), (a, d)
         if found < reach:
             contacts += 1

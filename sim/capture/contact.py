@@ -73,10 +73,11 @@ P_SIZE = 23
 @njit(cache=True, error_model="numpy")
 def depth_power(depth, exponent):
     """``depth ** exponent`` [m^n] of a penetration ``depth`` [m]; for Hertz's 3/2 (``contact.exponent``'s default)
-    as ``depth * sqrt(depth)``, within an ulp of the power. Kept for speed: ``delta^n`` and ``delta^(n+1)`` by two
-    ``pow`` calls took 27.7 ns, by one square root 2.8 ns (a compiled loop of 200,000); the contact law did two or
-    three per contact and force evaluation, now this one (the energy is ``K delta^n`` times ``delta / (n+1)``):
-    the baseline's 4.5 m runs 0.959x (sphere) and 0.950x (tumbling cylinder) CPU per step, 5 alternating rounds."""
+    as ``depth * sqrt(depth)``, within 2 ulp of the power (tested). Kept for speed: ``delta^n`` and
+    ``delta^(n+1)`` by two ``pow`` calls took 27.7 ns, by one square root 2.8 ns (a compiled loop of 200,000); the
+    contact law did two or three per contact and force evaluation, now this one (the energy is ``K delta^n`` times
+    ``delta / (n+1)``): the baseline's 4.5 m runs 0.959x (sphere) and 0.950x (tumbling cylinder) CPU per step, 5
+    alternating rounds."""
     if exponent == 1.5:
         return depth * math.sqrt(depth)
     return depth**exponent
