@@ -1,5 +1,7 @@
 """Capture physics against analytic solutions and conservation laws (SPEC section 9), tolerances stated."""
 
+import math
+
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
@@ -148,9 +150,11 @@ def test_net_and_target_in_free_space_conserve_momentum_and_angular_momentum(sha
 @pytest.mark.parametrize("exponent", [1.5, 1.0, 1.3, 2.0])
 def test_the_contact_laws_power_of_the_penetration_is_the_power(exponent):
     """Hertz's 3/2 is taken as delta * sqrt(delta) (a pow call costs ten times more): within 2 ulp of the power,
-    and any other exponent is the power itself."""
+    and any other exponent is the power itself. The reference is the C library's pow (``math.pow``), which the
+    compiled kernel calls: numpy's own vectorised power differs from it by 1 ulp on AVX-512 CPUs (seen on an
+    Intel Emerald Rapids at exponent 1.3)."""
     depths = np.geomspace(1e-9, 1e-2, 200)
-    exact = depths**exponent
+    exact = np.array([math.pow(d, exponent) for d in depths])
     fast = np.array([depth_power(d, exponent) for d in depths])
     if exponent == 1.5:
         assert np.all(np.abs(fast - exact) <= 2 * np.spacing(exact))
