@@ -13,8 +13,13 @@ makes, over three runs: the spring list reversed, the springs in a random order,
 both in a random order, each against the run as built), times ``FLOOR_MARGIN`` (three samples bound the
 floor loosely), at least 1e-12, and capped at 1e-6 (issue 13's bound). Step counts are exact. The cap holds
 on the CPU type the pins were made on (``made_with.cpu``, or one found to give its bits:
-``made_with.same_bits_on``, znver3 in the fifth session); on another, 9bf5631 itself differs from them by
-up to the floor (tests/host_cpu.py), so there the tolerance is the floor's, uncapped.
+``made_with.same_bits_on``, znver3 in the fifth session) and on a CPU type with pins of its own, made with
+9bf5631 on it (``by_cpu``: an Intel Emerald Rapids in the twentieth session). On another, 9bf5631 itself
+differs from the pins by round-off (tests/host_cpu.py), so there the tolerance is the floor's, uncapped, the
+floor being the largest change among the reorderings and between the CPU types' pins: three reorderings
+bound it loosely, and a CPU type's bits are one reordering more (on the Emerald Rapids, 9bf5631 moved
+``peak_tension``, a maximum over the steps of a whipping cable, by 9.7 % at 35 deg, where the three
+reorderings had moved it by 7.6e-6).
 
 Measured floor (relative; the folded net amplifies round-off): max_area 1.3e-5 to 1.6e-4, deployment_time
 1.2e-4 to 6.4e-4, travelling_distance the same, effective_period 1.5e-4 to 1.1e-3, peak_tension 7.6e-6 to
@@ -27,6 +32,10 @@ Regenerate (only to pin a deliberate change of the physics, saying so in the com
 
     git archive 9bf5631 sim | tar -x -C /tmp/pins-9bf5631
     PYTHONPATH=/tmp/pins-9bf5631 .venv/bin/python tests/test_kernel_pins.py --write
+
+and to add the pins of this machine's CPU type (the same export; the cases' steps and floors kept)::
+
+    PYTHONPATH=/tmp/pins-9bf5631 .venv/bin/python tests/test_kernel_pins.py --write-cpu
 """
 
 from __future__ import annotations
@@ -87,24 +96,51 @@ def pinned_scenarios(data: dict) -> dict:
     }
 
 
-def tolerance(data: dict, name: str, quantity: str) -> float:
-    floor = max(SMALLEST, FLOOR_MARGIN * data["cases"][name]["floor"][quantity])
+def _relative(got: float, reference: float) -> float:
+    return abs(got - reference) / max(abs(reference), 1e-300)
+
+
+def pinned_on_this_cpu(data: dict) -> bool:
+    """Whether the pins hold this CPU type's bits: made on it, found to give its bits, or pinned for it."""
     made_with = data["made_with"]
-    return min(CAP, floor) if host_cpu() in (made_with["cpu"], *made_with.get("same_bits_on", ())) else floor
+    return host_cpu() in (made_with["cpu"], *made_with.get("same_bits_on", ()), *data.get("by_cpu", {}))
 
 
-def compare(name: str, got: dict, expected: dict, data: dict) -> list[str]:
+def expected(data: dict, name: str, kind: str) -> dict:
+    """The pinned quantities of case ``name`` from ``kind`` (``simulate`` or ``simulate_batch``): this CPU
+    type's own where it has them, else those of the CPU type the pins were made on."""
+    own = data.get("by_cpu", {}).get(host_cpu())
+    return (own["cases"] if own else data["cases"])[name][kind]
+
+
+def floor(data: dict, name: str, quantity: str) -> float:
+    """The round-off floor of ``quantity`` in case ``name`` (relative): the largest change among the
+    reorderings and between the pins of the CPU types."""
+    case = data["cases"][name]
+    changes = [case["floor"][quantity]]
+    for pins in data.get("by_cpu", {}).values():
+        for kind in ("simulate", "simulate_batch"):
+            changes.append(_relative(pins["cases"][name][kind][quantity], case[kind][quantity]))
+    return max(changes)
+
+
+def tolerance(data: dict, name: str, quantity: str) -> float:
+    allowed = max(SMALLEST, FLOOR_MARGIN * floor(data, name, quantity))
+    return min(CAP, allowed) if pinned_on_this_cpu(data) else allowed
+
+
+def compare(name: str, got: dict, pinned: dict, data: dict) -> list[str]:
     misses = []
     for quantity in QUANTITIES:
-        reference = expected[quantity]
-        change = abs(got[quantity] - reference) / max(abs(reference), 1e-300)
+        reference = pinned[quantity]
+        change = _relative(got[quantity], reference)
         if change > tolerance(data, name, quantity):
             misses.append(f"{name}.{quantity}: {got[quantity]!r} against {reference!r} ({change:.2e} relative, "
                           f"allowed {tolerance(data, name, quantity):.1e}, round-off floor "
-                          f"{data['cases'][name]['floor'][quantity]:.1e}; CPU {host_cpu()}, pins made on "
-                          f"{data['made_with']['cpu']})")
-    if got["steps"] != expected["steps"]:
-        misses.append(f"{name}.steps: {got['steps']} against {expected['steps']}")
+                          f"{floor(data, name, quantity):.1e}; CPU {host_cpu()}, pins made on "
+                          f"{data['made_with']['cpu']}, pinned on {sorted(data.get('by_cpu', {})) or 'no other'})")
+    if got["steps"] != pinned["steps"]:
+        misses.append(f"{name}.steps: {got['steps']} against {pinned['steps']}")
     return misses
 
 
@@ -118,7 +154,7 @@ def test_simulate_is_pinned(data):
 
     misses = []
     for name, scenario in pinned_scenarios(data).items():
-        misses += compare(name, quantities(simulate(scenario)), data["cases"][name]["simulate"], data)
+        misses += compare(name, quantities(simulate(scenario)), expected(data, name, "simulate"), data)
     assert not misses, "\n".join(misses)
 
 
@@ -130,7 +166,7 @@ def test_simulate_batch_is_pinned(data, lane_groups_of_four):
     misses = []
     for name, result in zip(scenarios, results, strict=True):
         assert not isinstance(result, Exception), f"{name}: {result!r}"
-        misses += compare(name, quantities(result), data["cases"][name]["simulate_batch"], data)
+        misses += compare(name, quantities(result), expected(data, name, "simulate_batch"), data)
     assert not misses, "\n".join(misses)
 
 
@@ -204,8 +240,26 @@ def write() -> None:
     DATA.write_text(json.dumps(data, indent=1) + "\n")
 
 
+def write_cpu() -> None:
+    """Add this CPU type's pins (``by_cpu``), computed by the exported revision at the cases' pinned steps."""
+    from sim import simulate, simulate_batch
+
+    data = json.loads(DATA.read_text())
+    scenarios = pinned_scenarios(data)
+    cases = {name: {"simulate": quantities(simulate(scenario))} for name, scenario in scenarios.items()}
+    for name, result in zip(scenarios, simulate_batch(list(scenarios.values())), strict=True):
+        cases[name]["simulate_batch"] = quantities(result)
+    data.setdefault("by_cpu", {})[host_cpu()] = {
+        "revision": PINNED_REVISION, "numpy": np.__version__, "numba": __import__("numba").__version__,
+        "cases": cases,
+    }
+    DATA.write_text(json.dumps(data, indent=1) + "\n")
+
+
 if __name__ == "__main__":
     if sys.argv[1:] == ["--write"]:
         write()
+    elif sys.argv[1:] == ["--write-cpu"]:
+        write_cpu()
     else:
-        sys.exit("usage: PYTHONPATH=<exported sim> python tests/test_kernel_pins.py --write")
+        sys.exit("usage: PYTHONPATH=<exported sim> python tests/test_kernel_pins.py --write | --write-cpu")
