@@ -24,6 +24,8 @@ BEFORE_CAPTURE = {
     },
 }
 BEFORE_CAPTURE["znver3"] = BEFORE_CAPTURE["znver5"]  # an AMD EPYC without AVX-512 (fifth session): the same bits
+# An Intel Emerald Rapids (twentieth session): df75dc9 gives the earlier session's machine's bits there.
+BEFORE_CAPTURE["emeraldrapids"] = BEFORE_CAPTURE["earlier session's machine"]
 
 OTHER_CPU_TOLERANCE = 2e-3
 """Relative [-]: the largest round-off floor of these figures (effective period 1.1e-3, reordered sums;
