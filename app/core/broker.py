@@ -21,6 +21,7 @@ import kombu.transport
 from kombu.transport import sqlalchemy as kombu_sqla
 
 from app.core.config import Settings
+from app.core.sqlite_wal import enable_wal
 
 SQLITE_TIMEOUT = 30.0
 """Seconds to wait for the broker file's lock instead of failing [s]."""
@@ -114,7 +115,7 @@ def _use_wal(broker_url: str) -> str | None:
         Path(path).parent.mkdir(parents=True, exist_ok=True)
         connection = sqlite3.connect(path, timeout=SQLITE_TIMEOUT)
         try:
-            connection.execute("PRAGMA journal_mode=WAL")
+            enable_wal(connection, SQLITE_TIMEOUT)
         finally:
             connection.close()
         _WAL_FILES.add(path)
