@@ -59,6 +59,14 @@ MAX_REFINEMENTS = 2
 """Halvings of the step the automatic step takes at most to meet the engine's accuracy criterion [-]."""
 
 
+PEAK_FIGURES = ("peak_tension", "peak_strain")
+"""The largest cable tension and strain of a run, whose relative change to the runs a result is compared with is
+reported beside the four metrics' (``metrics.estimated_error``, ``metrics.numerical_error``). They have no limit
+and do not decide ``converged``. Each is a maximum over the step starts of a whipping cable's spike, which the
+last bits of the arithmetic move: on an Intel Emerald Rapids the 35 deg sweep end's largest tension was 9.7 %
+from an AMD EPYC's, the same code at the same step (docs/simulation.md, *Per CPU type*), while the result said
+nothing of how well it was determined; the companion's probe measures that sensitivity."""
+
 CAPTURE_FIGURES = (
     "first_contact_time",
     "area_at_first_contact",
@@ -85,9 +93,10 @@ def _relative_change(a: float, b: float) -> float:
 
 def relative_changes(coarse: dict, fine: dict) -> dict[str, float]:
     """Relative change of each of the four metrics from ``coarse`` to ``fine`` (metric dicts) [-], and of each
-    capture figure (``CAPTURE_FIGURES``) that either run has (``ABSENT_CHANGE`` if only one has it)."""
+    figure without a limit (``PEAK_FIGURES``, ``CAPTURE_FIGURES``) that either run has (``ABSENT_CHANGE`` if
+    only one has it)."""
     out = {name: _relative_change(float(coarse[name]), float(fine[name])) for name in METRIC_LIMITS}
-    for name in CAPTURE_FIGURES:
+    for name in PEAK_FIGURES + CAPTURE_FIGURES:
         a, b = coarse.get(name), fine.get(name)
         if a is None and b is None:
             continue

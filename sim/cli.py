@@ -129,8 +129,8 @@ def metrics_table(result: SimulationResult) -> str:
         ("deployment time", f"{m.deployment_time:.4f}", f"s {bar('deployment_time')}"),
         ("travelling distance", f"{m.travelling_distance:.3f}", f"m {bar('travelling_distance')}"),
         ("effective period", f"{m.effective_period:.4f}", f"s {bar('effective_period')}"),
-        ("peak tension", f"{m.peak_tension:.1f}", "N"),
-        ("peak strain", f"{m.peak_strain * 100:.3f}", "%"),
+        ("peak tension", f"{m.peak_tension:.1f}", f"N {bar('peak_tension')}"),
+        ("peak strain", f"{m.peak_strain * 100:.3f}", f"% {bar('peak_strain')}"),
         ("cable broken", "yes" if m.cable_broken else "no", ""),
         ("energy balance error", f"{m.energy_balance_error:.2e}", "-"),
         ("converged", "yes" if m.converged else "no", "(within 0.5 % / 1 % of a 4x smaller step"
@@ -161,7 +161,8 @@ def metrics_table(result: SimulationResult) -> str:
 
 def error_bar(m, name: str) -> str:
     """numerics.verify: the change of ``name`` on halving the step; else the accuracy guarantee's estimated
-    error, against the limit of one of the four metrics (a capture figure has none: see sim.accuracy)."""
+    error, against the limit of one of the four metrics (the largest tension and strain and the capture figures
+    have none: see sim.accuracy)."""
     error = m.numerical_error or {}
     estimated = m.estimated_error or {}
     if name in error:

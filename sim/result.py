@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 from pydantic import BaseModel, Field
 
-from sim.accuracy import ABSENT_CHANGE, CAPTURE_FIGURES, METRIC_LIMITS
+from sim.accuracy import ABSENT_CHANGE, CAPTURE_FIGURES, METRIC_LIMITS, PEAK_FIGURES
 from sim.scenario import Scenario
 
 
@@ -65,15 +65,18 @@ class Metrics(BaseModel):
         description="Each of the four metrics' estimated relative error from the accuracy guarantee's comparisons "
         "(its companion run and, after a refinement, the run it refines; the largest) [-], against its limit ("
         + ", ".join(f"{name} {limit:.1%}" for name, limit in METRIC_LIMITS.items())
-        + "): how close to the limit a converged result is. With a target, also each capture figure's ("
+        + "): how close to the limit a converged result is. Also the largest tension's and strain's ("
+        + ", ".join(PEAK_FIGURES)
+        + "; no limit: maxima of a whipping cable's spike, often determined only to 10-25 %) and, with a target, "
+        "each capture figure's ("
         + ", ".join(CAPTURE_FIGURES)
         + f"; no limit: only the capture outcome enters the guarantee; {ABSENT_CHANGE:g} where one run has the "
         "figure and the other not). None when no comparison was made (the engine could not judge, ANCF, auto_step off)",
     )
     numerical_error: dict[str, float] | None = Field(
         None,
-        description="numerics.verify: relative change of each of the four metrics (and, with a target, of each "
-        "capture figure, as in estimated_error) on halving the step [-]",
+        description="numerics.verify: relative change of each of the four metrics (and of the largest tension and "
+        "strain and, with a target, of each capture figure, as in estimated_error) on halving the step [-]",
     )
     # The capture outcome (sim.capture.outcome; docs/simulation.md): None without a target.
     capture_outcome: str | None = Field(

@@ -235,7 +235,8 @@ def _largest(comparisons: list[dict[str, float]]) -> dict[str, float]:
 
 
 def estimated_errors(result: SimulationResult, companion: SimulationResult, order: int) -> dict[str, float]:
-    """Each metric's (and capture figure's, :data:`sim.accuracy.CAPTURE_FIGURES`) relative error in ``result``
+    """Each metric's (and figure's without a limit, :data:`sim.accuracy.PEAK_FIGURES` and
+    :data:`sim.accuracy.CAPTURE_FIGURES`) relative error in ``result``
     [-], from its relative change to ``companion`` at another
     step (Richardson, p the integrator's order): the change over ``r^p - 1`` with ``r`` = companion step /
     result step for a coarser companion, times ``R^p / (R^p - 1)`` with ``R`` = result step / companion step

@@ -13,7 +13,7 @@ import pydantic
 import pytest
 
 from sim import Scenario, ScenarioError, simulate
-from sim.accuracy import METRIC_LIMITS, SENSITIVITY_PROBE, relative_changes, within_limits
+from sim.accuracy import METRIC_LIMITS, PEAK_FIGURES, SENSITIVITY_PROBE, relative_changes, within_limits
 from sim.engines import get_engine
 
 
@@ -115,8 +115,9 @@ def test_result_reports_its_estimated_errors_from_the_comparisons(recorded_runs)
     assert len(runs) == 2 and result.metrics.converged is True
     expected = estimated_errors(runs[0], runs[1], order=4)
     assert result.metrics.estimated_error == pytest.approx(expected, rel=1e-12)
-    assert set(expected) == set(METRIC_LIMITS) and all(0.0 < value <= METRIC_LIMITS[name]
-                                                     for name, value in expected.items())
+    # The four metrics within their limits; the largest tension and strain beside them, without one.
+    assert set(expected) == set(METRIC_LIMITS) | set(PEAK_FIGURES)
+    assert all(0.0 < expected[name] <= limit for name, limit in METRIC_LIMITS.items())
 
 
 def test_estimated_error_of_a_refined_result_is_its_largest_comparison():
@@ -192,7 +193,7 @@ def test_verify_stores_the_relative_change_of_each_metric():
         {"net": {"knots_per_side": 5}, "numerics": {"verify": True, "snapshot_count": 0, "t_end": 1.5}}
     )
     result = simulate(scenario)
-    assert set(result.metrics.numerical_error) == set(METRIC_LIMITS)
+    assert set(result.metrics.numerical_error) == set(METRIC_LIMITS) | set(PEAK_FIGURES)
     half = simulate(finer(scenario, result.stats.time_step / 2))
     expected = relative_changes(result.metrics.model_dump(), half.metrics.model_dump())
     assert result.metrics.numerical_error == pytest.approx(expected)

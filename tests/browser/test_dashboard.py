@@ -434,6 +434,8 @@ def test_run_page_shows_the_quality_flags_and_error_bars(page, stack, artifacts)
     page.goto(f"/dashboard/simulations/{plain}")
     page.wait_for_selector("body[data-final]", timeout=90_000)
     estimated = stack.get(plain)["metrics"]["estimated_error"]
-    for name in ("max_area", "deployment_time", "travelling_distance", "effective_period"):
+    # The largest tension and strain too, without a limit (sim.accuracy.PEAK_FIGURES).
+    for name in ("max_area", "deployment_time", "travelling_distance", "effective_period", "peak_tension",
+                 "peak_strain"):
         shown = page.locator(f"#metrics [data-estimated-error='{name}']").inner_text()
         assert float(re.search(r"([0-9.]+)\s*%", shown).group(1)) == pytest.approx(100 * estimated[name], abs=0.006)

@@ -104,7 +104,9 @@ function renderHeader(sim) {
       card("deployment_time", [num(m.deployment_time), bar("deployment_time")], "s", m.peak_found === false ? "no peak found before t_end" : "time of the largest area"),
       card("travelling_distance", [num(m.travelling_distance), bar("travelling_distance")], "m", "centre of mass at the deployment time"),
       card("effective_period", [num(m.effective_period), bar("effective_period")], "s", m.effective_start != null ? `area ≥ ${num(m.effective_threshold)} m² from ${num(m.effective_start)} to ${num(m.effective_end)} s` : ""),
-      card("peak_tension", num(m.peak_tension), "N", m.cable_broken ? "a cable passed its elongation at break" : `peak strain ${num(m.peak_strain)}`),
+      // The largest tension and strain carry their estimated error too, without a limit (sim.accuracy.PEAK_FIGURES).
+      card("peak_tension", [num(m.peak_tension), bar("peak_tension")], "N",
+        m.cable_broken ? "a cable passed its elongation at break" : [`peak strain ${num(m.peak_strain)}`, bar("peak_strain")]),
       card("energy_balance_error", percent(m.energy_balance_error, 3), "", "relative energy balance error"),
     );
     if (m.capture_outcome != null) cards.append(...captureCards(m, card, bar));
