@@ -84,11 +84,16 @@ spin by 10 % or more, so each carries its own estimate."""
 
 ABSENT_CHANGE = 1.0
 """Relative change reported for a capture figure that one of the two runs has and the other has not (a contact
-in one run only) [-]: the figure is not determined."""
+in one run only), or that is zero in one run only (a run that made no contact has a contact force and a
+delta-v of zero) [-]: the figure is not determined."""
 
 
 def _relative_change(a: float, b: float) -> float:
-    return 0.0 if a == b else abs(a - b) / max(abs(b), 1e-300)
+    """``|a - b|`` relative to ``b``; ``ABSENT_CHANGE`` where ``b`` alone is zero, as where ``a`` alone is (a
+    quotient by zero's floor read 3e303 for a contact force that one run had and the other not)."""
+    if a == b:
+        return 0.0
+    return ABSENT_CHANGE if b == 0.0 else abs(a - b) / abs(b)
 
 
 def relative_changes(coarse: dict, fine: dict) -> dict[str, float]:

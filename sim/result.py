@@ -71,7 +71,8 @@ class Metrics(BaseModel):
         "each capture figure's ("
         + ", ".join(CAPTURE_FIGURES)
         + f"; no limit: only the capture outcome enters the guarantee; {ABSENT_CHANGE:g} where one run has the "
-        "figure and the other not). None when no comparison was made (the engine could not judge, ANCF, auto_step off)",
+        "figure and the other not, or it is zero in one run only). None when no comparison was made (the engine "
+        "could not judge, ANCF, auto_step off)",
     )
     numerical_error: dict[str, float] | None = Field(
         None,

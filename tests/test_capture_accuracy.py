@@ -90,3 +90,21 @@ def test_the_figures_take_the_metrics_richardson_floor():
         return SimpleNamespace(stats=SimpleNamespace(time_step=step), metrics=metrics)
 
     assert estimated_errors(fake(1.0, 100.0), fake(2.0, 110.0), order=4)["peak_contact_force"] == pytest.approx(0.1)
+
+
+def test_a_result_without_contact_beside_a_companion_with_one_is_reported_undetermined():
+    """The defect: a run that passed the target untouched reports a contact force, delta-v and spin of zero (not
+    None); beside a companion that grazed it, each change was divided by that zero's floor of 1e-300, and the
+    result's estimated error of its contact force read 3e303 (the reverse order gave 1.0). A figure that is zero in
+    one run and not in the other is not determined, whichever run it is, and says so as an absent one does."""
+    untouched = {name: 1.0 for name in METRIC_LIMITS} | {
+        "first_contact_time": None, "area_at_first_contact": None, "captured_time": None,
+        "peak_contact_force": 0.0, "target_delta_v": 0.0, "target_spin_final": 0.02,
+    }
+    grazed = dict(untouched, first_contact_time=0.84, area_at_first_contact=60.0, peak_contact_force=3.0e3,
+                  target_delta_v=1.5e-3, target_spin_final=0.021)
+    for coarse, fine in ((grazed, untouched), (untouched, grazed)):
+        changes = relative_changes(coarse, fine)
+        for name in ("first_contact_time", "peak_contact_force", "target_delta_v"):
+            assert changes[name] == ABSENT_CHANGE, (name, changes[name])
+        assert changes["target_spin_final"] == pytest.approx(abs(0.021 - 0.02) / fine["target_spin_final"])
