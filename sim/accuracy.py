@@ -73,6 +73,7 @@ CAPTURE_FIGURES = (
     "captured_time",
     "target_delta_v",
     "peak_contact_force",
+    "contact_points_max",
     "target_spin_final",
 )
 """Figures of the capture outcome (:mod:`sim.capture`) whose relative change to the runs a result is compared
@@ -80,7 +81,8 @@ with is reported beside the four metrics' (``metrics.estimated_error``, ``metric
 no limit and do not decide ``converged``: the outcome does (:func:`same_capture`). Measured on the baseline
 net against a sphere at 4.5 m (docs/simulation.md): the first contact and the area then move by 0.1 % or less
 between the run and its companion, the largest contact force (a maximum over the step starts) and the final
-spin by 10 % or more, so each carries its own estimate."""
+spin by 10 % or more, and the most contact points at once by 0-27 % (8 to 11 points in the four runs of the
+accuracy plan; twenty-second session), so each carries its own estimate."""
 
 ABSENT_CHANGE = 1.0
 """Relative change reported for a capture figure that one of the two runs has and the other has not (a contact

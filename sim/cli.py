@@ -181,7 +181,7 @@ def capture_rows(m) -> list[tuple[str, str, str]]:
         return "-" if value is None else format(value, form)
 
     def unit(name, symbol):
-        return f"{symbol} {error_bar(m, name)}".rstrip() if getattr(m, name) is not None else error_bar(m, name)
+        return f"{symbol} {error_bar(m, name)}".strip() if getattr(m, name) is not None else error_bar(m, name)
 
     rows = [("capture", m.capture_outcome, "")]
     if m.captured:
@@ -189,7 +189,7 @@ def capture_rows(m) -> list[tuple[str, str, str]]:
     rows += [
         ("first contact", number(m.first_contact_time, ".4f"), unit("first_contact_time", "s")),
         ("area at first contact", number(m.area_at_first_contact, ".3f"), unit("area_at_first_contact", "m^2")),
-        ("contact points (max)", str(m.contact_points_max), ""),
+        ("contact points (max)", number(m.contact_points_max, "d"), unit("contact_points_max", "")),
         ("peak contact force", number(m.peak_contact_force, ".1f"), unit("peak_contact_force", "N")),
         ("target delta-v", number(m.target_delta_v, ".4f"), unit("target_delta_v", "m/s")),
         ("target final spin", number(m.target_spin_final, ".4f"), unit("target_spin_final", "rad/s")),

@@ -34,7 +34,7 @@ def test_a_capture_result_reports_each_capture_figures_change_to_its_companion(r
     if m.step_refinements:
         compared += [run for run in runs[:index] if run.scenario.bullets.speed == result.scenario.bullets.speed][-1:]
     for name in ("first_contact_time", "area_at_first_contact", "target_delta_v", "peak_contact_force",
-                 "target_spin_final"):
+                 "contact_points_max", "target_spin_final"):
         changes = [abs(getattr(other.metrics, name) - getattr(m, name)) / abs(getattr(m, name)) for other in compared]
         assert name in m.estimated_error, name
         # Never below the largest change to a run it was compared with (a coarser companion: the change itself).
@@ -53,6 +53,9 @@ def test_the_run_table_shows_the_capture_figures_estimated_errors():
     assert f"estimated error {100 * result.metrics.estimated_error['peak_contact_force']:.2f} %, no limit" in line
     line = next(row for row in table.splitlines() if row.startswith("first contact"))
     assert "estimated error" in line and "no limit" in line
+    line = next(row for row in table.splitlines() if row.startswith("contact points (max)"))
+    estimated = result.metrics.estimated_error["contact_points_max"]
+    assert f"{result.metrics.contact_points_max} (estimated error {100 * estimated:.2f} %, no limit)" in line, line
 
 
 def test_a_deployment_only_result_has_no_capture_figures_in_its_estimate():

@@ -95,8 +95,8 @@ def test_run_page_draws_the_target_and_the_contact_timeline(page, stack, artifac
     assert first.startswith(f"{metrics['first_contact_time']:.4g}"), first
     # Each capture figure with its estimated error from the companion run (no limit: not in the claim).
     estimated = metrics["estimated_error"]
-    for name in ("first_contact_time", "area_at_first_contact", "peak_contact_force", "target_delta_v",
-                 "target_spin_final"):
+    for name in ("first_contact_time", "area_at_first_contact", "peak_contact_force", "contact_points_max",
+                 "target_delta_v", "target_spin_final"):
         shown = page.locator(f"#metrics [data-estimated-error='{name}']").inner_text()
         assert float(re.search(r"([0-9.]+)\s*%", shown).group(1)) == pytest.approx(100 * estimated[name], abs=0.006)
     page.locator("#contact-panel").screenshot(path=str(artifacts / "13-run-contact-timeline.png"))

@@ -46,7 +46,8 @@ function captureCards(m, card, bar) {
     }[m.capture_outcome] || ""),
     card("first_contact_time", [num(m.first_contact_time), bar("first_contact_time")], m.first_contact_time != null ? "s" : "",
       m.first_contact_time == null ? "no contact" : [`net area then ${num(m.area_at_first_contact)} m²`, bar("area_at_first_contact")]),
-    card("peak_contact_force", [num(m.peak_contact_force), bar("peak_contact_force")], "N", `up to ${m.contact_points_max ?? "–"} contact points at once`),
+    card("peak_contact_force", [num(m.peak_contact_force), bar("peak_contact_force")], "N",
+      [`up to ${m.contact_points_max ?? "–"} contact points at once`, bar("contact_points_max")]),
     card("target_delta_v", [num(m.target_delta_v), bar("target_delta_v")], "m/s", [`final spin ${num(m.target_spin_final)} rad/s`, bar("target_spin_final")]),
   ];
 }
