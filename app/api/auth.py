@@ -12,14 +12,15 @@ from __future__ import annotations
 import ipaddress
 import time
 from dataclasses import dataclass
+from functools import partial
 from typing import Annotated
 
 from fastapi import Depends
 from fastapi.security import APIKeyHeader, HTTPAuthorizationCredentials, HTTPBearer
 from sqlalchemy import Select
-from starlette.concurrency import run_in_threadpool
 
 from app.api.deps import SettingsDep
+from app.api.reads import read_once
 from app.core.config import Settings
 from app.core.errors import Problem
 from app.db.session import statement_connection
@@ -64,13 +65,13 @@ async def authenticate(
     bearer: Annotated[HTTPAuthorizationCredentials | None, Depends(_bearer)] = None,
     header: Annotated[str | None, Depends(_header)] = None,
 ) -> Access:
-    """On the event loop when no database look-up is needed (an open service): a plain function would
-    cost every request a trip through the thread pool (measured in bench/api_load.py); the look-ups of a
-    key, or of whether one exists, go to the thread pool, each on a connection of its own
-    (:func:`statement_connection`), so that the request's session has not begun when its route runs."""
+    """On the event loop: a plain function would cost every request a trip through the thread pool (measured
+    in bench/api_load.py). The look-ups of a key, or of whether one exists, are reads of one statement each on a
+    connection of their own (:func:`app.api.reads.read_once`: on the loop for a SQLite file, in a thread for a
+    server), so that the request's session has not begun when its route runs."""
     token = (bearer.credentials if bearer is not None else None) or header
     if token:
-        return await run_in_threadpool(_access_of, settings, token.strip())
+        return await _access_of(settings, token.strip())
     if settings.auth == "open":
         return OPEN
     if settings.auth == "auto" and settings.admin_key is None and not await _any_active_key(settings):
@@ -93,7 +94,7 @@ async def _any_active_key(settings: Settings) -> bool:
     asked = time.monotonic()
     if checked is not None and asked - checked[0] <= KEY_CHECK_INTERVAL:
         return checked[1]
-    exists = await run_in_threadpool(_look_for_active_key, url)
+    exists = await read_once(url, keys.active_exists)
     _key_checks[url] = (asked, exists)  # the time it was asked, not answered: never trusted longer than the interval
     return exists
 
@@ -108,12 +109,11 @@ def forget_key_check() -> None:
     _key_checks.clear()
 
 
-def _access_of(settings: Settings, token: str) -> Access:
+async def _access_of(settings: Settings, token: str) -> Access:
     secret = settings.admin_key.get_secret_value() if settings.admin_key is not None else None
     if secret is not None and keys.matches(token, secret):
         return Access(team=keys.ENV_ADMIN_TEAM, admin=True, key_id=keys.ENV_ADMIN_ID)
-    with statement_connection(settings.resolved_database_url) as connection:
-        row = keys.find(connection, token)
+    row = await read_once(settings.resolved_database_url, partial(keys.find, token=token))
     if row is None:
         raise _unauthorized("the API key is unknown or revoked")
     return Access(team=row.team, admin=row.admin, key_id=row.id)

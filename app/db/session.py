@@ -45,13 +45,17 @@ about a sixth of a GET's time on SQLite). Beyond 15 at once a request waits for 
 100 connections ("too many clients")."""
 
 
+def in_memory(url: str) -> bool:
+    """Whether ``url`` is an in-memory SQLite database (each connection its own)."""
+    return ":memory:" in url or url.rstrip("/") in ("sqlite:", "sqlite+pysqlite:")
+
+
 def make_engine(url: str, timeout: float | None = None) -> Engine:
     """An engine whose waits are bounded by ``timeout`` seconds (default ``TETHERNET_DATABASE_TIMEOUT``)."""
     timeout = timeout if timeout is not None else _timeout()
     if url.startswith("sqlite"):
         busy_ms = int(timeout * 1000)
-        pool = {} if ":memory:" in url or url.rstrip("/") in ("sqlite:", "sqlite+pysqlite:") else {
-            "pool_size": SQLITE_POOL, "max_overflow": 0}
+        pool = {} if in_memory(url) else {"pool_size": SQLITE_POOL, "max_overflow": 0}
         engine = create_engine(url, connect_args={"timeout": timeout, "check_same_thread": False}, **pool)
 
         @event.listens_for(engine, "connect")
@@ -165,11 +169,28 @@ def engine_for(url: str) -> Engine:
     return engine
 
 
+_LOOP_ENGINES: dict[str, Engine] = {}
+
+
+def loop_engine_for(url: str) -> Engine | None:
+    """For a SQLite file: the engine of the reads an API process makes on its event loop (:mod:`app.api.reads`),
+    which never waits for a lock (busy timeout 0: SQLite answers "locked" at once and the read goes to a thread,
+    whose engine waits). The loop makes one read at a time, so it holds one connection. None for an in-memory
+    database and for a database server, whose round trips must not stop the loop (a frozen server answers none)."""
+    if not url.startswith("sqlite") or in_memory(url):
+        return None
+    engine = _LOOP_ENGINES.get(url)
+    if engine is None:
+        engine = _LOOP_ENGINES[url] = make_engine(url, timeout=0.0)
+    return engine
+
+
 def forget_engines_after_fork() -> None:
     """In a forked child: drop the parent's pooled connections without closing them under the parent."""
-    for engine in _ENGINES.values():
+    for engine in (*_ENGINES.values(), *_LOOP_ENGINES.values()):
         engine.dispose(close=False)
     _ENGINES.clear()
+    _LOOP_ENGINES.clear()
 
 
 _WRITE_LOCKS: dict[str, threading.Lock] = {}

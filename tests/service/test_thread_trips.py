@@ -28,7 +28,8 @@ def client(tmp_path_factory):
 def trips(monkeypatch):
     """The names of the callables sent to the thread pool (anyio's, which Starlette's and FastAPI's use) on a
     request's behalf. The check whether any key exists (``app.api.auth``) is left out: a process asks it once
-    per ``KEY_CHECK_INTERVAL``, not once per request, so a test that outlasts the interval meets it."""
+    per ``KEY_CHECK_INTERVAL``, not once per request, so a test that outlasts the interval meets it (on a SQLite
+    file it is made on the event loop and sends nothing)."""
     sent: list[str] = []
     run_sync = anyio.to_thread.run_sync
 
@@ -43,15 +44,38 @@ def trips(monkeypatch):
     return sent
 
 
-def test_the_get_of_one_run_takes_one_trip_through_the_thread_pool_its_routes(client, trips):
-    """An open service, no key: the route's own read only. The settings' dependency (an attribute read) took a
-    trip of its own on every call of every route before."""
+def test_the_get_of_one_run_takes_no_trip_through_the_thread_pool_on_the_embedded_default(client, trips):
+    """An open service, no key, a SQLite file: the route's read is made on the event loop (app.api.reads). The
+    settings' dependency (an attribute read) took a trip of its own on every call of every route until the
+    seventeenth session, the route's read one until the twenty-second (0.47-0.63 against 1.14-1.37 ms of the
+    API's CPU per GET)."""
     submitted = client.post("/v1/simulations", json=json.loads(BASELINE.read_text()))
     assert submitted.status_code == 202, submitted.text
     trips.clear()
     answer = client.get(submitted.headers["Location"])
     assert answer.status_code == 200 and answer.json()["status"] == "queued"
-    assert trips == ["get_one"]
+    assert trips == []
+
+
+def test_a_key_is_looked_up_on_the_event_loop_on_the_embedded_default(tmp_path, trips):
+    """With a key on every call (``TETHERNET_AUTH=required``), the GET of one run: the key's look-up and the
+    route's read, both on the loop; an unknown key is still refused."""
+    from app.db.session import session_scope
+    from app.services import keys
+
+    settings = migrated_settings(tmp_path, queue="tethernet-trips-keys", auth="required")
+    with session_scope(settings.resolved_database_url) as session:
+        token = keys.create(session, team="trips").token
+    with TestClient(create_app(settings), base_url="http://127.0.0.1") as keyed:
+        headers = {"Authorization": f"Bearer {token}"}
+        submitted = keyed.post("/v1/simulations", json=json.loads(BASELINE.read_text()), headers=headers)
+        assert submitted.status_code == 202, submitted.text
+        trips.clear()
+        answer = keyed.get(submitted.headers["Location"], headers=headers)
+        assert answer.status_code == 200 and answer.json()["status"] == "queued"
+        assert trips == []
+        refused = keyed.get(submitted.headers["Location"], headers={"Authorization": "Bearer tn_unknown"})
+        assert refused.status_code == 401
 
 
 def test_the_reads_the_dashboard_polls_take_one_trip_through_the_thread_pool(client, trips):

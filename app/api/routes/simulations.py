@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from functools import partial
 from typing import Annotated, Literal
 
 from fastapi import APIRouter, Header, Query, Request, Response
@@ -10,6 +11,7 @@ from sqlalchemy.orm import defer
 
 from app.api.auth import AUTH_RESPONSES, Access, AccessDep
 from app.api.deps import SessionDep, SettingsDep, answered
+from app.api.reads import read_once
 from app.api.responses import json_response
 from app.api.schemas import (
     SimulationDetail,
@@ -22,7 +24,6 @@ from app.api.schemas import (
 )
 from app.core.errors import Problem
 from app.db.models import Simulation, SimulationOutput
-from app.db.session import statement_connection
 from app.db.statuses import SimulationStatus
 from app.services import idempotency, outputs, purge, submission
 from app.services.queries import ListQuery, detail_row, list_simulations
@@ -87,10 +88,9 @@ def list_all(
 @router.get(
     "/{simulation_id}", response_model=SimulationDetail, operation_id="simulations-get", summary="One simulation"
 )
-def get_one(simulation_id: str, settings: SettingsDep, access: AccessDep):
+async def get_one(simulation_id: str, settings: SettingsDep, access: AccessDep):
     """Status, progress, the scenario and, once succeeded, the metrics (names of ``tethernet run --json``)."""
-    with statement_connection(settings.resolved_database_url) as connection:  # one statement, no session
-        row = detail_row(connection, simulation_id)
+    row = await read_once(settings.resolved_database_url, partial(detail_row, simulation_id=simulation_id))
     return json_response(detail(_visible(row, simulation_id, access)))
 
 

@@ -1,0 +1,59 @@
+"""Reads of one statement for the routes and the access check (the read of one run, an API key's look-up): on
+the event loop where the database is a local SQLite file, in a thread otherwise.
+
+A trip through the thread pool costs more than such a read. The GET of one run on the embedded default (one API
+process, h2load with 6 connections, 10,000 requests, three rounds alternating): 1.14-1.37 ms of the API's CPU per
+GET with the read in a thread, 0.47-0.63 ms with it on the loop (twenty-second session). A read of a SQLite file
+in WAL mode waits for no writer, so the loop's takes no lock wait; where SQLite says "locked" anyway (a
+connection recovering the WAL, a checkpoint that truncates it) it answers at once on the loop's engine (busy
+timeout 0) and the read goes to a thread, whose engine waits up to ``TETHERNET_DATABASE_TIMEOUT``. A database
+server's round trips stay off the loop: a frozen server would stop every request of the process.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import TypeVar
+
+from sqlalchemy import Connection
+from sqlalchemy.exc import OperationalError
+from starlette.concurrency import run_in_threadpool
+
+from app.db.session import loop_engine_for, statement_connection
+
+T = TypeVar("T")
+
+
+def _contended(error: OperationalError) -> bool:
+    text = str(error.orig)
+    return "locked" in text or "busy" in text
+
+
+def _in_thread(url: str, read: Callable[[Connection], T]) -> T:
+    with statement_connection(url) as connection:
+        return read(connection)
+
+
+def _on_loop(url: str, read: Callable[[Connection], T]) -> tuple[bool, T | None]:
+    """``(True, read(connection))`` made on the calling thread if ``url`` is a SQLite file that answered without
+    a lock wait, else ``(False, None)``."""
+    engine = loop_engine_for(url)
+    if engine is None:
+        return False, None
+    try:
+        with engine.connect() as connection:
+            return True, read(connection)
+    except OperationalError as error:
+        if not _contended(error):
+            raise
+        return False, None
+
+
+async def read_once(url: str, read: Callable[[Connection], T]) -> T:
+    """``read(connection)``, one statement on a pooled connection outside any session
+    (:func:`app.db.session.statement_connection`): on the event loop for a SQLite file, in a thread for a server or
+    when the file is locked."""
+    done, value = _on_loop(url, read)
+    if done:
+        return value
+    return await run_in_threadpool(_in_thread, url, read)
