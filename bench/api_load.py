@@ -188,6 +188,21 @@ the session before; ``small``, PostgreSQL + Redis, h2load):
 - Embedded (one run, against 02cec7e): GET 1,075 -> 2,737/s, p99 at half rate 13 -> 58 ms (at 538 and 1,368/s),
   POST 263 -> 410/s, p99 13 -> 27 ms (at 131 and 205/s).
 
+Twenty-second session (an AMD znver5, 2 cores; ``small``, h2load, against 1f4ad04, load 0.6-4.5 over the run):
+the read of one run and the API key's look-ups are made on the event loop for a SQLite file (``app.api.reads``;
+busy timeout 0 there, a thread when the file is locked). One API process first, h2load with 6 connections, 10,000
+GETs, three rounds alternating: 1.14-1.37 ms of API CPU per GET with the read in a thread, 0.47-0.63 ms on the
+loop; on PostgreSQL a sync read on the loop (measured only, not kept: a frozen server would stop the loop) gave
+1.16-1.31 -> 0.70-0.94 ms, the thread trip's share there. In this benchmark:
+
+- embedded: GET sustained **1,560 -> 2,250/s** (1.44x; repeats 1,468 -> 2,239/s), API CPU per GET 1.36 -> 0.97
+  ms (0.72x), p99 at half rate 34 -> 27 ms; POST (unchanged code) 214 -> 300/s, 8.58 -> 8.54 ms per POST;
+- PostgreSQL + Redis (the same code in both trees): GET 1,520 and 1,605/s, 1.34 and 1.32 ms of API CPU per GET,
+  p99 at half rate 39 and 41 ms; POST 416 and 590/s, p99 23 and 20 ms. Issue 13's three API aims held on this
+  day's machine for both trees. A GET with no thread on PostgreSQL needs an asyncio driver (psycopg's
+  AsyncConnection through SQLAlchemy's async engine, a pool per event loop, the frozen-server bound as a
+  cancellation); the trip is about a quarter of its CPU by the measurement above. Not attempted.
+
 Size: ``TETHERNET_BENCH_API_SIZE`` = ``small`` (about 3 min per mode), ``default`` (about 5 min per mode)
 or ``full``; ``TETHERNET_BENCH_API_MODES`` = ``pg``, ``embedded`` or ``pg,embedded`` (default both).
 ``TETHERNET_BENCH_API_BEFORE`` names the revision compared against, ``TETHERNET_BENCH_API_WORKERS`` the API processes,
