@@ -19,14 +19,10 @@ from sqlalchemy import Connection
 from sqlalchemy.exc import OperationalError
 from starlette.concurrency import run_in_threadpool
 
+from app.core.sqlite_wal import contended
 from app.db.session import loop_engine_for, statement_connection
 
 T = TypeVar("T")
-
-
-def _contended(error: OperationalError) -> bool:
-    text = str(error.orig)
-    return "locked" in text or "busy" in text
 
 
 def _in_thread(url: str, read: Callable[[Connection], T]) -> T:
@@ -44,7 +40,7 @@ def _on_loop(url: str, read: Callable[[Connection], T]) -> tuple[bool, T | None]
         with engine.connect() as connection:
             return True, read(connection)
     except OperationalError as error:
-        if not _contended(error):
+        if not contended(error.orig):
             raise
         return False, None
 

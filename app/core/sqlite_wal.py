@@ -17,6 +17,12 @@ RETRY_PAUSE = 0.02
 """Longest pause between two tries, drawn at random so that the processes do not retry in step [s]."""
 
 
+def contended(error: BaseException) -> bool:
+    """Whether a sqlite3 error says that another connection holds a lock the statement needs."""
+    text = str(error)
+    return "locked" in text or "busy" in text
+
+
 def enable_wal(connection, timeout: float) -> None:
     """``PRAGMA journal_mode=WAL`` on ``connection`` (a DB-API connection or cursor of sqlite3), retried while
     the file is locked, for up to ``timeout`` seconds [s]; a lock held longer raises the last error."""
@@ -26,7 +32,6 @@ def enable_wal(connection, timeout: float) -> None:
             connection.execute("PRAGMA journal_mode=WAL")
             return
         except sqlite3.OperationalError as error:
-            contended = "locked" in str(error) or "busy" in str(error)
-            if not contended or time.monotonic() >= deadline:
+            if not contended(error) or time.monotonic() >= deadline:
                 raise
             time.sleep(random.uniform(0.0, RETRY_PAUSE))
