@@ -1,5 +1,7 @@
 """The reads of one statement that the API makes on its event loop (app.api.reads): on a SQLite file only, and
-never waiting there for a lock: a locked file sends the read to a thread, which waits, while the loop goes on."""
+never waiting there for a lock: a locked file sends the read to a thread, which waits, while the loop goes on.
+The coroutines run in a thread of their own (``run_coroutine``): a browser test before them in the same process
+leaves Playwright's loop running in the main thread."""
 
 from __future__ import annotations
 
@@ -13,6 +15,7 @@ from sqlalchemy import text
 
 from app.api.reads import read_once
 from app.db.session import loop_engine_for
+from tests.conftest import run_coroutine
 
 HELD = 0.6
 """How long the other connection holds the file's exclusive lock [s]."""
@@ -44,7 +47,7 @@ def test_a_locked_file_is_read_in_a_thread_and_the_loop_goes_on(tmp_path, monkey
         assert await read_once(url, _one) == 7
         assert sent == [], "an unlocked file is read on the loop"
 
-    anyio.run(unlocked)
+    run_coroutine(unlocked())
 
     # An exclusive lock (locking_mode EXCLUSIVE and a write: readers of a WAL file then get SQLITE_BUSY), which
     # another open connection would prevent: the loop's is closed first, and opened again by the read.
@@ -81,7 +84,7 @@ def test_a_locked_file_is_read_in_a_thread_and_the_loop_goes_on(tmp_path, monkey
     holder.start()
     assert locked.wait(5)
     sent.clear()
-    value, ticks, waited = anyio.run(while_locked)
+    value, ticks, waited = run_coroutine(while_locked())
     holder.join()
     assert value == 8  # read once the lock was released, by the thread's engine (which waits for it)
     assert sent == ["_in_thread"], sent
