@@ -293,7 +293,8 @@ def _print_summary(summary: dict[str, Any]) -> None:
         console.print(table)
     if summary["capture"]:
         table = Table(title="capture probability per group (k of n, 95 % Wilson interval)")
-        for name in ("group", "members", "n", "k", "probability", "95 % interval", "undecided", "not counted"):
+        for name in ("group", "members", "n", "k", "probability", "95 % interval", "undecided", "confirmed",
+                     "not counted"):
             table.add_column(name, justify="left" if name == "group" else "right", no_wrap=name == "group")
         for item in summary["capture"]:
             group = ", ".join(f"{k} = {v}" for k, v in item["group"].items()) or "all members"
@@ -301,8 +302,13 @@ def _print_summary(summary: dict[str, Any]) -> None:
             table.add_row(group, str(item["members"]), str(item["counted"]), str(item["captured"]),
                           "-" if p is None else f"{100 * p:.1f} %",
                           "-" if interval is None else f"{100 * interval[0]:.1f} - {100 * interval[1]:.1f} %",
-                          str(item.get("undecided", 0)), str(item["not_counted"]))
+                          str(item.get("undecided", 0)), str(item.get("confirmed", 0)), str(item["not_counted"]))
         console.print(table)
+        unconfirmed = sum(item["counted"] - item.get("confirmed", 0) for item in summary["capture"])
+        if unconfirmed:
+            console.print("confirmed: of n, outcomes every run of the member's accuracy guarantee reached; "
+                          f"{unconfirmed} rest on one run or on runs that disagreed "
+                          "(metrics.capture_outcome_confirmed)")
         if any(item.get("undecided") for item in summary["capture"]):
             console.print("undecided: not decided by numerics.t_end, counted as not captured (the probability is "
                           "that of a capture by t_end); raise numerics.t_end to decide them")

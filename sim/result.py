@@ -83,6 +83,13 @@ class Metrics(BaseModel):
     capture_outcome: str | None = Field(
         None, description="Capture decision with a target: captured, passed, bounced or undecided (t_end first)"
     )
+    capture_outcome_confirmed: bool | None = Field(
+        None,
+        description="With a target: whether every run the result was compared with (its companion run, the run it "
+        "refines, the verification rerun) reached the same capture outcome. None without a target or when no "
+        "comparison was made (auto_step off without verify, ANCF). converged says it too, with the four metrics' "
+        "limits; this says it of the outcome alone, which a capture probability counts",
+    )
     captured: bool | None = Field(None, description="Whether the capture rule was met (with a target)")
     captured_time: float | None = Field(
         None, description="Start of the hold window that met the capture rule [s]"

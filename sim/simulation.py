@@ -110,6 +110,7 @@ def _accuracy_runs(scenario: Scenario):
     refinements = 0
     previous = None
     estimates = None
+    confirmed = None  # whether the runs compared with the result reached its capture outcome (None: none compared)
     while verdict is not None:
         if verdict is True:
             companion = yield from _companion(scenario, engine, result.stats.time_step)
@@ -118,8 +119,9 @@ def _accuracy_runs(scenario: Scenario):
                 break
             others = [other for other in (companion, previous) if other is not None]
             estimates = _largest([estimated_errors(result, other, engine.order(scenario)) for other in others])
+            confirmed = all(same_capture(result.metrics, other.metrics) for other in others)
             # Every comparison within the limits is the largest within them (a non-finite one wins).
-            if within_limits(estimates) and all(same_capture(result.metrics, other.metrics) for other in others):
+            if within_limits(estimates) and confirmed:
                 break
             verdict = False
         if refinements >= MAX_REFINEMENTS:
@@ -128,15 +130,17 @@ def _accuracy_runs(scenario: Scenario):
         if engine.work(finer).core_seconds > limits.MAX_CORE_SECONDS:
             break
         previous, result = result, (yield finer)
-        estimates = None
+        estimates = confirmed = None
         refinements += 1
         verdict = engine.judge(result)
     if scenario.numerics.verify:
         half = yield _at_step(scenario, result.stats.time_step / 2.0)
         changes = relative_changes(result.metrics.model_dump(), half.metrics.model_dump())
         result.metrics.numerical_error = changes
-        verdict = within_limits(changes) and same_capture(result.metrics, half.metrics) and verdict is not False
+        confirmed = confirmed is not False and same_capture(result.metrics, half.metrics)
+        verdict = within_limits(changes) and confirmed and verdict is not False
     result.metrics.converged = verdict is True
+    result.metrics.capture_outcome_confirmed = confirmed if result.metrics.capture_outcome is not None else None
     result.metrics.estimated_error = estimates
     result.metrics.step_refinements = refinements
     result.scenario = scenario

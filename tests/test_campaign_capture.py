@@ -1,5 +1,7 @@
 """Capture probability per group with the Wilson interval, on known counts."""
 
+from pathlib import Path
+
 import pytest
 
 from sim.campaign.capture import capture_summary, wilson_interval
@@ -46,6 +48,19 @@ def test_capture_summary_counts_each_outcome_and_the_undecided_as_misses():
     assert only["probability"] == 0.2 and only["interval"] == wilson_interval(1, 5)
 
 
+def test_capture_summary_counts_the_outcomes_the_accuracy_guarantee_confirmed():
+    """A capture probability counted outcomes without saying whether a second run had reached them: a member whose
+    companion disagreed (not converged, but so is one whose effective period alone missed its limit) weighed as
+    much as a confirmed one. ``confirmed`` counts the n whose every compared run reached the same outcome."""
+    members = [Member(i, {}, {}, group={}) for i in range(5)]
+    confirmations = [True, False, None, True, True]  # None: no comparison was made (auto_step off)
+    rows = [{"member": i, "status": "succeeded", "captured": True, "capture_outcome": "captured",
+             "capture_outcome_confirmed": c} for i, c in enumerate(confirmations)]
+    rows.append({"member": 5, "status": "failed", "captured": None, "capture_outcome_confirmed": None})
+    (only,) = capture_summary([*members, Member(5, {}, {}, group={})], rows)
+    assert (only["counted"], only["captured"], only["confirmed"], only["not_counted"]) == (5, 5, 3, 1)
+
+
 def test_sensitivity_table_gains_captured_for_runs_with_a_target():
     """Capture that happens above 10 m/s only: the rank correlation of captured with the speed is positive
     and large, and nothing about capture appears for runs without a target."""
@@ -65,3 +80,16 @@ def test_sensitivity_table_gains_captured_for_runs_with_a_target():
     assert abs(by_input["bullets.mass"]["spearman"]) < by_input["bullets.speed"]["spearman"]
     without = [{**r, "captured": None} for r in rows]
     assert not [r for r in sensitivity_table(spec, without) if r["output"] == "captured"]
+
+
+def test_the_campaign_summary_prints_how_many_outcomes_were_confirmed(capsys):
+    from app.campaign_cli import _print_summary
+
+    group = {"group": {"approach.target_distance": 4.5}, "members": 4, "counted": 4, "captured": 4, "not_counted": 0,
+             "probability": 1.0, "interval": wilson_interval(4, 4), "outcomes": {"captured": 4}, "undecided": 0,
+             "confirmed": 3}
+    _print_summary({"name": "c", "kind": "monte_carlo", "members": 4, "succeeded": 4, "failed": 0, "wall_time": 1.0,
+                    "where": "here", "errors": [], "sensitivity": [], "capture": [group], "out": Path("out")})
+    printed = capsys.readouterr().out
+    assert "confirmed" in printed
+    assert "1 rest on one run or on runs that disagreed" in printed

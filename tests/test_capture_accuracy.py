@@ -111,3 +111,38 @@ def test_a_result_without_contact_beside_a_companion_with_one_is_reported_undete
         for name in ("first_contact_time", "peak_contact_force", "target_delta_v"):
             assert changes[name] == ABSENT_CHANGE, (name, changes[name])
         assert changes["target_spin_final"] == pytest.approx(abs(0.021 - 0.02) / fine["target_spin_final"])
+
+
+def test_the_result_says_whether_the_runs_compared_with_it_reached_its_capture_outcome(recorded_runs):
+    result = simulate(Scenario.model_validate(SMALL_CAPTURE))
+    index = next(i for i, run in enumerate(recorded_runs) if run is result)
+    compared = [recorded_runs[index + 1]] + (recorded_runs[index - 1:index] if result.metrics.step_refinements else [])
+    agree = all(run.metrics.capture_outcome == result.metrics.capture_outcome for run in compared)
+    assert result.metrics.capture_outcome_confirmed is agree
+    assert agree, "the case's companion reaches the same outcome"
+
+    unchecked = simulate(Scenario.model_validate({**SMALL_CAPTURE, "numerics": {**SMALL_CAPTURE["numerics"],
+                                                                                "auto_step": False}}))
+    assert unchecked.metrics.capture_outcome is not None and unchecked.metrics.capture_outcome_confirmed is None
+    deployment = simulate(Scenario.model_validate({"net": {"knots_per_side": 5}, "numerics": {"t_end": 0.8}}))
+    assert deployment.metrics.capture_outcome_confirmed is None
+
+
+def test_a_companion_with_another_outcome_leaves_the_outcome_unconfirmed(monkeypatch):
+    """The companion (every run after the first) reports another outcome: the result is neither converged nor
+    confirmed, whatever its refinements give."""
+    import importlib
+
+    module = importlib.import_module("sim.simulation")
+    original, calls = module.run, []
+
+    def contrary(scenario, make_stepper, progress=None):
+        run = original(scenario, make_stepper, progress)
+        calls.append(run)
+        if len(calls) % 2 == 0:  # the companions (result, companion, refined result, its companion, ...)
+            run.metrics.capture_outcome = "bounced" if run.metrics.capture_outcome != "bounced" else "passed"
+        return run
+
+    monkeypatch.setattr(module, "run", contrary)
+    result = simulate(Scenario.model_validate(SMALL_CAPTURE))
+    assert result.metrics.capture_outcome_confirmed is False and result.metrics.converged is False

@@ -357,6 +357,11 @@ class CaptureGroup(BaseModel):
         description="Of the n counted: members whose capture was not decided by numerics.t_end. They count as not "
         "captured (the probability is that of a capture by t_end); a longer t_end could turn them into captures [-]",
     )
+    confirmed: int = Field(
+        0,
+        description="Of the n counted: members whose capture outcome every run of their accuracy guarantee reached "
+        "too (metrics.capture_outcome_confirmed); the others' outcomes rest on one run or on runs that disagreed [-]",
+    )
 
 
 class CaptureSummary(BaseModel):

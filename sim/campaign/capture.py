@@ -6,7 +6,9 @@ Members that failed, or ran without a target (``captured`` None), are counted ap
 Each group also counts the outcomes of its ``n`` members (``outcomes``: captured, passed, bounced,
 undecided). An *undecided* member (neither captured nor passed nor bounced by ``numerics.t_end``) counts as not
 captured: the probability is that of a capture by ``t_end``, and ``undecided`` says how many of the misses a
-longer ``t_end`` could still turn into captures.
+longer ``t_end`` could still turn into captures. ``confirmed`` counts the n members whose capture outcome every
+run of their accuracy guarantee reached (``metrics.capture_outcome_confirmed``): the others' outcomes rest on one
+run, or on runs that disagreed.
 """
 
 from __future__ import annotations
@@ -39,17 +41,18 @@ def wilson_interval(captured: int, count: int, z: float = Z_95) -> tuple[float, 
 def capture_summary(members: Sequence[Member], rows: Iterable[dict[str, Any]]) -> list[dict[str, Any]]:
     """One entry per ``for_each`` group in the members' order: ``group``, ``members``, ``counted`` (n),
     ``captured`` (k), ``probability``, ``interval`` (95 % Wilson), ``not_counted`` (failed or no outcome),
-    ``outcomes`` (of the n: each outcome's count) and ``undecided`` (its undecided count).
+    ``outcomes`` (of the n: each outcome's count), ``undecided`` (its undecided count) and ``confirmed`` (of the
+    n: members whose outcome the runs compared with it reached too).
 
-    ``rows`` are results-table rows (``member``, ``status``, ``captured``, ``capture_outcome``), any order,
-    possibly partial.
+    ``rows`` are results-table rows (``member``, ``status``, ``captured``, ``capture_outcome``,
+    ``capture_outcome_confirmed``), any order, possibly partial.
     """
     by_index = {row["member"]: row for row in rows}
     groups: dict[tuple, dict[str, Any]] = {}
     for member in members:
         key = tuple(sorted((k, str(v)) for k, v in member.group.items()))
         entry = groups.setdefault(key, {"group": dict(member.group), "members": 0, "counted": 0, "captured": 0,
-                                        "not_counted": 0, "outcomes": dict.fromkeys(OUTCOMES, 0)})
+                                        "not_counted": 0, "outcomes": dict.fromkeys(OUTCOMES, 0), "confirmed": 0})
         entry["members"] += 1
         row = by_index.get(member.index)
         if row is None:
@@ -60,6 +63,7 @@ def capture_summary(members: Sequence[Member], rows: Iterable[dict[str, Any]]) -
             continue
         entry["counted"] += 1
         entry["captured"] += int(bool(outcome))
+        entry["confirmed"] += int(row.get("capture_outcome_confirmed") is True)
         decision = row.get("capture_outcome") or ("captured" if outcome else None)
         if decision is not None:
             entry["outcomes"][decision] = entry["outcomes"].get(decision, 0) + 1

@@ -137,6 +137,7 @@ def test_campaign_page_shows_the_capture_probability_per_group(page, stack, arti
         low, high = item["interval"]
         assert cell["interval"] == f"{100 * low:.1f} % – {100 * high:.1f} %"
         assert row.locator("td[data-key='undecided']").text_content().strip() == str(item["undecided"])
+        assert row.locator("td[data-key='confirmed']").text_content().strip() == str(item["confirmed"])
     assert page.locator("#capture-undecided").is_hidden() == (sum(i["undecided"] for i in summary["items"]) == 0)
     outcomes = page.locator("#results-table tbody td:nth-child({})".format(
         1 + page.locator("#results-table th").all_text_contents().index("capture outcome"))).all_text_contents()

@@ -76,6 +76,8 @@ def test_capture_summary_filter_and_sort(stack: Stack):
         assert item["outcomes"] == {o: sum(r["capture_outcome"] == o for r in members)
                                     for o in ("captured", "passed", "bounced", "undecided")}
         assert item["undecided"] == item["outcomes"]["undecided"]
+        # The outcomes the members' accuracy guarantee confirmed, as their stored results say (CSV: True/False/empty).
+        assert item["confirmed"] == sum(r["capture_outcome_confirmed"] == "True" for r in members)
     assert groups[0.8]["captured"] == 3 and groups[2.0]["captured"] == 0
     assert groups[2.0]["outcomes"]["bounced"] == 3
 

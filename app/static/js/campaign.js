@@ -189,6 +189,7 @@ function renderCapture(summary) {
   const head = el("thead", {}, el("tr", {}, el("th", { class: "text" }, "group"), el("th", {}, "members"),
     el("th", {}, "n counted"), el("th", {}, "k captured"), el("th", {}, "probability"), el("th", {}, "95 % interval"),
     el("th", { class: "text" }, ""), el("th", { title: "of n: not decided by numerics.t_end, counted as not captured" }, "undecided"),
+    el("th", { title: "of n: outcomes every run of the member's accuracy guarantee reached" }, "confirmed"),
     el("th", {}, "not counted")));
   const body = el("tbody");
   for (const [index, g] of items.entries()) {
@@ -205,6 +206,7 @@ function renderCapture(summary) {
       el("td", { dataset: { key: "interval" } }, low == null ? "–" : `${percentOf(low)} – ${percentOf(high)}`),
       el("td", { class: "text" }, bar),
       el("td", { class: g.undecided ? "warn" : "", dataset: { key: "undecided" } }, g.undecided ?? 0),
+      el("td", { class: (g.confirmed ?? 0) < g.counted ? "warn" : "", dataset: { key: "confirmed" } }, g.confirmed ?? 0),
       el("td", { dataset: { key: "not_counted" } }, g.not_counted)));
   }
   document.getElementById("capture-table").replaceChildren(head, body);
