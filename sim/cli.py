@@ -183,7 +183,9 @@ def capture_rows(m) -> list[tuple[str, str, str]]:
     def unit(name, symbol):
         return f"{symbol} {error_bar(m, name)}".strip() if getattr(m, name) is not None else error_bar(m, name)
 
-    rows = [("capture", m.capture_outcome, "")]
+    confirmation = {True: "(confirmed by the runs compared with it)", False: "(NOT confirmed: a run compared with it "
+                    "reached another outcome)"}.get(m.capture_outcome_confirmed, "(not confirmed: no run compared)")
+    rows = [("capture", m.capture_outcome, confirmation)]
     if m.captured:
         rows.append(("captured at", number(m.captured_time, ".3f"), unit("captured_time", "s")))
     rows += [

@@ -53,6 +53,8 @@ def test_the_run_table_shows_the_capture_figures_estimated_errors():
     assert f"estimated error {100 * result.metrics.estimated_error['peak_contact_force']:.2f} %, no limit" in line
     line = next(row for row in table.splitlines() if row.startswith("first contact"))
     assert "estimated error" in line and "no limit" in line
+    line = next(row for row in table.splitlines() if row.startswith("capture "))
+    assert line.endswith("(confirmed by the runs compared with it)") == result.metrics.capture_outcome_confirmed, line
     line = next(row for row in table.splitlines() if row.startswith("contact points (max)"))
     estimated = result.metrics.estimated_error["contact_points_max"]
     assert f"{result.metrics.contact_points_max} (estimated error {100 * estimated:.2f} %, no limit)" in line, line

@@ -91,6 +91,8 @@ def test_run_page_draws_the_target_and_the_contact_timeline(page, stack, artifac
     assert drawn["counts"]["force"] > 30 and drawn["counts"]["points"] > 30, drawn
     outcome = page.eval_on_selector("#metrics [data-metric='capture_outcome'] .v", "v => v.firstChild.textContent")
     assert outcome == ("captured" if metrics["captured"] else metrics["capture_outcome"])
+    confirmation = page.locator("#quality [data-flag='capture_outcome_confirmed']")
+    assert confirmation.get_attribute("data-value") == str(metrics["capture_outcome_confirmed"] is True).lower()
     first = page.text_content("#metrics [data-metric='first_contact_time'] .v")
     assert first.startswith(f"{metrics['first_contact_time']:.4g}"), first
     # Each capture figure with its estimated error from the companion run (no limit: not in the claim).

@@ -99,6 +99,11 @@ function renderHeader(sim) {
       flag("peak_found", m.peak_found !== false, "area peak found", "no peak before t_end"),
       flag("energy_balance_error", (m.energy_balance_error ?? 1) <= 0.005, `energy balance error ${percent(m.energy_balance_error, 3)}`,
         `energy balance error ${percent(m.energy_balance_error, 3)}`),
+      // With a target: whether the runs the result was compared with reached its capture outcome too.
+      ...(m.capture_outcome == null ? [] : [flag("capture_outcome_confirmed", m.capture_outcome_confirmed === true,
+        "capture outcome confirmed by the runs compared with it",
+        m.capture_outcome_confirmed === false ? "capture outcome not confirmed: a run compared with it reached another"
+          : "capture outcome not confirmed: no run was compared with it")]),
     ));
     cards.append(
       card("max_area", [num(m.max_area), bar("max_area")], "m²", m.designed_area ? `${percent(m.max_area / m.designed_area, 1)} of the designed ${num(m.designed_area)} m²` : ""),
