@@ -202,6 +202,10 @@ loop; on PostgreSQL a sync read on the loop (measured only, not kept: a frozen s
   day's machine for both trees. A GET with no thread on PostgreSQL needs an asyncio driver (psycopg's
   AsyncConnection through SQLAlchemy's async engine, a pool per event loop, the frozen-server bound as a
   cancellation); the trip is about a quarter of its CPU by the measurement above. Not attempted.
+- The list of runs (``GET /v1/simulations?limit=20``, 31 queued runs, the same one-process set-up, 3,000 requests,
+  three rounds): 5.4-6.3 ms of API CPU per page with the route in a thread, 2.4-5.0 ms with the same route made
+  ``async`` (its ORM session read on the loop; measured only). A page and its count hold the loop for milliseconds
+  there, which every other request would wait out; not kept.
 
 Size: ``TETHERNET_BENCH_API_SIZE`` = ``small`` (about 3 min per mode), ``default`` (about 5 min per mode)
 or ``full``; ``TETHERNET_BENCH_API_MODES`` = ``pg``, ``embedded`` or ``pg,embedded`` (default both).
