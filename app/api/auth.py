@@ -20,10 +20,9 @@ from fastapi.security import APIKeyHeader, HTTPAuthorizationCredentials, HTTPBea
 from sqlalchemy import Select
 
 from app.api.deps import SettingsDep
-from app.api.reads import read_once
+from app.api.reads import read_in_thread, read_once
 from app.core.config import Settings
 from app.core.errors import Problem
-from app.db.session import statement_connection
 from app.services import keys
 
 _bearer = HTTPBearer(auto_error=False, description="An API key: `Authorization: Bearer tn_...`")
@@ -99,11 +98,6 @@ async def _any_active_key(settings: Settings) -> bool:
     return exists
 
 
-def _look_for_active_key(url: str) -> bool:
-    with statement_connection(url) as connection:
-        return keys.active_exists(connection)
-
-
 def forget_key_check() -> None:
     """Ask again at the next call (a key was made or revoked in this process)."""
     _key_checks.clear()
@@ -150,7 +144,7 @@ def keys_exist(settings: Settings) -> bool:
     if settings.admin_key is not None:
         return True
     try:
-        return _look_for_active_key(settings.resolved_database_url)
+        return read_in_thread(settings.resolved_database_url, keys.active_exists)
     except Exception:  # noqa: BLE001 - no table yet, or no database: no key
         return False
 

@@ -25,31 +25,23 @@ from app.db.session import loop_engine_for, statement_connection
 T = TypeVar("T")
 
 
-def _in_thread(url: str, read: Callable[[Connection], T]) -> T:
+def read_in_thread(url: str, read: Callable[[Connection], T]) -> T:
+    """``read(connection)`` on the calling thread, on the engine that waits for locks and servers
+    (:func:`app.db.session.statement_connection`): what :func:`read_once` sends to a thread, and what a caller
+    outside the event loop (the start-up check of whether a key exists) calls directly."""
     with statement_connection(url) as connection:
         return read(connection)
 
 
-def _on_loop(url: str, read: Callable[[Connection], T]) -> tuple[bool, T | None]:
-    """``(True, read(connection))`` made on the calling thread if ``url`` is a SQLite file that answered without
-    a lock wait, else ``(False, None)``."""
-    engine = loop_engine_for(url)
-    if engine is None:
-        return False, None
-    try:
-        with engine.connect() as connection:
-            return True, read(connection)
-    except OperationalError as error:
-        if not contended(error.orig):
-            raise
-        return False, None
-
-
 async def read_once(url: str, read: Callable[[Connection], T]) -> T:
-    """``read(connection)``, one statement on a pooled connection outside any session
-    (:func:`app.db.session.statement_connection`): on the event loop for a SQLite file, in a thread for a server or
-    when the file is locked."""
-    done, value = _on_loop(url, read)
-    if done:
-        return value
-    return await run_in_threadpool(_in_thread, url, read)
+    """``read(connection)``, one statement on a pooled connection outside any session: on the event loop for a
+    SQLite file that answers without a lock wait, else in a thread (:func:`read_in_thread`)."""
+    engine = loop_engine_for(url)
+    if engine is not None:
+        try:
+            with engine.connect() as connection:
+                return read(connection)
+        except OperationalError as error:
+            if not contended(error.orig):
+                raise
+    return await run_in_threadpool(read_in_thread, url, read)

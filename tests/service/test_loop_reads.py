@@ -87,7 +87,7 @@ def test_a_locked_file_is_read_in_a_thread_and_the_loop_goes_on(tmp_path, monkey
     value, ticks, waited = run_coroutine(while_locked())
     holder.join()
     assert value == 8  # read once the lock was released, by the thread's engine (which waits for it)
-    assert sent == ["_in_thread"], sent
+    assert sent == ["read_in_thread"], sent
     assert waited > HELD / 3, waited
     assert ticks >= 10, f"the loop ran {ticks} times in the {waited:.2f} s it waited: it was blocked"
 

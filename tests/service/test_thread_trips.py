@@ -27,17 +27,14 @@ def client(tmp_path_factory):
 @pytest.fixture
 def trips(monkeypatch):
     """The names of the callables sent to the thread pool (anyio's, which Starlette's and FastAPI's use) on a
-    request's behalf. The check whether any key exists (``app.api.auth``) is left out: a process asks it once
-    per ``KEY_CHECK_INTERVAL``, not once per request, so a test that outlasts the interval meets it (on a SQLite
-    file it is made on the event loop and sends nothing)."""
+    request's behalf. The check whether any key exists (``app.api.auth``, once per ``KEY_CHECK_INTERVAL``) is
+    made on the event loop on these tests' SQLite files and sends nothing."""
     sent: list[str] = []
     run_sync = anyio.to_thread.run_sync
 
     async def counting(func, *args, **kwargs):
         inner = getattr(func, "keywords", {}).get("function", getattr(func, "func", func))
-        name = getattr(inner, "__name__", repr(inner))
-        if name != "_look_for_active_key":
-            sent.append(name)
+        sent.append(getattr(inner, "__name__", repr(inner)))
         return await run_sync(func, *args, **kwargs)
 
     monkeypatch.setattr(anyio.to_thread, "run_sync", counting)
