@@ -67,6 +67,10 @@ class _BaseQuery(BaseModel):
     capture_outcome: Literal["captured", "passed", "bounced", "undecided"] | None = Field(
         None, description="The capture decision (runs with a target)"
     )
+    capture_outcome_confirmed: bool | None = Field(
+        None, description="Whether the runs compared with the result reached its capture outcome "
+        "(metrics.capture_outcome_confirmed; runs with a target, stored since migration 0007)"
+    )
     sort: str = Field(
         "-created_at",
         max_length=500,
@@ -118,7 +122,8 @@ def _ordering(sort: str):
 def filtered(query) -> Select:
     statement = select(Simulation)
     for name in ("engine", "material", "campaign_id", "status", "cable_broken", "capture_in_window", "converged",
-                 "effective_period_complete", "peak_found", "captured", "capture_outcome"):
+                 "effective_period_complete", "peak_found", "captured", "capture_outcome",
+                 "capture_outcome_confirmed"):
         value = getattr(query, name)
         if value is not None:
             statement = statement.where(getattr(Simulation, name) == value)
@@ -171,9 +176,9 @@ DETAIL_COLUMNS = (
     "error", "error_field", "campaign_id", "campaign_member", "scenario", "attempts", "steps", "time_step",
     "wall_time", "team",
 )
-"""What ``app.api.schemas.detail`` reads of a row, and its team (who may see it): 27 of the table's 61 columns.
+"""What ``app.api.schemas.detail`` reads of a row, and its team (who may see it): 27 of the table's 62 columns.
 The driver describes every column of a result on each query (psycopg makes an object per column), and the
-metrics' scalar copies are in ``metrics`` already. Describing the 61 columns was a quarter of the row's read
+metrics' scalar copies are in ``metrics`` already. Describing the 61 columns (then) was a quarter of the row's read
 (cProfile), about a tenth of a GET's CPU (bench/api_load.py's second pass)."""
 
 _DETAIL = select(*(getattr(Simulation, name) for name in DETAIL_COLUMNS)).where(Simulation.id == bindparam("id"))

@@ -1,6 +1,7 @@
 """Capture outcomes through the API and a real worker (embedded mode): a small Monte Carlo campaign of a
 3 x 3 net against a sphere at two distances; its capture summary (probability and 95 % Wilson interval per
-group) agrees with its results table; the simulations list filters on ``captured`` and sorts by
+group) agrees with its results table; the simulations list filters on ``captured`` and
+``capture_outcome_confirmed`` and sorts by
 ``area_at_first_contact`` in SQL. A reduced copy of examples/capture-study.json gives the same capture
 summary through the API and through ``tethernet campaign`` here."""
 
@@ -90,6 +91,13 @@ def test_capture_summary_filter_and_sort(stack: Stack):
     bounced = stack.client.get("/v1/simulations", params={"campaign_id": campaign_id,
                                                           "capture_outcome": "bounced"}).json()
     assert bounced["total"] == 3
+    # The confirmation is a column the list filters on in SQL, as the stored results say it.
+    for flag in (True, False):
+        confirmed = stack.client.get("/v1/simulations", params={
+            "campaign_id": campaign_id, "capture_outcome_confirmed": str(flag).lower(), "limit": 10}).json()
+        assert sorted(item["id"] for item in confirmed["items"]) == sorted(
+            r["simulation_id"] for r in rows if r["capture_outcome_confirmed"] == str(flag)), flag
+        assert all(item["metrics"]["capture_outcome_confirmed"] is flag for item in confirmed["items"])
 
 
 def reduced_capture_study() -> dict:

@@ -87,6 +87,9 @@ class Simulation(Base):
     peak_contact_force: Mapped[float | None] = mapped_column(Float, index=True, doc="[N]")
     target_delta_v: Mapped[float | None] = mapped_column(Float, index=True, doc="[m/s]")
     target_spin_final: Mapped[float | None] = mapped_column(Float, doc="[rad/s]")
+    capture_outcome_confirmed: Mapped[bool | None] = mapped_column(
+        Boolean, index=True, doc="The runs compared with the result reached its capture outcome (migration 0007)"
+    )
     net_mass: Mapped[float | None] = mapped_column(Float, doc="[kg]")
     simulated_time: Mapped[float | None] = mapped_column(Float, doc="[s]")
     converged: Mapped[bool | None] = mapped_column(Boolean, index=True, doc="The accuracy guarantee held")
@@ -145,6 +148,7 @@ METRIC_COLUMNS = (
     "peak_contact_force",
     "target_delta_v",
     "target_spin_final",
+    "capture_outcome_confirmed",
 )
 """Scalar metrics copied from ``sim.Metrics`` to columns of the same name."""
 
