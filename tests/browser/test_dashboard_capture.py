@@ -1,8 +1,8 @@
 """The dashboard of capture runs, in headless Chromium against the real API and worker: the target body in
 the 3D replay (its shape drawn, its position and attitude at each snapshot those of the stored time series,
 in WebGL and in the 2D fallback), the contact timeline (as many points as the API's series, its peak the run's
-peak contact force), the capture outcome cards, and the capture probability per group on the campaign page
-(the endpoint's numbers)."""
+peak contact force), the capture outcome cards, the stored runs list's capture column and filters, and the
+capture probability per group on the campaign page (the endpoint's numbers)."""
 
 from __future__ import annotations
 
@@ -114,6 +114,27 @@ def test_run_page_draws_the_target_and_the_contact_timeline(page, stack, artifac
     assert abs(float(q @ states[0][0])) == pytest.approx(1.0, abs=1e-5)
     drawn = pixels(page, "#net3d canvas", {"body": BODY}, tolerance=30)
     assert drawn["counts"]["body"] > 300, drawn
+
+    # The stored runs list: the capture column, and the capture filters the list endpoint applies in SQL.
+    shown = "captured" if metrics["captured"] else metrics["capture_outcome"]
+    other = next(o for o in ("passed", "bounced") if o != shown)
+    assert metrics["capture_outcome_confirmed"] is not None, "the run's companion compared its outcome"
+    confirmed = str(metrics["capture_outcome_confirmed"]).lower()
+    opposite = "false" if confirmed == "true" else "true"
+    page.goto(f"/dashboard/?capture_outcome={shown}&capture_outcome_confirmed={confirmed}")
+    row = page.locator(f"#runs-table tr[data-id='{simulation_id}']")
+    row.wait_for(timeout=30_000)
+    expected = shown if metrics["capture_outcome_confirmed"] is not False else f"{shown} (unconfirmed)"
+    assert row.locator("td[data-key='capture']").inner_text().strip() == expected
+    assert "capture_outcome=" + shown in page.get_attribute("#runs-table", "data-query")
+    page.select_option("#filters select[name='capture_outcome']", other)
+    page.wait_for_function(f"document.querySelector('#runs-table').dataset.query.includes('capture_outcome={other}')")
+    assert page.locator(f"#runs-table tr[data-id='{simulation_id}']").count() == 0
+    page.select_option("#filters select[name='capture_outcome']", "")
+    page.select_option("#filters select[name='capture_outcome_confirmed']", opposite)
+    page.wait_for_function("(q => !q.includes('capture_outcome=') && q.includes('capture_outcome_confirmed="
+                           f"{opposite}'))(document.querySelector('#runs-table').dataset.query)")
+    assert page.locator(f"#runs-table tr[data-id='{simulation_id}']").count() == 0
 
 
 def test_campaign_page_shows_the_capture_probability_per_group(page, stack, artifacts):

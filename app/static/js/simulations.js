@@ -184,12 +184,16 @@ function buildFilters() {
     ["engine", ["", "mass_spring", "ancf"]],
     ["material", ["", ...materials]],
     ["status", ["", "queued", "running", "succeeded", "failed", "cancelled"]],
+    ["converged", ["", "true", "false"], "whether the accuracy guarantee held (metrics.converged)"],
+    ["capture_outcome", ["", "captured", "passed", "bounced", "undecided"], "the capture decision (runs with a target)"],
+    ["capture_outcome_confirmed", ["", "true", "false"], "whether the runs compared with the result reached its capture outcome"],
   ];
+  const labels = { capture_outcome: "capture", capture_outcome_confirmed: "capture confirmed" };
   filtersForm.replaceChildren();
-  for (const [name, options] of selects) {
+  for (const [name, options, title] of selects) {
     const select = el("select", { name }, options.map((o) => el("option", { value: o }, o || "any")));
     select.value = params.get(name) || "";
-    filtersForm.append(el("label", {}, name, select));
+    filtersForm.append(el("label", title ? { title } : {}, labels[name] || name, select));
   }
   const campaign = el("input", { type: "text", name: "campaign_id", placeholder: "any", value: params.get("campaign_id") || "", style: { width: "110px" } });
   filtersForm.append(el("label", { title: "members of one campaign (its id)" }, "campaign", campaign));
@@ -238,11 +242,20 @@ const COLUMNS = [
   { key: "travelling_distance", label: "travel. dist. [m]", sort: "travelling_distance", render: (r) => num(r.metrics?.travelling_distance) },
   { key: "effective_period", label: "eff. period [s]", sort: "effective_period", render: (r) => num(r.metrics?.effective_period) },
   { key: "peak_tension", label: "peak tension [N]", sort: "peak_tension", render: (r) => num(r.metrics?.peak_tension) },
+  { key: "capture", label: "capture", text: true, render: captureCell },
   { key: "run_time", label: "run time", render: (r) => (r.started_at ? duration(r.started_at, r.finished_at) : "–") },
   { key: "actions", label: "", text: true, render: (r) => (ACTIVE.has(r.status)
     ? el("button", { type: "button", class: "danger small", onclick: () => cancel(r.id) }, "cancel")
     : (r.error ? el("span", { class: "muted small", title: r.error.message }, r.error.field ? `error at ${r.error.field}` : "error") : "")) },
 ];
+
+// The capture decision of a run with a target, marked where the runs compared with it reached another one.
+function captureCell(r) {
+  const outcome = r.metrics?.capture_outcome;
+  if (outcome == null) return "–";
+  if (r.metrics.capture_outcome_confirmed !== false) return outcome;
+  return el("span", { class: "warn", title: "not confirmed: the runs compared with this result reached another outcome" }, `${outcome} (unconfirmed)`);
+}
 
 const table = document.getElementById("runs-table");
 
