@@ -63,6 +63,7 @@ def distance_table(distances=DISTANCES) -> list[dict]:
             "contact_points_max": m.contact_points_max, "peak_contact_force": m.peak_contact_force,
             "target_delta_v": m.target_delta_v, "simulated_time": m.simulated_time,
             "energy_balance_error": m.energy_balance_error, "time_step": result.stats.time_step,
+            "converged": m.converged, "capture_outcome_confirmed": m.capture_outcome_confirmed,
         })
     return rows
 
