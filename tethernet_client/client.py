@@ -53,7 +53,8 @@ class _Operations:
 
     def simulations(self, **filters: Any):
         """``SimulationPage`` of the list endpoint's filters (``material="kevlar"``, ``max_area_min=95``,
-        ``sort="-max_area"``, ``campaign_id=...``, ``include_members=True``, ``limit``, ``offset``)."""
+        ``sort="-max_area"``, ``campaign_id=...``, ``include_members=True``, ``captured=True``,
+        ``capture_outcome_confirmed=False``, ``limit``, ``offset``)."""
         return self._send(calls.simulations(filters))
 
     def cancel(self, simulation_id: str):
