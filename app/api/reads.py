@@ -8,6 +8,13 @@ in WAL mode waits for no writer, so the loop's takes no lock wait; where SQLite 
 connection recovering the WAL, a checkpoint that truncates it) it answers at once on the loop's engine (busy
 timeout 0) and the read goes to a thread, whose engine waits up to ``TETHERNET_DATABASE_TIMEOUT``. A database
 server's round trips stay off the loop: a frozen server would stop every request of the process.
+
+An asynchronous driver for a server, measured and not taken (twenty-third session; psycopg 3.3 through
+SQLAlchemy's asyncio engine against this module's thread, ``SELECT 1`` on the local PostgreSQL, in one process on
+uvloop, 3,000 reads 6 at a time, medians of 5 rounds alternating): 362-405 us of the process's CPU per read in a
+thread, 249 us on the asyncio engine, 183 us for the sync engine on the loop (which a frozen server would stop).
+The 110-155 us it saves is about a tenth of a GET's CPU on PostgreSQL (1.2 ms), against an engine and pool per
+event loop and round trips bounded anew for asyncio (``BoundedConnection`` bounds the sync driver's).
 """
 
 from __future__ import annotations
