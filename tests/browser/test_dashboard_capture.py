@@ -127,6 +127,14 @@ def test_run_page_draws_the_target_and_the_contact_timeline(page, stack, artifac
     expected = shown if metrics["capture_outcome_confirmed"] is not False else f"{shown} (unconfirmed)"
     assert row.locator("td[data-key='capture']").inner_text().strip() == expected
     assert "capture_outcome=" + shown in page.get_attribute("#runs-table", "data-query")
+    # The marking itself, for each confirmation (the run above has one of them), from the page's own module.
+    marked = page.evaluate("""async () => {
+        const { captureOutcomeCell } = await import("/dashboard/static/js/common.js");
+        const text = (cell) => (typeof cell === "string" ? cell : cell.textContent + "|" + cell.className);
+        return [text(captureOutcomeCell("bounced", false)), text(captureOutcomeCell("bounced", true)),
+                text(captureOutcomeCell("passed", null)), text(captureOutcomeCell(null, null))];
+    }""")
+    assert marked == ["bounced (unconfirmed)|warn", "bounced", "passed", "–"]
     page.select_option("#filters select[name='capture_outcome']", other)
     page.wait_for_function(f"document.querySelector('#runs-table').dataset.query.includes('capture_outcome={other}')")
     assert page.locator(f"#runs-table tr[data-id='{simulation_id}']").count() == 0
@@ -165,7 +173,8 @@ def test_campaign_page_shows_the_capture_probability_per_group(page, stack, arti
     outcomes = page.locator("#results-table tbody td:nth-child({})".format(
         1 + page.locator("#results-table th").all_text_contents().index("capture outcome"))).all_text_contents()
     rows = stack.client.get(f"/v1/campaigns/{campaign['id']}/results").json()["items"]
-    assert outcomes == [row["capture_outcome"] for row in rows]
+    assert outcomes == [row["capture_outcome"] if row["capture_outcome_confirmed"] is not False
+                        else f"{row['capture_outcome']} (unconfirmed)" for row in rows]
     page.locator("#capture-panel").screenshot(path=str(artifacts / "14-campaign-capture.png"))
 
     # Cut before any decision: every member undecided, counted as a miss, and the page says so.

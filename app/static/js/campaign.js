@@ -4,7 +4,7 @@
 // Data: GET /v1/campaigns/{id}, /results (JSON pages; CSV/Parquet downloads), /sensitivity, /capture.
 
 import {
-  ACTIVE, api, colourOf, el, initChrome, labelOf, num, poll, showError, statusBadge, when,
+  ACTIVE, api, captureOutcomeCell, colourOf, el, initChrome, labelOf, num, poll, showError, statusBadge, when,
 } from "./common.js";
 import { xyPlot } from "./plots.js";
 
@@ -168,6 +168,7 @@ function renderResults(c, data) {
   for (const r of data.items) {
     body.append(el("tr", { dataset: { member: r.member, status: r.status } }, cols.map(([k]) => {
       if (k === "status") return el("td", { class: "text status-cell", title: r.error || "" }, statusBadge(r.status, 0));
+      if (k === "capture_outcome") return el("td", { class: "text" }, captureOutcomeCell(r.capture_outcome, r.capture_outcome_confirmed));
       if (k === "simulation_id") return el("td", { class: "text" }, r.simulation_id ? el("a", { href: `/dashboard/simulations/${r.simulation_id}`, class: "mono" }, r.simulation_id.slice(0, 8)) : "–");
       return el("td", { class: text.has(k) ? "text" : "" }, typeof r[k] === "number" ? num(r[k]) : (r[k] ?? "–"));
     })));

@@ -115,6 +115,14 @@ export function statusBadge(status, progress) {
   return wrap;
 }
 
+/** A run's capture decision for a table cell: "–" without a target, marked where the runs compared with it
+ * (metrics.capture_outcome_confirmed false) reached another outcome. */
+export function captureOutcomeCell(outcome, confirmed) {
+  if (outcome == null) return "–";
+  if (confirmed !== false) return outcome;
+  return el("span", { class: "warn", title: "not confirmed: the runs compared with this result reached another outcome" }, `${outcome} (unconfirmed)`);
+}
+
 export const ACTIVE = new Set(["queued", "running", "cancelling"]);
 
 /** Show a problem+json (or any error) in a message box, listing each offending field. */

@@ -2,7 +2,7 @@
 // with filters, sorting, pagination and live status. Data: POST/GET /v1/simulations, GET /v1/materials.
 
 import {
-  ACTIVE, api, duration, el, getPath, initChrome, num, poll, setPath, shortWhen, showError, showOk, statusBadge,
+  ACTIVE, api, captureOutcomeCell, duration, el, getPath, initChrome, num, poll, setPath, shortWhen, showError, showOk, statusBadge,
 } from "./common.js";
 import { serverEstimate } from "./estimates.js";
 
@@ -242,20 +242,12 @@ const COLUMNS = [
   { key: "travelling_distance", label: "travel. dist. [m]", sort: "travelling_distance", render: (r) => num(r.metrics?.travelling_distance) },
   { key: "effective_period", label: "eff. period [s]", sort: "effective_period", render: (r) => num(r.metrics?.effective_period) },
   { key: "peak_tension", label: "peak tension [N]", sort: "peak_tension", render: (r) => num(r.metrics?.peak_tension) },
-  { key: "capture", label: "capture", text: true, render: captureCell },
+  { key: "capture", label: "capture", text: true, render: (r) => captureOutcomeCell(r.metrics?.capture_outcome, r.metrics?.capture_outcome_confirmed) },
   { key: "run_time", label: "run time", render: (r) => (r.started_at ? duration(r.started_at, r.finished_at) : "–") },
   { key: "actions", label: "", text: true, render: (r) => (ACTIVE.has(r.status)
     ? el("button", { type: "button", class: "danger small", onclick: () => cancel(r.id) }, "cancel")
     : (r.error ? el("span", { class: "muted small", title: r.error.message }, r.error.field ? `error at ${r.error.field}` : "error") : "")) },
 ];
-
-// The capture decision of a run with a target, marked where the runs compared with it reached another one.
-function captureCell(r) {
-  const outcome = r.metrics?.capture_outcome;
-  if (outcome == null) return "–";
-  if (r.metrics.capture_outcome_confirmed !== false) return outcome;
-  return el("span", { class: "warn", title: "not confirmed: the runs compared with this result reached another outcome" }, `${outcome} (unconfirmed)`);
-}
 
 const table = document.getElementById("runs-table");
 
