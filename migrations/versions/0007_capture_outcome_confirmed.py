@@ -24,24 +24,36 @@ branch_labels = None
 depends_on = None
 
 COLUMN = "capture_outcome_confirmed"
+BATCH = 1000
+"""Rows read and updated at a time [-]."""
 
 
 def upgrade() -> None:
     with op.batch_alter_table("simulations") as batch:
         batch.add_column(sa.Column(COLUMN, sa.Boolean(), nullable=True))
     op.create_index(f"ix_simulations_{COLUMN}", "simulations", [COLUMN])
-    # Read in Python, not with a dialect's JSON operators: one statement for SQLite and PostgreSQL, and only
-    # the runs with a target (capture_outcome set) are read.
+    # Read in Python, not with a dialect's JSON operators: one statement for SQLite and PostgreSQL. Only the runs
+    # with a target (capture_outcome set) are read, BATCH rows at a time in the order of their ids, so that a
+    # database of a large campaign's results is not held in memory at once.
     simulations = sa.table("simulations", sa.column("id", sa.String), sa.column("metrics", sa.JSON),
                            sa.column("capture_outcome", sa.String), sa.column(COLUMN, sa.Boolean))
     connection = op.get_bind()
-    rows = connection.execute(sa.select(simulations.c.id, simulations.c.metrics)
-                              .where(simulations.c.capture_outcome.is_not(None))).all()
-    confirmed = [{"row_id": row_id, "value": metrics[COLUMN]} for row_id, metrics in rows
-                 if isinstance(metrics, dict) and isinstance(metrics.get(COLUMN), bool)]
-    if confirmed:
-        connection.execute(simulations.update().where(simulations.c.id == sa.bindparam("row_id"))
-                           .values({COLUMN: sa.bindparam("value")}), confirmed)
+    update = (simulations.update().where(simulations.c.id == sa.bindparam("row_id"))
+              .values({COLUMN: sa.bindparam("value")}))
+    last = ""
+    while True:
+        rows = connection.execute(
+            sa.select(simulations.c.id, simulations.c.metrics)
+            .where(simulations.c.capture_outcome.is_not(None), simulations.c.id > last)
+            .order_by(simulations.c.id).limit(BATCH)
+        ).all()
+        if not rows:
+            return
+        confirmed = [{"row_id": row_id, "value": metrics[COLUMN]} for row_id, metrics in rows
+                     if isinstance(metrics, dict) and isinstance(metrics.get(COLUMN), bool)]
+        if confirmed:
+            connection.execute(update, confirmed)
+        last = rows[-1][0]
 
 
 def downgrade() -> None:
