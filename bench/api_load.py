@@ -10,6 +10,9 @@ For ``POST /v1/simulations`` (the paper's baseline scenario) and for ``GET /v1/s
   after a window of warm-up, and the step-up goes on from it if it follows (``step_up_retried_at``; a pause of
   the shared machine's other work could end it before). The highest window that followed is the sustained
   rate, the next one's achieved rate is reported as ``saturated``;
+- where a window fell behind, one more at the geometric midpoint between it and the last that followed (its
+  achieved rate is the sustained one if it follows; ``midpoint_window``): the ladder's step alone moved the
+  sustained figure by its factor (1.6x at ``small``) where a window fell behind once;
 - then ``REPEATS`` windows at the sustained rate (its median achieved rate is reported) interleaved with
   ``REPEATS`` windows at half of it, whose latency p50/p99 (medians over the windows) are reported.
 
@@ -461,9 +464,18 @@ def measure(service: Service, kind: str, target: str, size: str, servers=lambda:
         kept = [w for w in again if _follows(w)]
         if kept:
             ran, followed = followed + again, followed + kept
+    beyond = ran[len(followed)] if len(followed) < len(ran) else None
+    midpoint = None
+    if followed and beyond is not None:
+        # One window halfway (geometrically) between the last rate followed and the one that fell behind: a
+        # rate that fell behind once moved the sustained figure by a whole step of the ladder (1.6x at small).
+        midpoint_rate = followed[-1]["rate"] * math.sqrt(factor)
+        probe, _ = step_up([midpoint_rate])
+        midpoint = probe[0] if probe else None
+        if midpoint is not None and _follows(midpoint):
+            followed = followed + [midpoint]
     top = followed[-1] if followed else ran[0]
     sustained = top["achieved"]
-    beyond = ran[len(followed)] if len(followed) < len(ran) else None
     half = sustained / 2
     plan = [sustained, half] * repeats
     repeated, repeat_cpu = load(service.base, kind, target, plan, repeat_window, warmup, group, adaptive=False,
@@ -476,6 +488,8 @@ def measure(service: Service, kind: str, target: str, size: str, servers=lambda:
                                                                                   "p50_ms", "p99_ms")},
         "steps": [{k: w[k] for k in ("rate", "achieved", "errors", "p50_ms", "p99_ms")} for w in ran],
         "step_up_retried_at": retried_from,
+        "midpoint_window": None if midpoint is None else {k: midpoint[k] for k in ("rate", "achieved", "errors",
+                                                                                   "p50_ms", "p99_ms")},
         "step_cpu": step_cpu,
         "repeat_at_sustained_achieved_per_s": statistics.median(w["achieved"] for w in at_rate),
         "errors_sample": [e for w in [*ran, *repeated] for e in w["errors_sample"]][:5],
