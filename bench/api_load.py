@@ -202,9 +202,9 @@ loop; on PostgreSQL a sync read on the loop (measured only, not kept: a frozen s
   ms (0.72x), p99 at half rate 34 -> 27 ms; POST (unchanged code) 214 -> 300/s, 8.58 -> 8.54 ms per POST;
 - PostgreSQL + Redis (the same code in both trees): GET 1,520 and 1,605/s, 1.34 and 1.32 ms of API CPU per GET,
   p99 at half rate 39 and 41 ms; POST 416 and 590/s, p99 23 and 20 ms. Issue 13's three API aims held on this
-  day's machine for both trees. A GET with no thread on PostgreSQL needs an asyncio driver (psycopg's
-  AsyncConnection through SQLAlchemy's async engine, a pool per event loop, the frozen-server bound as a
-  cancellation); the trip is about a quarter of its CPU by the measurement above. Not attempted.
+  day's machine for both trees. A GET with no thread on PostgreSQL needs an asyncio driver, which the
+  twenty-third session measured and left out: it saves 110-155 us of CPU per read, about a tenth of a GET's,
+  less than the sync read on the loop above (``app/api/reads.py``'s docstring has the figures).
 - The list of runs (``GET /v1/simulations?limit=20``, 31 queued runs, the same one-process set-up, 3,000 requests,
   three rounds): 5.4-6.3 ms of API CPU per page with the route in a thread, 2.4-5.0 ms with the same route made
   ``async`` (its ORM session read on the loop; measured only). A page and its count hold the loop for milliseconds

@@ -178,7 +178,7 @@ DETAIL_COLUMNS = (
 )
 """What ``app.api.schemas.detail`` reads of a row, and its team (who may see it): 27 of the table's 62 columns.
 The driver describes every column of a result on each query (psycopg makes an object per column), and the
-metrics' scalar copies are in ``metrics`` already. Describing the 61 columns (then) was a quarter of the row's read
+metrics' scalar copies are in ``metrics`` already. Describing all of them (61 then) was a quarter of the row's read
 (cProfile), about a tenth of a GET's CPU (bench/api_load.py's second pass)."""
 
 _DETAIL = select(*(getattr(Simulation, name) for name in DETAIL_COLUMNS)).where(Simulation.id == bindparam("id"))
