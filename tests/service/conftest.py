@@ -8,6 +8,7 @@ import uuid
 from collections.abc import Iterator
 from contextlib import contextmanager
 
+import anyio.to_thread
 import pytest
 
 PG_ADMIN_URL = os.environ.get("TETHERNET_TEST_PG_ADMIN", "postgresql://postgres@127.0.0.1:5432/test")
@@ -99,3 +100,21 @@ def session(settings):
     session = session_factory(settings.resolved_database_url)()
     yield session
     session.close()
+
+
+@pytest.fixture
+def trips(monkeypatch):
+    """The names of the callables sent to the thread pool (anyio's, which Starlette's and FastAPI's use) on a
+    request's behalf (the inner callable of a ``functools.partial``, as Starlette's ``run_in_threadpool`` and
+    FastAPI's dependencies send them). The check whether any key exists (``app.api.auth``, once per
+    ``KEY_CHECK_INTERVAL``) is made on the event loop on SQLite files and sends nothing there."""
+    sent: list[str] = []
+    run_sync = anyio.to_thread.run_sync
+
+    async def counting(func, *args, **kwargs):
+        inner = getattr(func, "keywords", {}).get("function", getattr(func, "func", func))
+        sent.append(getattr(inner, "__name__", repr(inner)))
+        return await run_sync(func, *args, **kwargs)
+
+    monkeypatch.setattr(anyio.to_thread, "run_sync", counting)
+    return sent

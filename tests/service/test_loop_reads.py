@@ -10,7 +10,6 @@ import threading
 import time
 
 import anyio
-import anyio.to_thread
 from sqlalchemy import text
 
 from app.api.reads import read_once
@@ -25,7 +24,7 @@ def _one(connection):
     return connection.execute(text("SELECT value FROM t")).scalar_one()
 
 
-def test_a_locked_file_is_read_in_a_thread_and_the_loop_goes_on(tmp_path, monkeypatch):
+def test_a_locked_file_is_read_in_a_thread_and_the_loop_goes_on(tmp_path, trips):
     path = tmp_path / "locked.sqlite"
     url = f"sqlite:///{path}"
     setup = sqlite3.connect(path)
@@ -34,18 +33,10 @@ def test_a_locked_file_is_read_in_a_thread_and_the_loop_goes_on(tmp_path, monkey
     setup.execute("INSERT INTO t VALUES (7)")
     setup.commit()
     setup.close()
-    sent: list[str] = []
-    run_sync = anyio.to_thread.run_sync
-
-    async def counting(func, *args, **kwargs):
-        sent.append(getattr(getattr(func, "func", func), "__name__", repr(func)))
-        return await run_sync(func, *args, **kwargs)
-
-    monkeypatch.setattr(anyio.to_thread, "run_sync", counting)
 
     async def unlocked() -> None:
         assert await read_once(url, _one) == 7
-        assert sent == [], "an unlocked file is read on the loop"
+        assert trips == [], "an unlocked file is read on the loop"
 
     run_coroutine(unlocked())
 
@@ -83,11 +74,11 @@ def test_a_locked_file_is_read_in_a_thread_and_the_loop_goes_on(tmp_path, monkey
     holder = threading.Thread(target=hold)
     holder.start()
     assert locked.wait(5)
-    sent.clear()
+    trips.clear()
     value, ticks, waited = run_coroutine(while_locked())
     holder.join()
     assert value == 8  # read once the lock was released, by the thread's engine (which waits for it)
-    assert sent == ["read_in_thread"], sent
+    assert trips == ["read_in_thread"], trips
     assert waited > HELD / 3, waited
     assert ticks >= 10, f"the loop ran {ticks} times in the {waited:.2f} s it waited: it was blocked"
 

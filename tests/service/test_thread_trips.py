@@ -7,7 +7,6 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-import anyio.to_thread
 import pytest
 from fastapi.testclient import TestClient
 
@@ -22,23 +21,6 @@ def client(tmp_path_factory):
     settings = migrated_settings(tmp_path_factory.mktemp("trips"), queue="tethernet-trips")
     with TestClient(create_app(settings), base_url="http://127.0.0.1") as test_client:
         yield test_client
-
-
-@pytest.fixture
-def trips(monkeypatch):
-    """The names of the callables sent to the thread pool (anyio's, which Starlette's and FastAPI's use) on a
-    request's behalf. The check whether any key exists (``app.api.auth``, once per ``KEY_CHECK_INTERVAL``) is
-    made on the event loop on these tests' SQLite files and sends nothing."""
-    sent: list[str] = []
-    run_sync = anyio.to_thread.run_sync
-
-    async def counting(func, *args, **kwargs):
-        inner = getattr(func, "keywords", {}).get("function", getattr(func, "func", func))
-        sent.append(getattr(inner, "__name__", repr(inner)))
-        return await run_sync(func, *args, **kwargs)
-
-    monkeypatch.setattr(anyio.to_thread, "run_sync", counting)
-    return sent
 
 
 def test_the_get_of_one_run_takes_no_trip_through_the_thread_pool_on_the_embedded_default(client, trips):
