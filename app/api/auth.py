@@ -11,19 +11,22 @@ from __future__ import annotations
 
 import ipaddress
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from functools import partial
-from typing import Annotated
+from typing import Annotated, TypeVar
 
 from fastapi import Depends
 from fastapi.security import APIKeyHeader, HTTPAuthorizationCredentials, HTTPBearer
-from sqlalchemy import Select
+from sqlalchemy import Connection, Row, Select
 
 from app.api.deps import SettingsDep
 from app.api.reads import read_in_thread, read_once
 from app.core.config import Settings
 from app.core.errors import Problem
 from app.services import keys
+
+T = TypeVar("T")
 
 _bearer = HTTPBearer(auto_error=False, description="An API key: `Authorization: Bearer tn_...`")
 _header = APIKeyHeader(name="X-API-Key", auto_error=False, description="An API key, the same as the bearer token")
@@ -59,6 +62,11 @@ def _unauthorized(detail: str) -> Problem:
     return Problem(401, "Unauthorized", detail, kind="unauthorized", headers={"WWW-Authenticate": "Bearer"})
 
 
+def _presented(bearer: HTTPAuthorizationCredentials | None, header: str | None) -> str | None:
+    token = (bearer.credentials if bearer is not None else None) or header
+    return token.strip() if token else None
+
+
 async def authenticate(
     settings: SettingsDep,
     bearer: Annotated[HTTPAuthorizationCredentials | None, Depends(_bearer)] = None,
@@ -68,14 +76,71 @@ async def authenticate(
     in bench/api_load.py). The look-ups of a key, or of whether one exists, are reads of one statement each on a
     connection of their own (:func:`app.api.reads.read_once`: on the loop for a SQLite file, in a thread for a
     server), so that the request's session has not begun when its route runs."""
-    token = (bearer.credentials if bearer is not None else None) or header
+    return await (await _caller(settings, _presented(bearer, header))).access()
+
+
+async def identify(
+    settings: SettingsDep,
+    bearer: Annotated[HTTPAuthorizationCredentials | None, Depends(_bearer)] = None,
+    header: Annotated[str | None, Depends(_header)] = None,
+) -> Caller:
+    """:func:`authenticate` for a route whose work is one read (:meth:`Caller.read`): the key presented is
+    looked up with that read, in one trip."""
+    return await _caller(settings, _presented(bearer, header))
+
+
+async def _caller(settings: Settings, token: str | None) -> Caller:
+    """The caller as far as it is known without looking a key up: what every mode decides without the database
+    (the environment's admin key, an open service, a call without a key), else the key to look up."""
+    url = settings.resolved_database_url
     if token:
-        return await _access_of(settings, token.strip())
+        secret = settings.admin_key.get_secret_value() if settings.admin_key is not None else None
+        if secret is not None and keys.matches(token, secret):
+            return Caller(url, Access(team=keys.ENV_ADMIN_TEAM, admin=True, key_id=keys.ENV_ADMIN_ID))
+        return Caller(url, token=token)
     if settings.auth == "open":
-        return OPEN
+        return Caller(url, OPEN)
     if settings.auth == "auto" and settings.admin_key is None and not await _any_active_key(settings):
-        return OPEN
+        return Caller(url, OPEN)
     raise _unauthorized("an API key is required: send `Authorization: Bearer <key>` or `X-API-Key: <key>`")
+
+
+@dataclass(frozen=True)
+class Caller:
+    """Who calls: ``known``, or the ``token`` of a key still to be looked up in the database at ``url``.
+
+    A key is looked up on every call (a revoked key is refused from the next call on, in every process). The
+    GET of one run reads the key and the run in one read (:meth:`read`): on a database server, one trip through
+    the thread pool and one pooled connection instead of two of each."""
+
+    url: str
+    known: Access | None = None
+    token: str | None = None
+
+    async def access(self) -> Access:
+        if self.known is not None:
+            return self.known
+        return _access_of(await read_once(self.url, partial(keys.find, token=self.token)))
+
+    async def read(self, read: Callable[[Connection], T]) -> tuple[Access, T]:
+        """``(the caller's access, read(connection))``; an unknown or revoked key is refused (401) before ``read``
+        runs. One statement's read as :func:`app.api.reads.read_once` makes it, the key's look-up before it on the
+        same connection."""
+        if self.known is not None:
+            return self.known, await read_once(self.url, read)
+        key, value = await read_once(self.url, partial(_key_then, token=self.token, read=read))
+        return _access_of(key), value
+
+
+def _key_then(connection: Connection, token: str, read: Callable[[Connection], T]) -> tuple[Row | None, T | None]:
+    key = keys.find(connection, token)
+    return key, (read(connection) if key is not None else None)
+
+
+def _access_of(key: Row | None) -> Access:
+    if key is None:
+        raise _unauthorized("the API key is unknown or revoked")
+    return Access(team=key.team, admin=key.admin, key_id=key.id)
 
 
 KEY_CHECK_INTERVAL = 1.0
@@ -103,17 +168,8 @@ def forget_key_check() -> None:
     _key_checks.clear()
 
 
-async def _access_of(settings: Settings, token: str) -> Access:
-    secret = settings.admin_key.get_secret_value() if settings.admin_key is not None else None
-    if secret is not None and keys.matches(token, secret):
-        return Access(team=keys.ENV_ADMIN_TEAM, admin=True, key_id=keys.ENV_ADMIN_ID)
-    row = await read_once(settings.resolved_database_url, partial(keys.find, token=token))
-    if row is None:
-        raise _unauthorized("the API key is unknown or revoked")
-    return Access(team=row.team, admin=row.admin, key_id=row.id)
-
-
 AccessDep = Annotated[Access, Depends(authenticate)]
+CallerDep = Annotated[Caller, Depends(identify)]
 
 
 def require_admin(access: AccessDep) -> Access:

@@ -81,3 +81,35 @@ def test_the_reads_the_dashboard_polls_take_one_trip_through_the_thread_pool(cli
     cancelled = client.delete(location)
     assert cancelled.status_code == 200 and cancelled.json()["status"] == "cancelled", cancelled.text
     assert trips == ["cancel_campaign"]
+
+
+@pytest.mark.integration
+def test_a_key_and_the_run_it_reads_take_one_trip_on_postgresql(tmp_path, fresh_postgres_url, trips):
+    """With a key on every call on a database server, the GET of one run: the key's look-up and the route's read
+    in one trip through the thread pool, on one pooled connection (they took two: a thread's wake-up and two
+    hand-overs of the interpreter lock each). The key is still checked on every call, before the run is read:
+    unknown, revoked, or another team's run, as before."""
+    from app.db.session import session_scope
+    from app.services import keys
+
+    settings = migrated_settings(tmp_path, queue="tethernet-trips-pg", auth="required",
+                                 database_url=fresh_postgres_url)
+    with session_scope(settings.resolved_database_url) as session:
+        made = keys.create(session, team="trips")
+        other = keys.create(session, team="elsewhere").token
+    with TestClient(create_app(settings), base_url="http://127.0.0.1") as keyed:
+        headers = {"Authorization": f"Bearer {made.token}"}
+        submitted = keyed.post("/v1/simulations", json=json.loads(BASELINE.read_text()), headers=headers)
+        assert submitted.status_code == 202, submitted.text
+        location = submitted.headers["Location"]
+        trips.clear()
+        answer = keyed.get(location, headers=headers)
+        assert answer.status_code == 200 and answer.json()["status"] == "queued"
+        assert trips == ["read_in_thread"], trips
+        assert keyed.get(location, headers={"Authorization": f"Bearer {other}"}).status_code == 404
+        assert keyed.get(location, headers={"Authorization": "Bearer tn_unknown"}).status_code == 401
+        assert keyed.get(f"/v1/simulations/{'0' * 32}", headers={"Authorization": "Bearer tn_unknown"}).status_code \
+            == 401
+        with session_scope(settings.resolved_database_url) as session:
+            keys.revoke(session, made.row.id)
+        assert keyed.get(location, headers=headers).status_code == 401

@@ -9,9 +9,8 @@ from fastapi import APIRouter, Header, Query, Request, Response
 from fastapi.responses import JSONResponse, StreamingResponse
 from sqlalchemy.orm import defer
 
-from app.api.auth import AUTH_RESPONSES, Access, AccessDep
+from app.api.auth import AUTH_RESPONSES, Access, AccessDep, CallerDep
 from app.api.deps import SessionDep, SettingsDep, answered
-from app.api.reads import read_once
 from app.api.responses import json_response
 from app.api.schemas import (
     SimulationDetail,
@@ -88,9 +87,9 @@ def list_all(
 @router.get(
     "/{simulation_id}", response_model=SimulationDetail, operation_id="simulations-get", summary="One simulation"
 )
-async def get_one(simulation_id: str, settings: SettingsDep, access: AccessDep):
+async def get_one(simulation_id: str, caller: CallerDep):
     """Status, progress, the scenario and, once succeeded, the metrics (names of ``tethernet run --json``)."""
-    row = await read_once(settings.resolved_database_url, partial(detail_row, simulation_id=simulation_id))
+    access, row = await caller.read(partial(detail_row, simulation_id=simulation_id))
     return json_response(detail(_visible(row, simulation_id, access)))
 
 
