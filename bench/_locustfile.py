@@ -10,7 +10,8 @@ window (step) it was sent in; at the end the windows (requests sent, latencies, 
 
 Settings from the environment: ``TETHERNET_LOAD_KIND`` (post or get), ``TETHERNET_LOAD_TARGET`` (the id a
 GET reads), ``TETHERNET_LOAD_RATES`` (comma-separated offered rates [1/s], one window each),
-``TETHERNET_LOAD_WINDOW`` (seconds per window; the first ``WARMUP`` s of each are not counted).
+``TETHERNET_LOAD_WINDOW`` (seconds per window; the first ``WARMUP`` s of each are not counted),
+``TETHERNET_LOAD_KEY`` (an API key sent with every request, ``Authorization: Bearer``; none when empty).
 """
 
 from __future__ import annotations
@@ -46,6 +47,8 @@ TARGET = os.environ.get("TETHERNET_LOAD_TARGET", "")
 RATES = [float(r) for r in os.environ.get("TETHERNET_LOAD_RATES", "50").split(",")]
 WINDOW = float(os.environ.get("TETHERNET_LOAD_WINDOW", "4"))
 OUT = os.environ.get("TETHERNET_LOAD_OUT", "load.json")
+KEY = os.environ.get("TETHERNET_LOAD_KEY", "")
+AUTHORIZATION = {"Authorization": f"Bearer {KEY}"} if KEY else {}
 SCENARIO = Path(__file__).resolve().parents[1] / "examples" / "paper-baseline.json"
 BODY = SCENARIO.read_bytes()
 
@@ -116,7 +119,7 @@ class ApiUser(FastHttpUser):
         if index is not None:
             _windows[index]["sent"] += 1
         if KIND == "post":
-            self.client.post("/v1/simulations", data=BODY, headers={"Content-Type": "application/json"},
-                             name="POST /v1/simulations")
+            self.client.post("/v1/simulations", data=BODY, name="POST /v1/simulations",
+                             headers={"Content-Type": "application/json", **AUTHORIZATION})
         else:
-            self.client.get(f"/v1/simulations/{TARGET}", name="GET /v1/simulations/{id}")
+            self.client.get(f"/v1/simulations/{TARGET}", headers=AUTHORIZATION, name="GET /v1/simulations/{id}")

@@ -47,9 +47,10 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
-def http(method: str, url: str, body: dict | None = None) -> dict:
+def http(method: str, url: str, body: dict | None = None, headers: dict[str, str] | None = None) -> dict:
     data = None if body is None else json.dumps(body).encode()
-    request = urllib.request.Request(url, data=data, method=method, headers={"Content-Type": "application/json"})
+    request = urllib.request.Request(url, data=data, method=method,
+                                     headers={"Content-Type": "application/json", **(headers or {})})
     with urllib.request.urlopen(request, timeout=120) as response:
         return json.loads(response.read())
 
@@ -72,6 +73,11 @@ class Service:
 
     def migrate(self) -> None:
         subprocess.run([*self.command, "db", "upgrade"], env=self.env, cwd=self.tree, check=True, capture_output=True)
+
+    def command_output(self, *args: str) -> str:
+        """The standard output of ``tethernet ARGS`` on this installation (``keys create ...``)."""
+        return subprocess.run([*self.command, *args], env=self.env, cwd=self.tree, check=True, capture_output=True,
+                              text=True).stdout
 
     def start(self, name: str, *args: str) -> float:
         """Start a process; returns when it was started (``time.perf_counter()``)."""

@@ -259,6 +259,12 @@ LOCUSTFILE = Path(__file__).with_name("_locustfile.py")
 SCENARIO = ROOT / "examples" / "paper-baseline.json"
 USER_RATE = 5.0
 """Requests per second of one simulated user, in both generators (``bench/_locustfile.py``) [1/s]."""
+AUTH = os.environ.get("TETHERNET_BENCH_API_AUTH", "open")
+"""``open``: the service as installed by default, without keys (``auto`` mode, no key made); ``required``: both
+trees with ``TETHERNET_AUTH=required`` and one team's key (``tethernet keys create``) sent with every request, as
+a production installation runs."""
+if AUTH not in ("open", "required"):
+    raise SystemExit(f"TETHERNET_BENCH_API_AUTH must be open or required, not {AUTH!r}")
 GENERATORS = [g.strip() for g in os.environ.get("TETHERNET_BENCH_API_GENERATORS", "locust").split(",") if g.strip()]
 """The load generators to measure with, in turn: ``locust`` (Python, about 0.6-0.8 ms of CPU per request on
 this 2-core machine, taken from the cores the API runs on) and ``h2load`` (nghttp2's, in C, Debian's
@@ -324,14 +330,15 @@ class _CpuUse:
 
 
 def _locust(base: str, kind: str, target: str, rates: list[float], window: float, warmup: float,
-            api_group: int, adaptive: bool, servers=lambda: {}) -> tuple[list[dict], dict]:
+            api_group: int, adaptive: bool, servers=lambda: {}, key: str = "") -> tuple[list[dict], dict]:
     """One locust run of ``len(rates)`` windows; the windows' figures and the CPU used on both sides."""
     with tempfile.TemporaryDirectory(prefix="tethernet-load-") as tmp:
         out = Path(tmp) / "load.json"
         env = dict(os.environ, TETHERNET_LOAD_KIND=kind, TETHERNET_LOAD_TARGET=target,
                    TETHERNET_LOAD_RATES=",".join(f"{r:.1f}" for r in rates), TETHERNET_LOAD_WINDOW=str(window),
                    TETHERNET_LOAD_WARMUP=str(warmup), TETHERNET_LOAD_ADAPTIVE="1" if adaptive else "0",
-                   TETHERNET_LOAD_OUT=str(out), TETHERNET_LOAD_USER_RATE=str(USER_RATE), PYTHONUNBUFFERED="1")
+                   TETHERNET_LOAD_OUT=str(out), TETHERNET_LOAD_USER_RATE=str(USER_RATE), TETHERNET_LOAD_KEY=key,
+                   PYTHONUNBUFFERED="1")
         used = _CpuUse(api_group, servers)
         subprocess.run([sys.executable, "-m", "locust", "-f", str(LOCUSTFILE), "--headless", "--host", base,
                         "--only-summary", "--loglevel", "ERROR", "--exit-code-on-error", "0"],
@@ -348,7 +355,7 @@ every client at once (40 requests every 200 ms at 200/s: p50 41 ms against 4-6 m
 
 
 def _h2load(base: str, kind: str, target: str, rates: list[float], window: float, warmup: float,
-            api_group: int, adaptive: bool, servers=lambda: {}) -> tuple[list[dict], dict]:
+            api_group: int, adaptive: bool, servers=lambda: {}, key: str = "") -> tuple[list[dict], dict]:
     """The windows of :func:`_locust`, offered by h2load instead (HTTP/1.1): as many clients as locust's users
     (``rate / USER_RATE``), each at ``USER_RATE`` requests per second (``--rps``), spread over
     :data:`H2LOAD_PROCESSES` staggered processes; a client sends its next request when its pace says so or,
@@ -358,6 +365,8 @@ def _h2load(base: str, kind: str, target: str, rates: list[float], window: float
     used = _CpuUse(api_group, servers)
     url = f"{base}/v1/simulations" + (f"/{target}" if kind == "get" else "")
     body = ["-d", str(SCENARIO), "-H", "content-type: application/json"] if kind == "post" else []
+    if key:
+        body += ["-H", f"authorization: Bearer {key}"]
     for index, rate in enumerate(rates):
         clients = max(1, math.ceil(rate / USER_RATE))  # as bench/_locustfile.py's users
         shares = [len(range(i, clients, H2LOAD_PROCESSES)) for i in range(min(clients, H2LOAD_PROCESSES))]
@@ -437,7 +446,8 @@ def _follows(window: dict) -> bool:
     return window["errors"] == 0 and window["achieved"] >= FOLLOW * window["rate"]
 
 
-def measure(service: Service, kind: str, target: str, size: str, servers=lambda: {}, generator: str = "locust") -> dict:
+def measure(service: Service, kind: str, target: str, size: str, servers=lambda: {}, generator: str = "locust",
+            key: str = "") -> dict:
     load = {"locust": _locust, "h2load": _h2load}[generator]
     first, factor, window, warmup, repeat_window, repeats = SIZES[size]
     rates = []
@@ -449,7 +459,7 @@ def measure(service: Service, kind: str, target: str, size: str, servers=lambda:
 
     def step_up(offered: list[float]) -> tuple[list[dict], dict]:
         steps, cpu = load(service.base, kind, target, [first, *offered], window, warmup, group, adaptive=True,
-                          servers=servers)
+                          servers=servers, key=key)
         _wait_idle(group, service.base)  # the backlog of the saturated window is still being answered
         return [w for w in steps[1:] if w["ok"] + w["errors"] > 0], cpu  # the first window warms the server up
 
@@ -479,7 +489,7 @@ def measure(service: Service, kind: str, target: str, size: str, servers=lambda:
     half = sustained / 2
     plan = [sustained, half] * repeats
     repeated, repeat_cpu = load(service.base, kind, target, plan, repeat_window, warmup, group, adaptive=False,
-                                     servers=servers)
+                                servers=servers, key=key)
     at_rate = [w for w in repeated[0::2]]
     at_half = [w for w in repeated[1::2]]
     return {
@@ -545,7 +555,7 @@ def installation(tree: Path, mode: str, redis: _Redis | None, hidden: Path | Non
     """The API of ``tree`` (``API_WORKERS`` processes) on a fresh installation, idle until measured: its
     service, the id of one stored run, its database and broker URLs and its queue."""
     queue = f"bench-api-{uuid.uuid4().hex[:8]}"
-    env = {"TETHERNET_QUEUE": queue}
+    env = {"TETHERNET_QUEUE": queue, "TETHERNET_AUTH": "required" if AUTH == "required" else "auto"}
     if hidden is not None:
         env["PYTHONPATH"] = str(hidden)
     database = None
@@ -555,12 +565,15 @@ def installation(tree: Path, mode: str, redis: _Redis | None, hidden: Path | Non
     try:
         with Service(tree, env=env) as service:
             service.migrate()
+            key = service.command_output("keys", "create", "--team", "bench").strip() if AUTH == "required" else ""
             service.start_api(workers=API_WORKERS)
             scenario = json.loads(SCENARIO.read_text())
             files = service.data_dir
+            authorization = {"Authorization": f"Bearer {key}"} if key else {}
             yield {
                 "service": service,
-                "target": http("POST", f"{service.base}/v1/simulations", scenario)["id"],
+                "key": key,
+                "target": http("POST", f"{service.base}/v1/simulations", scenario, authorization)["id"],
                 "database_url": env.get("TETHERNET_DATABASE_URL") or f"sqlite:///{files / 'tethernet.sqlite'}",
                 "broker_url": env.get("TETHERNET_BROKER_URL") or f"sqla+sqlite:///{files / 'broker.sqlite'}",
                 "queue": queue,
@@ -584,7 +597,7 @@ def bench_mode(mode: str, before: Path, hidden: Path, size: str, redis: _Redis |
             for kind in ("post", "get"):
                 for name, it in trees.items():
                     results[name][kind] = measure(it["service"], kind, it["target"] if kind == "get" else "", size,
-                                                  it["servers"], generator)
+                                                  it["servers"], generator, it["key"])
             by_generator[generator] = results
         for name, it in trees.items():
             rows = _rows(it["database_url"])
@@ -660,7 +673,7 @@ def main() -> dict:
         raise SystemExit("TETHERNET_BENCH_API_GENERATORS names h2load, which is not installed "
                          "(Debian: apt-get install nghttp2-client)")
     report: dict = {"size": size, "api_workers": API_WORKERS, "before": BEFORE, "cpu_count": os.cpu_count(),
-                    "generators": GENERATORS,
+                    "generators": GENERATORS, "auth": AUTH,
                     "load_average_start": os.getloadavg(), "aims": {"post_per_s": 400, "get_per_s": 1500,
                                                                     "p99_ms_at_half_rate": 50}}
     before = export_tree(BEFORE)
