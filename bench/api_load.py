@@ -265,6 +265,8 @@ trees with ``TETHERNET_AUTH=required`` and one team's key (``tethernet keys crea
 a production installation runs."""
 if AUTH not in ("open", "required"):
     raise SystemExit(f"TETHERNET_BENCH_API_AUTH must be open or required, not {AUTH!r}")
+KEY_CACHE = os.environ.get("TETHERNET_BENCH_API_KEY_CACHE", "")
+"""``TETHERNET_KEY_CACHE_SECONDS`` of both trees when set (a tree older than the setting ignores it) [s]."""
 GENERATORS = [g.strip() for g in os.environ.get("TETHERNET_BENCH_API_GENERATORS", "locust").split(",") if g.strip()]
 """The load generators to measure with, in turn: ``locust`` (Python, about 0.6-0.8 ms of CPU per request on
 this 2-core machine, taken from the cores the API runs on) and ``h2load`` (nghttp2's, in C, Debian's
@@ -556,6 +558,8 @@ def installation(tree: Path, mode: str, redis: _Redis | None, hidden: Path | Non
     service, the id of one stored run, its database and broker URLs and its queue."""
     queue = f"bench-api-{uuid.uuid4().hex[:8]}"
     env = {"TETHERNET_QUEUE": queue, "TETHERNET_AUTH": "required" if AUTH == "required" else "auto"}
+    if KEY_CACHE:
+        env["TETHERNET_KEY_CACHE_SECONDS"] = KEY_CACHE
     if hidden is not None:
         env["PYTHONPATH"] = str(hidden)
     database = None
@@ -673,7 +677,7 @@ def main() -> dict:
         raise SystemExit("TETHERNET_BENCH_API_GENERATORS names h2load, which is not installed "
                          "(Debian: apt-get install nghttp2-client)")
     report: dict = {"size": size, "api_workers": API_WORKERS, "before": BEFORE, "cpu_count": os.cpu_count(),
-                    "generators": GENERATORS, "auth": AUTH,
+                    "generators": GENERATORS, "auth": AUTH, "key_cache_seconds": KEY_CACHE or None,
                     "load_average_start": os.getloadavg(), "aims": {"post_per_s": 400, "get_per_s": 1500,
                                                                     "p99_ms_at_half_rate": 50}}
     before = export_tree(BEFORE)

@@ -5,6 +5,10 @@ Modes (``TETHERNET_AUTH``): ``required``, every ``/v1`` call but health and mate
 ``open``, no access control (a call without a key sees every team's work); ``auto`` (default), open
 while no active key exists (neither in the database nor ``TETHERNET_ADMIN_KEY``), required as soon as
 one does. A key that is presented is always checked, in every mode: an unknown or revoked one is 401.
+
+A key is looked up in the database on every call unless ``TETHERNET_KEY_CACHE_SECONDS`` lets a process trust a
+key it found for that long (:data:`_known_keys`): a key revoked elsewhere (another API process, ``tethernet keys
+revoke``) is then still accepted by this process for up to that long.
 """
 
 from __future__ import annotations
@@ -97,7 +101,8 @@ async def _caller(settings: Settings, token: str | None) -> Caller:
         secret = settings.admin_key.get_secret_value() if settings.admin_key is not None else None
         if secret is not None and keys.matches(token, secret):
             return Caller(url, Access(team=keys.ENV_ADMIN_TEAM, admin=True, key_id=keys.ENV_ADMIN_ID))
-        return Caller(url, token=token)
+        trusted_for = settings.key_cache_seconds
+        return Caller(url, _remembered(url, token, trusted_for), token, trusted_for)
     if settings.auth == "open":
         return Caller(url, OPEN)
     if settings.auth == "auto" and settings.admin_key is None and not await _any_active_key(settings):
@@ -107,20 +112,23 @@ async def _caller(settings: Settings, token: str | None) -> Caller:
 
 @dataclass(frozen=True)
 class Caller:
-    """Who calls: ``known``, or the ``token`` of a key still to be looked up in the database at ``url``.
+    """Who calls: ``known``, or the ``token`` of a key still to be looked up in the database at ``url`` (and
+    remembered for ``trusted_for`` seconds once found, ``TETHERNET_KEY_CACHE_SECONDS``).
 
-    A key is looked up on every call (a revoked key is refused from the next call on, in every process). The
-    GET of one run reads the key and the run in one read (:meth:`read`): on a database server, one trip through
-    the thread pool and one pooled connection instead of two of each."""
+    By default a key is looked up on every call (a revoked key is refused from the next call on, in every
+    process). The GET of one run reads the key and the run in one read (:meth:`read`): on a database server, one
+    trip through the thread pool and one pooled connection instead of two of each."""
 
     url: str
     known: Access | None = None
     token: str | None = None
+    trusted_for: float = 0.0
 
     async def access(self) -> Access:
         if self.known is not None:
             return self.known
-        return _access_of(await read_once(self.url, partial(keys.find, token=self.token)))
+        asked = time.monotonic()
+        return self._admitted(await read_once(self.url, partial(keys.find, token=self.token)), asked)
 
     async def read(self, read: Callable[[Connection], T]) -> tuple[Access, T]:
         """``(the caller's access, read(connection))``; an unknown or revoked key is refused (401) before ``read``
@@ -128,8 +136,17 @@ class Caller:
         same connection."""
         if self.known is not None:
             return self.known, await read_once(self.url, read)
+        asked = time.monotonic()
         key, value = await read_once(self.url, partial(_key_then, token=self.token, read=read))
-        return _access_of(key), value
+        return self._admitted(key, asked), value
+
+    def _admitted(self, key: Row | None, asked: float) -> Access:
+        if key is None:
+            raise _unauthorized("the API key is unknown or revoked")
+        access = Access(team=key.team, admin=key.admin, key_id=key.id)
+        if self.trusted_for > 0:
+            _remember(self.url, self.token, access, asked)
+        return access
 
 
 def _key_then(connection: Connection, token: str, read: Callable[[Connection], T]) -> tuple[Row | None, T | None]:
@@ -137,10 +154,26 @@ def _key_then(connection: Connection, token: str, read: Callable[[Connection], T
     return key, (read(connection) if key is not None else None)
 
 
-def _access_of(key: Row | None) -> Access:
-    if key is None:
-        raise _unauthorized("the API key is unknown or revoked")
-    return Access(team=key.team, admin=key.admin, key_id=key.id)
+_known_keys: dict[tuple[str, str], tuple[float, Access]] = {}
+"""Keys this process found, by database URL and the key's hash: when each was asked (``time.monotonic()``) and
+its access. Only keys found are kept (an unknown token is asked every time, so a key just made works at once),
+so the entries are at most the database's keys; :data:`KNOWN_KEYS_LIMIT` bounds them anyway."""
+KNOWN_KEYS_LIMIT = 10_000
+
+
+def _remembered(url: str, token: str, trusted_for: float) -> Access | None:
+    if trusted_for <= 0:
+        return None
+    entry = _known_keys.get((url, keys.hash_token(token)))
+    if entry is None or time.monotonic() - entry[0] > trusted_for:
+        return None
+    return entry[1]
+
+
+def _remember(url: str, token: str, access: Access, asked: float) -> None:
+    if len(_known_keys) >= KNOWN_KEYS_LIMIT:
+        _known_keys.clear()
+    _known_keys[(url, keys.hash_token(token))] = (asked, access)  # trusted from when it was asked, not answered
 
 
 KEY_CHECK_INTERVAL = 1.0
@@ -164,8 +197,10 @@ async def _any_active_key(settings: Settings) -> bool:
 
 
 def forget_key_check() -> None:
-    """Ask again at the next call (a key was made or revoked in this process)."""
+    """Ask the database again at the next call whether a key exists, and about every key (a key was made or
+    revoked in this process)."""
     _key_checks.clear()
+    _known_keys.clear()
 
 
 AccessDep = Annotated[Access, Depends(authenticate)]

@@ -148,6 +148,15 @@ class Settings(BaseSettings):
         description="API keys: required (every /v1 call but health and materials needs one), open (no access "
         "control) or auto (open while no key exists, required once one does)",
     )
+    key_cache_seconds: float = Field(
+        0.0,
+        ge=0,
+        le=60,
+        description="How long an API process trusts an API key it has looked up before it looks it up again; 0: on "
+        "every call, so that a revoked key is refused at once by every process. Above 0, a key revoked through "
+        "another API process or `tethernet keys revoke` is still accepted for up to this long (through this "
+        "process: refused at once); it saves a database read per call with a key [s]",
+    )
     allow_open: bool = Field(
         False, description="Let `tethernet serve` listen on an address other than loopback without keys"
     )

@@ -311,3 +311,60 @@ def test_the_check_for_a_key_is_asked_again_after_its_interval(tmp_path, monkeyp
             keys.revoke(session, made.row.id)
         assert client.get("/v1/simulations", headers=auth(made.token)).status_code == 401
         assert client.get("/v1/simulations").status_code == 200  # no active key: open again (loopback's auto)
+
+
+def test_with_a_key_cache_a_key_revoked_elsewhere_is_trusted_for_that_long_and_refused_after(tmp_path, monkeypatch):
+    """``TETHERNET_KEY_CACHE_SECONDS=5``, on a clock of the test's own: a key revoked in the database (as another
+    process or ``tethernet keys revoke`` does) is still accepted within the 5 s, by the access check and by the
+    one-read GET of a run, and refused after them; a key revoked through this process is refused at once."""
+    now = [1000.0]
+    monkeypatch.setattr(auth_module, "time", type("Clock", (), {"monotonic": staticmethod(lambda: now[0])}))
+    auth_module.forget_key_check()
+    cached = Settings(data_dir=tmp_path, auth="required", key_cache_seconds=5.0)
+    cached.ensure_data_dir()
+    migrate.upgrade(cached.resolved_database_url)
+    with session_scope(cached.resolved_database_url) as session:
+        elsewhere = keys.create(session, "cache-team")
+        here = keys.create(session, "cache-team")
+        admin = keys.create(session, "ops", admin=True)
+    try:
+        with TestClient(create_app(cached)) as client:
+            for made in (elsewhere, here):
+                assert client.get("/v1/simulations", headers=auth(made.token)).status_code == 200
+            with session_scope(cached.resolved_database_url) as session:
+                keys.revoke(session, elsewhere.row.id)
+            now[0] += 4.9
+            assert client.get("/v1/simulations", headers=auth(elsewhere.token)).status_code == 200
+            assert client.get("/v1/simulations/absent", headers=auth(elsewhere.token)).status_code == 404
+            now[0] += 0.2
+            assert client.get("/v1/simulations", headers=auth(elsewhere.token)).status_code == 401
+            assert client.get("/v1/simulations/absent", headers=auth(elsewhere.token)).status_code == 401
+
+            assert client.delete(f"/v1/keys/{here.row.id}", headers=auth(admin.token)).status_code == 200
+            assert client.get("/v1/simulations", headers=auth(here.token)).status_code == 401
+    finally:
+        auth_module.forget_key_check()
+
+
+def test_without_a_key_cache_a_key_revoked_elsewhere_is_refused_at_the_next_call(tmp_path):
+    """The default (``TETHERNET_KEY_CACHE_SECONDS=0``): every call looks its key up, the GET of one run too."""
+    auth_module.forget_key_check()
+    strict = Settings(data_dir=tmp_path, auth="required")
+    assert strict.key_cache_seconds == 0
+    strict.ensure_data_dir()
+    migrate.upgrade(strict.resolved_database_url)
+    with session_scope(strict.resolved_database_url) as session:
+        made = keys.create(session, "strict-team")
+    with TestClient(create_app(strict)) as client:
+        assert client.get("/v1/simulations/absent", headers=auth(made.token)).status_code == 404
+        with session_scope(strict.resolved_database_url) as session:
+            keys.revoke(session, made.row.id)
+        assert client.get("/v1/simulations/absent", headers=auth(made.token)).status_code == 401
+        assert client.get("/v1/simulations", headers=auth(made.token)).status_code == 401
+
+
+def test_a_key_cache_beyond_its_range_is_refused_naming_the_setting(tmp_path):
+    with pytest.raises(ValueError, match="key_cache_seconds"):
+        Settings(data_dir=tmp_path, key_cache_seconds=61)
+    with pytest.raises(ValueError, match="key_cache_seconds"):
+        Settings(data_dir=tmp_path, key_cache_seconds=-1)

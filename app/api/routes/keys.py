@@ -28,7 +28,8 @@ def list_keys(session: SessionDep, _admin: AdminDep, include_revoked: bool = Fal
 
 @router.delete("/{key_id}", response_model=KeyInfo, operation_id="keys-revoke", summary="Revoke an API key")
 def revoke_key(key_id: str, session: SessionDep, _admin: AdminDep):
-    """The key is refused (401) from now on; it stays listed with ``include_revoked=true``."""
+    """The key is refused (401) from now on (with ``TETHERNET_KEY_CACHE_SECONDS`` above 0, by the other API
+    processes within that time); it stays listed with ``include_revoked=true``."""
     row = keys.revoke(session, key_id)
     forget_key_check()
     if row is None:
