@@ -71,13 +71,13 @@ kombu's ORM publish.
 
 What did not pay, or was left out: orjson (the guard's parse and walk of the baseline body is 37 us of a POST,
 orjson's parse 2 us: not worth a dependency; pydantic serializes the answers already); ``gc.freeze()`` after
-start-up (no difference beyond the noise); caching verified API keys (the benchmark runs without keys; a key
-revoked through one API process would stay valid in the others for the cache's life, so it needs a shared
-revocation signal, which is a round trip again); caching finished runs or an ETag (the benchmark reads a
-queued run, and a purge through another process would have to invalidate it); publishing without Celery's
-send_task (about 0.3 ms, kombu's queue declaration check on every publish about 50 us of it) or with a
-faster publish than kombu's ORM one for the embedded broker: both would be broker protocol written here;
-turning uvicorn's access log off by default (the benchmark runs ``--log-level warning``, which skips it).
+start-up (no difference beyond the noise); caching verified API keys by default (a key revoked through one API
+process would stay valid in the others for the cache's life, so it needs a shared revocation signal, which is a
+round trip again; the twenty-fourth session made it a setting, off by default, below); caching finished runs or
+an ETag (the benchmark reads a queued run, and a purge through another process would have to invalidate it);
+publishing without Celery's send_task (about 0.3 ms, kombu's queue declaration check on every publish about 50 us
+of it) or with a faster publish than kombu's ORM one for the embedded broker: both would be broker protocol
+written here; turning uvicorn's access log off by default (the benchmark runs ``--log-level warning``, which skips it).
 
 Fourteenth session (an AMD znver3, 2 cores; ``small`` size, single runs, which vary by up to 50 % between
 invocations on this shared machine: the step-up ends at the first window that falls behind once):
@@ -210,11 +210,29 @@ loop; on PostgreSQL a sync read on the loop (measured only, not kept: a frozen s
   ``async`` (its ORM session read on the loop; measured only). A page and its count hold the loop for milliseconds
   there, which every other request would wait out; not kept.
 
+Twenty-fourth session (``TETHERNET_BENCH_API_AUTH=required``: both trees require keys and every request sends
+one; ``small``, h2load, PostgreSQL + Redis unless said, load 0.5-5.0 over the runs):
+
+- The GET of one run with a key made two trips through the thread pool (the key's look-up, then the read), now
+  one: the key and the run are read on one pooled connection (``app.api.auth.Caller.read``), the key still
+  looked up on every call. Against 0b0f872 in one command: GET sustained **675 -> 1,062/s** (1.57x), API CPU per
+  GET 2.39 -> 1.73 ms (0.72x), p99 at half rate 22 -> 20 ms; POST (unchanged code) 332 and 301/s, 4.7 and 5.8 ms.
+  Embedded: GET 1,958 -> 2,152/s, 1.38 -> 1.14 ms (0.82x); POST 128 and 164/s.
+- ``TETHERNET_KEY_CACHE_SECONDS`` (off by default): a process trusts a key it found for that long. One API
+  process, h2load with 6 connections, 10,000 GETs, three rounds alternating, one command: API CPU per GET
+  **open 1.19-1.24 ms, with a key 1.54-1.65 ms, with a key and a 1 s cache 1.17-1.32 ms**: the key costs about
+  30 % of a GET, the cache takes it back. In this benchmark against 4c2d3f9 (the one-trip GET, no cache), cache
+  1 s: POST 420 -> 541/s, 4.5 -> 3.5 ms of API CPU (0.77x; the POST's own key look-up is gone), GET 1,073 and
+  1,069/s at 2.10 -> 1.83 ms (0.87x), CPU-bound on that run's busier machine (load 5.0 at its end). With keys
+  required and no cache, issue 13's GET aim (1,500/s) was not reached on this day's machine; the open service's
+  figures of the twenty-second session were not re-measured in the same command.
+
 Size: ``TETHERNET_BENCH_API_SIZE`` = ``small`` (about 3 min per mode), ``default`` (about 5 min per mode)
 or ``full``; ``TETHERNET_BENCH_API_MODES`` = ``pg``, ``embedded`` or ``pg,embedded`` (default both).
 ``TETHERNET_BENCH_API_BEFORE`` names the revision compared against, ``TETHERNET_BENCH_API_WORKERS`` the API processes,
 ``TETHERNET_BENCH_API_GENERATORS`` the load generators (``locust``, the default, and/or ``h2load``, Debian's
-``nghttp2-client``; with both, each one's figures are under its name).
+``nghttp2-client``; with both, each one's figures are under its name), ``TETHERNET_BENCH_API_AUTH`` = ``open`` (the
+default) or ``required`` (:data:`AUTH`), ``TETHERNET_BENCH_API_KEY_CACHE`` the key cache of both trees [s].
 """
 
 from __future__ import annotations
