@@ -23,6 +23,7 @@ from typing import Annotated, TypeVar
 from fastapi import Depends
 from fastapi.security import APIKeyHeader, HTTPAuthorizationCredentials, HTTPBearer
 from sqlalchemy import Connection, Row, Select
+from sqlalchemy.orm import Session
 
 from app.api.deps import SettingsDep
 from app.api.reads import read_in_thread, read_once
@@ -139,6 +140,14 @@ class Caller:
         asked = time.monotonic()
         key, value = await read_once(self.url, partial(_key_then, token=self.token, read=read))
         return self._admitted(key, asked), value
+
+    def access_in(self, db: Session | Connection) -> Access:
+        """:meth:`access` for a route that runs in a thread: the key looked up on the route's own session or
+        connection (on a database server a trip through the thread pool and a pooled connection fewer)."""
+        if self.known is not None:
+            return self.known
+        asked = time.monotonic()
+        return self._admitted(keys.find(db, self.token), asked)
 
     def _admitted(self, key: Row | None, asked: float) -> Access:
         if key is None:

@@ -6,6 +6,7 @@ the row is the outbox."""
 from __future__ import annotations
 
 import logging
+from collections.abc import Callable
 from dataclasses import dataclass
 
 from sqlalchemy import insert, update
@@ -72,10 +73,14 @@ new statement each time. Together about 1 ms of a submission's CPU (bench/api_lo
 
 
 def submit(session: Session, settings: Settings, scenario: Scenario, idempotency_key: str | None = None,
-           team: str | None = None) -> Submitted:
-    """Validate the work, store the row (owned by ``team``), queue it. A broker failure marks the row failed
-    (so nothing is silently lost) and answers 503. With ``idempotency_key``, a repeated request of the same
-    team returns the first answer."""
+           owner: Callable[[Session], str | None] | None = None) -> Submitted:
+    """Validate the work, store the row (owned by the team ``owner(session)`` gives, none without it: the
+    caller's API key is looked up there, on this session, before anything else), queue it. A broker failure
+    marks the row failed (so nothing is silently lost) and answers 503. With ``idempotency_key``, a repeated
+    request of the same team returns the first answer."""
+    if idempotency_key is None:
+        single_statements(session)  # the insert and the owner's look-up are the whole of it
+    team = owner(session) if owner is not None else None
     scope = idempotency.scope_of(SCOPE, team)
     request_hash = None
     if idempotency_key is not None:
@@ -89,8 +94,6 @@ def submit(session: Session, settings: Settings, scenario: Scenario, idempotency
     values = simulation_values(scenario, id=new_id(), sent_at=utcnow(), send_count=1, team=team)
     row_id = values["id"]
     answer = Submitted(row_id, SimulationStatus.queued.value, f"/v1/simulations/{row_id}")
-    if idempotency_key is None:
-        single_statements(session)  # the insert is the whole of it (the API key was looked up on its own connection)
     with write_lock(settings.resolved_database_url):
         session.execute(_INSERT, values)
         if idempotency_key is not None:

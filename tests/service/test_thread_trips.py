@@ -113,3 +113,47 @@ def test_a_key_and_the_run_it_reads_take_one_trip_on_postgresql(tmp_path, fresh_
         with session_scope(settings.resolved_database_url) as session:
             keys.revoke(session, made.row.id)
         assert keyed.get(location, headers=headers).status_code == 401
+
+
+@pytest.mark.integration
+def test_a_submission_with_a_key_takes_one_trip_on_postgresql(tmp_path, fresh_postgres_url, trips):
+    """With a key on every call on a database server, the POST of a scenario: the key's look-up in the route's own
+    trip, on the request's connection (it took a trip and a pooled connection of its own: about 0.9 ms of the
+    API's CPU per POST, bench/api_load.py). An unknown or revoked key is refused before anything is stored; a body
+    that is not a scenario is refused (422, as FastAPI validates it before the route) without a row either."""
+    from sqlalchemy import select
+
+    from app.db.models import Simulation
+    from app.db.session import session_scope
+    from app.services import keys
+
+    settings = migrated_settings(tmp_path, queue="tethernet-trips-pg-post", auth="required",
+                                 database_url=fresh_postgres_url)
+    with session_scope(settings.resolved_database_url) as session:
+        made = keys.create(session, team="trips")
+    body = json.loads(BASELINE.read_text())
+
+    def stored() -> list[str | None]:
+        with session_scope(settings.resolved_database_url) as session:
+            return list(session.scalars(select(Simulation.team)))
+
+    with TestClient(create_app(settings), base_url="http://127.0.0.1") as keyed:
+        headers = {"Authorization": f"Bearer {made.token}"}
+        trips.clear()
+        submitted = keyed.post("/v1/simulations", json=body, headers=headers)
+        assert submitted.status_code == 202, submitted.text
+        assert trips == ["submit_simulation"], trips
+        assert stored() == ["trips"]
+        again = keyed.post("/v1/simulations", json=body, headers={**headers, "Idempotency-Key": "trips-1"})
+        assert again.status_code == 202, again.text
+        assert keyed.post("/v1/simulations", json=body, headers={**headers, "Idempotency-Key": "trips-1"}).headers[
+            "Idempotent-Replayed"] == "true"
+        assert keyed.post("/v1/simulations", json=body, headers={"Authorization": "Bearer tn_unknown"}).status_code \
+            == 401
+        with session_scope(settings.resolved_database_url) as session:
+            keys.revoke(session, made.row.id)
+        refused = keyed.post("/v1/simulations", json=body, headers=headers)
+        assert refused.status_code == 401 and refused.headers["WWW-Authenticate"] == "Bearer"
+        assert keyed.post("/v1/simulations", json={"bullets": {"speed": -1}}, headers=headers).status_code == 422
+        assert keyed.post("/v1/simulations", json=body).status_code == 401
+    assert stored() == ["trips", "trips"]

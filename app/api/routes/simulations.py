@@ -55,12 +55,13 @@ def submit_simulation(
     scenario: Scenario,
     session: SessionDep,
     settings: SettingsDep,
-    access: AccessDep,
+    caller: CallerDep,
     idempotency_key: Annotated[str | None, Header(alias="Idempotency-Key", description=idempotency.HELP)] = None,
 ):
     """Store the scenario as a ``queued`` simulation and queue it for a worker. Answers 202 with the id;
     ``Location`` is where to poll."""
-    answer = submission.submit(session, settings, scenario, idempotency_key, team=access.team)
+    answer = submission.submit(session, settings, scenario, idempotency_key,
+                               owner=lambda db: caller.access_in(db).team)
     headers = {"Location": answer.location}
     if answer.replayed:
         headers["Idempotent-Replayed"] = "true"
