@@ -77,10 +77,11 @@ async def authenticate(
     bearer: Annotated[HTTPAuthorizationCredentials | None, Depends(_bearer)] = None,
     header: Annotated[str | None, Depends(_header)] = None,
 ) -> Access:
-    """On the event loop: a plain function would cost every request a trip through the thread pool (measured
-    in bench/api_load.py). The look-ups of a key, or of whether one exists, are reads of one statement each on a
+    """The caller's access, the key looked up before the route runs (the admin routes, :func:`require_admin`).
+    On the event loop: a plain function would cost every request a trip through the thread pool (measured in
+    bench/api_load.py). The look-ups of a key, or of whether one exists, are reads of one statement each on a
     connection of their own (:func:`app.api.reads.read_once`: on the loop for a SQLite file, in a thread for a
-    server), so that the request's session has not begun when its route runs."""
+    server)."""
     return await (await _caller(settings, _presented(bearer, header))).access()
 
 
@@ -89,8 +90,11 @@ async def identify(
     bearer: Annotated[HTTPAuthorizationCredentials | None, Depends(_bearer)] = None,
     header: Annotated[str | None, Depends(_header)] = None,
 ) -> Caller:
-    """:func:`authenticate` for a route whose work is one read (:meth:`Caller.read`): the key presented is
-    looked up with that read, in one trip."""
+    """:func:`authenticate` for the routes of the work itself: the key presented is looked up with the route's
+    own read (:meth:`Caller.read`, the GET of one run) or on its session in its thread (:meth:`Caller.access_in`,
+    the others), in the route's one trip through the thread pool instead of a trip of its own before it. What
+    needs no database (no key, the environment's admin key, an open service) is decided here, before the
+    route's parameters are used. A body or query that is not valid answers 422 before an unknown key's 401."""
     return await _caller(settings, _presented(bearer, header))
 
 

@@ -62,25 +62,53 @@ def test_the_reads_the_dashboard_polls_take_one_trip_through_the_thread_pool(cli
     summary: the route alone. A returned model took one trip more (FastAPI's validation of it against the
     route's ``response_model``), and the session's close after the route another (its transaction's
     rollback), until the routes closed it themselves (``app.api.deps.answered``)."""
-    client.post("/v1/simulations", json=json.loads(BASELINE.read_text()))
+    _each_dashboard_read_takes_one_trip(client, trips, {})
+
+
+@pytest.mark.integration
+def test_the_reads_the_dashboard_polls_with_a_key_take_one_trip_on_postgresql(tmp_path, fresh_postgres_url, trips):
+    """The same reads with a key on every call on a database server: the key is looked up in the route's own
+    trip, on its session (it took a trip and a pooled connection of its own first); another team's key still
+    sees none of it, an unknown one is refused."""
+    from app.db.session import session_scope
+    from app.services import keys
+
+    settings = migrated_settings(tmp_path, queue="tethernet-trips-pg-reads", auth="required",
+                                 database_url=fresh_postgres_url)
+    with session_scope(settings.resolved_database_url) as session:
+        token = keys.create(session, team="trips").token
+        other = keys.create(session, team="elsewhere").token
+    with TestClient(create_app(settings), base_url="http://127.0.0.1") as keyed:
+        location = _each_dashboard_read_takes_one_trip(keyed, trips, {"Authorization": f"Bearer {token}"})
+        elsewhere = {"Authorization": f"Bearer {other}"}
+        assert keyed.get("/v1/simulations", headers=elsewhere).json()["total"] == 0
+        assert keyed.get(location, headers=elsewhere).status_code == 404
+        assert keyed.delete(location, headers=elsewhere).status_code == 404
+        assert keyed.get("/v1/campaigns", headers={"Authorization": "Bearer tn_unknown"}).status_code == 401
+
+
+def _each_dashboard_read_takes_one_trip(client, trips, headers: dict[str, str]) -> str:
+    """The campaign's location, once it was cancelled."""
+    client.post("/v1/simulations", json=json.loads(BASELINE.read_text()), headers=headers)
     trips.clear()
-    page = client.get("/v1/simulations")
+    page = client.get("/v1/simulations", headers=headers)
     assert page.status_code == 200 and page.json()["total"] >= 1
     assert trips == ["list_all"]
     spec = {"name": "trips", "base": {}, "design": {"kind": "grid", "parameters": {"bullets.speed": [15.0, 20.0]}}}
-    submitted = client.post("/v1/campaigns", json=spec)
+    submitted = client.post("/v1/campaigns", json=spec, headers=headers)
     assert submitted.status_code == 202, submitted.text
     location = submitted.headers["Location"]
     for path, route in (("/v1/campaigns", "list_campaigns"), (location, "get_campaign"),
                         (f"{location}/sensitivity", "sensitivity"), (f"{location}/capture", "capture")):
         trips.clear()
-        answer = client.get(path)
+        answer = client.get(path, headers=headers)
         assert answer.status_code == 200, (path, answer.text)
         assert trips == [route], path
     trips.clear()
-    cancelled = client.delete(location)
+    cancelled = client.delete(location, headers=headers)
     assert cancelled.status_code == 200 and cancelled.json()["status"] == "cancelled", cancelled.text
     assert trips == ["cancel_campaign"]
+    return location
 
 
 @pytest.mark.integration

@@ -12,7 +12,7 @@ from fastapi.responses import JSONResponse, PlainTextResponse
 from fastapi.routing import APIRoute
 from sqlalchemy import func, select
 
-from app.api.auth import AUTH_RESPONSES, Access, AccessDep
+from app.api.auth import AUTH_RESPONSES, Access, CallerDep
 from app.api.deps import SessionDep, SettingsDep, answered
 from app.api.responses import json_response
 from app.api.schemas import (
@@ -110,12 +110,13 @@ def submit_campaign(
     session: SessionDep,
     settings: SettingsDep,
     response: Response,
-    access: AccessDep,
+    caller: CallerDep,
     idempotency_key: Annotated[str | None, Header(alias="Idempotency-Key", description=idempotency.HELP)] = None,
 ):
     """Expand the design over the base scenario, check its size (members, then total work) and every
     member before anything is queued, store one simulation per member and queue them in chunks. Answers
     202 with the id; ``Location`` is where to poll."""
+    access = caller.access_in(session)
     campaign = service.submit_campaign(session, settings, spec, idempotency_key, team=access.team)
     location = f"/v1/campaigns/{campaign.id}"
     response.headers["Location"] = location
@@ -127,7 +128,7 @@ def submit_campaign(
 def list_campaigns(
     session: SessionDep,
     settings: SettingsDep,
-    access: AccessDep,
+    caller: CallerDep,
     name: Annotated[str | None, Query(max_length=200, description="Exact campaign name")] = None,
     kind: Annotated[Literal["grid", "one_at_a_time", "monte_carlo", "latin_hypercube"] | None, Query()] = None,
     limit: Annotated[int, Query(description="Page size, 1 to TETHERNET_MAX_PAGE_SIZE",
@@ -135,6 +136,7 @@ def list_campaigns(
     offset: Annotated[int, Query(ge=0, le=MAX_OFFSET)] = 0,
 ):
     """Newest first."""
+    access = caller.access_in(session)
     check_page_size(limit, settings.max_page_size)
     statement = access.scoped(select(Campaign), Campaign.team)
     if name is not None:
@@ -151,8 +153,9 @@ def list_campaigns(
 
 @router.get("/{campaign_id}", response_model=CampaignStatus, operation_id="campaigns-get",
             summary="A campaign's status")
-def get_campaign(campaign_id: str, session: SessionDep, access: AccessDep):
+def get_campaign(campaign_id: str, session: SessionDep, caller: CallerDep):
     """Status, member counts (queued, running, succeeded, failed, cancelled) and timing."""
+    access = caller.access_in(session)
     return answered(session, json_response(_status(session, _campaign(session, campaign_id, access))))
 
 
@@ -166,7 +169,7 @@ def get_campaign(campaign_id: str, session: SessionDep, access: AccessDep):
 def cancel_campaign(
     campaign_id: str,
     session: SessionDep,
-    access: AccessDep,
+    caller: CallerDep,
     purge_: Annotated[
         bool, Query(alias="purge", description="Remove the finished campaign with its members instead of cancelling")
     ] = False,
@@ -174,6 +177,7 @@ def cancel_campaign(
     """Cancel every member that has not started; running members finish and are kept. With
     ``purge=true``, remove the campaign, its members and their outputs for good (204); a campaign with
     members queued or running answers 409 (cancel it first)."""
+    access = caller.access_in(session)
     campaign = _campaign(session, campaign_id, access)
     if purge_:
         purge.purge_campaign(session, campaign)
@@ -217,7 +221,7 @@ def results(
     session: SessionDep,
     settings: SettingsDep,
     request: Request,
-    access: AccessDep,
+    caller: CallerDep,
     format: Format = None,
     status: Annotated[SimulationStatusName | None,
                       Query(description="Only members with this status")] = None,
@@ -228,6 +232,7 @@ def results(
     """Member index, status, swept path (one-at-a-time), the varied inputs by dotted path (materials by
     name), every scalar output of the run (names of ``tethernet run --json``; SI units), the error of a
     failed member, its wall time [s] and its simulation id. Members not run yet have empty outputs."""
+    access = caller.access_in(session)
     campaign = _campaign(session, campaign_id, access)
     kind = _format(format, request)
     columns = service.result_columns(campaign)
@@ -260,13 +265,14 @@ def results(
     summary="Sensitivity of each output to each input",
     responses={200: {"content": {"text/csv": {"schema": {"type": "string"}}}}},
 )
-def sensitivity(campaign_id: str, session: SessionDep, request: Request, access: AccessDep,
+def sensitivity(campaign_id: str, session: SessionDep, request: Request, caller: CallerDep,
                 format: Annotated[Literal["json", "csv"] | None, Query(description="json or csv")] = None):
     """One-at-a-time designs: rows ``{material, input, output, dependency, input_start, input_end,
     output_start, output_end}`` with ``dependency = (dO/O_1)/(dI/I_1)`` between the sweep's first and last
     value (SPEC section 8), a fraction (-0.3561 is -35.61 %), per material. Sampled designs and grids:
     rows ``{material, input, output, src, spearman, spearman_pvalue, r2, samples}`` (standardised
     regression coefficient, Spearman rank correlation). Computed from the members that succeeded so far."""
+    access = caller.access_in(session)
     campaign = _campaign(session, campaign_id, access)
     method, rows = service.sensitivity(session, campaign)
     if _format(format, request, ("json", "csv")) == "csv":
@@ -281,12 +287,13 @@ def sensitivity(campaign_id: str, session: SessionDep, request: Request, access:
 
 @router.get("/{campaign_id}/capture", response_model=CaptureSummary, operation_id="campaigns-capture",
             summary="Capture probability per group")
-def capture(campaign_id: str, session: SessionDep, access: AccessDep):
+def capture(campaign_id: str, session: SessionDep, caller: CallerDep):
     """Campaigns of runs with a target: per ``for_each`` group (one group without), ``members``, ``counted``
     (n: members that succeeded with a capture outcome), ``captured`` (k), ``probability`` k/n and its 95 %
     Wilson score ``interval`` (SPEC section 9), ``not_counted`` (failed, or no target), ``outcomes`` (of the
     n, per capture outcome) and ``undecided`` (of the n, not decided by ``numerics.t_end``: counted as not
     captured). Computed from the members that succeeded so far."""
+    access = caller.access_in(session)
     campaign = _campaign(session, campaign_id, access)
     items = service.capture_probability(session, campaign)
     return answered(session, json_response(CaptureSummary(

@@ -9,7 +9,7 @@ from fastapi import APIRouter, Header, Query, Request, Response
 from fastapi.responses import JSONResponse, StreamingResponse
 from sqlalchemy.orm import defer
 
-from app.api.auth import AUTH_RESPONSES, Access, AccessDep, CallerDep
+from app.api.auth import AUTH_RESPONSES, Access, CallerDep
 from app.api.deps import SessionDep, SettingsDep, answered
 from app.api.responses import json_response
 from app.api.schemas import (
@@ -71,10 +71,11 @@ def submit_simulation(
 @router.get("", response_model=SimulationPage, operation_id="simulations-list", summary="List simulations")
 def list_all(
     query: Annotated[ListQuery, Query()], session: SessionDep, settings: SettingsDep, request: Request,
-    access: AccessDep,
+    caller: CallerDep,
 ):
     """Filter on engine, material, status and ranges of inputs and metrics (``<column>_min``,
     ``<column>_max``, inclusive), sort, and page through the results."""
+    access = caller.access_in(session)
     rows, total = list_simulations(session, query, settings.max_page_size, access)
     following = None
     if query.offset + len(rows) < total:
@@ -104,7 +105,7 @@ async def get_one(simulation_id: str, caller: CallerDep):
 def cancel(
     simulation_id: str,
     session: SessionDep,
-    access: AccessDep,
+    caller: CallerDep,
     purge_: Annotated[
         bool, Query(alias="purge", description="Remove the finished run and its outputs instead of cancelling")
     ] = False,
@@ -113,6 +114,7 @@ def cancel(
     about a second); a finished one answers 409. With ``purge=true``, remove a finished simulation and its
     outputs for good (204); a queued or running one answers 409 (cancel it first), and so does a campaign
     member (purge its campaign)."""
+    access = caller.access_in(session)
     row = _row(session, simulation_id, access)
     if purge_:
         purge.purge_simulation(session, row)
@@ -157,7 +159,7 @@ def timeseries(
     simulation_id: str,
     session: SessionDep,
     request: Request,
-    access: AccessDep,
+    caller: CallerDep,
     format: Annotated[Literal["json", "csv"] | None, Query(description="json or csv; default from Accept")] = None,
     offset: Annotated[int, Query(ge=0, description="First sample to return [-]")] = 0,
     limit: Annotated[int | None, Query(ge=1, description="Most samples to return; default all [-]")] = None,
@@ -165,6 +167,7 @@ def timeseries(
     """Every output sample (``numerics.output_interval`` apart): area, centre of mass, bullets, largest
     tension and strain, energies. LVLH frame, SI units (listed under ``units``). Streamed; ``offset`` and
     ``limit`` page through a long series (``sample_count`` is the total)."""
+    access = caller.access_in(session)
     output = _outputs(session, simulation_id, access, "snapshots")
     wants_csv = format == "csv" or (format is None and "text/csv" in request.headers.get("accept", ""))
     if wants_csv:
@@ -184,8 +187,9 @@ def timeseries(
     summary="Net snapshots for 3D views",
     responses=CONFLICT,
 )
-def snapshots(simulation_id: str, session: SessionDep, access: AccessDep):
+def snapshots(simulation_id: str, session: SessionDep, caller: CallerDep):
     """``points[s][p]`` is point ``p`` of the net at ``time[s]`` (LVLH, m, rounded to 1 µm); each row of
     ``polylines`` lists the points of one cable, knot to knot."""
+    access = caller.access_in(session)
     output = _outputs(session, simulation_id, access, "timeseries")
     return answered(session, JSONResponse(outputs.snapshots_json(simulation_id, output.snapshots)))
