@@ -226,6 +226,15 @@ one; ``small``, h2load, PostgreSQL + Redis unless said, load 0.5-5.0 over the ru
   1,069/s at 2.10 -> 1.83 ms (0.87x), CPU-bound on that run's busier machine (load 5.0 at its end). With keys
   required and no cache, issue 13's GET aim (1,500/s) was not reached on this day's machine; the open service's
   figures of the twenty-second session were not re-measured in the same command.
+- Then every other route of the work (the POST, the lists, a campaign's pages, cancels, exports) looks the key up
+  in its own thread, on its session (``Caller.access_in``), instead of a trip and a connection of their own
+  before it. One API process, h2load with 6 connections, rounds alternating, one command each (open / a key
+  before / a key now): POST (3,000 each, 5 rounds, twice) 3.24 / 4.07 / 3.28 and 2.74 / 3.69 / 3.18 ms of API CPU,
+  0.81x and 0.86x; the list of runs (``?limit=20``, one stored run, 2,000 each) 3.97 / 5.02 / 4.96 ms (3 rounds)
+  and 4.26 / 5.13 / 4.51 ms (5 rounds, 0.88x). In this benchmark against 0b0f872 (the session's start) with keys
+  required, no cache: GET **850 -> 1,322/s** (1.56x), 2.55 -> 1.61 ms of API CPU (0.63x), p99 at half rate 39 ->
+  32 ms; POST 420 and 418/s at 4.24 and 4.68 ms, p99 25 and 37 ms (one run each: the POST's gain seen in one
+  process is within this benchmark's run-to-run spread for the POST, 4.2-5.8 ms with the same code).
 
 Size: ``TETHERNET_BENCH_API_SIZE`` = ``small`` (about 3 min per mode), ``default`` (about 5 min per mode)
 or ``full``; ``TETHERNET_BENCH_API_MODES`` = ``pg``, ``embedded`` or ``pg,embedded`` (default both).
