@@ -15,10 +15,9 @@ from __future__ import annotations
 
 import ipaddress
 import time
-from collections.abc import Callable
 from dataclasses import dataclass
 from functools import partial
-from typing import Annotated, TypeVar
+from typing import Annotated
 
 from fastapi import Depends
 from fastapi.security import APIKeyHeader, HTTPAuthorizationCredentials, HTTPBearer
@@ -30,8 +29,6 @@ from app.api.reads import read_in_thread, read_once
 from app.core.config import Settings
 from app.core.errors import Problem
 from app.services import keys
-
-T = TypeVar("T")
 
 _bearer = HTTPBearer(auto_error=False, description="An API key: `Authorization: Bearer tn_...`")
 _header = APIKeyHeader(name="X-API-Key", auto_error=False, description="An API key, the same as the bearer token")
@@ -91,7 +88,7 @@ async def identify(
     header: Annotated[str | None, Depends(_header)] = None,
 ) -> Caller:
     """:func:`authenticate` for the routes of the work itself: the key presented is looked up with the route's
-    own read (:meth:`Caller.read`, the GET of one run) or on its session in its thread (:meth:`Caller.access_in`,
+    own read (:meth:`Caller.read_row`, the GET of one run) or on its session in its thread (:meth:`Caller.access_in`,
     the others), in the route's one trip through the thread pool instead of a trip of its own before it. What
     needs no database (no key, the environment's admin key, an open service) is decided here, before the
     route's parameters are used. A body or query that is not valid answers 422 before an unknown key's 401."""
@@ -121,8 +118,8 @@ class Caller:
     remembered for ``trusted_for`` seconds once found, ``TETHERNET_KEY_CACHE_SECONDS``).
 
     By default a key is looked up on every call (a revoked key is refused from the next call on, in every
-    process). The GET of one run reads the key and the run in one read (:meth:`read`): on a database server, one
-    trip through the thread pool and one pooled connection instead of two of each."""
+    process). The GET of one run reads the key and the run in one statement (:meth:`read_row`): on a database
+    server, one trip through the thread pool, one pooled connection and one round trip."""
 
     url: str
     known: Access | None = None
@@ -135,15 +132,18 @@ class Caller:
         asked = time.monotonic()
         return self._admitted(await read_once(self.url, partial(keys.find, token=self.token)), asked)
 
-    async def read(self, read: Callable[[Connection], T]) -> tuple[Access, T]:
-        """``(the caller's access, read(connection))``; an unknown or revoked key is refused (401) before ``read``
-        runs. One statement's read as :func:`app.api.reads.read_once` makes it, the key's look-up before it on the
-        same connection."""
+    async def read_row(self, statement: Select, params: dict) -> tuple[Access, Row | None]:
+        """``(the caller's access, the row statement reads with params, or None)``; an unknown or revoked key is
+        refused (401). ``statement`` reads at most one row and selects its table's primary key as ``id``. With a
+        key to look up, the key and the row are one statement (:func:`app.services.keys.beside_key`): one round trip
+        on one pooled connection, and on a database server one trip through the thread pool."""
         if self.known is not None:
-            return self.known, await read_once(self.url, read)
+            return self.known, await read_once(self.url, partial(_first_row, statement=statement, params=params))
         asked = time.monotonic()
-        key, value = await read_once(self.url, partial(_key_then, token=self.token, read=read))
-        return self._admitted(key, asked), value
+        key, row = await read_once(
+            self.url, partial(keys.find_beside, token=self.token, joined=_beside_key(statement), params=params)
+        )
+        return self._admitted(key, asked), row
 
     def access_in(self, db: Session | Connection) -> Access:
         """:meth:`access` for a route that runs in a thread: the key looked up on the route's own session or
@@ -162,9 +162,20 @@ class Caller:
         return access
 
 
-def _key_then(connection: Connection, token: str, read: Callable[[Connection], T]) -> tuple[Row | None, T | None]:
-    key = keys.find(connection, token)
-    return key, (read(connection) if key is not None else None)
+def _first_row(connection: Connection, statement: Select, params: dict) -> Row | None:
+    return connection.execute(statement, params).first()
+
+
+_joined: dict[int, tuple[Select, Select]] = {}
+"""Each statement :meth:`Caller.read_row` read, with its join to a key (by the statement's ``id()``, the statement
+kept so that its ``id()`` is not reused): built once, as SQLAlchemy's statement cache wants."""
+
+
+def _beside_key(statement: Select) -> Select:
+    entry = _joined.get(id(statement))
+    if entry is None or entry[0] is not statement:
+        entry = _joined[id(statement)] = (statement, keys.beside_key(statement))
+    return entry[1]
 
 
 _known_keys: dict[tuple[str, str], tuple[float, Access]] = {}

@@ -14,7 +14,7 @@ import re
 import secrets
 from dataclasses import dataclass
 
-from sqlalchemy import Connection, Row, bindparam, select, update
+from sqlalchemy import Connection, Row, Select, bindparam, select, true, update
 from sqlalchemy.orm import Session
 
 from app.db.models import ApiKey, utcnow
@@ -109,6 +109,42 @@ def find(db: Session | Connection, token: str) -> Row | None:
     if row is None or row.revoked_at is not None or not hmac.compare_digest(row.key_hash, digest):
         return None
     return row
+
+
+_KEY_BESIDE = (
+    ApiKey.id.label("key_id"), ApiKey.team.label("key_team"), ApiKey.admin.label("key_admin"),
+    ApiKey.key_hash.label("key_hash"), ApiKey.revoked_at.label("key_revoked_at"),
+)
+
+
+def beside_key(statement: Select) -> Select:
+    """``statement``, a read of at most one row, joined to the key of a token (parameter ``digest``): one statement
+    and one round trip for both, where :func:`find` and the read were two. Its rows carry the key's columns as
+    ``key_*`` beside the read's own names; a token of no key reads no row. Build it once per statement (SQLAlchemy
+    computes a statement's cache key once per statement object)."""
+    row = statement.subquery("row")
+    return (
+        select(*_KEY_BESIDE, *row.c).select_from(ApiKey).outerjoin(row, true())
+        .where(ApiKey.key_hash == bindparam("digest"))
+    )
+
+
+def find_beside(db: Session | Connection, token: str, joined: Select, params: dict) -> tuple[Row | None, Row | None]:
+    """``(the active key of this token, the row read)`` by ``joined`` (:func:`beside_key`): the key as :func:`find`
+    gives it (``id``, ``team``, ``admin``) or None, and the row when the key is active and the read found one."""
+    digest = hash_token(token)
+    row = db.execute(joined, {**params, "digest": digest}).first()
+    if row is None or row.key_revoked_at is not None or not hmac.compare_digest(row.key_hash, digest):
+        return None, None
+    key = _KeyFound(id=row.key_id, team=row.key_team, admin=row.key_admin)
+    return key, (row if row.id is not None else None)
+
+
+@dataclass(frozen=True)
+class _KeyFound:
+    id: str
+    team: str
+    admin: bool
 
 
 def matches(token: str, secret: str) -> bool:

@@ -5,7 +5,7 @@ from __future__ import annotations
 from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, create_model
-from sqlalchemy import Connection, Select, bindparam, func, select
+from sqlalchemy import Select, bindparam, func, select
 from sqlalchemy.orm import Session
 
 from app.core.errors import Problem
@@ -181,11 +181,7 @@ The driver describes every column of a result on each query (psycopg makes an ob
 metrics' scalar copies are in ``metrics`` already. Describing all of them (61 then) was a quarter of the row's read
 (cProfile), about a tenth of a GET's CPU (bench/api_load.py's second pass)."""
 
-_DETAIL = select(*(getattr(Simulation, name) for name in DETAIL_COLUMNS)).where(Simulation.id == bindparam("id"))
-"""Built once: SQLAlchemy computes a statement's cache key once per statement object."""
-
-
-def detail_row(db: Session | Connection, simulation_id: str):
-    """The :data:`DETAIL_COLUMNS` of one run (a row read like the ORM object: ``row.status``), or None; on a
-    session or a connection (:func:`app.db.session.statement_connection`)."""
-    return db.execute(_DETAIL, {"id": simulation_id}).first()
+DETAIL = select(*(getattr(Simulation, name) for name in DETAIL_COLUMNS)).where(Simulation.id == bindparam("id"))
+"""The read of one run (parameter ``id``), its rows read like the ORM object (``row.status``); on a session or a
+connection, or joined to a key's look-up (``app.api.auth.Caller.read_row``). Built once: SQLAlchemy computes a
+statement's cache key once per statement object."""

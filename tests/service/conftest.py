@@ -118,3 +118,20 @@ def trips(monkeypatch):
 
     monkeypatch.setattr(anyio.to_thread, "run_sync", counting)
     return sent
+
+
+@pytest.fixture
+def statements():
+    """The SQL statements every engine of this process sends to its database while the test runs (SQLAlchemy's
+    ``before_cursor_execute`` on the Engine class), as sent."""
+    from sqlalchemy import event
+    from sqlalchemy.engine import Engine
+
+    sent: list[str] = []
+
+    def record(connection, cursor, statement, parameters, context, executemany):
+        sent.append(statement)
+
+    event.listen(Engine, "before_cursor_execute", record)
+    yield sent
+    event.remove(Engine, "before_cursor_execute", record)

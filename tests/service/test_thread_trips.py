@@ -36,9 +36,9 @@ def test_the_get_of_one_run_takes_no_trip_through_the_thread_pool_on_the_embedde
     assert trips == []
 
 
-def test_a_key_is_looked_up_on_the_event_loop_on_the_embedded_default(tmp_path, trips):
+def test_a_key_is_looked_up_on_the_event_loop_on_the_embedded_default(tmp_path, trips, statements):
     """With a key on every call (``TETHERNET_AUTH=required``), the GET of one run: the key's look-up and the
-    route's read, both on the loop; an unknown key is still refused."""
+    route's read, both on the loop and in one statement (they were two); an unknown key is still refused."""
     from app.db.session import session_scope
     from app.services import keys
 
@@ -50,9 +50,11 @@ def test_a_key_is_looked_up_on_the_event_loop_on_the_embedded_default(tmp_path, 
         submitted = keyed.post("/v1/simulations", json=json.loads(BASELINE.read_text()), headers=headers)
         assert submitted.status_code == 202, submitted.text
         trips.clear()
+        statements.clear()
         answer = keyed.get(submitted.headers["Location"], headers=headers)
         assert answer.status_code == 200 and answer.json()["status"] == "queued"
         assert trips == []
+        assert len(statements) == 1, statements
         refused = keyed.get(submitted.headers["Location"], headers={"Authorization": "Bearer tn_unknown"})
         assert refused.status_code == 401
 
@@ -112,11 +114,11 @@ def _each_dashboard_read_takes_one_trip(client, trips, headers: dict[str, str]) 
 
 
 @pytest.mark.integration
-def test_a_key_and_the_run_it_reads_take_one_trip_on_postgresql(tmp_path, fresh_postgres_url, trips):
+def test_a_key_and_the_run_it_reads_take_one_trip_on_postgresql(tmp_path, fresh_postgres_url, trips, statements):
     """With a key on every call on a database server, the GET of one run: the key's look-up and the route's read
     in one trip through the thread pool, on one pooled connection (they took two: a thread's wake-up and two
-    hand-overs of the interpreter lock each). The key is still checked on every call, before the run is read:
-    unknown, revoked, or another team's run, as before."""
+    hand-overs of the interpreter lock each), in one statement and round trip (they took two). The key is still
+    checked on every call: unknown, revoked, or another team's run, as before."""
     from app.db.session import session_scope
     from app.services import keys
 
@@ -131,10 +133,13 @@ def test_a_key_and_the_run_it_reads_take_one_trip_on_postgresql(tmp_path, fresh_
         assert submitted.status_code == 202, submitted.text
         location = submitted.headers["Location"]
         trips.clear()
+        statements.clear()
         answer = keyed.get(location, headers=headers)
         assert answer.status_code == 200 and answer.json()["status"] == "queued"
         assert trips == ["read_in_thread"], trips
+        assert len(statements) == 1, statements
         assert keyed.get(location, headers={"Authorization": f"Bearer {other}"}).status_code == 404
+        assert keyed.get(f"/v1/simulations/{'0' * 32}", headers=headers).status_code == 404
         assert keyed.get(location, headers={"Authorization": "Bearer tn_unknown"}).status_code == 401
         assert keyed.get(f"/v1/simulations/{'0' * 32}", headers={"Authorization": "Bearer tn_unknown"}).status_code \
             == 401

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from functools import partial
 from typing import Annotated, Literal
 
 from fastapi import APIRouter, Header, Query, Request, Response
@@ -25,7 +24,7 @@ from app.core.errors import Problem
 from app.db.models import Simulation, SimulationOutput
 from app.db.statuses import SimulationStatus
 from app.services import idempotency, outputs, purge, submission
-from app.services.queries import ListQuery, detail_row, list_simulations
+from app.services.queries import DETAIL, ListQuery, list_simulations
 from sim import Scenario
 
 router = APIRouter(prefix="/simulations", tags=["simulations"], responses=AUTH_RESPONSES)
@@ -91,7 +90,7 @@ def list_all(
 )
 async def get_one(simulation_id: str, caller: CallerDep):
     """Status, progress, the scenario and, once succeeded, the metrics (names of ``tethernet run --json``)."""
-    access, row = await caller.read(partial(detail_row, simulation_id=simulation_id))
+    access, row = await caller.read_row(DETAIL, {"id": simulation_id})
     return json_response(detail(_visible(row, simulation_id, access)))
 
 
