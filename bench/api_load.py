@@ -214,7 +214,7 @@ Twenty-fourth session (``TETHERNET_BENCH_API_AUTH=required``: both trees require
 one; ``small``, h2load, PostgreSQL + Redis unless said, load 0.5-5.0 over the runs):
 
 - The GET of one run with a key made two trips through the thread pool (the key's look-up, then the read), now
-  one: the key and the run are read on one pooled connection (``app.api.auth.Caller.read``), the key still
+  one: the key and the run are read on one pooled connection (then ``app.api.auth.Caller.read``), the key still
   looked up on every call. Against 0b0f872 in one command: GET sustained **675 -> 1,062/s** (1.57x), API CPU per
   GET 2.39 -> 1.73 ms (0.72x), p99 at half rate 22 -> 20 ms; POST (unchanged code) 332 and 301/s, 4.7 and 5.8 ms.
   Embedded: GET 1,958 -> 2,152/s, 1.38 -> 1.14 ms (0.82x); POST 128 and 164/s.
@@ -235,6 +235,18 @@ one; ``small``, h2load, PostgreSQL + Redis unless said, load 0.5-5.0 over the ru
   required, no cache: GET **850 -> 1,322/s** (1.56x), 2.55 -> 1.61 ms of API CPU (0.63x), p99 at half rate 39 ->
   32 ms; POST 420 and 418/s at 4.24 and 4.68 ms, p99 25 and 37 ms (one run each: the POST's gain seen in one
   process is within this benchmark's run-to-run spread for the POST, 4.2-5.8 ms with the same code).
+
+Twenty-fifth session (keys required, ``small``, h2load, PostgreSQL + Redis, against d3b4623): the GET of one run
+reads the key and the run in one statement (``app.services.keys.beside_key``: the run's read joined to the key's
+look-up; ``app.api.auth.Caller.read_row``), one round trip instead of two. One API process, h2load with 6
+connections, 10,000 GETs, 5 rounds alternating: **1.48 -> 1.30 ms** of API CPU per GET (medians; 0.88x). In this
+benchmark, two runs: GET sustained 1,054 -> 2,175/s and 1,654 -> 1,671/s, API CPU per GET 1.63 -> 0.88 and 1.35
+-> 1.19 ms (0.54x, 0.88x: the first run's baseline on a busier machine), the database's 0.22 -> 0.11 and 0.20 ->
+0.15 ms, p99 at half rate 19 -> 37 ms (at 527 and 1,088/s, half of each tree's own rate) and 62 -> 31 ms (load
+0.3-4.1). With keys required and no key cache, issue 13's
+GET aim (1,500/s) was met in both runs by this tree, and in the second by d3b4623 too: this day's machine was faster
+than the twenty-fourth session's. The POST (the same code in both trees) read 416 -> 392 and 647 -> 381/s, 4.71 ->
+5.01 and 4.13 -> 4.50 ms of API CPU: the tree measured second loses, as in the twenty-fourth session's run.
 
 Size: ``TETHERNET_BENCH_API_SIZE`` = ``small`` (about 3 min per mode), ``default`` (about 5 min per mode)
 or ``full``; ``TETHERNET_BENCH_API_MODES`` = ``pg``, ``embedded`` or ``pg,embedded`` (default both).
