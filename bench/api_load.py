@@ -246,7 +246,11 @@ benchmark, two runs: GET sustained 1,054 -> 2,175/s and 1,654 -> 1,671/s, API CP
 0.3-4.1). With keys required and no key cache, issue 13's
 GET aim (1,500/s) was met in both runs by this tree, and in the second by d3b4623 too: this day's machine was faster
 than the twenty-fourth session's. The POST (the same code in both trees) read 416 -> 392 and 647 -> 381/s, 4.71 ->
-5.01 and 4.13 -> 4.50 ms of API CPU: the tree measured second loses, as in the twenty-fourth session's run.
+5.01 and 4.13 -> 4.50 ms of API CPU. That looked like a bias against the tree measured second (the server
+flushing and vacuuming the first tree's rows in the second's windows), so the same command ran this tree against
+itself (``TETHERNET_BENCH_API_BEFORE=HEAD``): POST 520 and 525/s, 3.83 and 3.95 ms; GET 1,671 and 1,656/s, 1.24
+and 1.43 ms. No bias shown; the spread of one run of the same code is up to 15 % in API CPU, so a ratio of one
+run within that says nothing, and the one-process alternating rounds above are the GET's measurement.
 
 Size: ``TETHERNET_BENCH_API_SIZE`` = ``small`` (about 3 min per mode), ``default`` (about 5 min per mode)
 or ``full``; ``TETHERNET_BENCH_API_MODES`` = ``pg``, ``embedded`` or ``pg,embedded`` (default both).
