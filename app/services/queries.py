@@ -5,7 +5,7 @@ from __future__ import annotations
 from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, create_model
-from sqlalchemy import Select, bindparam, func, select
+from sqlalchemy import bindparam, func, select
 from sqlalchemy.orm import Session
 
 from app.core.errors import Problem
@@ -119,24 +119,25 @@ def _ordering(sort: str):
     return order
 
 
-def filtered(query) -> Select:
-    statement = select(Simulation)
+def conditions(query) -> list:
+    """The WHERE clauses of ``query``'s filters on ``simulations``."""
+    where = []
     for name in ("engine", "material", "campaign_id", "status", "cable_broken", "capture_in_window", "converged",
                  "effective_period_complete", "peak_found", "captured", "capture_outcome",
                  "capture_outcome_confirmed"):
         value = getattr(query, name)
         if value is not None:
-            statement = statement.where(getattr(Simulation, name) == value)
+            where.append(getattr(Simulation, name) == value)
     if query.campaign_id is None and not query.include_members:
-        statement = statement.where(Simulation.campaign_id.is_(None))
+        where.append(Simulation.campaign_id.is_(None))
     for name in RANGE_COLUMNS:
         low, high = getattr(query, f"{name}_min"), getattr(query, f"{name}_max")
         column = getattr(Simulation, name)
         if low is not None:
-            statement = statement.where(column >= low)
+            where.append(column >= low)
         if high is not None:
-            statement = statement.where(column <= high)
-    return statement
+            where.append(column <= high)
+    return where
 
 
 def check_page_size(limit: int | None, max_page_size: int) -> None:
@@ -157,29 +158,37 @@ def check_page_size(limit: int | None, max_page_size: int) -> None:
     )
 
 
-def list_simulations(session: Session, query, max_page_size: int, access=None) -> tuple[list[Simulation], int]:
-    """A page of the rows ``query`` selects, among those ``access`` (:class:`app.api.auth.Access`) sees."""
+def list_simulations(session: Session, query, max_page_size: int, access=None) -> tuple[list, int]:
+    """A page of the rows ``query`` selects, among those ``access`` (:class:`app.api.auth.Access`) sees: their
+    :data:`SUMMARY_COLUMNS` (rows read like the ORM object: ``row.status``), and how many rows it selects in all."""
     check_page_size(query.limit, max_page_size)
-    statement = filtered(query)
+    where = conditions(query)
+    counted, page = select(func.count()).select_from(Simulation).where(*where), _SUMMARY.where(*where)
     if access is not None:
-        statement = access.scoped(statement, Simulation.team)
-    total = session.execute(select(func.count()).select_from(statement.subquery())).scalar_one()
-    rows = session.execute(statement.order_by(*_ordering(query.sort)).limit(query.limit).offset(query.offset))
-    return list(rows.scalars()), total
+        counted, page = access.scoped(counted, Simulation.team), access.scoped(page, Simulation.team)
+    total = session.execute(counted).scalar_one()
+    rows = session.execute(page.order_by(*_ordering(query.sort)).limit(query.limit).offset(query.offset))
+    return list(rows), total
 
 
 # ------------------------------------------------------------------------------------------------ one run
 
-DETAIL_COLUMNS = (
+SUMMARY_COLUMNS = (
     "id", "status", "progress", "created_at", "started_at", "finished_at", "engine", "material", "knots_per_side",
     "net_side", "mesh_length", "cable_diameter", "bullet_mass", "speed", "shooting_angle", "t_end", "metrics",
-    "error", "error_field", "campaign_id", "campaign_member", "scenario", "attempts", "steps", "time_step",
-    "wall_time", "team",
+    "error", "error_field", "campaign_id", "campaign_member",
 )
+"""What ``app.api.schemas.summary`` reads of a row (an item of the list of runs): 21 of the table's 62 columns. A
+page read as ORM objects (every column, the scenario's JSON among them) took 3.5-4.3 ms of CPU for 20 rows of
+SQLite in process, most of a page's (twenty-fifth session)."""
+
+DETAIL_COLUMNS = (*SUMMARY_COLUMNS, "scenario", "attempts", "steps", "time_step", "wall_time", "team")
 """What ``app.api.schemas.detail`` reads of a row, and its team (who may see it): 27 of the table's 62 columns.
 The driver describes every column of a result on each query (psycopg makes an object per column), and the
 metrics' scalar copies are in ``metrics`` already. Describing all of them (61 then) was a quarter of the row's read
 (cProfile), about a tenth of a GET's CPU (bench/api_load.py's second pass)."""
+
+_SUMMARY = select(*(getattr(Simulation, name) for name in SUMMARY_COLUMNS))
 
 DETAIL = select(*(getattr(Simulation, name) for name in DETAIL_COLUMNS)).where(Simulation.id == bindparam("id"))
 """The read of one run (parameter ``id``), its rows read like the ORM object (``row.status``); on a session or a

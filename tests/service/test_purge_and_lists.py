@@ -4,6 +4,8 @@ list unless asked for. In process, on migrated SQLite and PostgreSQL databases, 
 
 from __future__ import annotations
 
+import re
+
 import pytest
 from fastapi.testclient import TestClient
 from sqlalchemy import func, select
@@ -104,3 +106,31 @@ def test_campaign_members_are_hidden_from_the_list_unless_asked_for(client, sett
     assert sum(item["campaign_id"] == campaign["id"] for item in everything["items"]) == 2
     selected = client.get("/v1/simulations", params={"campaign_id": campaign["id"]}).json()
     assert selected["total"] == 2 and {item["campaign_id"] for item in selected["items"]} == {campaign["id"]}
+
+
+def test_a_page_of_the_list_reads_only_the_summary_columns(client, settings, statements):
+    """The list of runs (what the dashboard polls) reads the columns of its items, not whole rows: the scenario's
+    JSON, the stored series' bookkeeping and the worker's lease are read by no item. A page of 20 read as ORM
+    objects took 3.5-4.3 ms of CPU on SQLite in process against 0.9-1.4 ms for these columns (twenty-fifth
+    session). A succeeded run's page still carries its metrics."""
+    finished = submit(client)
+    succeeded_with_outputs(settings, finished)
+    with session_scope(settings.resolved_database_url) as session:
+        session.get(Simulation, finished).metrics = {"max_area": 99.9}
+    statements.clear()
+    page = client.get("/v1/simulations", params={"limit": 500})
+    assert page.status_code == 200
+    item = next(item for item in page.json()["items"] if item["id"] == finished)
+    assert item["status"] == "succeeded" and item["metrics"] == {"max_area": 99.9}
+    reads = [s for s in statements if "FROM simulations" in s and "count(" not in s.lower()]
+    assert len(reads) == 1, statements
+    read = re.split(r"\sFROM\s", reads[0], maxsplit=1)[0]
+    assert set(re.findall(r"simulations\.(\w+)", read)) == {
+        "id", "status", "progress", "created_at", "started_at", "finished_at", "metrics", "error", "error_field",
+        "campaign_id", "campaign_member", *ITEM_INPUTS,
+    }, read
+
+
+ITEM_INPUTS = ("engine", "material", "knots_per_side", "net_side", "mesh_length", "cable_diameter", "bullet_mass",
+               "speed", "shooting_angle", "t_end")
+"""The inputs an item of the list shows (``app.api.schemas.Inputs``), each a column."""
