@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import csv
 import io
+from pathlib import Path
 
 import pytest
 from fastapi.testclient import TestClient
@@ -132,3 +133,20 @@ def test_an_unexpected_error_answers_500_with_the_security_headers(settings):
     assert response.status_code == 500
     assert response.headers["content-type"] == "application/problem+json"
     assert response.headers["x-frame-options"] == "DENY" and response.headers["x-content-type-options"] == "nosniff"
+
+
+def test_the_embedded_files_urls_follow_the_data_directory(tmp_path, monkeypatch):
+    """The URLs of the embedded files are resolved once per data directory (a path's resolution is a system call per
+    component, asked on every request): a relative data directory is still the working directory's when the URL is
+    asked, and a copy of the settings with another directory names that one."""
+    first, second = tmp_path / "one", tmp_path / "two"
+    for folder in (first, second):
+        (folder / "data").mkdir(parents=True)
+    monkeypatch.chdir(first)
+    relative = Settings(data_dir=Path("data"))
+    assert relative.resolved_database_url == f"sqlite:///{first / 'data' / 'tethernet.sqlite'}"
+    monkeypatch.chdir(second)
+    assert relative.resolved_database_url == f"sqlite:///{second / 'data' / 'tethernet.sqlite'}"
+    assert relative.resolved_broker_url == f"sqla+sqlite:///{second / 'data' / 'broker.sqlite'}"
+    moved = relative.model_copy(update={"data_dir": first / "data"})
+    assert moved.resolved_database_url == f"sqlite:///{first / 'data' / 'tethernet.sqlite'}"
