@@ -205,9 +205,10 @@ def _file_url(scheme: str, data_dir: Path, name: str) -> str:
 
 @lru_cache(maxsize=64)
 def _resolved_url(scheme: str, data_dir: Path, name: str, working_directory: str) -> str:
-    # Resolved once: every request asks for the database's URL (the key's look-up, the session), and resolving a
-    # path is a system call per component. Twenty-fifth session, in process: 19 -> 0.8 us per call on this
-    # machine's /tmp; py-spy put the resolution at a ninth of the API's CPU for a page of the list of runs.
+    # Resolved once: every request asks for the database's URL two to seven times (the key's check, the session,
+    # the read on the event loop), and resolving a path is a system call per component: 17 -> 2 us per call in
+    # process. The GET of one run on the embedded default (one API process, h2load with 6 connections, 10,000
+    # requests, 5 rounds alternating, twenty-fifth session): 0.66 -> 0.53 ms of the API's CPU (medians, 0.80x).
     return f"{scheme}:///{(data_dir / name).resolve()}"
 
 
