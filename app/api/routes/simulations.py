@@ -4,12 +4,13 @@ from __future__ import annotations
 
 from typing import Annotated, Literal
 
-from fastapi import APIRouter, Header, Query, Request, Response
+from fastapi import APIRouter, Depends, Header, Query, Request, Response
 from fastapi.responses import JSONResponse, StreamingResponse
 from sqlalchemy.orm import defer
 
 from app.api.auth import AUTH_RESPONSES, Access, CallerDep
 from app.api.deps import SessionDep, SettingsDep, answered
+from app.api.query_model import query_model
 from app.api.responses import json_response
 from app.api.schemas import (
     SimulationDetail,
@@ -67,10 +68,14 @@ def submit_simulation(
     return json_response(Submitted(id=answer.id, status=answer.status, location=answer.location), 202, headers)
 
 
-@router.get("", response_model=SimulationPage, operation_id="simulations-list", summary="List simulations")
+_LIST_QUERY = query_model(ListQuery)
+
+
+@router.get("", response_model=SimulationPage, operation_id="simulations-list", summary="List simulations",
+            openapi_extra=_LIST_QUERY.openapi_extra)
 def list_all(
-    query: Annotated[ListQuery, Query()], session: SessionDep, settings: SettingsDep, request: Request,
-    caller: CallerDep,
+    query: Annotated[ListQuery, Depends(_LIST_QUERY.dependency)], session: SessionDep, settings: SettingsDep,
+    request: Request, caller: CallerDep,
 ):
     """Filter on engine, material, status and ranges of inputs and metrics (``<column>_min``,
     ``<column>_max``, inclusive), sort, and page through the results."""
