@@ -252,6 +252,15 @@ itself (``TETHERNET_BENCH_API_BEFORE=HEAD``): POST 520 and 525/s, 3.83 and 3.95 
 and 1.43 ms. No bias shown; the spread of one run of the same code is up to 15 % in API CPU, so a ratio of one
 run within that says nothing, and the one-process alternating rounds above are the GET's measurement.
 
+Then the list of runs (``GET /v1/simulations?limit=20``, 31 queued runs, what the dashboard polls), one API process,
+h2load with 6 connections, 2,000 pages, 5 rounds alternating against cb2bacb: **embedded 3.95 -> 2.04 ms** of API
+CPU per page (0.52x), **PostgreSQL + Redis with a key 4.24 -> 2.62 ms** (0.62x). Three changes, each measured the
+same way against the one before: a page reads the 21 columns its items show instead of whole rows (62, the
+scenario's JSON among them; 8.68 -> 5.96 ms embedded, 0.69x, on a busier machine), the 60 filters validated by
+pydantic in one call instead of FastAPI's field-by-field reading (``app.api.query_model``; 4.56 -> 3.43 ms, 0.75x),
+and the embedded files' URLs resolved once per data directory instead of at each of a request's two to seven asks
+(``app.core.config``; the embedded GET of one run 0.66 -> 0.53 ms, 0.80x).
+
 Size: ``TETHERNET_BENCH_API_SIZE`` = ``small`` (about 3 min per mode), ``default`` (about 5 min per mode)
 or ``full``; ``TETHERNET_BENCH_API_MODES`` = ``pg``, ``embedded`` or ``pg,embedded`` (default both).
 ``TETHERNET_BENCH_API_BEFORE`` names the revision compared against, ``TETHERNET_BENCH_API_WORKERS`` the API processes,

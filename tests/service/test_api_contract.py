@@ -144,3 +144,16 @@ def test_the_sensitivity_row_schema_has_the_tables_own_keys():
     from sim.campaign.sensitivity import TABLE_FIELDS
 
     assert set(SensitivityRow.model_fields) == set(TABLE_FIELDS)
+
+
+def test_every_filter_of_the_list_is_documented_and_checked_at_its_name(document, client):
+    """The list's query model is read by pydantic in one call (``app.api.query_model``) and documented by FastAPI's
+    writer for the model: each field a query parameter of ``simulations-list``, each refused at its own name."""
+    from app.services.queries import ListQuery
+
+    listing = {p["name"]: p for p in document["paths"]["/v1/simulations"]["get"]["parameters"]}
+    assert set(listing) == set(ListQuery.model_fields) and all(p["in"] == "query" for p in listing.values())
+    for name in ("speed_min", "peak_contact_force_max", "offset"):
+        refused = client.get("/v1/simulations", params={name: "many"})
+        assert refused.status_code == 422 and refused.json()["field"] == name, refused.text
+    assert client.get("/v1/simulations", params={"speed_min": "1e3", "converged": "true"}).json()["total"] == 0
