@@ -13,7 +13,7 @@ import logging
 from collections.abc import Sequence
 from typing import Any
 
-from sqlalchemy import select, update
+from sqlalchemy import insert, select, update
 from sqlalchemy.orm import Session, load_only
 
 from app.core import broker
@@ -25,7 +25,7 @@ from app.db.models import Campaign, Simulation, new_id, utcnow
 from app.db.statuses import CampaignStatus, SimulationStatus
 from app.services import idempotency, queue
 from app.services.limits import check_work_limits, explain_bounds
-from app.services.submission import simulation_row
+from app.services.submission import simulation_values
 from sim.campaign.designs import (
     MAX_CAMPAIGN_MEMBERS,
     MAX_CAMPAIGN_NODE_STEPS,
@@ -165,10 +165,9 @@ def submit_campaign(session: Session, settings: Settings, spec: CampaignSpec,
     if idempotency_key is not None:
         idempotency.remember(session, scope, idempotency_key, request_hash, 202,
                              {"id": campaign.id, "members": len(members)})
-    ids = []
     now = utcnow()
-    for member in members:
-        row = simulation_row(
+    rows = [
+        simulation_values(
             member.scenario,
             id=new_id(),
             sent_at=now,
@@ -179,8 +178,13 @@ def submit_campaign(session: Session, settings: Settings, spec: CampaignSpec,
             campaign_inputs=member.inputs,
             team=team,
         )
-        ids.append(row.id)
-        session.add(row)
+        for member in members
+    ]
+    ids = [row["id"] for row in rows]
+    # One bulk INSERT (the campaign's row is flushed before it) instead of an ORM object added per member: the
+    # submission of 10,000 Monte Carlo members on SQLite, in process, 5.1 / 7.8 / 6.9 -> 4.6 / 6.2 / 4.6 s of CPU
+    # (three rounds alternating, a busy machine; twenty-fifth session).
+    session.execute(insert(Simulation), rows)
     prior = idempotency.commit_or_replay(session, scope, idempotency_key, request_hash)
     if prior is not None:
         return session.get(Campaign, prior.response["id"])
