@@ -70,14 +70,16 @@ def _invalid(field: str, message: str, member: int | None = None, kind: str = "i
 
 
 SHOT_PATHS = {"bullets.speed", "bullets.shooting_angle"}
-"""Inputs that change neither a member's work nor its output size (see ``_work_signature``)."""
+"""Inputs that change neither a member's work nor its output size when it has no target (see ``_work_signature``).
+With a target they do: how fast the net closes on it sets when the contact's finer step starts (the capture
+study's base: 2.28e7 node-steps at 10 m/s, 2.84e7 at 28 m/s)."""
 
 
 def check_total_before_expanding(spec: CampaignSpec, settings: Settings, limits: CampaignLimits) -> None:
     """When the design varies only how the bullets are shot, every member has the base's work and output:
     check the base's per-run limits once and the campaign's total work, before any member is validated
     (validating thousands of members costs seconds of API time)."""
-    if not set(spec.varied_paths()) <= SHOT_PATHS:
+    if spec.base.target is not None or not set(spec.varied_paths()) <= SHOT_PATHS:
         return
     try:
         check_work_limits(spec.base, settings)
@@ -116,8 +118,9 @@ def checked_members(settings: Settings, spec: CampaignSpec) -> list[Member]:
         raise _invalid(error.field, message, error.member, kind=kind, title=title) from error
     checked: set[str] = set()
     for member in members:
-        # The service's per-run limits depend on the net, the numerics and the knot masses, not on how
-        # the bullets are shot: check each distinct configuration once (each check builds the net).
+        # The service's per-run limits depend on the net, the numerics and the knot masses, and on how the
+        # bullets are shot only with a target (SHOT_PATHS): check each distinct configuration once (each check
+        # builds the net).
         key = _work_signature(member.scenario)
         if key in checked:
             continue
@@ -214,8 +217,9 @@ def _work_signature(scenario) -> str:
     import json
 
     data = scenario.model_dump(mode="json")
-    data["bullets"].pop("speed", None)
-    data["bullets"].pop("shooting_angle", None)
+    if scenario.target is None:
+        for path in SHOT_PATHS:
+            data["bullets"].pop(path.split(".", 1)[1], None)
     return json.dumps(data, sort_keys=True)
 
 

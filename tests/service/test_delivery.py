@@ -205,6 +205,63 @@ def test_an_over_limit_campaign_is_refused_before_its_members_are_validated(clie
     assert _count(settings) == 0
 
 
+CAPTURE_BASE = {
+    "approach": {"target_distance": 4.5},
+    "target": {"shape": "sphere", "radius": 0.5, "mass": 500.0},
+    "numerics": {"t_end": 3.0, "snapshot_count": 0},
+}
+"""A capture run: how fast the net closes on the target sets when the contact's finer step starts, so the speed
+changes its work (2.28e7 node-steps at 10 m/s, 2.84e7 at 28 m/s for the capture study's base)."""
+
+
+def _capture_work(speed: float) -> tuple[float, float]:
+    """(node-steps, estimated core-seconds) of :data:`CAPTURE_BASE` shot at ``speed`` [m/s]."""
+    scenario = Scenario.model_validate(CAPTURE_BASE).with_overrides({"bullets.speed": speed})
+    return scenario.node_steps(), scenario.engine_object().work(scenario).core_seconds
+
+
+def test_a_campaign_member_shot_faster_at_a_target_is_held_to_the_run_limit(tmp_path):
+    """With a target, a member's work depends on its speed: the per-run limit is checked for each speed, not once
+    for the base's configuration. The member at 28 m/s is above the limit, the base's speed below it: before,
+    the campaign was accepted (202) and its member ran beyond the limit."""
+    slow, fast = _capture_work(10.0)[1], _capture_work(28.0)[1]
+    assert fast > 1.1 * slow
+    settings = migrated_settings(tmp_path, queue=f"q-{tmp_path.name}", max_run_core_seconds=(slow + fast) / 2)
+    spec = {"name": "fast", "base": CAPTURE_BASE,
+            "design": {"kind": "grid", "parameters": {"bullets.speed": [10.0, 28.0]}}}
+    with TestClient(create_app(settings)) as client:
+        response = client.post("/v1/campaigns", json=spec)
+        assert response.status_code == 422, response.text
+        problem = response.json()
+        assert problem["errors"][0]["member"] == 1 and "(member 1)" in problem["detail"], problem
+        assert "this service's limit" in problem["detail"] and problem["errors"][0]["type"] == "work_limit"
+        assert client.post("/v1/campaigns", json={**spec, "design": {"kind": "grid", "parameters": {
+            "bullets.speed": [9.0, 10.0]}}}).status_code == 202
+    assert _count(settings) == 2
+
+
+def test_a_capture_campaigns_total_work_counts_each_members_speed(tmp_path):
+    """The campaign's total work with a target is its members' (their speeds' contact steps), not the base's times
+    the member count: slow members of a base shot at 28 m/s need less than twice the base's work, and a limit
+    between the two admits them (before, the base's estimate refused the campaign); above it, they are refused."""
+    fast_base = {**CAPTURE_BASE, "bullets": {"speed": 28.0}}
+    base_work = _capture_work(28.0)[0]
+    total = _capture_work(10.0)[0] + _capture_work(10.5)[0]
+    assert total < 0.9 * 2 * base_work
+    settings = migrated_settings(tmp_path, queue=f"q-{tmp_path.name}",
+                                 max_campaign_node_steps=(total + 2 * base_work) / 2)
+    spec = {"name": "slow", "base": fast_base,
+            "design": {"kind": "grid", "parameters": {"bullets.speed": [10.0, 10.5]}}}
+    with TestClient(create_app(settings)) as client:
+        accepted = client.post("/v1/campaigns", json=spec)
+        assert accepted.status_code == 202, accepted.text
+        refused = client.post("/v1/campaigns", json={**spec, "design": {"kind": "grid", "parameters": {
+            "bullets.speed": [27.0, 28.0]}}})
+    assert refused.status_code == 422 and refused.json()["field"] == "design", refused.text
+    assert "node-steps" in refused.json()["detail"]
+    assert _count(settings) == 2
+
+
 def test_a_consumer_idle_while_jobs_wait_is_restarted(settings):
     """A worker with a free pool slot that takes nothing while messages wait (kombu counting a failed
     acknowledgement as in flight for ever, with prefetch 1) restarts itself; a busy one does not."""
