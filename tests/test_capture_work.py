@@ -107,10 +107,14 @@ def test_a_target_too_light_to_resolve_is_refused_at_its_mass():
     assert "reduce numerics.t_end" in error["msg"] and "reduce target.mass" not in error["msg"]
 
 
-def test_a_capture_run_beyond_a_work_limit_at_the_default_contact_is_told_to_shorten_t_end():
+@pytest.mark.parametrize("target_mass", [1000.0, 500.0])
+def test_a_capture_run_beyond_a_work_limit_at_the_default_contact_is_told_to_shorten_t_end(target_mass):
     """At the default contact the contact intervals run to numerics.t_end: that is the field named first, and the
-    message says what share of the estimate the contact step is."""
-    scenario = Scenario.model_validate({**BASELINE_CAPTURE, "numerics": {"t_end": 30.0}})
+    message says what share of the estimate the contact step is. A 500 kg target makes the contact step finer by
+    3e-4 only (the net's point, not the body, sets the reduced mass): it was named first, "target.mass 500 kg
+    makes it 1 times finer than at its default 1000 kg"."""
+    target = {**BASELINE_CAPTURE["target"], "mass": target_mass}
+    scenario = Scenario.model_validate({**BASELINE_CAPTURE, "target": target, "numerics": {"t_end": 30.0}})
     engine = get_engine(scenario.engine)
     limit = engine.work(scenario).core_seconds / 2
     with pytest.raises(ScenarioError) as raised:

@@ -235,14 +235,20 @@ class MassSpringStepper:
         self._rows = (np.zeros((size, coupling.BODY_SIZE)), np.zeros((size, coupling.CONTACT_ROW)))
         return self._rows
 
+FINER_NAMED = 1.01
+"""How many times finer [-] than at its default a field must make the contact step to be named as what makes it
+fine (first among a work limit's fields, and in its advice): a 500 kg target makes it 1.0003 times finer than the
+default 1000 kg one, and was named first, "1 times finer"."""
+
+
 def _stiffer_than_default(scenario: Scenario) -> dict[str, float]:
     """The contact stiffness fields whose step limit is finer than at the contact section's defaults, with how
-    many times finer [-], among those that set the contact step (the finest limit)."""
+    many times finer [-] (at least :data:`FINER_NAMED`), among those that set the contact step (the finest limit)."""
     limits = contact_step_limits(scenario)
     defaults = contact_step_limits(scenario.model_copy(update={"contact": type(scenario.contact)()}))
     default_step = min(defaults.values())
     return {field: default_step / limit for field, limit in limits.items()
-            if limit < default_step * (1 - 1e-9)}
+            if default_step / limit >= FINER_NAMED}
 
 
 def _finer_than_default(scenario: Scenario) -> dict[str, float]:
@@ -257,13 +263,14 @@ def _finer_than_default(scenario: Scenario) -> dict[str, float]:
 
 def _lighter_than_default(scenario: Scenario) -> float | None:
     """How many times finer [-] the contact step is than against a target of the default mass (and the shape's
-    own inertia), if the target's mass makes it finer: a contact resolves the pair of the net's point and the
-    body (``sim.capture.contact.reduced_mass``), stiffer than the point alone when the body is light."""
+    own inertia), if the target's mass makes it finer by at least :data:`FINER_NAMED`: a contact resolves the pair
+    of the net's point and the body (``sim.capture.contact.reduced_mass``), stiffer than the point alone when the
+    body is light."""
     target = scenario.target
     default_mass = type(target).model_fields["mass"].default
     heavy = scenario.model_copy(update={"target": target.model_copy(update={"mass": default_mass, "inertia": None})})
     step, heavy_step = min(contact_step_limits(scenario).values()), min(contact_step_limits(heavy).values())
-    return heavy_step / step if step < heavy_step * (1 - 1e-9) else None
+    return heavy_step / step if heavy_step / step >= FINER_NAMED else None
 
 
 COMPANION_STABILITY_MARGIN = 0.97
