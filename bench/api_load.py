@@ -261,6 +261,13 @@ pydantic in one call instead of FastAPI's field-by-field reading (``app.api.quer
 and the embedded files' URLs resolved once per data directory instead of at each of a request's two to seven asks
 (``app.core.config``; the embedded GET of one run 0.66 -> 0.53 ms, 0.80x).
 
+Both sessions' work against 0b0f872 (the twenty-fourth session's start), keys required, in this benchmark, two
+runs 1.5 h after the ones above, when the machine gave every request about twice the CPU of the morning's runs (load
+1.0-3.3, nothing else in this container: the host): GET sustained 639 -> 819/s and 612 -> 675/s, API CPU per GET
+3.22 -> 2.59 and 3.26 -> 2.57 ms (0.80x, 0.79x), p99 at half rate 34 -> 47 and 40 -> 31 ms; POST 244 -> 327/s and
+263 -> 255/s, 8.31 -> 7.16 and 8.36 -> 6.83 ms (0.86x, 0.82x). Issue 13's aims are not met on the machine of that
+hour by either tree; the same-command ratios are this benchmark's figure, the rates are the hour's.
+
 Size: ``TETHERNET_BENCH_API_SIZE`` = ``small`` (about 3 min per mode), ``default`` (about 5 min per mode)
 or ``full``; ``TETHERNET_BENCH_API_MODES`` = ``pg``, ``embedded`` or ``pg,embedded`` (default both).
 ``TETHERNET_BENCH_API_BEFORE`` names the revision compared against, ``TETHERNET_BENCH_API_WORKERS`` the API processes,
