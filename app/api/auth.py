@@ -16,7 +16,7 @@ from __future__ import annotations
 import ipaddress
 import time
 from dataclasses import dataclass
-from functools import partial
+from functools import cache, partial
 from typing import Annotated
 
 from fastapi import Depends
@@ -166,16 +166,9 @@ def _first_row(connection: Connection, statement: Select, params: dict) -> Row |
     return connection.execute(statement, params).first()
 
 
-_joined: dict[int, tuple[Select, Select]] = {}
-"""Each statement :meth:`Caller.read_row` read, with its join to a key (by the statement's ``id()``, the statement
-kept so that its ``id()`` is not reused): built once, as SQLAlchemy's statement cache wants."""
-
-
+@cache  # a statement is hashed by identity: each one read is joined to a key once, as SQLAlchemy's cache wants
 def _beside_key(statement: Select) -> Select:
-    entry = _joined.get(id(statement))
-    if entry is None or entry[0] is not statement:
-        entry = _joined[id(statement)] = (statement, keys.beside_key(statement))
-    return entry[1]
+    return keys.beside_key(statement)
 
 
 _known_keys: dict[tuple[str, str], tuple[float, Access]] = {}

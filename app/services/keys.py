@@ -106,9 +106,15 @@ def find(db: Session | Connection, token: str) -> Row | None:
     a connection."""
     digest = hash_token(token)
     row = db.execute(_BY_HASH, {"digest": digest}).first()
-    if row is None or row.revoked_at is not None or not hmac.compare_digest(row.key_hash, digest):
+    if row is None or not _active(digest, row.key_hash, row.revoked_at):
         return None
     return row
+
+
+def _active(digest: str, key_hash: str, revoked_at) -> bool:
+    """Whether the key found by its hash is the token's (compared in constant time after the indexed look-up) and
+    not revoked."""
+    return revoked_at is None and hmac.compare_digest(key_hash, digest)
 
 
 _KEY_BESIDE = (
@@ -134,7 +140,7 @@ def find_beside(db: Session | Connection, token: str, joined: Select, params: di
     gives it (``id``, ``team``, ``admin``) or None, and the row when the key is active and the read found one."""
     digest = hash_token(token)
     row = db.execute(joined, {**params, "digest": digest}).first()
-    if row is None or row.key_revoked_at is not None or not hmac.compare_digest(row.key_hash, digest):
+    if row is None or not _active(digest, row.key_hash, row.key_revoked_at):
         return None, None
     key = _KeyFound(id=row.key_id, team=row.key_team, admin=row.key_admin)
     return key, (row if row.id is not None else None)
