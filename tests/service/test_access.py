@@ -26,7 +26,7 @@ from app.db.models import Simulation, SimulationOutput, utcnow
 from app.db.session import session_scope
 from app.db.statuses import SimulationStatus
 from app.services import keys
-from tests.service.conftest import DATABASES, postgres_database
+from tests.service.conftest import DATABASES, migrated_settings, postgres_database
 from tests.service.stack import ROOT, Stack, free_port
 
 CAMPAIGN = {
@@ -320,9 +320,7 @@ def test_with_a_key_cache_a_key_revoked_elsewhere_is_trusted_for_that_long_and_r
     now = [1000.0]
     monkeypatch.setattr(auth_module, "time", type("Clock", (), {"monotonic": staticmethod(lambda: now[0])}))
     auth_module.forget_key_check()
-    cached = Settings(data_dir=tmp_path, auth="required", key_cache_seconds=5.0)
-    cached.ensure_data_dir()
-    migrate.upgrade(cached.resolved_database_url)
+    cached = migrated_settings(tmp_path, auth="required", key_cache_seconds=5.0)
     with session_scope(cached.resolved_database_url) as session:
         elsewhere = keys.create(session, "cache-team")
         here = keys.create(session, "cache-team")
@@ -349,10 +347,8 @@ def test_with_a_key_cache_a_key_revoked_elsewhere_is_trusted_for_that_long_and_r
 def test_without_a_key_cache_a_key_revoked_elsewhere_is_refused_at_the_next_call(tmp_path):
     """The default (``TETHERNET_KEY_CACHE_SECONDS=0``): every call looks its key up, the GET of one run too."""
     auth_module.forget_key_check()
-    strict = Settings(data_dir=tmp_path, auth="required")
+    strict = migrated_settings(tmp_path, auth="required")
     assert strict.key_cache_seconds == 0
-    strict.ensure_data_dir()
-    migrate.upgrade(strict.resolved_database_url)
     with session_scope(strict.resolved_database_url) as session:
         made = keys.create(session, "strict-team")
     with TestClient(create_app(strict)) as client:
