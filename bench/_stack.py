@@ -72,7 +72,7 @@ class Service:
         self.keep_logs = False
 
     def migrate(self) -> None:
-        subprocess.run([*self.command, "db", "upgrade"], env=self.env, cwd=self.tree, check=True, capture_output=True)
+        self.command_output("db", "upgrade")
 
     def command_output(self, *args: str) -> str:
         """The standard output of ``tethernet ARGS`` on this installation (``keys create ...``)."""
