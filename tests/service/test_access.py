@@ -21,7 +21,7 @@ from app.api import auth as auth_module
 from app.api.auth import KEY_CHECK_INTERVAL, RefuseToStart, startup_mode
 from app.api.main import create_app
 from app.core.config import Settings
-from app.db import arrays, migrate
+from app.db import arrays
 from app.db.models import Simulation, SimulationOutput, utcnow
 from app.db.session import session_scope
 from app.db.statuses import SimulationStatus
@@ -43,10 +43,7 @@ def settings(request, tmp_path_factory) -> Iterator[Settings]:
         extra = {}
         if request.param == "postgresql":  # a database of its own: its keys must not reach the other tests
             extra["database_url"] = cleanup.enter_context(postgres_database())
-        settings = Settings(data_dir=data_dir, queue=f"tethernet-access-{request.param}", **extra)
-        settings.ensure_data_dir()
-        migrate.upgrade(settings.resolved_database_url)
-        yield settings
+        yield migrated_settings(data_dir, queue=f"tethernet-access-{request.param}", **extra)
 
 
 @pytest.fixture(scope="module")
@@ -298,9 +295,7 @@ def test_the_check_for_a_key_is_asked_again_after_its_interval(tmp_path, monkeyp
     call), and so is its revocation."""
     monkeypatch.setattr(auth_module, "KEY_CHECK_INTERVAL", 0.0)
     auth_module.forget_key_check()
-    fresh = Settings(data_dir=tmp_path, auth="auto")
-    fresh.ensure_data_dir()
-    migrate.upgrade(fresh.resolved_database_url)
+    fresh = migrated_settings(tmp_path, auth="auto")
     with TestClient(create_app(fresh)) as client:
         assert client.get("/v1/simulations").status_code == 200
         with session_scope(fresh.resolved_database_url) as session:

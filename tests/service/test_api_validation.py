@@ -11,7 +11,7 @@ from fastapi.testclient import TestClient
 
 from app.api.main import create_app
 from app.core.config import Settings
-from app.db import migrate
+from tests.service.conftest import migrated_settings
 
 PROBLEM = "application/problem+json"
 
@@ -19,10 +19,7 @@ PROBLEM = "application/problem+json"
 @pytest.fixture(scope="module")
 def settings(tmp_path_factory) -> Settings:
     data_dir = tmp_path_factory.mktemp("api")
-    settings = Settings(data_dir=data_dir, queue="tethernet-validation", max_knots_per_side=21, max_t_end=10.0)
-    settings.ensure_data_dir()
-    migrate.upgrade(settings.resolved_database_url)
-    return settings
+    return migrated_settings(data_dir, queue="tethernet-validation", max_knots_per_side=21, max_t_end=10.0)
 
 
 @pytest.fixture(scope="module")

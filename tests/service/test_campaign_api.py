@@ -16,7 +16,7 @@ import pytest
 from app.api.schemas import ResultsPage
 from sim import Scenario, simulate
 from sim.campaign.sensitivity import dependency
-from tests.service.stack import Stack, wait_until
+from tests.service.stack import Stack, start_stack, wait_until
 from tethernet.cli import main as tethernet
 
 pytestmark = [pytest.mark.integration, pytest.mark.timeout(300)]
@@ -50,16 +50,11 @@ FINISHED = ("succeeded", "completed", "failed", "cancelled")
 
 @pytest.fixture(scope="module")
 def stack(tmp_path_factory):
-    running = Stack(tmp_path_factory.mktemp("campaigns"))
-    running.env.update(TETHERNET_CAMPAIGN_CHUNK_SIZE="8", TETHERNET_MAX_CAMPAIGN_MEMBERS="40",
-                       TETHERNET_TASK_SOFT_TIME_LIMIT=str(SOFT_TIME_LIMIT))
-    try:
-        running.cli("db", "upgrade")
-        running.start_api()
-        running.start_worker("w1")
-    except BaseException:
-        running.close()
-        raise
+    def limits(running: Stack) -> None:
+        running.env.update(TETHERNET_CAMPAIGN_CHUNK_SIZE="8", TETHERNET_MAX_CAMPAIGN_MEMBERS="40",
+                           TETHERNET_TASK_SOFT_TIME_LIMIT=str(SOFT_TIME_LIMIT))
+
+    running = start_stack(tmp_path_factory.mktemp("campaigns"), ("w1",), before_api=limits)
     yield running
     running.close()
 

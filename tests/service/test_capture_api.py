@@ -14,7 +14,7 @@ import json
 import pytest
 
 from sim.campaign.capture import wilson_interval
-from tests.service.stack import ROOT, Stack, wait_until
+from tests.service.stack import ROOT, Stack, start_stack, wait_until
 
 pytestmark = [pytest.mark.integration, pytest.mark.timeout(300)]
 
@@ -37,14 +37,7 @@ STUDY = {
 
 @pytest.fixture(scope="module")
 def stack(tmp_path_factory):
-    running = Stack(tmp_path_factory.mktemp("capture"))
-    try:
-        running.cli("db", "upgrade")
-        running.start_api()
-        running.start_worker("w1")
-    except BaseException:
-        running.close()
-        raise
+    running = start_stack(tmp_path_factory.mktemp("capture"), ("w1",))
     yield running
     running.close()
 

@@ -14,7 +14,6 @@ from sqlalchemy import func, select, text
 from app.api.main import create_app
 from app.core import broker
 from app.core.config import Settings
-from app.db import migrate
 from app.db.models import Campaign, Simulation, WorkerRow, utcnow
 from app.db.session import session_factory
 from app.services import queue
@@ -168,8 +167,7 @@ def test_health_is_503_when_jobs_are_queued_and_no_worker_is_alive(client, setti
 
 
 def test_health_names_the_part_down_without_hosts(tmp_path):
-    settings = Settings(data_dir=tmp_path, broker_url="redis://127.0.0.1:1/0", broker_timeout=1)
-    migrate.upgrade(settings.resolved_database_url)
+    settings = migrated_settings(tmp_path, broker_url="redis://127.0.0.1:1/0", broker_timeout=1)
     with TestClient(create_app(settings)) as client:
         body = client.get("/v1/health").json()
     assert not body["broker"]["ok"] and "127.0.0.1" not in body["broker"]["detail"]

@@ -8,10 +8,9 @@ import pytest
 from fastapi.testclient import TestClient
 
 from app.api.main import create_app
-from app.core.config import Settings
-from app.db import migrate
 from sim import Scenario
 from sim.campaign import load_spec
+from tests.service.conftest import migrated_settings
 
 MONTE_CARLO_OVER_MATERIALS = {
     "name": "mc over materials",
@@ -26,8 +25,7 @@ MONTE_CARLO_OVER_MATERIALS = {
 
 @pytest.fixture
 def client(tmp_path):
-    settings = Settings(data_dir=tmp_path, max_campaign_members=100)
-    migrate.upgrade(settings.resolved_database_url)
+    settings = migrated_settings(tmp_path, max_campaign_members=100)
     with TestClient(create_app(settings)) as client:
         yield client
 

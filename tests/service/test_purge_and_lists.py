@@ -12,21 +12,18 @@ from sqlalchemy import func, select
 
 from app.api.main import create_app
 from app.core.config import Settings
-from app.db import migrate
 from app.db.models import Campaign, Simulation, SimulationOutput
 from app.db.session import session_scope
-from tests.service.conftest import DATABASES
+from tests.service.conftest import DATABASES, migrated_settings
 from tests.service.test_access import CAMPAIGN, succeeded_with_outputs
 
 
 @pytest.fixture(scope="module", params=DATABASES)
 def settings(request, tmp_path_factory) -> Settings:
     extra = {"database_url": request.getfixturevalue("postgres_url")} if request.param == "postgresql" else {}
-    settings = Settings(data_dir=tmp_path_factory.mktemp("purge"), queue=f"tethernet-purge-{request.param}",
-                        auth="open", **extra)  # the PostgreSQL database is shared with keyed tests
-    settings.ensure_data_dir()
-    migrate.upgrade(settings.resolved_database_url)
-    return settings
+    # auth open: the PostgreSQL database is shared with keyed tests
+    return migrated_settings(tmp_path_factory.mktemp("purge"), queue=f"tethernet-purge-{request.param}", auth="open",
+                             **extra)
 
 
 @pytest.fixture(scope="module")

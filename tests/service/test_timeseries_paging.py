@@ -11,12 +11,12 @@ import pytest
 from fastapi.testclient import TestClient
 
 from app.api.main import create_app
-from app.core.config import Settings
-from app.db import arrays, migrate
+from app.db import arrays
 from app.db.session import session_factory
 from app.services import outputs
 from app.services.submission import simulation_row
 from sim import Scenario, simulate
+from tests.service.conftest import migrated_settings
 from worker import jobs
 
 TINY = {"net": {"knots_per_side": 3}, "numerics": {"t_end": 1.0, "output_interval": 1e-4, "snapshot_count": 2,
@@ -25,8 +25,7 @@ TINY = {"net": {"knots_per_side": 3}, "numerics": {"t_end": 1.0, "output_interva
 
 @pytest.fixture(scope="module")
 def stored(tmp_path_factory):
-    settings = Settings(data_dir=tmp_path_factory.mktemp("paging"))
-    migrate.upgrade(settings.resolved_database_url)
+    settings = migrated_settings(tmp_path_factory.mktemp("paging"))
     scenario = Scenario.model_validate(TINY)
     session = session_factory(settings.resolved_database_url)()
     row = simulation_row(scenario)
