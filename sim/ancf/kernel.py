@@ -429,14 +429,22 @@ def controlled_step(
 
 
 @njit(cache=True)
+def _kinetic_energy(v, indptr, indices, data, momentum_work):
+    """``E_kin = 1/2 q'^T M q'`` [J] with the consistent mass matrix (CSR ``indptr, indices, data``);
+    ``momentum_work`` (V, 3) receives ``M q'``."""
+    mass_product(indptr, indices, data, v, momentum_work)
+    kinetic = 0.0
+    for i in range(v.shape[0]):
+        kinetic += 0.5 * (v[i, 0] * momentum_work[i, 0] + v[i, 1] * momentum_work[i, 1] + v[i, 2] * momentum_work[i, 2])
+    return kinetic
+
+
+@njit(cache=True)
 def _energy(q, v, model, momentum_work):
     """E_kin + E_el of the state [J] (as :func:`measure`, without the sample's other figures)."""
     (elements, weight, ds, dds, axial, damping, bending, tension_only, indptr, indices, data, lumped,
      ballistic, reflective, env, active, held, flip_count, in_matrix, environment_work) = model
-    mass_product(indptr, indices, data, v, momentum_work)
-    kinetic = 0.0
-    for i in range(q.shape[0]):
-        kinetic += 0.5 * (v[i, 0] * momentum_work[i, 0] + v[i, 1] * momentum_work[i, 1] + v[i, 2] * momentum_work[i, 2])
+    kinetic = _kinetic_energy(v, indptr, indices, data, momentum_work)
     return kinetic + strain_energy(q, elements, weight, ds, dds, axial, bending, tension_only, KINK_WIDTH)
 
 
@@ -444,14 +452,11 @@ def _energy(q, v, model, momentum_work):
 def measure(q, v, model, translation_weight, bullets, bullet_pos, bullet_vel, com, com_vel, momentum_work):
     """Fill one sample: bullet states (4, 3), centre of mass and its velocity (3,); return (E_kin, E_el) [J].
 
-    ``E_kin = 1/2 q'^T M q'`` with the consistent mass matrix; the centre of mass is the first moment
-    ``sum_v w_v q_v`` over the total mass (``w = M u``, ``u`` the rigid translation)."""
+    ``E_kin`` as :func:`_kinetic_energy`; the centre of mass is the first moment ``sum_v w_v q_v`` over the
+    total mass (``w = M u``, ``u`` the rigid translation)."""
     (elements, weight, ds, dds, axial, damping, bending, tension_only, indptr, indices, data, lumped,
      ballistic, reflective, env, active, held, flip_count, in_matrix, environment_work) = model
-    mass_product(indptr, indices, data, v, momentum_work)
-    kinetic = 0.0
-    for i in range(q.shape[0]):
-        kinetic += 0.5 * (v[i, 0] * momentum_work[i, 0] + v[i, 1] * momentum_work[i, 1] + v[i, 2] * momentum_work[i, 2])
+    kinetic = _kinetic_energy(v, indptr, indices, data, momentum_work)
     total = 0.0
     for k in range(3):
         com[k] = 0.0
