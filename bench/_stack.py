@@ -1,6 +1,8 @@
 """A service installation for the benchmarks: an embedded (SQLite database and broker) data directory, the
 API and one ``tethernet worker`` started from a source tree (this checkout, or another revision exported
-with :func:`export_tree` for a before/after comparison in the same command), stopped at the end."""
+with :func:`export_tree` for a before/after comparison in the same command), stopped at the end; and the
+servers of the production case for it: a PostgreSQL database of its own on the shared server
+(:func:`postgres_database`) and a redis-server of its own (:class:`RedisServer`)."""
 
 from __future__ import annotations
 
@@ -16,9 +18,14 @@ import tarfile
 import tempfile
 import time
 import urllib.request
+import uuid
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+PG_ADMIN_URL = os.environ.get("TETHERNET_BENCH_PG_ADMIN", "postgresql://postgres@127.0.0.1:5432/test")
+"""The PostgreSQL server's administrative URL, on which each benchmark creates and drops a database of its own."""
 
 BEFORE = "df75dc9"
 """The revision compared against by default: the service as it was before the campaign path was shared (its
@@ -132,4 +139,59 @@ class Service:
     def __exit__(self, kind, *_exc) -> None:
         if kind is not None:
             self.keep_logs = True
+        self.close()
+
+
+@contextmanager
+def postgres_database() -> Iterator[str]:
+    """The SQLAlchemy URL of a new database on the server of ``PG_ADMIN_URL``, dropped afterwards."""
+    import psycopg
+
+    name = f"tethernet_bench_{os.getpid()}_{uuid.uuid4().hex[:6]}"
+    with psycopg.connect(PG_ADMIN_URL, autocommit=True) as admin:
+        admin.execute(f'CREATE DATABASE "{name}"')
+    base = PG_ADMIN_URL.rsplit("/", 1)[0].replace("postgresql://", "postgresql+psycopg://", 1)
+    try:
+        yield f"{base}/{name}"
+    finally:
+        with psycopg.connect(PG_ADMIN_URL, autocommit=True) as admin:
+            admin.execute(f'DROP DATABASE IF EXISTS "{name}" WITH (FORCE)')
+
+
+class RedisServer:
+    """A redis-server of the benchmark's own (no persistence) on a free port, stopped by its PID; nothing of the
+    shared one is touched, so nothing is left to clean there."""
+
+    def __init__(self):
+        self.port = free_port()
+        self.url = f"redis://127.0.0.1:{self.port}/0"
+        self.process = subprocess.Popen(
+            ["redis-server", "--port", str(self.port), "--bind", "127.0.0.1", "--save", "", "--appendonly", "no"],
+            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+        import redis
+
+        deadline = time.monotonic() + 20
+        while True:
+            try:
+                redis.Redis(port=self.port).ping()
+                return
+            except redis.ConnectionError:
+                if time.monotonic() > deadline:
+                    self.close()
+                    raise
+                time.sleep(0.05)
+
+    def close(self) -> None:
+        if self.process.poll() is None:
+            os.kill(self.process.pid, signal.SIGTERM)
+            try:
+                self.process.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                os.kill(self.process.pid, signal.SIGKILL)
+                self.process.wait()
+
+    def __enter__(self) -> RedisServer:
+        return self
+
+    def __exit__(self, *_exc) -> None:
         self.close()

@@ -282,7 +282,6 @@ import json
 import math
 import os
 import shutil
-import signal
 import sqlite3
 import statistics
 import subprocess
@@ -296,7 +295,7 @@ from pathlib import Path
 
 import numpy as np
 
-from bench._stack import ROOT, Service, export_tree, free_port, http
+from bench._stack import PG_ADMIN_URL, ROOT, RedisServer, Service, export_tree, http, postgres_database
 
 BEFORE = os.environ.get("TETHERNET_BENCH_API_BEFORE", "9bf5631")
 """main before the second pass on the API's hot path (issue 13): uvloop, httptools and the kept pool in."""
@@ -313,7 +312,6 @@ MAX_RATE = 6000.0
 NEW_DEPENDENCIES = ("uvloop", "httptools")
 """Modules the service extra added since 445faf9 (uvicorn picks them up when installed): hidden from today's
 tree when its ``pyproject.toml`` does not name them (it was installed without them)."""
-PG_ADMIN_URL = os.environ.get("TETHERNET_BENCH_PG_ADMIN", "postgresql://postgres@127.0.0.1:5432/test")
 LOCUSTFILE = Path(__file__).with_name("_locustfile.py")
 SCENARIO = ROOT / "examples" / "paper-baseline.json"
 USER_RATE = 5.0
@@ -612,7 +610,7 @@ def _hide(modules: tuple[str, ...]) -> Path:
 
 
 @contextmanager
-def installation(tree: Path, mode: str, redis: _Redis | None, hidden: Path | None = None) -> Iterator[dict]:
+def installation(tree: Path, mode: str, redis: RedisServer | None, hidden: Path | None = None) -> Iterator[dict]:
     """The API of ``tree`` (``API_WORKERS`` processes) on a fresh installation, idle until measured: its
     service, the id of one stored run, its database and broker URLs and its queue."""
     queue = f"bench-api-{uuid.uuid4().hex[:8]}"
@@ -621,33 +619,30 @@ def installation(tree: Path, mode: str, redis: _Redis | None, hidden: Path | Non
         env["TETHERNET_KEY_CACHE_SECONDS"] = KEY_CACHE
     if hidden is not None:
         env["PYTHONPATH"] = str(hidden)
-    database = None
-    if mode == "postgres_redis":
-        database, url = _create_database()
-        env.update(TETHERNET_DATABASE_URL=url, TETHERNET_BROKER_URL=redis.url)
-    try:
-        with Service(tree, env=env) as service:
-            service.migrate()
-            key = service.command_output("keys", "create", "--team", "bench").strip() if AUTH == "required" else ""
-            service.start_api(workers=API_WORKERS)
-            scenario = json.loads(SCENARIO.read_text())
-            files = service.data_dir
-            authorization = {"Authorization": f"Bearer {key}"} if key else {}
-            yield {
-                "service": service,
-                "key": key,
-                "target": http("POST", f"{service.base}/v1/simulations", scenario, authorization)["id"],
-                "database_url": env.get("TETHERNET_DATABASE_URL") or f"sqlite:///{files / 'tethernet.sqlite'}",
-                "broker_url": env.get("TETHERNET_BROKER_URL") or f"sqla+sqlite:///{files / 'broker.sqlite'}",
-                "queue": queue,
-                "servers": (lambda: _server_cpu(url, redis.process.pid)) if database else (lambda: {}),
-            }
-    finally:
-        if database:
-            _drop_database(database)
+    with ExitStack() as servers:
+        url = None
+        if mode == "postgres_redis":
+            url = servers.enter_context(postgres_database())
+            env.update(TETHERNET_DATABASE_URL=url, TETHERNET_BROKER_URL=redis.url)
+        service = servers.enter_context(Service(tree, env=env))
+        service.migrate()
+        key = service.command_output("keys", "create", "--team", "bench").strip() if AUTH == "required" else ""
+        service.start_api(workers=API_WORKERS)
+        scenario = json.loads(SCENARIO.read_text())
+        files = service.data_dir
+        authorization = {"Authorization": f"Bearer {key}"} if key else {}
+        yield {
+            "service": service,
+            "key": key,
+            "target": http("POST", f"{service.base}/v1/simulations", scenario, authorization)["id"],
+            "database_url": url or f"sqlite:///{files / 'tethernet.sqlite'}",
+            "broker_url": env.get("TETHERNET_BROKER_URL") or f"sqla+sqlite:///{files / 'broker.sqlite'}",
+            "queue": queue,
+            "servers": (lambda: _server_cpu(url, redis.process.pid)) if url else (lambda: {}),
+        }
 
 
-def bench_mode(mode: str, before: Path, hidden: Path, size: str, redis: _Redis | None) -> dict:
+def bench_mode(mode: str, before: Path, hidden: Path, size: str, redis: RedisServer | None) -> dict:
     """Today's API and this checkout's, both started (idle when not measured), measured in turn for each
     generator and endpoint, so that a change of the machine's load between them weighs on both alike. With one
     generator its figures are the mode's; with several, each generator's are under its name."""
@@ -680,55 +675,6 @@ def bench_mode(mode: str, before: Path, hidden: Path, size: str, redis: _Redis |
     return reports[GENERATORS[0]] if len(reports) == 1 else reports
 
 
-def _create_database() -> tuple[str, str]:
-    import psycopg
-
-    name = f"tethernet_bench_{os.getpid()}_{uuid.uuid4().hex[:6]}"
-    with psycopg.connect(PG_ADMIN_URL, autocommit=True) as admin:
-        admin.execute(f'CREATE DATABASE "{name}"')
-    base = PG_ADMIN_URL.rsplit("/", 1)[0].replace("postgresql://", "postgresql+psycopg://", 1)
-    return name, f"{base}/{name}"
-
-
-def _drop_database(name: str) -> None:
-    import psycopg
-
-    with psycopg.connect(PG_ADMIN_URL, autocommit=True) as admin:
-        admin.execute(f'DROP DATABASE IF EXISTS "{name}" WITH (FORCE)')
-
-
-class _Redis:
-    """A redis-server of the benchmark's own (no persistence) on a free port."""
-
-    def __init__(self):
-        self.port = free_port()
-        self.url = f"redis://127.0.0.1:{self.port}/0"
-        self.process = subprocess.Popen(
-            ["redis-server", "--port", str(self.port), "--bind", "127.0.0.1", "--save", "", "--appendonly", "no"],
-            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
-        import redis
-
-        deadline = time.monotonic() + 20
-        while True:
-            try:
-                redis.Redis(port=self.port).ping()
-                return
-            except redis.ConnectionError:
-                if time.monotonic() > deadline:
-                    self.close()
-                    raise
-                time.sleep(0.05)
-
-    def close(self) -> None:
-        if self.process.poll() is None:
-            os.kill(self.process.pid, signal.SIGTERM)
-            try:
-                self.process.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                os.kill(self.process.pid, signal.SIGKILL)
-                self.process.wait()
-
-
 def main() -> dict:
     size = os.environ.get("TETHERNET_BENCH_API_SIZE", "default")
     modes = [m.strip() for m in os.environ.get("TETHERNET_BENCH_API_MODES", "pg,embedded").split(",") if m.strip()]
@@ -742,7 +688,7 @@ def main() -> dict:
     before = export_tree(BEFORE)
     declared = (before / "pyproject.toml").read_text()
     hidden = _hide(tuple(name for name in NEW_DEPENDENCIES if f'"{name}' not in declared))
-    redis_server = _Redis() if "pg" in modes else None
+    redis_server = RedisServer() if "pg" in modes else None
     try:
         for mode in modes:
             name = "postgres_redis" if mode == "pg" else "embedded"

@@ -7,8 +7,8 @@ PostgreSQL + Redis):
   (``started_at`` / ``finished_at`` in SQL) and from submission to the last finish.
 
 Every loop is bounded; the processes (API, workers) are real, started with this interpreter, and always
-stopped. PostgreSQL runs in a database created for the benchmark and dropped afterwards; Redis uses a
-queue of its own whose keys are deleted afterwards.
+stopped (:class:`bench._stack.Service`). PostgreSQL runs in a database created for the benchmark and dropped
+afterwards, Redis as a redis-server of the benchmark's own (:mod:`bench._stack`).
 """
 
 from __future__ import annotations
@@ -16,108 +16,26 @@ from __future__ import annotations
 import asyncio
 import json
 import os
-import signal
-import socket
 import statistics
-import subprocess
-import sys
-import tempfile
 import time
 import uuid
-from pathlib import Path
 
-import httpx
-
+from bench._stack import ROOT, RedisServer, Service, postgres_database
 from tethernet_client import Client
 
-ROOT = Path(__file__).resolve().parents[1]
 CLIENTS = 50
 POSTS = 200
 GETS = 2000
 RUNS = POSTS
 WORKERS = 2
-PG_ADMIN_URL = os.environ.get("TETHERNET_BENCH_PG_ADMIN", "postgresql://postgres@127.0.0.1:5432/test")
-REDIS_URL = os.environ.get("TETHERNET_BENCH_REDIS", "redis://127.0.0.1:6379/13")
 TIMEOUT = 900.0
 """Longest wait for the runs of one mode [s]."""
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def _percentiles(samples: list[float]) -> dict:
     ordered = sorted(samples)
     p99 = ordered[min(len(ordered) - 1, int(round(0.99 * (len(ordered) - 1))))]
     return {"median_ms": statistics.median(ordered) * 1e3, "p99_ms": p99 * 1e3, "count": len(ordered)}
-
-
-class _Service:
-    def __init__(self, data_dir: Path, env: dict[str, str]):
-        self.data_dir = data_dir
-        self.env = {k: v for k, v in os.environ.items() if not k.startswith("TETHERNET_")}
-        self.env.update(env, TETHERNET_DATA_DIR=str(data_dir), PYTHONUNBUFFERED="1")
-        self.port = _free_port()
-        self.url = f"http://127.0.0.1:{self.port}"
-        self.processes: list[subprocess.Popen] = []
-
-    def run(self, *args: str) -> None:
-        subprocess.run(
-            [sys.executable, "-m", "tethernet", *args],
-            env=self.env,
-            cwd=ROOT,
-            check=True,
-            capture_output=True,
-            timeout=120,
-        )
-
-    def start(self, name: str, *args: str) -> subprocess.Popen:
-        log = open(self.data_dir / f"{name}.log", "w")  # noqa: SIM115 - the process owns it
-        process = subprocess.Popen(
-            [sys.executable, "-m", "tethernet", *args],
-            env=self.env,
-            cwd=ROOT,
-            stdout=log,
-            stderr=subprocess.STDOUT,
-            start_new_session=True,
-        )
-        self.processes.append(process)
-        return process
-
-    def wait_for(self, predicate, timeout: float, what: str) -> None:
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            if predicate():
-                return
-            time.sleep(0.2)
-        raise TimeoutError(f"timed out waiting for {what}")
-
-    def start_api(self) -> None:
-        self.start("api", "serve", "--host", "127.0.0.1", "--port", str(self.port), "--log-level", "warning")
-
-        def healthy() -> bool:
-            try:
-                return httpx.get(self.url + "/v1/health", timeout=5).status_code == 200
-            except httpx.TransportError:
-                return False
-
-        self.wait_for(healthy, 60, "the API")
-
-    def start_worker(self, name: str) -> None:
-        self.start(name, "worker", "--name", f"{name}@%h", "--concurrency", "1", "--loglevel", "WARNING")
-
-    def close(self) -> None:
-        for process in self.processes:
-            if process.poll() is None:
-                os.killpg(process.pid, signal.SIGTERM)
-        for process in self.processes:
-            try:
-                process.wait(timeout=20)
-            except subprocess.TimeoutExpired:
-                os.killpg(process.pid, signal.SIGKILL)
-                process.wait(timeout=10)
 
 
 async def _request(reader, writer, method: str, path: str, body: bytes) -> tuple[int, bytes]:
@@ -193,97 +111,53 @@ def _span(database_url: str, ids: list[str]) -> dict:
     return {"first_start": first, "last_finish": last, "first_created": created, "succeeded": count}
 
 
-def bench_mode(mode: str, env: dict[str, str], database_url: str | None) -> dict:
-    with tempfile.TemporaryDirectory(prefix=f"tethernet-bench-{mode}-") as tmp:
-        data_dir = Path(tmp)
-        service = _Service(data_dir, env)
-        try:
-            service.run("db", "upgrade")
-            service.start_api()
-            scenario = json.loads((ROOT / "examples" / "paper-baseline.json").read_text())
-            # 1. Submissions, with no worker running (the API alone on the CPU).
-            # 0. One client alone, for reference (these runs are cancelled before the workers start).
-            single_post, extra = asyncio.run(_load(service.port, [("POST", "/v1/simulations", scenario)] * 20, 1))
-            asyncio.run(_load(service.port, [("DELETE", f"/v1/simulations/{b['id']}", None) for b in extra], 1))
-            single_get, _ = asyncio.run(
-                _load(service.port, [("GET", f"/v1/simulations/{extra[0]['id']}", None)] * 50, 1)
-            )
-            post_latency, submitted = asyncio.run(_load(service.port, [("POST", "/v1/simulations", scenario)] * POSTS))
-            ids = [body["id"] for body in submitted]
-            # 2. Reads of single simulations.
-            gets = [("GET", f"/v1/simulations/{ids[i % len(ids)]}", None) for i in range(GETS)]
-            get_latency, _ = asyncio.run(_load(service.port, gets))
-            # 3. The queued runs, with two worker processes.
-            started = time.monotonic()
-            for k in range(WORKERS):
-                service.start_worker(f"bench{k}")
+def bench_mode(env: dict[str, str], database_url: str | None) -> dict:
+    with Service(env=env) as service:
+        service.migrate()
+        service.start_api()
+        scenario = json.loads((ROOT / "examples" / "paper-baseline.json").read_text())
+        # 1. Submissions, with no worker running (the API alone on the CPU).
+        # 0. One client alone, for reference (these runs are cancelled before the workers start).
+        single_post, extra = asyncio.run(_load(service.port, [("POST", "/v1/simulations", scenario)] * 20, 1))
+        asyncio.run(_load(service.port, [("DELETE", f"/v1/simulations/{b['id']}", None) for b in extra], 1))
+        single_get, _ = asyncio.run(_load(service.port, [("GET", f"/v1/simulations/{extra[0]['id']}", None)] * 50, 1))
+        post_latency, submitted = asyncio.run(_load(service.port, [("POST", "/v1/simulations", scenario)] * POSTS))
+        ids = [body["id"] for body in submitted]
+        # 2. Reads of single simulations.
+        gets = [("GET", f"/v1/simulations/{ids[i % len(ids)]}", None) for i in range(GETS)]
+        get_latency, _ = asyncio.run(_load(service.port, gets))
+        # 3. The queued runs, with two worker processes.
+        started = time.monotonic()
+        for k in range(WORKERS):
+            name = f"bench{k}"
+            service.start(name, "worker", "--name", f"{name}@%h", "--concurrency", "1", "--loglevel", "WARNING")
 
-            def all_done() -> bool:
-                for process in service.processes:
-                    if process.poll() is not None:
-                        raise RuntimeError(f"a service process exited early (see {data_dir})")
-                with Client(service.url, timeout=30) as tn:
-                    page = tn.simulations(status="succeeded", limit=1)
-                    failed = tn.simulations(status="failed", limit=1)
-                if failed.total:
-                    raise RuntimeError(f"{failed.total} runs failed: {failed.items[0].error}")
-                return page.total >= RUNS
+        def all_done() -> bool:
+            for process, _log in service.processes.values():
+                if process.poll() is not None:
+                    raise RuntimeError(f"a service process exited early (see {service.data_dir})")
+            with Client(service.base, timeout=30) as tn:
+                page = tn.simulations(status="succeeded", limit=1)
+                failed = tn.simulations(status="failed", limit=1)
+            if failed.total:
+                raise RuntimeError(f"{failed.total} runs failed: {failed.items[0].error}")
+            return page.total >= RUNS
 
-            service.wait_for(all_done, TIMEOUT, f"{RUNS} runs")
-            wall = time.monotonic() - started
-            url = database_url or f"sqlite:///{data_dir / 'tethernet.sqlite'}"
-            span = _span(url, ids)
-            busy = (span["last_finish"] - span["first_start"]).total_seconds()
-            return {
-                "post_one_client": _percentiles(single_post),
-                "get_one_client": _percentiles(single_get),
-                "post": _percentiles(post_latency),
-                "get": _percentiles(get_latency),
-                "runs": span["succeeded"],
-                "workers": WORKERS,
-                "throughput_runs_per_s": span["succeeded"] / busy,
-                "first_start_to_last_finish_s": busy,
-                "wall_s_including_worker_start": wall,
-            }
-        finally:
-            service.close()
-
-
-def _postgres_database() -> tuple[str, str]:
-    import psycopg
-
-    name = f"tethernet_bench_{uuid.uuid4().hex[:10]}"
-    with psycopg.connect(PG_ADMIN_URL, autocommit=True) as admin:
-        admin.execute(f'CREATE DATABASE "{name}"')
-    base = PG_ADMIN_URL.rsplit("/", 1)[0].replace("postgresql://", "postgresql+psycopg://", 1)
-    return name, f"{base}/{name}"
-
-
-def _drop_postgres_database(name: str) -> None:
-    import psycopg
-
-    with psycopg.connect(PG_ADMIN_URL, autocommit=True) as admin:
-        admin.execute(f'DROP DATABASE IF EXISTS "{name}" WITH (FORCE)')
-
-
-def _forget_redis_queue(queue: str) -> None:
-    import redis
-
-    client = redis.Redis.from_url(REDIS_URL)
-    try:
-        for key in client.scan_iter(match=f"*{queue}*"):
-            client.delete(key)
-        # Messages of this queue left unacknowledged by killed workers (kombu's shared 'unacked' hash).
-        for tag, payload in client.hgetall("unacked").items():
-            try:
-                routing_key = json.loads(payload)[2]
-            except (ValueError, IndexError, TypeError):
-                continue
-            if routing_key == queue:
-                client.hdel("unacked", tag)
-                client.zrem("unacked_index", tag)
-    finally:
-        client.close()
+        service.wait(all_done, TIMEOUT, f"{RUNS} runs", interval=0.2)
+        wall = time.monotonic() - started
+        span = _span(database_url or f"sqlite:///{service.data_dir / 'tethernet.sqlite'}", ids)
+        busy = (span["last_finish"] - span["first_start"]).total_seconds()
+        return {
+            "post_one_client": _percentiles(single_post),
+            "get_one_client": _percentiles(single_get),
+            "post": _percentiles(post_latency),
+            "get": _percentiles(get_latency),
+            "runs": span["succeeded"],
+            "workers": WORKERS,
+            "throughput_runs_per_s": span["succeeded"] / busy,
+            "first_start_to_last_finish_s": busy,
+            "wall_s_including_worker_start": wall,
+        }
 
 
 def main() -> dict:
@@ -296,15 +170,11 @@ def main() -> dict:
         "cpu_count": os.cpu_count(),
     }
     queue = f"tethernet-bench-{uuid.uuid4().hex[:8]}"
-    report["embedded"] = bench_mode("embedded", {"TETHERNET_QUEUE": queue}, None)
-    name, url = _postgres_database()
-    try:
+    report["embedded"] = bench_mode({"TETHERNET_QUEUE": queue}, None)
+    with postgres_database() as url, RedisServer() as redis:
         report["postgres_redis"] = bench_mode(
-            "pg", {"TETHERNET_QUEUE": queue, "TETHERNET_DATABASE_URL": url, "TETHERNET_BROKER_URL": REDIS_URL}, url
+            {"TETHERNET_QUEUE": queue, "TETHERNET_DATABASE_URL": url, "TETHERNET_BROKER_URL": redis.url}, url
         )
-    finally:
-        _drop_postgres_database(name)
-        _forget_redis_queue(queue)
     return report
 
 
