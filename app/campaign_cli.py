@@ -66,22 +66,22 @@ def campaign_command(args: argparse.Namespace) -> int:
 
     from sim.campaign.designs import CampaignError, field_location, load_spec
     from sim.errors import validation_message
+    from sim.json_file import read_json_file
 
     err = sys.stderr
     try:
-        with open(args.spec, encoding="utf-8") as handle:
-            raw = json.load(handle)
+        raw = read_json_file(args.spec)
         spec = load_spec(raw)
     except OSError as error:
         print(f"error: cannot read {args.spec}: {error}", file=err)
-        return EXIT_BAD_INPUT
-    except json.JSONDecodeError as error:
-        print(f"error: {args.spec} is not JSON: {error}", file=err)
         return EXIT_BAD_INPUT
     except ValidationError as error:
         for item in error.errors():
             field = ".".join(str(p) for p in field_location(item["loc"])) or "campaign"
             print(f"error: {field}: {validation_message(item)}", file=err)
+        return EXIT_BAD_INPUT
+    except ValueError as error:  # not a JSON document (sim.json_file says why)
+        print(f"error: {error}", file=err)
         return EXIT_BAD_INPUT
     if args.workers is not None and args.workers < 1:
         print("error: --workers: must be at least 1", file=err)

@@ -17,6 +17,7 @@ from pydantic import ValidationError
 
 from sim.accuracy import METRIC_LIMITS
 from sim.errors import ScenarioError, SimulationError, validation_message
+from sim.json_file import read_json_file
 from sim.result import SimulationResult
 from sim.scenario import Scenario
 
@@ -59,6 +60,8 @@ def parse_overrides(items: list[str]) -> dict[str, Any]:
             value = json.loads(raw)
         except json.JSONDecodeError:
             value = raw
+        except RecursionError:
+            raise ValueError(f"--set {path.strip()}: the value is nested too deeply to be read as JSON") from None
         overrides[path.strip()] = value
     return overrides
 
@@ -72,13 +75,7 @@ def format_validation_error(error: ValidationError) -> str:
 
 
 def load_scenario(path: str | None, override_items: list[str]) -> Scenario:
-    data: dict[str, Any] = {}
-    if path:
-        with open(path, encoding="utf-8") as handle:
-            try:
-                data = json.load(handle)
-            except json.JSONDecodeError as error:
-                raise ValueError(f"{path} is not JSON: {error}") from None
+    data = read_json_file(path) if path else {}
     scenario = Scenario.model_validate(data)
     overrides = parse_overrides(override_items)
     return scenario.with_overrides(overrides) if overrides else scenario

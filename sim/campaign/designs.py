@@ -35,7 +35,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from sim.errors import validation_message
-from sim.field_range import with_ranges
+from sim.field_range import allowed_range, with_ranges
 from sim.scenario import Scenario, _model_of, get_path
 
 MAX_CAMPAIGN_MEMBERS = 20_000
@@ -321,7 +321,16 @@ class MonteCarloDesign(_ForEach):
 
     def points(self) -> dict[str, np.ndarray]:
         rng = np.random.default_rng(self.seed)
-        return {path: dist.sample(rng, self.samples) for path, dist in self.distributions.items()}
+        drawn = {}
+        for path, dist in self.distributions.items():
+            try:
+                with np.errstate(over="ignore", invalid="ignore"):
+                    drawn[path] = dist.sample(rng, self.samples)
+            except (OverflowError, ValueError) as error:  # numpy's and scipy's refusals of spans beyond floats
+                reason = str(error).split(". ")[0]
+                raise CampaignError(f"design.distributions.{path}", _not_drawable(path, reason)) from error
+            _check_drawn(f"design.distributions.{path}", path, drawn[path])
+        return drawn
 
 
 class LatinHypercubeDesign(_ForEach):
@@ -362,8 +371,25 @@ class LatinHypercubeDesign(_ForEach):
         unit = qmc.LatinHypercube(d=len(self.ranges), rng=rng).random(self.samples)
         low = np.array([r[0] for r in self.ranges.values()])
         high = np.array([r[1] for r in self.ranges.values()])
-        scaled = qmc.scale(unit, low, high)
-        return {path: scaled[:, k] for k, path in enumerate(self.ranges)}
+        with np.errstate(over="ignore", invalid="ignore"):
+            scaled = qmc.scale(unit, low, high)
+        points = {path: scaled[:, k] for k, path in enumerate(self.ranges)}
+        for path, column in points.items():
+            _check_drawn(f"design.ranges.{path}", path, column)
+        return points
+
+
+def _not_drawable(path: str, reason: str) -> str:
+    span = allowed_range(Scenario, path.split("."))
+    within = f" within the path's allowed range, {span}" if span else ""
+    return f"cannot be sampled ({reason}); give bounds{within}"
+
+
+def _check_drawn(field_name: str, path: str, column: np.ndarray) -> None:
+    """Refuse draws that are not finite numbers (a span wider than the largest float) before a member is made of
+    them: an integer path's could not even be rounded."""
+    if not np.all(np.isfinite(column)):
+        raise CampaignError(field_name, _not_drawable(path, "its draws are not finite numbers"))
 
 
 Design = Annotated[

@@ -102,6 +102,35 @@ def test_non_finite_numbers_in_a_campaign_are_422(client, literal):
     assert counts(client) == before
 
 
+UNDRAWABLE = [  # a sampled design whose spans exceed the floats: each used to answer 500 (an audit's finding)
+    ({"kind": "latin_hypercube", "samples": 2, "ranges": {"net.knots_per_side": [-1e308, 1e308]}},
+     "design.ranges.net.knots_per_side"),
+    ({"kind": "monte_carlo", "samples": 2,
+      "distributions": {"bullets.speed": {"uniform": {"low": -1e308, "high": 1e308}}}},
+     "design.distributions.bullets.speed"),
+    ({"kind": "monte_carlo", "samples": 20,
+      "distributions": {"net.knots_per_side": {"normal": {"mean": 1.7e308, "std": 1e308}}}},
+     "design.distributions.net.knots_per_side"),
+    ({"kind": "monte_carlo", "samples": 2, "distributions": {
+        "bullets.speed": {"truncated_normal": {"mean": 0, "std": 1e-300, "low": 1e300, "high": 1e301}}}},
+     "design.distributions.bullets.speed"),
+]
+
+
+@pytest.mark.parametrize(("design", "field"), UNDRAWABLE)
+def test_a_design_that_cannot_be_drawn_is_422_naming_its_field_and_range(client, design, field):
+    """Refused at submission (nothing stored); its estimate answers 200, not within the limits, the same problem
+    listed (the estimate's contract: what would be refused, and why)."""
+    before = counts(client)
+    body = problem(client.post("/v1/campaigns", json={"name": "x", "design": design}), 422, field)
+    assert "cannot be sampled" in body["detail"] and "allowed range" in body["detail"], body["detail"]
+    assert counts(client) == before
+    estimate = client.post("/v1/estimates/campaign", json={"name": "x", "design": design})
+    assert estimate.status_code == 200, estimate.text[:500]
+    assert not estimate.json()["within_limits"]
+    assert [(p["field"], "cannot be sampled" in p["message"]) for p in estimate.json()["problems"]] == [(field, True)]
+
+
 @pytest.mark.parametrize(
     ("scenario", "field"),
     [
