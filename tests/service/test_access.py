@@ -109,6 +109,39 @@ def test_a_call_without_a_key_is_401_once_keys_exist(client, work):
     assert client.get("/v1/materials").status_code == 200
 
 
+PUBLIC = ("/v1/health", "/v1/materials")
+"""The only /v1 paths answered without a key (load balancers, the dashboard's badge and material list)."""
+BODIES = {"/v1/campaigns": CAMPAIGN, "/v1/estimates/campaign": CAMPAIGN, "/v1/keys": {"team": "x"}}
+"""A valid body of each operation that takes one (``{}``, the default scenario, for the others): an unknown key
+answers 401 only past the body's validation."""
+
+
+def _operations(client, work):
+    """Every /v1 operation of the OpenAPI document but the public ones: (method, URL, body, its answers)."""
+    ids = {"simulation_id": work["sim_a"], "campaign_id": work["campaign_b"], "key_id": "0" * 12}
+    for path, operations in client.get("/openapi.json").json()["paths"].items():
+        if not path.startswith("/v1/") or path.startswith(PUBLIC):
+            continue
+        for method, operation in operations.items():
+            body = BODIES.get(path, {}) if "requestBody" in operation else None
+            yield method.upper(), path.format(**ids), body, operation["responses"]
+
+
+def test_every_operation_but_health_and_materials_refuses_a_call_without_a_valid_key(client, work):
+    """Found by an audit: both estimates answered 200 without a key and with an unknown one, and their OpenAPI
+    operations listed no 401, so the fuzzer's check of a call without the key skipped them. Each operation of
+    the document is asked here, so that a route added without the key's check fails this test."""
+    asked = []
+    for method, url, body, answers in _operations(client, work):
+        asked.append(f"{method} {url}")
+        assert "401" in answers, (method, url)
+        for headers in ({}, auth("tn_unknown_" + "0" * 32)):
+            response = client.request(method, url, json=body, headers=headers)
+            assert response.status_code == 401, (method, url, headers, response.text[:300])
+    assert "POST /v1/estimates/simulation" in asked and "POST /v1/estimates/campaign" in asked
+    assert len(asked) >= 15, asked
+
+
 SIMULATION_READS = ("", "/timeseries", "/snapshots", "/timeseries?format=csv")
 CAMPAIGN_READS = ("", "/results", "/results?format=csv", "/results?format=parquet", "/sensitivity", "/capture")
 

@@ -8,13 +8,14 @@ from typing import Any, Literal
 from fastapi import APIRouter
 from pydantic import BaseModel, Field
 
-from app.api.deps import SettingsDep
+from app.api.auth import AUTH_RESPONSES, CallerDep
+from app.api.deps import SessionDep, SettingsDep
 from app.api.routes.campaigns import _CampaignRoute
 from app.services import estimates
 from sim import Scenario
 from sim.campaign.designs import CampaignSpec
 
-router = APIRouter(prefix="/estimates", tags=["estimates"])
+router = APIRouter(prefix="/estimates", tags=["estimates"], responses=AUTH_RESPONSES)
 campaign_router = APIRouter(route_class=_CampaignRoute)  # design errors named as on POST /v1/campaigns
 
 
@@ -43,18 +44,27 @@ class Estimate(BaseModel):
 
 @router.post("/simulation", response_model=Estimate, operation_id="estimates-simulation",
              summary="Estimate a scenario's work")
-def estimate_simulation(scenario: Scenario, settings: SettingsDep):
+def estimate_simulation(scenario: Scenario, settings: SettingsDep, session: SessionDep, caller: CallerDep):
     """The work of a run of ``scenario`` (the body of ``POST /v1/simulations``) and whether it is within
     this service's limits. An invalid scenario is a 422 naming the field, as on submission."""
+    _admit(session, caller)
     return estimates.estimate_simulation(settings, scenario)
 
 
 @campaign_router.post("/campaign", response_model=Estimate, operation_id="estimates-campaign",
                       summary="Estimate a campaign's work")
-def estimate_campaign(spec: CampaignSpec, settings: SettingsDep):
+def estimate_campaign(spec: CampaignSpec, settings: SettingsDep, session: SessionDep, caller: CallerDep):
     """Members, total work and core-seconds of a campaign (the body of ``POST /v1/campaigns``) and whether
     it is within this service's limits. A malformed campaign is a 422 naming the field, as on submission."""
+    _admit(session, caller)
     return estimates.estimate_campaign(settings, spec)
+
+
+def _admit(session: SessionDep, caller: CallerDep) -> None:
+    """Refuse an unknown or revoked key (401), as the routes of the work do; the key is the only read, so the
+    session is closed before the estimate's computation instead of holding its connection through it."""
+    caller.access_in(session)
+    session.close()
 
 
 router.include_router(campaign_router)
