@@ -183,11 +183,13 @@ def install(app: FastAPI, explain: Callable[[list[dict]], list[dict]] | None = N
         return problem_response(problem, request.url.path)
 
 
+HTTP_METHODS = ("GET", "HEAD", "POST", "PUT", "PATCH", "DELETE", "OPTIONS")
+
+
 def allowed_methods(request: Request) -> list[str]:
-    """Every method some route offers at the request's path (Starlette's 405 names only the first route's)."""
-    methods: set[str] = set()
-    for route in request.app.router.routes:
-        match, _ = route.matches(request.scope)
-        if match != Match.NONE:
-            methods |= set(getattr(route, "methods", None) or ())
-    return sorted(methods)
+    """Every method some route answers at the request's path (Starlette's 405 names only the first route's):
+    each method asked of the app's routes, which fully match a path and method. Reading the routes' ``methods``
+    instead found none once FastAPI wrapped included routers (0.168), and every 405 said ``Allow:`` empty."""
+    return [method for method in HTTP_METHODS
+            if any(route.matches({**request.scope, "method": method})[0] == Match.FULL
+                   for route in request.app.router.routes)]

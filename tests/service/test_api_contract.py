@@ -157,3 +157,19 @@ def test_every_filter_of_the_list_is_documented_and_checked_at_its_name(document
         refused = client.get("/v1/simulations", params={name: "many"})
         assert refused.status_code == 422 and refused.json()["field"] == name, refused.text
     assert client.get("/v1/simulations", params={"speed_min": "1e3", "converged": "true"}).json()["total"] == 0
+
+
+def test_a_method_not_allowed_names_the_methods_of_its_path(client, document):
+    """RFC 9110: a 405 carries ``Allow``. Found by an audit: every 405 said ``Allow:`` with nothing after it
+    (the handler read the routes' methods, which FastAPI 0.168's included routers do not have). Each path of the
+    document, asked with a method it does not list, names exactly the methods it does."""
+    asked = 0
+    for path, item in document["paths"].items():
+        url = re.sub(r"\{[^}]+\}", "x", path)
+        listed = {method.upper() for method in item}
+        unlisted = next(m for m in ("PUT", "PATCH", "DELETE", "POST") if m not in listed)
+        response = client.request(unlisted, url)
+        assert response.status_code == 405, (unlisted, url, response.text[:200])
+        assert set(response.headers["allow"].split(", ")) - {"HEAD"} == listed, (url, response.headers["allow"])
+        asked += 1
+    assert asked >= 14
