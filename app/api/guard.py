@@ -134,8 +134,10 @@ class RequestGuard:
         replay = _replay([{"type": "http.request", "body": body, "more_body": False}], receive)
         if not body:
             return None, replay
-        content_type = headers.get("content-type")
-        if content_type is not None and not _json_media_type(content_type):
+        # A body without a type is refused as one of another type: FastAPI would read it as bytes, not JSON, and
+        # answer that a valid JSON object "should be a valid dictionary".
+        content_type = headers.get("content-type", "")
+        if not _json_media_type(content_type):
             media = content_type.split(";", 1)[0].strip()[:100]
             problem = Problem(
                 415,

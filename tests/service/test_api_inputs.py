@@ -53,15 +53,17 @@ def problem(response, status: int, field: str | None = None) -> dict:
     return body
 
 
-@pytest.mark.parametrize("path", ["/v1/simulations", "/v1/campaigns"])
-@pytest.mark.parametrize("content_type", ["application/x-www-form-urlencoded", "text/plain", "text/csv"])
+@pytest.mark.parametrize("path", ["/v1/simulations", "/v1/campaigns", "/v1/estimates/simulation"])
+@pytest.mark.parametrize("content_type", ["application/x-www-form-urlencoded", "text/plain", "text/csv", None])
 def test_a_body_that_is_not_json_is_415(client, path, content_type):
-    """curl -d @file sends a form; the scenario in it is not read as JSON."""
+    """curl -d @file sends a form; the scenario in it is not read as JSON. A body of no type (an audit's finding)
+    was read as bytes and answered 422 "(body): Input should be a valid dictionary" for a valid JSON object."""
     before = counts(client)
-    name = "paper-baseline.json" if path == "/v1/simulations" else "paper-study.json"
-    body = problem(
-        client.post(path, content=(EXAMPLES / name).read_bytes(), headers={"content-type": content_type}), 415
-    )
+    name = "paper-study.json" if path == "/v1/campaigns" else "paper-baseline.json"
+    headers = {} if content_type is None else {"content-type": content_type}
+    request = client.build_request("POST", path, content=(EXAMPLES / name).read_bytes(), headers=headers)
+    assert ("content-type" in request.headers) == (content_type is not None)
+    body = problem(client.send(request), 415)
     assert "application/json" in body["detail"]
     assert counts(client) == before
 
