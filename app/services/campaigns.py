@@ -11,6 +11,7 @@ from __future__ import annotations
 import io
 import logging
 from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import Any
 
 from sqlalchemy import insert, select, update
@@ -135,11 +136,28 @@ def checked_members(settings: Settings, spec: CampaignSpec) -> list[Member]:
     return members
 
 
+@dataclass(frozen=True)
+class SubmittedCampaign:
+    """The answer to a campaign's submission: the first one's again (``replayed``) for a repeated key."""
+
+    id: str
+    status: str
+    members: int
+    replayed: bool = False
+
+    @classmethod
+    def first_answer(cls, response: dict) -> SubmittedCampaign:
+        # Answers remembered before the status was (a campaign is always queued when first answered).
+        return cls(id=response["id"], status=response.get("status", CampaignStatus.queued.value),
+                   members=response["members"], replayed=True)
+
+
 def submit_campaign(session: Session, settings: Settings, spec: CampaignSpec,
-                    idempotency_key: str | None = None, team: str | None = None) -> Campaign:
+                    idempotency_key: str | None = None, team: str | None = None) -> SubmittedCampaign:
     """Check the campaign's size and every member, store the campaign and its members (``queued``, owned by
     ``team``), then queue the members in chunks. Nothing is stored or queued unless every check passes. With
-    ``idempotency_key``, a repeated request of the same team returns the campaign the first one created."""
+    ``idempotency_key``, a repeated request of the same team gets the first one's answer again, also once that
+    campaign is purged (as a repeated run's submission does)."""
     scope = idempotency.scope_of("campaigns", team)
     request_hash = None
     if idempotency_key is not None:
@@ -147,7 +165,7 @@ def submit_campaign(session: Session, settings: Settings, spec: CampaignSpec,
         request_hash = idempotency.digest(spec)
         prior = idempotency.replay(session, scope, idempotency_key, request_hash)
         if prior is not None:
-            return session.get(Campaign, prior.response["id"])
+            return SubmittedCampaign.first_answer(prior.response)
     members = checked_members(settings, spec)
     chunk_size = chunk_size_for(len(members), settings)
     campaign = Campaign(
@@ -167,7 +185,7 @@ def submit_campaign(session: Session, settings: Settings, spec: CampaignSpec,
     session.add(campaign)
     if idempotency_key is not None:
         idempotency.remember(session, scope, idempotency_key, request_hash, 202,
-                             {"id": campaign.id, "members": len(members)})
+                             {"id": campaign.id, "status": campaign.status, "members": len(members)})
     now = utcnow()
     rows = [
         simulation_values(
@@ -190,7 +208,7 @@ def submit_campaign(session: Session, settings: Settings, spec: CampaignSpec,
     session.execute(insert(Simulation), rows)
     prior = idempotency.commit_or_replay(session, scope, idempotency_key, request_hash)
     if prior is not None:
-        return session.get(Campaign, prior.response["id"])
+        return SubmittedCampaign.first_answer(prior.response)
 
     chunks = [ids[start : start + chunk_size] for start in range(0, len(ids), chunk_size)]
     for number, chunk in enumerate(chunks):
@@ -210,7 +228,7 @@ def submit_campaign(session: Session, settings: Settings, spec: CampaignSpec,
                 "queued (marked failed); submit the campaign again later",
                 kind="broker-unreachable",
             ) from error
-    return campaign
+    return SubmittedCampaign(id=campaign.id, status=campaign.status, members=campaign.member_count)
 
 
 def _work_signature(scenario) -> str:

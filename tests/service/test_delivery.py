@@ -142,10 +142,19 @@ def test_a_retried_campaign_post_creates_one_campaign(client, settings):
     first = client.post("/v1/campaigns", json=spec, headers={"Idempotency-Key": "camp-1"})
     again = client.post("/v1/campaigns", json=spec, headers={"Idempotency-Key": "camp-1"})
     assert first.status_code == again.status_code == 202, first.text
-    assert again.json()["id"] == first.json()["id"]
+    assert again.json() == first.json() and again.headers["idempotent-replayed"] == "true"
+    assert "idempotent-replayed" not in first.headers
     assert _count(settings) == 2
     changed = {**spec, "name": "other"}
     assert client.post("/v1/campaigns", json=changed, headers={"Idempotency-Key": "camp-1"}).status_code == 422
+    # Once the campaign is purged a retry still gets the first answer (an audit's finding: a 500, the route
+    # reading the purged campaign), as a run's does; the campaign itself is gone.
+    location = first.headers["location"]
+    assert client.delete(location).status_code == 200
+    assert client.delete(f"{location}?purge=true").status_code == 204
+    after = client.post("/v1/campaigns", json=spec, headers={"Idempotency-Key": "camp-1"})
+    assert after.status_code == 202 and after.json() == first.json(), after.text
+    assert client.get(location).status_code == 404 and _count(settings) == 0
 
 
 def test_health_is_503_when_jobs_are_queued_and_no_worker_is_alive(client, settings, session):

@@ -117,11 +117,12 @@ def submit_campaign(
     member before anything is queued, store one simulation per member and queue them in chunks. Answers
     202 with the id; ``Location`` is where to poll."""
     access = caller.access_in(session)
-    campaign = service.submit_campaign(session, settings, spec, idempotency_key, team=access.team)
-    location = f"/v1/campaigns/{campaign.id}"
+    answer = service.submit_campaign(session, settings, spec, idempotency_key, team=access.team)
+    location = f"/v1/campaigns/{answer.id}"
     response.headers["Location"] = location
-    return CampaignSubmitted(id=campaign.id, status=campaign.status, members=campaign.member_count,
-                             location=location)
+    if answer.replayed:
+        response.headers["Idempotent-Replayed"] = "true"
+    return CampaignSubmitted(id=answer.id, status=answer.status, members=answer.members, location=location)
 
 
 @router.get("", response_model=CampaignPage, operation_id="campaigns-list", summary="List campaigns")
