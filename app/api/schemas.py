@@ -295,10 +295,11 @@ class ResultsPage(BaseModel):
     """One row per member of a campaign (JSON format), a page at a time."""
 
     columns: list[str] = Field(..., description="The keys of each row, in table order")
-    items: list[dict[str, str | float | int | bool | dict[str, float] | None]] = Field(
-        ..., description="member, status, sweep, the varied inputs by dotted path, every scalar output (SI), "
-        "error, wall_time [s], simulation_id; outputs are null until the member has succeeded; "
-        "estimated_error and numerical_error are objects (each metric's relative error [-])"
+    items: list[dict[str, str | float | int | bool | list[float] | dict[str, Any] | None]] = Field(
+        ..., description="member, status, sweep, the varied inputs by dotted path (a vector as a list, a whole "
+        "section as an object, a material by its name), every scalar output (SI), error, wall_time [s], "
+        "simulation_id; outputs are null until the member has succeeded; estimated_error and numerical_error are "
+        "objects (each metric's relative error [-])"
     )
     total: int
     limit: int

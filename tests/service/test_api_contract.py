@@ -12,7 +12,7 @@ import pytest
 from fastapi.testclient import TestClient
 
 from app.api.main import create_app
-from app.api.schemas import HealthResponse, ProblemDocument, ReadinessResponse
+from app.api.schemas import HealthResponse, ProblemDocument, ReadinessResponse, ResultsPage
 from tests.service.conftest import migrated_settings
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
@@ -173,3 +173,21 @@ def test_a_method_not_allowed_names_the_methods_of_its_path(client, document):
         assert set(response.headers["allow"].split(", ")) - {"HEAD"} == listed, (url, response.headers["allow"])
         asked += 1
     assert asked >= 14
+
+
+@pytest.mark.parametrize(("path", "values"), [
+    ("approach.net_gun_offset", [[0.0, 0.0, 0.0], [0.0, 0.0, 1.0]]),
+    ("net", [{"knots_per_side": 5}, {"knots_per_side": 7}]),
+])
+def test_a_campaigns_results_rows_match_their_model_whatever_the_inputs(client, path, values):
+    """Found by an audit (and by schemathesis): a varied vector is a list in a results row and a whole section
+    an object, which the model's items did not allow, so the answer broke the OpenAPI document."""
+    spec = {"name": "vectors", "base": {"numerics": {"t_end": 0.2}},
+            "design": {"kind": "grid", "parameters": {path: values}}}
+    submitted = client.post("/v1/campaigns", json=spec)
+    assert submitted.status_code == 202, submitted.text
+    page = client.get(f"{submitted.headers['location']}/results")
+    assert page.status_code == 200, page.text
+    items = ResultsPage.model_validate(page.json()).items
+    assert [type(item[path]) for item in items] == [type(values[0])] * 2
+    assert items[0][path] != items[1][path]
