@@ -97,6 +97,8 @@ class Stepper(Protocol):
     """Integration step used [s]; divides the output interval."""
     polylines: np.ndarray
     """(C, K) indices into the snapshot points, one polyline per cable."""
+    total_mass: float
+    """Mass integrated, net and bullets [kg]: the mass whose centre the samples' ``com`` is."""
 
     def initial(self) -> Samples:
         """The state at the shot as one sample."""
@@ -284,7 +286,6 @@ def _assemble(scenario, environment, stepper, chunks, interval, snapshot_stride,
         else:
             in_window = None  # the window was still open when the run ended: not judged on a cut window
     peak_strain = float(strain.max())
-    total_mass = scenario.net.net_mass + 4 * scenario.bullets.mass
     metrics = Metrics(
         max_area=found.max_area,
         deployment_time=found.deployment_time,
@@ -302,7 +303,7 @@ def _assemble(scenario, environment, stepper, chunks, interval, snapshot_stride,
         com_velocity=tuple(float(x) for x in com_velocity_at_peak),
         com_speed=float(np.linalg.norm(com_velocity_at_peak)),
         net_mass=scenario.net.net_mass,
-        total_mass=total_mass,
+        total_mass=stepper.total_mass,
         capture_time=capture,
         capture_in_window=in_window,
         simulated_time=float(time[-1]),

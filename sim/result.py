@@ -38,7 +38,12 @@ class Metrics(BaseModel):
     )
     com_speed: float = Field(..., description="Magnitude of the centre-of-mass velocity at the deployment time [m/s]")
     net_mass: float = Field(..., description="Mass of the cables (bullets excluded) [kg]")
-    total_mass: float = Field(..., description="Mass of net and bullets [kg]")
+    total_mass: float = Field(
+        ..., description="Mass the engine integrates, net and bullets [kg]: the mass whose centre com and "
+        "com_velocity are, so total_mass * com_velocity is the net's momentum. The ANCF engine's consistent mass "
+        "is net_mass + 4 bullets; the mass-spring engine's knots (SPEC section 4) give a corner knot its bullet's "
+        "mass alone, 4 cable masses below that with one segment per cable (0.1 % of the default run's 4.25 kg)"
+    )
     capture_time: float | None = Field(
         None, description="When the centre of mass reaches the target distance (if one is given) [s]"
     )

@@ -26,6 +26,20 @@ def test_momentum_is_conserved_to_round_off_without_external_forces(baseline, in
     assert drift < 1e-12
 
 
+@pytest.mark.parametrize("segments", [1, 3])
+def test_the_reported_mass_times_the_centre_s_velocity_is_the_shot_s_momentum(baseline, segments):
+    """Only the bullets move at the shot: the momentum relative to the chaser is 4 m_b v cos(theta) along the
+    travelling direction (their sideways parts cancel). An audit's finding: ``total_mass`` was net_mass + 4 m_b,
+    4 cable masses more than the knots integrated (SPEC section 4 gives a corner knot its bullet alone), so
+    total_mass * com_velocity was 0.1 % off the momentum (and drifted by 1e-2 kg m/s over a capture run)."""
+    result = simulate(baseline.with_overrides({**FREE_SPACE, "numerics.t_end": 0.01,
+                                               "net.segments_per_cable": segments}))
+    bullets = baseline.bullets
+    expected = 4 * bullets.mass * bullets.speed * np.cos(np.radians(bullets.shooting_angle))
+    assert np.linalg.norm(momentum(result)[0]) == pytest.approx(expected, rel=1e-12)
+    assert result.metrics.total_mass < result.metrics.net_mass + 4 * bullets.mass
+
+
 def undamped_energy_drift(baseline, time_step, integrator="rk4"):
     scenario = baseline.with_overrides(
         {**FREE_SPACE, **FULL_RUN, "net.damping_ratio": 0.0, "numerics.time_step": time_step,

@@ -64,6 +64,7 @@ class AncfStepper:
     def __init__(self, scenario: Scenario, environment: RunEnvironment):
         model = build_ancf(scenario)
         self.model = model
+        self.total_mass = model.total_mass
         self.steps_per_sample = steps_per_sample(scenario)
         self.time_step = scenario.numerics.output_interval / self.steps_per_sample
         self.polylines = model.polylines

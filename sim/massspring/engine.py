@@ -170,6 +170,7 @@ class MassSpringStepper:
         self.steps_per_sample = check_step(scenario, model)
         self.time_step = scenario.numerics.output_interval / self.steps_per_sample
         self.model = model
+        self.total_mass = float(model.mass.sum())
         self.env = environment.env
         self._chaser0 = (environment.chaser_position, environment.chaser_velocity)
         self.polylines = model.polylines
