@@ -18,7 +18,7 @@ from pydantic_core import InitErrorDetails, PydanticCustomError
 
 from sim import limits
 from sim.capture.target import ContactConfig, TargetConfig
-from sim.constants import R_EARTH
+from sim.constants import MU_EARTH, R_EARTH
 from sim.engines import ENGINES, get_engine  # the registry: it imports an engine's module when first asked
 from sim.errors import ScenarioError, field_error
 from sim.field_range import with_ranges
@@ -136,12 +136,19 @@ class BulletConfig(Section):
     reflectivity: float = Field(1.3, ge=0.0, le=2.0, description="Bullet radiation-pressure coefficient Cr [-]")
 
 
+MIN_PERIGEE_ALTITUDE = 100e3
+"""Lowest perigee altitude of the chaser's orbit [m]: below it the atmosphere ends the orbit within a few turns."""
+MAX_ECCENTRICITY = 0.9
+"""Eccentricity of the chaser's orbit, an upper bound not reached [-]."""
+
+
 class StateVector(Section):
     position: bounded_vector(1e9) = Field(
         ..., description="ECI position of the chaser [m]; each component within [-1e9, 1e9] m, |r| above R_E"
     )
     velocity: bounded_vector(2e4) = Field(
-        ..., description="ECI velocity of the chaser [m/s]; each component within [-20000, 20000] m/s"
+        ..., description="ECI velocity of the chaser [m/s]; each component within [-20000, 20000] m/s, making "
+        "with the position an orbit of eccentricity below 0.9 and perigee at least 100 km up, as the elements'"
     )
 
     @model_validator(mode="after")
@@ -151,7 +158,32 @@ class StateVector(Section):
             raise field_error(type(self).__name__, "position",
                               f"is inside the Earth: |r| = {radius:.7g} m is below R_E = {R_EARTH:.7g} m",
                               self.position)
+        problem = _orbit_problem(self.position, self.velocity)
+        if problem is not None:
+            raise field_error(type(self).__name__, "velocity", f"at this position {problem}", self.velocity)
         return self
+
+
+def _orbit_problem(position, velocity) -> str | None:
+    """What keeps the orbit of an ECI state from being one the run can follow, as the elements are held to: a
+    perigee at least MIN_PERIGEE_ALTITUDE up and an eccentricity below MAX_ECCENTRICITY (a radial or zero velocity
+    has no orbital plane, so no LVLH frame). None if it is such an orbit."""
+    r, v = math.dist(position, (0.0, 0.0, 0.0)), math.dist(velocity, (0.0, 0.0, 0.0))
+    hx = position[1] * velocity[2] - position[2] * velocity[1]
+    hy = position[2] * velocity[0] - position[0] * velocity[2]
+    hz = position[0] * velocity[1] - position[1] * velocity[0]
+    h = math.sqrt(hx * hx + hy * hy + hz * hz)
+    if h <= 1e-9 * r * max(v, 1e-300):
+        return "the velocity is radial or zero: no orbital plane, so no LVLH frame; give it a component across r"
+    energy = 0.5 * v * v - MU_EARTH / r
+    eccentricity = math.sqrt(max(0.0, 1.0 + 2.0 * energy * h * h / MU_EARTH**2))
+    if eccentricity >= MAX_ECCENTRICITY:
+        return f"it gives an orbit of eccentricity {eccentricity:.4g}; allowed: below {MAX_ECCENTRICITY:g}"
+    perigee_altitude = h * h / MU_EARTH / (1.0 + eccentricity) - R_EARTH
+    if perigee_altitude < MIN_PERIGEE_ALTITUDE:
+        return (f"it gives an orbit with its perigee at {perigee_altitude / 1e3:.1f} km; allowed: at least "
+                f"{MIN_PERIGEE_ALTITUDE / 1e3:g} km up")
+    return None
 
 
 class OrbitConfig(Section):
@@ -162,12 +194,14 @@ class OrbitConfig(Section):
     """
 
     altitude: float | None = Field(
-        770e3, ge=100e3, le=50000e3, description="Altitude of a circular orbit above R_E (sets a = R_E + h) [m]"
+        770e3, ge=MIN_PERIGEE_ALTITUDE, le=50000e3,
+        description="Altitude of a circular orbit above R_E (sets a = R_E + h) [m]"
     )
     semi_major_axis: float | None = Field(
-        None, ge=6478e3, le=1e8, description="Semi-major axis a [m]; overrides altitude"
+        None, ge=R_EARTH + MIN_PERIGEE_ALTITUDE, le=1e8,
+        description="Semi-major axis a [m], at least R_E + 100 km (6,478,137 m); overrides altitude"
     )
-    eccentricity: float = Field(0.0, ge=0.0, lt=0.9, description="Eccentricity e [-]")
+    eccentricity: float = Field(0.0, ge=0.0, lt=MAX_ECCENTRICITY, description="Eccentricity e [-]")
     inclination: float = Field(98.4, ge=0.0, le=180.0, description="Inclination i [deg]")
     raan: float = Field(0.0, ge=0.0, lt=360.0, description="Right ascension of the ascending node [deg]")
     argument_of_perigee: float = Field(0.0, ge=0.0, lt=360.0, description="Argument of perigee [deg]")
@@ -181,8 +215,8 @@ class OrbitConfig(Section):
     def _perigee_above_ground(self) -> OrbitConfig:
         if self.state_vector is None:
             perigee_radius = self.semi_major() * (1.0 - self.eccentricity)
-            if perigee_radius < R_EARTH + 100e3:  # told at the eccentricity, with its range for this orbit's a
-                largest = max(0.0, 1.0 - (R_EARTH + 100e3) / self.semi_major())
+            if perigee_radius < R_EARTH + MIN_PERIGEE_ALTITUDE:  # told at the eccentricity, with its range for a
+                largest = max(0.0, 1.0 - (R_EARTH + MIN_PERIGEE_ALTITUDE) / self.semi_major())
                 raise field_error(
                     type(self).__name__, "eccentricity",
                     f"puts the perigee at {(perigee_radius - R_EARTH) / 1e3:.1f} km, below the limit of 100 km; "

@@ -329,6 +329,35 @@ def test_an_orbit_whose_perigee_is_below_100_km_is_refused_at_its_eccentricity_w
     Scenario.model_validate({"orbit": {"eccentricity": 0.0937}})
 
 
+@pytest.mark.parametrize(("velocity", "told"), [
+    ((0.0, 0.0, 0.0), "the velocity is radial or zero: no orbital plane"),
+    ((100.0, 0.0, 0.0), "the velocity is radial or zero: no orbital plane"),
+    # Below the circular speed r is the apogee: r_p = r / (2 mu / (r v^2) - 1) = 4,785 km, 1,593 km underground.
+    ((0.0, 6800.0, 0.0), "perigee at -1593.2 km; allowed: at least 100 km up"),
+    ((0.0, 11000.0, 0.0), "eccentricity 1.125; allowed: below 0.9"),
+])
+def test_a_state_vector_is_held_to_the_orbits_the_elements_allow(velocity, told):
+    """An audit's finding: a zero or radial velocity (no orbital plane: the LVLH frame divided by zero) and orbits
+    whose perigee is in the atmosphere were accepted, and the run failed blaming numerics.time_step ("numerical
+    blow-up", "energy balance drifted by 298 %"). They are refused at the velocity now, with the allowed range; a
+    7,000 km orbit at 7.5 km/s runs as before."""
+    data = {"orbit": {"state_vector": {"position": [7e6, 0.0, 0.0], "velocity": list(velocity)}}}
+    with pytest.raises(ValidationError) as caught:
+        Scenario.model_validate(data)
+    (item,) = caught.value.errors()
+    assert item["loc"] == ("orbit", "state_vector", "velocity") and told in item["msg"], item
+    Scenario.model_validate({"orbit": {"state_vector": {"position": [7e6, 0.0, 0.0], "velocity": [0.0, 7500.0, 0.0]}}})
+
+
+def test_the_lowest_semi_major_axis_documented_is_accepted():
+    """An audit's finding: the documented minimum 6,478 km was below R_E + 100 km (6,478.137 km), so it was refused
+    at the eccentricity ("allowed ... [0, 0]", the eccentricity being 0 already); the bound is R_E + 100 km now."""
+    assert Scenario.model_validate({"orbit": {"semi_major_axis": 6478137.0}}).orbit.semi_major() == 6478137.0
+    with pytest.raises(ValidationError) as caught:
+        Scenario.model_validate({"orbit": {"semi_major_axis": 6478136.0}})
+    assert [item["loc"] for item in caught.value.errors()] == [("orbit", "semi_major_axis")]
+
+
 @pytest.mark.parametrize(("data", "loc", "told"), [
     ({"numerics": {"time_step": 1e-3, "output_interval": 1e-4, "auto_step": False}}, ("numerics", "output_interval"),
      "numerics.output_interval: must be at least numerics.time_step (0.001 s)"),
