@@ -27,6 +27,7 @@ class DriftingStepper:
         self.polylines = model.polylines
         self.position, self.velocity = environment.to_relative_eci(model.position, model.velocity)
         self.mass = model.mass
+        self.total_mass = float(model.mass.sum())
         self.bullets = model.bullets
         self.steps = 0
 
