@@ -137,7 +137,9 @@ class RunLoop:
         self.environment = environment
         self.progress = progress
         self.interval = interval = numerics.output_interval
-        self.total_samples = max(1, math.ceil(numerics.t_end / interval - 1e-9))
+        # t_end bounds the simulated time: the last sample is the last whole interval within it (an interval above
+        # t_end is refused by the scenario). A ceiling here ran a t_end of 0.05 s with 0.1 s samples to 0.1 s.
+        self.total_samples = max(1, math.floor(numerics.t_end / interval + 1e-9))
         self.per_chunk = max(1, round(CHUNK_SIMULATED_TIME / interval))
         self.snapshot_stride = max(1, self.total_samples // max(1, SNAPSHOT_OVERSAMPLING * numerics.snapshot_count))
         self.threshold = scenario.metrics.effective_area_fraction * scenario.net.designed_area

@@ -300,7 +300,9 @@ class NumericsConfig(Section):
         "about triples the cost",
     )
     t_end: float = Field(
-        3.0, gt=0.0, le=limits.MAX_T_END, description="Upper bound of simulated time after the shot [s]"
+        3.0, gt=0.0, le=limits.MAX_T_END,
+        description="Upper bound of simulated time after the shot [s]: the run ends at the last output_interval "
+        "within it"
     )
     output_interval: float = Field(
         1e-3, ge=limits.MIN_OUTPUT_INTERVAL, le=0.1, description="Spacing of the stored time series [s]"
@@ -322,6 +324,9 @@ class NumericsConfig(Section):
         if self.output_interval < self.time_step:
             raise field_error(type(self).__name__, "output_interval",
                               f"must be at least numerics.time_step ({self.time_step:g} s)", self.output_interval)
+        if self.output_interval > self.t_end:
+            raise field_error(type(self).__name__, "output_interval",
+                              f"must be at most numerics.t_end ({self.t_end:g} s)", self.output_interval)
         steps = self.t_end / self.time_step
         if steps > limits.MAX_STEPS:
             raise field_error(

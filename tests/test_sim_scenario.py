@@ -349,6 +349,19 @@ def test_a_state_vector_is_held_to_the_orbits_the_elements_allow(velocity, told)
     Scenario.model_validate({"orbit": {"state_vector": {"position": [7e6, 0.0, 0.0], "velocity": [0.0, 7500.0, 0.0]}}})
 
 
+def test_a_run_ends_within_t_end():
+    """t_end is the upper bound of simulated time. An audit's finding: the last sample was the first whole interval
+    at or past it, so a t_end of 0.3333 s ran to 0.334 s and one of 0.05 s with 0.1 s samples to 0.1 s (and gave
+    that as its deployment time); an interval above t_end is refused at its field now."""
+    result = simulate({"net": {"knots_per_side": 3}, "numerics": {"t_end": 0.3333, "auto_step": False,
+                                                                  "stop_after_first_expansion": False}})
+    assert result.time[-1] == pytest.approx(0.333) and result.metrics.simulated_time <= 0.3333
+    with pytest.raises(ValidationError) as caught:
+        Scenario.model_validate({"numerics": {"t_end": 0.05, "output_interval": 0.1}})
+    (item,) = caught.value.errors()
+    assert item["loc"] == ("numerics", "output_interval") and "at most numerics.t_end (0.05 s)" in item["msg"]
+
+
 def test_the_lowest_semi_major_axis_documented_is_accepted():
     """An audit's finding: the documented minimum 6,478 km was below R_E + 100 km (6,478.137 km), so it was refused
     at the eccentricity ("allowed ... [0, 0]", the eccentricity being 0 already); the bound is R_E + 100 km now."""
