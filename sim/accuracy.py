@@ -28,6 +28,12 @@ dissipates energy on purpose, has no companion rule and says not converged unles
 ``numerics.verify`` reruns at half the step and stores the relative change of each metric; a verified result
 is converged if every change is within its limit (and, with a target, the outcome is the same).
 
+The metrics are read from the stored samples (``numerics.output_interval``), which no step change touches, so
+each result also carries each metric's **sampling error** (:func:`sampling_errors`): its change when read from
+every other sample. A result is converged only if these are within the limits too: the companion runs at the
+result's sampling, so without it a peak spread over a few samples (a light, fast bullet's 5 ms deployment at the
+default 1 ms sampling: the deployment time 15 % off) agreed with its companion and was called converged.
+
 The guarantee is statistical where the net is sensitive: a metric that the net's sensitivity moves by about
 its limit can agree with the companion by chance and still differ from a 4x finer run (measured in
 docs/simulation.md: no false claim among the 32 sampled draws and the paper's cases).
@@ -36,6 +42,10 @@ docs/simulation.md: no false claim among the 32 sampled draws and the paper's ca
 from __future__ import annotations
 
 import math
+
+import numpy as np
+
+from sim.metrics import deployment_metrics
 
 METRIC_LIMITS = {
     "max_area": 0.005,
@@ -122,3 +132,26 @@ def same_capture(result_metrics, companion_metrics) -> bool:
 def within_limits(changes: dict[str, float]) -> bool:
     """Whether every change is finite and within its limit of ``METRIC_LIMITS``."""
     return all(math.isfinite(changes[name]) and changes[name] <= limit for name, limit in METRIC_LIMITS.items())
+
+
+def sampling_errors(time, area, area_rate, com, com_velocity, found, **definition) -> dict[str, float]:
+    """Each of the four metrics' relative change [-] when it is read from every other sample instead of all of
+    them (the larger of the two halves, each kept from the shot on): what the sampling costs it, an
+    over-estimate for a curve the samples resolve (Hermite crossings are fourth order in the spacing, the peak's
+    parabola second: doubling the spacing multiplies their error by 3-15), of the order of the error where they
+    do not. ``found`` is :func:`sim.metrics.deployment_metrics` of all samples, ``definition`` the keyword
+    arguments it was given (designed area, fractions, peak window; :func:`sim.driver.metric_definition`), or the
+    result's metrics, which carry the same figures; the arrays are its inputs.
+
+    Measured on 3,000-sample runs (1 ms): the baseline and the paper's sweep ends 6e-5 or less for every metric;
+    a 1 g bullet at 200 m/s (a 5 ms deployment) 18 % for the deployment time, whose error against 1e-5 s
+    sampling is 15 %; the baseline at 0.1 s sampling 2 % (its error 1.2 %)."""
+    halves = (np.arange(0, time.size, 2), np.concatenate([[0], np.arange(1, time.size, 2)]))
+    worst = dict.fromkeys(METRIC_LIMITS, 0.0)
+    for kept in halves:
+        if kept.size < 3:  # too few samples to read a peak from: the sampling is not resolved at all
+            return dict.fromkeys(METRIC_LIMITS, ABSENT_CHANGE)
+        half = deployment_metrics(time[kept], area[kept], area_rate[kept], com[kept], com_velocity[kept], **definition)
+        for name in METRIC_LIMITS:
+            worst[name] = max(worst[name], _relative_change(getattr(half, name), getattr(found, name)))
+    return worst

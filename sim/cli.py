@@ -145,6 +145,11 @@ def metrics_table(result: SimulationResult) -> str:
         rows += capture_rows(m)
     if not m.peak_found:
         rows.append(("warning", "the run ended before the area peaked: raise numerics.t_end", ""))
+    unresolved = {name: e for name, e in (m.sampling_error or {}).items() if e > METRIC_LIMITS[name]}
+    if unresolved:
+        name, e = max(unresolved.items(), key=lambda item: item[1] / METRIC_LIMITS[item[0]])
+        rows.append(("warning", f"the samples do not resolve the metrics (the {name.replace('_', ' ')} moves "
+                     f"{100 * e:.2g} % read from every other sample): reduce numerics.output_interval", ""))
     width = max(len(r[0]) for r in rows)
     lines = [f"{label:<{width}}  {value:>12} {unit}".rstrip() for label, value, unit in rows]
     lines.append(

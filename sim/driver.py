@@ -217,6 +217,13 @@ class RunLoop:
         return result if self.capture is None else self.capture.finish(result, self.environment)
 
 
+def metric_definition(scenario: Scenario) -> dict:
+    """The keyword arguments of :func:`sim.metrics.deployment_metrics` that the scenario sets."""
+    return {"designed_area": scenario.net.designed_area,
+            "effective_area_fraction": scenario.metrics.effective_area_fraction,
+            "stop_fraction": scenario.numerics.stop_fraction, "peak_window": scenario.metrics.peak_window}
+
+
 def _concat(chunks: list[Samples], name: str) -> np.ndarray:
     return np.concatenate([getattr(c, name) for c in chunks])
 
@@ -257,17 +264,7 @@ def _assemble(scenario, environment, stepper, chunks, interval, snapshot_stride,
     balance = kinetic + elastic + dissipated - work
     energy_error = float(np.max(np.abs(balance - balance[0])) / max(kinetic[0], 1e-12))
 
-    found = deployment_metrics(
-        time,
-        area,
-        area_rate,
-        com,
-        com_velocity,
-        scenario.net.designed_area,
-        scenario.metrics.effective_area_fraction,
-        scenario.numerics.stop_fraction,
-        scenario.metrics.peak_window,
-    )
+    found = deployment_metrics(time, area, area_rate, com, com_velocity, **metric_definition(scenario))
     com_velocity_at_peak = np.array(
         [np.interp(found.deployment_time, time, com_velocity[:, k]) for k in range(3)]
     )

@@ -61,7 +61,8 @@ class Metrics(BaseModel):
         description="Whether the accuracy guarantee held: the four metrics within 0.5 % (area, effective period) "
         "and 1 % (deployment time, travelling distance) of a run at a 4x smaller step, judged by the engine "
         "(energy balance) or, with numerics.verify, by the rerun at half the step; with a target, the runs compared "
-        "reached the same capture outcome. False also when it could not "
+        "reached the same capture outcome; and each metric's sampling_error within its limit. False also when it "
+        "could not "
         "be established (ANCF without verify, lightly damped cables, incomplete metrics); see docs/simulation.md",
     )
     step_refinements: int = Field(0, description="Times the automatic step was halved to meet the guarantee [-]")
@@ -78,6 +79,13 @@ class Metrics(BaseModel):
         + f"; no limit: only the capture outcome enters the guarantee; {ABSENT_CHANGE:g} where one run has the "
         "figure and the other not, or it is zero in one run only). None when no comparison was made (the engine "
         "could not judge, ANCF, auto_step off)",
+    )
+    sampling_error: dict[str, float] | None = Field(
+        None,
+        description="Each of the four metrics' relative change when read from every other stored sample instead of "
+        "all (numerics.output_interval doubled; the larger of the two halves) [-]: what the sampling costs it, an "
+        "over-estimate where the samples resolve the curve. Above a metric's limit the result is not converged: "
+        "reduce numerics.output_interval. None for results stored before it was reported",
     )
     numerical_error: dict[str, float] | None = Field(
         None,

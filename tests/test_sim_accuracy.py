@@ -186,6 +186,34 @@ def test_baseline_is_converged_without_refinement():
     assert result.metrics.converged is True and result.metrics.step_refinements == 0
     assert result.metrics.effective_period_complete and result.metrics.peak_found
     assert result.stats.time_step >= 5e-5  # at most twice today's number of steps (1e-4 s)
+    # Its 1 ms samples resolve every metric: read from every other one, none moves by a tenth of its limit.
+    assert all(result.metrics.sampling_error[name] < 0.1 * limit for name, limit in METRIC_LIMITS.items())
+
+
+def resampled(scenario: Scenario, output_interval: float, step: float) -> Scenario:
+    """``scenario`` sampled every ``output_interval`` at exactly ``step`` (not validated again, as ``finer``)."""
+    numerics = scenario.numerics.model_copy(update={"output_interval": output_interval, "time_step": step,
+                                                    "auto_step": False, "verify": False})
+    return scenario.model_copy(update={"numerics": numerics})
+
+
+@pytest.mark.parametrize(("overrides", "metric"), [
+    ({"bullets.mass": 0.001, "bullets.speed": 200.0, "numerics.t_end": 0.05}, "deployment_time"),
+    ({"numerics.output_interval": 0.1}, "deployment_time"),
+])
+def test_metrics_the_samples_do_not_resolve_are_not_called_converged(overrides, metric):
+    """An audit's findings: a 1 g bullet at 200 m/s deploys in 4.8 ms, and at the default 1 ms sampling its
+    deployment time was 14.7 % off the one read from 1e-5 s samples, yet converged (the companion reads the
+    samples at the same times, so no step change shows it); the baseline at the largest interval allowed, 0.1 s,
+    had its deployment time 1.2 % off and its area above the flat net's. Now each metric's sampling error (read
+    from every other sample) is reported and must be within the limit; here it over-estimates the error."""
+    scenario = Scenario().with_overrides({**QUIET, **overrides})
+    result = simulate(scenario)
+    reference = simulate(resampled(scenario, 1e-5, min(result.stats.time_step, 1e-5) / 4.0))
+    error = relative_changes(result.metrics.model_dump(), reference.metrics.model_dump())[metric]
+    assert error > METRIC_LIMITS[metric]  # the defect's premise: the samples miss the peak
+    assert result.metrics.converged is False
+    assert result.metrics.sampling_error[metric] >= error
 
 
 def test_verify_stores_the_relative_change_of_each_metric():

@@ -208,8 +208,11 @@ def test_companion_and_refinement_runs_in_lanes_give_simulate_flags(monkeypatch)
     from sim.accuracy import SENSITIVITY_PROBE
 
     short = {**TINY, "numerics.t_end": 0.3}
-    scenarios = [Scenario().with_overrides({**short, "bullets.speed": s}) for s in (10.0, 12.0, 16.0, 18.0, 20.0)]
-    scenarios.append(Scenario().with_overrides({**short, "bullets.speed": 14.0, "numerics.verify": True}))
+    # Sampled every ms, where TINY's 10 ms leaves the 3 x 3 net's 0.1-0.16 s peak unresolved (sampling errors of
+    # 1-6 %: none converged).
+    resolved = {**short, "numerics.output_interval": 1e-3}
+    scenarios = [Scenario().with_overrides({**resolved, "bullets.speed": s}) for s in (10.0, 12.0, 16.0, 18.0, 20.0)]
+    scenarios.append(Scenario().with_overrides({**resolved, "bullets.speed": 14.0, "numerics.verify": True}))
     # A 5 x 5 net whose runs are refined twice: the finer runs share a key too.
     scenarios += [Scenario().with_overrides({**short, "net.knots_per_side": 5, "numerics.t_end": 0.6,
                                              "bullets.speed": s}) for s in (10.0, 12.0, 14.0, 16.0)]
