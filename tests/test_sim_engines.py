@@ -149,6 +149,21 @@ def test_work_limit_messages_come_from_the_engine(engine, helps, not_named):
     assert helps in message and not_named not in message and "time_step" not in message
 
 
+@pytest.mark.parametrize(("overrides", "field", "words"), [
+    ({"net.mesh_length": 0.001}, "numerics.t_end", "a longer net.mesh_length"),
+    ({"net.damping_coefficient": 1e4}, "net.damping_coefficient", "reduce net.damping_coefficient, "),
+])
+def test_a_limit_points_at_what_shortens_the_step(overrides, field, words):
+    """An audit's findings: at the smallest mesh the step-count limit said "reduce net.segments_per_cable",
+    already at its minimum of 1; at the largest damping coefficient the work limit pointed at net.knots_per_side
+    and named no damping. A field at its minimum is not named; the damping leads where it shortens the step."""
+    with pytest.raises(pydantic.ValidationError) as excinfo:
+        Scenario().with_overrides(overrides)
+    (item,) = excinfo.value.errors()
+    assert ".".join(map(str, item["loc"])) == field and words in item["msg"], item
+    assert "segments_per_cable" not in item["msg"]
+
+
 def test_ancf_newton_statistics_are_the_results_diagnostics():
     scenario = Scenario.model_validate(
         {"engine": "ancf", "net": {"knots_per_side": 3}, "numerics": {"t_end": 0.01, "snapshot_count": 0}}

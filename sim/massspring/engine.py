@@ -101,25 +101,51 @@ def check_step(scenario: Scenario, model: MassSpringModel | None = None, count_l
     )
 
 
+def _step_fields(scenario: Scenario, limits: StepLimits) -> tuple[str, ...]:
+    """The fields of the net whose reduction lengthens its step, the most effective first: its damping where it
+    is above critical in the highest mode, then its segments per cable where there is more than one (naming a
+    field already at its minimum told the user nothing)."""
+    net = scenario.net
+    damping = "net.damping_coefficient" if net.damping_coefficient is not None else "net.damping_ratio"
+    return (*((damping,) if limits.zeta_top > 1.0 else ()),
+            *(("net.segments_per_cable",) if net.segments_per_cable > 1 else ()))
+
+
+DAMPING_LEADS = 10.0
+"""How many times shorter than the accuracy rule's the damped stability limit makes the step before a work-limit
+error points at the damping rather than at the net's size [-]: at the largest damping coefficient (1e4 N s/m)
+10,000 times; with 8 segments per cable at the default damping ratio (its highest mode at 1.96) 4.6 times, where
+the segments are the cause."""
+
+
+def _work_fields_of_net(scenario: Scenario, fields: tuple[str, ...]) -> tuple[str, ...]:
+    """The engine's work ``fields`` (the net's size first) for a run without a target: led by the damping where it
+    sets the step (``DAMPING_LEADS``), with the damping last where it only shortens it, without the segments
+    per cable where there is one."""
+    limits = step_limits(scenario)
+    damping = tuple(field for field in _step_fields(scenario, limits) if field.startswith("net.damping"))
+    leads = damping if damping and limits.stable * DAMPING_LEADS < limits.accurate else ()
+    size = tuple(field for field in fields if field != "net.segments_per_cable" or scenario.net.segments_per_cable > 1)
+    return (*leads, *size, *(field for field in damping if field not in leads))
+
+
 def _check_step_count(scenario: Scenario, step: float, limits: StepLimits) -> None:
     """Refuse, at the field to change, a step so short that the run would take more than the library's
-    ``MAX_STEPS`` (very strong damping, or a very stiff net)."""
+    ``MAX_STEPS`` (very strong damping, a very stiff net, short or light cables)."""
     from sim.limits import MAX_STEPS
 
     count = scenario.numerics.t_end / step
     if count <= MAX_STEPS:
         return
-    net = scenario.net
-    damped = limits.zeta_top > 1.0
-    field = ("net.damping_coefficient" if net.damping_coefficient is not None else "net.damping_ratio") if damped \
-        else "net.segments_per_cable"
+    fields = (*_step_fields(scenario, limits), "numerics.t_end")
+    cables = "" if len(fields) > 1 else (" (the cables' length, stiffness and mass set that mode: a longer "
+                                         "net.mesh_length, a thicker net.cable_diameter or a softer material "
+                                         "lengthens the step)")
     raise ScenarioError(
-        field,
+        fields[0],
         f"the net's highest mode ({limits.omega_max:.3g} rad/s, damping ratio {limits.zeta_top:.3g}) needs steps of "
-        f"{step:.3g} s, {count:.3g} steps up to numerics.t_end, above the limit of {MAX_STEPS:.3g}: reduce {field}, "
-        "net.segments_per_cable or numerics.t_end" if field != "net.segments_per_cable" else
         f"{step:.3g} s, {count:.3g} steps up to numerics.t_end, above the limit of {MAX_STEPS:.3g}: reduce "
-        "net.segments_per_cable or numerics.t_end",
+        + " or ".join(fields) + cables,
     )
 
 
@@ -347,7 +373,7 @@ class MassSpringEngine(Engine):
         ``numerics.t_end`` (the contact intervals run from the net's nearing the target to its end), then the
         net's size."""
         if scenario.target is None:
-            return self.work_fields
+            return _work_fields_of_net(scenario, self.work_fields)
         return self._work_fields_with_target(_finer_than_default(scenario))
 
     @staticmethod
