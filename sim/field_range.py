@@ -47,6 +47,12 @@ def allowed_range(model: type[BaseModel], loc: Sequence[str | int]) -> str | Non
     return _format(constraints, _base_type(annotation), _unit(field.description or ""))
 
 
+def range_of(field: FieldInfo) -> str | None:
+    """The allowed range of a bounded number's field, as :func:`allowed_range` says it (a query parameter's, for
+    instance); None if it has no bound."""
+    return _format(list(field.metadata), _base_type(field.annotation), _unit(field.description or ""))
+
+
 def with_ranges(model: type[BaseModel], error: ValidationError) -> ValidationError:
     """``error`` with each bound error's message followed by the field's allowed range (types, locations and
     inputs kept); ``error`` itself if no bound error has one."""

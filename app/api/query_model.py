@@ -16,6 +16,8 @@ from fastapi import FastAPI, Query, Request
 from fastapi.exceptions import RequestValidationError
 from pydantic import BaseModel, ValidationError
 
+from sim.field_range import with_ranges
+
 M = TypeVar("M", bound=BaseModel)
 
 
@@ -31,10 +33,9 @@ def query_model(model: type[M]) -> QueryModel[M]:
     async def dependency(request: Request) -> M:  # on the event loop: no I/O
         try:
             return model.model_validate(dict(request.query_params))  # the last of a repeated key, as FastAPI
-        except ValidationError as error:
-            raise RequestValidationError(
-                [{**item, "loc": ("query", *item["loc"])} for item in error.errors(include_url=False)]
-            ) from None
+        except ValidationError as error:  # each crossed bound told with its field's whole range, as elsewhere
+            items = with_ranges(model, error).errors(include_url=False)
+            raise RequestValidationError([{**item, "loc": ("query", *item["loc"])} for item in items]) from None
 
     dependency.__name__ = f"{model.__name__}_from_query"
     return QueryModel(dependency=dependency, openapi_extra={"parameters": _documented_parameters(model)})

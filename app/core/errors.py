@@ -16,6 +16,7 @@ from starlette.exceptions import HTTPException as StarletteHTTPException
 from starlette.routing import Match
 
 from sim.errors import validation_message
+from sim.field_range import BOUND_ERRORS, range_of
 
 PROBLEM_JSON = "application/problem+json"
 PROBLEM_BASE = "https://tethernet.example/problems/"
@@ -145,6 +146,28 @@ def validation_problem(
     return Problem(422, "Invalid input", detail, kind="invalid-input", field=first["field"], errors=items)
 
 
+def with_parameter_ranges(request: Request, errors: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """``errors`` with each crossed bound of a query, path or header parameter followed by the parameter's whole
+    range ("offset: Input should be greater than or equal to 0; allowed: 0 to 1000000000"): pydantic names only
+    the bound crossed, as it does for a body's fields, which sim.field_range completes."""
+    dependant = getattr(request.scope.get("route"), "dependant", None)
+    if dependant is None:
+        return errors
+    parameters = {(where, parameter.alias): parameter.field_info
+                  for where, listed in (("query", dependant.query_params), ("path", dependant.path_params),
+                                        ("header", dependant.header_params))
+                  for parameter in listed}
+    completed = []
+    for error in errors:
+        field = parameters.get(tuple(error.get("loc", ()))[:2])
+        if field is not None and error.get("type") in BOUND_ERRORS and "allowed:" not in error.get("msg", ""):
+            span = range_of(field)
+            if span is not None:
+                error = {**error, "msg": f"{error['msg']}; allowed: {span}"}
+        completed.append(error)
+    return completed
+
+
 def install(app: FastAPI, explain: Callable[[list[dict]], list[dict]] | None = None) -> None:
     """The handlers answering problem+json; ``explain`` rewords validation errors (see validation_problem)."""
 
@@ -154,7 +177,8 @@ def install(app: FastAPI, explain: Callable[[list[dict]], list[dict]] | None = N
 
     @app.exception_handler(RequestValidationError)
     async def _invalid(request: Request, error: RequestValidationError):
-        return problem_response(validation_problem(list(error.errors()), explain), request.url.path)
+        errors = with_parameter_ranges(request, list(error.errors()))
+        return problem_response(validation_problem(errors, explain), request.url.path)
 
     @app.exception_handler(OperationalError)
     async def _database_down(request: Request, error: OperationalError):

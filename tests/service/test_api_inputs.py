@@ -199,6 +199,20 @@ def test_huge_offsets_are_422(client, url):
     assert "1000000000" in body["detail"]
 
 
+@pytest.mark.parametrize(("url", "field", "span"), [
+    ("/v1/simulations?offset=-1", "offset", "0 to 1000000000"),
+    ("/v1/campaigns?offset=-1", "offset", "0 to 1000000000"),
+    ("/v1/campaigns/x/results?offset=-1", "offset", "0 to 1000000000"),
+    ("/v1/simulations/x/timeseries?offset=-1", "offset", "at least 0"),
+    ("/v1/simulations/x/timeseries?limit=0", "limit", "at least 1"),
+])
+def test_a_parameter_beyond_a_bound_is_told_its_whole_range(client, url, field, span):
+    """An audit's finding: a query parameter's 422 named only the bound crossed ("greater than or equal to 0"),
+    where a body's field names its whole range."""
+    body = problem(client.get(url), 422, field)
+    assert body["detail"].endswith(f"; allowed: {span}"), body["detail"]
+
+
 def test_the_echo_of_an_input_is_short_and_encodable(client):
     long_name = "z" * 200_000
     response = client.post("/v1/simulations", json={"net": {"material": long_name}})
