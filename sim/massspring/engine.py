@@ -83,6 +83,14 @@ def check_step(scenario: Scenario, model: MassSpringModel | None = None, count_l
     """
     numerics = scenario.numerics
     limits = step_limits(scenario, model)
+    if limits.stable == 0.0:  # below the stability search's smallest candidate (sim.massspring.stability._Y)
+        (field, *_) = _step_fields(scenario, limits) or ("net.damping_ratio",)
+        raise ScenarioError(
+            field,
+            f"the cables' damping (damping ratio {limits.zeta_top:.3g} in the net's highest mode, "
+            f"{limits.omega_max:.3g} rad/s) leaves no explicit step: stable ones lie below "
+            f"{1e-6 / limits.omega_max:.3g} s; reduce {field}",
+        )
     if numerics.auto_step:
         requested = _steps_per_interval(numerics.output_interval, numerics.time_step)
         needed = _steps_per_interval(numerics.output_interval, min(AUTO_STEP_MARGIN * limits.stable, limits.accurate))

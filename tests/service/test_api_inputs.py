@@ -199,6 +199,19 @@ def test_huge_offsets_are_422(client, url):
     assert "1000000000" in body["detail"]
 
 
+def test_a_damping_beyond_any_explicit_step_is_422_at_the_damping(client):
+    """Found by the fuzzer (CI, twenty-sixth session): 1 kg/m^3 cables with a 9,999 N s/m damping coefficient put
+    the highest mode's damping ratio at 1.3e7, whose stable steps lie below the stability search's smallest
+    candidate; the limit read 0 s and the step's division by it answered 500 (ZeroDivisionError)."""
+    scenario = {"net": {"damping_coefficient": 9999.0, "material": {
+        "name": "custom", "density": 1.0000000000000002, "youngs_modulus": 2e6, "tensile_strength": 1e9,
+        "elongation_at_break": 0.1}}}
+    before = counts(client)
+    body = problem(client.post("/v1/simulations", json=scenario), 422, "net.damping_coefficient")
+    assert "leaves no explicit step" in body["detail"]
+    assert counts(client) == before
+
+
 @pytest.mark.parametrize(("url", "field", "span"), [
     ("/v1/simulations?offset=-1", "offset", "0 to 1000000000"),
     ("/v1/campaigns?offset=-1", "offset", "0 to 1000000000"),
