@@ -13,7 +13,7 @@ import math
 from datetime import UTC, datetime
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, Field, ValidationError, field_validator, model_validator
+from pydantic import BaseModel, Field, StrictBool, ValidationError, field_validator, model_validator
 from pydantic_core import InitErrorDetails, PydanticCustomError
 
 from sim import limits
@@ -261,11 +261,11 @@ class ApproachConfig(Section):
 class PerturbationConfig(Section):
     """Forces beyond the cables; each can be switched off."""
 
-    gravity: bool = Field(True, description="Central gravity; false puts the net in free space (no orbit)")
-    j2: bool = Field(True, description="Earth-oblateness term J2 on chaser and net")
-    drag: bool = Field(True, description="Aerodynamic drag in an atmosphere co-rotating with the Earth")
-    srp: bool = Field(True, description="Solar radiation pressure (cannonball model)")
-    eclipse: bool = Field(True, description="Switch SRP off inside the Earth's cylindrical shadow")
+    gravity: StrictBool = Field(True, description="Central gravity; false puts the net in free space (no orbit)")
+    j2: StrictBool = Field(True, description="Earth-oblateness term J2 on chaser and net")
+    drag: StrictBool = Field(True, description="Aerodynamic drag in an atmosphere co-rotating with the Earth")
+    srp: StrictBool = Field(True, description="Solar radiation pressure (cannonball model)")
+    eclipse: StrictBool = Field(True, description="Switch SRP off inside the Earth's cylindrical shadow")
     constant_acceleration: bounded_vector(1e3) = Field(
         (0.0, 0.0, 0.0),
         description="Extra acceleration on every node of the net (not a target), ECI axes [m/s^2] (for tests); "
@@ -287,14 +287,14 @@ class NumericsConfig(Section):
         1e-4, ge=limits.MIN_TIME_STEP, le=1e-2,
         description="Integration step dt [s]; shortened if needed to divide output_interval",
     )
-    auto_step: bool = Field(
+    auto_step: StrictBool = Field(
         True,
         description="Let the engine choose the step: time_step at most, shortened to 80 % of the stability limit "
         "(damping included) and to the a-priori accuracy rule, and halved (up to twice) and rerun if the result "
         "misses the accuracy guarantee (see docs/simulation.md); false: take time_step as it is and refuse an "
         "unstable one with an error",
     )
-    verify: bool = Field(
+    verify: StrictBool = Field(
         False,
         description="Rerun at half the step and store each metric's relative change (metrics.numerical_error); "
         "about triples the cost",
@@ -310,7 +310,7 @@ class NumericsConfig(Section):
     snapshot_count: int = Field(
         40, ge=0, le=limits.MAX_SNAPSHOTS, description="Instants at which all node positions are stored [-]"
     )
-    stop_after_first_expansion: bool = Field(
+    stop_after_first_expansion: StrictBool = Field(
         True,
         description="Stop before t_end once the first expansion is over (the area has peaked and fallen back "
         "below the effective threshold, or below stop_fraction of its peak)",
@@ -360,8 +360,8 @@ class AncfConfig(Section):
         2, ge=1, le=8,
         description="ANCF cable elements per cable [-]; 2 = the paper's scheme, each cable folded at its centre",
     )
-    bending: bool = Field(False, description="Include bending energy with E I, I = pi d^4 / 64")
-    tension_only: bool = Field(True, description="No compressive axial stress (a slack cable carries no force)")
+    bending: StrictBool = Field(False, description="Include bending energy with E I, I = pi d^4 / 64")
+    tension_only: StrictBool = Field(True, description="No compressive axial stress (a slack cable carries no force)")
     gauss_points: int = Field(
         5, ge=3, le=8,
         description="Gauss-Legendre points per element for the axial forces [-]; 5 integrates the smooth "

@@ -349,6 +349,19 @@ def test_a_state_vector_is_held_to_the_orbits_the_elements_allow(velocity, told)
     Scenario.model_validate({"orbit": {"state_vector": {"position": [7e6, 0.0, 0.0], "velocity": [0.0, 7500.0, 0.0]}}})
 
 
+@pytest.mark.parametrize("value", [0, 1, "true", "no", 1.0])
+@pytest.mark.parametrize("path", ["ancf.tension_only", "numerics.verify", "perturbations.drag"])
+def test_a_boolean_takes_only_true_or_false(path, value):
+    """Found by the fuzzer (CI, twenty-sixth session): ``"tension_only": 0`` was read as false (pydantic's lax
+    booleans take 0, 1 and words), against the OpenAPI document's boolean. As a number refuses a boolean."""
+    section, name = path.split(".")
+    with pytest.raises(ValidationError) as caught:
+        Scenario.model_validate({section: {name: value}})
+    (item,) = caught.value.errors()
+    assert item["loc"] == (section, name) and item["type"] == "bool_type", item
+    assert getattr(getattr(Scenario.model_validate({section: {name: False}}), section), name) is False
+
+
 def test_a_run_ends_within_t_end():
     """t_end is the upper bound of simulated time. An audit's finding: the last sample was the first whole interval
     at or past it, so a t_end of 0.3333 s ran to 0.334 s and one of 0.05 s with 0.1 s samples to 0.1 s (and gave
