@@ -11,7 +11,7 @@ from typing import Any
 from app.core.config import Settings
 from app.core.errors import Problem
 from app.services.campaigns import checked_members, limits_of
-from app.services.limits import check_work_limits, preflight
+from app.services.limits import check_narrowed_inputs, check_work_limits, preflight
 from sim import Scenario
 from sim.campaign.designs import CampaignError, CampaignLimits, CampaignSpec
 
@@ -29,7 +29,10 @@ def _problems(problem: Problem) -> list[dict[str, Any]]:
 
 
 def estimate_simulation(settings: Settings, scenario: Scenario) -> dict[str, Any]:
-    """The estimate of one run (what ``POST /v1/simulations`` would check)."""
+    """The estimate of one run (what ``POST /v1/simulations`` would check). An input above the bound this service
+    narrows it to is a 422, as on submission: the OpenAPI document gives that bound as the input's maximum, so
+    the request is invalid, not an estimate beyond the work limits (which answers 200 with its problems)."""
+    check_narrowed_inputs(scenario, settings)
     work = scenario.work()
     problems: list[dict[str, Any]] = []
     try:
@@ -55,6 +58,7 @@ def estimate_campaign(settings: Settings, spec: CampaignSpec) -> dict[str, Any]:
     """The estimate of a campaign (what ``POST /v1/campaigns`` would check): members as the design expands
     them (``for_each`` included), their total work and core-seconds (each member run alone up to its
     ``numerics.t_end``: an upper bound, members in SIMD lanes cost less), and the limit problems."""
+    check_narrowed_inputs(spec.base, settings, prefix="base.")  # the base's bounds, as a scenario's (above)
     problems: list[dict[str, Any]] = []
     members = None
     try:

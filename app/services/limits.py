@@ -79,8 +79,9 @@ def explain_bounds(items: list[dict], settings: Settings) -> list[dict]:
     return explained
 
 
-def check_work_limits(scenario: Scenario, settings: Settings) -> None:
-    """Raise a 422 :class:`Problem` naming the field if the scenario asks for more work than allowed."""
+def check_narrowed_inputs(scenario: Scenario, settings: Settings, prefix: str = "") -> None:
+    """Raise a 422 :class:`Problem` at the first input of :data:`NARROWED` above this service's bound on it (the
+    bound the OpenAPI document gives as the input's maximum); ``prefix`` goes before the field (``base.``)."""
     values = {
         "net.knots_per_side": scenario.net.knots_per_side,
         "net.segments_per_cable": scenario.net.segments_per_cable,
@@ -89,7 +90,12 @@ def check_work_limits(scenario: Scenario, settings: Settings) -> None:
     }
     for path, value in values.items():
         if _above_limit(path, value, settings):
-            raise _beyond(path, _bound_message(path, value, settings))
+            raise _beyond(prefix + path, _bound_message(path, value, settings))
+
+
+def check_work_limits(scenario: Scenario, settings: Settings) -> None:
+    """Raise a 422 :class:`Problem` naming the field if the scenario asks for more work than allowed."""
+    check_narrowed_inputs(scenario, settings)
     check_output_limits(scenario, settings)
     try:
         scenario.engine_object().check_work(scenario, settings.max_run_core_seconds, "this service's limit")

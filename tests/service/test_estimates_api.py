@@ -36,9 +36,22 @@ def test_a_scenario_estimate_is_the_engine_s(client):
     assert body["members"] == 1 and body["within_limits"] and body["problems"] == []
     assert body["node_steps"] == work.node_steps and body["core_seconds"] == work.core_seconds
     assert body["engines"] == {"mass_spring": 1} and body["time_step"] == work.time_step
-    # Beyond this service's limits: the problem the submission would answer, with its field.
-    beyond = client.post("/v1/estimates/simulation", json={"numerics": {"t_end": 60.0}}).json()
-    assert not beyond["within_limits"] and beyond["problems"][0]["field"] == "numerics.t_end"
+    # Beyond this service's work limits: the problem the submission would answer, with its field.
+    heavy = {"net": {"knots_per_side": 21, "segments_per_cable": 4}, "numerics": {"t_end": 30.0}}  # ~600 core-s
+    beyond = client.post("/v1/estimates/simulation", json=heavy).json()
+    assert not beyond["within_limits"] and beyond["problems"][0]["field"] == "net.knots_per_side", beyond
+    assert beyond["core_seconds"] > beyond["limits"]["max_run_core_seconds"]
+    # An input above the bound this service narrows it to, which the OpenAPI document gives as its maximum, is an
+    # invalid request (found by the fuzzer: 201 snapshots answered 200 against the document's maximum of 200).
+    for body, field in (({"numerics": {"t_end": 60.0}}, "numerics.t_end"),
+                        ({"numerics": {"snapshot_count": 201}}, "numerics.snapshot_count")):
+        refused = client.post("/v1/estimates/simulation", json=body)
+        assert refused.status_code == 422 and refused.json()["field"] == field, refused.text
+        assert refused.json()["detail"] == client.post("/v1/simulations", json=body).json()["detail"]
+    campaign = {"name": "x", "base": {"numerics": {"t_end": 60.0}},
+                "design": {"kind": "grid", "parameters": {"bullets.speed": [10, 12]}}}
+    refused = client.post("/v1/estimates/campaign", json=campaign)
+    assert refused.status_code == 422 and refused.json()["field"] == "base.numerics.t_end", refused.text
     invalid = client.post("/v1/estimates/simulation", json={"bullets": {"mass": -1}})
     assert invalid.status_code == 422 and invalid.json()["field"] == "bullets.mass"
     assert client.get("/v1/simulations").json()["total"] == 0
