@@ -37,12 +37,12 @@ def validation_message(item: dict) -> str:
     return str(item["msg"]).removeprefix(VALUE_ERROR_PREFIX)
 
 
-def field_error(model: str, path: str, message: str, value: Any) -> ValidationError:
-    """A validation error located at ``path`` (dotted, relative to the model), so that a check of the whole
-    model still names the input to change (a plain ValueError would name the model itself)."""
+def field_error(model: str, path: str | tuple[str | int, ...], message: str, value: Any) -> ValidationError:
+    """A validation error located at ``path`` (dotted, or the location's parts, relative to the model), so that a
+    check of the whole model still names the input to change (a plain ValueError would name the model itself)."""
     detail = InitErrorDetails(
         type=PydanticCustomError("value_error", "{message}", {"message": message}),
-        loc=tuple(path.split(".")),
+        loc=tuple(path.split(".")) if isinstance(path, str) else path,
         input=value,
     )
     return ValidationError.from_exception_data(model, [detail])

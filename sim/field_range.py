@@ -87,6 +87,21 @@ def is_number(annotation: Any) -> bool:
     return bool(members) and all(member in (int, float) for member in members)
 
 
+def is_integer(annotation: Any) -> bool:
+    """Whether a field's type is an integer, optional or not."""
+    return [member for member in _members(annotation) if member is not type(None)] == [int]
+
+
+def is_number_sequence(annotation: Any) -> bool:
+    """Whether a field's type is a tuple or list of numbers (a vector), optional or not."""
+    for member in _members(annotation):
+        if typing.get_origin(member) in (tuple, list):
+            items = [arg for arg in typing.get_args(member) if arg is not Ellipsis]
+            if items and all(is_number(arg) for arg in items):
+                return True
+    return False
+
+
 def _models(annotation: Any) -> list[type[BaseModel]]:
     found = []
     for member in _members(annotation):

@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import ConfigDict, Field
+
+from sim.section import Section
 
 
-class Material(BaseModel):
+class Material(Section):
     """A homogeneous, linear-elastic cable material."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+    model_config = ConfigDict(frozen=True)
 
     name: str = Field("custom", min_length=1, max_length=64, description="Name used in tables and filters")
     youngs_modulus: float = Field(..., gt=1e6, le=2e12, description="Young's modulus E [Pa]")

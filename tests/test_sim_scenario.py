@@ -405,11 +405,21 @@ def test_a_check_across_fields_is_told_at_the_field_to_change(data, loc, told):
 
 @pytest.mark.parametrize(("data", "told"), [
     ({"bullets": {"speed": True}}, "bullets.speed: must be a number, not true"),
-    ({"net": {"segments_per_cable": True}}, "net.segments_per_cable: must be a number, not true"),
+    ({"net": {"segments_per_cable": True}}, "net.segments_per_cable: must be an integer, not true"),
     ({"approach": {"target_distance": 6}, "target": {"shape": "sphere", "radius": True}},
      "target.radius: must be a number, not true"),
     ({"approach": {"target_distance": 6}, "target": {"shape": "sphere", "radius": 0.5, "offset": [math.nan, 0, 0]}},
      "target.offset.0: Input should be a finite number"),
+    # Found by the fuzzer (CI, twenty-sixth session): a vector's boolean was read as 0 or 1, a number's string as
+    # its number, against the OpenAPI document's number; a custom material's too.
+    ({"perturbations": {"constant_acceleration": [0, 0, False]}},
+     "perturbations.constant_acceleration.2: must be a number, not false"),
+    ({"bullets": {"speed": "20"}}, "bullets.speed: must be a number, not a string ('20')"),
+    ({"orbit": {"state_vector": {"position": [7e6, 0, True], "velocity": [0, 7500, 0]}}},
+     "orbit.state_vector.position.2: must be a number, not true"),
+    ({"net": {"material": {"name": "x", "youngs_modulus": "1e9", "density": 1000.0, "tensile_strength": 1e9,
+                           "elongation_at_break": 0.1}}},
+     "net.material.youngs_modulus: must be a number, not a string ('1e9')"),
 ])
 def test_a_boolean_or_a_nan_where_a_number_is_expected_is_refused_at_the_field(data, told):
     """pydantic read ``true`` as 1: the speed ran at 1 m/s and a cable of one segment was built. The target's
