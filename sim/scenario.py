@@ -211,6 +211,15 @@ class OrbitConfig(Section):
         datetime(2026, 1, 1, tzinfo=UTC), description="UTC epoch of the shot (ISO 8601), for the Sun direction"
     )
 
+    @field_validator("epoch", mode="before")
+    @classmethod
+    def _epoch_is_a_date(cls, value: Any) -> Any:
+        # pydantic's lax mode reads a number as Unix seconds: 0 was 1970 (found by the fuzzer: the OpenAPI document
+        # says a date-time string).
+        if isinstance(value, bool | int | float):
+            raise ValueError("must be an ISO 8601 date-time, e.g. \"2026-01-01T00:00:00Z\", not a number")
+        return value
+
     @model_validator(mode="after")
     def _perigee_above_ground(self) -> OrbitConfig:
         if self.state_vector is None:
