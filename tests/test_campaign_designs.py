@@ -240,3 +240,20 @@ def test_members_round_trip_through_json():
     for m in spec(MC).expand()[:5]:
         again = Member.from_dict(json.loads(json.dumps(m.to_dict())))
         assert again == m
+
+
+@pytest.mark.parametrize(("design", "field", "words"), [
+    ({**MC, "samples": "5"}, "samples", "must be an integer, not a string ('5')"),
+    ({**MC, "distributions": {"bullets.speed": {"normal": {"mean": "10", "std": 1}}}},
+     "distributions.bullets.speed.normal.mean", "must be a number, not a string ('10')"),
+    ({**MC, "distributions": {"bullets.speed": {"uniform": {"low": True, "high": 20}}}},
+     "distributions.bullets.speed.uniform.low", "must be a number, not true"),
+    ({**LHS, "ranges": {"bullets.speed": [True, 20.0]}}, "ranges", "the ends of a range must be numbers"),
+])
+def test_a_designs_numbers_are_numbers(design, field, words):
+    """As a scenario's (tests/test_sim_scenario.py): pydantic's lax mode read a string as its number and ``true``
+    as 1, against the OpenAPI document's number (the fuzzer found it in the scenario's sections)."""
+    with pytest.raises(ValidationError) as caught:
+        spec(design)
+    (item,) = caught.value.errors()
+    assert ".".join(str(part) for part in item["loc"]).endswith(field) and words in item["msg"], item

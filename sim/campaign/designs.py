@@ -32,11 +32,12 @@ from dataclasses import dataclass, field
 from typing import Annotated, Any, Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import BaseModel, Field, ValidationError, field_validator, model_validator
 
 from sim.errors import validation_message
 from sim.field_range import allowed_range, with_ranges
 from sim.scenario import Scenario, _model_of, get_path
+from sim.section import Section
 
 MAX_CAMPAIGN_MEMBERS = 20_000
 """Most members one campaign may have [-]."""
@@ -132,8 +133,9 @@ def display_value(value: Any) -> Any:
 # ------------------------------------------------------------------------------------------------- designs
 
 
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+class _Strict(Section):
+    """A design's part: as a scenario's section (unknown fields, non-finite numbers, a boolean or a string for a
+    number refused at the field), with each crossed bound told its whole range."""
 
     @model_validator(mode="wrap")
     @classmethod
@@ -343,6 +345,16 @@ class LatinHypercubeDesign(_ForEach):
     ranges: dict[str, Annotated[list[float], Field(min_length=2, max_length=2)]] = Field(
         ..., min_length=1, description="[low, high] of each path, in the unit of the path"
     )
+
+    @field_validator("ranges", mode="before")
+    @classmethod
+    def _numbers(cls, value: Any) -> Any:
+        """The ends of each range are numbers, as a scenario's (``sim.section``): pydantic read ``true`` as 1."""
+        if isinstance(value, dict):
+            for path, ends in value.items():
+                if isinstance(ends, list | tuple) and any(isinstance(end, bool | str) for end in ends):
+                    raise ValueError(f"{path}: the ends of a range must be numbers, not {ends!r}"[:200])
+        return value
 
     @field_validator("ranges")
     @classmethod
