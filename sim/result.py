@@ -87,6 +87,10 @@ class Metrics(BaseModel):
         "over-estimate where the samples resolve the curve. Above a metric's limit the result is not converged: "
         "reduce numerics.output_interval. None for results stored before it was reported",
     )
+    sampling_resolved: bool | None = Field(
+        None, description="Whether every one of the four metrics' sampling_error is within its limit (part of "
+        "converged); None for results stored before it was reported",
+    )
     numerical_error: dict[str, float] | None = Field(
         None,
         description="numerics.verify: relative change of each of the four metrics (and of the largest tension and "

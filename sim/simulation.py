@@ -150,7 +150,8 @@ def _accuracy_runs(scenario: Scenario):
     # Read for the final result alone: 1.0 ms on 3,000 samples, beside 0.4 ms for the metrics themselves.
     result.metrics.sampling_error = sampling_errors(result.time, result.area, result.area_rate, result.com,
                                                     result.com_velocity, result.metrics, **metric_definition(scenario))
-    result.metrics.converged = verdict is True and within_limits(result.metrics.sampling_error)
+    result.metrics.sampling_resolved = within_limits(result.metrics.sampling_error)
+    result.metrics.converged = verdict is True and result.metrics.sampling_resolved
     result.metrics.capture_outcome_confirmed = confirmed if result.metrics.capture_outcome is not None else None
     result.metrics.estimated_error = estimates
     result.metrics.step_refinements = refinements

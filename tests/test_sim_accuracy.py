@@ -188,6 +188,7 @@ def test_baseline_is_converged_without_refinement():
     assert result.stats.time_step >= 5e-5  # at most twice today's number of steps (1e-4 s)
     # Its 1 ms samples resolve every metric: read from every other one, none moves by a tenth of its limit.
     assert all(result.metrics.sampling_error[name] < 0.1 * limit for name, limit in METRIC_LIMITS.items())
+    assert result.metrics.sampling_resolved is True
 
 
 def resampled(scenario: Scenario, output_interval: float, step: float) -> Scenario:
@@ -212,7 +213,7 @@ def test_metrics_the_samples_do_not_resolve_are_not_called_converged(overrides, 
     reference = simulate(resampled(scenario, 1e-5, min(result.stats.time_step, 1e-5) / 4.0))
     error = relative_changes(result.metrics.model_dump(), reference.metrics.model_dump())[metric]
     assert error > METRIC_LIMITS[metric]  # the defect's premise: the samples miss the peak
-    assert result.metrics.converged is False
+    assert result.metrics.converged is False and result.metrics.sampling_resolved is False
     assert result.metrics.sampling_error[metric] >= error
 
 

@@ -419,6 +419,8 @@ def test_run_page_shows_the_quality_flags_and_error_bars(page, stack, artifacts)
         assert shown == pytest.approx(100 * metrics["numerical_error"][name], abs=0.006), name
     converged = page.locator("#quality [data-flag='converged']")
     assert converged.get_attribute("data-value") == str(metrics["converged"]).lower()
+    sampling = page.locator("#quality [data-flag='sampling_resolved']")
+    assert sampling.get_attribute("data-value") == str(metrics["sampling_resolved"]).lower() == "true"
     page.locator("#metrics").screenshot(path=str(artifacts / "11-run-quality-flags.png"))
 
     page.goto(f"/dashboard/simulations/{cut}")

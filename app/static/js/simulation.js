@@ -94,6 +94,9 @@ function renderHeader(sim) {
     cards.append(el("ul", { class: "quality", id: "quality" },
       flag("converged", m.converged === true, "converged: within 0.5 % / 1 % of a 4× smaller step",
         "not converged: the accuracy guarantee was not established (see docs/simulation.md)"),
+      // Whether the stored samples resolve the metrics (metrics.sampling_error: each read from every other sample).
+      ...(m.sampling_resolved == null ? [] : [flag("sampling_resolved", m.sampling_resolved,
+        "the samples resolve the metrics", "the samples do not resolve the metrics: reduce numerics.output_interval")]),
       flag("effective_period_complete", m.effective_period_complete !== false, "effective window closed before the run ended",
         "effective window still open at t_end: the effective period is a lower bound"),
       flag("peak_found", m.peak_found !== false, "area peak found", "no peak before t_end"),
