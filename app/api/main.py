@@ -11,6 +11,7 @@ from fastapi import APIRouter, FastAPI
 from app import dashboard
 from app.api import docs, heap, openapi
 from app.api.guard import RequestGuard
+from app.api.head import HeadAsGet
 from app.api.headers import SecurityHeaders
 from app.api.hosts import HostCheck
 from app.api.routes import campaigns, estimates, health, keys, materials, simulations
@@ -41,7 +42,8 @@ def api_router() -> APIRouter:
 class _Service(FastAPI):
     """The app with the security headers and the Host check outside Starlette's server-error layer, so
     that a 500 and a refused Host carry the headers too (middleware added with ``add_middleware`` sits
-    inside that layer). Outermost first: headers, Host check, server errors, request guard, routes."""
+    inside that layer). Outermost first: headers, Host check, server errors, HEAD as GET, request guard,
+    routes."""
 
     def build_middleware_stack(self):
         stack = super().build_middleware_stack()
@@ -84,6 +86,7 @@ def create_app(settings: Settings | None = None, served: bool = False) -> FastAP
     errors.install(app, explain=lambda items: limits.explain_bounds(items, settings))
 
     app.add_middleware(RequestGuard, max_bytes=settings.max_request_bytes)
+    app.add_middleware(HeadAsGet)  # outermost: a HEAD is guarded and routed as its GET
 
     app.include_router(api_router())
     app.include_router(docs.router)

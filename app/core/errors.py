@@ -214,6 +214,8 @@ def allowed_methods(request: Request) -> list[str]:
     """Every method some route answers at the request's path (Starlette's 405 names only the first route's):
     each method asked of the app's routes, which fully match a path and method. Reading the routes' ``methods``
     instead found none once FastAPI wrapped included routers (0.168), and every 405 said ``Allow:`` empty."""
-    return [method for method in HTTP_METHODS
-            if any(route.matches({**request.scope, "method": method})[0] == Match.FULL
-                   for route in request.app.router.routes)]
+    allowed = [method for method in HTTP_METHODS
+               if any(route.matches({**request.scope, "method": method})[0] == Match.FULL
+                      for route in request.app.router.routes)]
+    # A GET route answers HEAD as well (app.api.head), which the routes themselves do not declare.
+    return [method for method in HTTP_METHODS if method in allowed or (method == "HEAD" and "GET" in allowed)]

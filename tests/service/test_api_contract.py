@@ -170,9 +170,27 @@ def test_a_method_not_allowed_names_the_methods_of_its_path(client, document):
         unlisted = next(m for m in ("PUT", "PATCH", "DELETE", "POST") if m not in listed)
         response = client.request(unlisted, url)
         assert response.status_code == 405, (unlisted, url, response.text[:200])
-        assert set(response.headers["allow"].split(", ")) - {"HEAD"} == listed, (url, response.headers["allow"])
+        assert set(response.headers["allow"].split(", ")) == listed | ({"HEAD"} if "GET" in listed else set()), (
+            url, response.headers["allow"])
         asked += 1
     assert asked >= 14
+
+
+def test_a_get_route_answers_head_with_the_gets_status_and_headers(client, document):
+    """RFC 9110: a general-purpose server answers HEAD wherever it answers GET. An audit's finding: every HEAD was
+    a 405 (a load balancer's HEAD /v1/health included)."""
+    asked = 0
+    for path, item in document["paths"].items():
+        if "get" not in item:
+            continue
+        url = re.sub(r"\{[^}]+\}", "x", path)
+        got, head = client.get(url), client.head(url)
+        assert head.status_code == got.status_code and head.content == b"", (url, head.status_code)
+        assert head.headers["content-type"] == got.headers["content-type"], url
+        # The length of what GET would send (health's ages change between the two calls: not compared).
+        assert ("content-length" in head.headers) == ("content-length" in got.headers), url
+        asked += 1
+    assert asked >= 10
 
 
 @pytest.mark.parametrize(("path", "values"), [
