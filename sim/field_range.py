@@ -54,13 +54,14 @@ def range_of(field: FieldInfo) -> str | None:
 
 
 def with_ranges(model: type[BaseModel], error: ValidationError) -> ValidationError:
-    """``error`` with each bound error's message followed by the field's allowed range (types, locations and
-    inputs kept); ``error`` itself if no bound error has one."""
+    """``error`` with each bound error's message, and each non-finite number's, followed by the field's allowed
+    range (types, locations and inputs kept); ``error`` itself if none has one."""
     details: list[InitErrorDetails] = []
     changed = False
     for item in error.errors():
         message = item["msg"]
-        if item["type"] in BOUND_ERRORS and "allowed:" not in message:
+        # A crossed bound, or NaN or an infinity (no bound decides on them), told with the field's whole range.
+        if item["type"] in (*BOUND_ERRORS, "finite_number") and "allowed:" not in message:
             span = allowed_range(model, item["loc"])
             if span is not None:
                 message, changed = f"{message}; allowed: {span}", True

@@ -421,6 +421,8 @@ def test_a_check_across_fields_is_told_at_the_field_to_change(data, loc, told):
                            "elongation_at_break": 0.1}}},
      "net.material.youngs_modulus: must be a number, not a string ('1e9')"),
     ({"orbit": {"epoch": 0}}, 'orbit.epoch: must be an ISO 8601 date-time, e.g. "2026-01-01T00:00:00Z", not a number'),
+    # An audit's finding: a NaN (a JSON file may hold one) was told "finite number" without the field's range.
+    ({"bullets": {"speed": math.nan}}, "bullets.speed: Input should be a finite number; allowed: (0, 200] m/s"),
 ])
 def test_a_boolean_or_a_nan_where_a_number_is_expected_is_refused_at_the_field(data, told):
     """pydantic read ``true`` as 1: the speed ran at 1 m/s and a cable of one segment was built. The target's
