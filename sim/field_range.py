@@ -7,7 +7,7 @@ from __future__ import annotations
 import re
 import types
 import typing
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import annotated_types
@@ -43,8 +43,9 @@ def allowed_range(model: type[BaseModel], loc: Sequence[str | int]) -> str | Non
         candidates = _models(annotation)
     if field is None:
         return None
-    constraints = _constraints(annotation) if element else list(field.metadata)
-    return _format(constraints, _base_type(annotation), _unit(field.description or ""))
+    if not element:
+        return range_of(field)
+    return _format(_constraints(annotation), _base_type(annotation), _unit(field.description or ""))
 
 
 def range_of(field: FieldInfo) -> str | None:
@@ -53,18 +54,26 @@ def range_of(field: FieldInfo) -> str | None:
     return _format(list(field.metadata), _base_type(field.annotation), _unit(field.description or ""))
 
 
+def told_with_range(item: dict[str, Any], span_of: Callable[[], str | None]) -> str:
+    """The message of the validation error ``item`` followed by its field's allowed range (``span_of()``, asked
+    only then) if it is a crossed bound or a non-finite number (no bound decides on NaN) and does not give the
+    range already; else the message as it is. One rule for a body's fields and a request's parameters."""
+    message = item.get("msg", "")
+    if item.get("type") in (*BOUND_ERRORS, "finite_number") and "allowed:" not in message:
+        span = span_of()
+        if span is not None:
+            return f"{message}; allowed: {span}"
+    return message
+
+
 def with_ranges(model: type[BaseModel], error: ValidationError) -> ValidationError:
-    """``error`` with each bound error's message, and each non-finite number's, followed by the field's allowed
-    range (types, locations and inputs kept); ``error`` itself if none has one."""
+    """``error`` with each message :func:`told_with_range` completes (types, locations and inputs kept);
+    ``error`` itself if none is."""
     details: list[InitErrorDetails] = []
     changed = False
     for item in error.errors():
-        message = item["msg"]
-        # A crossed bound, or NaN or an infinity (no bound decides on them), told with the field's whole range.
-        if item["type"] in (*BOUND_ERRORS, "finite_number") and "allowed:" not in message:
-            span = allowed_range(model, item["loc"])
-            if span is not None:
-                message, changed = f"{message}; allowed: {span}", True
+        message = told_with_range(item, lambda item=item: allowed_range(model, item["loc"]))
+        changed = changed or message != item["msg"]
         detail = InitErrorDetails(type=PydanticCustomError(item["type"], message, item.get("ctx")), loc=item["loc"])
         if "input" in item:
             detail["input"] = item["input"]

@@ -16,7 +16,7 @@ from starlette.exceptions import HTTPException as StarletteHTTPException
 from starlette.routing import Match
 
 from sim.errors import validation_message
-from sim.field_range import BOUND_ERRORS, range_of
+from sim.field_range import range_of, told_with_range
 
 PROBLEM_JSON = "application/problem+json"
 PROBLEM_BASE = "https://tethernet.example/problems/"
@@ -148,8 +148,8 @@ def validation_problem(
 
 def with_parameter_ranges(request: Request, errors: list[dict[str, Any]]) -> list[dict[str, Any]]:
     """``errors`` with each crossed bound of a query, path or header parameter followed by the parameter's whole
-    range ("offset: Input should be greater than or equal to 0; allowed: 0 to 1000000000"): pydantic names only
-    the bound crossed, as it does for a body's fields, which sim.field_range completes."""
+    range ("offset: Input should be greater than or equal to 0; allowed: 0 to 1000000000"), as a body's field is
+    told (:func:`sim.field_range.told_with_range`): pydantic names only the bound crossed."""
     dependant = getattr(request.scope.get("route"), "dependant", None)
     if dependant is None:
         return errors
@@ -160,10 +160,8 @@ def with_parameter_ranges(request: Request, errors: list[dict[str, Any]]) -> lis
     completed = []
     for error in errors:
         field = parameters.get(tuple(error.get("loc", ()))[:2])
-        if field is not None and error.get("type") in BOUND_ERRORS and "allowed:" not in error.get("msg", ""):
-            span = range_of(field)
-            if span is not None:
-                error = {**error, "msg": f"{error['msg']}; allowed: {span}"}
+        if field is not None:
+            error = {**error, "msg": told_with_range(error, lambda field=field: range_of(field))}
         completed.append(error)
     return completed
 
